@@ -1,0 +1,53 @@
+"""The 3D multi-UAV world: `make_env(scenario, num_envs, n_agents, max_agents, device, seed, **overrides)`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+
+from .config import WorldConfig
+from .env import UAVEnv
+from .scenarios import SCENARIOS
+
+
+def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: int = 12,
+             device: str | torch.device = "cpu", seed: int = 0, **overrides) -> UAVEnv:
+    """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
+
+    ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ...) or the
+    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). Bad values raise a
+    `ValueError` that names the parameter and the allowed values.
+    """
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")
+    cls = SCENARIOS[scenario]
+    for name, v, lo in (("num_envs", num_envs, 1), ("max_agents", max_agents, 1)):
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= lo):
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    if not (isinstance(n_agents, int) and not isinstance(n_agents, bool) and 1 <= n_agents <= max_agents):
+        raise ValueError(f"n_agents must be an integer in [1, max_agents={max_agents}], got {n_agents!r}")
+    try:
+        dev = torch.device(device)
+        torch.empty(0, device=dev)
+    except (RuntimeError, AssertionError) as e:
+        raise ValueError(f"device {device!r} is not available here ({e.__class__.__name__})") from None
+    fields, extra = WorldConfig.field_names(), {}
+    kw = {**cls.defaults}
+    for k, v in overrides.items():
+        if k in fields:
+            kw[k] = v
+        elif k in cls.extra_defaults:
+            extra[k] = v
+        else:
+            allowed = sorted(fields | set(cls.extra_defaults))
+            raise ValueError(f"unknown parameter {k!r} for scenario {scenario!r}; allowed: {allowed}")
+    for k, v in kw.items():
+        if k in ("arena_center", "arena_half_extent"):
+            kw[k] = tuple(float(x) for x in v)
+    cfg = dataclasses.replace(WorldConfig(), **kw, extra=extra)
+    cfg.validate()
+    return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=dev, seed=seed)
+
+
+__all__ = ["make_env", "UAVEnv", "WorldConfig", "SCENARIOS"]

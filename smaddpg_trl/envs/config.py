@@ -1,0 +1,169 @@
+"""World configuration: every physical constant and reward constant of the paper in one place.
+
+Units are SI (metres, seconds). Defaults follow the paper's Table 2 (kinematic limits) and §5.2
+(reward constants). Where the paper is silent, the choice is documented on the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+
+
+@dataclass
+class WorldConfig:
+    # --- time and episode -------------------------------------------------------------------------
+    dt: float = 1.0
+    """Step length in seconds (the paper's Δt). 1 s with v_max 10 m/s gives 400 m per episode."""
+    max_steps: int = 40
+    """S_max: steps per episode (Table 1); episodes end by truncation."""
+
+    # --- kinematic limits (Table 2, eq. 15) -------------------------------------------------------
+    v_max: float = 10.0
+    """Maximum speed of a UAV, m/s (norm of the full 3D velocity)."""
+    a_max: float = 3.0
+    """Maximum acceleration of a UAV, m/s² (norm of the full 3D acceleration)."""
+    h_min: float = 100.0
+    """Lowest allowed altitude, m (0.1 km)."""
+    h_max: float = 9200.0
+    """Highest allowed altitude, m (9.2 km)."""
+    theta_max_deg: float = 60.0
+    """Turning angle limit between consecutive horizontal displacements, degrees (eq. 13)."""
+    psi_max_deg: float = 45.0
+    """Climb / descent angle limit, degrees (eq. 14)."""
+    heading_eps: float = 1e-3
+    """Horizontal speed (m/s) below which a UAV has no heading: eq. 13 is undefined for a zero
+    displacement, so a UAV that (nearly) stops may turn freely, as a real multirotor can."""
+
+    # --- task region ------------------------------------------------------------------------------
+    arena_center: tuple[float, float, float] = (0.0, 0.0, 150.0)
+    """Centre of the task region, m. Its floor (z = 100 m) coincides with h_min."""
+    arena_half_extent: tuple[float, float, float] = (100.0, 100.0, 50.0)
+    """Half sizes of the task region, m. The longest start-to-target distance is 300 m, which a UAV
+    covers in about 32 steps under the limits above, so every target is reachable in S_max = 40."""
+    spawn_margin: float = 10.0
+    """Entities spawn at least this far inside the task region, m."""
+
+    # --- bodies -----------------------------------------------------------------------------------
+    r_uav: float = 3.0
+    """UAV sphere radius, m."""
+    r_aim: float = 7.0
+    """Effective radius of a landmark/target cube, m; a UAV has arrived when d <= r_uav + r_aim."""
+    r_adv: float = 8.0
+    """Air obstacle sphere radius, m."""
+    r_critic: float = 5.0
+    """Width of the critical zone around bodies, m: D_critic = D_col + 2 r_critic (eq. 17)."""
+    mass: float = 1.0
+    """UAV mass, kg; a collision force f adds f / m to the commanded acceleration."""
+    contact_force: float = 1.0
+    """Stiffness of the soft contact force (MPE-style softplus penetration), N per m of overlap."""
+    contact_margin: float = 0.5
+    """Softness of the contact force, m."""
+
+    # --- obstacles and targets --------------------------------------------------------------------
+    n_obstacles: int = 4
+    """Active air obstacles per env."""
+    max_obstacles: int = 8
+    """Obstacle capacity (tensor size); active count <= capacity."""
+    obstacle_speed: float = 4.0
+    """Speed limit of the scripted obstacles, m/s; they obey the same kinematics as UAVs."""
+    obstacle_accel: float = 2.0
+    """Acceleration limit of the scripted obstacles, m/s²."""
+    moving_targets: bool = False
+    """If True, landmarks/targets wander like obstacles (off for the MPE-style scenarios)."""
+    target_speed: float = 2.0
+    """Speed limit of moving targets, m/s."""
+
+    # --- rewards (eqs. 16–20) ---------------------------------------------------------------------
+    distance_scale: float = 100.0
+    """Distances enter rewards and observations in units of this many metres, so that the paper's
+    constants (−10, −20, +30, −2) keep the weight they have against r_g in an MPE-sized arena."""
+    r_step: float = -0.1
+    """r_s: reward per step (eq. 16's companion term)."""
+    r_pseudo: float = -10.0
+    """Pseudo-collision (critical zones overlap), eq. 17."""
+    r_col: float = -20.0
+    """Real collision, eq. 17."""
+    r_arr: float = 30.0
+    """Arrival at the target area, eq. 18."""
+    r_out: float = -2.0
+    """Out of the task region, eq. 19."""
+    safety_terms: bool = True
+    """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
+
+    # --- observation ------------------------------------------------------------------------------
+    k_agents: int = 3
+    """Nearest other UAVs in a local observation."""
+    k_obstacles: int = 3
+    """Nearest obstacles in a local observation."""
+    k_landmarks: int = 4
+    """Nearest landmarks in a local observation."""
+
+    # --- checks -----------------------------------------------------------------------------------
+    validate_actions: bool = True
+    """Raise on NaN/Inf actions (one host sync per step; turn off for raw speed on CUDA)."""
+
+    # scenario-specific values (validated by the scenario)
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def theta_max(self) -> float:
+        return math.radians(self.theta_max_deg)
+
+    @property
+    def psi_max(self) -> float:
+        return math.radians(self.psi_max_deg)
+
+    @property
+    def d_aim(self) -> float:
+        return self.r_uav + self.r_aim
+
+    @classmethod
+    def field_names(cls) -> set[str]:
+        return {f.name for f in fields(cls)} - {"extra"}
+
+    def replace(self, **kw) -> WorldConfig:
+        return dataclasses.replace(self, **kw)
+
+    def validate(self) -> None:
+        positive = ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale",
+                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin"]
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ["r_critic", "contact_force", "spawn_margin", "heading_eps"]:
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        if not 0 < self.theta_max_deg <= 90:
+            raise ValueError(f"theta_max_deg must be in (0, 90], got {self.theta_max_deg!r}")
+        if not 0 < self.psi_max_deg < 90:
+            raise ValueError(f"psi_max_deg must be in (0, 90), got {self.psi_max_deg!r}")
+        if not self.h_min < self.h_max:
+            raise ValueError(f"h_min ({self.h_min}) must be < h_max ({self.h_max})")
+        for name in ["arena_center", "arena_half_extent"]:
+            if len(getattr(self, name)) != 3:
+                raise ValueError(f"{name} must have 3 components, got {getattr(self, name)!r}")
+        if min(self.arena_half_extent) <= self.spawn_margin:
+            raise ValueError(
+                f"arena_half_extent {self.arena_half_extent} must exceed spawn_margin {self.spawn_margin}"
+            )
+        z_lo = self.arena_center[2] - self.arena_half_extent[2] + self.spawn_margin
+        z_hi = self.arena_center[2] + self.arena_half_extent[2] - self.spawn_margin
+        if z_lo < self.h_min or z_hi > self.h_max:
+            raise ValueError(
+                f"the spawn altitudes [{z_lo}, {z_hi}] m must lie inside [h_min, h_max] = "
+                f"[{self.h_min}, {self.h_max}] m; move arena_center or change the limits"
+            )
+        if not (isinstance(self.max_obstacles, int) and self.max_obstacles >= 0):
+            raise ValueError(f"max_obstacles must be an integer >= 0, got {self.max_obstacles!r}")
+        if not (isinstance(self.n_obstacles, int) and 0 <= self.n_obstacles <= self.max_obstacles):
+            raise ValueError(
+                f"n_obstacles must be an integer in [0, max_obstacles={self.max_obstacles}], "
+                f"got {self.n_obstacles!r}"
+            )
+        for name in ["k_agents", "k_obstacles", "k_landmarks"]:
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")

@@ -12,11 +12,13 @@ from .scenarios import SCENARIOS
 
 
 def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: int = 12,
-             device: str | torch.device = "cpu", seed: int = 0, **overrides) -> UAVEnv:
+             device: str | torch.device = "cpu", seed: int = 0, compile: bool = False,
+             **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
     ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ...) or the
-    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). Bad values raise a
+    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True``
+    runs the step through `torch.compile` (much faster for large batches, tens of seconds to warm up). Bad values raise a
     `ValueError` that names the parameter and the allowed values.
     """
     if scenario not in SCENARIOS:
@@ -47,7 +49,8 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
             kw[k] = tuple(float(x) for x in v)
     cfg = dataclasses.replace(WorldConfig(), **kw, extra=extra)
     cfg.validate()
-    return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=dev, seed=seed)
+    return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=dev, seed=seed,
+                  compile_physics=compile)
 
 
 __all__ = ["make_env", "UAVEnv", "WorldConfig", "SCENARIOS"]

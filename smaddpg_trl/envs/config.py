@@ -64,8 +64,8 @@ class WorldConfig:
     # --- obstacles and targets --------------------------------------------------------------------
     n_obstacles: int = 4
     """Active air obstacles per env."""
-    max_obstacles: int = 8
-    """Obstacle capacity (tensor size); active count <= capacity."""
+    max_obstacles: int | None = None
+    """Obstacle capacity (tensor size), >= n_obstacles; None means n_obstacles."""
     obstacle_speed: float = 4.0
     """Speed limit of the scripted obstacles, m/s; they obey the same kinematics as UAVs."""
     obstacle_accel: float = 2.0
@@ -95,7 +95,7 @@ class WorldConfig:
     # --- observation ------------------------------------------------------------------------------
     k_agents: int = 3
     """Nearest other UAVs in a local observation."""
-    k_obstacles: int = 3
+    k_obstacles: int = 4
     """Nearest obstacles in a local observation."""
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
@@ -114,6 +114,10 @@ class WorldConfig:
     @property
     def psi_max(self) -> float:
         return math.radians(self.psi_max_deg)
+
+    @property
+    def obstacle_capacity(self) -> int:
+        return self.n_obstacles if self.max_obstacles is None else self.max_obstacles
 
     @property
     def d_aim(self) -> float:
@@ -157,12 +161,13 @@ class WorldConfig:
                 f"the spawn altitudes [{z_lo}, {z_hi}] m must lie inside [h_min, h_max] = "
                 f"[{self.h_min}, {self.h_max}] m; move arena_center or change the limits"
             )
-        if not (isinstance(self.max_obstacles, int) and self.max_obstacles >= 0):
-            raise ValueError(f"max_obstacles must be an integer >= 0, got {self.max_obstacles!r}")
-        if not (isinstance(self.n_obstacles, int) and 0 <= self.n_obstacles <= self.max_obstacles):
+        if not (isinstance(self.n_obstacles, int) and self.n_obstacles >= 0):
+            raise ValueError(f"n_obstacles must be an integer >= 0, got {self.n_obstacles!r}")
+        if self.max_obstacles is not None and not (
+                isinstance(self.max_obstacles, int) and self.max_obstacles >= self.n_obstacles):
             raise ValueError(
-                f"n_obstacles must be an integer in [0, max_obstacles={self.max_obstacles}], "
-                f"got {self.n_obstacles!r}"
+                f"max_obstacles must be an integer >= n_obstacles={self.n_obstacles} (or None), "
+                f"got {self.max_obstacles!r}"
             )
         for name in ["k_agents", "k_obstacles", "k_landmarks"]:
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):

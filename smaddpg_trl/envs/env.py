@@ -31,7 +31,7 @@ class UAVEnv(EnvBase):
     batch_locked = True
 
     def __init__(self, scenario: Scenario, cfg: WorldConfig, num_envs: int, n_agents: int,
-                 device: str | torch.device = "cpu", seed: int = 0):
+                 device: str | torch.device = "cpu", seed: int = 0, compile_physics: bool = False):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg, self.scenario, self.M = cfg, scenario, scenario.M
         self.groups = scenario.groups()
@@ -42,7 +42,7 @@ class UAVEnv(EnvBase):
         self.gen.manual_seed(seed)
         B, dev = num_envs, self.device
         uav_groups = [g for g in self.groups if g.mobile]
-        self.world = World(cfg, B, sum(g.size for g in uav_groups), cfg.max_obstacles,
+        self.world = World(cfg, B, sum(g.size for g in uav_groups), cfg.obstacle_capacity,
                            scenario.n_landmarks(), dev, self.gen)
         start, self.group_slice = 0, {}
         for g in uav_groups:
@@ -52,7 +52,9 @@ class UAVEnv(EnvBase):
         self.assigned = torch.full((B, self.M), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
-        self._make_specs(self._observe(torch.zeros(B, self.M, 1, device=dev)))
+        self._make_specs(self._observe())
+        # torch.compile fuses the ~300 small tensor ops of a step into a few kernels (see bench.py)
+        self._step_fn = torch.compile(self._core_step, dynamic=False) if compile_physics else self._core_step
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, sample: TensorDictBase) -> None:
@@ -118,60 +120,86 @@ class UAVEnv(EnvBase):
     def _layout(self, mask: torch.Tensor) -> None:
         pos, state = self.scenario.reset(self.world, self.n_agents)
         self.world.reset(mask, pos, self._counts_to_active())
-        for k, v in state.items():
+        for k, v in state.items():  # scenario state has the env batch as its last dim
             old = self.state.get(k)
-            m = mask.view(-1, *([1] * (v.ndim - 1)))
-            self.state[k] = v if old is None else torch.where(m, v, old)
+            self.state[k] = v if old is None else torch.where(mask, v, old)
         self.assigned = torch.where(mask.unsqueeze(-1), -1, self.assigned)
 
     def _goal_idx(self) -> torch.Tensor:
-        """Landmark each agent flies to: its assignment if that landmark is active, else the nearest."""
+        """Landmark each agent flies to [M, B]: its assignment if that landmark is active, else the nearest."""
         w = self.world
-        d = w.d_ul[:, : self.M]
-        nearest = d.argmin(-1)
-        lm_act = w.active[:, w.landmarks]
-        valid = (self.assigned >= 0) & torch.gather(lm_act, 1, self.assigned.clamp_min(0))
-        return torch.where(valid, self.assigned, nearest)
+        nearest = w.dist[: self.M, w.landmarks].argmin(1)  # [M, B]
+        assigned = self.assigned.T
+        lm_act = w.act[w.landmarks] > 0.5  # [L, B]
+        valid = (assigned >= 0) & torch.gather(lm_act, 0, assigned.clamp_min(0))
+        return torch.where(valid, assigned, nearest)
 
-    def _observe(self, flight_reward: torch.Tensor, rewards: dict | None = None) -> TensorDictBase:
+    def _outputs(self, rewards: bool = False) -> dict:
+        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code)."""
         w, sc, B, M = self.world, self.scenario, self.batch_size[0], self.M
         goal_idx = self._goal_idx()
-        obs = sc.observe(w, self.state, goal_idx)
-        info = sc.info(w, self.state, goal_idx)
+        goal_vec = w.vec_to(slice(0, M), w.landmarks, goal_idx)  # [3, M, B]
+        goal_dist = (goal_vec * goal_vec).sum(0).sqrt()
+        obs = sc.observe(w, self.state, goal_vec)
+        info = sc.info(w, self.state)
         self._info_keys = list(info)
+        if rewards:
+            rewards = sc.rewards(w, self.state, goal_dist)
+            flight = w.flight_reward(slice(0, M), goal_dist)
+        else:  # reset: no reward entries, a zero flight reward (it is an observation key)
+            flight = torch.zeros(M, B, device=self.device)
         out = {}
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
-                mask = w.active[:, sl]
+                mask = w.act[sl]  # [n, B]
+                out[g.name, "position"] = w.p[:, sl].permute(2, 1, 0).contiguous()
+                out[g.name, "velocity"] = w.v[:, sl].permute(2, 1, 0).contiguous()
             else:
-                mask = torch.ones(B, g.size, dtype=torch.bool, device=self.device)
-            grp = {"observation": obs[g.name] * mask.unsqueeze(-1), "mask": mask}
-            if g.mobile:
-                grp["position"], grp["velocity"] = w.pos[:, sl], w.vel[:, sl]
+                mask = torch.ones(g.size, B, device=self.device)
+            # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
+            # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
+            out[g.name, "observation"] = (obs[g.name] * mask).permute(2, 1, 0)
+            out[g.name, "mask"] = (mask > 0.5).T
+            if rewards:
+                out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)
             if g.name == "agents":
-                _, d = sc.agent_goal(w, goal_idx)
-                grp["assigned"] = goal_idx
-                grp["arrived"] = (d <= self.cfg.d_aim) & mask
-                grp["flight_reward"] = flight_reward
-            if rewards is not None:
-                grp["reward"] = (rewards[g.name] * mask).unsqueeze(-1)
-            out[g.name] = TensorDict(grp, batch_size=(B, g.size), device=self.device)
+                out[g.name, "assigned"] = goal_idx.T
+                out[g.name, "arrived"] = ((goal_dist <= self.cfg.d_aim) & (mask > 0.5)).T
+                out[g.name, "flight_reward"] = (flight * mask).T.unsqueeze(-1)
         lm_sl, ob_sl = w.landmarks, w.obstacles
-        out["landmarks"] = TensorDict(
-            {"position": w.pos[:, lm_sl], "mask": w.active[:, lm_sl], **sc.landmark_flags(w, self.state)},
-            batch_size=(B, w.L), device=self.device)
-        out["obstacles"] = TensorDict(
-            {"position": w.pos[:, ob_sl], "velocity": w.vel[:, ob_sl], "mask": w.active[:, ob_sl]},
-            batch_size=(B, w.O), device=self.device)
+        out["landmarks", "position"] = w.p[:, lm_sl].permute(2, 1, 0).contiguous()
+        out["landmarks", "mask"] = (w.act[lm_sl] > 0.5).T
+        for k, v in sc.landmark_flags(w, self.state).items():
+            out["landmarks", k] = v
+        out["obstacles", "position"] = w.p[:, ob_sl].permute(2, 1, 0).contiguous()
+        out["obstacles", "velocity"] = w.v[:, ob_sl].permute(2, 1, 0).contiguous()
+        out["obstacles", "mask"] = (w.act[ob_sl] > 0.5).T
         out["n_agents"] = self.n_agents.clone()
         out["step_count"] = w.steps.unsqueeze(-1).clone()
-        out.update(info)
+        for k, v in info.items():
+            out[k] = v.T
         truncated = (w.steps >= self.cfg.max_steps).unsqueeze(-1)
-        out["truncated"] = truncated
-        out["done"] = truncated.clone()
-        out["terminated"] = torch.zeros_like(truncated)
-        return TensorDict(out, batch_size=(B,), device=self.device)
+        out["truncated"], out["done"], out["terminated"] = truncated, truncated.clone(), torch.zeros_like(truncated)
+        return out
+
+    def _pack(self, flat: dict) -> TensorDictBase:
+        """Flat dict -> nested TensorDict with group batch sizes (no per-key validation)."""
+        B = self.batch_size[0]
+        nested: dict = {}
+        for k, v in flat.items():
+            if isinstance(k, tuple):
+                nested.setdefault(k[0], {})[k[1]] = v
+            else:
+                nested[k] = v
+        for g, d in nested.items():
+            if isinstance(d, dict):
+                n = next(iter(d.values())).shape[1]
+                nested[g] = TensorDict._new_unsafe(d, batch_size=torch.Size([B, n]), device=self.device)
+        return TensorDict._new_unsafe(nested, batch_size=self.batch_size, device=self.device)
+
+    def _observe(self) -> TensorDictBase:
+        return self._pack(self._outputs())
 
     # ------------------------------------------------------------------ validation
     def _check_actions(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
@@ -215,22 +243,30 @@ class UAVEnv(EnvBase):
                                  f"got {req.tolist()[:8]}")
             self.n_agents = torch.where(mask, req.long(), self.n_agents)
         self._layout(mask)
-        return self._observe(torch.zeros(B, self.M, 1, device=dev))
+        return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions, target = self._check_actions(tensordict)
-        if target is not None:
-            self.assigned = target.to(self.device, torch.long)
-        self.scenario.extra_commands(self.world, self.state, actions)
         w = self.world
-        cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1)
-        cmd = cmd * (self.cfg.v_max / torch.linalg.vector_norm(cmd, dim=-1, keepdim=True).clamp_min(1.0))
-        w.step(cmd)
-        goal_idx = self._goal_idx()
-        rewards = self.scenario.rewards(w, self.state, goal_idx)
-        _, d = self.scenario.agent_goal(w, goal_idx)
-        flight = (w.flight_reward(slice(0, self.M), d) * w.active[:, : self.M]).unsqueeze(-1)
-        return self._observe(flight, rewards)
+        noise = torch.rand(3, w.E - w.U, w.B, device=self.device, generator=self.gen)
+        return self._pack(self._step_fn(actions, target, noise))
+
+    def _core_step(self, actions: dict[str, torch.Tensor], target: torch.Tensor | None,
+                   noise: torch.Tensor) -> dict:
+        """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
+        if target is not None:
+            self.assigned = target.to(torch.long)
+        self.scenario.extra_commands(self.world, self.state, actions)
+        cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
+        cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max
+        self.world.step(cmd, noise)
+        return self._outputs(rewards=True)
+
+    def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
+        # `_outputs` already emits every reward and done entry with its spec shape and dtype, so the
+        # base class's per-key reshape / completion pass (~0.2 ms a step at B=1024) is skipped;
+        # `check_env_specs` in the tests guards the claim.
+        return next_tensordict_out
 
     def _set_seed(self, seed: int | None) -> None:
         self.gen.manual_seed(int(seed) if seed is not None else 0)

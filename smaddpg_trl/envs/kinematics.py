@@ -9,24 +9,28 @@ Every mover in the world (UAVs, air obstacles, moving targets) is advanced by `a
 * |a| <= a_max with a = (v_t − v_{t-1}) / dt,
 * |v_t| <= v_max,
 * the turning angle between the horizontal parts of v_{t-1} and v_t (= between consecutive
-  horizontal displacements, eq. 13) <= θ_max, whenever both have a heading,
+  horizontal displacements, eq. 13) <= θ_max whenever both have a heading (|v_h| > heading_eps),
 * |climb / descent angle| <= ψ_max (eq. 14), i.e. |v_z| <= tan ψ_max · |v_h|,
 * h_min <= z_t <= h_max — and, so that the next step is always feasible too, the *braking
   invariant*  z_t + v_z²/(2 a_max) <= h_max  (climbing) and  z_t − v_z²/(2 a_max) >= h_min
   (descending). u²/(2a) bounds the discrete braking distance Σ_k (u − k a dt)⁺ dt from above.
 
-Why a hand-written projection: no library enforces this combination of a non-convex climb cone,
-a heading cone and a braking-distance altitude band. The construction:
+Why hand-written: no library enforces this mix of a non-convex climb cone, a heading cone and a
+braking-distance altitude band. The construction:
 
-1. clip the command to a_max, integrate, clip speed, project into the heading cone, then into the
-   climb cone, then into the altitude interval, then back into the acceleration ball;
-2. *safe fallback*: keep the horizontal velocity, brake the vertical one by a_max·dt. Given the
-   invariant at t−1 this velocity satisfies every limit (proof in `tests/envs/test_kinematics.py`);
-3. try the candidates v_safe + λ (v_1 − v_safe), λ ∈ {1, ¾, ½, ¼, 0}, and keep the largest λ that
-   passes an exact check of all limits. λ = 0 always passes, so feasibility holds by construction,
-   with no Python branch and no host sync.
+1. clip the command to a_max, integrate, clip the speed, project into the heading cone, then
+   into the climb cone, then into the altitude interval, then back into the acceleration ball;
+2. *safe fallback* v_safe: keep the horizontal velocity, brake the vertical one by a_max·dt.
+   Given the invariant at t−1 it satisfies every limit: |Δv| <= a_max dt; |v_safe| <= |v|;
+   the heading is unchanged; |v_z| only shrinks; and braking from z with z + u²/2a <= h_max
+   gives z' + (u − a dt)²/2a = z + u²/2a − a dt²/2 <= h_max (or v_z' = 0 and z' = z);
+3. try v_safe + λ (v_1 − v_safe) for λ ∈ {1, ½} with an exact check of all limits and keep the
+   largest λ that passes, else λ = 0. Feasibility holds by construction, with no Python branch
+   and no host sync.
 
-All functions are pure tensor code over arbitrary leading dimensions.
+Vectors are stored component-first, ``[3, *batch]`` (structure of arrays): on CPU, reductions
+over a trailing dim of size 3 and `torch.where` are 5–25x slower than plain arithmetic, so
+masks here are float and blends are `torch.lerp` (measured in `smaddpg_trl.bench`).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from dataclasses import dataclass
 
 import torch
 
-_LAMBDAS = (1.0, 0.75, 0.5, 0.25, 0.0)
+_LAMBDAS = (1.0, 0.5)  # λ = 0 (the safe fallback) needs no check
 # The constructive steps aim slightly inside the limits so that float32 rounding never pushes a
 # candidate out of the exact check in step 3.
 _SHRINK = 1.0 - 1e-4
@@ -43,7 +47,7 @@ _SHRINK = 1.0 - 1e-4
 
 @dataclass(frozen=True)
 class Limits:
-    """Kinematic limits; v_max / a_max may be tensors broadcastable to the movers' leading dims."""
+    """Kinematic limits; v_max / a_max may be tensors broadcastable to the movers' batch dims."""
 
     dt: float
     v_max: torch.Tensor | float
@@ -55,113 +59,101 @@ class Limits:
     heading_eps: float
 
 
-def _norm(x: torch.Tensor) -> torch.Tensor:
-    return torch.linalg.vector_norm(x, dim=-1, keepdim=True)
+def norm(x: torch.Tensor) -> torch.Tensor:
+    """Norm of component-first vectors [c, ...] -> [...]."""
+    return (x * x).sum(0).sqrt()
 
 
-def _clip_norm(x: torch.Tensor, max_norm) -> torch.Tensor:
-    n = _norm(x)
-    return x * torch.clamp(max_norm / n.clamp_min(1e-12), max=1.0)
+def _scale_to(n: torch.Tensor, max_norm) -> torch.Tensor:
+    return torch.clamp(max_norm / n.clamp_min(1e-12), max=1.0)
 
 
-def vz_interval(z: torch.Tensor, lim: Limits, a_max: torch.Tensor, slack: float = 0.0):
-    """Vertical speeds that keep the braking invariant after the step: [lo, hi] (each [..., 1])."""
-    dt = lim.dt
-    room_up = (lim.h_max - slack - z).clamp_min(0.0)
-    room_dn = (z - lim.h_min - slack).clamp_min(0.0)
-    hi = a_max * (torch.sqrt(dt * dt + 2.0 * room_up / a_max) - dt)
-    lo = -a_max * (torch.sqrt(dt * dt + 2.0 * room_dn / a_max) - dt)
-    return lo, hi
+def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_max, a_max) -> torch.Tensor:
+    """Exact check of all limits for candidate velocities.
 
-
-def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_max, a_max):
-    """Exact check of all limits for K candidate velocities per mover.
-
-    z: [..., 1] altitude before the step; v: [..., 3] previous velocity; w: [..., K, 3];
-    v_max / a_max: scalars or [..., 1]. Returns bool [..., K].
+    z: [...] altitude before the step; v: [3, ...] previous velocity; w: [3, ...] candidates
+    (may carry extra leading batch dims that broadcast against z and v). Returns bool [...].
     """
     dt = lim.dt
-    v = v.unsqueeze(-2)
-    acc_ok = _norm(w - v).squeeze(-1) <= a_max * dt
-    spd_ok = _norm(w).squeeze(-1) <= v_max
-    vh, wh = v[..., :2], w[..., :2]
-    nvh, nwh = _norm(vh).squeeze(-1), _norm(wh).squeeze(-1)
-    dot = (vh * wh).sum(-1)
+    acc_ok = norm(w - v) <= a_max * dt
+    spd_ok = norm(w) <= v_max
+    nvh, nwh = norm(v[:2]), norm(w[:2])
+    dot = (v[:2] * w[:2]).sum(0)
     has_heading = (nvh > lim.heading_eps) & (nwh > lim.heading_eps)
     turn_ok = ~has_heading | (dot >= lim.cos_theta * nvh * nwh)
-    wz = w[..., 2]
+    wz = w[2]
     climb_ok = wz.abs() <= lim.tan_psi * nwh
     z_new = z + wz * dt
     brake = wz * wz / (2.0 * a_max)
-    alt_ok = (z_new + torch.where(wz > 0, brake, 0.0) <= lim.h_max) & (
-        z_new - torch.where(wz < 0, brake, 0.0) >= lim.h_min
-    )
+    alt_ok = (z_new + brake * (wz > 0) <= lim.h_max) & (z_new - brake * (wz < 0) >= lim.h_min)
     return acc_ok & spd_ok & turn_ok & climb_ok & alt_ok
 
 
 def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) -> torch.Tensor:
-    """Feasible next velocity closest (heuristically) to v + a_cmd·dt.
+    """Feasible next velocity close to v + a_cmd·dt.
 
-    z: [..., 1] altitude; v, a_cmd: [..., 3]. v_max / a_max of `lim` broadcast to [..., 1].
-    Requires the invariant at the input (true at reset: v = 0 inside [h_min, h_max]).
+    z: [...] altitude; v, a_cmd: [3, ...]. Requires the invariant at the input (true at reset:
+    v = 0 inside [h_min, h_max]).
     """
     dt = lim.dt
-    v_max = torch.as_tensor(lim.v_max, dtype=v.dtype, device=v.device)
-    a_max = torch.as_tensor(lim.a_max, dtype=v.dtype, device=v.device)
-    vm_in, am_in = v_max * _SHRINK, a_max * _SHRINK
+    v_max, a_max = lim.v_max, lim.a_max
+    am_in = a_max * _SHRINK
 
     # 1. command -> acceleration ball -> speed ball
-    w = v + _clip_norm(a_cmd, am_in) * dt
-    w = _clip_norm(w, vm_in)
-    wh, wz = w[..., :2], w[..., 2:]
+    w = v + a_cmd * (_scale_to(norm(a_cmd), am_in) * dt)
+    w = w * _scale_to(norm(w), v_max * _SHRINK)
+    wh, wz = w[:2], w[2]
 
     # 2. heading cone around the previous horizontal direction (convex for θ_max <= 90°)
-    vh = v[..., :2]
-    nvh = _norm(vh)
+    vh = v[:2]
+    nvh = norm(vh)
     u = vh / nvh.clamp_min(1e-12)
-    along = (wh * u).sum(-1, keepdim=True)
+    along = (wh * u).sum(0)
     perp = wh - along * u
-    nperp = _norm(perp)
-    nwh = _norm(wh)
-    cos_t = lim.cos_theta * (1.0 + 1e-5)  # aim a hair inside the cone
+    cos_t = min(lim.cos_theta * (1.0 + 1e-5), 1.0)  # aim a hair inside the cone
     sin_t = (1.0 - cos_t * cos_t) ** 0.5
-    outside = (nvh > lim.heading_eps) & (along < cos_t * nwh)
-    boundary = cos_t * u + sin_t * perp / nperp.clamp_min(1e-12)
-    wh = torch.where(outside, (wh * boundary).sum(-1, keepdim=True).clamp_min(0.0) * boundary, wh)
+    outside = ((nvh > lim.heading_eps) & (along < cos_t * norm(wh))).float()
+    boundary = cos_t * u + sin_t * perp / norm(perp).clamp_min(1e-12)
+    wh = torch.lerp(wh, (wh * boundary).sum(0).clamp_min(0.0) * boundary, outside)
 
     # 3. climb cone |w_z| <= tan ψ |w_h|: project (|w_h|, |w_z|) onto the line z = tan ψ · h
     t = lim.tan_psi * _SHRINK
-    nwh = _norm(wh)
-    steep = wz.abs() > t * nwh
-    c = ((nwh + t * wz.abs()) / (1.0 + t * t))
-    # direction of the horizontal part: its own, else the previous heading, else none (-> hover)
-    dir_h = torch.where(nwh > 1e-9, wh / nwh.clamp_min(1e-12), torch.where(nvh > 1e-9, u, 0.0))
-    has_dir = (nwh > 1e-9) | (nvh > 1e-9)
-    c = torch.where(has_dir, c, 0.0)
-    wh = torch.where(steep, c * dir_h, wh)
-    wz = torch.where(steep, torch.sign(wz) * t * c, wz)
+    nwh = norm(wh)
+    steep = (wz.abs() > t * nwh).float()
+    c = (nwh + t * wz.abs()) / (1.0 + t * t)
+    # horizontal direction: its own if any, else the previous heading, else none (-> hover)
+    own = (nwh > 1e-9).float()
+    dir_h = torch.lerp(u, wh / nwh.clamp_min(1e-12), own)
+    wh = torch.lerp(wh, c * dir_h, steep)
+    wz = torch.lerp(wz, torch.sign(wz) * t * c * norm(dir_h), steep)
 
-    # 4. altitude band with braking invariant
-    lo, hi = vz_interval(z, lim, a_max, slack=1e-3)
+    # 4. altitude band with the braking invariant
+    room_up = (lim.h_max - 1e-3 - z).clamp_min(0.0)
+    room_dn = (z - lim.h_min - 1e-3).clamp_min(0.0)
+    hi = a_max * (torch.sqrt(dt * dt + 2.0 * room_up / a_max) - dt)
+    lo = -a_max * (torch.sqrt(dt * dt + 2.0 * room_dn / a_max) - dt)
     wz = torch.minimum(torch.maximum(wz, lo), hi)
-    w = torch.cat([wh, wz], dim=-1)
+    w = torch.cat([wh, wz.unsqueeze(0)], 0)
 
     # 5. back into the acceleration ball
-    w = v + _clip_norm(w - v, am_in * dt)
+    d = w - v
+    w = v + d * _scale_to(norm(d), am_in * dt)
 
-    # 6. safe fallback and the λ ladder
-    vz = v[..., 2:]
-    vz_safe = torch.sign(vz) * (vz.abs() - a_max * dt).clamp_min(0.0)
-    v_safe = torch.cat([vh, vz_safe], dim=-1)
-    lam = torch.tensor(_LAMBDAS, dtype=v.dtype, device=v.device).view(-1, 1)
-    cands = v_safe.unsqueeze(-2) + lam * (w - v_safe).unsqueeze(-2)  # [..., K, 3]
-    ok = feasible(z, v, cands, lim, v_max, a_max)
-    ok[..., -1] = True  # λ = 0 is feasible by construction (see module docstring)
-    first = torch.argmax(ok.to(torch.uint8), dim=-1, keepdim=True)  # first True = largest λ
-    return torch.gather(cands, -2, first.unsqueeze(-1).expand(*first.shape, 3)).squeeze(-2)
+    # 6. safe fallback and the λ ladder: keep the largest λ whose candidate passes
+    vz = v[2]
+    v_safe = torch.cat([vh, (torch.sign(vz) * (vz.abs() - a_max * dt).clamp_min(0.0)).unsqueeze(0)], 0)
+    lam = torch.tensor(_LAMBDAS, dtype=v.dtype, device=v.device).view(-1, *([1] * z.ndim))
+    step = (w - v_safe).unsqueeze(1)
+    cands = v_safe.unsqueeze(1) + lam * step  # [3, K, ...]
+    ok = feasible(z, v.unsqueeze(1), cands, lim, v_max, a_max)
+    best = (ok.float() * lam).amax(0)  # 0 when only the fallback is feasible
+    return v_safe + best * step.squeeze(1)
 
 
 def advance(p: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits):
-    """One step of eqs. 11–12 under eq. 15: returns (p_t, v_t) with p_t = p_{t-1} + v_t·dt exactly."""
-    v_new = project(p[..., 2:], v, a_cmd, lim)
+    """One step of eqs. 11–12 under eq. 15: (p_t, v_t) with p_t = p_{t-1} + v_t·dt exactly.
+
+    p, v, a_cmd: [3, ...] component-first.
+    """
+    v_new = project(p[2], v, a_cmd, lim)
     return p + v_new * lim.dt, v_new

@@ -1,7 +1,14 @@
 """The batched 3D world: bodies, scripted movers, contact forces, geometry and shared reward terms.
 
 Physics lives here once; scenarios (``smaddpg_trl/envs/scenarios``) only place bodies, read
-geometry and combine reward terms. Every tensor has the env batch as its first dim ``[B, ...]``.
+geometry and combine reward terms.
+
+Layout: component-first, env batch *last* — positions / velocities are ``[3, E, B]``, masks are
+float ``[E, B]``, pairwise tables ``[U, E, B]``. With B innermost every op (eager or fused by
+`torch.compile`) runs long contiguous vectorisable loops over the envs; with B first the inner
+loops would run over 3 components or a handful of neighbours. Masks are float and blends use
+`torch.lerp` because `torch.where` / comparisons are 4–25x slower than arithmetic on CPU.
+`pos` / `vel` give ``[B, E, 3]`` views for consumers.
 
 Body layout along the entity dim E = U + O + L:
   ``[0, U)`` UAVs (all mobile groups of the scenario, in group order),
@@ -17,9 +24,10 @@ import math
 import torch
 
 from .config import WorldConfig
-from .kinematics import Limits, advance
+from .kinematics import Limits, advance, norm
 
-INF = float("inf")
+BIG = 1e9
+"""Distance given to invisible pairs (finite, so that float masks never meet inf * 0)."""
 
 
 class World:
@@ -27,27 +35,50 @@ class World:
                  device: torch.device, generator: torch.Generator):
         self.cfg, self.B, self.device, self.gen = cfg, batch, device, generator
         self.U, self.O, self.L = n_uav, n_obstacles, n_landmarks
-        self.E = n_uav + n_obstacles + n_landmarks
+        self.E = E = n_uav + n_obstacles + n_landmarks
         f32 = dict(dtype=torch.float32, device=device)
-        self.center = torch.tensor(cfg.arena_center, **f32)
-        self.half = torch.tensor(cfg.arena_half_extent, **f32)
-        kinds = [0] * n_uav + [1] * n_obstacles + [2] * n_landmarks
-        kind = torch.tensor(kinds, device=device)
-        self.v_max = torch.tensor([cfg.v_max, cfg.obstacle_speed, cfg.target_speed], **f32)[kind].unsqueeze(-1)
-        self.a_max = torch.tensor([cfg.a_max, cfg.obstacle_accel, cfg.obstacle_accel], **f32)[kind].unsqueeze(-1)
-        self.scripted = (kind == 1) | ((kind == 2) & cfg.moving_targets)
+        self.center = torch.tensor(cfg.arena_center, **f32).view(3, 1, 1)
+        self.half = torch.tensor(cfg.arena_half_extent, **f32).view(3, 1, 1)
+        kind = torch.tensor([0] * n_uav + [1] * n_obstacles + [2] * n_landmarks, device=device)
+        v_max = torch.tensor([cfg.v_max, cfg.obstacle_speed, cfg.target_speed], **f32)[kind].view(E, 1)
+        a_max = torch.tensor([cfg.a_max, cfg.obstacle_accel, cfg.obstacle_accel], **f32)[kind].view(E, 1)
+        self.v_max = v_max
+        self.scripted = ((kind == 1) | ((kind == 2) & cfg.moving_targets)).float().view(E, 1)
         self.limits = Limits(
-            dt=cfg.dt, v_max=self.v_max, a_max=self.a_max, h_min=cfg.h_min, h_max=cfg.h_max,
+            dt=cfg.dt, v_max=v_max, a_max=a_max, h_min=cfg.h_min, h_max=cfg.h_max,
             cos_theta=math.cos(cfg.theta_max), tan_psi=math.tan(cfg.psi_max), heading_eps=cfg.heading_eps,
         )
-        self.pos = torch.zeros(batch, self.E, 3, **f32)
-        self.vel = torch.zeros(batch, self.E, 3, **f32)
-        self.waypoint = torch.zeros(batch, self.E, 3, **f32)
-        self.active = torch.zeros(batch, self.E, dtype=torch.bool, device=device)
+        # contact distance of each (UAV, body) pair; landmarks never collide (-BIG -> huge gap)
+        radius = torch.tensor([cfg.r_uav, cfg.r_adv, -BIG], **f32)[kind]
+        self.contact_d = (cfg.r_uav + radius).expand(n_uav, E).unsqueeze(-1)  # [U, E, 1]
+        not_self = torch.ones(n_uav, E, **f32)
+        not_self[:, :n_uav] -= torch.eye(n_uav, **f32)
+        self.not_self = not_self.unsqueeze(-1)
+        n = max(E, 1)
+        self._tie = torch.ones(n, n, **f32).triu(1).unsqueeze(-1)  # [i, j] = 1 if i < j
+        self._ranks = torch.arange(n, **f32)
+        self.p = torch.zeros(3, E, batch, **f32)
+        self.v = torch.zeros(3, E, batch, **f32)
+        self.wp = torch.zeros(3, E, batch, **f32)
+        self.act = torch.zeros(E, batch, **f32)
         self.steps = torch.zeros(batch, dtype=torch.long, device=device)
         self.geometry()
 
-    # ------------------------------------------------------------------ slices
+    # ------------------------------------------------------------------ views and slices
+    @property
+    def pos(self) -> torch.Tensor:
+        """[B, E, 3] view of the positions."""
+        return self.p.permute(2, 1, 0)
+
+    @property
+    def vel(self) -> torch.Tensor:
+        return self.v.permute(2, 1, 0)
+
+    @property
+    def active(self) -> torch.Tensor:
+        """[B, E] bool."""
+        return (self.act > 0.5).T
+
     @property
     def uav(self) -> slice:
         return slice(0, self.U)
@@ -60,129 +91,137 @@ class World:
     def landmarks(self) -> slice:
         return slice(self.U + self.O, self.E)
 
-    # ------------------------------------------------------------------ sampling
+    # ------------------------------------------------------------------ sampling (reset time)
     def sample_points(self, *shape: int) -> torch.Tensor:
         """Uniform points in the spawn box (task region shrunk by spawn_margin): [B, *shape, 3]."""
-        u = torch.rand(self.B, *shape, 3, device=self.device, generator=self.gen)
-        span = self.half - self.cfg.spawn_margin
-        return self.center + (2.0 * u - 1.0) * span
+        return self.to_spawn_box(torch.rand(self.B, *shape, 3, device=self.device, generator=self.gen))
+
+    def to_spawn_box(self, u: torch.Tensor) -> torch.Tensor:
+        """Map uniform [0, 1) samples [..., 3] to the spawn box."""
+        span = self.half.view(3) - self.cfg.spawn_margin
+        return self.center.view(3) + (2.0 * u - 1.0) * span
 
     def sample_separated(self, n: int, min_dist: float, tries: int = 8) -> torch.Tensor:
-        """n points per env, re-drawing (vectorised, `tries` rounds) those closer than min_dist."""
+        """n points per env [B, n, 3], re-drawing (vectorised, `tries` rounds) those too close."""
         pts = self.sample_points(n)
+        eye = torch.eye(n, device=self.device, dtype=torch.bool)
         for _ in range(tries):
-            d = torch.cdist(pts, pts) + torch.eye(n, device=self.device) * INF
+            d = torch.cdist(pts, pts).masked_fill(eye, BIG)
             clash = (d < min_dist).triu(1).any(-2)  # redraw the later point of each clashing pair
             pts = torch.where(clash.unsqueeze(-1), self.sample_points(n), pts)
         return pts
 
     def reset(self, mask: torch.Tensor, pos: torch.Tensor, active: torch.Tensor) -> None:
         """Reset the envs in `mask` [B] to bodies at `pos` [B,E,3] with `active` [B,E], at rest."""
-        m = mask.view(-1, 1, 1)
-        self.pos = torch.where(m, pos, self.pos)
-        self.vel = torch.where(m, 0.0, self.vel)
-        self.waypoint = torch.where(m, self.sample_points(self.E), self.waypoint)
-        self.active = torch.where(mask.view(-1, 1), active, self.active)
+        m = mask.float()
+        self.p = torch.lerp(self.p, pos.permute(2, 1, 0).to(self.p), m)
+        self.v = self.v * (1.0 - m)
+        self.wp = torch.lerp(self.wp, self.sample_points(self.E).permute(2, 1, 0), m)
+        self.act = torch.lerp(self.act, active.T.float(), m)
         self.steps = torch.where(mask, 0, self.steps)
         self.geometry()
 
     # ------------------------------------------------------------------ physics
-    def step(self, uav_vel_cmd: torch.Tensor) -> None:
-        """Advance one dt. uav_vel_cmd: desired UAV velocities [B,U,3] (m/s, any norm)."""
-        cfg = self.cfg
-        # scripted movers fly to a waypoint at their own speed limit; a new one once reached
-        to_wp = self.waypoint - self.pos
-        reached = (to_wp.norm(dim=-1, keepdim=True) < 10.0) & self.scripted.view(1, -1, 1)
-        self.waypoint = torch.where(reached, self.sample_points(self.E), self.waypoint)
-        to_wp = self.waypoint - self.pos
-        wp_cmd = to_wp * (self.v_max / to_wp.norm(dim=-1, keepdim=True).clamp_min(1e-6))
-        wp_cmd = torch.where(self.scripted.view(1, -1, 1), wp_cmd, 0.0)
-        vel_cmd = torch.cat([uav_vel_cmd, wp_cmd[:, self.U:]], dim=1)
-        acc = (vel_cmd - self.vel) / cfg.dt
-        # contact forces on UAVs from UAVs and obstacles (a = f / m enters before the projection)
-        acc[:, : self.U] += self.contact_force() / cfg.mass
-        act = self.active.unsqueeze(-1)
-        acc = torch.where(act, acc, 0.0)
-        pos, vel = advance(self.pos, self.vel, acc, self.limits)
-        self.pos = torch.where(act, pos, self.pos)
-        self.vel = torch.where(act, vel, 0.0)
+    def step(self, uav_vel_cmd: torch.Tensor, noise: torch.Tensor) -> None:
+        """Advance one dt.
+
+        uav_vel_cmd: desired UAV velocities [3, U, B] (m/s); noise: uniform [0, 1) samples
+        [3, E − U, B] for new waypoints of the non-UAV bodies, drawn by the caller so that this
+        function holds no generator state and compiles into one graph.
+        """
+        cfg, U = self.cfg, self.U
+        # scripted movers fly to a waypoint at their own speed limit, and pick a new one on arrival
+        p, wp, scripted = self.p[:, U:], self.wp[:, U:], self.scripted[U:]
+        reached = (norm(wp - p) < 10.0).float() * scripted
+        span = self.half - cfg.spawn_margin
+        wp = torch.lerp(wp, self.center + (2.0 * noise - 1.0) * span, reached)
+        self.wp = torch.cat([self.wp[:, :U], wp], dim=1)
+        to_wp = wp - p
+        wp_cmd = to_wp * (self.v_max[U:] / norm(to_wp).clamp_min(1e-6)) * scripted
+        vel_cmd = torch.cat([uav_vel_cmd, wp_cmd], dim=1)
+        acc = (vel_cmd - self.v) / cfg.dt
+        # contact forces on UAVs from UAVs and obstacles: a = f / m enters before the projection
+        force = torch.cat([self.contact_force(), torch.zeros_like(acc[:, U:])], dim=1)
+        acc = (acc + force / cfg.mass) * self.act
+        _, v_new = advance(self.p, self.v, acc, self.limits)
+        self.v = v_new * self.act
+        self.p = self.p + self.v * cfg.dt  # eq. 12 exactly; inactive bodies add 0
         self.steps = self.steps + 1
         self.geometry()
 
     def contact_force(self) -> torch.Tensor:
-        """MPE-style soft contact: k · margin · softplus(−gap / margin) along the separation [B,U,3]."""
+        """MPE-style soft contact, k · margin · softplus(−gap / margin) along the separation: [3,U,B]."""
         cfg = self.cfg
         if cfg.contact_force == 0:
-            return torch.zeros_like(self.pos[:, : self.U])
-        gap = torch.cat([self.gap_uu, self.gap_uo], dim=-1)  # [B,U,U+O]
-        rel = torch.cat([self.rel_uu, self.rel_uo], dim=-2)  # others − self
-        dist = torch.cat([self.d_uu, self.d_uo], dim=-1)
-        mag = cfg.contact_force * cfg.contact_margin * torch.nn.functional.softplus(-gap / cfg.contact_margin)
-        mag = torch.where(torch.isfinite(gap), mag, 0.0)
-        push = -rel / dist.clamp_min(1e-6).unsqueeze(-1)
-        return (mag.unsqueeze(-1) * push).sum(-2)
+            return torch.zeros_like(self.p[:, : self.U])
+        mag = cfg.contact_force * cfg.contact_margin * torch.nn.functional.softplus(-self.gap / cfg.contact_margin)
+        return -(self.rel * (mag / self.dist.clamp_min(1e-6))).sum(2)
 
     # ------------------------------------------------------------------ geometry
     def geometry(self) -> None:
-        """Pairwise vectors and distances from every UAV to every body (others − self)."""
-        cfg = self.cfg
-        pu = self.pos[:, : self.U]
-        rel = self.pos.unsqueeze(1) - pu.unsqueeze(2)  # [B,U,E,3]
-        dist = torch.linalg.vector_norm(rel, dim=-1)
-        visible = self.active.unsqueeze(1) & self.active[:, : self.U].unsqueeze(2)
-        eye = torch.zeros(self.U, self.E, dtype=torch.bool, device=self.device)
-        eye[:, : self.U] = torch.eye(self.U, dtype=torch.bool, device=self.device)
-        dist = torch.where(visible & ~eye, dist, INF)
-        self.rel, self.dist = rel, dist
-        u, o, l_ = self.uav, self.obstacles, self.landmarks
-        self.rel_uu, self.d_uu = rel[:, :, u], dist[:, :, u]
-        self.rel_uo, self.d_uo = rel[:, :, o], dist[:, :, o]
-        self.rel_ul, self.d_ul = rel[:, :, l_], dist[:, :, l_]
-        self.gap_uu = self.d_uu - 2 * cfg.r_uav
-        self.gap_uo = self.d_uo - (cfg.r_uav + cfg.r_adv)
-        min_gap = self.gap_uu.amin(-1)
-        if self.O:
-            min_gap = torch.minimum(min_gap, self.gap_uo.amin(-1))
-        act_u = self.active[:, : self.U]
-        self.real_collision = (min_gap <= 0) & act_u
-        self.pseudo_collision = (min_gap <= 2 * cfg.r_critic) & ~self.real_collision & act_u
-        off = ((pu - self.center).abs() > self.half).any(-1)
-        self.out_of_range = off & act_u
+        """Vectors (others − self) and masked distances from every UAV to every body."""
+        cfg, U = self.cfg, self.U
+        self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)  # [3, U, E, B]
+        vis = self.act.unsqueeze(0) * self.act[:U].unsqueeze(1) * self.not_self
+        self.dist = norm(self.rel) + (1.0 - vis) * BIG  # [U, E, B]
+        self.gap = self.dist - self.contact_d
+        min_gap = self.gap.amin(1)
+        act_u = self.act[:U]
+        self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
+        self.pseudo_collision = (min_gap <= 2 * cfg.r_critic).float() * act_u - self.real_collision
+        off = ((self.p[:, :U] - self.center).abs() - self.half).amax(0) > 0
+        self.out_of_range = off.float() * act_u
+        # neighbour part of every local observation, shared by all groups: [F, U, B]
+        self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True),
+                                     self.nearest(self.obstacles, cfg.k_obstacles, True),
+                                     self.nearest(self.landmarks, cfg.k_landmarks, False)], dim=0)
 
-    def nearest(self, rel: torch.Tensor, dist: torch.Tensor, vel: torch.Tensor | None, k: int) -> torch.Tensor:
-        """Features of the k nearest bodies: [B, n, k·(3 [+3] + 1)] (rel pos, rel vel, present).
+    def nearest(self, block: slice, k: int, with_vel: bool) -> torch.Tensor:
+        """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
+        (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
 
-        rel: [B,n,m,3], dist: [B,n,m] (inf = invisible), vel: [B,n,m,3] relative velocities or None.
+        Per body: position relative to the UAV / distance_scale, [relative velocity / v_max],
+        present flag; sorted by distance, zero-padded. A block no larger than k is taken in index
+        order without sorting.
+
+        Selection is by rank (rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}) and a one-hot
+        contraction instead of `torch.topk`: it is pointwise + reductions, which `torch.compile`
+        fuses, while topk stays an opaque library call.
         """
-        cfg = self.cfg
-        B, n, m = dist.shape
-        kk = min(k, m)
-        if kk > 0:
-            d, idx = torch.topk(dist, kk, dim=-1, largest=False, sorted=True)
-            gi = idx.unsqueeze(-1).expand(B, n, kk, 3)
-            present = torch.isfinite(d).unsqueeze(-1)
-            parts = [torch.gather(rel, 2, gi) / cfg.distance_scale]
-            if vel is not None:
-                parts.append(torch.gather(vel, 2, gi) / cfg.v_max)
-            feat = torch.cat(parts + [present.float()], dim=-1) * present
-        else:
-            feat = torch.zeros(B, n, 0, 3 + (3 if vel is not None else 0) + 1, device=self.device)
-        if kk < k:
-            feat = torch.cat([feat, feat.new_zeros(B, n, k - kk, feat.shape[-1])], dim=2)
-        return feat.reshape(B, n, -1)
+        cfg, U = self.cfg, self.U
+        d = self.dist[:, block]  # [U, m, B]
+        parts = [self.rel[:, :, block] / cfg.distance_scale]
+        if with_vel:
+            parts.append((self.v[:, block].unsqueeze(1) - self.v[:, :U].unsqueeze(2)) / cfg.v_max)
+        m = d.shape[1]
+        x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m, B]; last channel = distance
+        if m > k:
+            di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
+            before = (di < dj).float() + (di == dj).float() * self._tie[:m, :m]
+            rank = before.sum(1)  # [U, m, B]
+            sel = (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()  # [U, k, m, B]
+            idx = (sel * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()  # [U, k, B]: who has rank k
+            x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
+        present = (x[-1] < 0.5 * BIG).float()
+        feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]
+        if m < k:
+            feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - m, self.B)], dim=2)
+        return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major
+
+    def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
+        """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""
+        rel = self.rel[:, rows, block]  # [3, n, m, B]
+        return torch.gather(rel, 2, idx.view(1, idx.shape[0], 1, -1).expand(3, -1, 1, -1)).squeeze(2)
 
     # ------------------------------------------------------------------ shared reward terms
-    def safety_reward(self, sl: slice) -> torch.Tensor:
-        """r_s + r_c + r_o (eqs. 16, 17, 19) for the UAVs in `sl`: [B, n]."""
+    def safety_reward(self, rows: slice) -> torch.Tensor:
+        """r_s + r_c + r_o (eqs. 16, 17, 19) for the UAVs in `rows`: [n, B]."""
         cfg = self.cfg
-        r_c = torch.where(self.real_collision[:, sl], cfg.r_col,
-                          torch.where(self.pseudo_collision[:, sl], cfg.r_pseudo, 0.0))
-        r_o = torch.where(self.out_of_range[:, sl], cfg.r_out, 0.0)
-        return cfg.r_step + r_c + r_o
+        return (cfg.r_step + cfg.r_col * self.real_collision[rows]
+                + cfg.r_pseudo * self.pseudo_collision[rows] + cfg.r_out * self.out_of_range[rows])
 
-    def flight_reward(self, sl: slice, goal_dist: torch.Tensor) -> torch.Tensor:
+    def flight_reward(self, rows: slice, goal_dist: torch.Tensor) -> torch.Tensor:
         """Eq. 20, r = r_g + r_s + r_c + r_a + r_o, with r_g = −d / distance_scale to the UAV's goal."""
         cfg = self.cfg
-        r_g = -goal_dist / cfg.distance_scale
-        r_a = torch.where(goal_dist <= cfg.d_aim, cfg.r_arr, 0.0)
-        return r_g + r_a + self.safety_reward(sl)
+        r_a = cfg.r_arr * (goal_dist <= cfg.d_aim).float()
+        return -goal_dist / cfg.distance_scale + r_a + self.safety_reward(rows)

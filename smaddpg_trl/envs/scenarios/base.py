@@ -4,6 +4,9 @@ A scenario never integrates motion (that is `World.step`). It declares its group
 TensorDict group, e.g. ``"agents"``, ``"adversary"``, ``"speaker"``) and works on batched tensors.
 The first group is always ``"agents"``: the variable-size UAV group, ``max_agents`` slots with an
 active mask, a continuous common action and a discrete personality action (the landmark to fly to).
+World tensors are feature-first with the env batch last (``[3, n, B]``, ``[n, B]``), and so is
+everything a scenario returns: observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``.
+The env transposes once at the end.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ class Scenario:
     def __init__(self, cfg: WorldConfig, max_agents: int):
         self.cfg, self.M = cfg, max_agents
         self.params = {**self.extra_defaults, **cfg.extra}
+        self.agents = slice(0, max_agents)
 
     # ----------------------------------------------------------- declaration
     def groups(self) -> list[Group]:
@@ -58,67 +62,61 @@ class Scenario:
     def reset(self, world: World, n_agents: torch.Tensor) -> tuple[torch.Tensor, dict]:
         """Fresh layout for *all* envs (the env merges it under the reset mask).
 
-        Returns body positions [B, E, 3] (landmarks and UAVs; obstacles may be left to the default)
-        and a dict of scenario state tensors with batch dim B (e.g. the goal landmark).
+        Returns body positions [B, E, 3] and a dict of scenario state tensors with batch dim B.
         """
         raise NotImplementedError
 
-    def observe(self, world: World, state: dict, goal_idx: torch.Tensor) -> dict[str, torch.Tensor]:
+    def observe(self, world: World, state: dict, goal_vec: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Observations per group [obs_dim, n, B]; goal_vec [3, M, B] points to each agent's landmark."""
         raise NotImplementedError
 
-    def rewards(self, world: World, state: dict, goal_idx: torch.Tensor) -> dict[str, torch.Tensor]:
+    def rewards(self, world: World, state: dict, goal_dist: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Task rewards per group [n, B]; goal_dist [M, B] is each agent's distance to its landmark."""
         raise NotImplementedError
 
-    def info(self, world: World, state: dict, goal_idx: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Root diagnostics, each [B, 1]: at least ``success``."""
+    def info(self, world: World, state: dict) -> dict[str, torch.Tensor]:
+        """Root diagnostics, each [1, B] float: at least ``success``."""
         raise NotImplementedError
 
     def extra_commands(self, world: World, state: dict, actions: dict[str, torch.Tensor]) -> None:
         """Consume non-flight actions (e.g. the speaker's message) into `state`."""
 
+    def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
+        """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours)."""
+        return {}
+
     # ----------------------------------------------------------- shared helpers
-    def flight_obs(self, world: World, sl: slice, goal_rel: torch.Tensor | None) -> torch.Tensor:
-        """Local observation of the UAVs in `sl`, with the UAV as origin, fixed size whatever N:
+    @staticmethod
+    def to_obs(*feats: torch.Tensor) -> torch.Tensor:
+        """Concatenate feature-first pieces [f_i, n, B] into an observation [sum f_i, n, B]."""
+        return torch.cat(feats, 0)
+
+    def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor | None) -> list[torch.Tensor]:
+        """Local observation pieces of the UAVs in `rows`, with the UAV as origin, fixed size whatever N:
 
         own velocity / v_max (3), own position in the task region scaled to [-1, 1] (3),
         [vector to its goal / distance_scale (3)], k nearest UAVs (rel pos, rel vel, present),
         k nearest obstacles (rel pos, rel vel, present), k nearest landmarks (rel pos, present).
         """
         c = self.cfg
-        vel, pos = world.vel[:, sl], world.pos[:, sl]
-        parts = [vel / c.v_max, (pos - world.center) / world.half]
-        if goal_rel is not None:
-            parts.append(goal_rel / c.distance_scale)
-        rel_v = world.vel.unsqueeze(1) - vel.unsqueeze(2)  # [B,n,E,3]
-        u, o = world.uav, world.obstacles
-        parts.append(world.nearest(world.rel_uu[:, sl], world.d_uu[:, sl], rel_v[:, :, u], c.k_agents))
-        parts.append(world.nearest(world.rel_uo[:, sl], world.d_uo[:, sl], rel_v[:, :, o], c.k_obstacles))
-        parts.append(world.nearest(world.rel_ul[:, sl], world.d_ul[:, sl], None, c.k_landmarks))
-        return torch.cat(parts, dim=-1)
+        feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]
+        if goal_vec is not None:
+            feats.append(goal_vec / c.distance_scale)
+        return feats + [world.neighbours[:, rows]]
 
-    @staticmethod
-    def gather_points(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-        """points [B, L, 3], idx [B, n] -> [B, n, 3]."""
-        return torch.gather(points, 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
-
-    def agent_goal(self, world: World, goal_idx: torch.Tensor):
-        """Goal vector and distance of each agent to the landmark it flies to: [B,M,3], [B,M]."""
-        rel = torch.gather(world.rel_ul[:, : self.M], 2,
-                           goal_idx.view(*goal_idx.shape, 1, 1).expand(*goal_idx.shape, 1, 3)).squeeze(2)
-        return rel, torch.linalg.vector_norm(rel, dim=-1)
-
-    def agent_mask(self, world: World) -> torch.Tensor:
-        return world.active[:, : self.M]
+    def cover_dist(self, world: World) -> torch.Tensor:
+        """Distance from each landmark to its closest active agent: [L, B] (BIG if none)."""
+        return world.dist[self.agents, world.landmarks].amin(0)
 
     def safety_counts(self, world: World) -> dict[str, torch.Tensor]:
-        """Per-env counts over *all* active UAVs this step: [B, 1] float each."""
-        u = world.uav
+        """Per-env counts over *all* active UAVs this step: [1, B] float each."""
         return {
-            "collisions": world.real_collision[:, u].sum(-1, keepdim=True).float(),
-            "pseudo_collisions": world.pseudo_collision[:, u].sum(-1, keepdim=True).float(),
-            "out_of_range": world.out_of_range[:, u].sum(-1, keepdim=True).float(),
+            "collisions": world.real_collision.sum(0, keepdim=True),
+            "pseudo_collisions": world.pseudo_collision.sum(0, keepdim=True),
+            "out_of_range": world.out_of_range.sum(0, keepdim=True),
         }
 
-    def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
-        """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours)."""
-        return {}
+    @staticmethod
+    def masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """Mean of x [n, B] over mask [n, B] (float) -> [1, B]."""
+        return (x * mask).sum(0, keepdim=True) / mask.sum(0, keepdim=True).clamp_min(1.0)

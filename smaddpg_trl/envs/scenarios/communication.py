@@ -5,14 +5,13 @@ each one a ``message_dim``-dim message (its action, ``[B, 1, max_agents · messa
 listeners (group ``agents``) see every landmark's position and colour and their own message, but
 not their goal. Landmark j has colour j. A listener's reward is −d(listener, its goal) /
 distance_scale (linear, like eq. 16, instead of MPE's squared distance) plus its safety terms; the
-speaker gets the listeners' mean. Success at episode end: the fraction of listeners within
-r_uav + r_aim of their goal.
+speaker gets the listeners' mean task term. Success (read at episode end): the fraction of
+listeners within r_uav + r_aim of their goal.
 """
 
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 
 from ..world import World
 from .base import Group, Scenario
@@ -46,47 +45,40 @@ class Communication(Scenario):
 
     def reset(self, world: World, n_agents: torch.Tensor):
         c = self.cfg
-        pos = torch.empty(world.B, world.E, 3, device=world.device)
-        pos[:, : world.U + world.O] = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
-        pos[:, world.landmarks] = world.sample_separated(world.L, 2 * c.d_aim)
-        goal = torch.randint(0, self.Lc, (world.B, self.M), device=world.device, generator=world.gen)
-        message = torch.zeros(world.B, self.M, self.dc, device=world.device)
-        return pos, {"goal": goal, "message": message}
+        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
+        pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
+        goal = torch.randint(0, self.Lc, (self.M, world.B), device=world.device, generator=world.gen)
+        return pos, {"goal": goal, "message": torch.zeros(self.dc, self.M, world.B, device=world.device)}
 
     def extra_commands(self, world, state, actions):
-        state["message"] = actions["speaker"].view(world.B, self.M, self.dc)
+        # speaker action [B, 1, M * dc] -> message per listener [dc, M, B]
+        state["message"] = actions["speaker"].reshape(world.B, self.M, self.dc).permute(2, 1, 0)
 
     def _goal_dist(self, world, state):
-        idx = state["goal"].view(world.B, self.M, 1, 1).expand(-1, -1, 1, 3)
-        rel = torch.gather(world.rel_ul[:, : self.M], 2, idx).squeeze(2)
-        return torch.linalg.vector_norm(rel, dim=-1)
+        vec = world.vec_to(self.agents, world.landmarks, state["goal"])
+        return (vec * vec).sum(0).sqrt()  # [M, B]
 
-    def observe(self, world, state, goal_idx):
-        M, c = self.M, self.cfg
-        assigned_rel, _ = self.agent_goal(world, goal_idx)
-        colours = torch.eye(self.Lc, device=world.device).expand(world.B, M, -1, -1)
-        lm = torch.cat([world.rel_ul[:, :M] / c.distance_scale, colours], dim=-1).flatten(2)
-        agents = torch.cat([self.flight_obs(world, slice(0, M), assigned_rel), state["message"], lm], dim=-1)
-        mask = self.agent_mask(world)
-        goal_colour = F.one_hot(state["goal"], self.Lc).float() * mask.unsqueeze(-1)
-        speaker = torch.cat([goal_colour, mask.unsqueeze(-1).float()], dim=-1).view(world.B, 1, -1)
-        return {"agents": agents, "speaker": speaker}
+    def observe(self, world, state, goal_vec):
+        M, c, B, Lc = self.M, self.cfg, world.B, self.Lc
+        rel = world.rel[:, :M, world.landmarks] / c.distance_scale  # [3, M, L, B]
+        colours = torch.eye(Lc, device=world.device).view(Lc, 1, Lc, 1).expand(Lc, M, Lc, B)
+        lm = torch.cat([rel, colours], 0).permute(1, 2, 0, 3).reshape(M, -1, B).transpose(0, 1)  # per landmark
+        agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), state["message"], lm)
+        mask = world.act[self.agents]  # [M, B]
+        goal_colour = (state["goal"].unsqueeze(0) == torch.arange(Lc, device=world.device).view(Lc, 1, 1)).float()
+        speaker = torch.cat([goal_colour * mask, mask.unsqueeze(0)], 0)  # [Lc + 1, M, B]
+        return {"agents": agents, "speaker": speaker.transpose(0, 1).reshape(-1, 1, B)}  # per listener slot
 
-    def rewards(self, world, state, goal_idx):
+    def rewards(self, world, state, goal_dist):
         c = self.cfg
-        d = self._goal_dist(world, state)
-        mask = self.agent_mask(world)
-        task = -d / c.distance_scale
-        speaker = (task * mask).sum(-1, keepdim=True) / mask.sum(-1, keepdim=True).clamp_min(1)
-        listener = task + world.safety_reward(slice(0, self.M)) if c.safety_terms else task
+        task = -self._goal_dist(world, state) / c.distance_scale
+        speaker = self.masked_mean(task, world.act[self.agents])
+        listener = task + world.safety_reward(self.agents) if c.safety_terms else task
         return {"agents": listener, "speaker": speaker}
 
-    def info(self, world, state, goal_idx):
-        d = self._goal_dist(world, state)
-        mask = self.agent_mask(world)
-        hit = (d <= self.cfg.d_aim) & mask
-        frac = hit.sum(-1, keepdim=True) / mask.sum(-1, keepdim=True).clamp_min(1)
-        return {"success": frac.float(), **self.safety_counts(world)}
+    def info(self, world, state):
+        hit = (self._goal_dist(world, state) <= self.cfg.d_aim).float()
+        return {"success": self.masked_mean(hit, world.act[self.agents]), **self.safety_counts(world)}
 
     def landmark_flags(self, world, state) -> dict[str, torch.Tensor]:
         return {"color": torch.eye(self.Lc, device=world.device).expand(world.B, -1, -1)}

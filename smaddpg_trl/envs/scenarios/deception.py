@@ -8,15 +8,15 @@ adversary UAV (group ``adversary``) that does not know which landmark is the goa
 
 plus each UAV's own safety terms r_s + r_c + r_o when ``safety_terms`` (air obstacles are on).
 Cooperators observe the goal vector; the adversary observes every landmark but not which is the
-goal. Success at episode end: AG — some cooperator within r_uav + r_aim of the goal; ADV — the
-adversary within it.
+goal. Success (read at episode end): AG — some cooperator within r_uav + r_aim of the goal;
+ADV — the adversary within it.
 """
 
 from __future__ import annotations
 
 import torch
 
-from ..world import World
+from ..world import BIG, World
 from .base import Group, Scenario
 
 
@@ -31,56 +31,52 @@ class Deception(Scenario):
 
     def reset(self, world: World, n_agents: torch.Tensor):
         c = self.cfg
-        pos = torch.empty(world.B, world.E, 3, device=world.device)
-        pos[:, : world.U + world.O] = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
-        pos[:, world.landmarks] = world.sample_separated(world.L, 2 * c.d_aim)
+        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
+        pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
         u = torch.rand(world.B, device=world.device, generator=world.gen)
-        goal = (u * n_agents).long().clamp(max=self.M - 1)
-        return pos, {"goal": goal}
+        return pos, {"goal": (u * n_agents).long().clamp(max=self.M - 1)}
 
     def _goal(self, world: World, state: dict):
-        """Vectors and distances from every UAV to the goal landmark: [B,U,3], [B,U]."""
-        g = state["goal"].view(-1, 1, 1, 1).expand(-1, world.U, 1, 3)
-        rel = torch.gather(world.rel_ul, 2, g).squeeze(2)
-        return rel, torch.linalg.vector_norm(rel, dim=-1)
+        """Vectors [3,U,B] and distances [U,B] from every UAV to the goal landmark."""
+        vec = world.vec_to(world.uav, world.landmarks, state["goal"].expand(world.U, -1))
+        return vec, (vec * vec).sum(0).sqrt()
 
-    def observe(self, world, state, goal_idx):
-        M = self.M
-        goal_rel, _ = self._goal(world, state)
-        assigned_rel, _ = self.agent_goal(world, goal_idx)
-        adv_rel = world.rel_uu[:, :M, M]  # adversary − cooperator
-        adv_vel = world.vel[:, M : M + 1] - world.vel[:, :M]
-        c = self.cfg
-        agents = torch.cat([self.flight_obs(world, slice(0, M), assigned_rel), goal_rel[:, :M] / c.distance_scale,
-                            adv_rel / c.distance_scale, adv_vel / c.v_max], dim=-1)
-        lm_rel = world.rel_ul[:, M : M + 1]  # [B,1,L,3]
-        present = torch.isfinite(world.d_ul[:, M : M + 1]).unsqueeze(-1)
-        lm = (torch.cat([lm_rel / c.distance_scale, present.float()], -1) * present).flatten(2)
-        adversary = torch.cat([self.flight_obs(world, slice(M, M + 1), None), lm], dim=-1)
+    def _d_coop(self, world, d):
+        """Closest active cooperator's distance to the goal [1, B]."""
+        return (d[self.agents] + (1.0 - world.act[self.agents]) * BIG).amin(0, keepdim=True)
+
+    def observe(self, world, state, goal_vec):
+        M, c = self.M, self.cfg
+        to_goal, _ = self._goal(world, state)
+        adv_rel = world.rel[:, :M, M]  # adversary − cooperator, [3, M, B]
+        adv_vel = world.v[:, M : M + 1] - world.v[:, :M]
+        agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), to_goal[:, :M] / c.distance_scale,
+                             adv_rel / c.distance_scale, adv_vel / c.v_max)
+        present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
+        lm_rel = world.rel[:, M, world.landmarks] / c.distance_scale  # [3, L, B]
+        lm = (torch.cat([lm_rel, torch.ones_like(present)], 0) * present).transpose(0, 1).reshape(-1, 1, world.B)
+        adversary = self.to_obs(*self.flight_feats(world, slice(M, M + 1), None), lm)
         return {"agents": agents, "adversary": adversary}
 
-    def rewards(self, world, state, goal_idx):
+    def rewards(self, world, state, goal_dist):
         M, c = self.M, self.cfg
         _, d = self._goal(world, state)
-        d_coop = torch.where(self.agent_mask(world), d[:, :M], float("inf")).amin(-1, keepdim=True)
-        d_adv = d[:, M : M + 1]
-        coop = (-d_coop + d_adv) / c.distance_scale
+        d_adv = d[M : M + 1]
+        coop = (d_adv - self._d_coop(world, d)) / c.distance_scale
         adv = -d_adv / c.distance_scale
         if c.safety_terms:
-            coop = coop + world.safety_reward(slice(0, M))
+            coop = coop + world.safety_reward(self.agents)
             adv = adv + world.safety_reward(slice(M, M + 1))
-        return {"agents": coop.expand(-1, M), "adversary": adv}
+        return {"agents": coop.expand(M, -1), "adversary": adv}
 
-    def info(self, world, state, goal_idx):
+    def info(self, world, state):
         M, c = self.M, self.cfg
         _, d = self._goal(world, state)
-        d_coop = torch.where(self.agent_mask(world), d[:, :M], float("inf")).amin(-1, keepdim=True)
         return {
-            "success": (d_coop <= c.d_aim).float(),
-            "adv_success": (d[:, M : M + 1] <= c.d_aim).float(),
+            "success": (self._d_coop(world, d) <= c.d_aim).float(),
+            "adv_success": (d[M : M + 1] <= c.d_aim).float(),
             **self.safety_counts(world),
         }
 
     def landmark_flags(self, world, state) -> dict[str, torch.Tensor]:
-        is_goal = torch.arange(world.L, device=world.device) == state["goal"].unsqueeze(-1)
-        return {"is_goal": is_goal}
+        return {"is_goal": torch.arange(world.L, device=world.device) == state["goal"].unsqueeze(-1)}

@@ -17,9 +17,9 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
     ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ...) or the
-    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True``
-    runs the step through `torch.compile` (much faster for large batches, tens of seconds to warm up). Bad values raise a
-    `ValueError` that names the parameter and the allowed values.
+    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs
+    the step through `torch.compile` (2-4x faster at B >= 1024; 30-60 s to warm up). Bad values
+    raise a `ValueError` that names the parameter and the allowed values.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")

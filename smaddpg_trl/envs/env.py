@@ -74,7 +74,7 @@ class UAVEnv(EnvBase):
             return Composite(spec, shape=(B, g.size), device=dev)
 
         obs = {g.name: group_obs(g) for g in self.groups}
-        lm = {"position": Unbounded((B, L, 3), device=dev),
+        lm = {"position": Unbounded((B, L, 3), device=dev), "velocity": Unbounded((B, L, 3), device=dev),
               "mask": Categorical(2, (B, L), dtype=torch.bool, device=dev)}
         lm.update({k: _spec_like(sample["landmarks", k]) for k in sample["landmarks"].keys()
                    if k not in lm})
@@ -82,7 +82,6 @@ class UAVEnv(EnvBase):
         obs["obstacles"] = Composite(
             {"position": Unbounded((B, O, 3), device=dev), "velocity": Unbounded((B, O, 3), device=dev),
              "mask": Categorical(2, (B, O), dtype=torch.bool, device=dev)}, shape=(B, O), device=dev)
-        obs["n_agents"] = Bounded(1, M, (B,), dtype=torch.long, device=dev)
         obs["step_count"] = Bounded(0, self.cfg.max_steps, (B, 1), dtype=torch.long, device=dev)
         for k in self._info_keys:
             obs[k] = Unbounded((B, 1), device=dev)
@@ -169,13 +168,13 @@ class UAVEnv(EnvBase):
                 out[g.name, "flight_reward"] = (flight * mask).T.unsqueeze(-1)
         lm_sl, ob_sl = w.landmarks, w.obstacles
         out["landmarks", "position"] = w.p[:, lm_sl].permute(2, 1, 0).contiguous()
+        out["landmarks", "velocity"] = w.v[:, lm_sl].permute(2, 1, 0).contiguous()
         out["landmarks", "mask"] = (w.act[lm_sl] > 0.5).T
         for k, v in sc.landmark_flags(w, self.state).items():
             out["landmarks", k] = v
         out["obstacles", "position"] = w.p[:, ob_sl].permute(2, 1, 0).contiguous()
         out["obstacles", "velocity"] = w.v[:, ob_sl].permute(2, 1, 0).contiguous()
         out["obstacles", "mask"] = (w.act[ob_sl] > 0.5).T
-        out["n_agents"] = self.n_agents.clone()
         out["step_count"] = w.steps.unsqueeze(-1).clone()
         for k, v in info.items():
             out[k] = v.T

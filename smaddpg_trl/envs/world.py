@@ -181,8 +181,7 @@ class World:
         (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
 
         Per body: position relative to the UAV / distance_scale, [relative velocity / v_max],
-        present flag; sorted by distance, zero-padded. A block no larger than k is taken in index
-        order without sorting.
+        present flag; sorted by distance (invisible bodies last), zero-padded to k.
 
         Selection is by rank (rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}) and a one-hot
         contraction instead of `torch.topk`: it is pointwise + reductions, which `torch.compile`
@@ -195,17 +194,18 @@ class World:
             parts.append((self.v[:, block].unsqueeze(1) - self.v[:, :U].unsqueeze(2)) / cfg.v_max)
         m = d.shape[1]
         x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m, B]; last channel = distance
-        if m > k:
+        if m > 1:
+            kk = min(k, m)
             di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
             before = (di < dj).float() + (di == dj).float() * self._tie[:m, :m]
             rank = before.sum(1)  # [U, m, B]
-            sel = (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()  # [U, k, m, B]
+            sel = (rank.unsqueeze(1) == self._ranks[:kk].view(kk, 1, 1)).float()  # [U, k, m, B]
             idx = (sel * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()  # [U, k, B]: who has rank k
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
         feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]
-        if m < k:
-            feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - m, self.B)], dim=2)
+        if feat.shape[2] < k:
+            feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
         return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:

@@ -133,7 +133,9 @@ def test_thousands_of_random_hostile_steps_large_batch():
         h0, h1 = v0[..., :2], v1[..., :2]
         both = (h0.norm(dim=-1) > 0.1) & (h1.norm(dim=-1) > 0.1)
         cos = (h0 * h1).sum(-1) / (h0.norm(dim=-1) * h1.norm(dim=-1)).clamp_min(1e-9)
-        reach["turn"] = max(reach["turn"], math.degrees(torch.arccos(cos.clamp(-1, 1))[both].max().item()))
+        turns = torch.arccos(cos.clamp(-1, 1))[both]
+        if turns.numel():
+            reach["turn"] = max(reach["turn"], math.degrees(turns.max().item()))
         reach["z_lo"] = min(reach["z_lo"], p1[..., 2].min().item())
         reach["z_hi"] = max(reach["z_hi"], p1[..., 2].max().item())
         reach["speed"] = max(reach["speed"], v1.norm(dim=-1).max().item())

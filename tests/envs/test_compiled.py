@@ -1,0 +1,24 @@
+"""The compiled step computes the same world as the eager one."""
+
+from __future__ import annotations
+
+import torch
+
+from smaddpg_trl.envs import make_env
+
+
+def test_compiled_step_matches_eager():
+    kw = dict(num_envs=16, n_agents=4, max_agents=5, seed=4)
+    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
+    te, tc = eager.reset(), comp.reset()
+    g = torch.Generator().manual_seed(0)
+    for _ in range(12):
+        act = eager.full_action_spec.rand()
+        act["agents", "action"] = torch.rand(16, 5, 3, generator=g) * 2 - 1
+        act["adversary", "action"] = torch.rand(16, 1, 3, generator=g) * 2 - 1
+        te = eager.step(act.clone())["next"]
+        tc = comp.step(act.clone())["next"]
+        for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward"),
+                    ("adversary", "reward"), ("obstacles", "position")]:
+            torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
+        assert torch.equal(tc["agents", "assigned"], te["agents", "assigned"])

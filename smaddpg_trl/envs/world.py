@@ -183,9 +183,8 @@ class World:
         Per body: position relative to the UAV / distance_scale, [relative velocity / v_max],
         present flag; sorted by distance (invisible bodies last), zero-padded to k.
 
-        Selection is by rank (rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}) and a one-hot
-        contraction instead of `torch.topk`: it is pointwise + reductions, which `torch.compile`
-        fuses, while topk stays an opaque library call.
+        Eager mode selects with `torch.topk`; under `torch.compile` with `_rank_select`, which
+        inductor fuses (topk stays an opaque library call there). Both order ties by index.
         """
         cfg, U = self.cfg, self.U
         d = self.dist[:, block]  # [U, m, B]
@@ -196,17 +195,25 @@ class World:
         x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m, B]; last channel = distance
         if m > 1:
             kk = min(k, m)
-            di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
-            before = (di < dj).float() + (di == dj).float() * self._tie[:m, :m]
-            rank = before.sum(1)  # [U, m, B]
-            sel = (rank.unsqueeze(1) == self._ranks[:kk].view(kk, 1, 1)).float()  # [U, k, m, B]
-            idx = (sel * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()  # [U, k, B]: who has rank k
+            if torch.compiler.is_compiling():
+                idx = self._rank_select(d, kk)
+            else:
+                idx = torch.topk(d, kk, dim=1, largest=False, sorted=True).indices  # [U, k, B]
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
         feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]
         if feat.shape[2] < k:
             feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
         return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major
+
+    def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
+        """Indices [U, k, B] of the k smallest of d [U, m, B] by rank:
+        rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
+        m = d.shape[1]
+        di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
+        rank = ((di < dj).float() + (di == dj).float() * self._tie[:m, :m]).sum(1)  # [U, m, B]
+        sel = (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()  # [U, k, m, B]
+        return (sel * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""

@@ -121,9 +121,9 @@ def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) 
     nwh = norm(wh)
     steep = (wz.abs() > t * nwh).float()
     c = (nwh + t * wz.abs()) / (1.0 + t * t)
-    # horizontal direction: its own if any, else the previous heading, else none (-> hover)
-    own = (nwh > 1e-9).float()
-    dir_h = torch.lerp(u, wh / nwh.clamp_min(1e-12), own)
+    # with no horizontal part left (e.g. a reversal projected onto the cone's apex) the UAV may not
+    # climb at all: w -> 0, a hover, after which it has no heading and may turn freely
+    dir_h = wh / nwh.clamp_min(1e-12) * (nwh > 1e-9).float()
     wh = torch.lerp(wh, c * dir_h, steep)
     wz = torch.lerp(wz, torch.sign(wz) * t * c * norm(dir_h), steep)
 

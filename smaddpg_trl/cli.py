@@ -1,0 +1,45 @@
+"""Small helpers for key=value command lines: typed parsing and user-error exits without tracebacks."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Any
+
+
+class UserError(Exception):
+    """A mistake in the user's input: printed as one line, exit code 2, no traceback."""
+
+
+def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]]) -> dict[str, Any]:
+    """Parse ``key=value`` arguments against ``spec = {key: (type, default)}``."""
+    out = {k: d for k, (_, d) in spec.items()}
+    for arg in argv:
+        if arg in ("-h", "--help"):
+            raise UserError("arguments: " + " ".join(f"{k}=<{t.__name__}> (default {d!r})"
+                                                     for k, (t, d) in spec.items()))
+        if "=" not in arg:
+            raise UserError(f"expected key=value, got {arg!r}; allowed keys: {sorted(spec)}")
+        k, v = arg.split("=", 1)
+        if k not in spec:
+            raise UserError(f"unknown key {k!r}; allowed keys: {sorted(spec)}")
+        typ = spec[k][0]
+        try:
+            out[k] = typ(v)
+        except ValueError:
+            raise UserError(f"{k} must be a {typ.__name__}, got {v!r}") from None
+    return out
+
+
+def run_cli(main: Callable[[list[str]], int]) -> None:
+    """Run `main(argv)`; user errors (UserError, ValueError) exit 2 with one line on stderr."""
+    import os
+
+    try:
+        code = main(sys.argv[1:])
+    except (UserError, ValueError) as e:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        code = 2
+    raise SystemExit(code)

@@ -1,0 +1,149 @@
+"""3D renders of one episode, headless: a PNG snapshot and an animated GIF.
+
+    python -m smaddpg_trl.render scenario=deception [n_agents=6] [seed=0] [out=docs/img] [fps=8]
+
+UAVs are spheres with trails (the adversary red, the speaker a ground station), landmarks cubes
+(the goal gold), air obstacles translucent spheres inside the wireframe of their critical zone
+(radius r_adv + r_critic). The episode is flown by `ScriptedPolicy` (Hungarian assignment +
+straight-line flight) so that the picture shows the world, not an untrained network.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .cli import parse_kv, run_cli
+
+AGENT_COLOURS = ["#1f77b4", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22"]
+LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
+
+
+def _snapshot(td) -> dict:
+    g = {k: td[k].detach().cpu().numpy()[0] for k in [
+        ("agents", "position"), ("agents", "mask"), ("agents", "assigned"), ("landmarks", "position"),
+        ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
+    for k in [("adversary", "position"), ("landmarks", "is_goal"), ("landmarks", "color")]:
+        if k in td.keys(True):
+            g[k] = td[k].detach().cpu().numpy()[0]
+    g["success"] = float(td["success"][0, 0])
+    g["step"] = int(td["step_count"][0, 0])
+    if ("adv_success") in td.keys():
+        g["adv_success"] = float(td["adv_success"][0, 0])
+    return g
+
+
+def rollout_frames(scenario: str, n_agents: int, seed: int, **overrides) -> tuple[list[dict], object]:
+    from .envs import make_env
+    from .envs.scripted import ScriptedPolicy
+
+    env = make_env(scenario, num_envs=1, n_agents=n_agents, max_agents=n_agents, seed=seed, **overrides)
+    policy = ScriptedPolicy(env)
+    td = env.reset()
+    frames = [_snapshot(td)]
+    for _ in range(env.cfg.max_steps):
+        td = env.step(policy(td))["next"]
+        frames.append(_snapshot(td))
+    return frames, env
+
+
+def _sphere(ax, c, r, colour, alpha, wire=False):
+    u, v = np.mgrid[0 : 2 * np.pi : 14j, 0 : np.pi : 8j]
+    x, y, z = c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v)
+    if wire:
+        ax.plot_wireframe(x, y, z, color=colour, alpha=alpha, linewidth=0.4)
+    else:
+        ax.plot_surface(x, y, z, color=colour, alpha=alpha, linewidth=0, shade=True)
+
+
+def draw(ax, frames: list[dict], env, title: str) -> None:
+    cfg, f = env.cfg, frames[-1]
+    ax.clear()
+    c, h = np.array(cfg.arena_center), np.array(cfg.arena_half_extent)
+    ax.set_xlim(c[0] - h[0], c[0] + h[0])
+    ax.set_ylim(c[1] - h[1], c[1] + h[1])
+    ax.set_zlim(c[2] - h[2], c[2] + h[2])
+    ax.set_box_aspect(tuple(h))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("altitude (m)")
+    for i, (p, on) in enumerate(zip(f["obstacles", "position"], f["obstacles", "mask"])):
+        if on:
+            _sphere(ax, p, cfg.r_adv, "#555555", 0.35)
+            _sphere(ax, p, cfg.r_adv + cfg.r_critic, "#999999", 0.25, wire=True)
+    goal = f.get(("landmarks", "is_goal"))
+    colours = f.get(("landmarks", "color"))
+    for j, (p, on) in enumerate(zip(f["landmarks", "position"], f["landmarks", "mask"])):
+        if not on:
+            continue
+        if goal is not None:
+            col, size, edge = ("gold", 140, "black") if goal[j] else ("#bbbbbb", 90, "#666666")
+        elif colours is not None:
+            col, size, edge = LM_COLOURS[int(colours[j].argmax()) % len(LM_COLOURS)], 110, "black"
+        else:
+            col, size, edge = "#f4a261", 110, "black"
+        ax.scatter(*p, marker="s", s=size, c=col, edgecolors=edge, depthshade=False)
+    traj = np.stack([fr["agents", "position"] for fr in frames])  # [T, n, 3]
+    for i, on in enumerate(f["agents", "mask"]):
+        if not on:
+            continue
+        col = AGENT_COLOURS[i % len(AGENT_COLOURS)]
+        ax.plot(traj[:, i, 0], traj[:, i, 1], traj[:, i, 2], color=col, linewidth=1.2, alpha=0.8)
+        ax.scatter(*traj[-1, i], s=60, c=col, edgecolors="black", depthshade=False)
+    if ("adversary", "position") in f:
+        adv = np.stack([fr["adversary", "position"] for fr in frames])[:, 0]
+        ax.plot(adv[:, 0], adv[:, 1], adv[:, 2], color="#d62728", linewidth=1.5, linestyle="--")
+        ax.scatter(*adv[-1], s=80, c="#d62728", edgecolors="black", depthshade=False)
+    extra = f"  ADV succ {f['adv_success']:.0%}" if "adv_success" in f else ""
+    ax.set_title(f"{title} — step {f['step']}/{cfg.max_steps}  success {f['success']:.0%}{extra}", fontsize=9)
+
+
+def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: str = "docs/img",
+           fps: int = 8, **overrides) -> tuple[Path, Path]:
+    """Fly one episode and write ``<out>/<scenario>.png`` and ``<out>/<scenario>.gif``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    from tqdm import tqdm
+
+    frames, env = rollout_frames(scenario, n_agents, seed, **overrides)
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    title = f"{scenario}, N={n_agents}"
+    fig = plt.figure(figsize=(7, 5.5), dpi=100)
+    ax = fig.add_subplot(projection="3d")
+    draw(ax, frames, env, title)
+    ax.view_init(elev=28, azim=-60)
+    png = outdir / f"{scenario}.png"
+    fig.savefig(png, bbox_inches="tight")
+    bar = tqdm(total=len(frames), desc=f"render {scenario}", leave=False)
+
+    def update(t):
+        draw(ax, frames[: t + 1], env, title)
+        ax.view_init(elev=28, azim=-60 + t * 0.75)
+        bar.update(1)
+
+    gif = outdir / f"{scenario}.gif"
+    FuncAnimation(fig, update, frames=len(frames)).save(gif, writer=PillowWriter(fps=fps))
+    bar.close()
+    plt.close(fig)
+    return png, gif
+
+
+def main(argv: list[str]) -> int:
+    a = parse_kv(argv, {"scenario": (str, "deception"), "n_agents": (int, 6), "seed": (int, 0),
+                        "out": (str, "docs/img"), "fps": (int, 8)})
+    if a["fps"] < 1:
+        raise ValueError(f"fps must be >= 1, got {a['fps']}")
+    png, gif = render(**a)
+    print(f"wrote {png} and {gif}")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    run_cli(main)

@@ -133,11 +133,11 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None) -> None:
         print("\n| B=1024, 6 agents (+ adversary) | agent-steps/s (median of 3 alternated runs) | vs VMAS |")
         print("|---|---:|---:|")
         print(f"| VMAS simple_adversary (2D), raw env.step | {_fmt_rate(v)} | 1.00x |")
-        e = statistics.median(ours_e)
-        print(f"| smaddpg_trl deception (3D, 4 obstacles), EnvBase.step, eager | {_fmt_rate(e)} | {e / v:.2f}x |")
-        if ours_c:
-            c = statistics.median(ours_c)
-            print(f"| smaddpg_trl deception (3D, 4 obstacles), EnvBase.step, compiled | {_fmt_rate(c)} | {c / v:.2f}x |")
+        ours = "smaddpg_trl deception (3D, 4 obstacles), EnvBase.step"
+        for label, rates in (("eager", ours_e), ("compiled", ours_c)):
+            if rates:
+                r = statistics.median(rates)
+                print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,7 +30,7 @@ def _snapshot(td) -> dict:
             g[k] = td[k].detach().cpu().numpy()[0]
     g["success"] = float(td["success"][0, 0])
     g["step"] = int(td["step_count"][0, 0])
-    if ("adv_success") in td.keys():
+    if "adv_success" in td.keys():
         g["adv_success"] = float(td["adv_success"][0, 0])
     return g
 
@@ -69,7 +69,7 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("altitude (m)")
-    for i, (p, on) in enumerate(zip(f["obstacles", "position"], f["obstacles", "mask"])):
+    for p, on in zip(f["obstacles", "position"], f["obstacles", "mask"]):
         if on:
             _sphere(ax, p, cfg.r_adv, "#555555", 0.35)
             _sphere(ax, p, cfg.r_adv + cfg.r_critic, "#999999", 0.25, wire=True)

@@ -1,0 +1,100 @@
+"""The elite-episode memory M of SMADDPG's global network (Alg. 1 lines 15, 27–28).
+
+Each entry is one episode's (global observation sequence, personality action sequence, value),
+padded to ``max_agents`` with a mask. The memory keeps the top-K entries *per scale* (an episode
+at N = 6 never competes with one at N = 12), each scale in a TorchRL `TensorDictReplayBuffer`
+whose `TensorDictMaxValueWriter` keeps the best entries by ``rank_key``.
+
+What the rank compares is the caller's choice (SPEC §3): `rank_values` gives the paper's raw
+episode return (``mode="raw"``), or the return relative to the mean of the K rollouts that share a
+start state (``mode="relative"``, as POMO does for routing), which compares like with like.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictMaxValueWriter, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler
+
+
+def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | None = None) -> torch.Tensor:
+    """Values to rank episodes by.
+
+    returns: [E] episode returns. mode ``"raw"``: the returns themselves (Alg. 1). ``"relative"``:
+    the return minus the mean return of the episodes with the same ``group`` id [E] (same start
+    state); a group of one gets 0.
+    """
+    if mode == "raw":
+        return returns
+    if mode != "relative":
+        raise ValueError(f"mode must be 'raw' or 'relative', got {mode!r}")
+    if group is None:
+        raise ValueError("mode='relative' needs the start-state group id of every episode")
+    ids, inv = torch.unique(group, return_inverse=True)
+    sums = torch.zeros(len(ids), dtype=returns.dtype, device=returns.device).index_add_(0, inv, returns)
+    counts = torch.zeros(len(ids), dtype=returns.dtype, device=returns.device).index_add_(
+        0, inv, torch.ones_like(returns))
+    return returns - (sums / counts)[inv]
+
+
+class EliteEpisodeBuffer:
+    """Top-``capacity`` episodes per scale, ranked by ``rank_key``.
+
+    Entries are TensorDicts of batch ``[E]`` with at least ``"n_agents"`` (int64 [E]) and
+    ``rank_key`` ([E] float); everything else (e.g. ``"observation"`` [E, M, d], ``"mask"``
+    [E, M], ``"target"`` [E, M]) is stored as given.
+    """
+
+    def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu"):
+        if not (isinstance(capacity, int) and capacity >= 1):
+            raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
+        self.capacity, self.rank_key, self.device = capacity, rank_key, torch.device(device)
+        self._buffers: dict[int, TensorDictReplayBuffer] = {}
+
+    def _buffer(self, n: int) -> TensorDictReplayBuffer:
+        if n not in self._buffers:
+            self._buffers[n] = TensorDictReplayBuffer(
+                storage=LazyTensorStorage(self.capacity, device=self.device),
+                writer=TensorDictMaxValueWriter(rank_key=self.rank_key),
+                sampler=RandomSampler(),
+            )
+        return self._buffers[n]
+
+    @property
+    def scales(self) -> list[int]:
+        return sorted(self._buffers)
+
+    def __len__(self) -> int:
+        return sum(len(b) for b in self._buffers.values())
+
+    def extend(self, episodes: TensorDictBase) -> None:
+        """Offer episodes; per scale, only those that beat the current K-th best are kept."""
+        n = episodes.get("n_agents")
+        for scale in torch.unique(n).tolist():  # a handful of scales, not a loop over episodes
+            self._buffer(int(scale)).extend(episodes[n == scale].to(self.device))
+
+    def values(self, n_agents: int) -> torch.Tensor:
+        """The rank values currently kept at a scale (unsorted)."""
+        b = self._buffers.get(n_agents)
+        return torch.empty(0) if b is None or len(b) == 0 else b[:][self.rank_key]
+
+    def sample(self, batch_size: int, n_agents: int | None = None) -> TensorDictBase:
+        """A random minibatch of elite episodes of one scale (default: the scale with most entries)."""
+        if not self._buffers:
+            raise ValueError("the elite buffer is empty")
+        if n_agents is None:
+            n_agents = max(self._buffers, key=lambda k: len(self._buffers[k]))
+        if n_agents not in self._buffers:
+            raise ValueError(f"no elite episodes at n_agents={n_agents}; stored scales: {self.scales}")
+        return self._buffers[n_agents].sample(batch_size)
+
+    def state_dict(self) -> dict:
+        return {"capacity": self.capacity, "rank_key": self.rank_key,
+                "scales": {n: b[:].cpu() for n, b in self._buffers.items() if len(b)}}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.capacity, self.rank_key = state["capacity"], state["rank_key"]
+        self._buffers = {}
+        for n, data in state["scales"].items():
+            self._buffer(int(n)).extend(TensorDict(data).to(self.device) if isinstance(data, dict) else data)

@@ -1,0 +1,80 @@
+"""The central parameter network of SMADDPG's local network and its two-way soft sync (eqs. 8–9).
+
+After each local update, Alg. 1 (lines 22–25) visits the agents i = 0 … N−1 in order and does
+
+    θ_N ← τ θ_i + (1 − τ) θ_N          (eq. 8: the central parameters absorb agent i)
+    θ_i ← τ θ_N + (1 − τ) θ_i          (eq. 9: agent i is pulled toward the updated centre)
+
+for the actor and the critic parameters. The visit is sequential, so agent i sees a centre that
+has already absorbed agents 0 … i. `CentralSync` computes exactly that sequential result in closed
+form, with no Python loop over agents: with c_i the number of active agents up to i,
+
+    θ_N^(i) = (1−τ)^{c_i} θ_N + τ Σ_{j<=i active} (1−τ)^{c_i − c_j} θ_j
+
+is one small lower-triangular matrix product over the agent dim. Inactive agent slots (beyond the current scale) take no
+part and keep their parameters. `spawn` starts the parameters of newly appearing agents from θ_N,
+as SPEC §3 asks for a scale-up.
+
+Why not TorchRL's `SoftUpdate`: it lerps a target towards its source network one-to-one; here
+one central network exchanges with N stacked agents in a prescribed order.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+
+
+class CentralSync:
+    """Two-way soft sync between stacked per-agent parameters and one central copy.
+
+    Args:
+        local: parameters with a leading agent dim ``[n_slots, ...]`` (e.g. from
+            ``TensorDict.from_modules(*nets, as_module=True)`` or `MultiAgentMLP.params`).
+        tau: the soft-update rate τ of eqs. 8–9, in (0, 1].
+        central: the central parameters (no agent dim); defaults to the mean of `local`.
+    """
+
+    def __init__(self, local: TensorDictBase, tau: float, central: TensorDictBase | None = None):
+        if not 0.0 < tau <= 1.0:
+            raise ValueError(f"tau must be in (0, 1], got {tau!r}")
+        self.local, self.tau = local, float(tau)
+        n = local.batch_size[0] if local.batch_dims else None
+        if not n:
+            raise ValueError("local parameters need a leading agent dim (batch_size [n_agents])")
+        self.n_slots = n
+        self.central = (local.detach().mean(0) if central is None else central.detach()).clone()
+
+    @torch.no_grad()
+    def __call__(self, active: torch.Tensor | None = None) -> None:
+        """Apply eqs. 8–9 over the active agents, in index order, in place."""
+        tau = self.tau
+        dev = next(iter(self.central.values(True, True))).device
+        a = torch.ones(self.n_slots, device=dev) if active is None else active.to(dev).float()
+        c = torch.cumsum(a, 0)  # active agents visited up to and including i
+        if not bool(a.any()):  # one host sync per update, not per agent or per parameter
+            return
+        # θ_N^(i) = keep_i θ_N + Σ_j W_ij θ_j with W_ij = τ (1−τ)^{c_i − c_j} a_j for j <= i:
+        # a lower-triangular [n, n] matrix, stable for every τ in (0, 1] (0^0 = 1 at τ = 1)
+        keep = (1.0 - tau) ** c
+        expo = (c.view(-1, 1) - c.view(1, -1)).clamp_min(0.0)
+        W = torch.tril(tau * (1.0 - tau) ** expo) * a.view(1, -1)
+
+        def update(th_n, th_i):
+            flat = th_i.reshape(self.n_slots, -1)
+            seq = keep.view(-1, 1) * th_n.reshape(1, -1) + W @ flat  # centre after agent i
+            new_i = flat + a.view(-1, 1) * tau * (seq - flat)  # eq. 9 with that centre
+            th_i.copy_(new_i.view_as(th_i))
+            th_n.copy_(seq[-1].view_as(th_n))  # after the last slot = after the last active agent
+
+        for key, th_n in self.central.items(True, True):
+            update(th_n, self.local.get(key).data if hasattr(self.local.get(key), "data") else self.local.get(key))
+
+    @torch.no_grad()
+    def spawn(self, slots: torch.Tensor) -> None:
+        """Start the agents in `slots` (bool [n_slots] or indices) from the central parameters."""
+        idx = slots.nonzero().squeeze(-1) if slots.dtype == torch.bool else slots
+        for key, th_n in self.central.items(True, True):
+            p = self.local.get(key)
+            p = p.data if hasattr(p, "data") else p
+            p[idx] = th_n.to(p.dtype)

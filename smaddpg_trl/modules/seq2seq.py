@@ -1,0 +1,111 @@
+"""SMADDPG's global network (paper §4.2, eq. 10): a Seq2Seq pointer network.
+
+It maps the sequence of the N active agents' observations (plus the landmarks it may point at) to
+the sequence of personality actions — one landmark per agent:
+
+* encoder: an MLP embedding of each agent's observation, then self-attention over the agents
+  (padded slots masked), so each agent's code sees the whole formation;
+* landmark keys: an MLP embedding of each landmark, cross-attending to the encoded agents;
+* pointer decoder: agents choose in index order; agent i's query is its code plus the mean
+  embedding of the landmarks already chosen, scored against the landmark keys
+  (``C · tanh(q·k/√H)``, as in Bello et al.'s pointer networks). A landmark that is taken is
+  masked while an untaken active landmark remains, so *a target is picked at most once when
+  targets suffice*, and no landmark is left unassigned while a UAV is free.
+
+Teacher-forced scoring (`log_prob`, the eq. 10 likelihood) runs all positions in parallel — the
+"already chosen" masks and context are prefix sums of the given actions; sampling runs the
+N-step loop (once per assignment, not per env step).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+NEG = -1e9
+
+
+def _mlp(i: int, h: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(i, h), nn.ReLU(), nn.Linear(h, h))
+
+
+class PointerSeq2Seq(nn.Module):
+    def __init__(self, obs_dim: int, landmark_dim: int, hidden: int = 64, heads: int = 4, layers: int = 2,
+                 clip: float = 10.0):
+        super().__init__()
+        self.hidden, self.clip = hidden, clip
+        self.agent_embed = _mlp(obs_dim, hidden)
+        layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
+        self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+        self.landmark_embed = _mlp(landmark_dim, hidden)
+        self.cross = nn.MultiheadAttention(hidden, heads, batch_first=True)
+        self.q = nn.Linear(hidden, hidden)
+        self.k = nn.Linear(hidden, hidden)
+        self.ctx = nn.Linear(hidden, hidden, bias=False)
+
+    # ------------------------------------------------------------------ encoding
+    def encode(self, obs, mask, lm, lm_mask):
+        """obs [B,N,d], mask [B,N] bool, lm [B,L,dl], lm_mask [B,L] bool -> codes [B,N,H], keys, lm codes."""
+        h = self.encoder(self.agent_embed(obs), src_key_padding_mask=~mask)
+        e = self.landmark_embed(lm)
+        # agent-free envs do not exist (n_agents >= 1), so every attention row has a valid key
+        e = e + self.cross(e, h, h, key_padding_mask=~mask, need_weights=False)[0]
+        return h, self.k(e), e
+
+    def _logits(self, h, keys, ctx, allowed):
+        q = self.q(h + self.ctx(ctx))
+        s = self.clip * torch.tanh((q @ keys.transpose(-1, -2)) / math.sqrt(self.hidden))
+        return s.masked_fill(~allowed, NEG)
+
+    @staticmethod
+    def allowed_given(prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
+        """Landmarks agent i may pick given the choices of agents before it.
+
+        prev: [B, N, L] float, 1 where landmark l was taken by an active agent before i.
+        """
+        taken = prev > 0
+        free_left = (lm_mask.unsqueeze(1) & ~taken).any(-1, keepdim=True)
+        return lm_mask.unsqueeze(1) & (~taken | ~free_left)
+
+    # ------------------------------------------------------------------ scoring (eq. 10)
+    def log_prob(self, obs, mask, lm, lm_mask, actions):
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel."""
+        h, keys, e = self.encode(obs, mask, lm, lm_mask)
+        onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
+        prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i
+        count = prev.sum(-1, keepdim=True).clamp_min(1.0)
+        ctx = (prev @ e) / count
+        logits = self._logits(h, keys, ctx, self.allowed_given(prev, lm_mask))
+        lp = torch.log_softmax(logits, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        return lp * mask
+
+    def nll(self, obs, mask, lm, lm_mask, actions) -> torch.Tensor:
+        """Eq. 10 as a loss: −(1/N) Σ_n log p(a_n | a_<n, o), averaged over active agents."""
+        lp = self.log_prob(obs, mask, lm, lm_mask, actions)
+        return -(lp.sum() / mask.sum().clamp_min(1))
+
+    # ------------------------------------------------------------------ decoding
+    @torch.no_grad()
+    def act(self, obs, mask, lm, lm_mask, greedy: bool = False, generator: torch.Generator | None = None):
+        """Choose a landmark for every agent: (actions [B, N] int64, log-probs [B, N])."""
+        B, N = mask.shape
+        L = lm.shape[1]
+        h, keys, e = self.encode(obs, mask, lm, lm_mask)
+        prev = torch.zeros(B, L, device=obs.device)
+        acts = torch.zeros(B, N, dtype=torch.long, device=obs.device)
+        lps = torch.zeros(B, N, device=obs.device)
+        for i in range(N):  # autoregressive over the agent sequence; N is small, once per assignment
+            ctx = (prev.unsqueeze(1) @ e) / prev.sum(-1).clamp_min(1.0).view(B, 1, 1)
+            allowed = self.allowed_given(prev.unsqueeze(1), lm_mask)
+            logits = self._logits(h[:, i : i + 1], keys, ctx, allowed).squeeze(1)
+            logp = torch.log_softmax(logits, -1)
+            if greedy:
+                a = logits.argmax(-1)
+            else:
+                a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
+            acts[:, i] = a
+            lps[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1) * mask[:, i]
+            prev = prev + torch.nn.functional.one_hot(a, L).float() * mask[:, i : i + 1]
+        return acts, lps

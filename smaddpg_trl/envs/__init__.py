@@ -12,13 +12,14 @@ from .scenarios import SCENARIOS
 
 
 def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: int = 12,
-             device: str | torch.device = "cpu", seed: int = 0, compile: bool = False,
+             device: str | torch.device = "cpu", seed: int = 0, compile: bool | dict = False,
              **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
     ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ...) or the
     scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs
-    the step through `torch.compile` (2-4x faster at B >= 1024; 30-60 s to warm up). Bad values
+    the step through `torch.compile` (2-4x faster at B >= 1024; 30-60 s to warm up; a dict is
+    passed as inductor options instead of the default ``{"cpp_wrapper": True}``). Bad values
     raise a `ValueError` that names the parameter and the allowed values.
     """
     if scenario not in SCENARIOS:

@@ -31,7 +31,7 @@ class UAVEnv(EnvBase):
     batch_locked = True
 
     def __init__(self, scenario: Scenario, cfg: WorldConfig, num_envs: int, n_agents: int,
-                 device: str | torch.device = "cpu", seed: int = 0, compile_physics: bool = False):
+                 device: str | torch.device = "cpu", seed: int = 0, compile_physics: bool | dict = False):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg, self.scenario, self.M = cfg, scenario, scenario.M
         self.groups = scenario.groups()
@@ -53,8 +53,14 @@ class UAVEnv(EnvBase):
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
         self._make_specs(self._observe())
-        # torch.compile fuses the ~300 small tensor ops of a step into a few kernels (see bench.py)
-        self._step_fn = torch.compile(self._core_step, dynamic=False) if compile_physics else self._core_step
+        # torch.compile fuses the ~300 small tensor ops of a step into one kernel (see bench.py);
+        # the C++ wrapper trims the Python side of calling it (measured ~5% at B=1024 on CPU)
+        self._compiled, self._warm = bool(compile_physics), {}
+        self._step_fn = self._core_step
+        if compile_physics:
+            options = dict(compile_physics) if isinstance(compile_physics, dict) else (
+                {"cpp_wrapper": True} if self.device.type == "cpu" else {})
+            self._step_fn = torch.compile(self._core_step, dynamic=False, options=options)
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, sample: TensorDictBase) -> None:
@@ -246,19 +252,25 @@ class UAVEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions, target = self._check_actions(tensordict)
-        w = self.world
-        noise = torch.rand(3, w.E - w.U, w.B, device=self.device, generator=self.gen)
-        return self._pack(self._step_fn(actions, target, noise))
+        kind = target is None  # the two input layouts the compiled step sees: two graphs
+        if self._compiled and self._warm.get(kind, 0) >= 2:
+            # both graphs exist once a layout has been seen: their guards would only re-check what
+            # never changes on this env (~5% of a step), so only the differentiating ones run
+            with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
+                flat = self._step_fn(actions, target)
+        else:
+            flat = self._step_fn(actions, target)
+            self._warm[kind] = self._warm.get(kind, 0) + 1
+        return self._pack(flat)
 
-    def _core_step(self, actions: dict[str, torch.Tensor], target: torch.Tensor | None,
-                   noise: torch.Tensor) -> dict:
+    def _core_step(self, actions: dict[str, torch.Tensor], target: torch.Tensor | None) -> dict:
         """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
         if target is not None:
             self.assigned = target.to(torch.long)
         self.scenario.extra_commands(self.world, self.state, actions)
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max
-        self.world.step(cmd, noise)
+        self.world.step(cmd)
         return self._outputs(rewards=True)
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:

@@ -29,6 +29,26 @@ from .kinematics import Limits, advance, norm
 BIG = 1e9
 """Distance given to invisible pairs (finite, so that float masks never meet inf * 0)."""
 
+_M32 = 0xFFFFFFFF
+
+
+def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
+    """Counter-based uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B].
+
+    Why hand-written: a `torch.Generator` cannot live inside a compiled graph, and at B=1024
+    `torch.rand` alone costs ~5% of a step. This integer hash (a murmur-style finaliser, all
+    products below 2^63) fuses into the step's kernel. It only picks obstacle waypoints.
+    """
+    idx = torch.arange(3 * n, device=seed.device).view(3, n, 1)
+    x = ((seed * 0x27D4EB2D) & _M32) + ((step * 0x165667B1) & _M32) + ((idx * 0x61C88647) & _M32)
+    x = x & _M32
+    x = x ^ (x >> 16)
+    x = (x * 0x7FEB352D) & _M32
+    x = x ^ (x >> 15)
+    x = (x * 0x5BD1E995) & _M32
+    x = x ^ (x >> 16)
+    return (x >> 8).float() * (1.0 / (1 << 24))
+
 
 class World:
     def __init__(self, cfg: WorldConfig, batch: int, n_uav: int, n_obstacles: int, n_landmarks: int,
@@ -62,6 +82,7 @@ class World:
         self.wp = torch.zeros(3, E, batch, **f32)
         self.act = torch.zeros(E, batch, **f32)
         self.steps = torch.zeros(batch, dtype=torch.long, device=device)
+        self.noise_seed = torch.zeros(batch, dtype=torch.long, device=device)
         self.geometry()
 
     # ------------------------------------------------------------------ views and slices
@@ -119,17 +140,15 @@ class World:
         self.wp = torch.lerp(self.wp, self.sample_points(self.E).permute(2, 1, 0), m)
         self.act = torch.lerp(self.act, active.T.float(), m)
         self.steps = torch.where(mask, 0, self.steps)
+        seed = torch.randint(0, 2**31 - 1, (self.B,), device=self.device, generator=self.gen)
+        self.noise_seed = torch.where(mask, seed, self.noise_seed)
         self.geometry()
 
     # ------------------------------------------------------------------ physics
-    def step(self, uav_vel_cmd: torch.Tensor, noise: torch.Tensor) -> None:
-        """Advance one dt.
-
-        uav_vel_cmd: desired UAV velocities [3, U, B] (m/s); noise: uniform [0, 1) samples
-        [3, E − U, B] for new waypoints of the non-UAV bodies, drawn by the caller so that this
-        function holds no generator state and compiles into one graph.
-        """
+    def step(self, uav_vel_cmd: torch.Tensor) -> None:
+        """Advance one dt. uav_vel_cmd: desired UAV velocities [3, U, B] (m/s)."""
         cfg, U = self.cfg, self.U
+        noise = hash_uniform(self.noise_seed, self.steps, self.E - U)
         # scripted movers fly to a waypoint at their own speed limit, and pick a new one on arrival
         p, wp, scripted = self.p[:, U:], self.wp[:, U:], self.scripted[U:]
         reached = (norm(wp - p) < 10.0).float() * scripted

@@ -12,8 +12,10 @@ def test_compiled_step_matches_eager():
     eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
     te, tc = eager.reset(), comp.reset()
     g = torch.Generator().manual_seed(0)
-    for _ in range(12):
+    for t in range(12):
         act = eager.full_action_spec.rand()
+        if t % 3 == 2:  # steps without a personality action use the second compiled graph
+            del act["agents", "target"]
         act["agents", "action"] = torch.rand(16, 5, 3, generator=g) * 2 - 1
         act["adversary", "action"] = torch.rand(16, 1, 3, generator=g) * 2 - 1
         te = eager.step(act.clone())["next"]

@@ -95,7 +95,8 @@ def _fmt_rate(r: float) -> str:
     return f"{r / 1e6:.2f}M" if r >= 1e6 else f"{r / 1e3:.0f}k"
 
 
-def bench_env(quick: bool, compile_mode: str, vmas_python: str | None) -> None:
+def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
+              parts: tuple[str, ...] = ("table", "scaling", "vmas")) -> None:
     from tqdm import tqdm
 
     scenarios = ["planning", "deception", "communication"]
@@ -106,9 +107,10 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None) -> None:
                if not (c and b < 1024)]  # compiling only pays at large batch
     print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {_threads()} threads, "
           f"torch {__import__('torch').__version__}, {os.uname().machine}")
-    rows = [_one(*cfg) for cfg in tqdm(configs, desc="env configs", leave=False)]
-    print("\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | peak MB |")
-    print("|---|---:|---:|---:|:---:|---:|---:|---:|")
+    rows = [_one(*cfg) for cfg in tqdm(configs if "table" in parts else [], desc="env configs", leave=False)]
+    if rows:
+        print("\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | peak MB |")
+        print("|---|---:|---:|---:|:---:|---:|---:|---:|")
     for r in rows:
         print(f"| {r['scenario']} | {r['B']} | {r['N']} | {r['agents']} | {'yes' if r['compile'] else 'no'} | "
               f"{r['step_ms']:.2f} | {_fmt_rate(r['rate'])} | {r['peak_mb']:.0f} |")
@@ -116,13 +118,15 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None) -> None:
     # step cost against N at fixed B (linear or better is the target)
     comp = modes[-1]
     ns = [6, 12, 24] if quick else [6, 12, 24, 48]
-    scal = [_one("deception", 1024, n, comp) for n in tqdm(ns, desc="N scaling", leave=False)]
-    print(f"\n| deception, B=1024, compiled={'yes' if comp else 'no'}: N | ms/step | time vs N=6 | N vs 6 |")
-    print("|---:|---:|---:|---:|")
+    scal = [_one("deception", 1024, n, comp) for n in tqdm(ns if "scaling" in parts else [], desc="N scaling",
+                                                             leave=False)]
+    if scal:
+        print(f"\n| deception, B=1024, compiled={'yes' if comp else 'no'}: N | ms/step | time vs N=6 | N vs 6 |")
+        print("|---:|---:|---:|---:|")
     for r in scal:
         print(f"| {r['N']} | {r['step_ms']:.2f} | {r['step_ms'] / scal[0]['step_ms']:.2f}x | {r['N'] / 6:.0f}x |")
 
-    if vmas_python:
+    if vmas_python and "vmas" in parts:
         ours_c, ours_e, vm = [], [], []
         for _ in tqdm(range(3), desc="vs VMAS (alternating)", leave=False):
             vm.append(_subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads())], python=vmas_python)["rate"])
@@ -153,8 +157,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--compile", choices=["off", "on", "both"], default="both",
                    help="torch.compile the step (B >= 1024 only)")
     p.add_argument("--vmas-python", default=None, help="a Python with vmas installed, to run VMAS beside us")
+    p.add_argument("--parts", default="table,scaling,vmas", help="comma list of: table, scaling, vmas")
     a = p.parse_args(argv)
-    bench_env(a.quick, a.compile, a.vmas_python)
+    parts = tuple(x.strip() for x in a.parts.split(","))
+    bad = set(parts) - {"table", "scaling", "vmas"}
+    if bad:
+        p.error(f"--parts takes table, scaling, vmas; got {sorted(bad)}")
+    bench_env(a.quick, a.compile, a.vmas_python, parts)
     return 0
 
 

@@ -1,6 +1,8 @@
 """Benchmarks that print figures (never timed tests).
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
+    python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
+                                       [--world r_arr=1,n_obstacles=0] [--per-agent]
 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
@@ -144,6 +146,83 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
                 print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
 
 
+def bench_flight(updates: int, scenario: str, per_agent: bool, assign: str = "nearest", reward_scale: float = 1.0,
+                 world: dict | None = None, num_envs: int = 64, n_agents: int = 6) -> None:
+    """Learnability of the world: the local DDPG network learning goal-conditioned flight.
+
+    Goals are each UAV's nearest landmark (``assign="nearest"``: nothing assigned) or a random
+    one-to-one assignment drawn per episode (``"random"``); the reward is the flight reward (eq. 20
+    w.r.t. that landmark) times ``reward_scale``; one update of minibatch 1024 per env step of `num_envs` envs,
+    Adam 1e-3, γ 0.95, τ 0.01, Gaussian exploration 0.3 -> 0.05. Prints the final-step arrival
+    rate against updates and wall time (the calibration in FIELD_NOTES: ~100% after ~2,500
+    updates, ~11 s, for a simpler point-mass world).
+    """
+    import torch
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+    from torchrl.modules import AdditiveGaussianModule
+    from torchrl.objectives import SoftUpdate
+
+    from smaddpg_trl.envs import make_env
+    from smaddpg_trl.modules.local import expand_done, make_actor, make_critic, make_ddpg_loss
+
+    torch.set_num_threads(_threads())
+    torch.manual_seed(0)
+    env = make_env(scenario, num_envs=num_envs, n_agents=n_agents, max_agents=n_agents, seed=0, **(world or {}))
+    obs_dim = env.full_observation_spec["agents", "observation"].shape[-1]
+    L = env.world.L
+    actor = make_actor(obs_dim, n_agents, share_params=not per_agent)
+    critic = make_critic(obs_dim, n_agents, share_params=not per_agent)
+    loss = make_ddpg_loss(actor, critic, gamma=0.95, reward_key="flight_reward")
+    target = SoftUpdate(loss, tau=0.01)
+    opt_a = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=1e-3)
+    opt_c = torch.optim.Adam(loss.value_network_params.flatten_keys().values(), lr=1e-3)
+    noise = AdditiveGaussianModule(env.full_action_spec["agents", "action"], sigma_init=0.3, sigma_end=0.05,
+                                   annealing_num_steps=updates, action_key=("agents", "action"))
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(200_000), batch_size=1024)
+    keys = [("agents", "observation"), ("agents", "action"), ("agents", "mask"),
+            ("next", "agents", "observation"), ("next", "agents", "mask"), ("next", "agents", "flight_reward"),
+            ("next", "done"), ("next", "terminated")]
+    td = env.reset()
+    done_updates, t0, rows, arrivals = 0, time.perf_counter(), [], []
+    report = max(updates // 10, 1)
+    assignment = None
+    while done_updates < updates:
+        if assign == "random":
+            fresh = (td["step_count"] == 0).view(-1, 1)
+            perm = torch.argsort(torch.rand(num_envs, L), -1)[:, :n_agents]
+            assignment = perm if assignment is None else torch.where(fresh, perm, assignment)
+            td["agents", "target"] = assignment
+        with torch.no_grad():
+            td = noise(actor(td))
+        td, nxt = env.step_and_maybe_reset(td)
+        data = td.select(*keys)
+        data["next", "agents", "flight_reward"] = data["next", "agents", "flight_reward"] * reward_scale
+        rb.extend(expand_done(data))
+        if td["next", "done"].any():
+            arr = td["next", "agents", "arrived"].float()
+            arrivals.append((arr.sum() / td["next", "agents", "mask"].sum()).item())
+        td = nxt
+        if len(rb) >= 4096:
+            batch = rb.sample()
+            out = loss(batch)  # the actor loss uses detached critic parameters: one backward for both
+            opt_a.zero_grad()
+            opt_c.zero_grad()
+            (out["loss_actor"] + out["loss_value"]).backward()
+            opt_a.step()
+            opt_c.step()
+            target.step()
+            noise.step()
+            done_updates += 1
+            if done_updates % report == 0:
+                rows.append((done_updates, time.perf_counter() - t0, arrivals[-1] if arrivals else float("nan")))
+    print(f"# flight learnability — {scenario}, B={num_envs}, N={n_agents}, goals {assign}, reward x{reward_scale}, "
+          f"world {world or 'defaults'}, {'per-agent' if per_agent else 'shared'} parameters, {_threads()} threads, "
+          f"{time.strftime('%Y-%m-%d')}")
+    print("\n| updates | wall s | final-step arrival (last episode batch) |\n|---:|---:|---:|")
+    for u, t, a in rows:
+        print(f"| {u} | {t:.0f} | {a:.0%} |")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "_one":
@@ -152,7 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env"], help="what to benchmark")
+    p.add_argument("what", choices=["env", "flight"], help="what to benchmark")
+    p.add_argument("--updates", type=int, default=3000, help="flight: gradient updates")
+    p.add_argument("--scenario", default="planning", help="flight: scenario")
+    p.add_argument("--per-agent", action="store_true", help="flight: one network per agent slot")
+    p.add_argument("--assign", choices=["nearest", "random"], default="nearest", help="flight: goals")
+    p.add_argument("--reward-scale", type=float, default=1.0, help="flight: reward multiplier for the learner")
+    p.add_argument("--world", default="", help="flight: env overrides, e.g. r_arr=1,n_obstacles=0")
     p.add_argument("--quick", action="store_true", help="fewer configurations")
     p.add_argument("--compile", choices=["off", "on", "both"], default="both",
                    help="torch.compile the step (B >= 1024 only)")
@@ -163,6 +248,18 @@ def main(argv: list[str] | None = None) -> int:
     bad = set(parts) - {"table", "scaling", "vmas"}
     if bad:
         p.error(f"--parts takes table, scaling, vmas; got {sorted(bad)}")
+    if a.what == "flight":
+        if a.updates < 1:
+            p.error(f"--updates must be >= 1, got {a.updates}")
+        world = {}
+        for kv in filter(None, a.world.split(",")):
+            k, _, v = kv.partition("=")
+            try:
+                world[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+            except ValueError:
+                p.error(f"--world takes key=number pairs, got {kv!r}")
+        bench_flight(a.updates, a.scenario, a.per_agent, a.assign, a.reward_scale, world)
+        return 0
     bench_env(a.quick, a.compile, a.vmas_python, parts)
     return 0
 

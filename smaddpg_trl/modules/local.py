@@ -1,0 +1,76 @@
+"""SMADDPG's local network (paper §4.1): per-agent DDPG actors and critics on TorchRL.
+
+Each agent slot i has its own actor μ(o_i; θ_i^μ) and critic Q(o_i, a_i; θ_i^Q). They are
+TorchRL `MultiAgentMLP`s — per-agent parameters stacked along a leading agent dim
+(`TensorDict.from_modules`) and run with `vmap` — wrapped in `TensorDictModule`s that read and
+write the env's group keys. `CentralSync(mlp.params, tau)` is the eqs. 8–9 hook on those stacks.
+
+`make_ddpg_loss` is TorchRL's `DDPGLoss` (TD(0) target, γ) with ``loss_mask_key`` set to the
+group's mask, so padded agent slots never enter a loss or its mean. With ``centralised=True`` the
+critic sees every slot's observation and action (MADDPG); its inputs are multiplied by the mask
+first, so junk in padded slots cannot reach an active agent's Q either.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import MultiAgentMLP
+from torchrl.objectives import DDPGLoss, ValueEstimators
+
+
+class _MaskedInput(nn.Module):
+    """Critic input [obs, action] with padded agent slots zeroed (they may hold anything)."""
+
+    def forward(self, obs, action, mask):
+        return torch.cat([obs, action], -1) * mask.unsqueeze(-1).to(obs.dtype)
+
+
+def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
+               share_params: bool = False, group: str = "agents", device="cpu") -> TensorDictModule:
+    """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot."""
+    mlp = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=action_dim, n_agents=n_slots,
+                        centralized=False, share_params=share_params, depth=depth, num_cells=hidden,
+                        activation_class=nn.ReLU, device=device)
+    return TensorDictModule(nn.Sequential(mlp, nn.Tanh()), in_keys=[(group, "observation")],
+                            out_keys=[(group, "action")])
+
+
+def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
+                share_params: bool = False, centralised: bool = False, group: str = "agents",
+                device="cpu") -> TensorDictSequential:
+    """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG."""
+    mlp = MultiAgentMLP(n_agent_inputs=obs_dim + action_dim, n_agent_outputs=1, n_agents=n_slots,
+                        centralized=centralised, share_params=share_params, depth=depth, num_cells=hidden,
+                        activation_class=nn.ReLU, device=device)
+    inp = TensorDictModule(_MaskedInput(), in_keys=[(group, "observation"), (group, "action"), (group, "mask")],
+                           out_keys=[(group, "_critic_in")])
+    q = TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=[(group, "state_action_value")])
+    return TensorDictSequential(inp, q)
+
+
+def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gamma: float,
+                   group: str = "agents", reward_key: str = "reward") -> DDPGLoss:
+    """TorchRL's DDPGLoss on a group, masked by ``(group, "mask")``.
+
+    The data must carry ``("next", group, "done")`` / ``"terminated"`` at the reward's shape
+    ``[*, n_slots, 1]`` (see `expand_done`), as TorchRL's multi-agent examples do.
+    """
+    loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True,
+                    loss_function="l2")
+    loss.set_keys(state_action_value=(group, "state_action_value"), reward=(group, reward_key),
+                  done=(group, "done"), terminated=(group, "terminated"))
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
+    loss.loss_mask_key = (group, "mask")
+    return loss
+
+
+def expand_done(td, group: str = "agents"):
+    """Copy the root done / terminated of ``"next"`` to the group's shape [*, n, 1] (in place)."""
+    nxt = td.get("next")
+    n = nxt.get((group, "mask")).shape[-1]
+    for k in ("done", "terminated"):
+        v = nxt.get(k)
+        nxt.set((group, k), v.unsqueeze(-2).expand(*v.shape[:-1], n, 1))
+    return td

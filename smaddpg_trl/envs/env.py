@@ -49,6 +49,8 @@ class UAVEnv(EnvBase):
             self.group_slice[g.name] = slice(start, start + g.size)
             start += g.size
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
+        self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
+        self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
         self.assigned = torch.full((B, self.M), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
@@ -117,13 +119,17 @@ class UAVEnv(EnvBase):
                 parts.append(torch.arange(g.size, device=dev) < self.n_agents.unsqueeze(-1))
             else:
                 parts.append(torch.ones(w.B, g.size, dtype=torch.bool, device=dev))
-        parts.append((torch.arange(w.O, device=dev) < self.cfg.n_obstacles).expand(w.B, w.O))
-        n_lm = self.scenario.landmark_count(self.n_agents)
-        parts.append(torch.arange(w.L, device=dev) < n_lm.unsqueeze(-1))
+        parts.append(torch.arange(w.O, device=dev) < self.n_obstacles.unsqueeze(-1))
+        parts.append(torch.arange(w.L, device=dev) < self._landmark_count().unsqueeze(-1))
         return torch.cat(parts, dim=1)
 
+    def _landmark_count(self) -> torch.Tensor:
+        """Active landmarks per env: the reset request where one was made, else the scenario's rule."""
+        rule = self.scenario.landmark_count(self.n_agents)
+        return torch.where(self.n_landmarks > 0, self.n_landmarks, rule)
+
     def _layout(self, mask: torch.Tensor) -> None:
-        pos, state = self.scenario.reset(self.world, self.n_agents)
+        pos, state = self.scenario.reset(self.world, self.n_agents, self._landmark_count())
         self.world.reset(mask, pos, self._counts_to_active())
         for k, v in state.items():  # scenario state has the env batch as its last dim
             old = self.state.get(k)
@@ -238,15 +244,19 @@ class UAVEnv(EnvBase):
         B, dev = self.batch_size[0], self.device
         mask = None if tensordict is None else tensordict.get("_reset", None)
         mask = torch.ones(B, dtype=torch.bool, device=dev) if mask is None else mask.reshape(B).to(dev)
-        req = None if tensordict is None else tensordict.get("n_agents", None)
-        if req is not None:
+        limits = {"n_agents": (1, self.M, "max_agents"), "n_landmarks": (1, self.world.L, "landmark capacity"),
+                  "n_obstacles": (0, self.world.O, "obstacle capacity")}
+        for key, (lo, hi, name) in limits.items():  # the active counts of this episode, per env
+            req = None if tensordict is None else tensordict.get(key, None)
+            if req is None:
+                continue
             req = torch.as_tensor(req, device=dev)
             if req.shape != (B,):
-                raise ValueError(f"reset key 'n_agents' must have shape [{B}], got {list(req.shape)}")
-            if req.dtype.is_floating_point or ((req < 1) | (req > self.M)).any():
-                raise ValueError(f"reset key 'n_agents' must hold integers in [1, max_agents={self.M}], "
+                raise ValueError(f"reset key {key!r} must have shape [{B}], got {list(req.shape)}")
+            if req.dtype.is_floating_point or req.dtype == torch.bool or ((req < lo) | (req > hi)).any():
+                raise ValueError(f"reset key {key!r} must hold integers in [{lo}, {name}={hi}], "
                                  f"got {req.tolist()[:8]}")
-            self.n_agents = torch.where(mask, req.long(), self.n_agents)
+            setattr(self, key, torch.where(mask, req.long(), getattr(self, key)))
         self._layout(mask)
         return self._observe()
 

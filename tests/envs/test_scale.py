@@ -96,3 +96,20 @@ def test_target_action_is_optional_and_held():
     assert td["agents", "assigned"].tolist() == [[2, 1, 0], [0, 2, 1]]
     td = env.step(actions_for(env, zero))["next"]  # no target: the assignment stays
     assert td["agents", "assigned"].tolist() == [[2, 1, 0], [0, 2, 1]]
+
+
+def test_target_and_obstacle_counts_per_env_at_reset():
+    env = make_env("deception", num_envs=3, n_agents=4, max_agents=6, max_obstacles=5, seed=0)
+    td = TensorDict({"n_agents": torch.tensor([2, 6, 4]), "n_landmarks": torch.tensor([5, 1, 6]),
+                     "n_obstacles": torch.tensor([0, 5, 3])}, batch_size=[3])
+    out = env.reset(td)
+    assert out["landmarks", "mask"].sum(-1).tolist() == [5, 1, 6]
+    assert out["obstacles", "mask"].sum(-1).tolist() == [0, 5, 3]
+    for _ in range(30):  # the goal is always an active landmark, whatever the counts
+        out = env.reset(td)
+        goal = out["landmarks", "is_goal"]
+        assert (goal & out["landmarks", "mask"]).sum(-1).tolist() == [1, 1, 1]
+    with pytest.raises(ValueError, match=r"'n_obstacles' must hold integers in \[0, obstacle capacity=5\]"):
+        env.reset(TensorDict({"n_obstacles": torch.tensor([0, 6, 1])}, batch_size=[3]))
+    with pytest.raises(ValueError, match=r"'n_landmarks' must hold integers in \[1, landmark capacity=6\]"):
+        env.reset(TensorDict({"n_landmarks": torch.tensor([0, 1, 1])}, batch_size=[3]))

@@ -50,7 +50,7 @@ class Scenario:
         return self.M
 
     def landmark_count(self, n_agents: torch.Tensor) -> torch.Tensor:
-        """Active landmarks per env given the active agents [B]."""
+        """Default active landmarks per env given the active agents [B] (a reset key may override)."""
         return n_agents
 
     def flight_obs_dim(self, with_goal: bool = True) -> int:
@@ -59,8 +59,9 @@ class Scenario:
         return 6 + (3 if with_goal else 0) + 7 * c.k_agents + 7 * c.k_obstacles + 4 * c.k_landmarks
 
     # ----------------------------------------------------------- per-episode / per-step hooks
-    def reset(self, world: World, n_agents: torch.Tensor) -> tuple[torch.Tensor, dict]:
-        """Fresh layout for *all* envs (the env merges it under the reset mask).
+    def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
+        """Fresh layout for *all* envs (the env merges it under the reset mask); n_agents and
+        n_landmarks [B] are the active counts of the new episode.
 
         Returns body positions [B, E, 3] and a dict of scenario state tensors with batch dim B.
         """

@@ -43,11 +43,12 @@ class Communication(Scenario):
             Group("speaker", 1, self.M * (self.Lc + 1), action_dim=self.M * self.dc, mobile=False),
         ]
 
-    def reset(self, world: World, n_agents: torch.Tensor):
+    def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         c = self.cfg
         movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
         pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
-        goal = torch.randint(0, self.Lc, (self.M, world.B), device=world.device, generator=world.gen)
+        u = torch.rand(self.M, world.B, device=world.device, generator=world.gen)
+        goal = (u * n_landmarks).long().clamp(max=self.Lc - 1)  # uniform over the active landmarks
         return pos, {"goal": goal, "message": torch.zeros(self.dc, self.M, world.B, device=world.device)}
 
     def extra_commands(self, world, state, actions):

@@ -29,12 +29,12 @@ class Deception(Scenario):
             Group("adversary", 1, self.flight_obs_dim(with_goal=False) + 4 * self.M),
         ]
 
-    def reset(self, world: World, n_agents: torch.Tensor):
+    def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         c = self.cfg
         movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
         pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
         u = torch.rand(world.B, device=world.device, generator=world.gen)
-        return pos, {"goal": (u * n_agents).long().clamp(max=self.M - 1)}
+        return pos, {"goal": (u * n_landmarks).long().clamp(max=world.L - 1)}  # uniform over active ones
 
     def _goal(self, world: World, state: dict):
         """Vectors [3,U,B] and distances [U,B] from every UAV to the goal landmark."""

@@ -39,7 +39,7 @@ class ScriptedPolicy:
             out[b, ia[rest]] = il[cost[rest].argmin(-1)] if len(rest) else out[b, ia[rest]]
         return torch.as_tensor(out, device=env.device)
 
-    def _fly(self, pos, vel, goal, others, others_mask):
+    def _fly(self, pos, goal, others, others_mask):
         """Velocity command in [-1, 1]^3: toward the goal, away from anything too close."""
         to_goal = goal - pos
         d = to_goal.norm(dim=-1, keepdim=True)
@@ -67,13 +67,13 @@ class ScriptedPolicy:
             bodies.append(td["adversary", "position"])
             masks.append(td["adversary", "mask"])
         others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
-        td["agents", "action"] = self._fly(td["agents", "position"], td["agents", "velocity"], goal, others, omask)
+        td["agents", "action"] = self._fly(td["agents", "position"], goal, others, omask)
         td["agents", "target"] = target
         if sc == "deception":
             adv = td["adversary", "position"]
             d = (adv - lm).norm(dim=-1) + (~td["landmarks", "mask"]) * 1e9
             nearest = torch.gather(lm, 1, d.argmin(-1).view(-1, 1, 1).expand(-1, 1, 3))
-            td["adversary", "action"] = self._fly(adv, td["adversary", "velocity"], nearest, others, omask)
+            td["adversary", "action"] = self._fly(adv, nearest, others, omask)
         if sc == "communication":
             B, M, Lc, dc = env.batch_size[0], env.M, env.scenario.Lc, env.scenario.dc
             msg = torch.nn.functional.one_hot(env.state["goal"].T, max(Lc, dc))[..., :dc].float()

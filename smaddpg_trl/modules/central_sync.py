@@ -68,13 +68,11 @@ class CentralSync:
             th_n.copy_(seq[-1].view_as(th_n))  # after the last slot = after the last active agent
 
         for key, th_n in self.central.items(True, True):
-            update(th_n, self.local.get(key).data if hasattr(self.local.get(key), "data") else self.local.get(key))
+            update(th_n, self.local.get(key).data)
 
     @torch.no_grad()
     def spawn(self, slots: torch.Tensor) -> None:
         """Start the agents in `slots` (bool [n_slots] or indices) from the central parameters."""
         idx = slots.nonzero().squeeze(-1) if slots.dtype == torch.bool else slots
         for key, th_n in self.central.items(True, True):
-            p = self.local.get(key)
-            p = p.data if hasattr(p, "data") else p
-            p[idx] = th_n.to(p.dtype)
+            self.local.get(key).data[idx] = th_n

@@ -84,14 +84,14 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
             col, size, edge = LM_COLOURS[int(colours[j].argmax()) % len(LM_COLOURS)], 110, "black"
         else:
             col, size, edge = "#f4a261", 110, "black"
-        ax.scatter(*p, marker="s", s=size, c=col, edgecolors=edge, depthshade=False)
+        ax.scatter(*p, marker="s", s=size, c=col, edgecolors=edge, depthshade=False, alpha=0.55)
     traj = np.stack([fr["agents", "position"] for fr in frames])  # [T, n, 3]
     for i, on in enumerate(f["agents", "mask"]):
         if not on:
             continue
         col = AGENT_COLOURS[i % len(AGENT_COLOURS)]
         ax.plot(traj[:, i, 0], traj[:, i, 1], traj[:, i, 2], color=col, linewidth=1.2, alpha=0.8)
-        ax.scatter(*traj[-1, i], s=60, c=col, edgecolors="black", depthshade=False)
+        ax.scatter(*traj[-1, i], s=60, c=col, edgecolors="black", depthshade=False, zorder=5)
     if ("adversary", "position") in f:
         adv = np.stack([fr["adversary", "position"] for fr in frames])[:, 0]
         ax.plot(adv[:, 0], adv[:, 1], adv[:, 2], color="#d62728", linewidth=1.5, linestyle="--")

@@ -224,10 +224,16 @@ class UAVEnv(EnvBase):
             if tuple(a.shape) != (B, g.size, g.action_dim):
                 raise ValueError(f"({g.name!r}, 'action') has shape {list(a.shape)}, expected "
                                  f"[{B}, {g.size}, {g.action_dim}]")
-            actions[g.name] = a.to(torch.float32)
+            # one dtype, device and memory layout: the compiled step is specialised on them and,
+            # after warm-up, runs without re-checking its guards
+            actions[g.name] = a.to(self.device, torch.float32).contiguous()
         target = td.get(("agents", "target"), None)
-        if target is not None and tuple(target.shape) != (B, self.M):
-            raise ValueError(f"('agents', 'target') has shape {list(target.shape)}, expected [{B}, {self.M}]")
+        if target is not None:
+            if tuple(target.shape) != (B, self.M):
+                raise ValueError(f"('agents', 'target') has shape {list(target.shape)}, expected [{B}, {self.M}]")
+            if target.dtype.is_floating_point or target.dtype == torch.bool:
+                raise ValueError(f"('agents', 'target') must be an integer tensor, got {target.dtype}")
+            target = target.to(self.device, torch.long).contiguous()
         if self.cfg.validate_actions:
             bad = torch.stack([~torch.isfinite(a).all() for a in actions.values()])
             if target is not None:

@@ -14,10 +14,15 @@ def test_compiled_step_matches_eager():
     g = torch.Generator().manual_seed(0)
     for t in range(12):
         act = eager.full_action_spec.rand()
-        if t % 3 == 2:  # steps without a personality action use the second compiled graph
-            del act["agents", "target"]
         act["agents", "action"] = torch.rand(16, 5, 3, generator=g) * 2 - 1
         act["adversary", "action"] = torch.rand(16, 1, 3, generator=g) * 2 - 1
+        if t % 3 == 2:  # steps without a personality action use the second compiled graph
+            del act["agents", "target"]
+        elif t >= 8:  # after warm-up (guards skipped): other dtypes and layouts are normalised first
+            act["agents", "target"] = act["agents", "target"].int()
+            a = act["agents", "action"]
+            act["agents", "action"] = a.transpose(1, 2).contiguous().transpose(1, 2)  # same values, other strides
+            assert not act["agents", "action"].is_contiguous()
         te = eager.step(act.clone())["next"]
         tc = comp.step(act.clone())["next"]
         for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward"),

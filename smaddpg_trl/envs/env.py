@@ -164,8 +164,7 @@ class UAVEnv(EnvBase):
             if g.mobile:
                 sl = self.group_slice[g.name]
                 mask = w.act[sl]  # [n, B]
-                out[g.name, "position"] = w.p[:, sl].permute(2, 1, 0).contiguous()
-                out[g.name, "velocity"] = w.v[:, sl].permute(2, 1, 0).contiguous()
+                out[g.name, "position"], out[g.name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
             else:
                 mask = torch.ones(g.size, B, device=self.device)
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
@@ -179,14 +178,11 @@ class UAVEnv(EnvBase):
                 out[g.name, "arrived"] = ((goal_dist <= self.cfg.d_aim) & (mask > 0.5)).T
                 out[g.name, "flight_reward"] = (flight * mask).T.unsqueeze(-1)
         lm_sl, ob_sl = w.landmarks, w.obstacles
-        out["landmarks", "position"] = w.p[:, lm_sl].permute(2, 1, 0).contiguous()
-        out["landmarks", "velocity"] = w.v[:, lm_sl].permute(2, 1, 0).contiguous()
-        out["landmarks", "mask"] = (w.act[lm_sl] > 0.5).T
+        for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
+            out[name, "position"], out[name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
+            out[name, "mask"] = w.active[:, sl]
         for k, v in sc.landmark_flags(w, self.state).items():
             out["landmarks", k] = v
-        out["obstacles", "position"] = w.p[:, ob_sl].permute(2, 1, 0).contiguous()
-        out["obstacles", "velocity"] = w.v[:, ob_sl].permute(2, 1, 0).contiguous()
-        out["obstacles", "mask"] = (w.act[ob_sl] > 0.5).T
         out["step_count"] = w.steps.unsqueeze(-1).clone()
         for k, v in info.items():
             out[k] = v.T
@@ -213,7 +209,7 @@ class UAVEnv(EnvBase):
         return self._pack(self._outputs())
 
     # ------------------------------------------------------------------ validation
-    def _check_actions(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
+    def _check_actions(self, td: TensorDictBase) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:
         B = self.batch_size[0]
         actions = {}
         for g in self.groups:
@@ -281,8 +277,8 @@ class UAVEnv(EnvBase):
 
     def _core_step(self, actions: dict[str, torch.Tensor], target: torch.Tensor | None) -> dict:
         """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
-        if target is not None:
-            self.assigned = target.to(torch.long)
+        if target is not None:  # already int64, contiguous, on the env's device (`_check_actions`)
+            self.assigned = target
         self.scenario.extra_commands(self.world, self.state, actions)
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max

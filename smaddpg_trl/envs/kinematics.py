@@ -1,6 +1,7 @@
 """The UAV flight model (paper eqs. 11–15) as a feasibility projection.
 
-Every mover in the world (UAVs, air obstacles, moving targets) is advanced by `advance`:
+Every mover in the world (UAVs, air obstacles, moving targets) is advanced this way (`advance`;
+`World.step` calls `project` and integrates after masking inactive bodies):
 
     v_t = project(v_{t-1}, a_cmd),   p_t = p_{t-1} + v_t · dt          (eqs. 11–12, exactly)
 

@@ -24,7 +24,7 @@ import math
 import torch
 
 from .config import WorldConfig
-from .kinematics import Limits, advance, norm
+from .kinematics import Limits, norm, project
 
 BIG = 1e9
 """Distance given to invisible pairs (finite, so that float masks never meet inf * 0)."""
@@ -162,8 +162,7 @@ class World:
         # contact forces on UAVs from UAVs and obstacles: a = f / m enters before the projection
         force = torch.cat([self.contact_force(), torch.zeros_like(acc[:, U:])], dim=1)
         acc = (acc + force / cfg.mass) * self.act
-        _, v_new = advance(self.p, self.v, acc, self.limits)
-        self.v = v_new * self.act
+        self.v = project(self.p[2], self.v, acc, self.limits) * self.act
         self.p = self.p + self.v * cfg.dt  # eq. 12 exactly; inactive bodies add 0
         self.steps = self.steps + 1
         self.geometry()

@@ -105,6 +105,13 @@ class Scenario:
             feats.append(goal_vec / c.distance_scale)
         return feats + [world.neighbours[:, rows]]
 
+    def separated_layout(self, world: World) -> torch.Tensor:
+        """Positions [B, E, 3]: UAVs and obstacles out of each other's critical zones, landmarks
+        at least two arrival radii apart (so distinct landmarks are distinct arrivals)."""
+        c = self.cfg
+        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
+        return torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
+
     def cover_dist(self, world: World) -> torch.Tensor:
         """Distance from each landmark to its closest active agent: [L, B] (BIG if none)."""
         return world.dist[self.agents, world.landmarks].amin(0)

@@ -44,9 +44,7 @@ class Communication(Scenario):
         ]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
-        c = self.cfg
-        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
-        pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
+        pos = self.separated_layout(world)
         u = torch.rand(self.M, world.B, device=world.device, generator=world.gen)
         goal = (u * n_landmarks).long().clamp(max=self.Lc - 1)  # uniform over the active landmarks
         return pos, {"goal": goal, "message": torch.zeros(self.dc, self.M, world.B, device=world.device)}

@@ -30,9 +30,7 @@ class Deception(Scenario):
         ]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
-        c = self.cfg
-        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
-        pos = torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
+        pos = self.separated_layout(world)
         u = torch.rand(world.B, device=world.device, generator=world.gen)
         return pos, {"goal": (u * n_landmarks).long().clamp(max=world.L - 1)}  # uniform over active ones
 

@@ -21,9 +21,7 @@ class Planning(Scenario):
         return [Group("agents", self.M, self.flight_obs_dim())]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
-        c = self.cfg
-        movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
-        return torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1), {}
+        return self.separated_layout(world), {}
 
     def observe(self, world, state, goal_vec):
         return {"agents": self.to_obs(*self.flight_feats(world, self.agents, goal_vec))}

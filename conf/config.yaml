@@ -1,0 +1,34 @@
+# python -m smaddpg_trl.train [scenario=...] [algo=...] [schedule=...] [logger=...] [key=value ...]
+defaults:
+  - base_config
+  - scenario: deception
+  - algo: smaddpg
+  - adversary_algo: ddpg      # the other side's learner (deception only)
+  - schedule: fixed
+  - logger: csv
+  - _self_
+
+seed: 0
+device: cpu
+resume: false
+
+trainer:
+  # Table 1's E_max is 30000 episodes; 16000 (250 rounds of 64 envs, 10000 local updates) is what fits
+  # the 20-minute budget on 2 CPU cores, and the local flight controller has converged by then (README).
+  episodes: 16000
+  num_envs: 64
+  checkpoint_every: 2000
+  updates_per_step: 1
+  warmup_frames: 4096
+  progress: true
+
+hydra:
+  run:
+    dir: outputs/${scenario.name}/${algo.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}
+  job:
+    config:
+      override_dirname:
+        exclude_keys: [trainer.progress]

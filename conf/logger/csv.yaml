@@ -1,0 +1,4 @@
+defaults:
+  - base_logger
+  - _self_
+name: csv

@@ -1,0 +1,177 @@
+"""The DDPG family's shared machinery: one `GroupLearner` per TensorDict group, and the
+`Algorithm` plug-in interface the trainer drives.
+
+A `GroupLearner` is everything TorchRL gives a DDPG learner of one group: per-slot actor and
+critic `MultiAgentMLP`s (stacked parameters, vmapped) in `TensorDictModule`s, `DDPGLoss` masked
+by the group's mask, `SoftUpdate` targets, Adam, and `AdditiveGaussianModule` exploration. An
+`Algorithm` owns the learners of the groups it controls and decides three things: which reward a
+group learns from, whether its critic is centralised, and what happens around the updates
+(SMADDPG's central sync and global network). Adding an algorithm = one file in this package
+(subclass + `@register`) and one yaml in ``conf/algo/``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.modules import AdditiveGaussianModule
+from torchrl.objectives import SoftUpdate
+
+from ..config import AlgoConfig
+from ..modules.local import make_actor, make_critic, make_ddpg_loss
+
+ALGOS: dict[str, type[Algorithm]] = {}
+
+
+def register(cls):
+    ALGOS[cls.name] = cls
+    return cls
+
+
+class GroupLearner:
+    """DDPG learner of one group (``"agents"``, ``"adversary"``, ``"speaker"``)."""
+
+    def __init__(self, cfg: AlgoConfig, env, group: str, *, reward_key: str = "reward", centralised: bool = False,
+                 device: torch.device, total_steps: int):
+        obs_spec = env.full_observation_spec[group, "observation"]
+        act_spec = env.full_action_spec[group, "action"]
+        n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
+        self.group, self.cfg, self.reward_key = group, cfg, reward_key
+        kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device)
+        self.actor = make_actor(obs_dim, n, **kw)
+        self.critic = make_critic(obs_dim, n, centralised=centralised, **kw)
+        self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
+        self.target = SoftUpdate(self.loss, tau=cfg.tau)
+        self.actor_params = list(self.loss.actor_network_params.values(True, True))
+        self.critic_params = list(self.loss.value_network_params.values(True, True))
+        self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr)
+        self.opt_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr)
+        self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end,
+                                            annealing_num_steps=max(total_steps, 1), action_key=(group, "action"),
+                                            device=device)
+
+    @property
+    def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase]:
+        """The stacked per-slot parameters of the actor and the critic (what the losses train)."""
+        return self.actor.module[0].params, self.critic[1].module.params
+
+    def keys(self) -> list:
+        g = self.group
+        return [(g, "observation"), (g, "action"), (g, "mask"), ("next", g, "observation"), ("next", g, "mask"),
+                ("next", g, self.reward_key)]
+
+    @torch.no_grad()
+    def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
+        td = self.actor(td)
+        if explore:
+            td = self.noise(td)
+        return td
+
+    def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """One gradient step of actor and critic on a minibatch; returns detached losses (no host sync)."""
+        if self.cfg.reward_scale != 1.0:
+            key = ("next", self.group, self.reward_key)
+            batch.set(key, batch.get(key) * self.cfg.reward_scale)
+        out = self.loss(batch)
+        self.opt_actor.zero_grad(set_to_none=True)
+        self.opt_critic.zero_grad(set_to_none=True)
+        # DDPGLoss evaluates the actor loss through detached critic parameters: one backward serves both
+        (out["loss_actor"] + out["loss_value"]).backward()
+        if self.cfg.max_grad_norm:
+            torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
+        self.opt_actor.step()
+        self.opt_critic.step()
+        self.target.step()
+        return {f"{self.group}/loss_actor": out["loss_actor"].detach(),
+                f"{self.group}/loss_value": out["loss_value"].detach()}
+
+    def step_exploration(self, frames: int = 1) -> None:
+        self.noise.step(frames)
+
+    def state_dict(self) -> dict:
+        return {"loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
+                "opt_critic": self.opt_critic.state_dict(), "noise": self.noise.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.opt_actor.load_state_dict(state["opt_actor"])
+        self.opt_critic.load_state_dict(state["opt_critic"])
+        self.noise.load_state_dict(state["noise"])
+
+
+@dataclass
+class RoundInfo:
+    """What the trainer hands an algorithm at the end of a round of ``num_envs`` episodes."""
+
+    decision: TensorDictBase | None
+    """The env output at the step the targets were chosen (``assign_step``), or None."""
+    targets: torch.Tensor | None
+    """The targets chosen then [B, M]."""
+    returns: torch.Tensor
+    """Each episode's task return of the ``"agents"`` group (mean over active agents) [B]."""
+    n_agents: torch.Tensor
+    """Each episode's scale [B]."""
+
+
+class Algorithm:
+    """Plug-in interface. Subclasses set ``name``, ``config_class`` and override the hooks they need."""
+
+    name: str = ""
+    config_class: type = AlgoConfig
+    centralised: bool = False
+
+    def __init__(self, cfg: AlgoConfig, env, groups: list[str], device: torch.device, total_steps: int):
+        self.cfg, self.groups, self.device = cfg, groups, device
+        self.learners = {g: GroupLearner(cfg, env, g, reward_key=self.reward_key(g), centralised=self.centralised,
+                                         device=device, total_steps=total_steps) for g in groups}
+
+    def reward_key(self, group: str) -> str:
+        """The reward a group's critic learns from (the scenario's task reward by default)."""
+        return "reward"
+
+    def loss_keys(self) -> list[str]:
+        """Names of the losses `update` and `end_round` report (metrics.csv columns)."""
+        return [f"{g}/{k}" for g in self.learners for k in ("loss_actor", "loss_value")]
+
+    def keys(self) -> list:
+        """Replay-buffer keys the updates read."""
+        return [k for lr in self.learners.values() for k in lr.keys()]
+
+    # ------------------------------------------------------------------ hooks the trainer calls
+    def begin_round(self, td: TensorDictBase) -> None:
+        """After the reset of a round (e.g. agents that appear start from the central parameters)."""
+
+    def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor | None:
+        """Personality actions [B, M] at ``assign_step``; None: the env's default (nearest target)."""
+        return None
+
+    def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
+        for lr in self.learners.values():
+            td = lr.act(td, explore)
+        return td
+
+    def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        out = {}
+        for lr in self.learners.values():
+            out.update(lr.update(batch))
+        return out
+
+    def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
+        """After the episodes of a round end (SMADDPG trains its global network here)."""
+        return {}
+
+    def step_exploration(self, frames: int = 1) -> None:
+        for lr in self.learners.values():
+            lr.step_exploration(frames)
+
+    def state_dict(self) -> dict:
+        return {"name": self.name, "learners": {g: lr.state_dict() for g, lr in self.learners.items()}}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("name") != self.name:
+            raise ValueError(f"checkpoint holds algorithm {state.get('name')!r}, this run uses {self.name!r}")
+        for g, lr in self.learners.items():
+            lr.load_state_dict(state["learners"][g])

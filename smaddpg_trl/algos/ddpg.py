@@ -1,0 +1,21 @@
+"""DDPG: independent learners — each agent slot has its own actor and a local critic Q(o_i, a_i),
+trained on the scenario's task reward; no assignment (each UAV's goal vector points at its nearest
+target, eq. 16)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..config import AlgoConfig
+from .base import Algorithm, register
+
+
+@dataclass
+class DDPGConfig(AlgoConfig):
+    name: str = "ddpg"
+
+
+@register
+class DDPG(Algorithm):
+    name = "ddpg"
+    config_class = DDPGConfig

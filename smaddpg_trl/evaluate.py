@@ -1,0 +1,114 @@
+"""``python -m smaddpg_trl.evaluate run_dir=<dir> [episodes=1000] [n_agents=K] [adversary=<run_dir>] [seed=S]``
+
+Runs a trained run's deterministic policies (no exploration noise, greedy pointer decoding) on fresh
+episodes and prints one JSON object as its last line — ``success``, ``adv_success`` (deception),
+``reward``, ``collisions``, ``n_agents``, each with a 95% confidence interval — and writes it to
+``<run_dir>/eval.json``. ``adversary=`` pits this run's cooperators against another run's
+adversary (Table 3's cross-play).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from .cli import UserError, parse_kv, run_cli
+
+SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
+        "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu")}
+
+
+def _load(run_dir: Path, checkpoint: str, device: str):
+    import torch
+
+    path = run_dir / "checkpoints" / f"{checkpoint}.pt"
+    if not path.exists():
+        raise UserError(f"run_dir {str(run_dir)!r} has no checkpoints/{checkpoint}.pt")
+    try:
+        return torch.load(path, map_location=device, weights_only=False)
+    except Exception as e:
+        raise UserError(f"checkpoint {path} cannot be read ({e.__class__.__name__})") from None
+
+
+def ci95(x) -> list[float]:
+    """Normal-approximation 95% interval of the mean of per-episode values."""
+
+    x = x.double()
+    half = 1.96 * x.std(unbiased=True).item() / math.sqrt(len(x)) if len(x) > 1 else float("nan")
+    m = x.mean().item()
+    return [m - half, m + half]
+
+
+def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
+             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu") -> dict:
+    import torch
+    from omegaconf import OmegaConf
+
+    from .trainer import Trainer
+
+    state = _load(run_dir, checkpoint, device)
+    cfg = OmegaConf.create(state["config"])
+    B = max(1, min(num_envs, episodes))
+    cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = B, False, seed, device
+    M = state["max_agents"]
+    if n_agents and not 1 <= n_agents <= M:
+        raise UserError(f"n_agents must be in [1, max_agents={M}] (the run's agent slots), got {n_agents}")
+    n = n_agents or int(cfg.scenario.n_agents if not cfg.schedule.phases else max(p[0] for p in cfg.schedule.phases))
+    cfg.scenario.max_agents = M
+    ev = Trainer(cfg, run_dir)
+    ev.load_state_dict(state, training=False)
+    adv_from = None
+    if adversary:
+        if "adversary_algo" not in ev.sides:
+            raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
+        other_dir = Path(adversary)
+        other = _load(other_dir, checkpoint, device)
+        ocfg = OmegaConf.create(other["config"])
+        same_obs = other["obs_dims"].get("adversary") == state["obs_dims"]["adversary"]
+        if ocfg.scenario.name != cfg.scenario.name or not same_obs:
+            raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
+                            f"adversary observation {other['obs_dims'].get('adversary')})")
+        ev.sides["adversary_algo"].algo.load_state_dict(other["sides"]["adversary_algo"])
+        adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
+    cols: dict[str, list] = {}
+    rounds = math.ceil(episodes / B)
+    with torch.no_grad():
+        for _ in range(rounds):
+            r = ev.run_round(explore=False, learn=False, n_agents=torch.full((B,), n, dtype=torch.long))
+            for k in ("success", "adv_success", "reward", "collisions"):
+                if k in r:
+                    cols.setdefault(k, []).append(r[k].cpu())
+    out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
+           "episodes": rounds * B, "seed": seed}
+    if "adversary_algo" in ev.sides:
+        out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
+    for k, v in cols.items():
+        x = torch.cat(v)
+        out[k] = x.double().mean().item()
+        out[f"{k}_ci95"] = ci95(x)
+    return out
+
+
+def main(argv: list[str]) -> int:
+    a = parse_kv(argv, SPEC)
+    if not a["run_dir"]:
+        raise UserError("run_dir=<a training run directory> is required")
+    run_dir = Path(a["run_dir"])
+    if not run_dir.is_dir():
+        raise UserError(f"run_dir {a['run_dir']!r} is not a directory")
+    if a["episodes"] < 1:
+        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
+    if a["checkpoint"] not in ("last", "best"):
+        raise UserError(f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
+    out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
+                   a["device"])
+    (run_dir / "eval.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)
+    sys.exit(0)

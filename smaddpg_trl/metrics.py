@@ -1,0 +1,138 @@
+"""What a run leaves behind: ``metrics.csv`` (always), W&B scalars (``logger=wandb``), ``curves.png``.
+
+The CSV is written by hand rather than with TorchRL's `CSVLogger`: that logger writes one file per
+scalar under ``scalars/``, while users (and SPEC §5) read one table with a row per episode batch.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import warnings
+from pathlib import Path
+
+TIMING_COLUMNS = ("fps", "wall_s")
+
+
+class MetricsWriter:
+    """Appends rows to ``metrics.csv``; the columns are fixed by the first row (missing values stay empty)."""
+
+    def __init__(self, path: Path, columns: list[str] | None = None):
+        self.path = Path(path)
+        self.columns = columns
+        if self.path.exists() and self.path.stat().st_size > 0:
+            with open(self.path, newline="") as f:
+                self.columns = next(csv.reader(f))
+
+    def write(self, row: dict) -> None:
+        if self.columns is None:
+            self.columns = list(row)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        with open(self.path, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore")
+            if new:
+                w.writeheader()
+            w.writerow({k: _fmt(row.get(k)) for k in self.columns})
+            f.flush()
+            os.fsync(f.fileno())
+
+    def truncate_after(self, episode: int) -> None:
+        """Drop rows past ``episode`` (a resumed run rewrites what the crashed one logged after its checkpoint)."""
+        if not self.path.exists():
+            return
+        with open(self.path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        keep = [r for r in rows if int(float(r["episode"])) <= episode]
+        tmp = self.path.with_suffix(".csv.tmp")
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self.columns)
+            w.writeheader()
+            w.writerows(keep)
+        os.replace(tmp, self.path)
+
+
+def _fmt(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return v
+
+
+def read_metrics(path: Path) -> dict[str, list[float]]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    cols = rows[0].keys() if rows else []
+    return {c: [float(r[c]) if r[c] not in ("", None) else float("nan") for r in rows] for c in cols}
+
+
+class WandbSink:
+    """W&B scalars and the curves figure. ``mode=auto`` goes online only when an API key is configured;
+    a failing online start falls back to offline — it never blocks a run."""
+
+    def __init__(self, cfg_logger, run_dir: Path, run_name: str, config: dict):
+        import wandb
+
+        mode = cfg_logger.mode
+        if mode == "auto":
+            has_key = bool(os.environ.get("WANDB_API_KEY")) or Path("~/.netrc").expanduser().exists()
+            mode = os.environ.get("WANDB_MODE") or ("online" if has_key else "offline")
+        self.wandb = wandb
+        settings = wandb.Settings(init_timeout=30, silent=True)
+        try:
+            self.run = wandb.init(project=cfg_logger.project, entity=cfg_logger.entity, name=run_name,
+                                  dir=str(run_dir), config=config, mode=mode, settings=settings, reinit=True)
+        except Exception as e:  # network, auth: keep training, log offline
+            warnings.warn(f"wandb could not start in mode {mode!r} ({e}); logging offline instead", stacklevel=2)
+            self.run = wandb.init(project=cfg_logger.project, name=run_name, dir=str(run_dir), config=config,
+                                  mode="offline", settings=settings, reinit=True)
+
+    def log(self, row: dict, step: int) -> None:
+        self.run.log({k: v for k, v in row.items() if isinstance(v, (int, float))}, step=step)
+
+    def log_figure(self, path: Path, step: int) -> None:
+        if path.exists():
+            self.run.log({"curves": self.wandb.Image(str(path))}, step=step)
+
+    def close(self) -> None:
+        self.run.finish()
+
+
+def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | None = None) -> Path | None:
+    """Reward and success against episodes (AG and ADV for deception); scale phases shaded."""
+    import matplotlib
+    import matplotlib.patches
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = read_metrics(metrics_path)
+    if not m or not m.get("episode"):
+        return None
+    ep = m["episode"]
+    fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 3.8))
+    ax_r.plot(ep, m["reward"], lw=1.2)
+    ax_r.set_ylabel("episode reward (per agent)")
+    ax_s.plot(ep, m["success"], lw=1.2, label="success (AG)" if "adv_success" in m else "success")
+    if "adv_success" in m:
+        ax_s.plot(ep, m["adv_success"], lw=1.2, label="adversary success (ADV)")
+    ax_s.set_ylim(-0.02, 1.02)
+    ax_s.set_ylabel("success at episode end")
+    scales = sorted({s for _, _, s in phases or []})
+    colours = dict(zip(scales, ["#dbe9f6", "#fbe3d6", "#e2f0d9", "#eee1f3"]))
+    for ax in (ax_r, ax_s):
+        ax.set_xlabel("episode")
+        ax.grid(alpha=0.3)
+        if len(scales) > 1:  # shade the scale phases of the schedule
+            for a, b, s in phases:
+                ax.axvspan(a, b, color=colours.get(s, "#eeeeee"), lw=0, zorder=0)
+    if len(scales) > 1:
+        ax_r.legend(handles=[matplotlib.patches.Patch(color=colours[s], label=f"N = {s}") for s in scales],
+                    loc="lower right", fontsize=8)
+    ax_s.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,40 @@
+"""The scale schedule: how many cooperating agents each training episode has.
+
+A schedule is a list of ``(scale, episodes)`` phases, cycled (or holding the last phase). The
+paper's alternation N = 6·⌊(E mod 600)/300⌋ + 6 is ``[(6, 300), (12, 300)]`` cycled. It is applied
+per episode: in a round of B parallel envs, env j runs episode E + j at that episode's scale.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+class Schedule:
+    def __init__(self, phases: list, cycle: bool = True, default: int = 6):
+        phases = [(int(s), int(e)) for s, e in phases] or [(int(default), 1)]
+        self.phases, self.cycle = phases, cycle
+        self.scales = torch.tensor([s for s, _ in phases])
+        self.bounds = torch.cumsum(torch.tensor([e for _, e in phases]), 0)  # end of each phase
+        self.period = int(self.bounds[-1])
+
+    @property
+    def max_scale(self) -> int:
+        return int(self.scales.max())
+
+    def n_agents(self, episodes: torch.Tensor) -> torch.Tensor:
+        """Scale of each (0-based) episode index [B] -> [B] int64."""
+        e = episodes.cpu().long()
+        e = e % self.period if self.cycle else e.clamp(max=self.period - 1)
+        return self.scales[torch.searchsorted(self.bounds, e, right=True)].to(episodes.device)
+
+    def switches(self, first: int, last: int) -> list[tuple[int, int, int]]:
+        """Phases as (start episode, end episode, scale) covering [first, last) — for shading curves."""
+        out, e = [], torch.arange(first, last)
+        if len(e) == 0:
+            return out
+        n = self.n_agents(e)
+        change = torch.nonzero(n[1:] != n[:-1]).flatten() + 1
+        starts = [0, *change.tolist()]
+        ends = [*change.tolist(), len(e)]
+        return [(first + s, first + t, int(n[s])) for s, t in zip(starts, ends)]

@@ -1,0 +1,273 @@
+"""The training loop: batched rounds of B env-episodes, local updates every env step, the global
+network after each round, metrics / checkpoints / curves into the run directory.
+
+Collection is a lean in-process loop rather than TorchRL's `Collector`: every episode has the same
+length (S_max steps, truncation only), so a round is B synchronous episodes that start from one
+batched reset carrying each env's scale (the schedule is per episode) and the personality action
+is set once at ``assign_step`` — a collector would add a per-step policy/transform pass and split
+the round at frame counts instead of episode boundaries. `python -m smaddpg_trl.bench train`
+measures both.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from .algos import ALGOS, Algorithm, RoundInfo
+from .config import ConfigError, max_agents
+from .envs import make_env
+from .metrics import MetricsWriter, WandbSink, plot_curves
+from .modules.local import expand_done
+from .schedule import Schedule
+
+logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lines under the progress bar
+
+SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
+
+
+def resolve_device(name: str) -> torch.device:
+    try:
+        dev = torch.device(name)
+        torch.empty(0, device=dev)
+    except (RuntimeError, AssertionError, ValueError) as e:
+        avail = "cpu" + (f", cuda:0..{torch.cuda.device_count() - 1}" if torch.cuda.is_available() else "")
+        raise ConfigError(f"device must be an available device ({avail}), got {name!r} ({e.__class__.__name__})"
+                          ) from None
+    return dev
+
+
+def save_atomic(obj, path: Path) -> None:
+    """torch.save to a temp file in the same directory, fsync, then rename: a crash leaves the old file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Side:
+    """One side's algorithm and its replay buffer."""
+
+    def __init__(self, algo: Algorithm, groups: list[str], buffer_size: int, batch_size: int, device):
+        self.algo, self.groups = algo, groups
+        self.keys = list(dict.fromkeys(algo.keys()))
+        self.rb = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size, device=device), batch_size=batch_size)
+
+    def store(self, td: TensorDictBase) -> None:
+        data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
+        for g in self.groups:
+            expand_done(data, g)
+        self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")))
+
+
+class Trainer:
+    def __init__(self, cfg, run_dir: Path, *, quiet: bool = False):
+        self.cfg, self.run_dir, self.quiet = cfg, Path(run_dir), quiet
+        tr, sc = cfg.trainer, cfg.scenario
+        if tr.threads:
+            torch.set_num_threads(tr.threads)
+        self.device = resolve_device(cfg.device)
+        self._seed(cfg.seed)
+        self.schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
+        self.M = max_agents(cfg)
+        self.B = tr.num_envs
+        first = int(self.schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
+        self.env = make_env(sc.name, num_envs=self.B, n_agents=first, max_agents=self.M, device=self.device,
+                            seed=cfg.seed, compile=tr.compile_env, **OmegaConf.to_container(sc.world))
+        self.S = self.env.cfg.max_steps
+        if sc.assign_step >= self.S:
+            raise ConfigError(f"scenario.assign_step must be in [0, S_max={self.S}), got {sc.assign_step}")
+        self.rounds = math.ceil(tr.episodes / self.B)
+        total_steps = self.rounds * self.S
+        names = [g.name for g in self.env.groups]
+        self.sides: dict[str, Side] = {}
+        for side, acfg, groups in (("algo", cfg.algo, [n for n in names if n not in SIDES]),
+                                   ("adversary_algo", cfg.adversary_algo, [n for n in names if n in SIDES])):
+            if groups:
+                algo = ALGOS[acfg.name](acfg, self.env, groups, self.device, total_steps)
+                self.sides[side] = Side(algo, groups, acfg.buffer_size, acfg.batch_size, self.device)
+        self.main = self.sides["algo"].algo
+        self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
+        self.episode = self.frames = self.updates = 0
+        self.best = -math.inf
+        self.wall = 0.0
+
+    # ------------------------------------------------------------------ rng
+    def _seed(self, seed: int) -> None:
+        torch.manual_seed(seed)
+        random.seed(seed)
+        np.random.seed(seed)
+
+    def rng_state(self) -> dict:
+        return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
+                "numpy": np.random.get_state()}
+
+    def set_rng_state(self, s: dict) -> None:
+        torch.set_rng_state(s["torch"])
+        self.env.gen.set_state(s["env"])
+        random.setstate(s["random"])
+        np.random.set_state(s["numpy"])
+
+    # ------------------------------------------------------------------ one round
+    def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None,
+                  sides: dict | None = None) -> dict:
+        """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
+        B, S, dev = self.B, self.S, self.device
+        sides = sides or self.sides
+        if n_agents is None:
+            n_agents = self.schedule.n_agents(self.episode + torch.arange(B))
+        n_agents = n_agents.to(dev)
+        td = self.env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))
+        for s in sides.values():
+            s.algo.begin_round(td)
+        mask = td.get(("agents", "mask")).float()
+        n_active = mask.sum(-1).clamp_min(1.0)
+        ret = torch.zeros(B, device=dev)
+        collisions = torch.zeros(B, device=dev)
+        losses: dict[str, torch.Tensor] = {}
+        n_updates = 0
+        targets = decision = None
+        assign_step = self.cfg.scenario.assign_step
+        for t in range(S):
+            if t == assign_step:
+                targets = self.main.choose_targets(td, explore)
+                if targets is not None:
+                    decision = td.select("agents", "landmarks").clone()
+            if targets is not None:
+                td.set(("agents", "target"), targets)
+            for s in sides.values():
+                td = s.algo.act(td, explore)
+            td = self.env.step(td)
+            nxt = td.get("next")
+            ret += (nxt.get(("agents", "reward")).squeeze(-1) * mask).sum(-1) / n_active
+            collisions += nxt.get("collisions").squeeze(-1)
+            if learn:
+                for s in sides.values():
+                    s.store(td)
+                    s.algo.step_exploration()
+                if len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames:
+                    for _ in range(self.cfg.trainer.updates_per_step):
+                        for s in sides.values():
+                            for k, v in s.algo.update(s.rb.sample()).items():
+                                losses[k] = losses[k] + v if k in losses else v
+                        n_updates += 1
+            td = nxt
+        out = {"n_agents": n_agents.float(), "reward": ret, "success": td.get("success").squeeze(-1),
+               "collisions": collisions, "updates": n_updates,
+               "losses": {k: v / max(n_updates, 1) for k, v in losses.items()}}
+        if self.has_adv:
+            out["adv_success"] = td.get("adv_success").squeeze(-1)
+        if learn:
+            info = RoundInfo(decision=decision, targets=targets, returns=ret, n_agents=n_agents)
+            out["losses"].update(self.main.end_round(info))
+        return out
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
+                "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
+                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
+                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M}
+
+    def load_state_dict(self, state: dict, *, training: bool = True) -> None:
+        dims = {g.name: g.obs_dim for g in self.env.groups}
+        if state.get("obs_dims") != dims or state.get("max_agents") != self.M:
+            raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
+                              f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / "
+                              f"{self.M}")
+        for k, s in self.sides.items():
+            if k not in state["sides"]:
+                raise ConfigError(f"checkpoint has no {k} (it holds {sorted(state['sides'])})")
+            s.algo.load_state_dict(state["sides"][k])
+        if training:
+            self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
+            self.best, self.wall = state["best"], state["wall"]
+            self.set_rng_state(state["rng"])
+
+    def checkpoint(self, name: str = "last.pt") -> Path:
+        path = self.run_dir / "checkpoints" / name
+        save_atomic(self.state_dict(), path)
+        return path
+
+    # ------------------------------------------------------------------ the run
+    def train(self, logger=None) -> dict:
+        from tqdm import tqdm
+
+        tr = self.cfg.trainer
+        writer = MetricsWriter(self.run_dir / "metrics.csv", self.columns())
+        writer.truncate_after(self.episode)
+        bar = tqdm(total=tr.episodes, initial=min(self.episode, tr.episodes), unit="ep", disable=not tr.progress,
+                   dynamic_ncols=True, desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}")
+        next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
+        row = {}
+        while self.episode < tr.episodes:
+            t0 = time.perf_counter()
+            r = self.run_round()
+            dt = time.perf_counter() - t0
+            self.wall += dt
+            self.episode += self.B
+            self.frames += self.B * self.S
+            self.updates += r["updates"]
+            row = {"episode": self.episode, "frames": self.frames, "n_agents": r["n_agents"].mean().item(),
+                   "reward": r["reward"].mean().item(), "success": r["success"].mean().item()}
+            if self.has_adv:
+                row["adv_success"] = r["adv_success"].mean().item()
+            row["collisions"] = r["collisions"].mean().item()
+            row.update({k: v.item() for k, v in r["losses"].items()})
+            row.update(updates=self.updates, fps=self.B * self.S / dt, wall_s=self.wall)
+            writer.write(row)
+            if logger is not None:
+                logger.log(row, step=self.episode)
+            bar.update(min(self.B, tr.episodes - bar.n))
+            post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
+            if self.has_adv:
+                post["adv"] = f"{row['adv_success']:.2f}"
+            bar.set_postfix(post, refresh=False)
+            if row["success"] > self.best:
+                self.best = row["success"]
+                self.checkpoint("best.pt")
+            if self.episode >= next_ckpt or self.episode >= tr.episodes:
+                self.checkpoint("last.pt")
+                next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
+        bar.close()
+        self.checkpoint("last.pt")
+        curves = self.plot()
+        if logger is not None and curves is not None:
+            logger.log_figure(curves, step=self.episode)
+        return row
+
+    def columns(self) -> list[str]:
+        cols = ["episode", "frames", "n_agents", "reward", "success"] + (["adv_success"] if self.has_adv else [])
+        cols.append("collisions")
+        for s in self.sides.values():
+            cols += s.algo.loss_keys()
+        return cols + ["updates", "fps", "wall_s"]
+
+    def plot(self) -> Path | None:
+        c = self.cfg
+        title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"
+                                                       if "adversary_algo" in self.sides else "")
+        return plot_curves(self.run_dir / "metrics.csv", self.run_dir / "curves.png", title=title,
+                           phases=self.schedule.switches(0, self.episode))
+
+
+def make_logger(cfg, run_dir: Path):
+    if cfg.logger.name == "wandb":
+        name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
+        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True))
+    if cfg.logger.name != "csv":
+        raise ConfigError(f"logger.name must be 'csv' or 'wandb', got {cfg.logger.name!r}")
+    return None

@@ -1,0 +1,28 @@
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from smaddpg_trl.config import register_configs
+
+CONF = str(Path(__file__).resolve().parents[2] / "conf")
+register_configs()
+
+TINY = ["trainer.episodes=16", "trainer.num_envs=8", "trainer.warmup_frames=64", "trainer.progress=false",
+        "trainer.checkpoint_every=8", "algo.batch_size=64", "adversary_algo.batch_size=64", "algo.buffer_size=4096",
+        "adversary_algo.buffer_size=4096", "+scenario.world.n_obstacles=1", "+scenario.world.max_steps=6"]
+
+
+def cfg(*overrides: str, tiny: bool = True):
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        return compose("config", overrides=(TINY if tiny else []) + list(overrides))
+
+
+def run_module(module: str, *args: str, cwd=None, timeout=300) -> subprocess.CompletedProcess:
+    env = {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=cwd,
+                          env=env, timeout=timeout)

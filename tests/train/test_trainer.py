@@ -1,0 +1,106 @@
+"""The training stack end to end on tiny budgets: every algorithm on every scenario, outputs, schedule,
+scale-up spawning, evaluation."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import torch
+
+from smaddpg_trl.config import max_agents
+from smaddpg_trl.schedule import Schedule
+from smaddpg_trl.trainer import Trainer
+
+from .helpers import cfg, run_module
+
+
+@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
+@pytest.mark.parametrize("algo", ["ddpg", "maddpg", "smaddpg"])
+def test_every_algorithm_trains_on_every_scenario(tmp_path, scenario, algo):
+    c = cfg(f"scenario={scenario}", f"algo={algo}", "scenario.n_agents=3")
+    tr = Trainer(c, tmp_path)
+    before = [p.detach().clone() for p in tr.main.learners["agents"].actor_params]
+    row = tr.train()
+    assert tr.episode == 16 and tr.updates > 0
+    after = tr.main.learners["agents"].actor_params
+    assert any(not torch.equal(a, b) for a, b in zip(before, after)), "the actor never changed"
+    rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
+    assert [int(r["episode"]) for r in rows] == [8, 16]
+    need = {"episode", "frames", "n_agents", "reward", "success", "collisions", "fps", "agents/loss_value"}
+    if scenario == "deception":
+        need |= {"adv_success", "adversary/loss_value"}
+    if algo == "smaddpg":
+        need.add("global/loss_nll")
+    assert need <= set(rows[0]), need - set(rows[0])
+    assert int(rows[-1]["frames"]) == 16 * 6 and float(rows[-1]["n_agents"]) == 3
+    assert 0.0 <= row["success"] <= 1.0
+    assert (tmp_path / "curves.png").stat().st_size > 0
+    assert (tmp_path / "checkpoints" / "last.pt").exists() and (tmp_path / "checkpoints" / "best.pt").exists()
+
+
+def test_alternating_schedule_is_the_papers_formula():
+    s = Schedule([[6, 300], [12, 300]], cycle=True)
+    e = torch.arange(0, 3000)
+    torch.testing.assert_close(s.n_agents(e), 6 * ((e % 600) // 300) + 6)
+    assert s.switches(250, 650) == [(250, 300, 6), (300, 600, 12), (600, 650, 6)]
+    once = Schedule([[3, 10], [6, 5]], cycle=False)
+    assert once.n_agents(torch.tensor([0, 9, 10, 14, 15, 1000])).tolist() == [3, 3, 6, 6, 6, 6]
+
+
+def test_schedule_is_applied_per_episode_and_new_agents_start_from_the_central_parameters(tmp_path):
+    c = cfg("scenario=planning", "algo=smaddpg", "schedule=phases", "schedule.phases=[[2,8],[4,8]]",
+            "schedule.cycle=false", "trainer.num_envs=4")
+    assert max_agents(c) == 4
+    tr = Trainer(c, tmp_path)
+    r = tr.run_round()  # episodes 0-3: N = 2
+    assert r["n_agents"].tolist() == [2, 2, 2, 2]
+    tr.episode = 6  # episodes 6..9 straddle the switch at 8
+    sync = tr.main.syncs[0]
+    r = tr.run_round(learn=False)  # begin_round spawns slots 2, 3 from the centre; no update moves them
+    assert r["n_agents"].tolist() == [2, 2, 4, 4]
+    for key, centre in sync.central.items(True, True):
+        torch.testing.assert_close(sync.local.get(key)[2], centre)
+        torch.testing.assert_close(sync.local.get(key)[3], centre)
+
+
+def test_cli_train_then_evaluate(tmp_path):
+    run = tmp_path / "run"
+    p = run_module("smaddpg_trl.train", "scenario=deception", "algo=smaddpg", f"hydra.run.dir={run}",
+                   *[o for o in __import__("tests.train.helpers", fromlist=["TINY"]).TINY], cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "curves" in p.stdout and (run / "metrics.csv").exists() and (run / ".hydra" / "config.yaml").exists()
+    e = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3")
+    assert e.returncode == 0, e.stderr[-2000:]
+    out = json.loads(e.stdout.strip().splitlines()[-1])
+    assert out["episodes"] == 20 and out["n_agents"] == 6
+    for k in ("success", "adv_success", "reward", "collisions"):
+        lo, hi = out[f"{k}_ci95"]
+        assert lo <= out[k] <= hi
+    assert json.loads((run / "eval.json").read_text()) == out
+    # the same seed gives the same numbers; cross-play against this run's own adversary is the same policy pair
+    again = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3",
+                       f"adversary={run}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    out2 = json.loads(again.stdout.strip().splitlines()[-1])
+    assert out2["success"] == out["success"] and out2["reward"] == out["reward"]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["algo=nope"], "algo"),
+    (["scenario.n_agents=0"], "scenario.n_agents"),
+    (["scenario.n_agents=8", "scenario.max_agents=6"], "scenario.n_agents"),
+    (["algo.lr=-1"], "algo.lr"),
+    (["algo.gamma=1.5"], "algo.gamma"),
+    (["trainer.episodes=0"], "trainer.episodes"),
+    (["device=cuda:7"] if not torch.cuda.is_available() else ["device=cuda:99"], "device"),
+    (["algo.lr=abc"], "algo.lr"),
+    (["trainer.nope=1"], "nope"),
+])
+def test_bad_input_is_one_clear_line(tmp_path, args, needle):
+    p = run_module("smaddpg_trl.train", *args, f"hydra.run.dir={tmp_path / 'r'}", "trainer.episodes=8"
+                   if "trainer.episodes=0" not in args else "trainer.progress=false", cwd=tmp_path, timeout=120)
+    assert p.returncode != 0
+    assert needle in p.stderr and "Traceback" not in p.stderr, p.stderr[-1500:]
+    assert not (tmp_path / "r" / "metrics.csv").exists()

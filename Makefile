@@ -21,12 +21,14 @@ lint:
 
 bench:
 	$(BIN)/python -m smaddpg_trl.bench env
+	$(BIN)/python -m smaddpg_trl.bench train
 
 render:
 	MPLBACKEND=Agg $(BIN)/python -m smaddpg_trl.render scenario=deception out=docs/img
 
+# the main job on its defaults (deception, SMADDPG vs a DDPG adversary, N = 6); prints where the curves are
 train:
-	@echo "The training stack (issue 3) is not built yet; see README." && exit 2
+	MPLBACKEND=Agg $(BIN)/python -m smaddpg_trl.train scenario=deception algo=smaddpg
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache

@@ -1,8 +1,13 @@
 """Benchmarks that print figures (never timed tests).
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
+    python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
+
+``train`` measures training frames/s and updates/s of each algorithm on ``deception`` (64 envs, one
+update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio is 60) after a
+warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
@@ -223,6 +228,84 @@ def bench_flight(updates: int, scenario: str, per_agent: bool, assign: str = "ne
         print(f"| {u} | {t:.0f} | {a:.0%} |")
 
 
+ANCHOR_FPS = 1545.0  # BenchMARL 1.5.2 MADDPG on VMAS simple_adversary, 4 agents, this machine kind (issue 3)
+
+
+def _train_cfg(overrides: list[str]):
+    from pathlib import Path
+
+    from hydra import compose, initialize_config_dir
+
+    from smaddpg_trl.config import register_configs
+
+    register_configs()
+    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    with initialize_config_dir(config_dir=conf, version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str = "deception",
+                collector: bool = True) -> None:
+    import tempfile
+
+    import torch
+
+    from smaddpg_trl.trainer import Trainer
+
+    torch.set_num_threads(_threads())
+    print(f"# training speed — {scenario}, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step, "
+          f"{_threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians over {rounds} rounds")
+    print("\n| algo | N | frames/s | updates/s | ms / env step (act + step + store + update) | x anchor (1,545 fps) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    tmp = tempfile.mkdtemp()
+    trainer = None
+    for algo in algos:
+        for n in scales:
+            cfg = _train_cfg([f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+                              "trainer.progress=false", "trainer.warmup_frames=2048"])
+            trainer = Trainer(cfg, tmp)
+            trainer.run_round()  # fills the buffer past warm-up
+            fps, ups = [], []
+            for _ in range(rounds):
+                t = time.perf_counter()
+                r = trainer.run_round()
+                dt = time.perf_counter() - t
+                fps.append(trainer.B * trainer.S / dt)
+                ups.append(r["updates"] / dt)
+            f, u = statistics.median(fps), statistics.median(ups)
+            print(f"| {algo} | {n} | {f:,.0f} | {u:.1f} | {1000 * trainer.B / f:.1f} | {f / ANCHOR_FPS:.2f} |")
+    if collector and trainer is not None:
+        bench_collection(trainer, rounds)
+
+
+def bench_collection(trainer, rounds: int) -> None:
+    """Collection only (exploring policy, no learning): the trainer's lean loop against TorchRL's `Collector`."""
+    from tensordict.nn import TensorDictSequential
+    from torchrl.collectors import Collector
+
+    B, S = trainer.B, trainer.S
+    modules = []
+    for side in trainer.sides.values():
+        for lr in side.algo.learners.values():
+            modules += [lr.actor, lr.noise]
+    policy = TensorDictSequential(*modules)
+    lean = []
+    for _ in range(rounds + 1):
+        t = time.perf_counter()
+        trainer.run_round(learn=False)
+        lean.append(B * S / (time.perf_counter() - t))
+    col = Collector(trainer.env, policy, frames_per_batch=B * S, total_frames=B * S * (rounds + 1))
+    rates, t = [], time.perf_counter()
+    for _ in col:
+        now = time.perf_counter()
+        rates.append(B * S / (now - t))
+        t = now
+    col.shutdown()
+    lean_fps, col_fps = statistics.median(lean[1:]), statistics.median(rates[1:])
+    print(f"\ncollection only ({trainer.cfg.algo.name}, N={trainer.cfg.scenario.n_agents}): lean rollout "
+          f"{lean_fps:,.0f} frames/s, torchrl Collector {col_fps:,.0f} frames/s (x{lean_fps / col_fps:.2f})")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "_one":
@@ -231,7 +314,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "flight"], help="what to benchmark")
+    p.add_argument("what", choices=["env", "flight", "train"], help="what to benchmark")
+    p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
+    p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
+    p.add_argument("--scales", default="6,12", help="train: N values")
     p.add_argument("--updates", type=int, default=3000, help="flight: gradient updates")
     p.add_argument("--scenario", default="planning", help="flight: scenario")
     p.add_argument("--per-agent", action="store_true", help="flight: one network per agent slot")
@@ -248,6 +334,14 @@ def main(argv: list[str] | None = None) -> int:
     bad = set(parts) - {"table", "scaling", "vmas"}
     if bad:
         p.error(f"--parts takes table, scaling, vmas; got {sorted(bad)}")
+    if a.what == "train":
+        from smaddpg_trl.algos import ALGOS
+
+        algos = [x for x in a.algos.split(",") if x]
+        if set(algos) - set(ALGOS) or a.rounds < 1:
+            p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1")
+        bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds)
+        return 0
     if a.what == "flight":
         if a.updates < 1:
             p.error(f"--updates must be >= 1, got {a.updates}")

@@ -165,7 +165,9 @@ class Trainer:
                                 losses[k] = losses[k] + v if k in losses else v
                         n_updates += 1
             td = nxt
+        arrived = (td.get(("agents", "arrived")).float() * mask).sum(-1) / n_active  # at their own targets
         out = {"n_agents": n_agents.float(), "reward": ret, "success": td.get("success").squeeze(-1),
+               "arrived": arrived,
                "collisions": collisions, "updates": n_updates,
                "losses": {k: v / max(n_updates, 1) for k, v in losses.items()}}
         if self.has_adv:
@@ -225,6 +227,7 @@ class Trainer:
                    "reward": r["reward"].mean().item(), "success": r["success"].mean().item()}
             if self.has_adv:
                 row["adv_success"] = r["adv_success"].mean().item()
+            row["arrived"] = r["arrived"].mean().item()
             row["collisions"] = r["collisions"].mean().item()
             row.update({k: v.item() for k, v in r["losses"].items()})
             row.update(updates=self.updates, fps=self.B * self.S / dt, wall_s=self.wall)
@@ -251,7 +254,7 @@ class Trainer:
 
     def columns(self) -> list[str]:
         cols = ["episode", "frames", "n_agents", "reward", "success"] + (["adv_success"] if self.has_adv else [])
-        cols.append("collisions")
+        cols += ["arrived", "collisions"]
         for s in self.sides.values():
             cols += s.algo.loss_keys()
         return cols + ["updates", "fps", "wall_s"]

@@ -73,7 +73,8 @@ class SMADDPG(Algorithm):
         self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
         lm_dim = landmark_features(env.fake_tensordict(), *self._lm_norm).shape[-1]
         obs_dim = env.full_observation_spec["agents", "observation"].shape[-1]
-        self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden).to(device)
+        self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden,
+                                         unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
         self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device)
         self.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of this round uses

@@ -33,9 +33,10 @@ def _mlp(i: int, h: int) -> nn.Sequential:
 
 class PointerSeq2Seq(nn.Module):
     def __init__(self, obs_dim: int, landmark_dim: int, hidden: int = 64, heads: int = 4, layers: int = 2,
-                 clip: float = 10.0):
+                 clip: float = 10.0, unique: bool = True):
         super().__init__()
-        self.hidden, self.clip = hidden, clip
+        # unique: the at-most-once mask (one-to-one tasks); off where agents may share a target
+        self.hidden, self.clip, self.unique = hidden, clip, unique
         self.agent_embed = _mlp(obs_dim, hidden)
         layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
@@ -59,12 +60,13 @@ class PointerSeq2Seq(nn.Module):
         s = self.clip * torch.tanh((q @ keys.transpose(-1, -2)) / math.sqrt(self.hidden))
         return s.masked_fill(~allowed, NEG)
 
-    @staticmethod
-    def allowed_given(prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
+    def allowed_given(self, prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
         """Landmarks agent i may pick given the choices of agents before it.
 
         prev: [B, N, L] float, 1 where landmark l was taken by an active agent before i.
         """
+        if not self.unique:
+            return lm_mask.unsqueeze(1).expand_as(prev)
         taken = prev > 0
         free_left = (lm_mask.unsqueeze(1) & ~taken).any(-1, keepdim=True)
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)

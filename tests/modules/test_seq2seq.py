@@ -81,3 +81,14 @@ def test_maximum_likelihood_learns_an_assignment_rule():
     obs, mask, lm, lm_mask, perm = make(256)
     acts, _ = net.act(obs, mask, lm, lm_mask, greedy=True)
     assert (acts == perm).float().mean().item() > 0.9
+
+
+def test_shared_targets_when_the_scenario_allows_them():
+    torch.manual_seed(0)
+    net = PointerSeq2Seq(5, 4, hidden=16, unique=False)
+    obs, lm = torch.randn(256, 6, 5), torch.randn(256, 3, 4)
+    mask, lm_mask = torch.ones(256, 6, dtype=torch.bool), torch.ones(256, 3, dtype=torch.bool)
+    acts, lps = net.act(obs, mask, lm, lm_mask)
+    # the first three agents are not forced onto distinct landmarks
+    assert (acts[:, :3].sort(-1).values.diff(dim=-1) == 0).any()
+    torch.testing.assert_close(net.log_prob(obs, mask, lm, lm_mask, acts), lps)

@@ -33,6 +33,8 @@ class Scenario:
     name: str = ""
     defaults: dict = {}
     """WorldConfig overrides this scenario applies before the user's."""
+    unique_targets: bool = True
+    """One UAV per target (the assignment is one-to-one while targets suffice); False where UAVs share goals."""
     extra_defaults: dict = {}
     """Scenario-only parameters (validated in `__init__`), e.g. the number of landmarks."""
 

@@ -20,6 +20,7 @@ from .base import Group, Scenario
 class Communication(Scenario):
     name = "communication"
     defaults = {"n_obstacles": 2}
+    unique_targets = False  # several listeners may have the same goal landmark
     extra_defaults = {"n_landmarks": 3, "message_dim": 3}
 
     def __init__(self, cfg, max_agents):

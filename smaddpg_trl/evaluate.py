@@ -3,8 +3,8 @@
 Runs a trained run's deterministic policies (no exploration noise, greedy pointer decoding) on fresh
 episodes and prints one JSON object as its last line — ``success``, ``adv_success`` (deception),
 ``reward``, ``collisions``, ``n_agents``, each with a 95% confidence interval — and writes it to
-``<run_dir>/eval.json``. ``adversary=`` pits this run's cooperators against another run's
-adversary (Table 3's cross-play).
+``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
+cooperators against another run's adversary (Table 3's cross-play).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from pathlib import Path
 from .cli import UserError, parse_kv, run_cli
 
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
-        "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu")}
+        "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
+        "out": (str, "eval.json")}
 
 
 def _load(run_dir: Path, checkpoint: str, device: str):
@@ -102,9 +103,11 @@ def main(argv: list[str]) -> int:
         raise UserError(f"episodes must be >= 1, got {a['episodes']}")
     if a["checkpoint"] not in ("last", "best"):
         raise UserError(f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
+    if "/" in a["out"] or not a["out"].endswith(".json"):
+        raise UserError(f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"])
-    (run_dir / "eval.json").write_text(json.dumps(out, indent=2) + "\n")
+    (run_dir / a["out"]).write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out))
     return 0
 

@@ -1,0 +1,62 @@
+"""W&B never blocks (offline without a key), the CSV is always written, the curves figure is drawn."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+import torch
+
+from smaddpg_trl.metrics import MetricsWriter, plot_curves, read_metrics
+from smaddpg_trl.trainer import Trainer
+
+from .helpers import cfg, run_module
+
+
+def test_wandb_without_a_key_runs_offline_and_csv_is_still_written(tmp_path):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("WANDB")}
+    home = tmp_path / "home"
+    home.mkdir()
+    run = tmp_path / "run"
+    import subprocess
+    import sys
+
+    from .helpers import TINY
+
+    p = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", "logger=wandb", "scenario=planning",
+                        "scenario.n_agents=2", f"hydra.run.dir={run}", *TINY], capture_output=True, text=True,
+                       cwd=tmp_path, env={**env, "HOME": str(home), "MPLBACKEND": "Agg"}, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert (run / "metrics.csv").exists()
+    offline = list((run / "wandb").glob("offline-run-*"))
+    assert offline, f"no offline W&B run in {list((run / 'wandb').iterdir()) if (run / 'wandb').exists() else []}"
+
+
+def test_metrics_writer_keeps_columns_and_truncates_after_an_episode(tmp_path):
+    w = MetricsWriter(tmp_path / "m.csv", ["episode", "reward", "success", "loss"])
+    for e in (8, 16, 24):
+        w.write({"episode": e, "reward": -e / 10, "success": 0.5})  # no loss yet: empty cell
+    w2 = MetricsWriter(tmp_path / "m.csv")  # a resumed run reads the header back
+    assert w2.columns == ["episode", "reward", "success", "loss"]
+    w2.truncate_after(16)
+    m = read_metrics(tmp_path / "m.csv")
+    assert m["episode"] == [8.0, 16.0] and m["reward"] == [-0.8, -1.6]
+    assert all(x != x for x in m["loss"])  # NaN where nothing was logged
+    assert plot_curves(tmp_path / "m.csv", tmp_path / "c.png", phases=[(0, 8, 6), (8, 16, 12)]).stat().st_size > 0
+
+
+def test_train_refuses_to_overwrite_a_finished_run(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "metrics.csv").write_text("episode\n8\n")
+    p = run_module("smaddpg_trl.train", f"hydra.run.dir={run}", "trainer.episodes=8", cwd=tmp_path)
+    assert p.returncode == 2 and "resume=true" in p.stderr and "Traceback" not in p.stderr
+    assert (run / "metrics.csv").read_text() == "episode\n8\n"
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_trains_on_cuda(tmp_path):
+    tr = Trainer(cfg("device=cuda", "scenario=deception", "scenario.n_agents=3"), tmp_path)
+    row = tr.train()
+    assert row["episode"] == 16
+    assert next(iter(tr.main.learners["agents"].actor_params)).device.type == "cuda"

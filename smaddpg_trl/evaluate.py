@@ -42,17 +42,17 @@ def ci95(x) -> list[float]:
     return [m - half, m + half]
 
 
-def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
-             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu") -> dict:
-    import torch
+def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
+                 checkpoint: str = "last", device: str = "cpu"):
+    """A `Trainer` holding a run's trained policies (and optionally another run's adversary) on fresh
+    envs: (trainer, n_agents to evaluate at, adversary description or None)."""
     from omegaconf import OmegaConf
 
     from .trainer import Trainer
 
     state = _load(run_dir, checkpoint, device)
     cfg = OmegaConf.create(state["config"])
-    B = max(1, min(num_envs, episodes))
-    cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = B, False, seed, device
+    cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
     M = state["max_agents"]
     if n_agents and not 1 <= n_agents <= M:
         raise UserError(f"n_agents must be in [1, max_agents={M}] (the run's agent slots), got {n_agents}")
@@ -64,8 +64,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     if adversary:
         if "adversary_algo" not in ev.sides:
             raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
-        other_dir = Path(adversary)
-        other = _load(other_dir, checkpoint, device)
+        other = _load(Path(adversary), checkpoint, device)
         ocfg = OmegaConf.create(other["config"])
         same_obs = other["obs_dims"].get("adversary") == state["obs_dims"]["adversary"]
         if ocfg.scenario.name != cfg.scenario.name or not same_obs:
@@ -73,12 +72,22 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
                             f"adversary observation {other['obs_dims'].get('adversary')})")
         ev.sides["adversary_algo"].algo.load_state_dict(other["sides"]["adversary_algo"])
         adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
+    return ev, n, adv_from
+
+
+def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
+             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu") -> dict:
+    import torch
+
+    B = max(1, min(num_envs, episodes))
+    ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device)
+    cfg = ev.cfg
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
     with torch.no_grad():
         for _ in range(rounds):
             r = ev.run_round(explore=False, learn=False, n_agents=torch.full((B,), n, dtype=torch.long))
-            for k in ("success", "adv_success", "reward", "collisions"):
+            for k in ("success", "adv_success", "reward", "arrived", "collisions"):
                 if k in r:
                     cols.setdefault(k, []).append(r[k].cpu())
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,

@@ -1,11 +1,13 @@
 """3D renders of one episode, headless: a PNG snapshot and an animated GIF.
 
     python -m smaddpg_trl.render scenario=deception [n_agents=6] [seed=0] [out=docs/img] [fps=8]
+    python -m smaddpg_trl.render run_dir=<training run> [n_agents=K] [seed=0]    # a trained run's policies
 
 UAVs are spheres with trails (the adversary red, the speaker a ground station), landmarks cubes
 (the goal gold), air obstacles translucent spheres inside the wireframe of their critical zone
 (radius r_adv + r_critic). The episode is flown by `ScriptedPolicy` (Hungarian assignment +
-straight-line flight) so that the picture shows the world, not an untrained network.
+straight-line flight) so that the picture shows the world, not an untrained network — or, with
+``run_dir=``, by that run's greedy policies.
 """
 
 from __future__ import annotations
@@ -35,17 +37,40 @@ def _snapshot(td) -> dict:
     return g
 
 
-def rollout_frames(scenario: str, n_agents: int, seed: int, **overrides) -> tuple[list[dict], object]:
+def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", **overrides
+                   ) -> tuple[list[dict], object]:
+    """One episode: flown by the scripted baseline, or by a trained run's greedy policies (``run_dir``)."""
+    import torch
+    from tensordict import TensorDict
+
     from .envs import make_env
     from .envs.scripted import ScriptedPolicy
 
-    env = make_env(scenario, num_envs=1, n_agents=n_agents, max_agents=n_agents, seed=seed, **overrides)
-    policy = ScriptedPolicy(env)
-    td = env.reset()
+    if run_dir:
+        from .evaluate import load_trained
+
+        ev, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)
+        env = ev.env
+        td = env.reset(TensorDict({"n_agents": torch.tensor([n])}, batch_size=[1]))
+        targets = None
+
+        def policy(td, t):
+            nonlocal targets
+            td, targets, _ = ev.act(td, t, targets, explore=False)
+            return td
+    else:
+        n = n_agents or 6
+        env = make_env(scenario, num_envs=1, n_agents=n, max_agents=n, seed=seed, **overrides)
+        scripted = ScriptedPolicy(env)
+        td = env.reset()
+
+        def policy(td, t):
+            return scripted(td)
     frames = [_snapshot(td)]
-    for _ in range(env.cfg.max_steps):
-        td = env.step(policy(td))["next"]
-        frames.append(_snapshot(td))
+    with torch.no_grad():
+        for t in range(env.cfg.max_steps):
+            td = env.step(policy(td, t))["next"]
+            frames.append(_snapshot(td))
     return frames, env
 
 
@@ -101,8 +126,9 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
 
 
 def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: str = "docs/img",
-           fps: int = 8, **overrides) -> tuple[Path, Path]:
-    """Fly one episode and write ``<out>/<scenario>.png`` and ``<out>/<scenario>.gif``."""
+           fps: int = 8, run_dir: str = "", **overrides) -> tuple[Path, Path]:
+    """Fly one episode and write ``<out>/<name>.png`` and ``<out>/<name>.gif`` (name: the scenario, or
+    ``<scenario>_<algo>`` for a trained run)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -110,15 +136,20 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     from matplotlib.animation import FuncAnimation, PillowWriter
     from tqdm import tqdm
 
-    frames, env = rollout_frames(scenario, n_agents, seed, **overrides)
+    frames, env = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
+    name = scenario
+    if run_dir:
+        name = f"{env.scenario.name}_{_run_algo(run_dir)}"
+        scenario = env.scenario.name
+    n_agents = int(frames[0][("agents", "mask")].sum())
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    title = f"{scenario}, N={n_agents}"
+    title = f"{scenario}, N={n_agents}" + (f", {_run_algo(run_dir)}" if run_dir else ", scripted")
     fig = plt.figure(figsize=(7, 5.5), dpi=100)
     ax = fig.add_subplot(projection="3d")
     draw(ax, frames, env, title)
     ax.view_init(elev=28, azim=-60)
-    png = outdir / f"{scenario}.png"
+    png = outdir / f"{name}.png"
     fig.savefig(png, bbox_inches="tight")
     bar = tqdm(total=len(frames), desc=f"render {scenario}", leave=False)
 
@@ -127,16 +158,23 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
         ax.view_init(elev=28, azim=-60 + t * 0.75)
         bar.update(1)
 
-    gif = outdir / f"{scenario}.gif"
+    gif = outdir / f"{name}.gif"
     FuncAnimation(fig, update, frames=len(frames)).save(gif, writer=PillowWriter(fps=fps))
     bar.close()
     plt.close(fig)
     return png, gif
 
 
+def _run_algo(run_dir: str) -> str:
+    import torch
+
+    cfg = torch.load(Path(run_dir) / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)["config"]
+    return cfg["algo"]["name"]
+
+
 def main(argv: list[str]) -> int:
-    a = parse_kv(argv, {"scenario": (str, "deception"), "n_agents": (int, 6), "seed": (int, 0),
-                        "out": (str, "docs/img"), "fps": (int, 8)})
+    a = parse_kv(argv, {"scenario": (str, "deception"), "n_agents": (int, 0), "seed": (int, 0),
+                        "out": (str, "docs/img"), "fps": (int, 8), "run_dir": (str, "")})
     if a["fps"] < 1:
         raise ValueError(f"fps must be >= 1, got {a['fps']}")
     png, gif = render(**a)

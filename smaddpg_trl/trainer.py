@@ -122,6 +122,19 @@ class Trainer:
         np.random.set_state(s["numpy"])
 
     # ------------------------------------------------------------------ one round
+    def act(self, td: TensorDictBase, t: int, targets, explore: bool, sides: dict | None = None):
+        """Every side's actions at step ``t``; the targets are chosen at ``assign_step`` and held.
+
+        Returns (td, targets, whether the targets were chosen at this step)."""
+        decided = t == self.cfg.scenario.assign_step
+        if decided:
+            targets = self.main.choose_targets(td, explore)
+        if targets is not None:
+            td.set(("agents", "target"), targets)
+        for s in (sides or self.sides).values():
+            td = s.algo.act(td, explore)
+        return td, targets, decided and targets is not None
+
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None,
                   sides: dict | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
@@ -131,6 +144,10 @@ class Trainer:
             n_agents = self.schedule.n_agents(self.episode + torch.arange(B))
         n_agents = n_agents.to(dev)
         td = self.env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))
+        K = self.main.start_group
+        if learn and K > 1:  # K rollouts of each start state (the elite ranking compares within a group)
+            td = self.env.copy_start((torch.arange(B, device=dev) // K) * K)
+            n_agents = td.get(("agents", "mask")).sum(-1)
         for s in sides.values():
             s.algo.begin_round(td)
         mask = td.get(("agents", "mask")).float()
@@ -140,16 +157,10 @@ class Trainer:
         losses: dict[str, torch.Tensor] = {}
         n_updates = 0
         targets = decision = None
-        assign_step = self.cfg.scenario.assign_step
         for t in range(S):
-            if t == assign_step:
-                targets = self.main.choose_targets(td, explore)
-                if targets is not None:
-                    decision = td.select("agents", "landmarks").clone()
-            if targets is not None:
-                td.set(("agents", "target"), targets)
-            for s in sides.values():
-                td = s.algo.act(td, explore)
+            td, targets, decided = self.act(td, t, targets, explore, sides)
+            if decided:
+                decision = td.select("agents", "landmarks").clone()
             td = self.env.step(td)
             nxt = td.get("next")
             ret += (nxt.get(("agents", "reward")).squeeze(-1) * mask).sum(-1) / n_active

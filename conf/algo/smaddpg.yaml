@@ -13,4 +13,5 @@ global_lr: 1.0e-3
 elite_capacity: 512    # K elite episodes per scale
 global_updates: 8      # eq. 10 steps after each round of episodes
 global_batch: 256
-rank: raw
+rank: raw             # raw (Alg. 1) | relative (return minus the mean of start_group rollouts of one start)
+start_group: 8

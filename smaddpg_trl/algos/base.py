@@ -122,6 +122,8 @@ class Algorithm:
     name: str = ""
     config_class: type = AlgoConfig
     centralised: bool = False
+    start_group: int = 1
+    """>1: the trainer runs each start state this many times in a training round (rollout groups)."""
 
     def __init__(self, cfg: AlgoConfig, env, groups: list[str], device: torch.device, total_steps: int):
         self.cfg, self.groups, self.device = cfg, groups, device

@@ -22,6 +22,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from ..buffers import EliteEpisodeBuffer
+from ..buffers.elite import rank_values
 from ..config import AlgoConfig
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
@@ -41,7 +42,10 @@ class SMADDPGConfig(AlgoConfig):
     """Maximum-likelihood steps of the global network after each round."""
     global_batch: int = 256
     rank: str = "raw"
-    """Elite ranking: ``raw`` episode return (Alg. 1)."""
+    """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: the return minus the mean of the
+    ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
+    start_group: int = 8
+    """K rollouts per start state when ``rank=relative``."""
 
 
 def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tensor, v_max: float) -> torch.Tensor:
@@ -63,8 +67,12 @@ class SMADDPG(Algorithm):
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps):
         super().__init__(cfg, env, groups, device, total_steps)
-        if cfg.rank != "raw":
-            raise ValueError(f"algo.rank must be 'raw', got {cfg.rank!r}")
+        if cfg.rank not in ("raw", "relative"):
+            raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
+        B = env.batch_size[0]
+        if cfg.rank == "relative" and not (1 < cfg.start_group <= B and B % cfg.start_group == 0):
+            raise ValueError(f"algo.start_group must divide trainer.num_envs={B} and be > 1, got {cfg.start_group}")
+        self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         self.local = self.learners["agents"]
         self.syncs = [CentralSync(p, tau) for p in self.local.mlp_params]
@@ -115,7 +123,7 @@ class SMADDPG(Algorithm):
         obs, mask, lm, lm_mask = self._inputs(info.decision)
         B = obs.shape[0]
         episodes = TensorDict({"observation": obs, "mask": mask, "landmarks": lm, "landmarks_mask": lm_mask,
-                               "target": info.targets, "n_agents": info.n_agents, "rank": info.returns.float()},
+                               "target": info.targets, "n_agents": info.n_agents, "rank": self._rank(info.returns)},
                               batch_size=[B])
         self.elite.extend(episodes)
         losses = []
@@ -129,6 +137,10 @@ class SMADDPG(Algorithm):
                 self.opt_global.step()
                 losses.append(loss.detach())
         return {"global/loss_nll": torch.stack(losses).mean()} if losses else {}
+
+    def _rank(self, returns: torch.Tensor) -> torch.Tensor:
+        group = torch.arange(len(returns), device=returns.device) // self.start_group
+        return rank_values(returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
 
     def state_dict(self) -> dict:
         s = super().state_dict()

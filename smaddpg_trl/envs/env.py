@@ -262,6 +262,26 @@ class UAVEnv(EnvBase):
         self._layout(mask)
         return self._observe()
 
+    def copy_start(self, src: torch.Tensor) -> TensorDictBase:
+        """Give env j the current state of env ``src[j]`` (int64 [B]) and return the new observation.
+
+        Called right after a reset, it makes K rollouts of one start state (several sampled
+        assignments of the same layout, whose returns are comparable — POMO-style baselines for
+        the elite ranking, SPEC §3). Obstacles then also move identically (same noise seed).
+        """
+        src = torch.as_tensor(src, device=self.device).long()
+        if src.shape != self.batch_size or ((src < 0) | (src >= self.batch_size[0])).any():
+            raise ValueError(f"src must hold {self.batch_size[0]} env indices in [0, {self.batch_size[0] - 1}]")
+        w = self.world
+        for name in ("p", "v", "wp", "act"):  # world tensors are batch-last
+            setattr(w, name, getattr(w, name).index_select(-1, src))
+        w.steps, w.noise_seed = w.steps[src], w.noise_seed[src]
+        w.geometry()
+        self.state = {k: v.index_select(-1, src) for k, v in self.state.items()}
+        for k in ("n_agents", "n_obstacles", "n_landmarks", "assigned"):
+            setattr(self, k, getattr(self, k)[src])
+        return self._observe()
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions, target = self._check_actions(tensordict)
         kind = target is None  # the two input layouts the compiled step sees: two graphs

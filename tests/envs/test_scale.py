@@ -113,3 +113,23 @@ def test_target_and_obstacle_counts_per_env_at_reset():
         env.reset(TensorDict({"n_obstacles": torch.tensor([0, 6, 1])}, batch_size=[3]))
     with pytest.raises(ValueError, match=r"'n_landmarks' must hold integers in \[1, landmark capacity=6\]"):
         env.reset(TensorDict({"n_landmarks": torch.tensor([0, 1, 1])}, batch_size=[3]))
+
+
+def test_copy_start_gives_identical_rollouts_of_one_start_state():
+    import torch
+
+    from smaddpg_trl.envs import make_env
+
+    env = make_env("communication", num_envs=6, n_agents=3, max_agents=4, seed=1)
+    env.reset(TensorDict({"n_agents": torch.tensor([1, 2, 3, 4, 2, 1])}, batch_size=[6]))
+    td = env.copy_start(torch.tensor([0, 0, 0, 3, 3, 3]))
+    for a, b in ((0, 1), (0, 2), (3, 4), (3, 5)):
+        assert (td[a] == td[b]).all()
+    assert td["agents", "mask"].sum(-1).tolist() == [1, 1, 1, 4, 4, 4]
+    act = torch.rand(6, 4, 3) * 2 - 1
+    act[1] = act[0]
+    td.set(("agents", "action"), act)
+    td.set(("speaker", "action"), torch.zeros(6, 1, 12))
+    nxt = env.step(td)["next"]
+    assert (nxt[0] == nxt[1]).all()  # same start, same actions: same step (obstacles move alike)
+    assert not torch.equal(nxt[0]["agents", "position"], nxt[2]["agents", "position"])

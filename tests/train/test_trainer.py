@@ -104,3 +104,23 @@ def test_bad_input_is_one_clear_line(tmp_path, args, needle):
     assert p.returncode != 0
     assert needle in p.stderr and "Traceback" not in p.stderr, p.stderr[-1500:]
     assert not (tmp_path / "r" / "metrics.csv").exists()
+
+
+def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
+    c = cfg("scenario=planning", "algo=smaddpg", "algo.rank=relative", "algo.start_group=4",
+            "scenario.n_agents=3", "algo.elite_capacity=64")
+    tr = Trainer(c, tmp_path)
+    seen = {}
+    orig = tr.main.end_round
+
+    def spy(info):
+        seen["obs"], seen["returns"] = info.decision.get(("agents", "observation")), info.returns
+        return orig(info)
+
+    tr.main.end_round = spy
+    tr.run_round()
+    obs = seen["obs"].view(2, 4, *seen["obs"].shape[1:])
+    assert (obs == obs[:, :1]).all()  # the 4 rollouts of a group start from one state
+    ranks = tr.main.elite.values(3)
+    assert len(ranks) == 8
+    torch.testing.assert_close(ranks.sum(), torch.tensor(0.0), atol=1e-4, rtol=0)  # returns minus group means

@@ -160,7 +160,7 @@ class Trainer:
         for t in range(S):
             td, targets, decided = self.act(td, t, targets, explore, sides)
             if decided:
-                decision = td.select("agents", "landmarks").clone()
+                decision = td.clone()  # what the global network saw (its elite-memory entry)
             td = self.env.step(td)
             nxt = td.get("next")
             ret += (nxt.get(("agents", "reward")).squeeze(-1) * mask).sum(-1) / n_active

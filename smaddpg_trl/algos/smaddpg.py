@@ -80,7 +80,8 @@ class SMADDPG(Algorithm):
         w = env.world
         self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
         lm_dim = landmark_features(env.fake_tensordict(), *self._lm_norm).shape[-1]
-        obs_dim = env.full_observation_spec["agents", "observation"].shape[-1]
+        self.context = env.scenario.global_context
+        obs_dim = self._inputs(env.fake_tensordict())[0].shape[-1]
         self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden,
                                          unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
@@ -109,8 +110,11 @@ class SMADDPG(Algorithm):
         return out
 
     def _inputs(self, td: TensorDictBase):
-        return (td.get(("agents", "observation")), td.get(("agents", "mask")),
-                landmark_features(td, *self._lm_norm), td.get(("landmarks", "mask")))
+        obs = td.get(("agents", "observation"))
+        if self.context:  # the same side's per-slot knowledge (the speaker's goal colours) joins each token
+            ctx = td.get((self.context, "observation"))
+            obs = torch.cat([obs, ctx.reshape(*obs.shape[:2], -1)], -1)
+        return obs, td.get(("agents", "mask")), landmark_features(td, *self._lm_norm), td.get(("landmarks", "mask"))
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:

@@ -33,6 +33,9 @@ class Scenario:
     name: str = ""
     defaults: dict = {}
     """WorldConfig overrides this scenario applies before the user's."""
+    global_context: str | None = None
+    """A group whose observation is laid out per agent slot ([B, 1, max_agents * f]) and is appended to
+    each agent's token in the global network's input (the same side's knowledge, e.g. the speaker's)."""
     unique_targets: bool = True
     """One UAV per target (the assignment is one-to-one while targets suffice); False where UAVs share goals."""
     extra_defaults: dict = {}

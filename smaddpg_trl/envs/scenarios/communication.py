@@ -21,6 +21,7 @@ class Communication(Scenario):
     name = "communication"
     defaults = {"n_obstacles": 2}
     unique_targets = False  # several listeners may have the same goal landmark
+    global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
     extra_defaults = {"n_landmarks": 3, "message_dim": 3}
 
     def __init__(self, cfg, max_agents):

@@ -34,11 +34,18 @@ def _load(run_dir: Path, checkpoint: str, device: str):
 
 
 def ci95(x) -> list[float]:
-    """Normal-approximation 95% interval of the mean of per-episode values."""
-
+    """95% interval of the mean of per-episode values: Wilson's score interval when every value is 0 or 1
+    (a success rate; it stays inside [0, 1] near 0% and 100%), the normal approximation otherwise."""
     x = x.double()
-    half = 1.96 * x.std(unbiased=True).item() / math.sqrt(len(x)) if len(x) > 1 else float("nan")
-    m = x.mean().item()
+    n, m = len(x), x.mean().item()
+    if n < 2:
+        return [float("nan"), float("nan")]
+    z = 1.96
+    if bool(((x == 0) | (x == 1)).all()):
+        centre = (m + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * math.sqrt(m * (1 - m) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return [centre - half, centre + half]
+    half = z * x.std(unbiased=True).item() / math.sqrt(n)
     return [m - half, m + half]
 
 

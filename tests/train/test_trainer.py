@@ -124,3 +124,16 @@ def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
     ranks = tr.main.elite.values(3)
     assert len(ranks) == 8
     torch.testing.assert_close(ranks.sum(), torch.tensor(0.0), atol=1e-4, rtol=0)  # returns minus group means
+
+
+def test_confidence_intervals():
+    from smaddpg_trl.evaluate import ci95
+
+    lo, hi = ci95(torch.tensor([1.0] * 998 + [0.0] * 2))  # Wilson: inside [0, 1], not degenerate
+    assert 0.992 < lo < 0.998 and 0.999 < hi <= 1.0
+    lo, hi = ci95(torch.zeros(100))
+    assert lo == 0.0 and 0.03 < hi < 0.04  # 3.7%: the rule of three's neighbour
+    x = torch.arange(100.0) / 10
+    lo, hi = ci95(x)  # normal approximation: mean ± 1.96 sd / sqrt(n)
+    half = 1.96 * x.std().item() / 10
+    assert abs(lo - (4.95 - half)) < 1e-5 and abs(hi - (4.95 + half)) < 1e-5

@@ -137,3 +137,14 @@ def test_confidence_intervals():
     lo, hi = ci95(x)  # normal approximation: mean ± 1.96 sd / sqrt(n)
     half = 1.96 * x.std().item() / 10
     assert abs(lo - (4.95 - half)) < 1e-5 and abs(hi - (4.95 + half)) < 1e-5
+
+
+def test_resume_continues_from_the_last_checkpoint(tmp_path):
+    from smaddpg_trl.train import run
+
+    run(cfg("scenario=planning", "scenario.n_agents=2"), tmp_path)
+    row = run(cfg("scenario=planning", "scenario.n_agents=2", "trainer.episodes=24", "resume=true"), tmp_path)
+    assert row["episode"] == 24
+    rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
+    assert [int(r["episode"]) for r in rows] == [8, 16, 24]
+    assert int(rows[-1]["frames"]) == 24 * 6

@@ -41,6 +41,9 @@ class SMADDPGConfig(AlgoConfig):
     global_updates: int = 8
     """Maximum-likelihood steps of the global network after each round."""
     global_batch: int = 256
+    assign_epsilon: float = 0.2
+    """Exploration of the assignment while training: each pick is uniform over the allowed targets with
+    this probability (the pointer's own distribution collapses once it fits the elite memory)."""
     rank: str = "raw"
     """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: the return minus the mean of the
     ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
@@ -67,6 +70,8 @@ class SMADDPG(Algorithm):
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps):
         super().__init__(cfg, env, groups, device, total_steps)
+        if not 0.0 <= cfg.assign_epsilon <= 1.0:
+            raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
         if cfg.rank not in ("raw", "relative"):
             raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
         B = env.batch_size[0]
@@ -118,7 +123,8 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        targets, _ = self.global_net.act(*self._inputs(td), greedy=not explore)
+        targets, _ = self.global_net.act(*self._inputs(td), greedy=not explore,
+                                         epsilon=self.cfg.assign_epsilon if explore else 0.0)
         return targets
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:

@@ -90,8 +90,13 @@ class PointerSeq2Seq(nn.Module):
 
     # ------------------------------------------------------------------ decoding
     @torch.no_grad()
-    def act(self, obs, mask, lm, lm_mask, greedy: bool = False, generator: torch.Generator | None = None):
-        """Choose a landmark for every agent: (actions [B, N] int64, log-probs [B, N])."""
+    def act(self, obs, mask, lm, lm_mask, greedy: bool = False, generator: torch.Generator | None = None,
+            epsilon: float = 0.0):
+        """Choose a landmark for every agent: (actions [B, N] int64, log-probs [B, N]).
+
+        Sampling draws from (1 − ε)·p + ε·uniform over the allowed landmarks: after maximum likelihood
+        on the elite memory p becomes nearly deterministic, and without ε no new assignment would ever
+        be tried (the mask still holds, so the at-most-once rule is kept)."""
         B, N = mask.shape
         L = lm.shape[1]
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
@@ -106,6 +111,9 @@ class PointerSeq2Seq(nn.Module):
             if greedy:
                 a = logits.argmax(-1)
             else:
+                if epsilon > 0:
+                    ok = allowed.squeeze(1).float()
+                    logp = torch.log((1 - epsilon) * logp.exp() + epsilon * ok / ok.sum(-1, keepdim=True))
                 a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
             acts[:, i] = a
             lps[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1) * mask[:, i]

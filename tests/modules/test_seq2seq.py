@@ -92,3 +92,19 @@ def test_shared_targets_when_the_scenario_allows_them():
     # the first three agents are not forced onto distinct landmarks
     assert (acts[:, :3].sort(-1).values.diff(dim=-1) == 0).any()
     torch.testing.assert_close(net.log_prob(obs, mask, lm, lm_mask, acts), lps)
+
+
+def test_epsilon_exploration_keeps_the_mask_and_mixes_in_uniform_picks():
+    torch.manual_seed(0)
+    net = PointerSeq2Seq(5, 4, hidden=16, clip=50.0)
+    with torch.no_grad():
+        net.q.bias.fill_(0.0)
+    obs, lm = torch.randn(2000, 4, 5), torch.randn(2000, 4, 4)
+    mask, lm_mask = torch.ones(2000, 4, dtype=torch.bool), torch.ones(2000, 4, dtype=torch.bool)
+    greedy, _ = net.act(obs, mask, lm, lm_mask, greedy=True)
+    explored, _ = net.act(obs, mask, lm, lm_mask, epsilon=1.0)
+    for a in (greedy, explored):
+        assert (a.sort(-1).values == torch.arange(4)).all()  # still a permutation
+    # with epsilon = 1 the first pick is uniform over the 4 landmarks
+    freq = torch.bincount(explored[:, 0], minlength=4).float() / 2000
+    assert (freq - 0.25).abs().max() < 0.04

@@ -157,3 +157,20 @@ def validate(cfg) -> None:
 def max_agents(cfg) -> int:
     scales = [p[0] for p in cfg.schedule.phases] or [cfg.scenario.n_agents]
     return cfg.scenario.max_agents or max(scales)
+
+
+def restore_config(stored: dict):
+    """A checkpoint's config on today's schemas: keys added since it was written take their defaults."""
+    from omegaconf import OmegaConf
+
+    from .algos import ALGOS
+
+    base = OmegaConf.structured(Config)
+    for key, cls in (("scenario", ScenarioConfig), ("schedule", ScheduleConfig), ("logger", LoggerConfig)):
+        base[key] = OmegaConf.structured(cls)
+    for key in ("algo", "adversary_algo"):
+        name = stored[key]["name"]
+        if name not in ALGOS:
+            raise ConfigError(f"the checkpoint's {key} {name!r} is not an installed algorithm ({sorted(ALGOS)})")
+        base[key] = OmegaConf.structured(ALGOS[name].config_class)
+    return OmegaConf.merge(base, stored)

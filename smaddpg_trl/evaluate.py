@@ -55,10 +55,11 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
     envs: (trainer, n_agents to evaluate at, adversary description or None)."""
     from omegaconf import OmegaConf
 
+    from .config import restore_config
     from .trainer import Trainer
 
     state = _load(run_dir, checkpoint, device)
-    cfg = OmegaConf.create(state["config"])
+    cfg = restore_config(state["config"])
     cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
     M = state["max_agents"]
     if n_agents and not 1 <= n_agents <= M:

@@ -52,8 +52,8 @@ class CentralSync:
         dev = next(iter(self.central.values(True, True))).device
         a = torch.ones(self.n_slots, device=dev) if active is None else active.to(dev).float()
         c = torch.cumsum(a, 0)  # active agents visited up to and including i
-        if not bool(a.any()):  # one host sync per update, not per agent or per parameter
-            return
+        # no "any agent active?" check: it would be a host sync per update, and with none active
+        # W = 0 and keep = 1, so the update below leaves every parameter as it is
         # θ_N^(i) = keep_i θ_N + Σ_j W_ij θ_j with W_ij = τ (1−τ)^{c_i − c_j} a_j for j <= i:
         # a lower-triangular [n, n] matrix, stable for every τ in (0, 1] (0^0 = 1 at τ = 1)
         keep = (1.0 - tau) ** c

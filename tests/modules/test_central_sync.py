@@ -64,3 +64,12 @@ def test_repeated_sync_converges_to_consensus_and_spawn_copies_centre():
 def test_tau_out_of_range():
     with pytest.raises(ValueError, match=r"tau must be in \(0, 1\]"):
         CentralSync(TensorDict({"w": torch.zeros(2, 1)}, batch_size=[2]), tau=0.0)
+
+
+def test_no_active_agent_changes_nothing():
+    w = torch.randn(4, 3)
+    local = TensorDict({"w": w.clone()}, batch_size=[4])
+    sync = CentralSync(local, tau=0.3)
+    centre = sync.central["w"].clone()
+    sync(torch.zeros(4, dtype=torch.bool))
+    assert torch.equal(local["w"], w) and torch.equal(sync.central["w"], centre)

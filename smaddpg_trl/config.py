@@ -135,6 +135,10 @@ def validate(cfg) -> None:
         need(a.reward_scale > 0, f"{group}.reward_scale", "> 0", a.reward_scale)
         need(a.buffer_size >= a.batch_size, f"{group}.buffer_size", f">= batch_size ({a.batch_size})",
              a.buffer_size)
+    if cfg.algo.get("rank") == "relative":  # training rounds are whole groups of rollouts of one start state
+        k = cfg.algo.start_group
+        need(k >= 2 and tr.num_envs % k == 0, "algo.start_group", f">= 2 and a divisor of trainer.num_envs "
+             f"({tr.num_envs})", k)
     need(tr.episodes > 0, "trainer.episodes", "> 0", tr.episodes)
     need(tr.num_envs > 0, "trainer.num_envs", "> 0", tr.num_envs)
     need(tr.checkpoint_every > 0, "trainer.checkpoint_every", "> 0", tr.checkpoint_every)

@@ -44,7 +44,7 @@ class SMADDPGConfig(AlgoConfig):
     assign_epsilon: float = 0.2
     """Exploration of the assignment while training: each pick is uniform over the allowed targets with
     this probability (the pointer's own distribution collapses once it fits the elite memory)."""
-    rank: str = "raw"
+    rank: str = "relative"
     """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: the return minus the mean of the
     ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
     start_group: int = 8
@@ -74,9 +74,8 @@ class SMADDPG(Algorithm):
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
         if cfg.rank not in ("raw", "relative"):
             raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
-        B = env.batch_size[0]
-        if cfg.rank == "relative" and not (1 < cfg.start_group <= B and B % cfg.start_group == 0):
-            raise ValueError(f"algo.start_group must divide trainer.num_envs={B} and be > 1, got {cfg.start_group}")
+        if cfg.rank == "relative" and cfg.start_group < 2:
+            raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         self.local = self.learners["agents"]

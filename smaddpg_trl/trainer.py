@@ -36,17 +36,6 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lin
 SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
 
 
-def resolve_device(name: str) -> torch.device:
-    try:
-        dev = torch.device(name)
-        torch.empty(0, device=dev)
-    except (RuntimeError, AssertionError, ValueError) as e:
-        avail = "cpu" + (f", cuda:0..{torch.cuda.device_count() - 1}" if torch.cuda.is_available() else "")
-        raise ConfigError(f"device must be an available device ({avail}), got {name!r} ({e.__class__.__name__})"
-                          ) from None
-    return dev
-
-
 def save_atomic(obj, path: Path) -> None:
     """torch.save to a temp file in the same directory, fsync, then rename: a crash leaves the old file."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -79,14 +68,15 @@ class Trainer:
         tr, sc = cfg.trainer, cfg.scenario
         if tr.threads:
             torch.set_num_threads(tr.threads)
-        self.device = resolve_device(cfg.device)
         self._seed(cfg.seed)
         self.schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
         self.M = max_agents(cfg)
         self.B = tr.num_envs
         first = int(self.schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-        self.env = make_env(sc.name, num_envs=self.B, n_agents=first, max_agents=self.M, device=self.device,
+        # make_env checks the device (a clear error naming the available ones) and owns it
+        self.env = make_env(sc.name, num_envs=self.B, n_agents=first, max_agents=self.M, device=cfg.device,
                             seed=cfg.seed, compile=tr.compile_env, **OmegaConf.to_container(sc.world))
+        self.device = self.env.device
         self.S = self.env.cfg.max_steps
         if sc.assign_step >= self.S:
             raise ConfigError(f"scenario.assign_step must be in [0, S_max={self.S}), got {sc.assign_step}")

@@ -33,8 +33,10 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
     try:
         dev = torch.device(device)
         torch.empty(0, device=dev)
-    except (RuntimeError, AssertionError) as e:
-        raise ValueError(f"device {device!r} is not available here ({e.__class__.__name__})") from None
+    except (RuntimeError, AssertionError, ValueError) as e:
+        avail = "cpu" + (f", cuda:0..{torch.cuda.device_count() - 1}" if torch.cuda.is_available() else "")
+        raise ValueError(f"device {device!r} is not available here (available: {avail}; "
+                         f"{e.__class__.__name__})") from None
     fields, extra = WorldConfig.field_names(), {}
     kw = {**cls.defaults}
     for k, v in overrides.items():

@@ -144,7 +144,6 @@ def validate(cfg) -> None:
     need(tr.checkpoint_every > 0, "trainer.checkpoint_every", "> 0", tr.checkpoint_every)
     need(tr.updates_per_step >= 0, "trainer.updates_per_step", ">= 0", tr.updates_per_step)
     need(sc.n_agents >= 1, "scenario.n_agents", ">= 1", sc.n_agents)
-    scales = [p[0] for p in cfg.schedule.phases] or [sc.n_agents]
     for i, p in enumerate(cfg.schedule.phases):
         need(len(p) == 2 and p[0] >= 1 and p[1] >= 1, f"schedule.phases[{i}]", "[scale >= 1, episodes >= 1]",
              list(p))
@@ -153,14 +152,19 @@ def validate(cfg) -> None:
         fixed = not cfg.schedule.phases
         need(not fixed or sc.n_agents <= sc.max_agents, "scenario.n_agents",
              f"<= scenario.max_agents ({sc.max_agents})", sc.n_agents)
+        scales = schedule_scales(cfg)
         need(max(scales) <= sc.max_agents, "schedule.phases", f"scales <= scenario.max_agents ({sc.max_agents})",
              scales)
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
 
 
+def schedule_scales(cfg) -> list[int]:
+    """The scales a run trains at: the schedule's phases, or ``scenario.n_agents`` for ``fixed``."""
+    return [p[0] for p in cfg.schedule.phases] or [cfg.scenario.n_agents]
+
+
 def max_agents(cfg) -> int:
-    scales = [p[0] for p in cfg.schedule.phases] or [cfg.scenario.n_agents]
-    return cfg.scenario.max_agents or max(scales)
+    return cfg.scenario.max_agents or max(schedule_scales(cfg))
 
 
 def restore_config(stored: dict):

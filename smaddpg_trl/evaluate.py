@@ -55,7 +55,7 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
     envs: (trainer, n_agents to evaluate at, adversary description or None)."""
     from omegaconf import OmegaConf
 
-    from .config import restore_config
+    from .config import restore_config, schedule_scales
     from .trainer import Trainer
 
     state = _load(run_dir, checkpoint, device)
@@ -64,7 +64,7 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
     M = state["max_agents"]
     if n_agents and not 1 <= n_agents <= M:
         raise UserError(f"n_agents must be in [1, max_agents={M}] (the run's agent slots), got {n_agents}")
-    n = n_agents or int(cfg.scenario.n_agents if not cfg.schedule.phases else max(p[0] for p in cfg.schedule.phases))
+    n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
     cfg.scenario.max_agents = M
     ev = Trainer(cfg, run_dir)
     ev.load_state_dict(state, training=False)

@@ -18,10 +18,6 @@ class Schedule:
         self.bounds = torch.cumsum(torch.tensor([e for _, e in phases]), 0)  # end of each phase
         self.period = int(self.bounds[-1])
 
-    @property
-    def max_scale(self) -> int:
-        return int(self.scales.max())
-
     def n_agents(self, episodes: torch.Tensor) -> torch.Tensor:
         """Scale of each (0-based) episode index [B] -> [B] int64."""
         e = episodes.cpu().long()

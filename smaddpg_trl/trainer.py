@@ -63,8 +63,8 @@ class Side:
 
 
 class Trainer:
-    def __init__(self, cfg, run_dir: Path, *, quiet: bool = False):
-        self.cfg, self.run_dir, self.quiet = cfg, Path(run_dir), quiet
+    def __init__(self, cfg, run_dir: Path):
+        self.cfg, self.run_dir = cfg, Path(run_dir)
         tr, sc = cfg.trainer, cfg.scenario
         if tr.threads:
             torch.set_num_threads(tr.threads)
@@ -112,7 +112,7 @@ class Trainer:
         np.random.set_state(s["numpy"])
 
     # ------------------------------------------------------------------ one round
-    def act(self, td: TensorDictBase, t: int, targets, explore: bool, sides: dict | None = None):
+    def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         """Every side's actions at step ``t``; the targets are chosen at ``assign_step`` and held.
 
         Returns (td, targets, whether the targets were chosen at this step)."""
@@ -121,15 +121,13 @@ class Trainer:
             targets = self.main.choose_targets(td, explore)
         if targets is not None:
             td.set(("agents", "target"), targets)
-        for s in (sides or self.sides).values():
+        for s in self.sides.values():
             td = s.algo.act(td, explore)
         return td, targets, decided and targets is not None
 
-    def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None,
-                  sides: dict | None = None) -> dict:
+    def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
-        B, S, dev = self.B, self.S, self.device
-        sides = sides or self.sides
+        B, S, dev, sides = self.B, self.S, self.device, self.sides
         if n_agents is None:
             n_agents = self.schedule.n_agents(self.episode + torch.arange(B))
         n_agents = n_agents.to(dev)
@@ -148,7 +146,7 @@ class Trainer:
         n_updates = 0
         targets = decision = None
         for t in range(S):
-            td, targets, decided = self.act(td, t, targets, explore, sides)
+            td, targets, decided = self.act(td, t, targets, explore)
             if decided:
                 decision = td.clone()  # what the global network saw (its elite-memory entry)
             td = self.env.step(td)
@@ -183,10 +181,14 @@ class Trainer:
         return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
-                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M}
+                "obs_dims": self.obs_dims(), "max_agents": self.M}
+
+    def obs_dims(self) -> dict[str, int]:
+        """Observation size per group: what a checkpoint must match to be loaded."""
+        return {g.name: g.obs_dim for g in self.env.groups}
 
     def load_state_dict(self, state: dict, *, training: bool = True) -> None:
-        dims = {g.name: g.obs_dim for g in self.env.groups}
+        dims = self.obs_dims()
         if state.get("obs_dims") != dims or state.get("max_agents") != self.M:
             raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
                               f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / "

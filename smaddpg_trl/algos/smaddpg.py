@@ -83,9 +83,9 @@ class SMADDPG(Algorithm):
         self.M = env.full_observation_spec["agents", "observation"].shape[-2]
         w = env.world
         self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
-        lm_dim = landmark_features(env.fake_tensordict(), *self._lm_norm).shape[-1]
         self.context = env.scenario.global_context
-        obs_dim = self._inputs(env.fake_tensordict())[0].shape[-1]
+        obs, _, lm, _ = self._inputs(env.fake_tensordict())  # the global network's input sizes
+        obs_dim, lm_dim = obs.shape[-1], lm.shape[-1]
         self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden,
                                          unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)

@@ -38,8 +38,10 @@ def _snapshot(td) -> dict:
 
 
 def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", **overrides
-                   ) -> tuple[list[dict], object]:
-    """One episode: flown by the scripted baseline, or by a trained run's greedy policies (``run_dir``)."""
+                   ) -> tuple[list[dict], object, str]:
+    """One episode: flown by the scripted baseline, or by a trained run's greedy policies (``run_dir``).
+
+    Returns the frames, the env and who flew it (``"scripted"`` or the run's algorithm)."""
     import torch
     from tensordict import TensorDict
 
@@ -50,7 +52,7 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
         from .evaluate import load_trained
 
         ev, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)
-        env = ev.env
+        env, pilot = ev.env, ev.cfg.algo.name
         td = env.reset(TensorDict({"n_agents": torch.tensor([n])}, batch_size=[1]))
         targets = None
 
@@ -59,7 +61,7 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
             td, targets, _ = ev.act(td, t, targets, explore=False)
             return td
     else:
-        n = n_agents or 6
+        n, pilot = n_agents or 6, "scripted"
         env = make_env(scenario, num_envs=1, n_agents=n, max_agents=n, seed=seed, **overrides)
         scripted = ScriptedPolicy(env)
         td = env.reset()
@@ -71,7 +73,7 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
         for t in range(env.cfg.max_steps):
             td = env.step(policy(td, t))["next"]
             frames.append(_snapshot(td))
-    return frames, env
+    return frames, env, pilot
 
 
 def _sphere(ax, c, r, colour, alpha, wire=False):
@@ -136,15 +138,13 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     from matplotlib.animation import FuncAnimation, PillowWriter
     from tqdm import tqdm
 
-    frames, env = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
-    name = scenario
-    if run_dir:
-        name = f"{env.scenario.name}_{_run_algo(run_dir)}"
-        scenario = env.scenario.name
+    frames, env, pilot = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
+    scenario = env.scenario.name
+    name = f"{scenario}_{pilot}" if run_dir else scenario
     n_agents = int(frames[0][("agents", "mask")].sum())
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    title = f"{scenario}, N={n_agents}" + (f", {_run_algo(run_dir)}" if run_dir else ", scripted")
+    title = f"{scenario}, N={n_agents}, {pilot}"
     fig = plt.figure(figsize=(7, 5.5), dpi=100)
     ax = fig.add_subplot(projection="3d")
     draw(ax, frames, env, title)
@@ -163,13 +163,6 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     bar.close()
     plt.close(fig)
     return png, gif
-
-
-def _run_algo(run_dir: str) -> str:
-    import torch
-
-    cfg = torch.load(Path(run_dir) / "checkpoints" / "last.pt", map_location="cpu", weights_only=False)["config"]
-    return cfg["algo"]["name"]
 
 
 def main(argv: list[str]) -> int:

@@ -22,15 +22,12 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
 
 
 def _load(run_dir: Path, checkpoint: str, device: str):
-    import torch
+    from .trainer import load_checkpoint
 
     path = run_dir / "checkpoints" / f"{checkpoint}.pt"
     if not path.exists():
         raise UserError(f"run_dir {str(run_dir)!r} has no checkpoints/{checkpoint}.pt")
-    try:
-        return torch.load(path, map_location=device, weights_only=False)
-    except Exception as e:
-        raise UserError(f"checkpoint {path} cannot be read ({e.__class__.__name__})") from None
+    return load_checkpoint(path, device)
 
 
 def ci95(x) -> list[float]:

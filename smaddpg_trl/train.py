@@ -21,9 +21,7 @@ register_configs()
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
-    import torch
-
-    from .trainer import Trainer, make_logger
+    from .trainer import Trainer, load_checkpoint, make_logger
 
     validate(cfg)
     resume = cfg.resume
@@ -33,7 +31,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             if not run_dir.is_dir():
                 raise ConfigError(f"resume must be true, false or an existing run directory, got {str(resume)!r}")
         ckpt = run_dir / "checkpoints" / "last.pt"
-        if not ckpt.exists():
+        if not ckpt.exists():  # checked before a Trainer is built
             raise ConfigError(f"resume: no checkpoint at {ckpt}")
     else:
         ckpt = None
@@ -43,12 +41,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     if ckpt is not None:
-        try:
-            state = torch.load(ckpt, map_location=trainer.device, weights_only=False)
-        except Exception as e:
-            raise ConfigError(f"resume: checkpoint {ckpt} cannot be read ({e.__class__.__name__}); "
-                              "it was left untouched") from None
-        trainer.load_state_dict(state)
+        trainer.load_state_dict(load_checkpoint(ckpt, trainer.device))
     logger = make_logger(cfg, run_dir)
     try:
         row = trainer.train(logger)

@@ -47,6 +47,15 @@ def save_atomic(obj, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def load_checkpoint(path: Path, device) -> dict:
+    """Read a checkpoint; an unreadable (truncated, corrupt) file is a `ConfigError` and is left as it is."""
+    try:
+        return torch.load(path, map_location=device, weights_only=False)
+    except Exception as e:
+        raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
+                          ) from None
+
+
 class Side:
     """One side's algorithm and its replay buffer."""
 

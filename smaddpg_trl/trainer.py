@@ -254,7 +254,7 @@ class Trainer:
             if row["success"] > self.best:
                 self.best = row["success"]
                 self.checkpoint("best.pt")
-            if self.episode >= next_ckpt or self.episode >= tr.episodes:
+            if self.episode >= next_ckpt and self.episode < tr.episodes:  # the final one is written below
                 self.checkpoint("last.pt")
                 next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
         bar.close()

@@ -23,6 +23,8 @@ trainer:
   progress: true
 
 hydra:
+  # .hydra, or .hydra/<date_time> when this directory already has one (resume): never overwrite a run's config
+  output_subdir: ${smaddpg_trl_subdir:${hydra.runtime.output_dir}}
   run:
     dir: outputs/${scenario.name}/${algo.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

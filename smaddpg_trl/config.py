@@ -57,6 +57,9 @@ class TrainerConfig:
     """Local-network updates per env step of all ``num_envs`` envs (64 frames per update by default)."""
     warmup_frames: int = 4096
     """Transitions in the replay buffer before the first update."""
+    checkpoint_buffer: bool = True
+    """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB at the defaults) so that a
+    resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
     progress: bool = True
     compile_env: bool = False
     threads: int | None = None

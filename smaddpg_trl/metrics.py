@@ -70,7 +70,9 @@ class WandbSink:
     """W&B scalars and the curves figure. ``mode=auto`` goes online only when an API key is configured;
     a failing online start falls back to offline — it never blocks a run."""
 
-    def __init__(self, cfg_logger, run_dir: Path, run_name: str, config: dict):
+    def __init__(self, cfg_logger, run_dir: Path, run_name: str, config: dict, run_id: str | None = None):
+        """``run_id``: a resumed run continues its W&B run. Rows it replays after the checkpoint carry steps
+        W&B has already seen, and W&B drops them — they are the same values (resume is exact)."""
         import wandb
 
         mode = cfg_logger.mode
@@ -79,13 +81,14 @@ class WandbSink:
             mode = os.environ.get("WANDB_MODE") or ("online" if has_key else "offline")
         self.wandb = wandb
         settings = wandb.Settings(init_timeout=30, silent=True)
+        kw = dict(project=cfg_logger.project, name=run_name, dir=str(run_dir), config=config, settings=settings,
+                  reinit=True, id=run_id, resume="allow" if run_id else None)
         try:
-            self.run = wandb.init(project=cfg_logger.project, entity=cfg_logger.entity, name=run_name,
-                                  dir=str(run_dir), config=config, mode=mode, settings=settings, reinit=True)
+            self.run = wandb.init(entity=cfg_logger.entity, mode=mode, **kw)
         except Exception as e:  # network, auth: keep training, log offline
             warnings.warn(f"wandb could not start in mode {mode!r} ({e}); logging offline instead", stacklevel=2)
-            self.run = wandb.init(project=cfg_logger.project, name=run_name, dir=str(run_dir), config=config,
-                                  mode="offline", settings=settings, reinit=True)
+            self.run = wandb.init(mode="offline", **kw)
+        self.id = getattr(self.run, "id", None)
 
     def log(self, row: dict, step: int) -> None:
         self.run.log({k: v for k, v in row.items() if isinstance(v, (int, float))}, step=step)

@@ -1,23 +1,44 @@
 """``python -m smaddpg_trl.train scenario=deception algo=smaddpg [key=value ...]`` (Hydra).
 
 Writes into the Hydra run directory: ``metrics.csv``, ``curves.png``, ``checkpoints/{last,best}.pt``
-and Hydra's ``.hydra/config.yaml``. ``resume=true`` continues the run in ``hydra.run.dir`` from its
-last checkpoint; ``resume=<run_dir>`` continues that run (in that directory).
+(+ ``replay-<episode>.pt``, the replay buffers ``last.pt`` names) and Hydra's ``.hydra/config.yaml``.
+``resume=true`` continues the run in ``hydra.run.dir`` from its last checkpoint; ``resume=<run_dir>``
+continues that run (in that directory). A later invocation in the same directory keeps the first
+``.hydra/`` files and writes its own under ``.hydra/<date_time>/``.
+
+Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training diverged (NaN/Inf; the
+last good checkpoint is kept).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from .config import ConfigError, register_configs, validate
 
+
+def hydra_subdir(output_dir: str) -> str:
+    """``hydra.output_subdir``: ``.hydra``, or ``.hydra/<date_time>`` when the directory already holds one
+    (a resume, or a refused second run): Hydra would otherwise overwrite the run's own config files."""
+    first = Path(output_dir) / ".hydra"
+    if not (first / "config.yaml").exists():
+        return ".hydra"
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    sub, i = stamp, 1
+    while (first / sub).exists():
+        sub, i = f"{stamp}_{i}", i + 1
+    return f".hydra/{sub}"
+
+
 register_configs()
+OmegaConf.register_new_resolver("smaddpg_trl_subdir", hydra_subdir, replace=True)
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
@@ -41,8 +62,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     if ckpt is not None:
-        trainer.load_state_dict(load_checkpoint(ckpt, trainer.device))
-    logger = make_logger(cfg, run_dir)
+        state = load_checkpoint(ckpt, trainer.device)
+        trainer.load_state_dict(state)
+        if not trainer.load_replay(ckpt, state):
+            print(f"resume: {ckpt} names no replay-buffer file (trainer.checkpoint_buffer=false when it was "
+                  "written, or the file was removed): the buffers start empty and re-warm", file=sys.stderr)
+    logger = make_logger(cfg, run_dir, trainer.logger_id)
+    if logger is not None:
+        trainer.logger_id = logger.id
     try:
         row = trainer.train(logger)
     finally:
@@ -58,14 +85,42 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     run_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
+    from .trainer import TrainingDiverged
+
     try:
         run(cfg, run_dir)
-    except (ConfigError, ValueError) as e:
+    except (ConfigError, ValueError, TrainingDiverged) as e:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
         print(f"error: {e}", file=sys.stderr)
+        sys.exit(3 if isinstance(e, TrainingDiverged) else 2)
+
+
+GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger")
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def check_group_choices(argv: list[str]) -> None:
+    """``algo=nope`` fails here with one line naming the allowed choices. (Hydra's own message for an unknown
+    option is 15 lines with its search path, and lists the ``base_*`` schemas as if they were choices.)"""
+    for arg in argv:
+        key, sep, value = arg.lstrip("+").partition("=")
+        if not sep or key not in GROUPS or not value.replace("_", "").replace("-", "").replace(",", "").isalnum():
+            continue  # not a plain group choice (sweep functions, interpolations...): Hydra decides
+        allowed = sorted(p.stem for p in (CONF / key).glob("*.yaml"))
+        for v in value.split(","):  # a multirun sweep lists several
+            if v not in allowed:
+                raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")
+
+
+def cli() -> None:
+    try:
+        check_group_choices(sys.argv[1:])
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
+    main()
 
 
 if __name__ == "__main__":
-    main()
+    cli()

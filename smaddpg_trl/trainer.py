@@ -40,11 +40,18 @@ def save_atomic(obj, path: Path) -> None:
     """torch.save to a temp file in the same directory, fsync, then rename: a crash leaves the old file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:  # a failed write (disk full, an exception) leaves no temp file behind; a kill -9 may (harmless)
+        tmp.unlink(missing_ok=True)
+
+
+class TrainingDiverged(RuntimeError):
+    """A loss or a parameter became NaN/Inf: the run stops, its last good checkpoint is kept."""
 
 
 def load_checkpoint(path: Path, device) -> dict:
@@ -69,6 +76,20 @@ class Side:
         for g in self.groups:
             expand_done(data, g)
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")))
+
+    def buffer_state(self) -> dict:
+        """The filled part of the replay buffer and its write cursor. (`ReplayBuffer.state_dict` would save
+        the whole preallocated capacity — ~1 GB at the defaults — however little of it is filled.)"""
+        n = len(self.rb)
+        full = n == self.rb.storage.max_size
+        data = self.rb.storage[:n] if n else None
+        return {"data": data if full or data is None else data.clone(), "writer": self.rb.writer.state_dict()}
+
+    def load_buffer_state(self, state: dict) -> None:
+        """Refill in storage order (the same layout the buffer had), then restore the writer's cursor."""
+        if state["data"] is not None:
+            self.rb.extend(state["data"])
+        self.rb.writer.load_state_dict(state["writer"])
 
 
 class Trainer:
@@ -103,6 +124,7 @@ class Trainer:
         self.episode = self.frames = self.updates = 0
         self.best = -math.inf
         self.wall = 0.0
+        self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
     # ------------------------------------------------------------------ rng
     def _seed(self, seed: int) -> None:
@@ -187,10 +209,11 @@ class Trainer:
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
+        """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
-                "obs_dims": self.obs_dims(), "max_agents": self.M}
+                "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}
 
     def obs_dims(self) -> dict[str, int]:
         """Observation size per group: what a checkpoint must match to be loaded."""
@@ -205,16 +228,55 @@ class Trainer:
         for k, s in self.sides.items():
             if k not in state["sides"]:
                 raise ConfigError(f"checkpoint has no {k} (it holds {sorted(state['sides'])})")
+            stored = state["sides"][k].get("name")
+            if stored != s.algo.name:
+                raise ConfigError(f"checkpoint is from an incompatible configuration: it was trained with "
+                                  f"{k}={stored}, this run has {k}={s.algo.name}")
+        for k, s in self.sides.items():
             s.algo.load_state_dict(state["sides"][k])
         if training:
             self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
             self.best, self.wall = state["best"], state["wall"]
+            self.logger_id = state.get("logger_id")
             self.set_rng_state(state["rng"])
 
-    def checkpoint(self, name: str = "last.pt") -> Path:
-        path = self.run_dir / "checkpoints" / name
-        save_atomic(self.state_dict(), path)
+    def load_replay(self, ckpt: Path, state: dict) -> bool:
+        """Refill the replay buffers from the file ``last.pt`` names; False (buffers left empty) if there is none."""
+        name = state.get("replay")
+        path = ckpt.parent / name if name else None
+        if path is None or not path.exists():
+            return False
+        buffers = load_checkpoint(path, self.device)
+        for k, s in self.sides.items():
+            s.load_buffer_state(buffers[k])
+        return True
+
+    def checkpoint(self, name: str = "last.pt", replay: bool = False) -> Path:
+        """Write ``checkpoints/<name>`` atomically. With ``replay`` the replay buffers go first to their own
+        ``replay-<episode>.pt`` (atomic too), which the checkpoint then names; older buffer files are removed
+        only after that, so a crash at any moment leaves a ``last.pt`` whose buffer file exists."""
+        ckpt_dir = self.run_dir / "checkpoints"
+        path = ckpt_dir / name
+        state = self.state_dict()
+        if replay:
+            state["replay"] = f"replay-{self.episode}.pt"
+            save_atomic({k: s.buffer_state() for k, s in self.sides.items()}, ckpt_dir / state["replay"])
+        save_atomic(state, path)
+        if replay:
+            for old in ckpt_dir.glob("replay-*.pt"):
+                if old.name != state["replay"]:
+                    old.unlink(missing_ok=True)
         return path
+
+    def check_finite(self, row: dict) -> None:
+        """Stop on a NaN/Inf loss or parameter, before anything of this round is checkpointed."""
+        bad = [k for s in self.sides.values() for k in s.algo.loss_keys() if not math.isfinite(row.get(k, 0.0))]
+        bad += [f"{k} parameters" for k, s in self.sides.items() if not bool(s.algo.finite())]
+        if bad:
+            last = self.run_dir / "checkpoints" / "last.pt"
+            kept = (f"the last good checkpoint {last} is kept" if last.exists() else "no checkpoint was written yet")
+            raise TrainingDiverged(f"non-finite values at episode {self.episode} ({', '.join(bad)}): training "
+                                   f"stopped; {kept}. Lower algo.lr or algo.reward_scale, or set algo.max_grad_norm")
 
     # ------------------------------------------------------------------ the run
     def train(self, logger=None) -> dict:
@@ -229,7 +291,11 @@ class Trainer:
         row = {}
         while self.episode < tr.episodes:
             t0 = time.perf_counter()
-            r = self.run_round()
+            try:
+                r = self.run_round()
+            except ValueError:  # the env refuses NaN actions: diverged parameters reach it mid-round
+                self.check_finite({})
+                raise
             dt = time.perf_counter() - t0
             self.wall += dt
             self.episode += self.B
@@ -246,6 +312,7 @@ class Trainer:
             writer.write(row)
             if logger is not None:
                 logger.log(row, step=self.episode)
+            self.check_finite(row)
             bar.update(min(self.B, tr.episodes - bar.n))
             post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
             if self.has_adv:
@@ -255,10 +322,10 @@ class Trainer:
                 self.best = row["success"]
                 self.checkpoint("best.pt")
             if self.episode >= next_ckpt and self.episode < tr.episodes:  # the final one is written below
-                self.checkpoint("last.pt")
+                self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
                 next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
         bar.close()
-        self.checkpoint("last.pt")
+        self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
         curves = self.plot()
         if logger is not None and curves is not None:
             logger.log_figure(curves, step=self.episode)
@@ -279,10 +346,11 @@ class Trainer:
                            phases=self.schedule.switches(0, self.episode))
 
 
-def make_logger(cfg, run_dir: Path):
+def make_logger(cfg, run_dir: Path, run_id: str | None = None):
+    """The W&B sink for ``logger=wandb`` (``run_id``: continue that W&B run), None for ``csv``."""
     if cfg.logger.name == "wandb":
         name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
-        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True))
+        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True), run_id=run_id)
     if cfg.logger.name != "csv":
         raise ConfigError(f"logger.name must be 'csv' or 'wandb', got {cfg.logger.name!r}")
     return None

@@ -169,6 +169,13 @@ class Algorithm:
         for lr in self.learners.values():
             lr.step_exploration(frames)
 
+    def parameters(self) -> list[torch.Tensor]:
+        """Every trained tensor (the NaN/Inf guard checks these once a round)."""
+        return [p for lr in self.learners.values() for p in lr.actor_params + lr.critic_params]
+
+    def finite(self) -> torch.Tensor:
+        return torch.stack([p.isfinite().all() for p in self.parameters()]).all()
+
     def state_dict(self) -> dict:
         return {"name": self.name, "learners": {g: lr.state_dict() for g, lr in self.learners.items()}}
 

@@ -151,6 +151,10 @@ class SMADDPG(Algorithm):
         group = torch.arange(len(returns), device=returns.device) // self.start_group
         return rank_values(returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
 
+    def parameters(self) -> list[torch.Tensor]:
+        central = [v for sync in self.syncs for v in sync.central.values(True, True)]
+        return super().parameters() + list(self.global_net.parameters()) + central
+
     def state_dict(self) -> dict:
         s = super().state_dict()
         s.update(central=[sync.central.clone() for sync in self.syncs], global_net=self.global_net.state_dict(),

@@ -10,7 +10,7 @@ import torch
 from smaddpg_trl.metrics import MetricsWriter, plot_curves, read_metrics
 from smaddpg_trl.trainer import Trainer
 
-from .helpers import cfg, run_module
+from .helpers import cfg
 
 
 def test_wandb_without_a_key_runs_offline_and_csv_is_still_written(tmp_path):
@@ -43,15 +43,6 @@ def test_metrics_writer_keeps_columns_and_truncates_after_an_episode(tmp_path):
     assert m["episode"] == [8.0, 16.0] and m["reward"] == [-0.8, -1.6]
     assert all(x != x for x in m["loss"])  # NaN where nothing was logged
     assert plot_curves(tmp_path / "m.csv", tmp_path / "c.png", phases=[(0, 8, 6), (8, 16, 12)]).stat().st_size > 0
-
-
-def test_train_refuses_to_overwrite_a_finished_run(tmp_path):
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "metrics.csv").write_text("episode\n8\n")
-    p = run_module("smaddpg_trl.train", f"hydra.run.dir={run}", "trainer.episodes=8", cwd=tmp_path)
-    assert p.returncode == 2 and "resume=true" in p.stderr and "Traceback" not in p.stderr
-    assert (run / "metrics.csv").read_text() == "episode\n8\n"
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")

@@ -87,25 +87,6 @@ def test_cli_train_then_evaluate(tmp_path):
     assert out2["success"] == out["success"] and out2["reward"] == out["reward"]
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["algo=nope"], "algo"),
-    (["scenario.n_agents=0"], "scenario.n_agents"),
-    (["scenario.n_agents=8", "scenario.max_agents=6"], "scenario.n_agents"),
-    (["algo.lr=-1"], "algo.lr"),
-    (["algo.gamma=1.5"], "algo.gamma"),
-    (["trainer.episodes=0"], "trainer.episodes"),
-    (["device=cuda:7"] if not torch.cuda.is_available() else ["device=cuda:99"], "device"),
-    (["algo.lr=abc"], "algo.lr"),
-    (["trainer.nope=1"], "nope"),
-])
-def test_bad_input_is_one_clear_line(tmp_path, args, needle):
-    p = run_module("smaddpg_trl.train", *args, f"hydra.run.dir={tmp_path / 'r'}", "trainer.episodes=8"
-                   if "trainer.episodes=0" not in args else "trainer.progress=false", cwd=tmp_path, timeout=120)
-    assert p.returncode != 0
-    assert needle in p.stderr and "Traceback" not in p.stderr, p.stderr[-1500:]
-    assert not (tmp_path / "r" / "metrics.csv").exists()
-
-
 def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
     c = cfg("scenario=planning", "algo=smaddpg", "algo.rank=relative", "algo.start_group=4",
             "scenario.n_agents=3", "algo.elite_capacity=64")

@@ -1,0 +1,95 @@
+"""The bad-input table: each mistake gets a short message naming the parameter and what is allowed, a non-zero
+exit, no traceback — and the run directory it pointed at is left exactly as it was."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from .helpers import TINY, run_module
+
+RUN = ["scenario=deception", "algo=smaddpg", "scenario.n_agents=3", "scenario.max_agents=6", *TINY]
+CPU_ONLY = not torch.cuda.is_available()
+
+CASES = [
+    # (extra arguments, what stderr must name)
+    (["scenario=nope"], "scenario must be one of communication, deception, planning"),
+    (["algo=nope"], "algo must be one of ddpg, maddpg, smaddpg"),
+    (["adversary_algo=nope"], "adversary_algo must be one of"),
+    (["schedule=nope"], "schedule must be one of alternate_6_12, fixed, phases"),
+    (["logger=nope"], "logger must be one of csv, wandb"),
+    (["scenario.n_agents=0"], "scenario.n_agents must be >= 1"),
+    (["scenario.n_agents=8"], "scenario.n_agents must be <= scenario.max_agents (6)"),
+    (["schedule=alternate_6_12"], "schedule.phases must be scales <= scenario.max_agents (6)"),
+    (["algo.lr=0"], "algo.lr must be > 0"),
+    (["algo.lr=-1e-3"], "algo.lr must be > 0"),
+    (["algo.lr=abc"], "algo.lr"),
+    (["algo.gamma=0"], "algo.gamma must be in (0, 1]"),
+    (["algo.gamma=1.5"], "algo.gamma must be in (0, 1]"),
+    (["algo.tau=0"], "algo.tau must be in (0, 1]"),
+    (["adversary_algo.tau=2"], "adversary_algo.tau must be in (0, 1]"),
+    (["algo.batch_size=0"], "algo.batch_size must be > 0"),
+    (["trainer.episodes=0"], "trainer.episodes must be > 0"),
+    (["trainer.nope=1"], "nope"),
+    (["device=cuda:7" if CPU_ONLY else "device=cuda:99"], "device"),
+    (["resume=/nowhere/at/all"], "resume must be true, false or an existing run directory"),
+    (["scenario.max_agents=8"], "incompatible configuration: observation sizes"),
+    (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
+]
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("finished") / "run"
+    p = run_module("smaddpg_trl.train", *RUN, f"hydra.run.dir={run}", cwd=run.parent)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return run
+
+
+def snapshot(d: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def refuse(run: Path, *args: str, needle: str) -> None:
+    before = snapshot(run)
+    p = run_module("smaddpg_trl.train", *RUN, f"hydra.run.dir={run}", *args, cwd=run.parent, timeout=120)
+    assert p.returncode != 0
+    assert needle in p.stderr, p.stderr[-1500:]
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) <= 8, p.stderr
+    after = snapshot(run)
+    assert {k: after.get(k) for k in before} == before  # nothing already written is overwritten or lost
+
+
+@pytest.mark.parametrize("args, needle", CASES, ids=[" ".join(a) for a, _ in CASES])
+def test_bad_input_names_the_parameter_and_leaves_the_run_untouched(finished_run, tmp_path, args, needle):
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    resume = [] if any(a.startswith("resume=") for a in args) else ["resume=true", "trainer.episodes=24"]
+    refuse(run, *resume, *args, needle=needle)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbage"])
+def test_a_broken_checkpoint_is_refused_and_left_untouched(finished_run, tmp_path, damage):
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    ckpt = run / "checkpoints" / "last.pt"
+    data = ckpt.read_bytes()
+    ckpt.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"not a checkpoint" * 100)
+    refuse(run, "resume=true", "trainer.episodes=24", needle="cannot be read")
+
+
+def test_resume_where_no_run_was_checkpointed(tmp_path):
+    run = tmp_path / "empty"
+    run.mkdir()
+    (run / "notes.txt").write_text("mine")
+    refuse(run, "resume=true", needle="resume: no checkpoint at")
+    refuse(run, f"resume={run}", needle="resume: no checkpoint at")
+
+
+def test_a_second_run_into_a_finished_directory_is_refused(finished_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    refuse(run, needle="pass resume=true to continue it")

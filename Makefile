@@ -11,7 +11,7 @@ install:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 	$(BIN)/pip install $(TORCH_SPEC)
-	$(BIN)/pip install -e ".[dev]"
+	$(BIN)/pip install -e ".[dev,sweep,pettingzoo]"
 
 test:
 	WANDB_MODE=disabled MPLBACKEND=Agg $(BIN)/python -m pytest tests

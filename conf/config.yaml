@@ -29,7 +29,7 @@ hydra:
     dir: outputs/${scenario.name}/${algo.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
     dir: multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.override_dirname}
+    subdir: ${smaddpg_trl_jobdir:${hydra.job.override_dirname}}  # overrides, hashed past 200 bytes
   job:
     config:
       override_dirname:

@@ -2,12 +2,16 @@
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
+    python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
 
 ``train`` measures training frames/s and updates/s of each algorithm on ``deception`` (64 envs, one
 update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio is 60) after a
 warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
+
+``checkpoint`` measures what exact resume costs: writing ``last.pt`` + the replay buffers filled to
+their capacity (deception, the default algorithms), the file sizes, and reading them back.
 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
@@ -306,6 +310,50 @@ def bench_collection(trainer, rounds: int) -> None:
           f"{lean_fps:,.0f} frames/s, torchrl Collector {col_fps:,.0f} frames/s (x{lean_fps / col_fps:.2f})")
 
 
+def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    import torch
+
+    from smaddpg_trl.trainer import Trainer, load_checkpoint
+
+    torch.set_num_threads(_threads())
+    print(f"# checkpoint cost — deception, SMADDPG vs DDPG, replay buffers full (algo.buffer_size), "
+          f"{time.strftime('%Y-%m-%d')}; medians of {repeats}")
+    print("\n| N | last.pt | replay-<episode>.pt | write (s) | resume: read + load (s) | best.pt write (s) |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    for n in scales:
+        cfg = _train_cfg(["scenario=deception", f"scenario.n_agents={n}", "trainer.updates_per_step=0"])
+        d = Path(tempfile.mkdtemp(dir=os.getcwd(), prefix=".bench_ckpt_"))  # on the disk a run writes to
+        try:
+            t = Trainer(cfg, d)
+            t.run_round()
+            for side in t.sides.values():  # fill to capacity by repeating the round's transitions
+                rb = side.rb
+                while len(rb) < rb.storage.max_size:
+                    rb.extend(rb.storage[: min(len(rb), rb.storage.max_size - len(rb))].clone())
+            write, read, best = [], [], []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                path = t.checkpoint("last.pt", replay=True)
+                write.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                state = load_checkpoint(path, "cpu")
+                t.load_state_dict(state)
+                t.load_replay(path, state)
+                read.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                t.checkpoint("best.pt")
+                best.append(time.perf_counter() - t0)
+            sizes = {p.name.split("-")[0]: p.stat().st_size / 2**20 for p in (d / "checkpoints").iterdir()}
+            print(f"| {n} | {sizes['last.pt']:.1f} MiB | {sizes['replay']:.0f} MiB | {statistics.median(write):.2f} "
+                  f"| {statistics.median(read):.2f} | {statistics.median(best):.3f} |")
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "_one":
@@ -314,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "flight", "train"], help="what to benchmark")
+    p.add_argument("what", choices=["env", "flight", "train", "checkpoint"], help="what to benchmark")
     p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
     p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
     p.add_argument("--scales", default="6,12", help="train: N values")
@@ -341,6 +389,9 @@ def main(argv: list[str] | None = None) -> int:
         if set(algos) - set(ALGOS) or a.rounds < 1:
             p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1")
         bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds)
+        return 0
+    if a.what == "checkpoint":
+        bench_checkpoint([int(x) for x in a.scales.split(",")])
         return 0
     if a.what == "flight":
         if a.updates < 1:

@@ -57,6 +57,8 @@ class TrainerConfig:
     """Local-network updates per env step of all ``num_envs`` envs (64 frames per update by default)."""
     warmup_frames: int = 4096
     """Transitions in the replay buffer before the first update."""
+    eval_episodes: int = 1000
+    """Greedy evaluation episodes after training, written to ``eval.json`` (0: none)."""
     checkpoint_buffer: bool = True
     """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB at the defaults) so that a
     resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
@@ -89,7 +91,8 @@ class Config:
     seed: int = 0
     device: str = "cpu"
     resume: Any = False
-    """false, true (this run directory) or the path of a run directory."""
+    """false, true (this run directory), auto (resume if this directory has a checkpoint, else start: what a
+    requeued cluster job wants) or the path of a run directory."""
     scenario: Any = MISSING
     algo: Any = MISSING
     adversary_algo: Any = MISSING
@@ -145,6 +148,7 @@ def validate(cfg) -> None:
     need(tr.episodes > 0, "trainer.episodes", "> 0", tr.episodes)
     need(tr.num_envs > 0, "trainer.num_envs", "> 0", tr.num_envs)
     need(tr.checkpoint_every > 0, "trainer.checkpoint_every", "> 0", tr.checkpoint_every)
+    need(tr.eval_episodes >= 0, "trainer.eval_episodes", ">= 0", tr.eval_episodes)
     need(tr.updates_per_step >= 0, "trainer.updates_per_step", ">= 0", tr.updates_per_step)
     need(sc.n_agents >= 1, "scenario.n_agents", ">= 1", sc.n_agents)
     for i, p in enumerate(cfg.schedule.phases):

@@ -12,6 +12,7 @@ last good checkpoint is kept).
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -37,21 +38,37 @@ def hydra_subdir(output_dir: str) -> str:
     return f".hydra/{sub}"
 
 
+def job_dirname(override_dirname: str) -> str:
+    """``hydra.sweep.subdir``: the job's overrides (``algo=ddpg,seed=1``), shortened with a hash when they
+    would pass the file-system's 255-byte name limit (the full list is in ``.hydra/overrides.yaml``)."""
+    name = override_dirname or "defaults"
+    if len(name.encode()) <= 200:
+        return name
+    import hashlib
+
+    return name.encode()[:180].decode(errors="ignore") + "~" + hashlib.sha1(name.encode()).hexdigest()[:10]
+
+
 register_configs()
 OmegaConf.register_new_resolver("smaddpg_trl_subdir", hydra_subdir, replace=True)
+OmegaConf.register_new_resolver("smaddpg_trl_jobdir", job_dirname, replace=True)
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     from .trainer import Trainer, load_checkpoint, make_logger
 
     validate(cfg)
-    resume = cfg.resume
-    if resume not in (False, None, "false", "False"):
-        if resume not in (True, "true", "True"):
-            run_dir = Path(str(resume))
+    resume = str(cfg.resume).lower() if isinstance(cfg.resume, (bool, str)) else cfg.resume
+    ckpt = run_dir / "checkpoints" / "last.pt"
+    if resume == "auto":  # continue if there is a checkpoint here, else start (rows without one are redone)
+        ckpt = ckpt if ckpt.exists() else None
+    elif resume not in ("false", "none", None):
+        if resume != "true":
+            run_dir = Path(str(cfg.resume))
             if not run_dir.is_dir():
-                raise ConfigError(f"resume must be true, false or an existing run directory, got {str(resume)!r}")
-        ckpt = run_dir / "checkpoints" / "last.pt"
+                raise ConfigError(f"resume must be true, false, auto or an existing run directory, got "
+                                  f"{str(cfg.resume)!r}")
+            ckpt = run_dir / "checkpoints" / "last.pt"
         if not ckpt.exists():  # checked before a Trainer is built
             raise ConfigError(f"resume: no checkpoint at {ckpt}")
     else:
@@ -79,6 +96,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
           f"{run_dir / 'checkpoints' / 'last.pt'}\n  last row: " +
           ", ".join(f"{k}={row[k]:.3g}" for k in ("episode", "n_agents", "reward", "success", "adv_success")
                     if k in row))
+    if cfg.trainer.eval_episodes:
+        from .evaluate import evaluate
+
+        ev = evaluate(run_dir, cfg.trainer.eval_episodes, device=cfg.device)
+        (run_dir / "eval.json").write_text(json.dumps(ev, indent=2) + "\n")
+        print(f"  evaluation ({ev['episodes']} greedy episodes, N={ev['n_agents']}): " +
+              ", ".join(f"{k}={ev[k]:.3g} [{ev[k + '_ci95'][0]:.3g}, {ev[k + '_ci95'][1]:.3g}]"
+                        for k in ("success", "adv_success") if k in ev) + f" -> {run_dir / 'eval.json'}")
     return row
 
 

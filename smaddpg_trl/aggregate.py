@@ -1,0 +1,231 @@
+"""``python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>]``
+
+Turns a Hydra sweep into one table and one figure. Every job directory under ``multirun_dir`` that has a
+``metrics.csv`` is a run; runs are grouped by their overrides without ``seed`` (a *configuration*). Per
+configuration it reports the mean over seeds ± the 95% confidence half-width (Student's t with n−1
+degrees of freedom) of each run's
+
+- greedy evaluation (``eval.json``, written at the end of training by ``trainer.eval_episodes``, or by
+  ``python -m smaddpg_trl.evaluate``) when every run of the configuration has one, otherwise
+- the mean of its last 10% of ``metrics.csv`` rows (exploring policy; the table says which).
+
+Writes ``aggregate.md`` (the table, also printed), ``aggregate.csv`` (one row per configuration) and
+``aggregate.png`` (success against episodes, the mean over seeds with the seeds' range shaded) into
+``out`` (default: ``multirun_dir``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .cli import UserError, parse_kv, run_cli
+from .metrics import read_metrics
+
+SPEC = {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)}
+HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # overrides that do not make a configuration
+METRICS = ("success", "adv_success", "reward")
+
+
+@dataclass
+class Run:
+    path: Path
+    overrides: list[str]
+    """The job's Hydra overrides that define a configuration (no seed, no hydra.* ...)."""
+    seed: int
+    metrics: dict[str, list[float]]
+    eval: dict | None
+
+    def final(self, key: str, tail: float) -> float | None:
+        """The run's number for ``key``: its evaluation if it has one, else its last ``tail`` of training rows."""
+        if self.eval is not None:
+            return self.eval.get(key)
+        col = self.metrics.get(key)
+        if not col:
+            return None
+        k = max(1, math.ceil(len(col) * tail))
+        return sum(col[-k:]) / k
+
+
+@dataclass
+class Group:
+    label: str
+    runs: list[Run] = field(default_factory=list)
+
+    @property
+    def source(self) -> str:
+        return "eval" if all(r.eval is not None for r in self.runs) else "train"
+
+
+def _overrides(job: Path) -> list[str]:
+    f = job / ".hydra" / "overrides.yaml"
+    if not f.exists():
+        return []
+    from omegaconf import OmegaConf
+
+    return [str(o) for o in OmegaConf.load(f)]
+
+
+def _seed(job: Path, overrides: list[str]) -> int:
+    for o in overrides:
+        if o.startswith("seed="):
+            return int(o.split("=", 1)[1])
+    f = job / ".hydra" / "config.yaml"
+    if f.exists():
+        from omegaconf import OmegaConf
+
+        return int(OmegaConf.load(f).get("seed", 0))
+    return 0
+
+
+def find_runs(root: Path) -> tuple[list[Run], list[str]]:
+    """Every job directory with a metrics.csv (``.submitit`` and nested ``.hydra`` folders skipped)."""
+    runs, skipped = [], []
+    jobs = sorted({p.parent for p in root.rglob("metrics.csv") if ".submitit" not in p.parts})
+    for job in jobs:
+        metrics = read_metrics(job / "metrics.csv")
+        if not metrics.get("episode"):
+            skipped.append(f"{job.relative_to(root)} (no rows yet)")
+            continue
+        ov = _overrides(job)
+        keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
+        ev = job / "eval.json"
+        runs.append(Run(job, keep, _seed(job, ov), metrics, json.loads(ev.read_text()) if ev.exists() else None))
+    return runs, skipped
+
+
+def mean_ci(xs: list[float]) -> tuple[float, float]:
+    """Mean and the 95% half-width of the mean over seeds (t distribution); NaN half-width for one seed."""
+    n = len(xs)
+    m = sum(xs) / n
+    if n < 2:
+        return m, float("nan")
+    from scipy.stats import t
+
+    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1))
+    return m, float(t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+
+
+def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
+    keys = [k for k in METRICS if any(r.final(k, tail) is not None for g in groups for r in g.runs)]
+    rows = []
+    for g in groups:
+        row = {"configuration": g.label, "seeds": " ".join(str(r.seed) for r in sorted(g.runs, key=lambda r: r.seed)),
+               "n": len(g.runs), "source": g.source}
+        for k in keys:
+            xs = [r.final(k, tail) for r in g.runs]
+            xs = [x for x in xs if x is not None]
+            m, h = mean_ci(xs) if xs else (float("nan"), float("nan"))
+            row[k], row[f"{k}_ci95"] = m, h
+        rows.append(row)
+    return keys, rows
+
+
+def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
+    pct = {"success", "adv_success"}
+
+    def cell(row, k):
+        m, h = row[k], row[f"{k}_ci95"]
+        if k in pct:
+            return f"{100 * m:.1f}" + ("" if math.isnan(h) else f" ± {100 * h:.1f}")
+        return f"{m:.2f}" + ("" if math.isnan(h) else f" ± {h:.2f}")
+
+    names = {"success": "success %", "adv_success": "adv. success %", "reward": "reward"}
+    head = ["configuration", "seeds"] + [names[k] for k in keys] + ["from"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 2 + "---:|" * len(keys) + "---|"]
+    for r in rows:
+        src = "eval.json" if r["source"] == "eval" else f"last {100 * tail:.0f}% of training"
+        lines.append("| " + " | ".join([f"`{r['configuration']}`", r["seeds"]] + [cell(r, k) for k in keys] + [src])
+                     + " |")
+    return "\n".join(lines) + "\n\nmean over seeds ± 95% confidence half-width (Student's t, n−1 d.o.f.)\n"
+
+
+def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    drawn = False
+    for i, g in enumerate(groups):
+        curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in g.runs
+                  if metric in r.metrics]
+        if not curves:
+            continue
+        grid = min(curves, key=lambda c: c[0][-1])[0]  # the shortest run's episodes (jobs may still run)
+        ys = np.stack([np.interp(grid, e, y) for e, y in curves])
+        colour = f"C{i % 10}"
+        ax.plot(grid, ys.mean(0), color=colour, lw=1.6, label=f"{g.label} ({len(curves)} seeds)")
+        if len(curves) > 1:
+            ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("episode")
+    ax.set_ylabel(metric + " (training, exploring)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title("mean over seeds; shaded: the seeds' range")
+    fig.tight_layout()
+    path = out / "aggregate.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def aggregate(root: Path, metric: str = "success", out: Path | None = None, tail: float = 0.1) -> dict:
+    runs, skipped = find_runs(root)
+    if not runs:
+        raise UserError(f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
+    common = set.intersection(*(set(r.overrides) for r in runs))  # shared by every job: shown once, below
+    by_label: dict[str, Group] = {}
+    for r in runs:
+        label = " ".join(o for o in r.overrides if o not in common) or "(one configuration)"
+        by_label.setdefault(label, Group(label)).runs.append(r)
+    groups = sorted(by_label.values(), key=lambda g: g.label)
+    if not any(metric in r.metrics for r in runs):
+        raise UserError(f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
+    keys, rows = table(groups, tail)
+    out = out or root
+    out.mkdir(parents=True, exist_ok=True)
+    md = markdown(keys, rows, tail) + (f"common to every job: `{' '.join(sorted(common))}`\n" if common else "")
+    (out / "aggregate.md").write_text(md)
+    with open(out / "aggregate.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    figure = plot(groups, metric, out)
+    return {"markdown": md, "rows": rows, "skipped": skipped, "figure": figure, "out": out}
+
+
+def main(argv: list[str]) -> int:
+    if argv and argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
+    if not argv or "=" in argv[0]:
+        raise UserError("usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] "
+                        "[tail=0.1]")
+    root = Path(argv[0])
+    a = parse_kv(argv[1:], SPEC)
+    if not root.is_dir():
+        raise UserError(f"multirun_dir {str(root)!r} is not a directory")
+    if not 0 < a["tail"] <= 1:
+        raise UserError(f"tail must be in (0, 1], got {a['tail']}")
+    res = aggregate(root, a["metric"], Path(a["out"]) if a["out"] else None, a["tail"])
+    print(res["markdown"])
+    for s in res["skipped"]:
+        print(f"skipped: {s}", file=sys.stderr)
+    print(f"wrote {res['out'] / 'aggregate.md'}, {res['out'] / 'aggregate.csv'}"
+          + (f", {res['figure']}" if res["figure"] else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    run_cli(main)

@@ -1,0 +1,116 @@
+"""Sweeps: multirun jobs in their own directories (basic and joblib launchers), the Slurm launcher config,
+resume=auto for requeued jobs, and the aggregate table and figure."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+from hydra import compose, initialize_config_dir
+
+from smaddpg_trl.aggregate import aggregate, mean_ci
+
+from .helpers import CONF, TINY, cfg, run_module
+
+SWEEP = [o for o in TINY if not o.startswith("trainer.episodes")] + ["trainer.episodes=8", "scenario.n_agents=2",
+                                                                       "trainer.eval_episodes=40"]
+
+
+def jobs(root):
+    return sorted(p.parent for p in root.rglob("metrics.csv"))
+
+
+def test_multirun_runs_each_job_in_its_own_directory_and_aggregates(tmp_path):
+    sweep = tmp_path / "multirun"
+    p = run_module("smaddpg_trl.train", "-m", "seed=0,1", "algo=smaddpg,ddpg", *SWEEP, f"hydra.sweep.dir={sweep}",
+                   cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    dirs = jobs(sweep)
+    ov = [(d / ".hydra" / "overrides.yaml").read_text() for d in dirs]
+    assert len(dirs) == 4 and len({(a, sd) for o in ov for a in ("ddpg", "smaddpg") for sd in "01"
+                                   if f"- algo={a}\n" in o and f"- seed={sd}\n" in o}) == 4  # a directory a job
+    assert all(len(d.name.encode()) <= 200 for d in dirs)  # these overrides pass 255 bytes: hashed
+    assert len(dirs) == 4 and all((d / "eval.json").exists() and (d / "checkpoints" / "last.pt").exists()
+                                  for d in dirs)
+
+    a = run_module("smaddpg_trl.aggregate", str(sweep))
+    assert a.returncode == 0, a.stderr[-2000:]
+    assert (sweep / "aggregate.md").read_text() in a.stdout and (sweep / "aggregate.png").stat().st_size > 0
+    rows = {r["configuration"]: r for r in csv.DictReader(open(sweep / "aggregate.csv"))}
+    assert sorted(rows) == ["algo=ddpg", "algo=smaddpg"]
+    for algo, row in rows.items():
+        evals = [json.loads((d / "eval.json").read_text()) for d in dirs if f"{algo}," in d.name]
+        m, h = mean_ci([e["success"] for e in evals])  # the table is the seeds' eval.json, nothing else
+        assert row["n"] == "2" and row["seeds"] == "0 1" and row["source"] == "eval"
+        assert math.isclose(float(row["success"]), m) and (math.isnan(h) or math.isclose(float(row["success_ci95"]), h))
+
+
+def test_job_directory_names():
+    from smaddpg_trl.train import job_dirname
+
+    assert job_dirname("algo=ddpg,seed=1") == "algo=ddpg,seed=1"
+    long = ",".join(f"algo.key{i}={i}" for i in range(30))
+    a, b = job_dirname(long), job_dirname(long + "1")
+    assert a != b and len(a.encode()) <= 200 and a.startswith("algo.key0=0,")
+
+
+def test_a_two_job_joblib_sweep_runs(tmp_path):
+    sweep = tmp_path / "multirun"
+    p = run_module("smaddpg_trl.train", "-m", "hydra/launcher=local", "seed=0,1", *SWEEP, f"hydra.sweep.dir={sweep}",
+                   cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "Joblib.Parallel(n_jobs=2" in p.stderr + p.stdout
+    dirs = jobs(sweep)
+    assert sorted("- seed=0" in (d / ".hydra" / "overrides.yaml").read_text() for d in dirs) == [False, True]
+    assert all(len(list(csv.DictReader(open(d / "metrics.csv")))) == 1 for d in dirs)
+
+
+def test_the_slurm_launcher_config_composes():
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        c = compose("config", overrides=["hydra/launcher=slurm"], return_hydra_config=True)
+    lc = c.hydra.launcher
+    assert lc._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert lc.max_num_timeout == 3 and lc.cpus_per_task == 2 and lc.timeout_min == 120
+    from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher  # installed, importable
+
+    assert SlurmLauncher.__name__ == lc._target_.rsplit(".", 1)[1]
+
+
+def test_resume_auto_starts_fresh_then_continues(tmp_path):
+    from smaddpg_trl.train import run
+
+    base = ("scenario=planning", "scenario.n_agents=2", "resume=auto", "trainer.eval_episodes=0")
+    run(cfg(*base), tmp_path)  # no checkpoint here: a fresh start
+    row = run(cfg(*base, "trainer.episodes=24"), tmp_path)  # the requeued job: continues
+    assert row["episode"] == 24
+    assert [int(r["episode"]) for r in csv.DictReader(open(tmp_path / "metrics.csv"))] == [8, 16, 24]
+
+
+def test_aggregate_falls_back_to_the_last_training_rows(tmp_path):
+    for label, seed, success in (("algo=ddpg", 0, [0.0, 0.2, 0.4]), ("algo=ddpg", 1, [0.0, 0.1, 0.6]),
+                                 ("algo=smaddpg", 0, [0.1, 0.5, 0.9])):
+        d = tmp_path / f"{label},seed={seed}"
+        (d / ".hydra").mkdir(parents=True)
+        (d / ".hydra" / "overrides.yaml").write_text(f"- {label}\n- seed={seed}\n- trainer.episodes=24\n")
+        with open(d / "metrics.csv", "w") as f:
+            f.write("episode,reward,success\n" + "".join(f"{8 * (i + 1)},{-i},{s}\n" for i, s in enumerate(success)))
+    res = aggregate(tmp_path, tail=0.5)  # the last 2 of 3 rows
+    rows = {r["configuration"]: r for r in res["rows"]}
+    assert rows["algo=ddpg"]["source"] == "train" and rows["algo=ddpg"]["n"] == 2
+    m, h = mean_ci([(0.2 + 0.4) / 2, (0.1 + 0.6) / 2])
+    assert math.isclose(rows["algo=ddpg"]["success"], m) and math.isclose(rows["algo=ddpg"]["success_ci95"], h)
+    assert math.isclose(rows["algo=smaddpg"]["success"], 0.7) and math.isnan(rows["algo=smaddpg"]["success_ci95"])
+    assert "common to every job: `trainer.episodes=24`" in res["markdown"]
+
+
+def test_mean_ci_is_students_t():
+    m, h = mean_ci([0.8, 0.9, 1.0])
+    assert math.isclose(m, 0.9) and math.isclose(h, 4.302652729911275 * 0.1 / math.sqrt(3))
+
+
+def test_aggregate_bad_input(tmp_path):
+    p = run_module("smaddpg_trl.aggregate", str(tmp_path / "nope"))
+    assert p.returncode == 2 and "is not a directory" in p.stderr and "Traceback" not in p.stderr
+    p = run_module("smaddpg_trl.aggregate", str(tmp_path))
+    assert p.returncode == 2 and "no runs under" in p.stderr

@@ -23,7 +23,7 @@ AGENT_COLOURS = ["#1f77b4", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2
 LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
 
 
-def _snapshot(td) -> dict:
+def snapshot(td) -> dict:
     g = {k: td[k].detach().cpu().numpy()[0] for k in [
         ("agents", "position"), ("agents", "mask"), ("agents", "assigned"), ("landmarks", "position"),
         ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
@@ -68,11 +68,11 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
 
         def policy(td, t):
             return scripted(td)
-    frames = [_snapshot(td)]
+    frames = [snapshot(td)]
     with torch.no_grad():
         for t in range(env.cfg.max_steps):
             td = env.step(policy(td, t))["next"]
-            frames.append(_snapshot(td))
+            frames.append(snapshot(td))
     return frames, env, pilot
 
 

@@ -1,0 +1,84 @@
+"""One env of the batched world, stepped with NumPy arrays: what the PettingZoo and Gymnasium adapters share.
+
+The adapters are thin on purpose: all physics, rewards and validation stay in `UAVEnv` (B = 1, no padded
+slots: ``max_agents = n_agents``), so a policy trained through them sees the same world as the trainer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from ..envs import make_env
+
+
+class SingleWorld:
+    """``scenario`` with ``n_agents`` cooperating UAVs as one env; arrays in, arrays out."""
+
+    def __init__(self, scenario: str, n_agents: int = 6, seed: int | None = None, device: str = "cpu",
+                 record: bool = False, **overrides):
+        if not (isinstance(n_agents, int) and not isinstance(n_agents, bool) and n_agents >= 1):
+            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
+        self.env = make_env(scenario, num_envs=1, n_agents=n_agents, max_agents=n_agents,
+                            seed=0 if seed is None else seed, device=device, **overrides)
+        self.scenario, self.n_agents = scenario, n_agents
+        self.groups = self.env.groups
+        self.n_landmarks = self.env.world.L
+        self.max_steps = self.env.cfg.max_steps
+        self.td: TensorDict | None = None
+        self.record, self.frames = record, []  # record: keep the episode's frames for render_rgb
+
+    def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
+        if seed is not None:
+            self.env.set_seed(seed)
+        self.td = self.env.reset()
+        self._record(self.td)
+        return self.observations(self.td)
+
+    def step(self, actions: dict[str, np.ndarray], targets: np.ndarray | None = None):
+        """``actions[group]``: [group size, action_dim] in [-1, 1]; ``targets``: a landmark per UAV (optional).
+
+        Returns (observations, rewards, done, info) with per-group arrays."""
+        if self.td is None:
+            raise RuntimeError("call reset() before step()")
+        td = self.td
+        for g in self.groups:
+            a = np.asarray(actions[g.name], dtype=np.float32).reshape(1, g.size, g.action_dim)
+            td.set((g.name, "action"), torch.from_numpy(a).to(self.env.device))
+        if targets is not None:
+            t = np.asarray(targets, dtype=np.int64).reshape(1, self.n_agents)
+            td.set(("agents", "target"), torch.from_numpy(t).to(self.env.device))
+        nxt = self.env.step(td).get("next")
+        self.td = nxt.exclude(*[(g.name, "action") for g in self.groups], ("agents", "target"))
+        self._record(nxt)
+        rewards = {g.name: nxt.get((g.name, "reward"))[0, :, 0].cpu().numpy() for g in self.groups}
+        info = {k: float(nxt.get(k)[0, 0]) for k in ("success", "adv_success", "collisions")
+                if k in nxt.keys()}
+        return self.observations(nxt), rewards, bool(nxt.get("done")[0, 0]), info
+
+    def observations(self, td) -> dict[str, np.ndarray]:
+        return {g.name: td.get((g.name, "observation"))[0].cpu().numpy().astype(np.float32) for g in self.groups}
+
+    def _record(self, td) -> None:
+        if self.record:
+            from ..render import snapshot
+
+            self.frames = (self.frames if td.get("step_count")[0, 0] > 0 else []) + [snapshot(td)]
+
+    def render_rgb(self) -> np.ndarray:
+        """The episode so far as a 3D picture (trajectories, landmarks, obstacles), H x W x 3 uint8."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from ..render import draw
+
+        fig = plt.figure(figsize=(6, 5), dpi=80)
+        ax = fig.add_subplot(projection="3d")
+        draw(ax, self.frames, self.env, self.scenario)
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        plt.close(fig)
+        return img

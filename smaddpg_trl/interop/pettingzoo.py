@@ -1,0 +1,109 @@
+"""The 3D world as a PettingZoo `ParallelEnv` (``pip install -e ".[pettingzoo]"``)::
+
+    from smaddpg_trl.interop.pettingzoo import parallel_env
+    env = parallel_env("deception", n_agents=6)
+    obs, infos = env.reset(seed=0)
+    while env.agents:
+        obs, rewards, terminations, truncations, infos = env.step(
+            {a: env.action_space(a).sample() for a in env.agents})
+
+Agents are ``uav_0 … uav_{N-1}`` (the cooperating UAVs), plus ``adversary_0`` (deception) or ``speaker_0``
+(communication). Every agent acts with its common action — a 3D acceleration command in [-1, 1]^3
+(the speaker: its message) — and observes its row of the TensorDict env's observation. With
+``targets=True`` a UAV's action is a dict ``{"action": Box, "target": Discrete(n_landmarks)}``: the paper's
+personality action (which landmark it flies to); otherwise each UAV flies to its nearest landmark. Episodes
+end by truncation after ``max_steps`` for every agent at once; ``infos`` then carry ``success``
+(and ``adv_success``) for the episode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from .core import SingleWorld
+
+PREFIX = {"agents": "uav", "adversary": "adversary", "speaker": "speaker"}
+
+
+class UAVParallelEnv(ParallelEnv):
+    metadata = {"name": "smaddpg_trl_uav_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+
+    def __init__(self, scenario: str = "deception", n_agents: int = 6, targets: bool = False,
+                 render_mode: str | None = None, seed: int | None = None, **overrides):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.world = SingleWorld(scenario, n_agents, seed=seed, record=render_mode is not None, **overrides)
+        self.render_mode, self.targets = render_mode, targets
+        self.metadata = {**self.metadata, "name": f"smaddpg_trl_{scenario}_v0"}
+        self._slot: dict[str, tuple[str, int]] = {}  # agent name -> (group, index in the group)
+        for g in self.world.groups:
+            for i in range(g.size):
+                self._slot[f"{PREFIX.get(g.name, g.name)}_{i}"] = (g.name, i)
+        self.possible_agents = list(self._slot)
+        self.agents: list[str] = []
+        self._obs_spaces, self._act_spaces = {}, {}
+        for a, (group, _) in self._slot.items():
+            g = next(x for x in self.world.groups if x.name == group)
+            self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (g.obs_dim,), np.float32)
+            box = spaces.Box(-1.0, 1.0, (g.action_dim,), np.float32)
+            self._act_spaces[a] = (spaces.Dict({"action": box, "target": spaces.Discrete(self.world.n_landmarks)})
+                                   if targets and group == "agents" else box)
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_spaces[agent]  # the same object on every call (PettingZoo seeds spaces through it)
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._act_spaces[agent]
+
+    def _split(self, per_group: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {a: per_group[g][i] for a, (g, i) in self._slot.items()}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs = self.world.reset(seed)
+        self.agents = list(self.possible_agents)
+        return self._split(obs), {a: {} for a in self.agents}
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("the episode has ended: call reset()")
+        per_group = {g.name: np.zeros((g.size, g.action_dim), np.float32) for g in self.world.groups}
+        # with targets=True a UAV that sends no action this step keeps the landmark it flies to
+        targets = self.world.td.get(("agents", "assigned"))[0].cpu().numpy().copy() if self.targets else None
+        for a, act in actions.items():
+            if a not in self._slot:
+                raise ValueError(f"unknown agent {a!r}; agents are {self.possible_agents}")
+            g, i = self._slot[a]
+            if isinstance(act, dict):
+                per_group[g][i] = act["action"]
+                targets[i] = act["target"]
+            else:
+                per_group[g][i] = act
+        obs, rewards, done, info = self.world.step(per_group, targets)
+        names = list(self.agents)
+        out_obs, out_rew = self._split(obs), self._split(rewards)
+        rew = {a: float(out_rew[a]) for a in names}
+        terminations = dict.fromkeys(names, False)
+        truncations = dict.fromkeys(names, done)
+        infos = {a: (dict(info) if done else {}) for a in names}
+        if done:
+            self.agents = []
+        return {a: out_obs[a] for a in names}, rew, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """Every agent's observation, concatenated (a centralised critic's input)."""
+        td = self.world.td
+        return np.concatenate([o.reshape(-1) for o in self.world.observations(td).values()])
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        return self.world.render_rgb()
+
+    def close(self) -> None:
+        pass
+
+
+def parallel_env(scenario: str = "deception", **kwargs) -> UAVParallelEnv:
+    return UAVParallelEnv(scenario, **kwargs)

@@ -35,7 +35,7 @@ CASES = [
     (["trainer.episodes=0"], "trainer.episodes must be > 0"),
     (["trainer.nope=1"], "nope"),
     (["device=cuda:7" if CPU_ONLY else "device=cuda:99"], "device"),
-    (["resume=/nowhere/at/all"], "resume must be true, false or an existing run directory"),
+    (["resume=/nowhere/at/all"], "resume must be true, false, auto or an existing run directory"),
     (["scenario.max_agents=8"], "incompatible configuration: observation sizes"),
     (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
 ]

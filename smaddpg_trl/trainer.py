@@ -268,14 +268,15 @@ class Trainer:
                     old.unlink(missing_ok=True)
         return path
 
-    def check_finite(self, row: dict) -> None:
+    def check_finite(self, row: dict, where: str = "") -> None:
         """Stop on a NaN/Inf loss or parameter, before anything of this round is checkpointed."""
         bad = [k for s in self.sides.values() for k in s.algo.loss_keys() if not math.isfinite(row.get(k, 0.0))]
         bad += [f"{k} parameters" for k, s in self.sides.items() if not bool(s.algo.finite())]
         if bad:
             last = self.run_dir / "checkpoints" / "last.pt"
             kept = (f"the last good checkpoint {last} is kept" if last.exists() else "no checkpoint was written yet")
-            raise TrainingDiverged(f"non-finite values at episode {self.episode} ({', '.join(bad)}): training "
+            where = where or f"at episode {self.episode}"
+            raise TrainingDiverged(f"non-finite values {where} ({', '.join(bad)}): training "
                                    f"stopped; {kept}. Lower algo.lr or algo.reward_scale, or set algo.max_grad_norm")
 
     # ------------------------------------------------------------------ the run
@@ -294,7 +295,7 @@ class Trainer:
             try:
                 r = self.run_round()
             except ValueError:  # the env refuses NaN actions: diverged parameters reach it mid-round
-                self.check_finite({})
+                self.check_finite({}, f"in episodes {self.episode + 1}-{self.episode + self.B}")
                 raise
             dt = time.perf_counter() - t0
             self.wall += dt

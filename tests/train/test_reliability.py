@@ -140,3 +140,38 @@ def test_an_interrupted_save_leaves_the_old_checkpoint(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert load_checkpoint(path, "cpu") == {"episode": 8}
     assert [x.name for x in tmp_path.iterdir()] == ["last.pt"]
+
+
+def test_a_crash_between_the_buffer_file_and_last_pt_keeps_a_consistent_pair(tmp_path, monkeypatch):
+    import smaddpg_trl.trainer as trainer_mod
+    from smaddpg_trl.trainer import Trainer
+
+    from .helpers import cfg
+
+    c = cfg("scenario=planning", "scenario.n_agents=2")
+    tr = Trainer(c, tmp_path)
+    tr.run_round()
+    tr.episode = 8
+    tr.checkpoint("last.pt", replay=True)
+    tr.run_round()
+    tr.episode = 16
+    real = trainer_mod.save_atomic
+
+    def dies_on_last_pt(obj, path):
+        if path.name == "last.pt":
+            raise KeyboardInterrupt  # the process dies here: replay-16.pt is written, last.pt is not
+        real(obj, path)
+
+    monkeypatch.setattr(trainer_mod, "save_atomic", dies_on_last_pt)
+    with pytest.raises(KeyboardInterrupt):
+        tr.checkpoint("last.pt", replay=True)
+    monkeypatch.undo()
+    ck = tmp_path / "checkpoints"
+    assert sorted(p.name for p in ck.iterdir()) == ["last.pt", "replay-16.pt", "replay-8.pt"]
+    state = load_checkpoint(ck / "last.pt", "cpu")
+    assert state["episode"] == 8 and state["replay"] == "replay-8.pt"  # the old pair is intact
+    fresh = Trainer(c, tmp_path)
+    fresh.load_state_dict(state)
+    assert fresh.load_replay(ck / "last.pt", state) and len(fresh.sides["algo"].rb) == 48
+    fresh.checkpoint("last.pt", replay=True)  # the next checkpoint clears the orphan
+    assert sorted(p.name for p in ck.iterdir()) == ["last.pt", "replay-8.pt"]

@@ -286,7 +286,8 @@ class Trainer:
         tr = self.cfg.trainer
         writer = MetricsWriter(self.run_dir / "metrics.csv", self.columns())
         writer.truncate_after(self.episode)
-        bar = tqdm(total=tr.episodes, initial=min(self.episode, tr.episodes), unit="ep", disable=not tr.progress,
+        bar = tqdm(total=tr.episodes, initial=min(self.episode, tr.episodes), unit="ep",
+                   disable=None if tr.progress else True,  # None: no bar when stderr is not a terminal (logs)
                    dynamic_ncols=True, desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}")
         next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
         row = {}

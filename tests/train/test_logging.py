@@ -30,6 +30,18 @@ def test_wandb_without_a_key_runs_offline_and_csv_is_still_written(tmp_path):
     assert (run / "metrics.csv").exists()
     offline = list((run / "wandb").glob("offline-run-*"))
     assert offline, f"no offline W&B run in {list((run / 'wandb').iterdir()) if (run / 'wandb').exists() else []}"
+    # a resume continues the same W&B run (its id is in the checkpoint)
+    from smaddpg_trl.trainer import load_checkpoint
+
+    run_id = load_checkpoint(run / "checkpoints" / "last.pt", "cpu")["logger_id"]
+    assert run_id and offline[0].name.endswith(run_id)
+    p = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", "logger=wandb", "scenario=planning",
+                        "scenario.n_agents=2", f"hydra.run.dir={run}", *TINY, "trainer.episodes=24", "resume=true"],
+                       capture_output=True, text=True, cwd=tmp_path, env={**env, "HOME": str(home),
+                                                                           "MPLBACKEND": "Agg"}, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    runs = sorted((run / "wandb").glob("offline-run-*"))
+    assert len(runs) == 2 and all(r.name.endswith(run_id) for r in runs)
 
 
 def test_metrics_writer_keeps_columns_and_truncates_after_an_episode(tmp_path):

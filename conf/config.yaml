@@ -33,4 +33,4 @@ hydra:
   job:
     config:
       override_dirname:
-        exclude_keys: [trainer.progress]
+        exclude_keys: [trainer.progress, resume]   # a resumed sweep maps onto the same job directories

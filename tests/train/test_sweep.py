@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 
 from hydra import compose, initialize_config_dir
 
@@ -114,3 +115,31 @@ def test_aggregate_bad_input(tmp_path):
     assert p.returncode == 2 and "is not a directory" in p.stderr and "Traceback" not in p.stderr
     p = run_module("smaddpg_trl.aggregate", str(tmp_path))
     assert p.returncode == 2 and "no runs under" in p.stderr
+
+
+def test_a_killed_sweep_rerun_with_resume_auto_continues_each_job_in_its_directory(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    sweep = tmp_path / "multirun"
+    tiny = [o for o in TINY if not o.startswith(("+scenario.world.max_steps", "trainer.episodes"))]
+    args = [sys.executable, "-m", "smaddpg_trl.train", "-m", "seed=0,1", *tiny, "scenario=planning",
+            "scenario.n_agents=2", "trainer.episodes=64", "+scenario.world.max_steps=12", "trainer.eval_episodes=0",
+            f"hydra.sweep.dir={sweep}"]
+    env = {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg"}
+    p = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not any(len(open(m).readlines()) >= 3 for m in sweep.rglob("metrics.csv")):  # job 0, past a checkpoint
+        assert p.poll() is None and time.time() - t0 < 240, p.stderr.read()[-1500:] if p.poll() is not None else ""
+        time.sleep(0.01)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert len(jobs(sweep)) == 1  # killed inside job 0; job 1 never started
+    done = run_module("smaddpg_trl.train", *args[3:], "resume=auto", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    dirs = jobs(sweep)
+    assert len(dirs) == 2 and "resume" not in "".join(d.name for d in dirs)
+    for d in dirs:
+        assert [int(r["episode"]) for r in csv.DictReader(open(d / "metrics.csv"))] == list(range(8, 65, 8))

@@ -54,6 +54,21 @@ OmegaConf.register_new_resolver("smaddpg_trl_subdir", hydra_subdir, replace=True
 OmegaConf.register_new_resolver("smaddpg_trl_jobdir", job_dirname, replace=True)
 
 
+def config_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """``key: old -> new`` for every leaf that differs (``resume`` and ``trainer.progress`` aside)."""
+    out = []
+    for k in sorted(set(old) | set(new)):
+        key = f"{prefix}{k}"
+        a, b = old.get(k), new.get(k)
+        if key in ("resume", "trainer.progress"):
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += config_changes(a, b, key + ".")
+        elif a != b:
+            out.append(f"{key}: {a!r} -> {b!r}")
+    return out
+
+
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     from .trainer import Trainer, load_checkpoint, make_logger
 
@@ -81,6 +96,9 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     if ckpt is not None:
         state = load_checkpoint(ckpt, trainer.device)
         trainer.load_state_dict(state)
+        changed = config_changes(state["config"], OmegaConf.to_container(cfg, resolve=True))
+        if changed:
+            print("resume: this run's config differs from the checkpoint's: " + ", ".join(changed), file=sys.stderr)
         if not trainer.load_replay(ckpt, state):
             print(f"resume: {ckpt} names no replay-buffer file (trainer.checkpoint_buffer=false when it was "
                   "written, or the file was removed): the buffers start empty and re-warm", file=sys.stderr)

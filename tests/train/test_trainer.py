@@ -120,11 +120,12 @@ def test_confidence_intervals():
     assert abs(lo - (4.95 - half)) < 1e-5 and abs(hi - (4.95 + half)) < 1e-5
 
 
-def test_resume_continues_from_the_last_checkpoint(tmp_path):
+def test_resume_continues_from_the_last_checkpoint(tmp_path, capsys):
     from smaddpg_trl.train import run
 
     run(cfg("scenario=planning", "scenario.n_agents=2"), tmp_path)
     row = run(cfg("scenario=planning", "scenario.n_agents=2", "trainer.episodes=24", "resume=true"), tmp_path)
+    assert "trainer.episodes: 16 -> 24" in capsys.readouterr().err  # what changed is said
     assert row["episode"] == 24
     rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
     assert [int(r["episode"]) for r in rows] == [8, 16, 24]

@@ -262,9 +262,9 @@ class Trainer:
             state["replay"] = f"replay-{self.episode}.pt"
             save_atomic({k: s.buffer_state() for k, s in self.sides.items()}, ckpt_dir / state["replay"])
         save_atomic(state, path)
-        if replay:
+        if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go
             for old in ckpt_dir.glob("replay-*.pt"):
-                if old.name != state["replay"]:
+                if old.name != state.get("replay"):
                     old.unlink(missing_ok=True)
         return path
 

@@ -65,9 +65,15 @@ def test_kill_9_at_any_moment_then_resume_continues_exactly(tmp_path):
     p = start(victim)
     first = rng.randint(1, 6)
     kill_after(p, victim / "metrics.csv", first, rng)
-    print("killed after", len(rows(victim / "metrics.csv")), "rows")
+    print("killed after", len(rows(victim / "metrics.csv")), "rows")  # pytest -s shows where
     # resume=true in the same hydra.run.dir; killed again, then resume=<run_dir> from elsewhere
-    p = start(victim, "resume=true")
+    mode = "resume=true"
+    if not (victim / "checkpoints" / "last.pt").exists():  # killed before the first checkpoint (episode 16)
+        refused = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", *LONG, f"hydra.run.dir={victim}",
+                                  "resume=true"], capture_output=True, text=True, env=_env(), cwd=tmp_path)
+        assert refused.returncode == 2 and "resume: no checkpoint at" in refused.stderr, refused.stderr[-1500:]
+        mode = "resume=auto"  # nothing to continue from: auto starts over in the same directory
+    p = start(victim, mode)
     kill_after(p, victim / "metrics.csv", rng.randint(max(first, 7), 11), rng)
     print("killed again after", len(rows(victim / "metrics.csv")), "rows")
     elsewhere = tmp_path / "elsewhere"
@@ -85,7 +91,8 @@ def test_kill_9_at_any_moment_then_resume_continues_exactly(tmp_path):
     assert state["episode"] == 112
     assert sorted(x.name for x in (victim / "checkpoints").iterdir()) == ["best.pt", "last.pt", "replay-112.pt"]
     assert (victim / ".hydra" / "config.yaml").read_text() == (ref / ".hydra" / "config.yaml").read_text()
-    assert len([d for d in (victim / ".hydra").iterdir() if d.is_dir()]) == 1  # the resume's own config files
+    # each later invocation in this directory (the resume, and a refused resume=true) kept its own config files
+    assert len([d for d in (victim / ".hydra").iterdir() if d.is_dir()]) == (1 if mode == "resume=true" else 2)
 
 
 def test_same_seed_same_metrics_and_another_seed_differs(tmp_path):

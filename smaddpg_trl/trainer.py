@@ -262,10 +262,12 @@ class Trainer:
             state["replay"] = f"replay-{self.episode}.pt"
             save_atomic({k: s.buffer_state() for k, s in self.sides.items()}, ckpt_dir / state["replay"])
         save_atomic(state, path)
-        if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go
-            for old in ckpt_dir.glob("replay-*.pt"):
+        if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go, and so
+            for old in ckpt_dir.glob("replay-*.pt"):  # do half-written temp files of a killed process
                 if old.name != state.get("replay"):
                     old.unlink(missing_ok=True)
+            for tmp in ckpt_dir.glob("*.pt.tmp*"):
+                tmp.unlink(missing_ok=True)
         return path
 
     def check_finite(self, row: dict, where: str = "") -> None:

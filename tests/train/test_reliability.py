@@ -89,6 +89,7 @@ def test_kill_9_at_any_moment_then_resume_continues_exactly(tmp_path):
     assert got == want  # and every value as in the uninterrupted run: the resume is exact
     state = load_checkpoint(victim / "checkpoints" / "last.pt", "cpu")
     assert state["episode"] == 112
+    # a kill during a write leaves last.pt.tmp<pid> (the old last.pt intact); the next checkpoint removes it
     assert sorted(x.name for x in (victim / "checkpoints").iterdir()) == ["best.pt", "last.pt", "replay-112.pt"]
     assert (victim / ".hydra" / "config.yaml").read_text() == (ref / ".hydra" / "config.yaml").read_text()
     # each later invocation in this directory (the resume, and a refused resume=true) kept its own config files

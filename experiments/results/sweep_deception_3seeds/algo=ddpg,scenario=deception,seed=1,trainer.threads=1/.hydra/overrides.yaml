@@ -1,0 +1,5 @@
+- seed=1
+- algo=ddpg
+- scenario=deception
+- trainer.threads=1
+- trainer.progress=False

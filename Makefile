@@ -22,6 +22,7 @@ lint:
 bench:
 	$(BIN)/python -m smaddpg_trl.bench env
 	$(BIN)/python -m smaddpg_trl.bench train
+	$(BIN)/python -m smaddpg_trl.bench checkpoint --scales 6
 
 render:
 	MPLBACKEND=Agg $(BIN)/python -m smaddpg_trl.render scenario=deception out=docs/img

@@ -93,3 +93,14 @@ def test_a_second_run_into_a_finished_directory_is_refused(finished_run, tmp_pat
     run = tmp_path / "run"
     shutil.copytree(finished_run, run)
     refuse(run, needle="pass resume=true to continue it")
+
+
+def test_hydra_full_error_shows_the_traceback(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "WANDB_MODE": "disabled", "HYDRA_FULL_ERROR": "1"}
+    p = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", "algo.lr=0", f"hydra.run.dir={tmp_path / 'r'}"],
+                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert p.returncode != 0 and "Traceback" in p.stderr and "algo.lr must be > 0" in p.stderr

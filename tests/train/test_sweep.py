@@ -67,6 +67,17 @@ def test_a_two_job_joblib_sweep_runs(tmp_path):
     assert all(len(list(csv.DictReader(open(d / "metrics.csv")))) == 1 for d in dirs)
 
 
+def test_a_two_job_submitit_sweep_runs_through_the_slurm_launchers_code_path(tmp_path):
+    # no Slurm here: submitit's local executor pickles and runs each job in a fresh process, as on a cluster
+    sweep = tmp_path / "multirun"
+    p = run_module("smaddpg_trl.train", "-m", "hydra/launcher=submitit_local", "seed=0,1", *SWEEP,
+                   f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    dirs = jobs(sweep)
+    assert len(dirs) == 2 and all((d / "eval.json").exists() for d in dirs)
+    assert list(sweep.glob(".submitit/*"))  # submitit's job folders (pickled jobs, logs)
+
+
 def test_the_slurm_launcher_config_composes():
     with initialize_config_dir(config_dir=CONF, version_base="1.3"):
         c = compose("config", overrides=["hydra/launcher=slurm"], return_hydra_config=True)

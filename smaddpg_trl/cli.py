@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NoReturn
 
 
 class UserError(Exception):
@@ -31,15 +31,21 @@ def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]])
     return out
 
 
-def run_cli(main: Callable[[list[str]], int]) -> None:
-    """Run `main(argv)`; user errors (UserError, ValueError) exit 2 with one line on stderr."""
+def fail(e: Exception, code: int = 2) -> NoReturn:
+    """One line ``error: ...`` on stderr and exit ``code``; ``HYDRA_FULL_ERROR=1`` re-raises for the traceback.
+    Call it from the ``except`` block that caught ``e``."""
     import os
 
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        raise e
+    print(f"error: {e}", file=sys.stderr)
+    raise SystemExit(code)
+
+
+def run_cli(main: Callable[[list[str]], int]) -> None:
+    """Run `main(argv)`; user errors (UserError, ValueError) exit 2 with one line on stderr."""
     try:
         code = main(sys.argv[1:])
     except (UserError, ValueError) as e:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
-            raise
-        print(f"error: {e}", file=sys.stderr)
-        code = 2
+        fail(e)
     raise SystemExit(code)

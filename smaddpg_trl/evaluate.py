@@ -106,6 +106,12 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     return out
 
 
+def save(out: dict, path: Path) -> Path:
+    """Write an `evaluate` result as ``eval.json`` is read (by `smaddpg_trl.aggregate`, experiments/table.py)."""
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    return path
+
+
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
     if not a["run_dir"]:
@@ -121,7 +127,7 @@ def main(argv: list[str]) -> int:
         raise UserError(f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"])
-    (run_dir / a["out"]).write_text(json.dumps(out, indent=2) + "\n")
+    save(out, run_dir / a["out"])
     print(json.dumps(out))
     return 0
 

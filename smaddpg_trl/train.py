@@ -12,8 +12,6 @@ last good checkpoint is kept).
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -22,6 +20,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from .cli import fail
 from .config import ConfigError, register_configs, validate
 
 
@@ -115,10 +114,10 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
           ", ".join(f"{k}={row[k]:.3g}" for k in ("episode", "n_agents", "reward", "success", "adv_success")
                     if k in row))
     if cfg.trainer.eval_episodes:
-        from .evaluate import evaluate
+        from .evaluate import evaluate, save
 
         ev = evaluate(run_dir, cfg.trainer.eval_episodes, device=cfg.device)
-        (run_dir / "eval.json").write_text(json.dumps(ev, indent=2) + "\n")
+        save(ev, run_dir / "eval.json")
         print(f"  evaluation ({ev['episodes']} greedy episodes, N={ev['n_agents']}): " +
               ", ".join(f"{k}={ev[k]:.3g} [{ev[k + '_ci95'][0]:.3g}, {ev[k + '_ci95'][1]:.3g}]"
                         for k in ("success", "adv_success") if k in ev) + f" -> {run_dir / 'eval.json'}")
@@ -133,10 +132,7 @@ def main(cfg: DictConfig) -> None:
     try:
         run(cfg, run_dir)
     except (ConfigError, ValueError, TrainingDiverged) as e:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
-            raise
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(3 if isinstance(e, TrainingDiverged) else 2)
+        fail(e, 3 if isinstance(e, TrainingDiverged) else 2)
 
 
 GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger")
@@ -160,8 +156,7 @@ def cli() -> None:
     try:
         check_group_choices(sys.argv[1:])
     except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)
+        fail(e)
     main()
 
 

@@ -22,7 +22,11 @@ def cfg(*overrides: str, tiny: bool = True):
         return compose("config", overrides=(TINY if tiny else []) + list(overrides))
 
 
+def cli_env(**extra: str) -> dict[str, str]:
+    """The environment of a CLI subprocess: W&B off, headless matplotlib, no Hydra traceback."""
+    return {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0", **extra}
+
+
 def run_module(module: str, *args: str, cwd=None, timeout=300) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=cwd,
-                          env=env, timeout=timeout)
+                          env=cli_env(), timeout=timeout)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from .helpers import TINY, run_module
+from .helpers import TINY, cli_env, run_module
 
 RUN = ["scenario=deception", "algo=smaddpg", "scenario.n_agents=3", "scenario.max_agents=6", *TINY]
 CPU_ONLY = not torch.cuda.is_available()
@@ -96,11 +96,9 @@ def test_a_second_run_into_a_finished_directory_is_refused(finished_run, tmp_pat
 
 
 def test_hydra_full_error_shows_the_traceback(tmp_path):
-    import os
     import subprocess
     import sys
 
-    env = {**os.environ, "WANDB_MODE": "disabled", "HYDRA_FULL_ERROR": "1"}
     p = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", "algo.lr=0", f"hydra.run.dir={tmp_path / 'r'}"],
-                       capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+                       capture_output=True, text=True, env=cli_env(HYDRA_FULL_ERROR="1"), cwd=tmp_path, timeout=120)
     assert p.returncode != 0 and "Traceback" in p.stderr and "algo.lr must be > 0" in p.stderr

@@ -4,7 +4,6 @@ with the last good checkpoint kept, checkpoints are written atomically."""
 from __future__ import annotations
 
 import csv
-import os
 import random
 import signal
 import subprocess
@@ -18,7 +17,7 @@ import torch
 from smaddpg_trl.metrics import TIMING_COLUMNS
 from smaddpg_trl.trainer import load_checkpoint, save_atomic
 
-from .helpers import TINY, run_module
+from .helpers import TINY, cli_env, run_module
 
 # 14 rounds of 8 episodes of 10 steps; a checkpoint every 2 rounds; SMADDPG (central sync, global network,
 # elite memory) against a DDPG adversary: every piece of state a checkpoint must carry is in play
@@ -27,13 +26,10 @@ LONG += ["trainer.episodes=112", "trainer.checkpoint_every=16", "+scenario.world
          "scenario=deception", "scenario.n_agents=3", "algo=smaddpg", "algo.start_group=4", "algo.global_batch=16"]
 
 
-def _env():
-    return {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
-
-
 def start(run_dir: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "smaddpg_trl.train", *LONG, f"hydra.run.dir={run_dir}", *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=run_dir.parent)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=cli_env(),
+                            cwd=run_dir.parent)
 
 
 def rows(path: Path) -> list[dict]:
@@ -70,7 +66,7 @@ def test_kill_9_at_any_moment_then_resume_continues_exactly(tmp_path):
     mode = "resume=true"
     if not (victim / "checkpoints" / "last.pt").exists():  # killed before the first checkpoint (episode 16)
         refused = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", *LONG, f"hydra.run.dir={victim}",
-                                  "resume=true"], capture_output=True, text=True, env=_env(), cwd=tmp_path)
+                                  "resume=true"], capture_output=True, text=True, env=cli_env(), cwd=tmp_path)
         assert refused.returncode == 2 and "resume: no checkpoint at" in refused.stderr, refused.stderr[-1500:]
         mode = "resume=auto"  # nothing to continue from: auto starts over in the same directory
     p = start(victim, mode)
@@ -79,7 +75,7 @@ def test_kill_9_at_any_moment_then_resume_continues_exactly(tmp_path):
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     last = subprocess.run([sys.executable, "-m", "smaddpg_trl.train", *LONG, f"resume={victim}",
-                           f"hydra.run.dir={elsewhere / 'hydra'}"], capture_output=True, text=True, env=_env(),
+                           f"hydra.run.dir={elsewhere / 'hydra'}"], capture_output=True, text=True, env=cli_env(),
                           cwd=elsewhere, timeout=300)
     assert last.returncode == 0, last.stderr[-2000:]
     assert reference.wait(timeout=300) == 0, reference.stderr.read()[-2000:]

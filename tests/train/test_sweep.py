@@ -6,13 +6,12 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 
 from hydra import compose, initialize_config_dir
 
 from smaddpg_trl.aggregate import aggregate, mean_ci
 
-from .helpers import CONF, TINY, cfg, run_module
+from .helpers import CONF, TINY, cfg, cli_env, run_module
 
 SWEEP = [o for o in TINY if not o.startswith("trainer.episodes")] + ["trainer.episodes=8", "scenario.n_agents=2",
                                                                        "trainer.eval_episodes=40"]
@@ -139,8 +138,8 @@ def test_a_killed_sweep_rerun_with_resume_auto_continues_each_job_in_its_directo
     args = [sys.executable, "-m", "smaddpg_trl.train", "-m", "seed=0,1", *tiny, "scenario=planning",
             "scenario.n_agents=2", "trainer.episodes=64", "+scenario.world.max_steps=12", "trainer.eval_episodes=0",
             f"hydra.sweep.dir={sweep}"]
-    env = {**os.environ, "WANDB_MODE": "disabled", "MPLBACKEND": "Agg"}
-    p = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         text=True)
     t0 = time.time()
     while not any(len(open(m).readlines()) >= 3 for m in sweep.rglob("metrics.csv")):  # job 0, past a checkpoint
         assert p.poll() is None and time.time() - t0 < 240, p.stderr.read()[-1500:] if p.poll() is not None else ""

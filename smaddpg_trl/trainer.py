@@ -114,11 +114,34 @@ class Trainer:
         total_steps = self.rounds * self.S
         names = [g.name for g in self.env.groups]
         self.sides: dict[str, Side] = {}
+        self.assign_step: dict[str, int] = {}
+        specs = {g.name: g for g in self.env.groups}
         for side, acfg, groups in (("algo", cfg.algo, [n for n in names if n not in SIDES]),
                                    ("adversary_algo", cfg.adversary_algo, [n for n in names if n in SIDES])):
             if groups:
+                why = ALGOS[acfg.name].supports([specs[g] for g in groups])
+                if why:  # the algorithm's own declaration of what it can learn
+                    raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
                 algo = ALGOS[acfg.name](acfg, self.env, groups, self.device, total_steps)
                 self.sides[side] = Side(algo, groups, acfg.buffer_size, acfg.batch_size, self.device)
+                step = acfg.get("assign_step")
+                step = sc.assign_step if step is None else step
+                if not 0 <= step < self.S:
+                    raise ConfigError(f"{side}.assign_step must be in [0, S_max={self.S}), got {step}")
+                self.assign_step[side] = step
+        learners = {g: lr for s in self.sides.values() for g, lr in s.algo.learners.items()}
+        for s in self.sides.values():  # MADDPG's critics take every agent's next action, both sides
+            s.algo.connect(learners)
+        for side, s in self.sides.items():
+            k = s.algo.start_group
+            if k > 1 and self.B % k:
+                raise ConfigError(f"{side}.start_group must be >= 2 and a divisor of trainer.num_envs ({self.B}), "
+                                  f"got {k}")
+        groups = {s.algo.start_group for s in self.sides.values()} - {1}
+        if len(groups) > 1:
+            raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
+                              f"round's rollout groups), got {sorted(groups)}")
+        self.start_group = groups.pop() if groups else 1
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0
@@ -143,18 +166,23 @@ class Trainer:
         np.random.set_state(s["numpy"])
 
     # ------------------------------------------------------------------ one round
-    def act(self, td: TensorDictBase, t: int, targets, explore: bool):
-        """Every side's actions at step ``t``; the targets are chosen at ``assign_step`` and held.
+    def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
+        """Every side's actions at step ``t``; each side's targets are chosen at its assign step and held.
 
-        Returns (td, targets, whether the targets were chosen at this step)."""
-        decided = t == self.cfg.scenario.assign_step
-        if decided:
-            targets = self.main.choose_targets(td, explore)
-        if targets is not None:
-            td.set(("agents", "target"), targets)
+        Returns (td, targets {side: [B, n]}, the sides that chose their targets at this step)."""
+        targets = dict(targets or {})
+        decided = []
+        for name, s in self.sides.items():
+            if t == self.assign_step[name]:
+                chosen = s.algo.choose_targets(td, explore)
+                if chosen is not None:
+                    targets[name] = chosen
+                    decided.append(name)
+        for name, tg in targets.items():
+            td.set((self.sides[name].algo.target_group, "target"), tg)
         for s in self.sides.values():
             td = s.algo.act(td, explore)
-        return td, targets, decided and targets is not None
+        return td, targets, decided
 
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
@@ -163,7 +191,7 @@ class Trainer:
             n_agents = self.schedule.n_agents(self.episode + torch.arange(B))
         n_agents = n_agents.to(dev)
         td = self.env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))
-        K = self.main.start_group
+        K = self.start_group
         if learn and K > 1:  # K rollouts of each start state (the elite ranking compares within a group)
             td = self.env.copy_start((torch.arange(B, device=dev) // K) * K)
             n_agents = td.get(("agents", "mask")).sum(-1)
@@ -173,17 +201,25 @@ class Trainer:
         n_active = mask.sum(-1).clamp_min(1.0)
         ret = torch.zeros(B, device=dev)
         collisions = torch.zeros(B, device=dev)
+        # per-slot task and flight returns of every side's target group (SMADDPG's per-agent credit)
+        tgroups = {s.algo.target_group for s in sides.values() if s.algo.target_group}
+        slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in tgroups}
+        slot_flight = {g: torch.zeros_like(v) for g, v in slot_task.items()}
         losses: dict[str, torch.Tensor] = {}
         n_updates = 0
-        targets = decision = None
+        targets: dict = {}
+        decisions: dict[str, TensorDictBase] = {}
         for t in range(S):
             td, targets, decided = self.act(td, t, targets, explore)
-            if decided:
-                decision = td.clone()  # what the global network saw (its elite-memory entry)
+            for name in decided:
+                decisions[name] = td.clone()  # what the side's global network saw (its elite-memory entry)
             td = self.env.step(td)
             nxt = td.get("next")
             ret += (nxt.get(("agents", "reward")).squeeze(-1) * mask).sum(-1) / n_active
             collisions += nxt.get("collisions").squeeze(-1)
+            for g in tgroups:
+                slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
+                slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
             if learn:
                 for s in sides.values():
                     s.store(td)
@@ -200,11 +236,21 @@ class Trainer:
                "arrived": arrived,
                "collisions": collisions, "updates": n_updates,
                "losses": {k: v / max(n_updates, 1) for k, v in losses.items()}}
-        if self.has_adv:
-            out["adv_success"] = td.get("adv_success").squeeze(-1)
+        for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
+            if k in td.keys():
+                out[k] = td.get(k).squeeze(-1)
+        out["final"] = td
+        out["decisions"] = decisions
         if learn:
-            info = RoundInfo(decision=decision, targets=targets, returns=ret, n_agents=n_agents)
-            out["losses"].update(self.main.end_round(info))
+            for name, s in sides.items():
+                g = s.algo.target_group
+                if g is None:
+                    continue
+                gm = td.get((g, "mask")).float()
+                info = RoundInfo(decision=decisions.get(name), targets=targets.get(name),
+                                 returns=(slot_task[g] * gm).sum(-1) / gm.sum(-1).clamp_min(1.0), n_agents=n_agents,
+                                 slot_task=slot_task[g], slot_flight=slot_flight[g])
+                out["losses"].update(s.algo.end_round(info))
         return out
 
     # ------------------------------------------------------------------ checkpoints
@@ -310,6 +356,9 @@ class Trainer:
             if self.has_adv:
                 row["adv_success"] = r["adv_success"].mean().item()
             row["arrived"] = r["arrived"].mean().item()
+            for k in ("goal_dist", "adv_goal_dist"):
+                if k in r:
+                    row[k] = r[k].mean().item()
             row["collisions"] = r["collisions"].mean().item()
             row.update({k: v.item() for k, v in r["losses"].items()})
             row.update(updates=self.updates, fps=self.B * self.S / dt, wall_s=self.wall)
@@ -337,9 +386,9 @@ class Trainer:
 
     def columns(self) -> list[str]:
         cols = ["episode", "frames", "n_agents", "reward", "success"] + (["adv_success"] if self.has_adv else [])
-        cols += ["arrived", "collisions"]
+        cols += ["arrived", "goal_dist"] + (["adv_goal_dist"] if self.has_adv else []) + ["collisions"]
         for s in self.sides.values():
-            cols += s.algo.loss_keys()
+            cols += s.algo.loss_keys() + s.algo.diag_keys()
         return cols + ["updates", "fps", "wall_s"]
 
     def plot(self) -> Path | None:

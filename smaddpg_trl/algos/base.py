@@ -39,9 +39,13 @@ class GroupLearner:
         act_spec = env.full_action_spec[group, "action"]
         n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
-        kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device)
+        self.spec = next(g for g in env.groups if g.name == group)
+        # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
+        self.joint = list(env.groups) if centralised else [self.spec]
+        kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
+                  sets=self.spec.sets)
         self.actor = make_actor(obs_dim, n, **kw)
-        self.critic = make_critic(obs_dim, n, centralised=centralised, **kw)
+        self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
@@ -53,14 +57,26 @@ class GroupLearner:
                                             device=device)
 
     @property
-    def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase]:
-        """The stacked per-slot parameters of the actor and the critic (what the losses train)."""
-        return self.actor.module[0].params, self.critic[1].module.params
+    def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase] | None:
+        """The stacked per-slot parameters of the actor and the critic (what the losses train); None for a
+        set group, whose one network is shared by its slots."""
+        if self.spec.sets:
+            return None
+        return self.actor.module[0].params, self.critic[-1].module.params
 
     def keys(self) -> list:
-        g = self.group
-        return [(g, "observation"), (g, "action"), (g, "mask"), ("next", g, "observation"), ("next", g, "mask"),
-                ("next", g, self.reward_key)]
+        """What the replay buffer keeps for this learner: every group its critic reads, now and next."""
+        out = []
+        for h in self.joint:
+            obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
+            out += obs + [(h.name, "action"), (h.name, "mask")] + [("next", *k) for k in obs] + [("next", h.name, "mask")]
+        return out + [("next", self.group, self.reward_key)]
+
+    @torch.no_grad()
+    def target_act(self, td: TensorDictBase) -> TensorDictBase:
+        """The target policy's action, written into ``td`` (MADDPG's critics take every agent's next action)."""
+        with self.loss.target_actor_network_params.to_module(self.actor):
+            return self.actor(td)
 
     @torch.no_grad()
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
@@ -69,8 +85,18 @@ class GroupLearner:
             td = self.noise(td)
         return td
 
-    def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """One gradient step of actor and critic on a minibatch; returns detached losses (no host sync)."""
+    def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
+        """One gradient step of actor and critic on a minibatch; returns detached losses (no host sync).
+
+        ``peers`` (group -> `GroupLearner`, every side's): a joint critic's TD target takes the other
+        agents' next actions from their own target policies, as in MADDPG (Lowe et al. 2017)."""
+        if len(self.joint) > 1:
+            if peers is None:
+                raise ValueError(f"the centralised critic of {self.group!r} needs the other groups' learners (peers)")
+            nxt = batch.get("next")
+            for h in self.joint:
+                if h.name != self.group:
+                    peers[h.name].target_act(nxt)
         if self.cfg.reward_scale != 1.0:
             key = ("next", self.group, self.reward_key)
             batch.set(key, batch.get(key) * self.cfg.reward_scale)
@@ -104,16 +130,20 @@ class GroupLearner:
 
 @dataclass
 class RoundInfo:
-    """What the trainer hands an algorithm at the end of a round of ``num_envs`` episodes."""
+    """What the trainer hands a side's algorithm at the end of a round of ``num_envs`` episodes."""
 
     decision: TensorDictBase | None
-    """The env output at the step the targets were chosen (``assign_step``), or None."""
+    """The env output at the step this side chose its targets (its ``assign_step``), or None."""
     targets: torch.Tensor | None
-    """The targets chosen then [B, M]."""
+    """The targets chosen then [B, n] (n: the slots of the side's target group)."""
     returns: torch.Tensor
-    """Each episode's task return of the ``"agents"`` group (mean over active agents) [B]."""
+    """Each episode's task return of the side's target group (mean over its active slots) [B]."""
     n_agents: torch.Tensor
     """Each episode's scale [B]."""
+    slot_task: torch.Tensor | None = None
+    """Each slot's own task return [B, n] (the per-agent R^seq of the paper's elite memory)."""
+    slot_flight: torch.Tensor | None = None
+    """Each slot's flight return (eq. 20 to the landmark it was given) [B, n]."""
 
 
 class Algorithm:
@@ -124,19 +154,40 @@ class Algorithm:
     centralised: bool = False
     start_group: int = 1
     """>1: the trainer runs each start state this many times in a training round (rollout groups)."""
+    needs_personality: bool = False
+    """The algorithm assigns targets: the side must hold a group with a personality action."""
+    target_group: str | None = None
+    """The group whose personality action `choose_targets` sets (None: it sets none)."""
+
+    @classmethod
+    def supports(cls, groups: list) -> str | None:
+        """Why this algorithm cannot learn these groups (`Group`s of one side), or None if it can."""
+        if cls.needs_personality and not any(g.personality for g in groups):
+            return (f"{cls.name} assigns targets, but none of the groups {[g.name for g in groups]} takes a "
+                    f"personality action")
+        return None
 
     def __init__(self, cfg: AlgoConfig, env, groups: list[str], device: torch.device, total_steps: int):
         self.cfg, self.groups, self.device = cfg, groups, device
         self.learners = {g: GroupLearner(cfg, env, g, reward_key=self.reward_key(g), centralised=self.centralised,
                                          device=device, total_steps=total_steps) for g in groups}
+        self.peers: dict[str, GroupLearner] = dict(self.learners)
+
+    def connect(self, learners: dict[str, GroupLearner]) -> None:
+        """Every side's learners, by group (the trainer calls this once both sides exist)."""
+        self.peers = dict(learners)
 
     def reward_key(self, group: str) -> str:
         """The reward a group's critic learns from (the scenario's task reward by default)."""
         return "reward"
 
     def loss_keys(self) -> list[str]:
-        """Names of the losses `update` and `end_round` report (metrics.csv columns)."""
+        """Names of the losses `update` and `end_round` report (metrics.csv columns, checked for NaN/Inf)."""
         return [f"{g}/{k}" for g in self.learners for k in ("loss_actor", "loss_value")]
+
+    def diag_keys(self) -> list[str]:
+        """Names of the diagnostics `end_round` reports besides losses (metrics.csv columns)."""
+        return []
 
     def keys(self) -> list:
         """Replay-buffer keys the updates read."""
@@ -147,7 +198,7 @@ class Algorithm:
         """After the reset of a round (e.g. agents that appear start from the central parameters)."""
 
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor | None:
-        """Personality actions [B, M] at ``assign_step``; None: the env's default (nearest target)."""
+        """Personality actions of `target_group` [B, n] at the assign step; None: the env's default (nearest)."""
         return None
 
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
@@ -158,7 +209,7 @@ class Algorithm:
     def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
         out = {}
         for lr in self.learners.values():
-            out.update(lr.update(batch))
+            out.update(lr.update(batch, self.peers))
         return out
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:

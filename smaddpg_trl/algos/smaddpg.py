@@ -22,7 +22,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from ..buffers import EliteEpisodeBuffer
-from ..buffers.elite import rank_values
+from ..buffers.elite import rank_values, slot_weights
 from ..config import AlgoConfig
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
@@ -49,26 +49,58 @@ class SMADDPGConfig(AlgoConfig):
     ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
     start_group: int = 8
     """K rollouts per start state when ``rank=relative``."""
+    credit: str = "slot"
+    """``slot``: per-agent credit (the paper's R^seq): each slot's return against the same slot's in its start
+    group weights that slot's pick in eq. 10 (needs ``rank=relative``); ``episode``: one number per episode,
+    every pick imitated alike (the earlier default)."""
+    memory: str = "recent"
+    """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
+    ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
+    assign_step: int | None = None
+    """Step at which this side's global network assigns (null: ``scenario.assign_step``). An adversary that must
+    read the goal off the cooperators' flight assigns later (conf/adversary_algo/smaddpg.yaml)."""
 
 
-def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tensor, v_max: float) -> torch.Tensor:
+def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tensor, v_max: float,
+                      hidden: tuple[str, ...] = ()) -> torch.Tensor:
     """What the pointer decoder scores: each landmark's position (arena-normalised), velocity and the
-    scenario's flags (goal, colour) [B, L, f]."""
+    scenario's flags (goal, colour) that the deciding group may see (``hidden`` ones left out) [B, L, f]."""
     lm = td.get("landmarks")
     feats = [(lm.get("position") - center) / half, lm.get("velocity") / v_max]
     for k in sorted(lm.keys()):
-        if k not in ("position", "velocity", "mask"):
+        if k not in ("position", "velocity", "mask") and k not in hidden:
             v = lm.get(k)
             feats.append(v.float().reshape(*v.shape[:2], -1))
     return torch.cat(feats, -1)
+
+
+def other_uav_features(td: TensorDictBase, groups: list[str], scale: float, v_max: float) -> torch.Tensor:
+    """Per landmark, what the UAVs of ``groups`` (the other side) show about it [B, L, 3]: the closest one's
+    distance / scale, how many are within 20 m, and the fastest closing speed / v_max (someone flying at it).
+    A pooling over those UAVs, so its size does not depend on how many there are."""
+    lm = td.get(("landmarks", "position"))  # [B, L, 3]
+    pos = torch.cat([td.get((g, "position")) for g in groups], 1)  # [B, U, 3]
+    vel = torch.cat([td.get((g, "velocity")) for g in groups], 1)
+    act = torch.cat([td.get((g, "mask")) for g in groups], 1).unsqueeze(1)  # [B, 1, U]
+    rel = lm.unsqueeze(2) - pos.unsqueeze(1)  # [B, L, U, 3]
+    d = rel.norm(dim=-1)
+    closing = (vel.unsqueeze(1) * rel).sum(-1) / d.clamp_min(1e-6)
+    d_min = d.masked_fill(~act, 10 * scale).amin(-1).clamp(max=10 * scale) / scale
+    near = ((d <= 20.0) & act).float().sum(-1)
+    fastest = closing.masked_fill(~act, -v_max).amax(-1) / v_max
+    return torch.stack([d_min, near, fastest], -1)
 
 
 @register
 class SMADDPG(Algorithm):
     name = "smaddpg"
     config_class = SMADDPGConfig
+    needs_personality = True
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps):
+        specs = {g.name: g for g in env.groups}
+        # the group this side assigns: its UAV group with a personality action (agents, or the adversary)
+        self.target_group = next(g for g in groups if specs[g].personality)
         super().__init__(cfg, env, groups, device, total_steps)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
@@ -76,33 +108,65 @@ class SMADDPG(Algorithm):
             raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
         if cfg.rank == "relative" and cfg.start_group < 2:
             raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
+        if cfg.credit not in ("slot", "episode"):
+            raise ValueError(f"algo.credit must be 'slot' or 'episode', got {cfg.credit!r}")
+        if cfg.credit == "slot" and cfg.rank != "relative":
+            raise ValueError("algo.credit=slot compares each slot with its start group: it needs algo.rank=relative "
+                             "(or set algo.credit=episode)")
+        if cfg.memory not in EliteEpisodeBuffer.MODES:
+            raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
-        self.local = self.learners["agents"]
-        self.syncs = [CentralSync(p, tau) for p in self.local.mlp_params]
-        self.M = env.full_observation_spec["agents", "observation"].shape[-2]
+        tg = self.target_group
+        self.local = self.learners[tg]
+        # a set group's network is shared by its slots already (θ_i = θ_N): nothing to sync
+        params = self.local.mlp_params
+        self.syncs = [CentralSync(p, tau) for p in params] if params is not None else []
+        self.M = specs[tg].size
+        self.scenario = env.scenario
         w = env.world
         self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
-        self.context = env.scenario.global_context
-        obs, _, lm, _ = self._inputs(env.fake_tensordict())  # the global network's input sizes
+        self._scale = float(env.cfg.distance_scale)
+        self.hidden = tuple(env.scenario.hidden_flags.get(tg, ()))
+        # the other side's UAVs, pooled per landmark (what an adversary reads the goal from)
+        self.others = [g.name for g in env.groups if g.mobile and g.name not in groups]
+        self.context = env.scenario.global_context if env.scenario.global_context in groups else None
+        self.shared = tg in env.scenario.shared_reward
+        # one UAV per target on this side (the cooperators of planning/deception): the Hungarian gap is defined
+        self.one_to_one = env.scenario.unique_targets and specs[tg].size > 1
+        self._fake = env.fake_tensordict()
+        obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
         obs_dim, lm_dim = obs.shape[-1], lm.shape[-1]
         self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden,
                                          unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
-        self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device)
+        self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device, mode=cfg.memory)
         self.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of this round uses
         self.seen = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots that were ever active
 
     def reward_key(self, group: str) -> str:
-        return "flight_reward" if group == "agents" else "reward"
+        return "flight_reward" if group == self.target_group else "reward"
 
     def loss_keys(self) -> list[str]:
-        return super().loss_keys() + ["global/loss_nll"]
+        return super().loss_keys() + [f"{self._prefix}loss_nll"]
+
+    def diag_keys(self) -> list[str]:
+        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")]
+        if self.one_to_one:
+            keys.append(f"{self._prefix}assign_ratio")
+        if self.scenario.true_targets(self._fake, self.target_group) is not None:
+            keys += [f"{self._prefix}assign_acc", f"{self._prefix}memory_acc"]
+        return keys
+
+    @property
+    def _prefix(self) -> str:
+        """Column prefix of the global network's numbers: ``global/`` (``global_<group>/`` on the adversary side)."""
+        return "global/" if self.target_group == "agents" else f"global_{self.target_group}/"
 
     def begin_round(self, td: TensorDictBase) -> None:
-        self.active = td.get(("agents", "mask")).any(0)
+        self.active = td.get((self.target_group, "mask")).any(0)
         new = self.active & ~self.seen
-        if bool(new.any()) and bool(self.seen.any()):  # once per round; scale-up: start from θ_N (actor and critic)
+        if self.syncs and bool(new.any()) and bool(self.seen.any()):  # once per round; scale-up: start from θ_N
             for sync in self.syncs:
                 sync.spawn(new)
         self.seen |= self.active
@@ -114,11 +178,15 @@ class SMADDPG(Algorithm):
         return out
 
     def _inputs(self, td: TensorDictBase):
-        obs = td.get(("agents", "observation"))
+        tg = self.target_group
+        obs = td.get((tg, "observation"))
         if self.context:  # the same side's per-slot knowledge (the speaker's goal colours) joins each token
             ctx = td.get((self.context, "observation"))
             obs = torch.cat([obs, ctx.reshape(*obs.shape[:2], -1)], -1)
-        return obs, td.get(("agents", "mask")), landmark_features(td, *self._lm_norm), td.get(("landmarks", "mask"))
+        lm = landmark_features(td, *self._lm_norm, hidden=self.hidden)
+        if self.others:
+            lm = torch.cat([lm, other_uav_features(td, self.others, self._scale, self._lm_norm[2])], -1)
+        return obs, td.get((tg, "mask")), lm, td.get(("landmarks", "mask"))
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
@@ -127,29 +195,84 @@ class SMADDPG(Algorithm):
         return targets
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
+        """Alg. 1 lines 27–28: the round's episodes enter the elite memory M, then eq. 10 on M."""
         if info.decision is None:
             return {}
         obs, mask, lm, lm_mask = self._inputs(info.decision)
         B = obs.shape[0]
+        rank, weight = self._credit(info, mask)
         episodes = TensorDict({"observation": obs, "mask": mask, "landmarks": lm, "landmarks_mask": lm_mask,
-                               "target": info.targets, "n_agents": info.n_agents, "rank": self._rank(info.returns)},
+                               "target": info.targets, "n_agents": mask.sum(-1), "rank": rank, "weight": weight},
                               batch_size=[B])
-        self.elite.extend(episodes)
+        truth = self.scenario.true_targets(info.decision, self.target_group)
+        if truth is not None:
+            episodes["truth"] = truth
+        keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
+        if self.cfg.credit == "slot" and self.cfg.memory == "recent":
+            episodes = episodes[keep]
+        if len(episodes):
+            self.elite.extend(episodes)
         losses = []
         for scale in self.elite.scales:  # a handful of scales
             for _ in range(self.cfg.global_updates):
                 b = self.elite.sample(self.cfg.global_batch, scale)
                 loss = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
-                                           b["target"])
+                                           b["target"], weight=b.get("weight", None))
                 self.opt_global.zero_grad(set_to_none=True)
                 loss.backward()
                 self.opt_global.step()
                 losses.append(loss.detach())
-        return {"global/loss_nll": torch.stack(losses).mean()} if losses else {}
+        p = self._prefix
+        out = {f"{p}memory": torch.tensor(float(len(self.elite))),
+               f"{p}memory_weight": weight[keep].sum(-1).mean() if bool(keep.any()) else torch.tensor(0.0)}
+        if losses:
+            out[f"{p}loss_nll"] = torch.stack(losses).mean()
+        return {**out, **self.diagnostics(info.decision, truth)}
 
-    def _rank(self, returns: torch.Tensor) -> torch.Tensor:
-        group = torch.arange(len(returns), device=returns.device) // self.start_group
-        return rank_values(returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
+    @torch.no_grad()
+    def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:
+        """How good this round's *greedy* assignment is: over the Hungarian optimum where targets are
+        one-to-one, the fraction of right picks where the scenario knows them (and the memory's label accuracy)."""
+        p, out = self._prefix, {}
+        greedy = self.choose_targets(decision, explore=False)
+        mask = decision.get((self.target_group, "mask"))
+        if self.one_to_one:
+            from ..assignment import decision_layout, ratio
+
+            out[f"{p}assign_ratio"] = ratio(*decision_layout(decision, self.target_group), greedy).mean().float()
+        if truth is not None:
+            right = ((greedy == truth) & mask).float().sum() / mask.sum().clamp_min(1)
+            out[f"{p}assign_acc"] = right
+            out[f"{p}memory_acc"] = self.memory_accuracy()
+        return out
+
+    def memory_accuracy(self) -> torch.Tensor:
+        """Weighted fraction of the memory's labels that are the right landmark (where the scenario knows it)."""
+        num = den = torch.tensor(0.0, device=self.device)
+        for scale in self.elite.scales:
+            m = self.elite._buffers[scale].storage[: len(self.elite._buffers[scale])]
+            if "truth" not in m.keys():
+                continue
+            w = m["weight"] * m["mask"]
+            num = num + (w * (m["target"] == m["truth"]).float()).sum()
+            den = den + w.sum()
+        return num / den.clamp_min(1e-8)
+
+    def _credit(self, info: RoundInfo, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(episode rank [B], per-slot weights [B, M]) of a round.
+
+        ``credit=slot``: slot i's signal is its own task return, or — where the team shares one task reward
+        (deception's cooperators: every slot's task return is the same number) — its own flight return to the
+        landmark it was given, which carries the distance part of the assignment; it is compared with slot i
+        of the other rollouts of the same start state (`slot_weights`). ``credit=episode``: the episode's
+        (raw or relative) return ranks it and every pick has weight 1."""
+        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
+        if self.cfg.credit == "slot":
+            signal = info.slot_flight if self.shared else info.slot_task
+            weight = slot_weights(signal, mask, group)
+            return weight.sum(-1), weight
+        rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
+        return rank, mask.float()
 
     def parameters(self) -> list[torch.Tensor]:
         central = [v for sync in self.syncs for v in sync.central.values(True, True)]

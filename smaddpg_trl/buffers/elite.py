@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import LazyTensorStorage, TensorDictMaxValueWriter, TensorDictReplayBuffer
+from torchrl.data import LazyTensorStorage, RoundRobinWriter, TensorDictMaxValueWriter, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 
 
@@ -32,33 +32,52 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
     if group is None:
         raise ValueError("mode='relative' needs the start-state group id of every episode")
     ids, inv = torch.unique(group, return_inverse=True)
-    sums = torch.zeros(len(ids), dtype=returns.dtype, device=returns.device).index_add_(0, inv, returns)
-    counts = torch.zeros(len(ids), dtype=returns.dtype, device=returns.device).index_add_(
+    shape = (len(ids), *returns.shape[1:])  # trailing dims (per-slot returns [E, n]) are kept apart
+    sums = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(0, inv, returns)
+    counts = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(
         0, inv, torch.ones_like(returns))
     return returns - (sums / counts)[inv]
 
 
+def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor) -> torch.Tensor:
+    """Per-agent credit for the elite memory (the paper's R^seq = (r_0 … r_{N−1}), compared like with like).
+
+    values: [E, n] each slot's return; mask: [E, n] bool (active slots); group: [E] start-state ids.
+    Slot i's advantage is its return minus the mean return of slot i over the episodes of its start
+    state; the weight is the positive part, in units of the mean |advantage| over the active slots of
+    all the episodes given (scale-free across rewards; a pick no better than its group's mean gets 0).
+    """
+    adv = rank_values(values.float(), "relative", group) * mask
+    scale = adv.abs().sum() / mask.sum().clamp_min(1)
+    return adv.clamp_min(0.0) / scale.clamp_min(1e-8)
+
+
 class EliteEpisodeBuffer:
-    """Top-``capacity`` episodes per scale, ranked by ``rank_key``.
+    """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1's all-time
+    elite) or the most recent ones offered (``mode="recent"``: the memory refreshes, so labels the policy
+    has since improved on age out instead of being imitated forever).
 
     Entries are TensorDicts of batch ``[E]`` with at least ``"n_agents"`` (int64 [E]) and
     ``rank_key`` ([E] float); everything else (e.g. ``"observation"`` [E, M, d], ``"mask"``
-    [E, M], ``"target"`` [E, M]) is stored as given.
+    [E, M], ``"target"`` [E, M], per-slot ``"weight"`` [E, M]) is stored as given.
     """
 
-    def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu"):
+    MODES = ("best", "recent")
+
+    def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu",
+                 mode: str = "best"):
         if not (isinstance(capacity, int) and capacity >= 1):
             raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
-        self.capacity, self.rank_key, self.device = capacity, rank_key, torch.device(device)
+        if mode not in self.MODES:
+            raise ValueError(f"mode must be one of {self.MODES}, got {mode!r}")
+        self.capacity, self.rank_key, self.device, self.mode = capacity, rank_key, torch.device(device), mode
         self._buffers: dict[int, TensorDictReplayBuffer] = {}
 
     def _buffer(self, n: int) -> TensorDictReplayBuffer:
         if n not in self._buffers:
+            writer = TensorDictMaxValueWriter(rank_key=self.rank_key) if self.mode == "best" else RoundRobinWriter()
             self._buffers[n] = TensorDictReplayBuffer(
-                storage=LazyTensorStorage(self.capacity, device=self.device),
-                writer=TensorDictMaxValueWriter(rank_key=self.rank_key),
-                sampler=RandomSampler(),
-            )
+                storage=LazyTensorStorage(self.capacity, device=self.device), writer=writer, sampler=RandomSampler())
         return self._buffers[n]
 
     @property
@@ -90,11 +109,16 @@ class EliteEpisodeBuffer:
         return self._buffers[n_agents].sample(batch_size)
 
     def state_dict(self) -> dict:
-        return {"capacity": self.capacity, "rank_key": self.rank_key,
-                "scales": {n: b[:].cpu() for n, b in self._buffers.items() if len(b)}}
+        return {"capacity": self.capacity, "rank_key": self.rank_key, "mode": self.mode,
+                "scales": {n: b.storage[: len(b)].cpu() for n, b in self._buffers.items() if len(b)},
+                "writers": {n: b.writer.state_dict() for n, b in self._buffers.items() if len(b)}}
 
     def load_state_dict(self, state: dict) -> None:
         self.capacity, self.rank_key = state["capacity"], state["rank_key"]
+        self.mode = state.get("mode", "best")
         self._buffers = {}
         for n, data in state["scales"].items():
-            self._buffer(int(n)).extend(TensorDict(data).to(self.device) if isinstance(data, dict) else data)
+            b = self._buffer(int(n))
+            b.extend(TensorDict(data).to(self.device) if isinstance(data, dict) else data)
+            if self.mode == "recent" and n in state.get("writers", {}):  # the FIFO cursor: which entry ages next
+                b.writer.load_state_dict(state["writers"][n])

@@ -51,7 +51,7 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        self.assigned = torch.full((B, self.M), -1, dtype=torch.long, device=dev)
+        self.assigned = torch.full((B, self.world.U), -1, dtype=torch.long, device=dev)  # every UAV's landmark
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
         self._make_specs(self._observe())
@@ -75,10 +75,12 @@ class UAVEnv(EnvBase):
             if g.mobile:
                 spec["position"] = Unbounded((B, g.size, 3), device=dev)
                 spec["velocity"] = Unbounded((B, g.size, 3), device=dev)
-            if g.name == "agents":
-                spec["assigned"] = Categorical(L, (B, M), dtype=torch.long, device=dev)
-                spec["arrived"] = Categorical(2, (B, M), dtype=torch.bool, device=dev)
-                spec["flight_reward"] = Unbounded((B, M, 1), device=dev)
+            if g.personality:
+                spec["assigned"] = Categorical(L, (B, g.size), dtype=torch.long, device=dev)
+                spec["arrived"] = Categorical(2, (B, g.size), dtype=torch.bool, device=dev)
+                spec["flight_reward"] = Unbounded((B, g.size, 1), device=dev)
+            for key, size, f in g.sets:
+                spec[key] = Unbounded((B, g.size, size, f), device=dev)
             return Composite(spec, shape=(B, g.size), device=dev)
 
         obs = {g.name: group_obs(g) for g in self.groups}
@@ -98,8 +100,8 @@ class UAVEnv(EnvBase):
         act = {}
         for g in self.groups:
             a = {"action": Bounded(-1.0, 1.0, (B, g.size, g.action_dim), device=dev)}
-            if g.name == "agents":
-                a["target"] = Categorical(L, (B, M), dtype=torch.long, device=dev)
+            if g.personality:
+                a["target"] = Categorical(L, (B, g.size), dtype=torch.long, device=dev)
             act[g.name] = Composite(a, shape=(B, g.size), device=dev)
         self.full_action_spec = Composite(act, shape=(B,), device=dev)
         self.full_reward_spec = Composite(
@@ -137,9 +139,9 @@ class UAVEnv(EnvBase):
         self.assigned = torch.where(mask.unsqueeze(-1), -1, self.assigned)
 
     def _goal_idx(self) -> torch.Tensor:
-        """Landmark each agent flies to [M, B]: its assignment if that landmark is active, else the nearest."""
+        """Landmark each UAV flies to [U, B]: its assignment if that landmark is active, else the nearest."""
         w = self.world
-        nearest = w.dist[: self.M, w.landmarks].argmin(1)  # [M, B]
+        nearest = w.dist[:, w.landmarks].argmin(1)  # [U, B]
         assigned = self.assigned.T
         lm_act = w.act[w.landmarks] > 0.5  # [L, B]
         valid = (assigned >= 0) & torch.gather(lm_act, 0, assigned.clamp_min(0))
@@ -149,17 +151,17 @@ class UAVEnv(EnvBase):
         """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code)."""
         w, sc, B, M = self.world, self.scenario, self.batch_size[0], self.M
         goal_idx = self._goal_idx()
-        goal_vec = w.vec_to(slice(0, M), w.landmarks, goal_idx)  # [3, M, B]
+        goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
         goal_dist = (goal_vec * goal_vec).sum(0).sqrt()
         obs = sc.observe(w, self.state, goal_vec)
         info = sc.info(w, self.state)
         self._info_keys = list(info)
         if rewards:
             rewards = sc.rewards(w, self.state, goal_dist)
-            flight = w.flight_reward(slice(0, M), goal_dist)
+            flight = w.flight_reward(w.uav, goal_dist)
         else:  # reset: no reward entries, a zero flight reward (it is an observation key)
-            flight = torch.zeros(M, B, device=self.device)
-        out = {}
+            flight = torch.zeros(w.U, B, device=self.device)
+        out = dict(sc.observe_sets(w, self.state))
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
@@ -173,10 +175,10 @@ class UAVEnv(EnvBase):
             out[g.name, "mask"] = (mask > 0.5).T
             if rewards:
                 out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)
-            if g.name == "agents":
-                out[g.name, "assigned"] = goal_idx.T
-                out[g.name, "arrived"] = ((goal_dist <= self.cfg.d_aim) & (mask > 0.5)).T
-                out[g.name, "flight_reward"] = (flight * mask).T.unsqueeze(-1)
+            if g.personality:
+                out[g.name, "assigned"] = goal_idx[sl].T
+                out[g.name, "arrived"] = ((goal_dist[sl] <= self.cfg.d_aim) & (mask > 0.5)).T
+                out[g.name, "flight_reward"] = (flight[sl] * mask).T.unsqueeze(-1)
         lm_sl, ob_sl = w.landmarks, w.obstacles
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
             out[name, "position"], out[name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
@@ -223,23 +225,27 @@ class UAVEnv(EnvBase):
             # one dtype, device and memory layout: the compiled step is specialised on them and,
             # after warm-up, runs without re-checking its guards
             actions[g.name] = a.to(self.device, torch.float32).contiguous()
-        target = td.get(("agents", "target"), None)
-        if target is not None:
-            if tuple(target.shape) != (B, self.M):
-                raise ValueError(f"('agents', 'target') has shape {list(target.shape)}, expected [{B}, {self.M}]")
+        targets = {}
+        for g in self.groups:
+            if not g.personality:
+                continue
+            target = td.get((g.name, "target"), None)
+            if target is None:
+                continue
+            if tuple(target.shape) != (B, g.size):
+                raise ValueError(f"({g.name!r}, 'target') has shape {list(target.shape)}, expected [{B}, {g.size}]")
             if target.dtype.is_floating_point or target.dtype == torch.bool:
-                raise ValueError(f"('agents', 'target') must be an integer tensor, got {target.dtype}")
-            target = target.to(self.device, torch.long).contiguous()
+                raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
+            targets[g.name] = target.to(self.device, torch.long).contiguous()
         if self.cfg.validate_actions:
-            bad = torch.stack([~torch.isfinite(a).all() for a in actions.values()])
-            if target is not None:
-                bad = torch.cat([bad, ((target < 0) | (target >= self.world.L)).any().view(1)])
+            bad = torch.stack([~torch.isfinite(a).all() for a in actions.values()]
+                              + [((t < 0) | (t >= self.world.L)).any() for t in targets.values()])
             if bad.any():  # one host sync per step; disable with validate_actions=False
                 names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
-                if target is not None and bad[-1]:
-                    names.append(f"('agents', 'target') must be in [0, {self.world.L - 1}]")
+                names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
+                          for name, b in zip(targets, bad[len(actions):]) if b]
                 raise ValueError("invalid action: " + "; ".join(names))
-        return actions, target
+        return actions, targets
 
     # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -283,22 +289,23 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        actions, target = self._check_actions(tensordict)
-        kind = target is None  # the two input layouts the compiled step sees: two graphs
+        actions, targets = self._check_actions(tensordict)
+        kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
         if self._compiled and self._warm.get(kind, 0) >= 2:
-            # both graphs exist once a layout has been seen: their guards would only re-check what
+            # every graph exists once its layout has been seen: their guards would only re-check what
             # never changes on this env (~5% of a step), so only the differentiating ones run
             with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
-                flat = self._step_fn(actions, target)
+                flat = self._step_fn(actions, targets)
         else:
-            flat = self._step_fn(actions, target)
+            flat = self._step_fn(actions, targets)
             self._warm[kind] = self._warm.get(kind, 0) + 1
         return self._pack(flat)
 
-    def _core_step(self, actions: dict[str, torch.Tensor], target: torch.Tensor | None) -> dict:
+    def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict:
         """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
-        if target is not None:  # already int64, contiguous, on the env's device (`_check_actions`)
-            self.assigned = target
+        if targets:  # already int64, contiguous, on the env's device (`_check_actions`)
+            self.assigned = torch.cat([targets.get(g.name, self.assigned[:, self.group_slice[g.name]])
+                                       for g in self.groups if g.mobile], 1)
         self.scenario.extra_commands(self.world, self.state, actions)
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max

@@ -246,7 +246,9 @@ class World:
                 + cfg.r_pseudo * self.pseudo_collision[rows] + cfg.r_out * self.out_of_range[rows])
 
     def flight_reward(self, rows: slice, goal_dist: torch.Tensor) -> torch.Tensor:
-        """Eq. 20, r = r_g + r_s + r_c + r_a + r_o, with r_g = −d / distance_scale to the UAV's goal."""
+        """Eq. 20, r = r_g + r_s + r_c + r_a + r_o, with r_g = −d / distance_scale to the UAV's goal;
+        goal_dist [U, B] holds every UAV's distance to its goal (the `rows` are taken from it)."""
         cfg = self.cfg
-        r_a = cfg.r_arr * (goal_dist <= cfg.d_aim).float()
-        return -goal_dist / cfg.distance_scale + r_a + self.safety_reward(rows)
+        d = goal_dist[rows]
+        r_a = cfg.r_arr * (d <= cfg.d_aim).float()
+        return -d / cfg.distance_scale + r_a + self.safety_reward(rows)

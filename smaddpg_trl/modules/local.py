@@ -19,6 +19,19 @@ from torch import nn
 from torchrl.modules import MultiAgentMLP
 from torchrl.objectives import DDPGLoss, ValueEstimators
 
+from .sets import JointInput, SetNet, joint_dim
+
+
+class _TanhSet(nn.Module):
+    """A `SetNet` actor squashed to [-1, 1] (multi-input, so not an `nn.Sequential`)."""
+
+    def __init__(self, net: SetNet):
+        super().__init__()
+        self.net = net
+
+    def forward(self, *x):
+        return torch.tanh(self.net(*x))
+
 
 class _MaskedInput(nn.Module):
     """Critic input [obs, action] with padded agent slots zeroed (they may hold anything)."""
@@ -28,8 +41,17 @@ class _MaskedInput(nn.Module):
 
 
 def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
-               share_params: bool = False, group: str = "agents", device="cpu") -> TensorDictModule:
-    """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot."""
+               share_params: bool = False, group: str = "agents", sets: tuple = (),
+               device="cpu") -> TensorDictModule:
+    """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot.
+
+    ``sets``: the group's set observations ``(key, size, features)`` (`Group.sets`): the actor is then a
+    permutation-invariant `SetNet` shared by the group's slots (the deception adversary: one slot)."""
+    if sets:
+        net = SetNet(obs_dim, [f for _, _, f in sets], action_dim, hidden=hidden, depth=depth).to(device)
+        return TensorDictModule(_TanhSet(net),
+                                in_keys=[(group, "observation")] + [(group, k) for k, _, _ in sets],
+                                out_keys=[(group, "action")])
     mlp = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=action_dim, n_agents=n_slots,
                         centralized=False, share_params=share_params, depth=depth, num_cells=hidden,
                         activation_class=nn.ReLU, device=device)
@@ -38,9 +60,30 @@ def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int =
 
 
 def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
-                share_params: bool = False, centralised: bool = False, group: str = "agents",
-                device="cpu") -> TensorDictSequential:
-    """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG."""
+                share_params: bool = False, centralised: bool = False, group: str = "agents", sets: tuple = (),
+                joint: list | None = None, device="cpu") -> TensorDictSequential:
+    """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG.
+
+    ``joint`` (MADDPG as in Lowe et al.): the env's groups (`Group`s) whose every slot's observation, sets
+    and action the critic reads (`JointInput`), both sides included; each slot of this group keeps its
+    own critic parameters. ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
+    """
+    out = [(group, "state_action_value")]
+    if joint:
+        keys = []
+        for g in joint:
+            keys += [(g.name, "observation")] + [(g.name, k) for k, _, _ in g.sets] + [(g.name, "action"),
+                                                                                       (g.name, "mask")]
+        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots), in_keys=keys,
+                               out_keys=[(group, "_critic_in")])
+        mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint), n_agent_outputs=1, n_agents=n_slots, centralized=False,
+                            share_params=share_params, depth=depth, num_cells=hidden, activation_class=nn.ReLU,
+                            device=device)
+        return TensorDictSequential(inp, TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=out))
+    if sets:
+        net = SetNet(obs_dim, [f for _, _, f in sets], 1, extra_dim=action_dim, hidden=hidden, depth=depth).to(device)
+        keys = [(group, "observation")] + [(group, k) for k, _, _ in sets] + [(group, "action")]
+        return TensorDictSequential(TensorDictModule(net, in_keys=keys, out_keys=out))
     mlp = MultiAgentMLP(n_agent_inputs=obs_dim + action_dim, n_agent_outputs=1, n_agents=n_slots,
                         centralized=centralised, share_params=share_params, depth=depth, num_cells=hidden,
                         activation_class=nn.ReLU, device=device)

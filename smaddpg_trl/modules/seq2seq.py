@@ -83,10 +83,12 @@ class PointerSeq2Seq(nn.Module):
         lp = torch.log_softmax(logits, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
         return lp * mask
 
-    def nll(self, obs, mask, lm, lm_mask, actions) -> torch.Tensor:
-        """Eq. 10 as a loss: −(1/N) Σ_n log p(a_n | a_<n, o), averaged over active agents."""
+    def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None) -> torch.Tensor:
+        """Eq. 10 as a loss: −(1/N) Σ_n log p(a_n | a_<n, o), averaged over active agents; with ``weight``
+        [B, N] (per-agent credit, SMADDPG's elite memory) the weighted mean −Σ w_n log p / Σ w_n."""
         lp = self.log_prob(obs, mask, lm, lm_mask, actions)
-        return -(lp.sum() / mask.sum().clamp_min(1))
+        w = mask.to(lp.dtype) if weight is None else weight * mask
+        return -((lp * w).sum() / w.sum().clamp_min(1e-8))
 
     # ------------------------------------------------------------------ decoding
     @torch.no_grad()

@@ -27,6 +27,13 @@ class Group:
     action_dim: int = 3
     mobile: bool = True
     """Mobile groups own UAV bodies in the world (in declaration order)."""
+    personality: bool = False
+    """The group takes a personality action ``(name, "target")`` (a landmark per slot) and gets
+    ``assigned`` / ``arrived`` / ``flight_reward`` outputs and the vector to its landmark in its observation."""
+    sets: tuple[tuple[str, int, int], ...] = ()
+    """Set-valued observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features]
+    whose last feature is the element's presence flag; a set-based network pools over it, so the
+    group's policy does not depend on the set size (the adversary's view of every cooperator)."""
 
 
 class Scenario:
@@ -40,6 +47,11 @@ class Scenario:
     """One UAV per target (the assignment is one-to-one while targets suffice); False where UAVs share goals."""
     extra_defaults: dict = {}
     """Scenario-only parameters (validated in `__init__`), e.g. the number of landmarks."""
+    shared_reward: tuple[str, ...] = ()
+    """Groups whose task reward is one team number (every slot gets the same): per-slot credit for an
+    assignment then comes from each slot's flight return instead (SMADDPG's elite memory)."""
+    hidden_flags: dict[str, tuple[str, ...]] = {}
+    """Landmark flags a group may not see (its global network's landmark features leave them out)."""
 
     def __init__(self, cfg: WorldConfig, max_agents: int):
         self.cfg, self.M = cfg, max_agents
@@ -73,11 +85,16 @@ class Scenario:
         raise NotImplementedError
 
     def observe(self, world: World, state: dict, goal_vec: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Observations per group [obs_dim, n, B]; goal_vec [3, M, B] points to each agent's landmark."""
+        """Observations per group [obs_dim, n, B]; goal_vec [3, U, B] points from every UAV to its landmark
+        (assigned, or the nearest one), UAVs in world order (the ``agents`` rows first)."""
         raise NotImplementedError
 
+    def observe_sets(self, world: World, state: dict) -> dict[tuple[str, str], torch.Tensor]:
+        """The groups' set observations (`Group.sets`), batch-first [B, n, set size, features]."""
+        return {}
+
     def rewards(self, world: World, state: dict, goal_dist: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Task rewards per group [n, B]; goal_dist [M, B] is each agent's distance to its landmark."""
+        """Task rewards per group [n, B]; goal_dist [U, B] is every UAV's distance to its landmark."""
         raise NotImplementedError
 
     def info(self, world: World, state: dict) -> dict[str, torch.Tensor]:
@@ -90,6 +107,13 @@ class Scenario:
     def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
         """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours)."""
         return {}
+
+    def true_targets(self, td, group: str = "agents") -> torch.Tensor | None:
+        """The right landmark of every slot of ``group`` [B, n] where the task defines one (communication's
+        listeners: each one's goal; deception's adversary: the goal), read from an env output; None where the
+        right answer is an optimisation (planning, deception's cooperators: see `smaddpg_trl.assignment`).
+        Diagnostics only: no learner reads it."""
+        return None
 
     # ----------------------------------------------------------- shared helpers
     @staticmethod
@@ -107,7 +131,7 @@ class Scenario:
         c = self.cfg
         feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]
         if goal_vec is not None:
-            feats.append(goal_vec / c.distance_scale)
+            feats.append(goal_vec[:, rows] / c.distance_scale)
         return feats + [world.neighbours[:, rows]]
 
     def separated_layout(self, world: World) -> torch.Tensor:

@@ -4,7 +4,8 @@ An immobile speaker (group ``speaker``, no body) sees the goal colour of every l
 each one a ``message_dim``-dim message (its action, ``[B, 1, max_agents · message_dim]``). The N
 listeners (group ``agents``) see every landmark's position and colour and their own message, but
 not their goal. Landmark j has colour j. A listener's reward is −d(listener, its goal) /
-distance_scale (linear, like eq. 16, instead of MPE's squared distance) plus its safety terms; the
+distance_scale (linear, like eq. 16, instead of MPE's squared distance) — no safety terms by default,
+as in MPE (``collide=False``; ``safety_terms=True`` adds them; SMADDPG's flight reward keeps them); the
 speaker gets the listeners' mean task term. Success (read at episode end): the fraction of
 listeners within r_uav + r_aim of their goal.
 """
@@ -19,7 +20,9 @@ from .base import Group, Scenario
 
 class Communication(Scenario):
     name = "communication"
-    defaults = {"n_obstacles": 2}
+    # MPE's speaker-listener has no collisions, and with the safety terms in the task reward 6 listeners
+    # sharing 3 landmarks are fined for being right (pseudo-collisions inside the arrival radius)
+    defaults = {"n_obstacles": 2, "safety_terms": False}
     unique_targets = False  # several listeners may have the same goal landmark
     global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
     extra_defaults = {"n_landmarks": 3, "message_dim": 3}
@@ -41,7 +44,7 @@ class Communication(Scenario):
     def groups(self) -> list[Group]:
         listener = self.flight_obs_dim() + self.dc + self.Lc * (3 + self.Lc)
         return [
-            Group("agents", self.M, listener),
+            Group("agents", self.M, listener, personality=True),
             Group("speaker", 1, self.M * (self.Lc + 1), action_dim=self.M * self.dc, mobile=False),
         ]
 
@@ -78,8 +81,18 @@ class Communication(Scenario):
         return {"agents": listener, "speaker": speaker}
 
     def info(self, world, state):
-        hit = (self._goal_dist(world, state) <= self.cfg.d_aim).float()
-        return {"success": self.masked_mean(hit, world.act[self.agents]), **self.safety_counts(world)}
+        d = self._goal_dist(world, state)
+        act = world.act[self.agents]
+        return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
+                "goal_dist": self.masked_mean(d, act),  # m: the listeners' mean distance to their own goals
+                **self.safety_counts(world)}
+
+    def true_targets(self, td, group="agents"):
+        """Each listener's goal landmark [B, M], read from the speaker's per-listener goal colours."""
+        if group != "agents":
+            return None
+        obs = td.get(("speaker", "observation"))
+        return obs.reshape(obs.shape[0], self.M, self.Lc + 1)[..., : self.Lc].argmax(-1)
 
     def landmark_flags(self, world, state) -> dict[str, torch.Tensor]:
         return {"color": torch.eye(self.Lc, device=world.device).expand(world.B, -1, -1)}

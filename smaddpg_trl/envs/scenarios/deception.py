@@ -6,10 +6,18 @@ adversary UAV (group ``adversary``) that does not know which landmark is the goa
 * cooperators share  −min_i d(i, goal) + d(adv, goal)   (distances / distance_scale),
 * the adversary gets −d(adv, goal) (linear, like eq. 16, rather than MPE's squared distance),
 
-plus each UAV's own safety terms r_s + r_c + r_o when ``safety_terms`` (air obstacles are on).
-Cooperators observe the goal vector; the adversary observes every landmark but not which is the
-goal. Success (read at episode end): AG — some cooperator within r_uav + r_aim of the goal;
-ADV — the adversary within it.
+and, as in MPE (which has no collisions in this task), no safety terms by default: with them a UAV on a
+landmark that another UAV also covers is fined −10 a step (the 16 m pseudo-collision zone is wider than
+the 10 m arrival radius), which makes "stay away from the goal" the reward-optimal answer for both
+sides (``safety_terms=True`` brings them back; SMADDPG's flight reward always keeps them).
+
+Cooperators observe the goal vector. The adversary does not know the goal; as in MPE it observes every
+cooperator and every landmark: the sets ``("adversary", "uav_set")`` [B, 1, max_agents, 7] (relative
+position, relative velocity, presence) and ``("adversary", "landmark_set")`` [B, 1, L, 4] (relative
+position, presence), read by a permutation-invariant set network, so its policy runs at any N; its flat
+observation is the fixed-size flight part (with the vector to its landmark: its personality action when
+a learner assigns one, else the nearest). Success (read at episode end): AG — some cooperator within
+r_uav + r_aim of the goal; ADV — the adversary within it.
 """
 
 from __future__ import annotations
@@ -22,11 +30,16 @@ from .base import Group, Scenario
 
 class Deception(Scenario):
     name = "deception"
+    defaults = {"safety_terms": False}  # MPE's simple_adversary (see the module docstring)
+    shared_reward = ("agents",)  # the cooperators' task reward is one team number
+    hidden_flags = {"adversary": ("is_goal",)}
 
     def groups(self) -> list[Group]:
+        M = self.M
         return [
-            Group("agents", self.M, self.flight_obs_dim() + 3 + 6),
-            Group("adversary", 1, self.flight_obs_dim(with_goal=False) + 4 * self.M),
+            Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True),
+            Group("adversary", 1, self.flight_obs_dim(), personality=True,
+                  sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4))),
         ]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
@@ -50,11 +63,18 @@ class Deception(Scenario):
         adv_vel = world.v[:, M : M + 1] - world.v[:, :M]
         agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), to_goal[:, :M] / c.distance_scale,
                              adv_rel / c.distance_scale, adv_vel / c.v_max)
-        present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
-        lm_rel = world.rel[:, M, world.landmarks] / c.distance_scale  # [3, L, B]
-        lm = (torch.cat([lm_rel, torch.ones_like(present)], 0) * present).transpose(0, 1).reshape(-1, 1, world.B)
-        adversary = self.to_obs(*self.flight_feats(world, slice(M, M + 1), None), lm)
+        adversary = self.to_obs(*self.flight_feats(world, slice(M, M + 1), goal_vec))
         return {"agents": agents, "adversary": adversary}
+
+    def observe_sets(self, world, state):
+        M, c = self.M, self.cfg
+        coop = world.act[:M].unsqueeze(0)  # [1, M, B]
+        uav = torch.cat([world.rel[:, M, :M] / c.distance_scale, (world.v[:, :M] - world.v[:, M : M + 1]) / c.v_max,
+                         torch.ones_like(coop)], 0) * coop  # [7, M, B]
+        present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
+        lm = torch.cat([world.rel[:, M, world.landmarks] / c.distance_scale, torch.ones_like(present)], 0) * present
+        return {("adversary", "uav_set"): uav.permute(2, 1, 0).unsqueeze(1),
+                ("adversary", "landmark_set"): lm.permute(2, 1, 0).unsqueeze(1)}
 
     def rewards(self, world, state, goal_dist):
         M, c = self.M, self.cfg
@@ -70,11 +90,20 @@ class Deception(Scenario):
     def info(self, world, state):
         M, c = self.M, self.cfg
         _, d = self._goal(world, state)
+        d_coop = self._d_coop(world, d)
         return {
-            "success": (self._d_coop(world, d) <= c.d_aim).float(),
+            "success": (d_coop <= c.d_aim).float(),
             "adv_success": (d[M : M + 1] <= c.d_aim).float(),
+            "goal_dist": d_coop.clamp(max=BIG),  # m: the closest cooperator's distance to the goal
+            "adv_goal_dist": d[M : M + 1],
             **self.safety_counts(world),
         }
+
+    def true_targets(self, td, group="agents"):
+        """The adversary's right pick is the goal [B, 1]; the cooperators' is an optimisation (None)."""
+        if group != "adversary":
+            return None
+        return td.get(("landmarks", "is_goal")).float().argmax(-1, keepdim=True)
 
     def landmark_flags(self, world, state) -> dict[str, torch.Tensor]:
         return {"is_goal": torch.arange(world.L, device=world.device) == state["goal"].unsqueeze(-1)}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import torch
 
-from ..world import World
+from ..world import BIG, World
 from .base import Group, Scenario
 
 
@@ -18,7 +18,7 @@ class Planning(Scenario):
     name = "planning"
 
     def groups(self) -> list[Group]:
-        return [Group("agents", self.M, self.flight_obs_dim())]
+        return [Group("agents", self.M, self.flight_obs_dim(), personality=True)]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         return self.separated_layout(world), {}
@@ -30,5 +30,8 @@ class Planning(Scenario):
         return {"agents": world.flight_reward(self.agents, goal_dist)}
 
     def info(self, world, state):
-        covered = (self.cover_dist(world) <= self.cfg.d_aim).float()
-        return {"success": self.masked_mean(covered, world.act[world.landmarks]), **self.safety_counts(world)}
+        d = self.cover_dist(world)
+        act = world.act[world.landmarks]
+        return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
+                "goal_dist": self.masked_mean(d.clamp(max=BIG), act),  # m: mean distance of a target to its closest UAV
+                **self.safety_counts(world)}

@@ -1,0 +1,75 @@
+"""How good an assignment is, where targets are one-to-one (planning, deception): its total UAV–target
+distance over the optimum of the same layout (the Hungarian algorithm,
+`scipy.optimize.linear_sum_assignment`), plus the reference assignments a learned one is read against.
+
+Diagnostics only, off the hot path (once per round of episodes, on the CPU): no learner reads them,
+and `SMADDPG.choose_targets` never calls a solver.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+
+
+def _cost(uav: torch.Tensor, lm: torch.Tensor) -> np.ndarray:
+    return torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
+
+
+def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64).
+
+    uav [B, M, 3], uav_mask [B, M] bool, lm [B, L, 3], targets [B, M] int64."""
+    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
+    d = (uav.double() - goal).norm(dim=-1)
+    return (d * uav_mask.double()).sum(-1)
+
+
+def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
+    """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
+    cost, um, lmm = _cost(uav, lm), uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
+    out = np.zeros(len(cost))
+    for b in range(len(cost)):  # a few dozen small matrices, once per round: scipy's C solver per env
+        c = cost[b][um[b]][:, lmm[b]]
+        r, k = linear_sum_assignment(c)
+        out[b] = c[r, k].sum()
+    return torch.from_numpy(out)
+
+
+def greedy_nearest(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
+    """Reference: each UAV in index order takes its nearest target not yet taken (while any is free) [B, M]."""
+    B, M = uav_mask.shape
+    d = torch.cdist(uav.double(), lm.double()).masked_fill(~lm_mask.unsqueeze(1), float("inf"))
+    taken = torch.zeros_like(lm_mask)
+    out = torch.zeros(B, M, dtype=torch.long, device=uav.device)
+    for i in range(M):  # M is small; vectorised over the envs
+        free_left = (lm_mask & ~taken).any(-1, keepdim=True)
+        di = d[:, i].masked_fill(taken & free_left, float("inf"))
+        a = di.argmin(-1)
+        out[:, i] = a
+        taken = taken | (torch.nn.functional.one_hot(a, lm_mask.shape[1]).bool() & uav_mask[:, i : i + 1])
+    return out
+
+
+def random_assignment(uav_mask: torch.Tensor, lm_mask: torch.Tensor, generator: torch.Generator | None = None
+                      ) -> torch.Tensor:
+    """Reference: a uniformly random one-to-one assignment of the active UAVs to active targets [B, M]
+    (requires as many active targets as active UAVs, as in planning and deception)."""
+    B, L = lm_mask.shape
+    keys = torch.rand(B, L, generator=generator, device=lm_mask.device).masked_fill(~lm_mask, 2.0)
+    perm = keys.argsort(-1)  # active targets first, in random order
+    M = uav_mask.shape[1]
+    return perm[:, :M] if M <= L else torch.cat([perm, perm[:, : M - L]], 1)
+
+
+def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = None) -> torch.Tensor:
+    """Total distance of ``targets`` over the Hungarian optimum, per env [B] (1 = optimal)."""
+    opt = optimal_distance(uav, uav_mask, lm, lm_mask) if optimum is None else optimum
+    return total_distance(uav, uav_mask, lm, targets).cpu() / opt.clamp_min(1e-9)
+
+
+def decision_layout(td, group: str = "agents"):
+    """(uav positions, uav mask, landmark positions, landmark mask) of an env output."""
+    return (td.get((group, "position")), td.get((group, "mask")), td.get(("landmarks", "position")),
+            td.get(("landmarks", "mask")))

@@ -2,7 +2,11 @@
 
 Runs a trained run's deterministic policies (no exploration noise, greedy pointer decoding) on fresh
 episodes and prints one JSON object as its last line — ``success``, ``adv_success`` (deception),
-``reward``, ``collisions``, ``n_agents``, each with a 95% confidence interval — and writes it to
+``reward``, ``collisions``, the final distance to the goal in metres (``goal_dist``: deception's closest
+cooperator, communication's mean listener, planning's mean target-to-closest-UAV; ``adv_goal_dist``), the
+assignment's total distance over the Hungarian optimum where targets are one-to-one (``assign_ratio``, beside
+``nearest_ratio`` and ``random_ratio`` on the same layouts) and the right-pick rate where the task defines
+one (``assign_acc``, ``adv_assign_acc``), ``n_agents``, each with a 95% confidence interval — and writes it to
 ``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
 cooperators against another run's adversary (Table 3's cross-play).
 """
@@ -89,12 +93,15 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     cfg = ev.cfg
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
+    gen = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         for _ in range(rounds):
             r = ev.run_round(explore=False, learn=False, n_agents=torch.full((B,), n, dtype=torch.long))
-            for k in ("success", "adv_success", "reward", "arrived", "collisions"):
+            for k in ("success", "adv_success", "reward", "arrived", "collisions", "goal_dist", "adv_goal_dist"):
                 if k in r:
                     cols.setdefault(k, []).append(r[k].cpu())
+            for k, v in assignment_columns(ev, r, gen).items():
+                cols.setdefault(k, []).append(v)
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": rounds * B, "seed": seed}
     if "adversary_algo" in ev.sides:
@@ -103,6 +110,36 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
         x = torch.cat(v)
         out[k] = x.double().mean().item()
         out[f"{k}_ci95"] = ci95(x)
+    return out
+
+
+def assignment_columns(ev, r: dict, gen) -> dict:
+    """Per-episode assignment numbers of a round: where targets are one-to-one, the total UAV–target distance
+    at the assign step over the Hungarian optimum for the policy's greedy assignment (``assign_ratio``, SMADDPG
+    only) and, on the same layouts, for greedy-nearest-free-target and a random permutation; where the scenario
+    knows the right landmark, the fraction of right picks (``assign_acc``; ``adv_assign_acc`` for the adversary)."""
+    from . import assignment as asg
+
+    out = {}
+    sc = ev.env.scenario
+    first = r["decisions"].get("algo")
+    if sc.unique_targets:
+        td = first if first is not None else r["start"]
+        layout = asg.decision_layout(td)
+        opt = asg.optimal_distance(*layout)
+        if first is not None and ("agents", "target") in first.keys(True):
+            out["assign_ratio"] = asg.ratio(*layout, first.get(("agents", "target")), optimum=opt)
+        out["nearest_ratio"] = asg.ratio(*layout, asg.greedy_nearest(*layout), optimum=opt)
+        out["random_ratio"] = asg.ratio(*layout, asg.random_assignment(layout[1], layout[3], gen), optimum=opt)
+    for side, key in (("algo", "assign_acc"), ("adversary_algo", "adv_assign_acc")):
+        d = r["decisions"].get(side)
+        if d is None:
+            continue
+        g = ev.sides[side].algo.target_group
+        truth = sc.true_targets(d, g)
+        if truth is not None:
+            m = d.get((g, "mask")).float()
+            out[key] = (((d.get((g, "target")) == truth).float() * m).sum(-1) / m.sum(-1).clamp_min(1)).cpu()
     return out
 
 

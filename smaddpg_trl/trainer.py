@@ -195,6 +195,7 @@ class Trainer:
         if learn and K > 1:  # K rollouts of each start state (the elite ranking compares within a group)
             td = self.env.copy_start((torch.arange(B, device=dev) // K) * K)
             n_agents = td.get(("agents", "mask")).sum(-1)
+        start = td
         for s in sides.values():
             s.algo.begin_round(td)
         mask = td.get(("agents", "mask")).float()
@@ -239,8 +240,7 @@ class Trainer:
         for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
             if k in td.keys():
                 out[k] = td.get(k).squeeze(-1)
-        out["final"] = td
-        out["decisions"] = decisions
+        out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)
         if learn:
             for name, s in sides.items():
                 g = s.algo.target_group

@@ -161,7 +161,7 @@ class UAVEnv(EnvBase):
             flight = w.flight_reward(w.uav, goal_dist)
         else:  # reset: no reward entries, a zero flight reward (it is an observation key)
             flight = torch.zeros(w.U, B, device=self.device)
-        out = dict(sc.observe_sets(w, self.state))
+        out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]

@@ -40,12 +40,14 @@ class SetNet(nn.Module):
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
-                 depth: int = 2):
+                 depth: int = 2, set_hidden: int = 32):
         super().__init__()
         self.n_sets = len(set_dims)
-        self.phi = nn.ModuleList(nn.Sequential(nn.Linear(f, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU())
-                                 for f in set_dims)
-        self.head = _mlp(obs_dim + extra_dim + 2 * hidden * self.n_sets, out_dim, hidden, depth)
+        # φ runs once per element (B x set size rows): a narrower φ keeps the set group's update as cheap as
+        # a 2x64 MLP's (measured: 2x64 φ made the 1-slot adversary's update 75 ms, twice the 6-slot cooperators')
+        self.phi = nn.ModuleList(nn.Sequential(nn.Linear(f, set_hidden), nn.ReLU(), nn.Linear(set_hidden, set_hidden),
+                                               nn.ReLU()) for f in set_dims)
+        self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
         sets, extra = rest[: self.n_sets], rest[self.n_sets :]

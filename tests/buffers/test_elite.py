@@ -44,3 +44,49 @@ def test_relative_rank_removes_the_start_state_baseline():
     assert rank_values(r).argmax().item() == 1
     with pytest.raises(ValueError, match="mode must be 'raw' or 'relative'"):
         rank_values(r, "best")
+
+
+def test_per_slot_weights_on_a_hand_made_group():
+    from smaddpg_trl.buffers.elite import slot_weights
+
+    # one start state, K = 3 rollouts, 2 slots (slot 2 inactive): slot 0's returns 3, 1, 2 (mean 2),
+    # slot 1's 0, 0, 6 (mean 2)
+    v = torch.tensor([[3.0, 0.0, 9.0], [1.0, 0.0, 9.0], [2.0, 6.0, 9.0]])
+    mask = torch.tensor([[True, True, False]] * 3)
+    w = slot_weights(v, mask, torch.zeros(3, dtype=torch.long))
+    # advantages [[1, -2], [-1, -2], [0, 4]]: mean |A| over the 6 active slots = 10 / 6
+    scale = 10.0 / 6.0
+    torch.testing.assert_close(w, torch.tensor([[1 / scale, 0, 0], [0, 0, 0], [0, 4 / scale, 0]]))
+    # two start states are never compared with each other
+    v2 = torch.cat([v, v + 100.0])
+    w2 = slot_weights(v2, torch.cat([mask, mask]), torch.tensor([0, 0, 0, 1, 1, 1]))
+    torch.testing.assert_close(w2[:3], w2[3:])
+
+
+def test_recent_memory_refreshes_and_keeps_its_cursor():
+    buf = EliteEpisodeBuffer(capacity=3, mode="recent")
+    buf.extend(episodes([9, 8, 7], [6, 6, 6]))
+    buf.extend(episodes([1, 2], [6, 6]))  # the best-ever 9 and 8 age out: the memory is the latest 3
+    assert sorted(buf.values(6).tolist()) == [1.0, 2.0, 7.0]
+    other = EliteEpisodeBuffer(capacity=3, mode="recent")
+    other.load_state_dict(buf.state_dict())
+    buf.extend(episodes([5], [6]))
+    other.extend(episodes([5], [6]))
+    assert sorted(other.values(6).tolist()) == sorted(buf.values(6).tolist()) == [1.0, 2.0, 5.0]
+    with pytest.raises(ValueError, match="mode must be one of"):
+        EliteEpisodeBuffer(3, mode="newest")
+
+
+def test_weighted_nll_is_eq10_weighted_per_agent():
+    from smaddpg_trl.modules import PointerSeq2Seq
+
+    torch.manual_seed(0)
+    net = PointerSeq2Seq(5, 4, hidden=16)
+    obs, lm = torch.randn(2, 3, 5), torch.randn(2, 3, 4)
+    mask, lm_mask = torch.ones(2, 3, dtype=torch.bool), torch.ones(2, 3, dtype=torch.bool)
+    a = torch.tensor([[0, 1, 2], [2, 0, 1]])
+    lp = net.log_prob(obs, mask, lm, lm_mask, a)
+    w = torch.tensor([[1.0, 0.0, 2.0], [0.0, 0.5, 0.0]])
+    want = -(lp * w).sum() / w.sum()
+    torch.testing.assert_close(net.nll(obs, mask, lm, lm_mask, a, weight=w), want)
+    torch.testing.assert_close(net.nll(obs, mask, lm, lm_mask, a), -lp.mean())

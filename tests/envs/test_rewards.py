@@ -70,21 +70,71 @@ def test_assignment_overrides_nearest_target():
     assert out["agents", "reward"][0, 0, 0].item() == pytest.approx(-d0 / 100 - 0.1, abs=1e-4)
 
 
-def test_deception_rewards_match_mpe_formula():
-    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0)
+@pytest.mark.parametrize("safety", [None, True])
+def test_deception_rewards_match_mpe_formula(safety):
+    # MPE's simple_adversary has no collision terms: make_env("deception") leaves them out unless asked
+    kw = {} if safety is None else {"safety_terms": safety}
+    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, **kw)
+    step = -0.1 if safety else 0.0
     env.reset()
     env.state["goal"] = T([1])
     out = place(env, agents=T([[[0.0, 0.0, 150.0], [40.0, 40.0, 150.0]]]), adversary=T([[[-50.0, 0.0, 150.0]]]),
                 landmarks=T([[[-80.0, -80.0, 150.0], [40.0, 70.0, 150.0]]]), obstacles=far_obstacles(env))
     d_coop = 30.0  # cooperator 1 is 30 m from the goal (landmark 1)
     d_adv = T([90.0, 70.0]).norm().item()
-    coop = (d_adv - d_coop) / 100 - 0.1
+    coop = (d_adv - d_coop) / 100 + step
     assert out["agents", "reward"][0, :, 0].tolist() == pytest.approx([coop, coop], abs=1e-4)
-    assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100 - 0.1, abs=1e-4)
+    assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100 + step, abs=1e-4)
     assert out["success"].item() == 0.0 and out["adv_success"].item() == 0.0
+    assert out["goal_dist"].item() == pytest.approx(d_coop, abs=1e-3)
+    assert out["adv_goal_dist"].item() == pytest.approx(d_adv, abs=1e-3)
     assert out["landmarks", "is_goal"][0].tolist() == [False, True]
+    # the adversary flies to its nearest landmark (landmark 0 here: 42.4 m vs 114 m) until one is assigned
+    assert out["adversary", "assigned"][0].tolist() == [0]
     out = place(env, agents=T([[[0.0, 0.0, 150.0], [40.0, 65.0, 150.0]]]))
     assert out["success"].item() == 1.0  # 5 m < r_uav + r_aim
+    if safety:  # two cooperators within each other's critical zone: the −10 pseudo-collision is back
+        out = place(env, agents=T([[[0.0, 0.0, 150.0], [10.0, 0.0, 150.0]]]))
+        assert out["agents", "reward"][0, 0, 0].item() < coop - 9
+
+
+def test_deception_adversary_sees_every_cooperator_and_landmark_at_any_scale():
+    for M, n in ((3, 2), (6, 6), (12, 7)):
+        env = make_env("deception", num_envs=2, n_agents=n, max_agents=M, seed=0)
+        td = env.reset()
+        # the flat observation's size does not depend on max_agents; the sets hold every cooperator
+        assert td["adversary", "observation"].shape == (2, 1, env.scenario.flight_obs_dim())
+        uav, lm = td["adversary", "uav_set"], td["adversary", "landmark_set"]
+        assert uav.shape == (2, 1, M, 7) and lm.shape == (2, 1, M, 4)
+        rel = (td["agents", "position"] - td["adversary", "position"]) / 100.0  # [2, M, 3]
+        torch.testing.assert_close(uav[:, 0, :n, :3], rel[:, :n], atol=1e-5, rtol=0)
+        assert uav[:, 0, :n, 6].eq(1).all() and uav[:, 0, n:].eq(0).all()  # presence; padded slots all zero
+        lrel = (td["landmarks", "position"] - td["adversary", "position"]) / 100.0
+        torch.testing.assert_close(lm[:, 0, :n, :3], lrel[:, :n], atol=1e-5, rtol=0)
+        assert lm[:, 0, :n, 3].eq(1).all() and lm[:, 0, n:].eq(0).all()
+
+
+def test_adversary_policy_is_permutation_invariant_and_runs_at_any_scale():
+    from smaddpg_trl.modules.local import make_actor
+
+    torch.manual_seed(0)
+    small = make_env("deception", num_envs=3, n_agents=3, max_agents=3, seed=1)
+    g = next(g for g in small.groups if g.name == "adversary")
+    actor = make_actor(g.obs_dim, 1, group="adversary", sets=g.sets)
+    td = actor(small.reset())
+    a = td["adversary", "action"].clone()
+    perm = torch.tensor([2, 0, 1])
+    td2 = td.clone()
+    td2["adversary", "uav_set"] = td["adversary", "uav_set"][:, :, perm]
+    td2["adversary", "landmark_set"] = td["adversary", "landmark_set"][:, :, perm]
+    torch.testing.assert_close(actor(td2)["adversary", "action"], a)
+    # the same network (trained at max_agents = 3) reads a 12-slot world: padding changes nothing
+    big = make_env("deception", num_envs=3, n_agents=3, max_agents=12, seed=1)
+    tb = big.reset()
+    tb["adversary", "observation"] = td["adversary", "observation"]
+    tb["adversary", "uav_set"][:, :, :3] = td["adversary", "uav_set"]
+    tb["adversary", "landmark_set"][:, :, :3] = td["adversary", "landmark_set"]
+    torch.testing.assert_close(actor(tb)["adversary", "action"], a)
 
 
 def test_communication_rewards_and_speaker_observation():
@@ -96,8 +146,9 @@ def test_communication_rewards_and_speaker_observation():
                 obstacles=far_obstacles(env))
     d = [60.0, T([60.0, 50.0]).norm().item()]
     r = out["agents", "reward"][0, :, 0].tolist()
-    assert r[:2] == pytest.approx([-d[0] / 100 - 0.1, -d[1] / 100 - 0.1], abs=1e-4)
+    assert r[:2] == pytest.approx([-d[0] / 100, -d[1] / 100], abs=1e-4)  # MPE: no safety terms by default
     assert r[2] == 0.0  # inactive slot
+    assert out["goal_dist"].item() == pytest.approx((d[0] + d[1]) / 2, abs=1e-3)
     assert out["speaker", "reward"].item() == pytest.approx(-(d[0] + d[1]) / 200, abs=1e-4)
     # speaker sees [goal colour one-hot (3), active] per listener slot; the inactive slot is zero
     assert out["speaker", "observation"][0, 0].tolist() == [0, 0, 1, 1, 1, 0, 0, 1, 0, 0, 0, 0]

@@ -1,0 +1,162 @@
+"""Fair baselines (issue 9): MADDPG's critics read every agent of both sides, the adversary may be learned
+by any algorithm (SMADDPG included), each side gets its own targets and returns, and what an algorithm
+cannot learn is refused in one line."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from smaddpg_trl.algos import ALGOS, Algorithm
+from smaddpg_trl.config import ConfigError
+from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs.scenarios import Group
+from smaddpg_trl.trainer import Trainer
+
+from .helpers import cfg
+
+
+def _batch(tr, side="algo"):
+    """A replay minibatch of a trainer that has run one round."""
+    return tr.sides[side].rb.sample()
+
+
+@pytest.fixture(scope="module")
+def comm_maddpg(tmp_path_factory):
+    tr = Trainer(cfg("scenario=communication", "algo=maddpg", "scenario.n_agents=3"), tmp_path_factory.mktemp("c"))
+    tr.run_round()
+    return tr
+
+
+def test_maddpg_critic_inputs_are_every_agent_of_both_groups(comm_maddpg):
+    sp = comm_maddpg.main.learners["speaker"]
+    keys = set(sp.critic.in_keys)
+    for g in ("agents", "speaker"):
+        assert {(g, "observation"), (g, "action"), (g, "mask")} <= keys
+    # and the replay buffer keeps what the critics read, now and next
+    stored = set(comm_maddpg.sides["algo"].keys)
+    assert {("agents", "observation"), ("next", "agents", "observation"), ("agents", "action")} <= stored
+
+
+def test_the_speakers_critic_changes_when_a_listeners_observation_changes(comm_maddpg):
+    sp = comm_maddpg.main.learners["speaker"]
+    b = _batch(comm_maddpg).clone()
+    q0 = sp.critic(b.clone()).get(("speaker", "state_action_value"))
+    b2 = b.clone()
+    obs = b2.get(("agents", "observation")).clone()
+    obs[:, 1] += 0.5  # listener 1 (active: n_agents = 3)
+    b2.set(("agents", "observation"), obs)
+    q1 = sp.critic(b2).get(("speaker", "state_action_value"))
+    assert (q1 - q0).abs().max() > 1e-4
+    # a listener slot flagged inactive does not reach the critic, whatever its observation holds
+    b3 = b.clone()
+    obs = b3.get(("agents", "observation")).clone()
+    obs[:, 2] += 5.0
+    mask = b3.get(("agents", "mask")).clone()
+    mask[:, 2] = False
+    b3.set(("agents", "observation"), obs)
+    b3.set(("agents", "mask"), mask)
+    b4 = b3.clone()
+    b4.set(("agents", "observation"), b.get(("agents", "observation")))
+    torch.testing.assert_close(sp.critic(b3).get(("speaker", "state_action_value")),
+                               sp.critic(b4).get(("speaker", "state_action_value")))
+
+
+def test_maddpg_td_target_takes_the_other_agents_next_actions_from_their_target_policies(comm_maddpg):
+    lst, sp = comm_maddpg.main.learners["agents"], comm_maddpg.main.learners["speaker"]
+    b = _batch(comm_maddpg)
+    b.get("next").set(("speaker", "action"), torch.full_like(b.get(("speaker", "action")), 7.0))  # junk
+    lst.update(b, comm_maddpg.main.peers)
+    want = sp.target_act(b.get("next").clone()).get(("speaker", "action"))
+    torch.testing.assert_close(b.get(("next", "speaker", "action")), want)
+    assert want.abs().max() <= 1.0  # a tanh policy's action, not the junk
+
+
+def test_maddpg_critic_spans_the_sides_in_deception(tmp_path):
+    tr = Trainer(cfg("scenario=deception", "algo=maddpg", "adversary_algo=maddpg", "scenario.n_agents=3"), tmp_path)
+    for side, group in (("algo", "agents"), ("adversary_algo", "adversary")):
+        keys = set(tr.sides[side].algo.learners[group].critic.in_keys)
+        assert {("agents", "action"), ("adversary", "action"), ("adversary", "uav_set")} <= keys
+    adv = tr.sides["adversary_algo"].algo.learners["adversary"]
+    before = [p.detach().clone() for p in adv.critic_params]
+    tr.train()  # both sides' joint updates, each taking the other side's target actions
+    assert tr.updates > 0 and any(not torch.equal(a, b) for a, b in zip(before, adv.critic_params))
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "smaddpg"])
+@pytest.mark.parametrize("adv", ["ddpg", "maddpg", "smaddpg"])
+def test_every_pairing_trains_in_deception(tmp_path, algo, adv):
+    extra = ["adversary_algo.assign_step=2", "adversary_algo.start_group=4"] if adv == "smaddpg" else []
+    if algo == "smaddpg":
+        extra.append("algo.start_group=4")
+    tr = Trainer(cfg("scenario=deception", f"algo={algo}", f"adversary_algo={adv}", "scenario.n_agents=3", *extra),
+                 tmp_path)
+    learner = tr.sides["adversary_algo"].algo.learners["adversary"]
+    before = [p.detach().clone() for p in learner.actor_params]
+    row = tr.train()
+    assert any(not torch.equal(a, b) for a, b in zip(before, learner.actor_params))
+    assert 0.0 <= row["adv_success"] <= 1.0 and row["adv_goal_dist"] >= 0
+    if adv == "smaddpg":
+        assert tr.sides["adversary_algo"].algo.target_group == "adversary"
+        assert "global_adversary/loss_nll" in row and "global_adversary/assign_acc" in row
+        r = tr.run_round(learn=False, explore=False)
+        d = r["decisions"]["adversary_algo"]  # decided at its own step, 2
+        assert int(d["step_count"][0]) == 2
+        assert d["adversary", "target"].shape == (8, 1)
+
+
+def test_each_side_gets_its_own_targets_and_returns(tmp_path):
+    tr = Trainer(cfg("scenario=deception", "algo=smaddpg", "adversary_algo=smaddpg", "scenario.n_agents=3",
+                     "adversary_algo.assign_step=3", "algo.start_group=4", "adversary_algo.start_group=4"), tmp_path)
+    seen = {}
+    for side in ("algo", "adversary_algo"):
+        algo = tr.sides[side].algo
+        orig = algo.end_round
+        algo.end_round = lambda info, side=side, orig=orig: (seen.__setitem__(side, info), orig(info))[1]
+    tr.run_round()
+    a, d = seen["algo"], seen["adversary_algo"]
+    assert a.targets.shape == (8, 3) and d.targets.shape == (8, 1)
+    assert int(a.decision["step_count"][0]) == 0 and int(d.decision["step_count"][0]) == 3
+    assert a.slot_task.shape == (8, 3) and d.slot_task.shape == (8, 1)
+    # the cooperators' task reward is a team number; the adversary's is its own (−d(adv, goal))
+    torch.testing.assert_close(a.slot_task[:, 0], a.slot_task[:, 2])
+    assert not torch.allclose(a.slot_task[:, 0], d.slot_task[:, 0])
+
+
+def test_an_algorithm_that_cannot_learn_a_side_is_refused_in_one_line(tmp_path, monkeypatch):
+    class Assigner(Algorithm):
+        name = "assigner_probe"
+        needs_personality = True
+
+    assert Assigner.supports([Group("speaker", 1, 4, mobile=False)]).startswith("assigner_probe assigns targets")
+    assert Assigner.supports([Group("agents", 3, 4, personality=True)]) is None
+    # every shipped algorithm can learn every side of every shipped scenario
+    for scen in ("planning", "deception", "communication"):
+        groups = make_env(scen, n_agents=2, max_agents=2).groups
+        for side in ([g for g in groups if g.name != "adversary"], [g for g in groups if g.name == "adversary"]):
+            for name in ("ddpg", "maddpg", "smaddpg"):
+                assert not side or ALGOS[name].supports(side) is None
+    # a side it cannot learn is refused by the trainer with the algorithm's own reason, before anything is built
+    import smaddpg_trl.envs.scenarios.deception as dec
+
+    groups = dec.Deception.groups
+    monkeypatch.setattr(dec.Deception, "groups", lambda self: [
+        g if g.name != "adversary" else Group(g.name, g.size, g.obs_dim, sets=g.sets) for g in groups(self)])
+    monkeypatch.setitem(ALGOS, "assigner_probe", Assigner)
+    c = cfg("scenario=deception", "scenario.n_agents=3")
+    c.adversary_algo.name = "assigner_probe"
+    with pytest.raises(ConfigError) as e:
+        Trainer(c, tmp_path)
+    assert str(e.value) == ("adversary_algo=assigner_probe cannot learn the adversary_algo side of 'deception': "
+                            "assigner_probe assigns targets, but none of the groups ['adversary'] takes a "
+                            "personality action")
+
+
+def test_sides_with_different_start_groups_are_refused(tmp_path):
+    c = cfg("scenario=deception", "algo=smaddpg", "adversary_algo=smaddpg", "adversary_algo.assign_step=2",
+            "algo.start_group=4", "adversary_algo.start_group=2")
+    with pytest.raises(ConfigError, match="algo.start_group and adversary_algo.start_group must agree"):
+        Trainer(c, tmp_path)
+    c = cfg("scenario=deception", "adversary_algo=smaddpg", "adversary_algo.start_group=4")
+    with pytest.raises(ConfigError, match=r"adversary_algo.assign_step must be in \[0, S_max=6\), got 10"):
+        Trainer(c, tmp_path)

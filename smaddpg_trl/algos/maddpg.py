@@ -1,5 +1,9 @@
-"""MADDPG: decentralised actors, a centralised critic per slot over every slot's (masked, padded)
-observation and action in the group (Lowe et al. 2017), trained on the task reward."""
+"""MADDPG (Lowe et al. 2017): decentralised actors, and for every agent a centralised critic over every
+agent's (masked, padded) observation and action — all the groups of the env, its own side's (speaker and
+listeners) and the opponents' (deception's adversary or cooperators) — trained on the task reward. The TD
+target's next actions come from every agent's target policy, the opponents' included (`GroupLearner.update`
+with the trainer's peers); the actor's gradient flows through its own action, the others' come from the
+replay buffer, as in the paper."""
 
 from __future__ import annotations
 

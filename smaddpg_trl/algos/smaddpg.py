@@ -1,17 +1,22 @@
 """SMADDPG (paper §4, Alg. 1): a goal-conditioned local DDPG network with a central parameter
-network, and a Seq2Seq global network that assigns the targets.
+network, and a Seq2Seq global network that assigns the targets. It can learn either side: the
+cooperators (``"agents"``) or, in deception, the adversary (a one-UAV side whose personality action
+is the landmark it flies to).
 
-* Local network (the ``"agents"`` group): one actor/critic per slot, trained every step on the
-  *flight* reward — eq. 20 with respect to the UAV's assigned target (SPEC §3, division of labour)
-  — and soft-synced both ways with the central parameters after every update (eqs. 8–9,
-  `CentralSync`). Slots that become active when the scale grows start from the central parameters.
-  Other groups of the same side (the speaker) are plain DDPG learners on their task reward.
-* Global network (`PointerSeq2Seq`): at ``scenario.assign_step`` it maps the agents' observation
-  sequence (and the landmarks) to one target per agent — sampled while training, greedy in
-  evaluation — held for the episode. After every round the episodes enter the elite memory
-  (top-K per scale by the agents' task return, `EliteEpisodeBuffer`), and the network takes
-  ``global_updates`` maximum-likelihood steps (eq. 10) on elite minibatches. The local network
-  trains during the rollout, the global one after it: never at the same time.
+* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained
+  every step on the *flight* reward — eq. 20 with respect to the UAV's assigned target (SPEC §3,
+  division of labour) — and soft-synced both ways with the central parameters after every update
+  (eqs. 8–9, `CentralSync`). Slots that become active when the scale grows start from the central
+  parameters. Other groups of the same side (the speaker) are plain DDPG learners on their task reward.
+* Global network (`PointerSeq2Seq`): at the side's assign step it maps the UAVs' observation sequence
+  (and the landmarks, with the flags the side may see and, pooled per landmark, what the other side's
+  UAVs show about it) to one target per UAV — sampled while training, greedy in evaluation — held for
+  the episode. After every round the episodes enter the elite memory M (`EliteEpisodeBuffer`) with
+  per-slot credit (``credit=slot``, the paper's R^seq): each slot's return against the same slot's in
+  the other rollouts of its start state, the positive part weighting that pick in eq. 10; the memory
+  keeps the latest credited episodes (``memory=recent``) so that it refreshes. The network then takes
+  ``global_updates`` weighted maximum-likelihood steps (eq. 10) on memory minibatches. The local
+  network trains during the rollout, the global one after it: never at the same time.
 """
 
 from __future__ import annotations
@@ -264,12 +269,13 @@ class SMADDPG(Algorithm):
         ``credit=slot``: slot i's signal is its own task return, or — where the team shares one task reward
         (deception's cooperators: every slot's task return is the same number) — its own flight return to the
         landmark it was given, which carries the distance part of the assignment; it is compared with slot i
-        of the other rollouts of the same start state (`slot_weights`). ``credit=episode``: the episode's
+        of the other rollouts of the same start state, and where targets are one-to-one pick i is also
+        credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``). ``credit=episode``: the episode's
         (raw or relative) return ranks it and every pick has weight 1."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
         if self.cfg.credit == "slot":
             signal = info.slot_flight if self.shared else info.slot_task
-            weight = slot_weights(signal, mask, group)
+            weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight
         rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
         return rank, mask.float()

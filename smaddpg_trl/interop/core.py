@@ -57,8 +57,16 @@ class SingleWorld:
                 if k in nxt.keys()}
         return self.observations(nxt), rewards, bool(nxt.get("done")[0, 0]), info
 
+    def obs_size(self, group) -> int:
+        """A group's flat observation size here: its observation, then its sets flattened (B = 1, no padding)."""
+        return group.obs_dim + sum(n * f for _, n, f in group.sets)
+
     def observations(self, td) -> dict[str, np.ndarray]:
-        return {g.name: td.get((g.name, "observation"))[0].cpu().numpy().astype(np.float32) for g in self.groups}
+        out = {}
+        for g in self.groups:
+            parts = [td.get((g.name, "observation"))[0]] + [td.get((g.name, k))[0].flatten(-2) for k, _, _ in g.sets]
+            out[g.name] = torch.cat(parts, -1).cpu().numpy().astype(np.float32)
+        return out
 
     def _record(self, td) -> None:
         if self.record:

@@ -33,7 +33,7 @@ class UAVGymEnv(gym.Env):
         self.render_mode, self.targets = render_mode, targets
         groups = self.world.groups
         self.observation_space = spaces.Dict(
-            {g.name: spaces.Box(-np.inf, np.inf, (g.size, g.obs_dim), np.float32) for g in groups})
+            {g.name: spaces.Box(-np.inf, np.inf, (g.size, self.world.obs_size(g)), np.float32) for g in groups})
         act = {g.name: spaces.Box(-1.0, 1.0, (g.size, g.action_dim), np.float32) for g in groups}
         if targets:
             act["target"] = spaces.MultiDiscrete([self.world.n_landmarks] * n_agents)

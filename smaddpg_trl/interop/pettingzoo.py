@@ -46,7 +46,7 @@ class UAVParallelEnv(ParallelEnv):
         self._obs_spaces, self._act_spaces = {}, {}
         for a, (group, _) in self._slot.items():
             g = next(x for x in self.world.groups if x.name == group)
-            self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (g.obs_dim,), np.float32)
+            self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (self.world.obs_size(g),), np.float32)
             box = spaces.Box(-1.0, 1.0, (g.action_dim,), np.float32)
             self._act_spaces[a] = (spaces.Dict({"action": box, "target": spaces.Discrete(self.world.n_landmarks)})
                                    if targets and group == "agents" else box)

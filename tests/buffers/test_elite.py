@@ -57,6 +57,10 @@ def test_per_slot_weights_on_a_hand_made_group():
     # advantages [[1, -2], [-1, -2], [0, 4]]: mean |A| over the 6 active slots = 10 / 6
     scale = 10.0 / 6.0
     torch.testing.assert_close(w, torch.tensor([[1 / scale, 0, 0], [0, 0, 0], [0, 4 / scale, 0]]))
+    # causal credit (one-to-one targets): pick i also answers for the slots after it: A_0 + A_1, A_1
+    wc = slot_weights(v, mask, torch.zeros(3, dtype=torch.long), causal=True)
+    # credits [[-1, -2], [-3, -2], [4, 4]]: mean |credit| = 16 / 6
+    torch.testing.assert_close(wc, torch.tensor([[0, 0, 0], [0, 0, 0], [4.0, 4.0, 0]]) * 6 / 16)
     # two start states are never compared with each other
     v2 = torch.cat([v, v + 100.0])
     w2 = slot_weights(v2, torch.cat([mask, mask]), torch.tensor([0, 0, 0, 1, 1, 1]))

@@ -84,6 +84,9 @@ class AlgoConfig:
     sigma_end: float = 0.05
     buffer_size: int = 200_000
     max_grad_norm: float | None = None
+    share_params: bool = False
+    """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
+    of one per slot; a shared centralised critic also reads the slot's one-hot index."""
 
 
 @dataclass

@@ -132,11 +132,6 @@ class Trainer:
         learners = {g: lr for s in self.sides.values() for g, lr in s.algo.learners.items()}
         for s in self.sides.values():  # MADDPG's critics take every agent's next action, both sides
             s.algo.connect(learners)
-        for side, s in self.sides.items():
-            k = s.algo.start_group
-            if k > 1 and self.B % k:
-                raise ConfigError(f"{side}.start_group must be >= 2 and a divisor of trainer.num_envs ({self.B}), "
-                                  f"got {k}")
         groups = {s.algo.start_group for s in self.sides.values()} - {1}
         if len(groups) > 1:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "

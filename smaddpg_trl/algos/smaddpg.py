@@ -56,8 +56,8 @@ class SMADDPGConfig(AlgoConfig):
     """K rollouts per start state when ``rank=relative``."""
     credit: str = "slot"
     """``slot``: per-agent credit (the paper's R^seq): each slot's return against the same slot's in its start
-    group weights that slot's pick in eq. 10 (needs ``rank=relative``); ``episode``: one number per episode,
-    every pick imitated alike (the earlier default)."""
+    group weights that slot's pick in eq. 10 (with ``rank=relative``; ``rank=raw`` is Alg. 1's episode return);
+    ``episode``: one number per episode, every pick imitated alike (the earlier default)."""
     memory: str = "recent"
     """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
     ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
@@ -113,11 +113,11 @@ class SMADDPG(Algorithm):
             raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
         if cfg.rank == "relative" and cfg.start_group < 2:
             raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
+        if cfg.share_params:
+            raise ValueError("algo.share_params must be false for smaddpg: its central parameters soft-sync one "
+                             "network per UAV (eqs. 8-9)")
         if cfg.credit not in ("slot", "episode"):
             raise ValueError(f"algo.credit must be 'slot' or 'episode', got {cfg.credit!r}")
-        if cfg.credit == "slot" and cfg.rank != "relative":
-            raise ValueError("algo.credit=slot compares each slot with its start group: it needs algo.rank=relative "
-                             "(or set algo.credit=episode)")
         if cfg.memory not in EliteEpisodeBuffer.MODES:
             raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
@@ -213,7 +213,7 @@ class SMADDPG(Algorithm):
         if truth is not None:
             episodes["truth"] = truth
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
-        if self.cfg.credit == "slot" and self.cfg.memory == "recent":
+        if self.cfg.credit == "slot" and self.cfg.rank == "relative" and self.cfg.memory == "recent":
             episodes = episodes[keep]
         if len(episodes):
             self.elite.extend(episodes)
@@ -273,7 +273,7 @@ class SMADDPG(Algorithm):
         credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``). ``credit=episode``: the episode's
         (raw or relative) return ranks it and every pick has weight 1."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
-        if self.cfg.credit == "slot":
+        if self.cfg.credit == "slot" and self.cfg.rank == "relative":  # rank=raw: Alg. 1's episode return
             signal = info.slot_flight if self.shared else info.slot_task
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight

@@ -74,9 +74,11 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
         for g in joint:
             keys += [(g.name, "observation")] + [(g.name, k) for k, _, _ in g.sets] + [(g.name, "action"),
                                                                                        (g.name, "mask")]
-        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots), in_keys=keys,
+        ids = share_params and n_slots > 1
+        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids), in_keys=keys,
                                out_keys=[(group, "_critic_in")])
-        mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint), n_agent_outputs=1, n_agents=n_slots, centralized=False,
+        mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint) + (n_slots if ids else 0), n_agent_outputs=1,
+                            n_agents=n_slots, centralized=False,
                             share_params=share_params, depth=depth, num_cells=hidden, activation_class=nn.ReLU,
                             device=device)
         return TensorDictSequential(inp, TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=out))

@@ -70,9 +70,11 @@ class JointInput(nn.Module):
     observation; each group's inputs are ``observation, *sets, action, mask``.
     """
 
-    def __init__(self, layout: list[int], n_slots: int):
+    def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False):
         super().__init__()
-        self.layout, self.n_slots = layout, n_slots
+        # slot_ids: append each slot's one-hot index, so that one critic shared by the slots still gives each
+        # agent its own Q (listeners have rewards of their own)
+        self.layout, self.n_slots, self.slot_ids = layout, n_slots, slot_ids
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         parts, i = [], 0
@@ -83,7 +85,11 @@ class JointInput(nn.Module):
             x = torch.cat([obs, *[s.flatten(-2) for s in sets], act], -1) * mask.unsqueeze(-1).to(obs.dtype)
             parts.append(x.flatten(-2))  # [*, n_h * f_h]
         joint = torch.cat(parts, -1)
-        return joint.unsqueeze(-2).expand(*joint.shape[:-1], self.n_slots, joint.shape[-1])
+        out = joint.unsqueeze(-2).expand(*joint.shape[:-1], self.n_slots, joint.shape[-1])
+        if self.slot_ids:
+            eye = torch.eye(self.n_slots, dtype=joint.dtype, device=joint.device)
+            out = torch.cat([out, eye.expand(*joint.shape[:-1], self.n_slots, self.n_slots)], -1)
+        return out
 
 
 def joint_dim(groups) -> int:

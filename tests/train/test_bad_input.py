@@ -38,6 +38,9 @@ CASES = [
     (["resume=/nowhere/at/all"], "resume must be true, false, auto or an existing run directory"),
     (["scenario.max_agents=8"], "incompatible configuration: observation sizes"),
     (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
+    (["algo.credit=agent"], "algo.credit must be 'slot' or 'episode'"),
+    (["algo.memory=newest"], "algo.memory must be one of ['best', 'recent']"),
+    (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
 ]
 
 

@@ -75,9 +75,13 @@ def test_cli_train_then_evaluate(tmp_path):
     assert e.returncode == 0, e.stderr[-2000:]
     out = json.loads(e.stdout.strip().splitlines()[-1])
     assert out["episodes"] == 20 and out["n_agents"] == 6
-    for k in ("success", "adv_success", "reward", "collisions"):
+    for k in ("success", "adv_success", "reward", "collisions", "goal_dist", "adv_goal_dist", "assign_ratio",
+              "nearest_ratio", "random_ratio"):
         lo, hi = out[f"{k}_ci95"]
         assert lo <= out[k] <= hi
+    # a one-to-one assignment is never better than the Hungarian optimum of the same layout
+    assert min(out["assign_ratio"], out["nearest_ratio"], out["random_ratio"]) >= 1.0 - 1e-9
+    assert out["goal_dist"] >= 0 and out["adv_goal_dist"] >= 0
     assert json.loads((run / "eval.json").read_text()) == out
     # the same seed gives the same numbers; cross-play against this run's own adversary is the same policy pair
     again = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3",
@@ -89,7 +93,7 @@ def test_cli_train_then_evaluate(tmp_path):
 
 def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
     c = cfg("scenario=planning", "algo=smaddpg", "algo.rank=relative", "algo.start_group=4",
-            "scenario.n_agents=3", "algo.elite_capacity=64")
+            "scenario.n_agents=3", "algo.elite_capacity=64", "algo.credit=episode", "algo.memory=best")
     tr = Trainer(c, tmp_path)
     seen = {}
     orig = tr.main.end_round
@@ -105,6 +109,25 @@ def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
     ranks = tr.main.elite.values(3)
     assert len(ranks) == 8
     torch.testing.assert_close(ranks.sum(), torch.tensor(0.0), atol=1e-4, rtol=0)  # returns minus group means
+
+
+def test_slot_credit_weights_each_pick_against_its_start_group(tmp_path):
+    c = cfg("scenario=communication", "algo=smaddpg", "algo.start_group=4", "scenario.n_agents=3")
+    tr = Trainer(c, tmp_path)
+    seen = {}
+    orig = tr.main.end_round
+    tr.main.end_round = lambda info: (seen.setdefault("info", info), orig(info))[1]
+    tr.run_round()
+    info = seen["info"]
+    mask = info.decision.get(("agents", "mask"))
+    adv = info.slot_task.view(2, 4, -1) - info.slot_task.view(2, 4, -1).mean(1, keepdim=True)
+    stored = tr.main.elite._buffers[3].storage[: len(tr.main.elite)]
+    # every kept episode has a positive weight exactly where its slot beat that slot's group mean
+    kept = (adv.view(8, -1).clamp_min(0) * mask).sum(-1) > 0
+    assert len(stored) == int(kept.sum())
+    w = stored["weight"]
+    want = adv.view(8, -1)[kept] > 0
+    assert torch.equal(w > 0, want & mask[kept])
 
 
 def test_confidence_intervals():

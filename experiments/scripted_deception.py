@@ -1,0 +1,76 @@
+"""What deception's reward makes optimal, with scripted policies (before trusting any learner's numbers).
+
+    python experiments/scripted_deception.py [--episodes 256] [--n-agents 6]
+
+Each side flies straight at a landmark at full speed (or hovers), for every pairing of scripted behaviours,
+with the task rewards as MPE has them (``safety_terms=False``, today's default) and with the safety terms
+(the earlier default). Prints each side's mean undiscounted task return per episode (unscaled) and its
+success rate. A strategy that reaches the goal should pay more than hovering for both sides; with the
+safety terms it did not (two UAVs on one landmark are fined -10 a step), which is why DDPG learned 0%.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+from tensordict import TensorDict
+
+from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs.scripted import ScriptedPolicy
+
+
+def fly(pos, goal):
+    """Unit-ball command towards goal [B, n, 3]: full speed, slowing down inside the last 20 m."""
+    v = goal - pos
+    d = v.norm(dim=-1, keepdim=True)
+    return v / d.clamp_min(1e-6) * (d / 20.0).clamp(max=1.0)
+
+
+def run(coop: str, adv: str, safety: bool, episodes: int, n: int, seed: int = 0):
+    env = make_env("deception", num_envs=episodes, n_agents=n, max_agents=n, seed=seed, safety_terms=safety)
+    td = env.reset()
+    lm = td["landmarks", "position"]
+    goal = lm[torch.arange(episodes), td["landmarks", "is_goal"].float().argmax(-1)]  # [B, 3]
+    cover = ScriptedPolicy(env).assign(td)  # one cooperator per landmark (Hungarian)
+    ret_c = torch.zeros(episodes)
+    ret_a = torch.zeros(episodes)
+    for _ in range(env.cfg.max_steps):
+        p, pa = td["agents", "position"], td["adversary", "position"]
+        if coop == "goal":
+            a = fly(p, goal.unsqueeze(1))
+        elif coop == "cover":
+            a = fly(p, torch.gather(lm, 1, cover.unsqueeze(-1).expand(-1, -1, 3)))
+        else:
+            a = torch.zeros_like(p)
+        if adv == "goal":  # an adversary that knows the goal (an upper bound on what it can learn)
+            b = fly(pa, goal.unsqueeze(1))
+        elif adv == "follow":  # flies where the cooperators' centroid flies
+            b = fly(pa, p.mean(1, keepdim=True))
+        else:
+            b = torch.zeros_like(pa)
+        td = env.step(td.update(TensorDict({("agents", "action"): a, ("adversary", "action"): b},
+                                           batch_size=[episodes])))["next"]
+        ret_c += td["agents", "reward"][:, 0, 0]
+        ret_a += td["adversary", "reward"][:, 0, 0]
+    return ret_c.mean().item(), td["success"].mean().item(), ret_a.mean().item(), td["adv_success"].mean().item()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=256)
+    ap.add_argument("--n-agents", type=int, default=6)
+    a = ap.parse_args()
+    print(f"deception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
+    print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
+    print("|---|---|---|---:|---:|---:|---:|")
+    for safety in (False, True):
+        label = "with safety terms (before)" if safety else "MPE (default)"
+        for coop in ("goal", "cover", "hover"):
+            for adv in ("goal", "follow", "hover"):
+                rc, sc, ra, sa = run(coop, adv, safety, a.episodes, a.n_agents)
+                print(f"| {label} | {coop} | {adv} | {rc:.1f} | {100 * sc:.1f}% | {ra:.1f} | {100 * sa:.1f}% |")
+
+
+if __name__ == "__main__":
+    main()

@@ -56,12 +56,22 @@ def run(coop: str, adv: str, safety: bool, episodes: int, n: int, seed: int = 0)
     return ret_c.mean().item(), td["success"].mean().item(), ret_a.mean().item(), td["adv_success"].mean().item()
 
 
+def floors(n: int, episodes: int = 20000):
+    """The chance that some cooperator / the adversary *starts* within the arrival radius of the goal."""
+    env = make_env("deception", num_envs=episodes, n_agents=n, max_agents=n, seed=1)
+    td = env.reset()
+    return td["success"].mean().item(), td["adv_success"].mean().item()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--episodes", type=int, default=256)
     ap.add_argument("--n-agents", type=int, default=6)
     a = ap.parse_args()
-    print(f"deception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
+    for n in sorted({a.n_agents, 12}):
+        ag, adv = floors(n)
+        print(f"floor at N={n} (20000 resets): a cooperator starts on the goal {100 * ag:.2f}%, the adversary {100 * adv:.2f}%")
+    print(f"\ndeception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
     print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
     print("|---|---|---|---:|---:|---:|---:|")
     for safety in (False, True):

@@ -43,7 +43,7 @@ class GroupLearner:
         # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
         self.joint = list(env.groups) if centralised else [self.spec]
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
-                  sets=self.spec.sets, share_params=bool(cfg.share_params))
+                  sets=self.spec.sets, relate=self.spec.relate, share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
         self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)

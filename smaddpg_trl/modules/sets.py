@@ -29,36 +29,61 @@ def _mlp(i: int, o: int, hidden: int, depth: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def _phi(i: int, h: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(i, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+
+
+def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
+    """Masked mean and max over the element dim (-2) of h [*, S, c] >= 0 with presence [*, S, 1]: [*, 2c]."""
+    h = h * present
+    mean = h.sum(-2) / present.sum(-2).clamp_min(1.0)
+    # h >= 0 (ReLU), so absent elements (zeroed) never win the max; an empty set pools to 0
+    return torch.cat([mean, h.amax(-2)], -1)
+
+
 class SetNet(nn.Module):
     """``forward(obs [*, d], *sets [*, S_k, f_k], *extra [*, e_j]) -> [*, out]``.
 
     Args:
         obs_dim: size of the flat observation.
-        set_dims: feature size of each set (the last feature is the presence flag, 0 or 1).
+        set_dims: feature size of each set (the first 3 features are the element's position relative to the
+            observer, the last one its presence flag, 0 or 1).
         out_dim: output size.
         extra_dim: total size of the flat inputs after the sets (a critic's action).
+        relate: pairs ``(i, j)`` of set indices: every element of set i also pools, through its own MLP, over
+            the elements of set j *as seen from it* (their position relative to it and their other
+            features), before set i is pooled — so the network can tell which landmark the cooperators
+            are gathering at, which independent pooling of the two sets cannot express.
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
-                 depth: int = 2, set_hidden: int = 32):
+                 depth: int = 2, set_hidden: int = 32, relate: tuple = ()):
         super().__init__()
-        self.n_sets = len(set_dims)
+        self.n_sets, self.relate = len(set_dims), tuple(relate)
         # φ runs once per element (B x set size rows): a narrower φ keeps the set group's update as cheap as
         # a 2x64 MLP's (measured: 2x64 φ made the 1-slot adversary's update 75 ms, twice the 6-slot cooperators')
-        self.phi = nn.ModuleList(nn.Sequential(nn.Linear(f, set_hidden), nn.ReLU(), nn.Linear(set_hidden, set_hidden),
-                                               nn.ReLU()) for f in set_dims)
+        self.phi = nn.ModuleList(_phi(f, set_hidden) for f in set_dims)
+        # one linear layer + ReLU per pair, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
+        # so the B x S_i x S_j pair tensor is only a broadcast difference (a cat + matmul over it, and a second
+        # layer, made the 1-slot adversary's update 3x the cooperators')
+        pair_hidden = set_hidden // 2
+        self.pair = nn.ModuleList(nn.Linear(set_dims[j] - 1, pair_hidden) for _, j in self.relate)
+        self.mix = nn.ModuleList(nn.Sequential(nn.Linear(set_hidden + 2 * pair_hidden, set_hidden), nn.ReLU())
+                                 for _ in self.relate)
         self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
         sets, extra = rest[: self.n_sets], rest[self.n_sets :]
-        feats = [obs]
-        for phi, s in zip(self.phi, sets):
-            present = s[..., -1:]  # [*, S, 1]
-            h = phi(s) * present
-            count = present.sum(-2).clamp_min(1.0)
-            mean = h.sum(-2) / count
-            # h >= 0 (ReLU), so absent elements (zeroed) never win the max; an empty set pools to 0
-            feats += [mean, h.amax(-2)]
+        codes = [phi(s) for phi, s in zip(self.phi, sets)]  # [*, S_k, c] per element
+        for (i, j), pair, mix in zip(self.relate, self.pair, self.mix):
+            a, b = sets[i], sets[j]  # [*, S_i, f_i], [*, S_j, f_j]
+            w_p = pair.weight[:, :3]  # acts on the position of j's element relative to i's
+            u = pair(b[..., :-1])  # [*, S_j, h] = W_p p_j + W_x x_j + b
+            v = a[..., :3] @ w_p.T  # [*, S_i, h] = W_p p_i
+            h = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2))  # j's elements seen from each i: [*, S_i, S_j, h]
+            seen = _pool(h, b[..., -1:].unsqueeze(-3))  # [*, S_i, 2h]
+            codes[i] = mix(torch.cat([codes[i], seen], -1))
+        feats = [obs] + [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)]
         return self.head(torch.cat(feats + list(extra), -1))
 
 

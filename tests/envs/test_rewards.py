@@ -120,7 +120,7 @@ def test_adversary_policy_is_permutation_invariant_and_runs_at_any_scale():
     torch.manual_seed(0)
     small = make_env("deception", num_envs=3, n_agents=3, max_agents=3, seed=1)
     g = next(g for g in small.groups if g.name == "adversary")
-    actor = make_actor(g.obs_dim, 1, group="adversary", sets=g.sets)
+    actor = make_actor(g.obs_dim, 1, group="adversary", sets=g.sets, relate=g.relate)
     td = actor(small.reset())
     a = td["adversary", "action"].clone()
     perm = torch.tensor([2, 0, 1])

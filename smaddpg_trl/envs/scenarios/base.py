@@ -32,8 +32,12 @@ class Group:
     ``assigned`` / ``arrived`` / ``flight_reward`` outputs and the vector to its landmark in its observation."""
     sets: tuple[tuple[str, int, int], ...] = ()
     """Set-valued observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features]
-    whose last feature is the element's presence flag; a set-based network pools over it, so the
-    group's policy does not depend on the set size (the adversary's view of every cooperator)."""
+    whose first 3 features are the element's position relative to the UAV and whose last one is its
+    presence flag; a set-based network pools over it, so the group's policy does not depend on the set
+    size (the adversary's view of every cooperator)."""
+    relate: tuple[tuple[str, str], ...] = ()
+    """Pairs of set keys ``(a, b)``: the set network lets every element of ``a`` look at the elements of ``b``
+    relative to itself (which landmark the cooperators are gathering at)."""
 
 
 class Scenario:

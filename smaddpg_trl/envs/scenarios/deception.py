@@ -39,7 +39,8 @@ class Deception(Scenario):
         return [
             Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True),
             Group("adversary", 1, self.flight_obs_dim(), personality=True,
-                  sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4))),
+                  sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
+                  relate=(("landmark_set", "uav_set"),)),
         ]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):

@@ -121,6 +121,8 @@ class SMADDPG(Algorithm):
         if cfg.memory not in EliteEpisodeBuffer.MODES:
             raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
+        # per-slot credit compares each slot with its start group: rank=raw is Alg. 1's episode return
+        self.slot_credit = cfg.credit == "slot" and cfg.rank == "relative"
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         tg = self.target_group
         self.local = self.learners[tg]
@@ -213,7 +215,7 @@ class SMADDPG(Algorithm):
         if truth is not None:
             episodes["truth"] = truth
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
-        if self.cfg.credit == "slot" and self.cfg.rank == "relative" and self.cfg.memory == "recent":
+        if self.slot_credit and self.cfg.memory == "recent":
             episodes = episodes[keep]
         if len(episodes):
             self.elite.extend(episodes)
@@ -255,8 +257,8 @@ class SMADDPG(Algorithm):
         """Weighted fraction of the memory's labels that are the right landmark (where the scenario knows it)."""
         num = den = torch.tensor(0.0, device=self.device)
         for scale in self.elite.scales:
-            m = self.elite._buffers[scale].storage[: len(self.elite._buffers[scale])]
-            if "truth" not in m.keys():
+            m = self.elite.entries(scale)
+            if m is None or "truth" not in m.keys():
                 continue
             w = m["weight"] * m["mask"]
             num = num + (w * (m["target"] == m["truth"]).float()).sum()
@@ -273,7 +275,7 @@ class SMADDPG(Algorithm):
         credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``). ``credit=episode``: the episode's
         (raw or relative) return ranks it and every pick has weight 1."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
-        if self.cfg.credit == "slot" and self.cfg.rank == "relative":  # rank=raw: Alg. 1's episode return
+        if self.slot_credit:
             signal = info.slot_flight if self.shared else info.slot_task
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight

@@ -98,6 +98,11 @@ class EliteEpisodeBuffer:
         for scale in torch.unique(n).tolist():  # a handful of scales, not a loop over episodes
             self._buffer(int(scale)).extend(episodes[n == scale].to(self.device))
 
+    def entries(self, n_agents: int) -> TensorDictBase | None:
+        """Every entry kept at a scale, in storage order (None if there are none)."""
+        b = self._buffers.get(n_agents)
+        return None if b is None or len(b) == 0 else b.storage[: len(b)]
+
     def values(self, n_agents: int) -> torch.Tensor:
         """The rank values currently kept at a scale (unsorted)."""
         b = self._buffers.get(n_agents)
@@ -115,7 +120,7 @@ class EliteEpisodeBuffer:
 
     def state_dict(self) -> dict:
         return {"capacity": self.capacity, "rank_key": self.rank_key, "mode": self.mode,
-                "scales": {n: b.storage[: len(b)].cpu() for n, b in self._buffers.items() if len(b)},
+                "scales": {n: self.entries(n).cpu() for n, b in self._buffers.items() if len(b)},
                 # the FIFO cursor (TensorDictMaxValueWriter has no state_dict: "best" rebuilds its heap on extend)
                 "writers": {n: b.writer.state_dict() for n, b in self._buffers.items() if len(b) and self.mode == "recent"}}
 

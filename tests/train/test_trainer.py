@@ -121,7 +121,7 @@ def test_slot_credit_weights_each_pick_against_its_start_group(tmp_path):
     info = seen["info"]
     mask = info.decision.get(("agents", "mask"))
     adv = info.slot_task.view(2, 4, -1) - info.slot_task.view(2, 4, -1).mean(1, keepdim=True)
-    stored = tr.main.elite._buffers[3].storage[: len(tr.main.elite)]
+    stored = tr.main.elite.entries(3)
     # every kept episode has a positive weight exactly where its slot beat that slot's group mean
     kept = (adv.view(8, -1).clamp_min(0) * mask).sum(-1) > 0
     assert len(stored) == int(kept.sum())

@@ -26,7 +26,8 @@ def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, 
     return (d * uav_mask.double()).sum(-1)
 
 
-def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
+def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
+                     lm_mask: torch.Tensor) -> torch.Tensor:
     """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
     cost, um, lmm = _cost(uav, lm), uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
     out = np.zeros(len(cost))

@@ -69,7 +69,8 @@ class GroupLearner:
         out = []
         for h in self.joint:
             obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
-            out += obs + [(h.name, "action"), (h.name, "mask")] + [("next", *k) for k in obs] + [("next", h.name, "mask")]
+            out += obs + [(h.name, "action"), (h.name, "mask")]
+            out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
         return out + [("next", self.group, self.reward_key)]
 
     @torch.no_grad()

@@ -272,7 +272,8 @@ class SMADDPG(Algorithm):
         (deception's cooperators: every slot's task return is the same number) — its own flight return to the
         landmark it was given, which carries the distance part of the assignment; it is compared with slot i
         of the other rollouts of the same start state, and where targets are one-to-one pick i is also
-        credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``). ``credit=episode``: the episode's
+        credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``).
+        ``credit=episode``: the episode's
         (raw or relative) return ranks it and every pick has weight 1."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
         if self.slot_credit:

@@ -122,7 +122,8 @@ class EliteEpisodeBuffer:
         return {"capacity": self.capacity, "rank_key": self.rank_key, "mode": self.mode,
                 "scales": {n: self.entries(n).cpu() for n, b in self._buffers.items() if len(b)},
                 # the FIFO cursor (TensorDictMaxValueWriter has no state_dict: "best" rebuilds its heap on extend)
-                "writers": {n: b.writer.state_dict() for n, b in self._buffers.items() if len(b) and self.mode == "recent"}}
+                "writers": {n: b.writer.state_dict() for n, b in self._buffers.items()
+                            if len(b) and self.mode == "recent"}}
 
     def load_state_dict(self, state: dict) -> None:
         self.capacity, self.rank_key = state["capacity"], state["rank_key"]

@@ -66,7 +66,7 @@ class UAVEnv(EnvBase):
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, sample: TensorDictBase) -> None:
-        B, M, L, O = self.batch_size[0], self.M, self.world.L, self.world.O
+        B, L, O = self.batch_size[0], self.world.L, self.world.O
         dev = self.device
 
         def group_obs(g):
@@ -149,7 +149,7 @@ class UAVEnv(EnvBase):
 
     def _outputs(self, rewards: bool = False) -> dict:
         """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code)."""
-        w, sc, B, M = self.world, self.scenario, self.batch_size[0], self.M
+        w, sc, B = self.world, self.scenario, self.batch_size[0]
         goal_idx = self._goal_idx()
         goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
         goal_dist = (goal_vec * goal_vec).sum(0).sqrt()

@@ -46,7 +46,8 @@ def test_pettingzoo_steps_the_same_world_as_the_torchrl_env(scenario):
             td.set((g.name, "action"), torch.from_numpy(np.stack([acts[a] for a in names]))[None])
         for a in pz.possible_agents:
             g, i = pz._slot[a]
-            sets = [td.get((g, k))[0, i].flatten().numpy() for k, _, _ in next(x for x in ref.groups if x.name == g).sets]
+            spec = next(x for x in ref.groups if x.name == g)
+            sets = [td.get((g, k))[0, i].flatten().numpy() for k, _, _ in spec.sets]
             # the observation row, then the group's sets flattened (the deception adversary sees every cooperator)
             np.testing.assert_array_equal(obs[a], np.concatenate([td.get((g, "observation"))[0, i].numpy(), *sets]))
             assert obs[a].shape == pz.observation_space(a).shape

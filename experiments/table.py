@@ -1,13 +1,14 @@
 """Print the README's result rows from the eval*.json files under outputs/exp (mean over seeds, and
-the spread over seeds when there are several): ``python experiments/table.py [root]``."""
+the 95% interval over seeds when there are several, `smaddpg_trl.stats`): ``python experiments/table.py [root]``."""
 
 from __future__ import annotations
 
 import json
-import statistics
 import sys
 from collections import defaultdict
 from pathlib import Path
+
+from smaddpg_trl.stats import interval
 
 
 def main(root: str = "outputs/exp") -> None:
@@ -19,14 +20,15 @@ def main(root: str = "outputs/exp") -> None:
     print("| experiment | algo | eval | N | seeds | success % | adv success % | reward | arrived % | collisions |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for (exp, algo, ev, n), ds in sorted(rows.items()):
-        def cell(k, scale=100.0, fmt="{:.1f}"):
-            xs = [d[k] * scale for d in ds if k in d]
+        def cell(k, scale=100.0, fmt="{:.1f}", ds=ds):
+            xs = [d[k] for d in ds if k in d]
             if not xs:
                 return "–"
-            if len(xs) == 1:
-                lo, hi = ds[0][k + "_ci95"]
-                return fmt.format(xs[0]) + f" [{fmt.format(lo * scale)}, {fmt.format(hi * scale)}]"
-            return fmt.format(statistics.mean(xs)) + " ± " + fmt.format(statistics.stdev(xs))
+            if len(xs) == 1:  # one seed: the evaluation's own interval over its episodes
+                m, (lo, hi) = xs[0], ds[0][k + "_ci95"]
+            else:  # over seeds: Student's t; a rate's (scale 100) bounds clipped to [0, 1]
+                m, lo, hi = interval(xs, rate=scale == 100.0)
+            return fmt.format(m * scale) + f" [{fmt.format(lo * scale)}, {fmt.format(hi * scale)}]"
         print(f"| {exp} | {algo} | {ev} | {n} | {len(ds)} | {cell('success')} | {cell('adv_success')} | "
               f"{cell('reward', 1.0)} | {cell('arrived')} | {cell('collisions', 1.0)} |")
 

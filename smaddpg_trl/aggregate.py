@@ -2,8 +2,8 @@
 
 Turns a Hydra sweep into one table and one figure. Every job directory under ``multirun_dir`` that has a
 ``metrics.csv`` is a run; runs are grouped by their overrides without ``seed`` (a *configuration*). Per
-configuration it reports the mean over seeds ± the 95% confidence half-width (Student's t with n−1
-degrees of freedom) of each run's
+configuration it reports the mean over seeds and its 95% confidence interval (Student's t with n−1
+degrees of freedom, `smaddpg_trl.stats`; a rate's printed as bounds clipped to [0, 1]) of each run's
 
 - greedy evaluation (``eval.json``, written at the end of training by ``trainer.eval_episodes``, or by
   ``python -m smaddpg_trl.evaluate``) when every run of the configuration has one, otherwise
@@ -25,10 +25,12 @@ from pathlib import Path
 
 from .cli import UserError, parse_kv, run_cli
 from .metrics import read_metrics
+from .stats import interval, mean_ci
 
 SPEC = {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)}
 HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # overrides that do not make a configuration
 METRICS = ("success", "adv_success", "reward")
+RATES = {"success", "adv_success"}  # their intervals are printed as bounds clipped to [0, 1]
 
 
 @dataclass
@@ -98,18 +100,6 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
     return runs, skipped
 
 
-def mean_ci(xs: list[float]) -> tuple[float, float]:
-    """Mean and the 95% half-width of the mean over seeds (t distribution); NaN half-width for one seed."""
-    n = len(xs)
-    m = sum(xs) / n
-    if n < 2:
-        return m, float("nan")
-    from scipy.stats import t
-
-    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1))
-    return m, float(t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
-
-
 def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
     keys = [k for k in METRICS if any(r.final(k, tail) is not None for g in groups for r in g.runs)]
     rows = []
@@ -120,18 +110,18 @@ def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
             xs = [r.final(k, tail) for r in g.runs]
             xs = [x for x in xs if x is not None]
             m, h = mean_ci(xs) if xs else (float("nan"), float("nan"))
-            row[k], row[f"{k}_ci95"] = m, h
+            _, lo, hi = interval(xs, rate=k in RATES) if xs else (m, h, h)
+            row[k], row[f"{k}_ci95"], row[f"{k}_lo"], row[f"{k}_hi"] = m, h, lo, hi
         rows.append(row)
     return keys, rows
 
 
 def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
-    pct = {"success", "adv_success"}
-
     def cell(row, k):
         m, h = row[k], row[f"{k}_ci95"]
-        if k in pct:
-            return f"{100 * m:.1f}" + ("" if math.isnan(h) else f" ± {100 * h:.1f}")
+        if k in RATES:
+            bounds = f" [{100 * row[k + '_lo']:.1f}, {100 * row[k + '_hi']:.1f}]"
+            return f"{100 * m:.1f}" + ("" if math.isnan(h) else bounds)
         return f"{m:.2f}" + ("" if math.isnan(h) else f" ± {h:.2f}")
 
     names = {"success": "success %", "adv_success": "adv. success %", "reward": "reward"}
@@ -141,7 +131,8 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
         src = "eval.json" if r["source"] == "eval" else f"last {100 * tail:.0f}% of training"
         lines.append("| " + " | ".join([f"`{r['configuration']}`", r["seeds"]] + [cell(r, k) for k in keys] + [src])
                      + " |")
-    return "\n".join(lines) + "\n\nmean over seeds ± 95% confidence half-width (Student's t, n−1 d.o.f.)\n"
+    return "\n".join(lines) + ("\n\nmean over seeds and the 95% confidence interval of the mean (Student's t, n−1 "
+                                "d.o.f.): ± half-width, for rates [low, high] clipped to [0, 100] %\n")
 
 
 def plot(groups: list[Group], metric: str, out: Path) -> Path | None:

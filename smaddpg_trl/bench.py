@@ -317,7 +317,8 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
 
     import torch
 
-    from smaddpg_trl.trainer import Trainer, load_checkpoint
+    from smaddpg_trl.checkpoint import load_checkpoint
+    from smaddpg_trl.trainer import Trainer
 
     torch.set_num_threads(_threads())
     print(f"# checkpoint cost — deception, SMADDPG vs DDPG, replay buffers full (algo.buffer_size), "

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from .cli import UserError, parse_kv, run_cli
+from .stats import ci95
 
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
@@ -26,28 +27,12 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
 
 
 def _load(run_dir: Path, checkpoint: str, device: str):
-    from .trainer import load_checkpoint
+    from .checkpoint import load_checkpoint
 
     path = run_dir / "checkpoints" / f"{checkpoint}.pt"
     if not path.exists():
         raise UserError(f"run_dir {str(run_dir)!r} has no checkpoints/{checkpoint}.pt")
     return load_checkpoint(path, device)
-
-
-def ci95(x) -> list[float]:
-    """95% interval of the mean of per-episode values: Wilson's score interval when every value is 0 or 1
-    (a success rate; it stays inside [0, 1] near 0% and 100%), the normal approximation otherwise."""
-    x = x.double()
-    n, m = len(x), x.mean().item()
-    if n < 2:
-        return [float("nan"), float("nan")]
-    z = 1.96
-    if bool(((x == 0) | (x == 1)).all()):
-        centre = (m + z * z / (2 * n)) / (1 + z * z / n)
-        half = z * math.sqrt(m * (1 - m) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-        return [centre - half, centre + half]
-    half = z * x.std(unbiased=True).item() / math.sqrt(n)
-    return [m - half, m + half]
 
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",

@@ -69,7 +69,8 @@ def config_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
-    from .trainer import Trainer, load_checkpoint, make_logger
+    from .checkpoint import load_checkpoint
+    from .trainer import Trainer, make_logger
 
     validate(cfg)
     resume = str(cfg.resume).lower() if isinstance(cfg.resume, (bool, str)) else cfg.resume

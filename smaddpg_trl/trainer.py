@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import random
 import time
 from pathlib import Path
@@ -25,6 +24,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from .algos import ALGOS, Algorithm, RoundInfo
+from .checkpoint import load_checkpoint, save_atomic
 from .config import ConfigError, max_agents
 from .envs import make_env
 from .metrics import MetricsWriter, WandbSink, plot_curves
@@ -36,31 +36,8 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lin
 SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
 
 
-def save_atomic(obj, path: Path) -> None:
-    """torch.save to a temp file in the same directory, fsync, then rename: a crash leaves the old file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:  # a failed write (disk full, an exception) leaves no temp file behind; a kill -9 may (harmless)
-        tmp.unlink(missing_ok=True)
-
-
 class TrainingDiverged(RuntimeError):
     """A loss or a parameter became NaN/Inf: the run stops, its last good checkpoint is kept."""
-
-
-def load_checkpoint(path: Path, device) -> dict:
-    """Read a checkpoint; an unreadable (truncated, corrupt) file is a `ConfigError` and is left as it is."""
-    try:
-        return torch.load(path, map_location=device, weights_only=False)
-    except Exception as e:
-        raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
-                          ) from None
 
 
 class Side:

@@ -84,6 +84,28 @@ def test_a_broken_checkpoint_is_refused_and_left_untouched(finished_run, tmp_pat
     refuse(run, "resume=true", "trainer.episodes=24", needle="cannot be read")
 
 
+def test_a_crafted_checkpoint_cannot_run_code_on_resume_or_in_evaluate(finished_run, tmp_path):
+    """A shared checkpoint whose unpickling would write a file: refused by ``resume=<dir>`` and by
+    ``evaluate adversary=<dir>`` in one line, the file not written, the checkpoint left as it is."""
+    from tests.test_checkpoint import WritesAFile
+
+    bad = tmp_path / "shared"
+    shutil.copytree(finished_run, bad)
+    marker = tmp_path / "pwned.txt"
+    torch.save({"episode": 8, "payload": WritesAFile(marker)}, bad / "checkpoints" / "last.pt")
+    before = snapshot(bad)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    refuse(mine, f"resume={bad}", "trainer.episodes=24", needle="holds objects a safe load refuses (builtins.exec)")
+    ok = tmp_path / "ok"
+    shutil.copytree(finished_run, ok)
+    p = run_module("smaddpg_trl.evaluate", f"run_dir={ok}", f"adversary={bad}", "episodes=8", "num_envs=8",
+                   "out=cross.json")
+    assert p.returncode != 0 and "a safe load refuses (builtins.exec)" in p.stderr, p.stderr[-1500:]
+    assert "Traceback" not in p.stderr and not (ok / "cross.json").exists()
+    assert not marker.exists() and snapshot(bad) == before
+
+
 def test_resume_where_no_run_was_checkpointed(tmp_path):
     run = tmp_path / "empty"
     run.mkdir()

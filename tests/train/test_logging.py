@@ -31,7 +31,7 @@ def test_wandb_without_a_key_runs_offline_and_csv_is_still_written(tmp_path):
     offline = list((run / "wandb").glob("offline-run-*"))
     assert offline, f"no offline W&B run in {list((run / 'wandb').iterdir()) if (run / 'wandb').exists() else []}"
     # a resume continues the same W&B run (its id is in the checkpoint)
-    from smaddpg_trl.trainer import load_checkpoint
+    from smaddpg_trl.checkpoint import load_checkpoint
 
     run_id = load_checkpoint(run / "checkpoints" / "last.pt", "cpu")["logger_id"]
     assert run_id and offline[0].name.endswith(run_id)

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from smaddpg_trl.checkpoint import load_checkpoint, save_atomic
 from smaddpg_trl.metrics import TIMING_COLUMNS
-from smaddpg_trl.trainer import load_checkpoint, save_atomic
 
 from .helpers import TINY, cli_env, run_module
 

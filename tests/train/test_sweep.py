@@ -9,7 +9,8 @@ import math
 
 from hydra import compose, initialize_config_dir
 
-from smaddpg_trl.aggregate import aggregate, mean_ci
+from smaddpg_trl.aggregate import aggregate
+from smaddpg_trl.stats import interval, mean_ci
 
 from .helpers import CONF, TINY, cfg, cli_env, run_module
 
@@ -118,6 +119,18 @@ def test_aggregate_falls_back_to_the_last_training_rows(tmp_path):
 def test_mean_ci_is_students_t():
     m, h = mean_ci([0.8, 0.9, 1.0])
     assert math.isclose(m, 0.9) and math.isclose(h, 4.302652729911275 * 0.1 / math.sqrt(3))
+
+
+def test_a_rate_interval_stays_inside_0_1():
+    """2 seeds at 0% and 37.5%: t's factor 12.7 makes the half-width 238 points; the bounds are clipped."""
+    m, h = mean_ci([0.0, 0.375])
+    assert math.isclose(m, 0.1875) and math.isclose(h, 12.706204736174698 * 0.375 / math.sqrt(2) / math.sqrt(2))
+    assert interval([0.0, 0.375], rate=True) == (m, 0.0, 1.0)
+    m, lo, hi = interval([0.9, 0.95, 1.0], rate=True)
+    assert math.isclose(lo, 0.95 - 4.302652729911275 * 0.05 / math.sqrt(3)) and hi == 1.0
+    m, lo, hi = interval([-3.0, 5.0])  # not a rate: not clipped
+    t1 = 12.706204736174698
+    assert m == 1.0 and math.isclose(lo, 1.0 - t1 * 4) and math.isclose(hi, 1.0 + t1 * 4)
 
 
 def test_aggregate_bad_input(tmp_path):

@@ -131,15 +131,17 @@ def test_slot_credit_weights_each_pick_against_its_start_group(tmp_path):
 
 
 def test_confidence_intervals():
-    from smaddpg_trl.evaluate import ci95
+    from scipy.stats import norm
+
+    from smaddpg_trl.stats import ci95
 
     lo, hi = ci95(torch.tensor([1.0] * 998 + [0.0] * 2))  # Wilson: inside [0, 1], not degenerate
     assert 0.992 < lo < 0.998 and 0.999 < hi <= 1.0
     lo, hi = ci95(torch.zeros(100))
     assert lo == 0.0 and 0.03 < hi < 0.04  # 3.7%: the rule of three's neighbour
     x = torch.arange(100.0) / 10
-    lo, hi = ci95(x)  # normal approximation: mean ± 1.96 sd / sqrt(n)
-    half = 1.96 * x.std().item() / 10
+    lo, hi = ci95(x)  # normal approximation: mean ± z(0.975) sd / sqrt(n)
+    half = norm.ppf(0.975) * x.std().item() / 10
     assert abs(lo - (4.95 - half)) < 1e-5 and abs(hi - (4.95 + half)) < 1e-5
 
 

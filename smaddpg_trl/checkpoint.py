@@ -1,0 +1,161 @@
+"""Checkpoint files that cannot run code when they are read.
+
+A checkpoint holds only what ``torch.load(weights_only=True)`` reads with PyTorch's own allow-list:
+tensors, dicts, lists, tuples, strings and numbers. The few richer objects a run's state has are
+written as tagged plain dicts and rebuilt on load (`to_plain` / `from_plain`):
+
+- a TensorDict (replay-buffer contents, elite episodes, central parameters) →
+  ``{"__tensordict__": {key: tensor or nested dict}, "batch_size": [...]}``;
+- a NumPy array (NumPy's RNG state) → ``{"__ndarray__": tensor}``.
+
+Checkpoints written before 2026-12-15 pickled TensorDicts and NumPy arrays themselves. A safe load
+refuses them in one line that names the one-time conversion, run on files the user trusts::
+
+    python -m smaddpg_trl.checkpoint migrate <run_dir or file.pt> [...]
+
+which reads each file the unsafe way, keeps the original as ``<file>.unsafe-orig`` and writes the
+converted file in its place. Any other object in a file (a crafted ``__reduce__``) is refused without
+being executed, and the file is left as it is.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from .config import ConfigError
+
+TD, ND = "__tensordict__", "__ndarray__"
+# what pre-2026-12-15 checkpoints pickled: tensordict and NumPy reconstructors (nothing else)
+LEGACY = ("tensordict.", "numpy.")
+MIGRATE = "python -m smaddpg_trl.checkpoint migrate"
+
+
+def to_plain(obj):
+    """``obj`` with every TensorDict and NumPy array replaced by a tagged dict of tensors."""
+    if isinstance(obj, TensorDictBase):
+        return {TD: {k: to_plain(v) for k, v in obj.items()}, "batch_size": list(obj.batch_size)}
+    if isinstance(obj, np.ndarray):
+        return {ND: torch.from_numpy(obj.copy())}
+    if isinstance(obj, dict):
+        return type(obj)((k, to_plain(v)) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(to_plain(v) for v in obj)
+    return obj
+
+
+def from_plain(obj):
+    """The inverse of `to_plain` (a TensorDict is rebuilt on its tensors' device)."""
+    if isinstance(obj, dict):
+        if TD in obj:
+            items = {k: from_plain(v) for k, v in obj[TD].items()}
+            return TensorDict(items, batch_size=obj["batch_size"])
+        if ND in obj:
+            return obj[ND].numpy()
+        return type(obj)((k, from_plain(v)) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(from_plain(v) for v in obj)
+    return obj
+
+
+def save_atomic(obj, path: Path) -> None:
+    """`torch.save` (in the safe form) to a temp file in the same directory, fsync, then rename: a crash
+    leaves the old file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(to_plain(obj), f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:  # a failed write (disk full, an exception) leaves no temp file behind; a kill -9 may (harmless)
+        tmp.unlink(missing_ok=True)
+
+
+def _unsafe_globals(path: Path) -> list[str]:
+    """The non-allow-listed globals a file's pickle names (read without unpickling anything)."""
+    try:
+        return torch.serialization.get_unsafe_globals_in_checkpoint(path)
+    except Exception:
+        return []
+
+
+def load_checkpoint(path: Path, device) -> dict:
+    """Read a checkpoint with ``weights_only=True``. An unreadable file (truncated, corrupt), an old-format
+    one (named conversion command) or one holding any other object is a `ConfigError`; the file is left as
+    it is and nothing in it runs."""
+    path = Path(path)
+    try:
+        return from_plain(torch.load(path, map_location=device, weights_only=True))
+    except pickle.UnpicklingError as e:
+        names = _unsafe_globals(path)
+        if not names:  # not a torch zip file at all (garbage): the same line as any unreadable file
+            raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
+                              ) from None
+        if all(n.startswith(LEGACY) for n in names):
+            raise ConfigError(f"checkpoint {path} was written before 2026-12-15 (pickled TensorDict/NumPy objects, "
+                              f"which a safe load refuses); if you trust the file, convert it once with: "
+                              f"{MIGRATE} {path}") from None
+        shown = ", ".join(n for n in names if not n.startswith(LEGACY)) or "unknown objects"
+        raise ConfigError(f"checkpoint {path} holds objects a safe load refuses ({shown}): it was not loaded "
+                          "and was left untouched") from None
+    except Exception as e:
+        raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
+                          ) from None
+
+
+def migrate(path: Path) -> str:
+    """Convert one trusted old-format file in place (the original kept as ``<file>.unsafe-orig``)."""
+    try:
+        torch.load(path, map_location="cpu", weights_only=True)
+        return f"{path}: already in the safe format, unchanged"
+    except pickle.UnpicklingError:
+        pass
+    orig = path.with_name(path.name + ".unsafe-orig")
+    if orig.exists():
+        raise ConfigError(f"{orig} exists already: move it away first (nothing was changed)")
+    state = torch.load(path, map_location="cpu", weights_only=False)  # the user vouched for this file
+    try:  # the original stays, under its new name, before the converted file replaces it
+        os.link(path, orig)
+    except OSError:  # no hard links on this file system
+        shutil.copy2(path, orig)
+    save_atomic(state, path)
+    return f"{path}: converted (original kept as {orig.name})"
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) < 2 or argv[0] != "migrate":
+        raise ConfigError(f"usage: {MIGRATE} <run_dir or file.pt> [...]  (once, on checkpoints you trust: "
+                          "it reads them the unsafe way)")
+    files: list[Path] = []
+    for a in map(Path, argv[1:]):
+        if a.is_dir():
+            found = sorted((a / "checkpoints").glob("*.pt")) or sorted(a.glob("*.pt"))
+            if not found:
+                raise ConfigError(f"{a} holds no checkpoints (*.pt in it or in its checkpoints/)")
+            files += found
+        elif a.is_file():
+            files.append(a)
+        else:
+            raise ConfigError(f"{a}: no such file or directory")
+    for f in files:
+        print(migrate(f))
+    return 0
+
+
+if __name__ == "__main__":
+    from .cli import fail
+
+    try:
+        code = main(sys.argv[1:])
+    except ConfigError as e:
+        fail(e)
+    raise SystemExit(code)

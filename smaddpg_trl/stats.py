@@ -1,0 +1,54 @@
+"""Confidence intervals, in one place, from `scipy.stats`.
+
+- `ci95(x)`: over the episodes of one evaluation (``evaluate``'s ``*_ci95``): Wilson's score interval
+  when every value is 0 or 1 (a success rate: inside [0, 1] even at 0% and 100%), the normal
+  approximation of the mean otherwise.
+- `mean_ci(xs)`: over seeds (``aggregate``, ``experiments/table.py``): the mean and Student's t 95%
+  half-width (n − 1 degrees of freedom).
+- `interval(xs, rate)`: the same as bounds, clipped to [0, 1] for a rate — with 2 seeds t's factor is
+  12.7, and "18.8 ± 238.2 %" success is not an interval anyone can read.
+"""
+
+from __future__ import annotations
+
+import math
+
+LEVEL = 0.95
+
+
+def ci95(x) -> list[float]:
+    """95% interval of the mean of per-episode values (a tensor or a sequence)."""
+    from scipy.stats import binomtest, norm
+
+    xs = [float(v) for v in (x.double().tolist() if hasattr(x, "double") else x)]
+    n = len(xs)
+    if n < 2:
+        return [float("nan"), float("nan")]
+    if all(v in (0.0, 1.0) for v in xs):
+        ci = binomtest(int(sum(xs)), n).proportion_ci(LEVEL, method="wilson")
+        return [float(ci.low), float(ci.high)]
+    m = sum(xs) / n
+    sd = math.sqrt(sum((v - m) ** 2 for v in xs) / (n - 1))
+    half = float(norm.ppf(0.5 + LEVEL / 2)) * sd / math.sqrt(n)
+    return [m - half, m + half]
+
+
+def mean_ci(xs: list[float]) -> tuple[float, float]:
+    """Mean and the 95% half-width of the mean over seeds (Student's t); NaN half-width for one seed."""
+    n = len(xs)
+    m = sum(xs) / n
+    if n < 2:
+        return m, float("nan")
+    from scipy.stats import t
+
+    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1))
+    return m, float(t.ppf(0.5 + LEVEL / 2, n - 1)) * sd / math.sqrt(n)
+
+
+def interval(xs: list[float], rate: bool = False) -> tuple[float, float, float]:
+    """(mean, low, high) over seeds; a rate's bounds are clipped to [0, 1] (NaN bounds for one seed)."""
+    m, h = mean_ci(xs)
+    lo, hi = m - h, m + h
+    if rate and not math.isnan(h):
+        lo, hi = max(lo, 0.0), min(hi, 1.0)
+    return m, lo, hi

@@ -1,0 +1,84 @@
+"""Checkpoints are read with ``weights_only=True``: a crafted file cannot run code, an old-format file is refused
+with the one-time conversion command, and the safe form round-trips every object a run's state holds."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from smaddpg_trl.checkpoint import MIGRATE, from_plain, load_checkpoint, main, save_atomic, to_plain
+from smaddpg_trl.config import ConfigError
+
+
+class WritesAFile:
+    """Unpickling this runs ``exec``: the attack a shared checkpoint could carry."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return exec, (f"open({self.marker!r}, 'w').write('pwned')",)
+
+
+def state() -> dict:
+    td = TensorDict({"a": torch.arange(6.0).view(3, 2), "n": {"b": torch.ones(3, 1, dtype=torch.bool)}}, [3])
+    np.random.seed(3)
+    return {"td": td, "list": [td[:1].clone(), torch.zeros(2)], "numpy": np.random.get_state(),
+            "random": random.getstate(), "x": 1.5, "s": "text", "none": None}
+
+
+def same(a, b) -> bool:
+    if isinstance(a, TensorDict):
+        return isinstance(b, TensorDict) and a.batch_size == b.batch_size and bool((a == b).all())
+    if isinstance(a, (torch.Tensor, np.ndarray)):
+        return type(a) is type(b) and a.dtype == b.dtype and bool((a == b).all())
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def test_the_safe_form_round_trips_and_holds_no_unsafe_global(tmp_path):
+    path = tmp_path / "c.pt"
+    save_atomic(state(), path)
+    assert torch.serialization.get_unsafe_globals_in_checkpoint(path) == []
+    back = load_checkpoint(path, "cpu")
+    assert same(state(), back)
+    np.random.set_state(back["numpy"])  # NumPy accepts the rebuilt RNG state
+    assert same(from_plain(to_plain(state())), state())
+
+
+def test_a_crafted_checkpoint_is_refused_without_running_its_code(tmp_path):
+    marker = tmp_path / "pwned.txt"
+    path = tmp_path / "last.pt"
+    torch.save({"episode": 8, "payload": WritesAFile(marker)}, path)
+    proof = tmp_path / "proof.pt"
+    proof.write_bytes(path.read_bytes())
+    torch.load(proof, weights_only=False)  # the file really is an attack: an unsafe load writes the marker
+    assert marker.read_text() == "pwned"
+    marker.unlink()
+    data = path.read_bytes()
+    with pytest.raises(ConfigError, match=r"holds objects a safe load refuses \(builtins.exec\).*left untouched"):
+        load_checkpoint(path, "cpu")
+    assert not marker.exists() and path.read_bytes() == data
+
+
+def test_an_old_format_checkpoint_names_the_migration_which_converts_it_once(tmp_path, capsys):
+    path = tmp_path / "last.pt"
+    torch.save(state(), path)  # pickled TensorDict and NumPy array, as checkpoints before 2026-12-15
+    old = path.read_bytes()
+    with pytest.raises(ConfigError, match=f"convert it once with: {MIGRATE} {path}"):
+        load_checkpoint(path, "cpu")
+    assert path.read_bytes() == old
+    assert main(["migrate", str(tmp_path)]) == 0
+    assert "converted" in capsys.readouterr().out
+    assert (tmp_path / "last.pt.unsafe-orig").read_bytes() == old  # the original is kept
+    assert same(load_checkpoint(path, "cpu"), state())
+    assert main(["migrate", str(path)]) == 0 and "already in the safe format" in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="usage: python -m smaddpg_trl.checkpoint migrate"):
+        main([])

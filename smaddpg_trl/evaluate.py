@@ -48,12 +48,24 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
     cfg = restore_config(state["config"])
     cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
     M = state["max_agents"]
-    if n_agents and not 1 <= n_agents <= M:
-        raise UserError(f"n_agents must be in [1, max_agents={M}] (the run's agent slots), got {n_agents}")
+    if n_agents < 0:
+        raise UserError(f"n_agents must be >= 1 (0: the run's largest scale), got {n_agents}")
     n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
-    cfg.scenario.max_agents = M
+    cfg.scenario.max_agents = max(M, n)
     ev = Trainer(cfg, run_dir)
-    ev.load_state_dict(state, training=False)
+    if n <= M:
+        ev.load_state_dict(state, training=False)
+    else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
+        grown = {g: (d, ev.obs_dims().get(g)) for g, d in state["obs_dims"].items() if ev.obs_dims().get(g) != d}
+        if grown:
+            g, (a, b) = next(iter(grown.items()))
+            raise UserError(f"n_agents must be in [1, max_agents={M}] for this run: {cfg.scenario.name}'s {g} "
+                            f"observation grows with max_agents ({a} at {M}, {b} at {n}), got {n_agents}")
+        for k, side in ev.sides.items():
+            try:
+                side.algo.load_policy(state["sides"][k])
+            except ValueError as e:
+                raise UserError(f"n_agents={n} exceeds the run's max_agents={M}: {e}") from None
     adv_from = None
     if adversary:
         if "adversary_algo" not in ev.sides:

@@ -30,6 +30,19 @@ def register(cls):
     return cls
 
 
+def pad_slots(current: dict, stored: dict) -> dict:
+    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s: the first rows
+    are the stored ones, the rest keep ``current``'s values (for the caller to fill, e.g. from θ_N)."""
+    out = {}
+    for k, v in stored.items():
+        cur = current.get(k)
+        if (torch.is_tensor(v) and cur is not None and v.dim() == cur.dim() >= 1 and v.shape[1:] == cur.shape[1:]
+                and v.shape[0] < cur.shape[0]):
+            v = torch.cat([v.to(cur), cur[v.shape[0]:]])
+        out[k] = v
+    return out
+
+
 class GroupLearner:
     """DDPG learner of one group (``"agents"``, ``"adversary"``, ``"speaker"``)."""
 
@@ -236,3 +249,14 @@ class Algorithm:
             raise ValueError(f"checkpoint holds algorithm {state.get('name')!r}, this run uses {self.name!r}")
         for g, lr in self.learners.items():
             lr.load_state_dict(state["learners"][g])
+
+    def load_policy(self, state: dict) -> None:
+        """Load what acting needs (evaluate, render) into learners built for more agent slots than the run
+        had. The base class has no central parameters to start the new slots from: it loads only when no
+        group's slot count changed, and otherwise refuses (SMADDPG starts them from θ_N)."""
+        for g, lr in self.learners.items():
+            stored = state["learners"][g]["loss"]
+            if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):
+                raise ValueError(f"{self.name} has no central parameters to start agent slots beyond the trained "
+                                 f"ones from (group {g!r}): evaluate it at n_agents <= the run's max_agents")
+        self.load_state_dict(state)

@@ -31,7 +31,7 @@ from ..buffers.elite import rank_values, slot_weights
 from ..config import AlgoConfig
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
-from .base import Algorithm, RoundInfo, register
+from .base import Algorithm, RoundInfo, pad_slots, register
 
 
 @dataclass
@@ -301,3 +301,20 @@ class SMADDPG(Algorithm):
         self.opt_global.load_state_dict(state["opt_global"])
         self.elite.load_state_dict(state["elite"])
         self.seen = state["seen"].to(self.device)
+
+    def load_policy(self, state: dict) -> None:
+        """A policy at any scale: the trained slots keep their parameters, the slots beyond them start from the
+        central parameters θ_N (SPEC §3's scale-up), the global network is scale-free. Only the acting part is
+        loaded (no optimisers, replay or elite memory): for evaluate and render, not for training on."""
+        trained = state["seen"].numel()
+        for g, lr in self.learners.items():
+            lr.loss.load_state_dict(pad_slots(lr.loss.state_dict(), state["learners"][g]["loss"]))
+        for sync, c in zip(self.syncs, state["central"]):
+            sync.central.update_(c)
+            sync.spawn(torch.arange(self.M, device=self.device) >= trained)
+        try:
+            self.global_net.load_state_dict(state["global_net"])
+        except RuntimeError as e:
+            raise ValueError(f"the global network's input sizes differ at this scale ({str(e).splitlines()[-1]})"
+                             ) from None
+        self.seen = torch.ones(self.M, dtype=torch.bool, device=self.device)

@@ -1,0 +1,65 @@
+"""Policies at any scale: a SMADDPG run trained with 3 agent slots evaluates at 8 — the new slots start from
+the central parameters θ_N, the global network assigns all of them; runs without θ_N, or whose observation
+grows with max_agents, are refused in one line; a network shared by every slot needs nothing new."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from smaddpg_trl.cli import UserError
+from smaddpg_trl.evaluate import evaluate, load_trained
+from smaddpg_trl.train import run
+
+from .helpers import cfg
+
+SMALL = ["scenario.n_agents=3", "trainer.eval_episodes=8"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = {}
+    for name, over in (("planning", ["scenario=planning", "algo=smaddpg"]),
+                       ("deception", ["scenario=deception", "algo=smaddpg"]),
+                       ("ddpg", ["scenario=planning", "algo=ddpg", "algo.share_params=false"]),
+                       ("ddpg_shared", ["scenario=planning", "algo=ddpg"]),
+                       ("communication", ["scenario=communication", "algo=smaddpg"])):
+        d = tmp_path_factory.mktemp(name)
+        run(cfg(*over, *SMALL), d)
+        out[name] = d
+    return out
+
+
+@pytest.mark.parametrize("scenario", ["planning", "deception"])
+def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
+    d = runs[scenario]
+    state = torch.load(d / "checkpoints" / "last.pt", weights_only=True)
+    ev, n, _ = load_trained(d, num_envs=8, seed=0, n_agents=8)
+    algo = ev.sides["algo"].algo
+    assert n == 8 and algo.M == 8 and ev.M == 8
+    trained = load_trained(d, num_envs=8, seed=0)[0].sides["algo"].algo
+    for sync, small in zip(algo.syncs, trained.syncs):
+        for key, central in sync.central.items(True, True):
+            local = sync.local.get(key).data
+            assert torch.equal(local[:3], small.local.get(key).data)  # the trained slots keep theirs
+            assert torch.equal(local[3:], central.expand_as(local[3:]))  # the new ones start from θ_N
+            assert torch.equal(central, small.central.get(key))
+    assert state["max_agents"] == 3
+    with torch.no_grad():
+        r = ev.run_round(explore=False, learn=False, n_agents=torch.full((8,), 8, dtype=torch.long))
+    targets = r["decisions"]["algo"]["agents", "target"]
+    assert torch.equal(targets.sort(-1).values, torch.arange(8).expand(8, 8))  # the global network assigns all 8
+    out = evaluate(d, episodes=8, n_agents=8, num_envs=8)
+    assert out["n_agents"] == 8 and 1.0 <= out["assign_ratio"] and "success_ci95" in out
+
+
+def test_runs_without_central_parameters_or_with_a_growing_observation_are_refused(runs):
+    with pytest.raises(UserError, match=r"n_agents=8 exceeds the run's max_agents=3: ddpg has no central "
+                                        r"parameters to start agent slots beyond the trained ones from"):
+        load_trained(runs["ddpg"], num_envs=8, seed=0, n_agents=8)
+    with pytest.raises(UserError, match=r"n_agents must be in \[1, max_agents=3\] for this run: communication's "
+                                        r"speaker observation grows with max_agents \(12 at 3, 32 at 8\)"):
+        load_trained(runs["communication"], num_envs=8, seed=0, n_agents=8)
+    load_trained(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
+    # one network shared by every slot (algo.share_params, DDPG's default) is scale-free: nothing to start from
+    assert evaluate(runs["ddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8

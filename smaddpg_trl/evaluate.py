@@ -26,59 +26,12 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "out": (str, "eval.json")}
 
 
-def _load(run_dir: Path, checkpoint: str, device: str):
-    from .checkpoint import load_checkpoint
-
-    path = run_dir / "checkpoints" / f"{checkpoint}.pt"
-    if not path.exists():
-        raise UserError(f"run_dir {str(run_dir)!r} has no checkpoints/{checkpoint}.pt")
-    return load_checkpoint(path, device)
-
-
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
                  checkpoint: str = "last", device: str = "cpu"):
-    """A `Trainer` holding a run's trained policies (and optionally another run's adversary) on fresh
-    envs: (trainer, n_agents to evaluate at, adversary description or None)."""
-    from omegaconf import OmegaConf
+    """A run's trained `Policy` on fresh envs: (policy, n_agents to evaluate at, adversary description or None)."""
+    from .policy import Policy
 
-    from .config import restore_config, schedule_scales
-    from .trainer import Trainer
-
-    state = _load(run_dir, checkpoint, device)
-    cfg = restore_config(state["config"])
-    cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
-    M = state["max_agents"]
-    if n_agents < 0:
-        raise UserError(f"n_agents must be >= 1 (0: the run's largest scale), got {n_agents}")
-    n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
-    cfg.scenario.max_agents = max(M, n)
-    ev = Trainer(cfg, run_dir)
-    if n <= M:
-        ev.load_state_dict(state, training=False)
-    else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
-        grown = {g: (d, ev.obs_dims().get(g)) for g, d in state["obs_dims"].items() if ev.obs_dims().get(g) != d}
-        if grown:
-            g, (a, b) = next(iter(grown.items()))
-            raise UserError(f"n_agents must be in [1, max_agents={M}] for this run: {cfg.scenario.name}'s {g} "
-                            f"observation grows with max_agents ({a} at {M}, {b} at {n}), got {n_agents}")
-        for k, side in ev.sides.items():
-            try:
-                side.algo.load_policy(state["sides"][k])
-            except ValueError as e:
-                raise UserError(f"n_agents={n} exceeds the run's max_agents={M}: {e}") from None
-    adv_from = None
-    if adversary:
-        if "adversary_algo" not in ev.sides:
-            raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
-        other = _load(Path(adversary), checkpoint, device)
-        ocfg = OmegaConf.create(other["config"])
-        same_obs = other["obs_dims"].get("adversary") == state["obs_dims"]["adversary"]
-        if ocfg.scenario.name != cfg.scenario.name or not same_obs:
-            raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
-                            f"adversary observation {other['obs_dims'].get('adversary')})")
-        ev.sides["adversary_algo"].algo.load_state_dict(other["sides"]["adversary_algo"])
-        adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
-    return ev, n, adv_from
+    return Policy.load(run_dir, num_envs, seed, n_agents, adversary, checkpoint, device)
 
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
@@ -93,7 +46,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     gen = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         for _ in range(rounds):
-            r = ev.run_round(explore=False, learn=False, n_agents=torch.full((B,), n, dtype=torch.long))
+            r = ev.rollout(torch.full((B,), n, dtype=torch.long))
             for k in ("success", "adv_success", "reward", "arrived", "collisions", "goal_dist", "adv_goal_dist"):
                 if k in r:
                     cols.setdefault(k, []).append(r[k].cpu())
@@ -101,7 +54,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
                 cols.setdefault(k, []).append(v)
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": rounds * B, "seed": seed}
-    if "adversary_algo" in ev.sides:
+    if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     for k, v in cols.items():
         x = torch.cat(v)
@@ -132,7 +85,7 @@ def assignment_columns(ev, r: dict, gen) -> dict:
         d = r["decisions"].get(side)
         if d is None:
             continue
-        g = ev.sides[side].algo.target_group
+        g = ev.algos[side].target_group
         truth = sc.true_targets(d, g)
         if truth is not None:
             m = d.get((g, "mask")).float()

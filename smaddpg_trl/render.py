@@ -52,7 +52,7 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
         from .evaluate import load_trained
 
         ev, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)
-        env, pilot = ev.env, ev.cfg.algo.name
+        env, pilot = ev.env, ev.cfg.algo.name  # a `Policy`: the run's networks, no trainer
         td = env.reset(TensorDict({"n_agents": torch.tensor([n])}, batch_size=[1]))
         targets = None
 

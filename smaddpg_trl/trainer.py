@@ -1,12 +1,7 @@
-"""The training loop: batched rounds of B env-episodes, local updates every env step, the global
-network after each round, metrics / checkpoints / curves into the run directory.
-
-Collection is a lean in-process loop rather than TorchRL's `Collector`: every episode has the same
-length (S_max steps, truncation only), so a round is B synchronous episodes that start from one
-batched reset carrying each env's scale (the schedule is per episode) and the personality action
-is set once at ``assign_step`` — a collector would add a per-step policy/transform pass and split
-the round at frame counts instead of episode boundaries. `python -m smaddpg_trl.bench train`
-measures both.
+"""The trainer: a run's rounds of Alg. 1 (`loop.run_round`, which reads as the paper's pseudo-code)
+with the replay buffers, RNG state, checkpoints (`checkpoint.py`) and the run log (metrics.csv, W&B,
+progress bar, curves) around them. The trained networks are a `Policy` (`policy.py`), which
+`evaluate` and `render` load without a trainer.
 """
 
 from __future__ import annotations
@@ -20,20 +15,20 @@ from pathlib import Path
 import numpy as np
 import torch
 from omegaconf import OmegaConf
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from .algos import ALGOS, Algorithm, RoundInfo
+from .algos import Algorithm
 from .checkpoint import load_checkpoint, save_atomic
 from .config import ConfigError, max_agents
-from .envs import make_env
+from .loop import run_round
 from .metrics import MetricsWriter, WandbSink, plot_curves
 from .modules.local import expand_done
+from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
 from .schedule import Schedule
 
 logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lines under the progress bar
 
-SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
 
 
 class TrainingDiverged(RuntimeError):
@@ -80,35 +75,16 @@ class Trainer:
         self.M = max_agents(cfg)
         self.B = tr.num_envs
         first = int(self.schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-        # make_env checks the device (a clear error naming the available ones) and owns it
-        self.env = make_env(sc.name, num_envs=self.B, n_agents=first, max_agents=self.M, device=cfg.device,
-                            seed=cfg.seed, compile=tr.compile_env, **OmegaConf.to_container(sc.world))
+        self.env = make_run_env(cfg, self.B, n_agents=first, capacity=self.M)
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
-        if sc.assign_step >= self.S:
-            raise ConfigError(f"scenario.assign_step must be in [0, S_max={self.S}), got {sc.assign_step}")
         self.rounds = math.ceil(tr.episodes / self.B)
         total_steps = self.rounds * self.S
-        names = [g.name for g in self.env.groups]
-        self.sides: dict[str, Side] = {}
-        self.assign_step: dict[str, int] = {}
-        specs = {g.name: g for g in self.env.groups}
-        for side, acfg, groups in (("algo", cfg.algo, [n for n in names if n not in SIDES]),
-                                   ("adversary_algo", cfg.adversary_algo, [n for n in names if n in SIDES])):
-            if groups:
-                why = ALGOS[acfg.name].supports([specs[g] for g in groups])
-                if why:  # the algorithm's own declaration of what it can learn
-                    raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
-                algo = ALGOS[acfg.name](acfg, self.env, groups, self.device, total_steps)
-                self.sides[side] = Side(algo, groups, acfg.buffer_size, acfg.batch_size, self.device)
-                step = acfg.get("assign_step")
-                step = sc.assign_step if step is None else step
-                if not 0 <= step < self.S:
-                    raise ConfigError(f"{side}.assign_step must be in [0, S_max={self.S}), got {step}")
-                self.assign_step[side] = step
-        learners = {g: lr for s in self.sides.values() for g, lr in s.algo.learners.items()}
-        for s in self.sides.values():  # MADDPG's critics take every agent's next action, both sides
-            s.algo.connect(learners)
+        algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
+        self.sides: dict[str, Side] = {
+            side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device)
+            for side, a in algos.items()}
+        self.policy = Policy(self.env, algos, self.assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}
         if len(groups) > 1:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
@@ -123,9 +99,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ rng
     def _seed(self, seed: int) -> None:
-        torch.manual_seed(seed)
-        random.seed(seed)
-        np.random.seed(seed)
+        seed_everything(seed)
 
     def rng_state(self) -> dict:
         return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
@@ -137,92 +111,35 @@ class Trainer:
         random.setstate(s["random"])
         np.random.set_state(s["numpy"])
 
-    # ------------------------------------------------------------------ one round
+    # ------------------------------------------------------------------ one round (loop.run_round is Alg. 1)
     def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
-        """Every side's actions at step ``t``; each side's targets are chosen at its assign step and held.
-
-        Returns (td, targets {side: [B, n]}, the sides that chose their targets at this step)."""
-        targets = dict(targets or {})
-        decided = []
-        for name, s in self.sides.items():
-            if t == self.assign_step[name]:
-                chosen = s.algo.choose_targets(td, explore)
-                if chosen is not None:
-                    targets[name] = chosen
-                    decided.append(name)
-        for name, tg in targets.items():
-            td.set((self.sides[name].algo.target_group, "target"), tg)
-        for s in self.sides.values():
-            td = s.algo.act(td, explore)
-        return td, targets, decided
+        return self.policy.act(td, t, targets, explore)
 
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
-        B, S, dev, sides = self.B, self.S, self.device, self.sides
         if n_agents is None:
-            n_agents = self.schedule.n_agents(self.episode + torch.arange(B))
-        n_agents = n_agents.to(dev)
-        td = self.env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))
-        K = self.start_group
-        if learn and K > 1:  # K rollouts of each start state (the elite ranking compares within a group)
-            td = self.env.copy_start((torch.arange(B, device=dev) // K) * K)
-            n_agents = td.get(("agents", "mask")).sum(-1)
-        start = td
-        for s in sides.values():
-            s.algo.begin_round(td)
-        mask = td.get(("agents", "mask")).float()
-        n_active = mask.sum(-1).clamp_min(1.0)
-        ret = torch.zeros(B, device=dev)
-        collisions = torch.zeros(B, device=dev)
-        # per-slot task and flight returns of every side's target group (SMADDPG's per-agent credit)
-        tgroups = {s.algo.target_group for s in sides.values() if s.algo.target_group}
-        slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in tgroups}
-        slot_flight = {g: torch.zeros_like(v) for g, v in slot_task.items()}
-        losses: dict[str, torch.Tensor] = {}
-        n_updates = 0
-        targets: dict = {}
-        decisions: dict[str, TensorDictBase] = {}
-        for t in range(S):
-            td, targets, decided = self.act(td, t, targets, explore)
-            for name in decided:
-                decisions[name] = td.clone()  # what the side's global network saw (its elite-memory entry)
-            td = self.env.step(td)
-            nxt = td.get("next")
-            ret += (nxt.get(("agents", "reward")).squeeze(-1) * mask).sum(-1) / n_active
-            collisions += nxt.get("collisions").squeeze(-1)
-            for g in tgroups:
-                slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
-                slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
-            if learn:
-                for s in sides.values():
-                    s.store(td)
-                    s.algo.step_exploration()
-                if len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames:
-                    for _ in range(self.cfg.trainer.updates_per_step):
-                        for s in sides.values():
-                            for k, v in s.algo.update(s.rb.sample()).items():
-                                losses[k] = losses[k] + v if k in losses else v
-                        n_updates += 1
-            td = nxt
-        arrived = (td.get(("agents", "arrived")).float() * mask).sum(-1) / n_active  # at their own targets
-        out = {"n_agents": n_agents.float(), "reward": ret, "success": td.get("success").squeeze(-1),
-               "arrived": arrived,
-               "collisions": collisions, "updates": n_updates,
-               "losses": {k: v / max(n_updates, 1) for k, v in losses.items()}}
-        for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
-            if k in td.keys():
-                out[k] = td.get(k).squeeze(-1)
-        out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)
-        if learn:
-            for name, s in sides.items():
-                g = s.algo.target_group
-                if g is None:
-                    continue
-                gm = td.get((g, "mask")).float()
-                info = RoundInfo(decision=decisions.get(name), targets=targets.get(name),
-                                 returns=(slot_task[g] * gm).sum(-1) / gm.sum(-1).clamp_min(1.0), n_agents=n_agents,
-                                 slot_task=slot_task[g], slot_flight=slot_flight[g])
-                out["losses"].update(s.algo.end_round(info))
+            n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
+        return run_round(self.env, self.policy, n_agents, explore=explore, learner=self if learn else None)
+
+    @property
+    def updates_per_step(self) -> int:
+        return self.cfg.trainer.updates_per_step
+
+    def store(self, td: TensorDictBase) -> None:
+        """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
+        for s in self.sides.values():
+            s.store(td)
+            s.algo.step_exploration()
+
+    def warm(self) -> bool:
+        return len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames
+
+    def update(self) -> dict[str, torch.Tensor]:
+        """Alg. 1 lines 16-25: one local update of every side, each from its own replay buffer."""
+        out: dict[str, torch.Tensor] = {}
+        for s in self.sides.values():
+            for k, v in s.algo.update(s.rb.sample()).items():
+                out[k] = out[k] + v if k in out else v
         return out
 
     # ------------------------------------------------------------------ checkpoints
@@ -238,18 +155,7 @@ class Trainer:
         return {g.name: g.obs_dim for g in self.env.groups}
 
     def load_state_dict(self, state: dict, *, training: bool = True) -> None:
-        dims = self.obs_dims()
-        if state.get("obs_dims") != dims or state.get("max_agents") != self.M:
-            raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
-                              f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / "
-                              f"{self.M}")
-        for k, s in self.sides.items():
-            if k not in state["sides"]:
-                raise ConfigError(f"checkpoint has no {k} (it holds {sorted(state['sides'])})")
-            stored = state["sides"][k].get("name")
-            if stored != s.algo.name:
-                raise ConfigError(f"checkpoint is from an incompatible configuration: it was trained with "
-                                  f"{k}={stored}, this run has {k}={s.algo.name}")
+        check_compatible(state, self.obs_dims(), self.M, self.policy.algos)
         for k, s in self.sides.items():
             s.algo.load_state_dict(state["sides"][k])
         if training:

@@ -35,9 +35,9 @@ def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
     d = runs[scenario]
     state = torch.load(d / "checkpoints" / "last.pt", weights_only=True)
     ev, n, _ = load_trained(d, num_envs=8, seed=0, n_agents=8)
-    algo = ev.sides["algo"].algo
-    assert n == 8 and algo.M == 8 and ev.M == 8
-    trained = load_trained(d, num_envs=8, seed=0)[0].sides["algo"].algo
+    algo = ev.algos["algo"]
+    assert n == 8 and algo.M == 8 and ev.cfg.scenario.max_agents == 8
+    trained = load_trained(d, num_envs=8, seed=0)[0].algos["algo"]
     for sync, small in zip(algo.syncs, trained.syncs):
         for key, central in sync.central.items(True, True):
             local = sync.local.get(key).data
@@ -46,7 +46,7 @@ def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
             assert torch.equal(central, small.central.get(key))
     assert state["max_agents"] == 3
     with torch.no_grad():
-        r = ev.run_round(explore=False, learn=False, n_agents=torch.full((8,), 8, dtype=torch.long))
+        r = ev.rollout(torch.full((8,), 8, dtype=torch.long))
     targets = r["decisions"]["algo"]["agents", "target"]
     assert torch.equal(targets.sort(-1).values, torch.arange(8).expand(8, 8))  # the global network assigns all 8
     out = evaluate(d, episodes=8, n_agents=8, num_envs=8)

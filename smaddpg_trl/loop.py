@@ -1,0 +1,113 @@
+"""Alg. 1 of the paper as code: one round of B parallel episodes (lines 6-31 for B values of e at once).
+
+The comments give Alg. 1's line numbers. What is not Alg. 1 — returns, collisions, per-slot returns,
+losses — is kept by `RoundStats` beside it. With ``learner=None`` the same function runs a trained
+`Policy` (evaluate, render): no storing, no updates.
+
+    line 7      for t in 0 … S_max − 1
+    lines 8-10    observations → the local actors' A^ddpg; at the side's assign step the global
+                  network's A^seq (each UAV's target), held for the episode            `Policy.act`
+    lines 11-13   execute, receive rewards and new observations                        `env.step`
+    line 14       store the transition in D                                            `Side.store`
+    line 15       keep (O^seq, A^seq) of the assign step; R^seq is summed by RoundStats
+    lines 16-21   per agent: sample from D, critic and actor updates (DDPG)            `Algorithm.update`
+    lines 22-25   target nets; SMADDPG's two-way central sync θ_i ↔ θ_N (eqs. 8-9)   (inside `update`)
+    lines 27-30   elite memory by R^seq, then eq. 10 on the global network             `Algorithm.end_round`
+
+Collection is a lean in-process loop rather than TorchRL's `Collector`: every episode has the same length
+(S_max steps, truncation only), so a round is B synchronous episodes from one batched reset that carries
+each env's scale, and the personality action is set once per side — a collector would add a per-step
+policy/transform pass and split rounds at frame counts instead of episode boundaries
+(`python -m smaddpg_trl.bench train` measures both).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from .algos import RoundInfo
+
+
+class RoundStats:
+    """Bookkeeping of one round beside Alg. 1: the team's return and collisions per env, every target group's
+    per-slot task and flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses."""
+
+    def __init__(self, td: TensorDictBase, target_groups: set[str]):
+        dev = td.device
+        self.mask = td.get(("agents", "mask")).float()
+        self.n_active = self.mask.sum(-1).clamp_min(1.0)
+        B = self.mask.shape[0]
+        self.ret = torch.zeros(B, device=dev)
+        self.collisions = torch.zeros(B, device=dev)
+        self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
+        self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
+        self.losses: dict[str, torch.Tensor] = {}
+        self.updates = 0
+
+    def step(self, nxt: TensorDictBase) -> None:
+        self.ret += (nxt.get(("agents", "reward")).squeeze(-1) * self.mask).sum(-1) / self.n_active
+        self.collisions += nxt.get("collisions").squeeze(-1)
+        for g in self.slot_task:
+            self.slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
+            self.slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
+
+    def add_losses(self, losses: dict[str, torch.Tensor]) -> None:
+        for k, v in losses.items():
+            self.losses[k] = self.losses[k] + v if k in self.losses else v
+
+    def round_info(self, td: TensorDictBase, g: str, decision, targets, n_agents) -> RoundInfo:
+        """What a side's `end_round` gets: its decision, targets and its own group's returns."""
+        gm = td.get((g, "mask")).float()
+        return RoundInfo(decision=decision, targets=targets,
+                         returns=(self.slot_task[g] * gm).sum(-1) / gm.sum(-1).clamp_min(1.0), n_agents=n_agents,
+                         slot_task=self.slot_task[g], slot_flight=self.slot_flight[g])
+
+    def result(self, td: TensorDictBase, n_agents, start, decisions) -> dict:
+        arrived = (td.get(("agents", "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
+        out = {"n_agents": n_agents.float(), "reward": self.ret, "success": td.get("success").squeeze(-1),
+               "arrived": arrived, "collisions": self.collisions, "updates": self.updates,
+               "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}}
+        for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
+            if k in td.keys():
+                out[k] = td.get(k).squeeze(-1)
+        out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)
+        return out
+
+
+def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=None) -> dict:
+    """One round of Alg. 1 over ``env``'s B envs at the scales ``n_agents`` [B]. ``learner`` (the `Trainer`)
+    stores, updates and trains the global networks; without one the policy only acts."""
+    B, dev = env.batch_size[0], env.device
+    n_agents = n_agents.to(dev)
+    td = env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))
+    K = learner.start_group if learner is not None else 1
+    if K > 1:  # K rollouts of each start state: the elite ranking compares slots within a group
+        td = env.copy_start((torch.arange(B, device=dev) // K) * K)
+        n_agents = td.get(("agents", "mask")).sum(-1)
+    start = td
+    for a in policy.algos.values():
+        a.begin_round(td)  # UAVs that appear start from the central parameters θ_N (SPEC §3)
+    stats = RoundStats(td, policy.target_groups)
+    targets: dict = {}
+    decisions: dict[str, TensorDictBase] = {}
+    for t in range(env.cfg.max_steps):  # line 7
+        td, targets, decided = policy.act(td, t, targets, explore)  # lines 8-10
+        for name in decided:
+            decisions[name] = td.clone()  # line 15: (O^seq, A^seq), what the side's global network saw
+        td = env.step(td)  # lines 11-13
+        stats.step(td.get("next"))
+        if learner is not None:
+            learner.store(td)  # line 14
+            if learner.warm():
+                for _ in range(learner.updates_per_step):
+                    stats.add_losses(learner.update())  # lines 16-25, every side
+                    stats.updates += 1
+        td = td.get("next")
+    out = stats.result(td, n_agents, start, decisions)
+    if learner is not None:
+        for name, a in policy.algos.items():  # lines 27-30: elite memory by R^seq, eq. 10
+            if a.target_group is not None:
+                info = stats.round_info(td, a.target_group, decisions.get(name), targets.get(name), n_agents)
+                out["losses"].update(a.end_round(info))
+    return out

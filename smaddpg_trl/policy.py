@@ -1,0 +1,176 @@
+"""A `Policy`: every side's trained networks on an env — the local actors and, for SMADDPG, the global
+network that picks each UAV's target at the side's assign step. The trainer acts through one; `evaluate`
+and `render` load one from a run directory (`Policy.load`) without building a trainer, replay buffers or
+run files.
+"""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDictBase
+
+from .algos import ALGOS, Algorithm
+from .config import ConfigError, max_agents, schedule_scales
+from .schedule import Schedule
+
+SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
+
+
+def seed_everything(seed: int) -> None:
+    torch.manual_seed(seed)
+    random.seed(seed)
+    np.random.seed(seed)
+
+
+def make_run_env(cfg, num_envs: int, n_agents: int, capacity: int):
+    """The run's env: its scenario and world overrides at ``capacity`` agent slots."""
+    from .envs import make_env
+
+    sc = cfg.scenario
+    # make_env checks the device (a clear error naming the available ones) and owns it
+    return make_env(sc.name, num_envs=num_envs, n_agents=n_agents, max_agents=capacity, device=cfg.device,
+                    seed=cfg.seed, compile=cfg.trainer.compile_env, **OmegaConf.to_container(sc.world))
+
+
+def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:
+    """Each side's algorithm over its groups (after the algorithm's own declaration of what it can learn), the
+    groups, and the step of the episode at which the side picks its targets."""
+    sc, S = cfg.scenario, env.cfg.max_steps
+    if sc.assign_step >= S:
+        raise ConfigError(f"scenario.assign_step must be in [0, S_max={S}), got {sc.assign_step}")
+    names = [g.name for g in env.groups]
+    specs = {g.name: g for g in env.groups}
+    algos, groups_of, assign_step = {}, {}, {}
+    for side, acfg, groups in (("algo", cfg.algo, [n for n in names if n not in SIDES]),
+                               ("adversary_algo", cfg.adversary_algo, [n for n in names if n in SIDES])):
+        if not groups:
+            continue
+        why = ALGOS[acfg.name].supports([specs[g] for g in groups])
+        if why:
+            raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
+        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps)
+        groups_of[side] = groups
+        step = acfg.get("assign_step")
+        step = sc.assign_step if step is None else step
+        if not 0 <= step < S:
+            raise ConfigError(f"{side}.assign_step must be in [0, S_max={S}), got {step}")
+        assign_step[side] = step
+    learners = {g: lr for a in algos.values() for g, lr in a.learners.items()}
+    for a in algos.values():  # MADDPG's critics take every agent's next action, both sides
+        a.connect(learners)
+    return algos, groups_of, assign_step
+
+
+class Policy:
+    """Every side's networks on ``env``; `act` is Alg. 1 lines 8-10 for one step of all envs."""
+
+    def __init__(self, env, algos: dict[str, Algorithm], assign_step: dict[str, int], cfg=None):
+        self.env, self.algos, self.assign_step, self.cfg = env, algos, assign_step, cfg
+
+    @property
+    def target_groups(self) -> set[str]:
+        """The groups whose targets a side's global network picks (SMADDPG's personality action)."""
+        return {a.target_group for a in self.algos.values() if a.target_group}
+
+    def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
+        """Every side's actions at step ``t``; each side's targets are chosen at its assign step and held.
+
+        Returns (td, targets {side: [B, n]}, the sides that chose their targets at this step)."""
+        targets = dict(targets or {})
+        decided = []
+        for name, a in self.algos.items():
+            if t == self.assign_step[name]:
+                chosen = a.choose_targets(td, explore)  # line 10: A^seq from the global network
+                if chosen is not None:
+                    targets[name] = chosen
+                    decided.append(name)
+        for name, tg in targets.items():
+            td.set((self.algos[name].target_group, "target"), tg)
+        for a in self.algos.values():
+            td = a.act(td, explore)  # line 9: A^ddpg from the local actors (+ noise while training)
+        return td, targets, decided
+
+    def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
+        """One round of ``env.batch_size`` episodes at these scales, nothing learned (`loop.run_round`)."""
+        from .loop import run_round
+
+        return run_round(self.env, self, n_agents, explore=explore)
+
+    @classmethod
+    def load(cls, run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
+             checkpoint: str = "last", device: str = "cpu") -> tuple[Policy, int, str | None]:
+        """A run's trained policies (and optionally another run's adversary) on ``num_envs`` fresh envs seeded
+        ``seed``: (policy, n_agents to run at, adversary description or None). ``n_agents`` beyond the run's
+        agent slots: the env is built at that capacity and each algorithm's `load_policy` fills the new slots
+        (SMADDPG from its central parameters θ_N) or refuses."""
+        from .checkpoint import load_checkpoint
+        from .cli import UserError
+        from .config import restore_config
+
+        def read(d: Path) -> dict:
+            path = d / "checkpoints" / f"{checkpoint}.pt"
+            if not path.exists():
+                raise UserError(f"run_dir {str(d)!r} has no checkpoints/{checkpoint}.pt")
+            return load_checkpoint(path, device)
+
+        state = read(run_dir)
+        cfg = restore_config(state["config"])
+        cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
+        M = state["max_agents"]
+        if n_agents < 0:
+            raise UserError(f"n_agents must be >= 1 (0: the run's largest scale), got {n_agents}")
+        n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
+        cfg.scenario.max_agents = max(M, n)
+        seed_everything(seed)
+        first = int(Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=cfg.scenario.n_agents).n_agents(
+            torch.zeros(1, dtype=torch.long))[0])  # the env starts where the trainer's did (the same random draws)
+        env = make_run_env(cfg, num_envs, n_agents=first, capacity=max_agents(cfg))
+        algos, _, assign_step = build_sides(cfg, env, total_steps=1)
+        dims = {g.name: g.obs_dim for g in env.groups}
+        if n <= M:
+            check_compatible(state, dims, M, algos)
+            for k, a in algos.items():
+                a.load_state_dict(state["sides"][k])
+        else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
+            grown = {g: (d, dims.get(g)) for g, d in state["obs_dims"].items() if dims.get(g) != d}
+            if grown:
+                g, (a, b) = next(iter(grown.items()))
+                raise UserError(f"n_agents must be in [1, max_agents={M}] for this run: {cfg.scenario.name}'s {g} "
+                                f"observation grows with max_agents ({a} at {M}, {b} at {n}), got {n_agents}")
+            for k, a in algos.items():
+                try:
+                    a.load_policy(state["sides"][k])
+                except ValueError as e:
+                    raise UserError(f"n_agents={n} exceeds the run's max_agents={M}: {e}") from None
+        adv_from = None
+        if adversary:
+            if "adversary_algo" not in algos:
+                raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
+            other = read(Path(adversary))
+            ocfg = OmegaConf.create(other["config"])
+            same_obs = other["obs_dims"].get("adversary") == state["obs_dims"]["adversary"]
+            if ocfg.scenario.name != cfg.scenario.name or not same_obs:
+                raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
+                                f"adversary observation {other['obs_dims'].get('adversary')})")
+            algos["adversary_algo"].load_state_dict(other["sides"]["adversary_algo"])
+            adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
+        return cls(env, algos, assign_step, cfg), n, adv_from
+
+
+def check_compatible(state: dict, dims: dict[str, int], M: int, algos: dict[str, Algorithm]) -> None:
+    """A checkpoint loads only into the observation sizes, agent slots and algorithms it was trained with."""
+    if state.get("obs_dims") != dims or state.get("max_agents") != M:
+        raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
+                          f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / {M}")
+    for k, a in algos.items():
+        if k not in state["sides"]:
+            raise ConfigError(f"checkpoint has no {k} (it holds {sorted(state['sides'])})")
+        stored = state["sides"][k].get("name")
+        if stored != a.name:
+            raise ConfigError(f"checkpoint is from an incompatible configuration: it was trained with "
+                              f"{k}={stored}, this run has {k}={a.name}")

@@ -80,6 +80,24 @@ def save_atomic(obj, path: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def write_checkpoint(ckpt_dir: Path, name: str, state: dict, buffers: dict | None = None, episode: int = 0) -> Path:
+    """Write ``ckpt_dir/name`` atomically. With ``buffers`` (the replay buffers) they go first to their own
+    ``replay-<episode>.pt`` (atomic too), which the checkpoint then names; older buffer files are removed only
+    after that, so a crash at any moment leaves a ``last.pt`` whose buffer file exists."""
+    path = ckpt_dir / name
+    if buffers is not None:
+        state = {**state, "replay": f"replay-{episode}.pt"}
+        save_atomic(buffers, ckpt_dir / state["replay"])
+    save_atomic(state, path)
+    if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go, and so
+        for old in ckpt_dir.glob("replay-*.pt"):  # do half-written temp files of a killed process
+            if old.name != state.get("replay"):
+                old.unlink(missing_ok=True)
+        for tmp in ckpt_dir.glob("*.pt.tmp*"):
+            tmp.unlink(missing_ok=True)
+    return path
+
+
 def _unsafe_globals(path: Path) -> list[str]:
     """The non-allow-listed globals a file's pickle names (read without unpickling anything)."""
     try:

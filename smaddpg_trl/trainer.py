@@ -19,12 +19,13 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from .algos import Algorithm
-from .checkpoint import load_checkpoint, save_atomic
+from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, max_agents
 from .loop import run_round
-from .metrics import MetricsWriter, WandbSink, plot_curves
+from .metrics import WandbSink
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
+from .runlog import RunLog
 from .schedule import Schedule
 
 logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lines under the progress bar
@@ -176,23 +177,9 @@ class Trainer:
         return True
 
     def checkpoint(self, name: str = "last.pt", replay: bool = False) -> Path:
-        """Write ``checkpoints/<name>`` atomically. With ``replay`` the replay buffers go first to their own
-        ``replay-<episode>.pt`` (atomic too), which the checkpoint then names; older buffer files are removed
-        only after that, so a crash at any moment leaves a ``last.pt`` whose buffer file exists."""
-        ckpt_dir = self.run_dir / "checkpoints"
-        path = ckpt_dir / name
-        state = self.state_dict()
-        if replay:
-            state["replay"] = f"replay-{self.episode}.pt"
-            save_atomic({k: s.buffer_state() for k, s in self.sides.items()}, ckpt_dir / state["replay"])
-        save_atomic(state, path)
-        if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go, and so
-            for old in ckpt_dir.glob("replay-*.pt"):  # do half-written temp files of a killed process
-                if old.name != state.get("replay"):
-                    old.unlink(missing_ok=True)
-            for tmp in ckpt_dir.glob("*.pt.tmp*"):
-                tmp.unlink(missing_ok=True)
-        return path
+        """``checkpoints/<name>``, with the replay buffers in their own file if ``replay`` (`write_checkpoint`)."""
+        buffers = {k: s.buffer_state() for k, s in self.sides.items()} if replay else None
+        return write_checkpoint(self.run_dir / "checkpoints", name, self.state_dict(), buffers, self.episode)
 
     def check_finite(self, row: dict, where: str = "") -> None:
         """Stop on a NaN/Inf loss or parameter, before anything of this round is checkpointed."""
@@ -207,14 +194,9 @@ class Trainer:
 
     # ------------------------------------------------------------------ the run
     def train(self, logger=None) -> dict:
-        from tqdm import tqdm
-
         tr = self.cfg.trainer
-        writer = MetricsWriter(self.run_dir / "metrics.csv", self.columns())
-        writer.truncate_after(self.episode)
-        bar = tqdm(total=tr.episodes, initial=min(self.episode, tr.episodes), unit="ep",
-                   disable=None if tr.progress else True,  # None: no bar when stderr is not a terminal (logs)
-                   dynamic_ncols=True, desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}")
+        log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.has_adv,
+                     desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}", progress=tr.progress)
         next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
         row = {}
         while self.episode < tr.episodes:
@@ -229,37 +211,22 @@ class Trainer:
             self.episode += self.B
             self.frames += self.B * self.S
             self.updates += r["updates"]
-            row = {"episode": self.episode, "frames": self.frames, "n_agents": r["n_agents"].mean().item(),
-                   "reward": r["reward"].mean().item(), "success": r["success"].mean().item()}
-            if self.has_adv:
-                row["adv_success"] = r["adv_success"].mean().item()
-            row["arrived"] = r["arrived"].mean().item()
-            for k in ("goal_dist", "adv_goal_dist"):
-                if k in r:
-                    row[k] = r[k].mean().item()
-            row["collisions"] = r["collisions"].mean().item()
-            row.update({k: v.item() for k, v in r["losses"].items()})
-            row.update(updates=self.updates, fps=self.B * self.S / dt, wall_s=self.wall)
-            writer.write(row)
-            if logger is not None:
-                logger.log(row, step=self.episode)
+            row = log.record(r, episode=self.episode, frames=self.frames, updates=self.updates,
+                             fps=self.B * self.S / dt, wall_s=self.wall)
             self.check_finite(row)
-            bar.update(min(self.B, tr.episodes - bar.n))
-            post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
-            if self.has_adv:
-                post["adv"] = f"{row['adv_success']:.2f}"
-            bar.set_postfix(post, refresh=False)
+            log.progress(self.B, row)
             if row["success"] > self.best:
                 self.best = row["success"]
                 self.checkpoint("best.pt")
             if self.episode >= next_ckpt and self.episode < tr.episodes:  # the final one is written below
                 self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
                 next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
-        bar.close()
+        log.close()
         self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
-        curves = self.plot()
-        if logger is not None and curves is not None:
-            logger.log_figure(curves, step=self.episode)
+        c = self.cfg
+        title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"
+                                                       if "adversary_algo" in self.sides else "")
+        log.curves(title, self.schedule.switches(0, self.episode), step=self.episode)
         return row
 
     def columns(self) -> list[str]:
@@ -268,13 +235,6 @@ class Trainer:
         for s in self.sides.values():
             cols += s.algo.loss_keys() + s.algo.diag_keys()
         return cols + ["updates", "fps", "wall_s"]
-
-    def plot(self) -> Path | None:
-        c = self.cfg
-        title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"
-                                                       if "adversary_algo" in self.sides else "")
-        return plot_curves(self.run_dir / "metrics.csv", self.run_dir / "curves.png", title=title,
-                           phases=self.schedule.switches(0, self.episode))
 
 
 def make_logger(cfg, run_dir: Path, run_id: str | None = None):

@@ -147,7 +147,7 @@ def test_an_interrupted_save_leaves_the_old_checkpoint(tmp_path, monkeypatch):
 
 
 def test_a_crash_between_the_buffer_file_and_last_pt_keeps_a_consistent_pair(tmp_path, monkeypatch):
-    import smaddpg_trl.trainer as trainer_mod
+    import smaddpg_trl.checkpoint as checkpoint_mod
     from smaddpg_trl.trainer import Trainer
 
     from .helpers import cfg
@@ -159,14 +159,14 @@ def test_a_crash_between_the_buffer_file_and_last_pt_keeps_a_consistent_pair(tmp
     tr.checkpoint("last.pt", replay=True)
     tr.run_round()
     tr.episode = 16
-    real = trainer_mod.save_atomic
+    real = checkpoint_mod.save_atomic
 
     def dies_on_last_pt(obj, path):
         if path.name == "last.pt":
             raise KeyboardInterrupt  # the process dies here: replay-16.pt is written, last.pt is not
         real(obj, path)
 
-    monkeypatch.setattr(trainer_mod, "save_atomic", dies_on_last_pt)
+    monkeypatch.setattr(checkpoint_mod, "save_atomic", dies_on_last_pt)
     with pytest.raises(KeyboardInterrupt):
         tr.checkpoint("last.pt", replay=True)
     monkeypatch.undo()

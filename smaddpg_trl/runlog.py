@@ -1,0 +1,57 @@
+"""The run log: one `metrics.csv` row per round (and the same scalars to W&B), the progress bar, and the
+learning-curve figure at the end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .metrics import MetricsWriter, plot_curves
+
+
+class RunLog:
+    def __init__(self, run_dir: Path, columns: list[str], episodes: int, done: int, logger=None,
+                 has_adv: bool = False, desc: str = "", progress: bool = True):
+        from tqdm import tqdm
+
+        self.run_dir, self.logger, self.has_adv = Path(run_dir), logger, has_adv
+        self.writer = MetricsWriter(self.run_dir / "metrics.csv", columns)
+        self.writer.truncate_after(done)  # a resumed run drops the rows past its checkpoint
+        self.episodes = episodes
+        self.bar = tqdm(total=episodes, initial=min(done, episodes), unit="ep", dynamic_ncols=True, desc=desc,
+                        disable=None if progress else True)  # None: no bar when stderr is not a terminal (logs)
+
+    def record(self, r: dict, **counters) -> dict:
+        """A round's result (`loop.run_round`) as a metrics.csv row, written (and sent to W&B)."""
+        row = {"episode": counters.pop("episode"), "frames": counters.pop("frames"),
+               "n_agents": r["n_agents"].mean().item(), "reward": r["reward"].mean().item(),
+               "success": r["success"].mean().item()}
+        if self.has_adv:
+            row["adv_success"] = r["adv_success"].mean().item()
+        row["arrived"] = r["arrived"].mean().item()
+        for k in ("goal_dist", "adv_goal_dist"):
+            if k in r:
+                row[k] = r[k].mean().item()
+        row["collisions"] = r["collisions"].mean().item()
+        row.update({k: v.item() for k, v in r["losses"].items()})
+        row.update(counters)  # updates, fps, wall_s
+        self.writer.write(row)
+        if self.logger is not None:
+            self.logger.log(row, step=row["episode"])
+        return row
+
+    def progress(self, episodes: int, row: dict) -> None:
+        self.bar.update(min(episodes, self.episodes - self.bar.n))
+        post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
+        if self.has_adv:
+            post["adv"] = f"{row['adv_success']:.2f}"
+        self.bar.set_postfix(post, refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+    def curves(self, title: str, phases, step: int) -> Path | None:
+        """``curves.png`` from metrics.csv (also to W&B)."""
+        path = plot_curves(self.run_dir / "metrics.csv", self.run_dir / "curves.png", title=title, phases=phases)
+        if self.logger is not None and path is not None:
+            self.logger.log_figure(path, step=step)
+        return path

@@ -18,8 +18,6 @@ from .algos import ALGOS, Algorithm
 from .config import ConfigError, max_agents, schedule_scales
 from .schedule import Schedule
 
-SIDES = {"adversary"}  # groups learned by adversary_algo; every other group is on the algo's side
-
 
 def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
@@ -43,11 +41,10 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
     sc, S = cfg.scenario, env.cfg.max_steps
     if sc.assign_step >= S:
         raise ConfigError(f"scenario.assign_step must be in [0, S_max={S}), got {sc.assign_step}")
-    names = [g.name for g in env.groups]
     specs = {g.name: g for g in env.groups}
     algos, groups_of, assign_step = {}, {}, {}
-    for side, acfg, groups in (("algo", cfg.algo, [n for n in names if n not in SIDES]),
-                               ("adversary_algo", cfg.adversary_algo, [n for n in names if n in SIDES])):
+    for side in ("algo", "adversary_algo"):  # each group says which side learns it (`Group.side`)
+        acfg, groups = cfg[side], [g.name for g in env.groups if g.side == side]
         if not groups:
             continue
         why = ALGOS[acfg.name].supports([specs[g] for g in groups])
@@ -153,10 +150,11 @@ class Policy:
                 raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
             other = read(Path(adversary))
             ocfg = OmegaConf.create(other["config"])
-            same_obs = other["obs_dims"].get("adversary") == state["obs_dims"]["adversary"]
+            opp = [g.name for g in env.groups if g.side == "adversary_algo"]
+            same_obs = all(other["obs_dims"].get(g) == state["obs_dims"][g] for g in opp)
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:
                 raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
-                                f"adversary observation {other['obs_dims'].get('adversary')})")
+                                f"adversary observation {[other['obs_dims'].get(g) for g in opp]})")
             algos["adversary_algo"].load_state_dict(other["sides"]["adversary_algo"])
             adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
         return cls(env, algos, assign_step, cfg), n, adv_from

@@ -8,10 +8,11 @@ import sys
 import pytest
 from PIL import Image
 
+from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.render import render
 
 
-@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
 def test_render_writes_png_and_gif(tmp_path, scenario):
     png, gif = render(scenario, n_agents=3, seed=0, out=str(tmp_path), max_steps=4)
     assert Image.open(png).size[0] > 200

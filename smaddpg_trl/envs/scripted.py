@@ -47,35 +47,25 @@ class ScriptedPolicy:
         rel = pos.unsqueeze(-2) - others.unsqueeze(-3)  # [B, n, m, 3]
         dist = rel.norm(dim=-1, keepdim=True)
         push = rel / dist.clamp_min(1e-6) * torch.clamp(1.0 - dist / self.repulse, min=0.0)
-        push = (push * others_mask.unsqueeze(-3).unsqueeze(-1) * (dist > 1e-3)).sum(-2)
+        push = (push * others_mask.unsqueeze(-2).unsqueeze(-1) * (dist > 1e-3)).sum(-2)  # mask [B, 1, m, 1]
         cmd = cmd + 1.5 * push
         return cmd / cmd.norm(dim=-1, keepdim=True).clamp_min(1.0)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
-        env, sc = self.env, self.env.scenario.name
-        if sc == "communication":
-            target = env.state["goal"].T  # [B, M] oracle
-        else:
-            if self.assignment is None or (td["step_count"] == 0).any():
-                self.assignment = self.assign(td)
-            target = self.assignment
+        env, sc = self.env, self.env.scenario
+        if self.assignment is None or (td["step_count"] == 0).any():
+            self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
+        target = self.assignment
         lm = td["landmarks", "position"]
         goal = torch.gather(lm, 1, target.unsqueeze(-1).expand(*target.shape, 3))
         bodies = [td["agents", "position"], td["obstacles", "position"]]
         masks = [td["agents", "mask"], td["obstacles", "mask"]]
-        if "adversary" in td.keys():
-            bodies.append(td["adversary", "position"])
-            masks.append(td["adversary", "mask"])
+        for g in env.groups[1:]:
+            if g.mobile:
+                bodies.append(td[g.name, "position"])
+                masks.append(td[g.name, "mask"])
         others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
         td["agents", "action"] = self._fly(td["agents", "position"], goal, others, omask)
         td["agents", "target"] = target
-        if sc == "deception":
-            adv = td["adversary", "position"]
-            d = (adv - lm).norm(dim=-1) + (~td["landmarks", "mask"]) * 1e9
-            nearest = torch.gather(lm, 1, d.argmin(-1).view(-1, 1, 1).expand(-1, 1, 3))
-            td["adversary", "action"] = self._fly(adv, nearest, others, omask)
-        if sc == "communication":
-            B, M, Lc, dc = env.batch_size[0], env.M, env.scenario.Lc, env.scenario.dc
-            msg = torch.nn.functional.one_hot(env.state["goal"].T, max(Lc, dc))[..., :dc].float()
-            td["speaker", "action"] = msg.reshape(B, 1, M * dc) * 2 - 1
+        sc.scripted_others(env, td, self._fly, others, omask)  # the scenario's other groups
         return td

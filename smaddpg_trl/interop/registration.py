@@ -1,8 +1,13 @@
-"""Gymnasium ids of the scenarios (imports gymnasium only: ``import smaddpg_trl`` stays cheap)."""
+"""Gymnasium ids of the scenarios, ``smaddpg_trl/<Name>-v0`` from each scenario file's name (found without
+importing torch: ``import smaddpg_trl`` stays cheap)."""
 
 from __future__ import annotations
 
-SCENARIO_IDS = {"planning": "Planning", "deception": "Deception", "communication": "Communication"}
+import pkgutil
+from pathlib import Path
+
+_SCENARIOS = Path(__file__).resolve().parents[1] / "envs" / "scenarios"
+SCENARIO_IDS = {m.name: m.name.capitalize() for m in pkgutil.iter_modules([str(_SCENARIOS)]) if m.name != "base"}
 
 
 def register_envs() -> None:

@@ -13,10 +13,11 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 
 import smaddpg_trl  # noqa: E402, F401  (registers the Gymnasium ids)
+from smaddpg_trl.envs import SCENARIOS as SCENARIO_REGISTRY  # noqa: E402
 from smaddpg_trl.envs import make_env  # noqa: E402
 from smaddpg_trl.interop.pettingzoo import parallel_env  # noqa: E402
 
-SCENARIOS = ["planning", "deception", "communication"]
+SCENARIOS = sorted(SCENARIO_REGISTRY)
 
 
 @pytest.mark.parametrize("targets", [False, True])

@@ -6,7 +6,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs import SCENARIOS, make_env
 
 from .helpers import actions_for, far_obstacles, place
 
@@ -18,7 +18,7 @@ def reset_with(env, counts, mask=None):
     return env.reset(td)
 
 
-@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
 def test_counts_set_per_env_at_reset_and_padded_slots_are_inert(scenario):
     env = make_env(scenario, num_envs=3, n_agents=4, max_agents=6, seed=0)
     td = reset_with(env, [1, 6, 3])

@@ -53,3 +53,24 @@ def test_local_observation_size_does_not_depend_on_scale():
     dims = {make_env("planning", n_agents=1, max_agents=m).full_observation_spec["agents", "observation"].shape[-1]
             for m in (1, 6, 12, 48)}
     assert len(dims) == 1
+
+
+def test_a_scenario_plug_in_is_one_subclass(monkeypatch):
+    """A user's scenario registers itself on definition: `make_env`, the specs check, the scripted baseline and
+    the trainer's sides (from `Group.side`) take it without editing any list."""
+    from smaddpg_trl.envs.scenarios import Scenario
+    from smaddpg_trl.envs.scenarios.deception import Deception
+    from smaddpg_trl.envs.scripted import ScriptedPolicy
+
+    monkeypatch.setattr(Scenario, "registry", dict(Scenario.registry))  # the definition below is undone after
+
+    class Chase(Deception):
+        name = "chase_test"
+
+    assert SCENARIOS is not Scenario.registry and Scenario.registry["chase_test"] is Chase
+    monkeypatch.setitem(SCENARIOS, "chase_test", Chase)
+    env = make_env("chase_test", num_envs=2, n_agents=3, max_agents=4, seed=0)
+    check_env_specs(env, seed=0)
+    assert [(g.name, g.side) for g in env.groups] == [("agents", "algo"), ("adversary", "adversary_algo")]
+    td = ScriptedPolicy(env)(env.reset())
+    assert td["adversary", "action"].abs().max() <= 1 and td["agents", "target"].shape == (2, 4)

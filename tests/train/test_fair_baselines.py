@@ -9,7 +9,7 @@ import torch
 
 from smaddpg_trl.algos import ALGOS, Algorithm
 from smaddpg_trl.config import ConfigError
-from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs import SCENARIOS, make_env
 from smaddpg_trl.envs.scenarios import Group
 from smaddpg_trl.trainer import Trainer
 
@@ -84,7 +84,7 @@ def test_maddpg_critic_spans_the_sides_in_deception(tmp_path):
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "smaddpg"])
-@pytest.mark.parametrize("adv", ["ddpg", "maddpg", "smaddpg"])
+@pytest.mark.parametrize("adv", sorted(ALGOS))
 def test_every_pairing_trains_in_deception(tmp_path, algo, adv):
     extra = ["adversary_algo.assign_step=2", "adversary_algo.start_group=4"] if adv == "smaddpg" else []
     if algo == "smaddpg":
@@ -131,10 +131,10 @@ def test_an_algorithm_that_cannot_learn_a_side_is_refused_in_one_line(tmp_path, 
     assert Assigner.supports([Group("speaker", 1, 4, mobile=False)]).startswith("assigner_probe assigns targets")
     assert Assigner.supports([Group("agents", 3, 4, personality=True)]) is None
     # every shipped algorithm can learn every side of every shipped scenario
-    for scen in ("planning", "deception", "communication"):
+    for scen in sorted(SCENARIOS):
         groups = make_env(scen, n_agents=2, max_agents=2).groups
         for side in ([g for g in groups if g.name != "adversary"], [g for g in groups if g.name == "adversary"]):
-            for name in ("ddpg", "maddpg", "smaddpg"):
+            for name in sorted(ALGOS):
                 assert not side or ALGOS[name].supports(side) is None
     # a side it cannot learn is refused by the trainer with the algorithm's own reason, before anything is built
     import smaddpg_trl.envs.scenarios.deception as dec

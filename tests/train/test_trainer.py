@@ -9,15 +9,17 @@ import json
 import pytest
 import torch
 
+from smaddpg_trl.algos import ALGOS
 from smaddpg_trl.config import max_agents
+from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.schedule import Schedule
 from smaddpg_trl.trainer import Trainer
 
 from .helpers import cfg, run_module
 
 
-@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
-@pytest.mark.parametrize("algo", ["ddpg", "maddpg", "smaddpg"])
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+@pytest.mark.parametrize("algo", sorted(ALGOS))
 def test_every_algorithm_trains_on_every_scenario(tmp_path, scenario, algo):
     c = cfg(f"scenario={scenario}", f"algo={algo}", "scenario.n_agents=3")
     tr = Trainer(c, tmp_path)

@@ -1,8 +1,16 @@
+"""Scenario plug-ins: every module of this package is imported, and each `Scenario` subclass with a
+``name`` registers itself (`Scenario.registry`); adding a scenario is one file here and one yaml in
+``conf/scenario/``."""
+
+import importlib
+import pkgutil
+
 from .base import Group, Scenario
-from .communication import Communication
-from .deception import Deception
-from .planning import Planning
 
-SCENARIOS: dict[str, type[Scenario]] = {s.name: s for s in (Planning, Deception, Communication)}
+for _m in pkgutil.iter_modules(__path__):
+    if _m.name != "base":
+        importlib.import_module(f"{__name__}.{_m.name}")
 
-__all__ = ["SCENARIOS", "Group", "Scenario", "Planning", "Deception", "Communication"]
+SCENARIOS: dict[str, type[Scenario]] = Scenario.registry  # the registry itself: a user's subclass joins it
+
+__all__ = ["SCENARIOS", "Group", "Scenario"]

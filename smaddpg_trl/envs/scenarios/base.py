@@ -36,11 +36,17 @@ class Group:
     presence flag; a set-based network pools over it, so the group's policy does not depend on the set
     size (the adversary's view of every cooperator)."""
     relate: tuple[tuple[str, str], ...] = ()
+    side: str = "algo"
+    """Which learner trains the group: ``algo`` (the cooperating side) or ``adversary_algo`` (the opponents)."""
     """Pairs of set keys ``(a, b)``: the set network lets every element of ``a`` look at the elements of ``b``
     relative to itself (which landmark the cooperators are gathering at)."""
 
 
 class Scenario:
+    """A scenario plug-in: one file in this package defining a subclass with a ``name`` (registered on
+    definition; `SCENARIOS` imports every module here) and one ``conf/scenario/<name>.yaml``. Its
+    Gymnasium id is ``smaddpg_trl/<Name>-v0``, from the file name."""
+
     name: str = ""
     defaults: dict = {}
     """WorldConfig overrides this scenario applies before the user's."""
@@ -56,6 +62,13 @@ class Scenario:
     assignment then comes from each slot's flight return instead (SMADDPG's elite memory)."""
     hidden_flags: dict[str, tuple[str, ...]] = {}
     """Landmark flags a group may not see (its global network's landmark features leave them out)."""
+
+    registry: dict[str, type[Scenario]] = {}
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        if cls.name:
+            Scenario.registry[cls.name] = cls
 
     def __init__(self, cfg: WorldConfig, max_agents: int):
         self.cfg, self.M = cfg, max_agents
@@ -111,6 +124,15 @@ class Scenario:
     def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
         """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours)."""
         return {}
+
+    # ------------------------------------------------------------------ the scripted baseline (envs/scripted.py)
+    def scripted_targets(self, env, td, assign) -> torch.Tensor:
+        """The landmark each cooperator flies to [B, M]: ``assign(td)``, the Hungarian assignment (min total
+        distance) held for the episode, unless the scenario knows better (communication's oracle goal)."""
+        return assign(td)
+
+    def scripted_others(self, env, td, fly, others, others_mask) -> None:
+        """The scripted actions of the scenario's other groups (an adversary, a speaker), set into ``td``."""
 
     def true_targets(self, td, group: str = "agents") -> torch.Tensor | None:
         """The right landmark of every slot of ``group`` [B, n] where the task defines one (communication's

@@ -48,6 +48,15 @@ class Communication(Scenario):
             Group("speaker", 1, self.M * (self.Lc + 1), action_dim=self.M * self.dc, mobile=False),
         ]
 
+    def scripted_targets(self, env, td, assign) -> torch.Tensor:
+        return env.state["goal"].T  # [B, M]: the oracle (what a perfect speaker would name)
+
+    def scripted_others(self, env, td, fly, others, others_mask) -> None:
+        """The scripted speaker names each listener's goal colour (one-hot code per listener)."""
+        B, M, Lc, dc = env.batch_size[0], env.M, self.Lc, self.dc
+        msg = torch.nn.functional.one_hot(env.state["goal"].T, max(Lc, dc))[..., :dc].float()
+        td["speaker", "action"] = msg.reshape(B, 1, M * dc) * 2 - 1
+
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         pos = self.separated_layout(world)
         u = torch.rand(self.M, world.B, device=world.device, generator=world.gen)

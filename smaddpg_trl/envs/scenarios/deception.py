@@ -38,10 +38,17 @@ class Deception(Scenario):
         M = self.M
         return [
             Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True),
-            Group("adversary", 1, self.flight_obs_dim(), personality=True,
+            Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo",
                   sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
                   relate=(("landmark_set", "uav_set"),)),
         ]
+
+    def scripted_others(self, env, td, fly, others, others_mask) -> None:
+        """The scripted adversary heads for the landmark nearest to it."""
+        lm, adv = td["landmarks", "position"], td["adversary", "position"]
+        d = (adv - lm).norm(dim=-1) + (~td["landmarks", "mask"]) * 1e9
+        nearest = torch.gather(lm, 1, d.argmin(-1).view(-1, 1, 1).expand(-1, 1, 3))
+        td["adversary", "action"] = fly(adv, nearest, others, others_mask)
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         pos = self.separated_layout(world)

@@ -3,16 +3,20 @@
 The yaml files under ``conf/`` fill these dataclasses; Hydra rejects a wrong type or an unknown key
 when it composes the config, before anything runs. `validate` then checks the ranges and names the
 parameter and what is allowed.  Each algorithm registers its own schema (``base_<name>``, in the
-groups ``algo`` and ``adversary_algo``) from its own file in `smaddpg_trl.algos`.
+groups ``algo`` and ``adversary_algo``) from its own file in `smaddpg_trl.algos`, with its range checks
+(`AlgoConfig.checks`); the adversary side's choices are conf/algo's yamls.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
+
+from .algos import ALGOS
 
 
 @dataclass
@@ -69,27 +73,6 @@ class TrainerConfig:
 
 
 @dataclass
-class AlgoConfig:
-    """Hyper-parameters shared by the DDPG family (Table 1 defaults unless the yaml says why)."""
-
-    name: str = MISSING
-    lr: float = 1e-3
-    gamma: float = 0.95
-    tau: float = 0.01
-    batch_size: int = 1024
-    hidden: int = 64
-    depth: int = 2
-    reward_scale: float = 0.1
-    sigma_init: float = 0.3
-    sigma_end: float = 0.05
-    buffer_size: int = 200_000
-    max_grad_norm: float | None = None
-    share_params: bool = False
-    """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
-    of one per slot; a shared centralised critic also reads the slot's one-hot index."""
-
-
-@dataclass
 class Config:
     seed: int = 0
     device: str = "cpu"
@@ -107,8 +90,6 @@ class Config:
 
 
 def register_configs() -> None:
-    from .algos import ALGOS
-
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
     cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
@@ -117,6 +98,14 @@ def register_configs() -> None:
     for name, cls in ALGOS.items():
         for group in ("algo", "adversary_algo"):
             cs.store(group=group, name=f"base_{name}", node=cls.config_class)
+    # the adversary side's choices are conf/algo's yamls themselves (no copies under conf/adversary_algo/)
+    from omegaconf import OmegaConf
+
+    for path in sorted(ALGO_CONF.glob("*.yaml")):
+        cs.store(group="adversary_algo", name=path.stem, node=OmegaConf.load(path))
+
+
+ALGO_CONF = Path(__file__).resolve().parents[1] / "conf" / "algo"
 
 
 class ConfigError(ValueError):
@@ -125,8 +114,7 @@ class ConfigError(ValueError):
 
 def validate(cfg) -> None:
     """Range checks that a schema cannot express; raise `ConfigError` naming the key and the allowed range."""
-    from .algos import ALGOS
-    from .envs import SCENARIOS
+    from .envs import SCENARIOS  # (the envs package: its import is deferred, not a cycle)
 
     def need(ok: bool, key: str, allowed: str, value) -> None:
         if not ok:
@@ -137,13 +125,8 @@ def validate(cfg) -> None:
     for group in ("algo", "adversary_algo"):
         a = cfg[group]
         need(a.name in ALGOS, f"{group}.name", f"one of {sorted(ALGOS)}", a.name)
-        need(a.lr > 0, f"{group}.lr", "> 0", a.lr)
-        need(0 < a.gamma <= 1, f"{group}.gamma", "in (0, 1]", a.gamma)
-        need(0 < a.tau <= 1, f"{group}.tau", "in (0, 1]", a.tau)
-        need(a.batch_size > 0, f"{group}.batch_size", "> 0", a.batch_size)
-        need(a.reward_scale > 0, f"{group}.reward_scale", "> 0", a.reward_scale)
-        need(a.buffer_size >= a.batch_size, f"{group}.buffer_size", f">= batch_size ({a.batch_size})",
-             a.buffer_size)
+        for ok, key, allowed, value in ALGOS[a.name].config_class.checks(a):  # the algorithm's own ranges
+            need(ok, f"{group}.{key}", allowed, value)
     if cfg.algo.get("rank") == "relative":  # training rounds are whole groups of rollouts of one start state
         k = cfg.algo.start_group
         need(k >= 2 and tr.num_envs % k == 0, "algo.start_group", f">= 2 and a divisor of trainer.num_envs "
@@ -168,6 +151,27 @@ def validate(cfg) -> None:
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
 
 
+def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:
+    """A default that clashes with a key the user set adapts to it; returns what changed, to be shown. SMADDPG's
+    ``start_group`` (rollouts per start state, default 8) must divide ``trainer.num_envs``: with
+    ``trainer.num_envs=4`` it becomes 4 instead of refusing the run over a key the user never touched. A clash
+    that no default can resolve names the user's key."""
+    notes = []
+    n = cfg.trainer.num_envs
+    for side in ("algo", "adversary_algo"):
+        a = cfg[side]
+        if a.get("rank") != "relative" or f"{side}.start_group" in user_keys or n < 1 or n % a.start_group == 0:
+            continue
+        fit = max((d for d in range(2, a.start_group + 1) if n % d == 0), default=None)
+        if fit is None:
+            raise ConfigError(f"trainer.num_envs must have a divisor in [2, {side}.start_group={a.start_group}] for "
+                              f"{side}={a.name} (it compares rollouts of one start state; or set {side}.start_group), "
+                              f"got {n}")
+        notes.append(f"{side}.start_group {a.start_group} -> {fit} (a divisor of trainer.num_envs={n})")
+        a.start_group = fit
+    return notes
+
+
 def schedule_scales(cfg) -> list[int]:
     """The scales a run trains at: the schedule's phases, or ``scenario.n_agents`` for ``fixed``."""
     return [p[0] for p in cfg.schedule.phases] or [cfg.scenario.n_agents]
@@ -180,8 +184,6 @@ def max_agents(cfg) -> int:
 def restore_config(stored: dict):
     """A checkpoint's config on today's schemas: keys added since it was written take their defaults."""
     from omegaconf import OmegaConf
-
-    from .algos import ALGOS
 
     base = OmegaConf.structured(Config)
     for key, cls in (("scenario", ScenarioConfig), ("schedule", ScheduleConfig), ("logger", LoggerConfig)):

@@ -23,10 +23,16 @@ policy/transform pass and split rounds at frame counts instead of episode bounda
 
 from __future__ import annotations
 
+from time import perf_counter as clock
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 
 from .algos import RoundInfo
+
+SECTIONS = ("act", "env", "store", "update", "global")
+"""Named timing sections of a round (seconds, metrics.csv ``time_<section>``): host wall-clock, no device sync
+(on CUDA they show where the host waits, not kernel time)."""
 
 
 class RoundStats:
@@ -44,6 +50,14 @@ class RoundStats:
         self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
         self.losses: dict[str, torch.Tensor] = {}
         self.updates = 0
+        self.time = dict.fromkeys(SECTIONS, 0.0)
+        self._t = clock()
+
+    def lap(self, section: str) -> None:
+        """Charge the time since the previous lap to ``section``."""
+        now = clock()
+        self.time[section] += now - self._t
+        self._t = now
 
     def step(self, nxt: TensorDictBase) -> None:
         self.ret += (nxt.get(("agents", "reward")).squeeze(-1) * self.mask).sum(-1) / self.n_active
@@ -67,7 +81,7 @@ class RoundStats:
         arrived = (td.get(("agents", "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
         out = {"n_agents": n_agents.float(), "reward": self.ret, "success": td.get("success").squeeze(-1),
                "arrived": arrived, "collisions": self.collisions, "updates": self.updates,
-               "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}}
+               "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
         for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
             if k in td.keys():
                 out[k] = td.get(k).squeeze(-1)
@@ -91,18 +105,23 @@ def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=Non
     stats = RoundStats(td, policy.target_groups)
     targets: dict = {}
     decisions: dict[str, TensorDictBase] = {}
+    stats.lap("act")
     for t in range(env.cfg.max_steps):  # line 7
         td, targets, decided = policy.act(td, t, targets, explore)  # lines 8-10
         for name in decided:
             decisions[name] = td.clone()  # line 15: (O^seq, A^seq), what the side's global network saw
+        stats.lap("act")
         td = env.step(td)  # lines 11-13
         stats.step(td.get("next"))
+        stats.lap("env")
         if learner is not None:
             learner.store(td)  # line 14
+            stats.lap("store")
             if learner.warm():
                 for _ in range(learner.updates_per_step):
                     stats.add_losses(learner.update())  # lines 16-25, every side
                     stats.updates += 1
+                stats.lap("update")
         td = td.get("next")
     out = stats.result(td, n_agents, start, decisions)
     if learner is not None:
@@ -110,4 +129,5 @@ def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=Non
             if a.target_group is not None:
                 info = stats.round_info(td, a.target_group, decisions.get(name), targets.get(name), n_agents)
                 out["losses"].update(a.end_round(info))
+        stats.lap("global")
     return out

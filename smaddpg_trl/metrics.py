@@ -11,7 +11,8 @@ import os
 import warnings
 from pathlib import Path
 
-TIMING_COLUMNS = ("fps", "wall_s")
+TIMING_COLUMNS = ("fps", "wall_s", "time_act", "time_env", "time_store", "time_update", "time_global")
+"""Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
 
 
 class MetricsWriter:

@@ -52,10 +52,15 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
         algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps)
         groups_of[side] = groups
-        step = acfg.get("assign_step")
-        step = sc.assign_step if step is None else step
+        step, why = acfg.get("assign_step"), ""
+        if step is None:  # the side's group's own default (deception's adversary: 10), else the scenario's
+            own = [specs[g].assign_step for g in groups if specs[g].personality and specs[g].assign_step is not None
+                   and ALGOS[acfg.name].needs_personality]
+            step = own[0] if own else sc.assign_step
+            why = (f" ({sc.name}'s default for this side: set {side}.assign_step, or a longer "
+                   f"scenario.world.max_steps)") if own else ""
         if not 0 <= step < S:
-            raise ConfigError(f"{side}.assign_step must be in [0, S_max={S}), got {step}")
+            raise ConfigError(f"{side}.assign_step must be in [0, S_max={S}), got {step}{why}")
         assign_step[side] = step
     learners = {g: lr for a in algos.values() for g, lr in a.learners.items()}
     for a in algos.values():  # MADDPG's critics take every agent's next action, both sides

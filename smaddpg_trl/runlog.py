@@ -34,6 +34,7 @@ class RunLog:
         row["collisions"] = r["collisions"].mean().item()
         row.update({k: v.item() for k, v in r["losses"].items()})
         row.update(counters)  # updates, fps, wall_s
+        row.update({f"time_{k}": v for k, v in r["time"].items()})  # the round's named timing sections (s)
         self.writer.write(row)
         if self.logger is not None:
             self.logger.log(row, step=row["episode"])

@@ -21,7 +21,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from .cli import fail
-from .config import ConfigError, register_configs, validate
+from .config import ConfigError, adapt_defaults, register_configs, validate
 
 
 def hydra_subdir(output_dir: str) -> str:
@@ -127,10 +127,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
-    run_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    run_dir = Path(cfg.out_dir) if cfg.out_dir else Path(hc.runtime.output_dir)
     from .trainer import TrainingDiverged
 
     try:
+        user = {o.lstrip("+~").split("=", 1)[0] for o in hc.overrides.task}
+        for note in adapt_defaults(cfg, user):
+            print(f"note: {note}", file=sys.stderr)
         run(cfg, run_dir)
     except (ConfigError, ValueError, TrainingDiverged) as e:
         fail(e, 3 if isinstance(e, TrainingDiverged) else 2)
@@ -147,7 +151,7 @@ def check_group_choices(argv: list[str]) -> None:
         key, sep, value = arg.lstrip("+").partition("=")
         if not sep or key not in GROUPS or not value.replace("_", "").replace("-", "").replace(",", "").isalnum():
             continue  # not a plain group choice (sweep functions, interpolations...): Hydra decides
-        allowed = sorted(p.stem for p in (CONF / key).glob("*.yaml"))
+        allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))
         for v in value.split(","):  # a multirun sweep lists several
             if v not in allowed:
                 raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")

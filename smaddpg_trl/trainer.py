@@ -21,7 +21,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from .algos import Algorithm
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, max_agents
-from .loop import run_round
+from .loop import SECTIONS, run_round
 from .metrics import WandbSink
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
@@ -234,7 +234,7 @@ class Trainer:
         cols += ["arrived", "goal_dist"] + (["adv_goal_dist"] if self.has_adv else []) + ["collisions"]
         for s in self.sides.values():
             cols += s.algo.loss_keys() + s.algo.diag_keys()
-        return cols + ["updates", "fps", "wall_s"]
+        return cols + ["updates", "fps", "wall_s"] + [f"time_{k}" for k in SECTIONS]
 
 
 def make_logger(cfg, run_dir: Path, run_id: str | None = None):

@@ -15,12 +15,42 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+from omegaconf import MISSING
 from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import SoftUpdate
 
-from ..config import AlgoConfig
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
+
+
+@dataclass
+class AlgoConfig:
+    """Hyper-parameters shared by the DDPG family (Table 1 defaults unless the yaml says why)."""
+
+    name: str = MISSING
+    lr: float = 1e-3
+    gamma: float = 0.95
+    tau: float = 0.01
+    batch_size: int = 1024
+    hidden: int = 64
+    depth: int = 2
+    reward_scale: float = 0.1
+    sigma_init: float = 0.3
+    sigma_end: float = 0.05
+    buffer_size: int = 200_000
+    max_grad_norm: float | None = None
+    share_params: bool = False
+    """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
+    of one per slot; a shared centralised critic also reads the slot's one-hot index."""
+
+    @staticmethod
+    def checks(a) -> list[tuple[bool, str, str, object]]:
+        """(ok, key, allowed range, value) for the ranges a schema cannot express; a subclass adds its own."""
+        return [(a.lr > 0, "lr", "> 0", a.lr), (0 < a.gamma <= 1, "gamma", "in (0, 1]", a.gamma),
+                (0 < a.tau <= 1, "tau", "in (0, 1]", a.tau), (a.batch_size > 0, "batch_size", "> 0", a.batch_size),
+                (a.reward_scale > 0, "reward_scale", "> 0", a.reward_scale),
+                (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size)]
+
 
 ALGOS: dict[str, type[Algorithm]] = {}
 

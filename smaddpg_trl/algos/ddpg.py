@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..config import AlgoConfig
-from .base import Algorithm, register
+from .base import AlgoConfig, Algorithm, register
 
 
 @dataclass

@@ -28,10 +28,9 @@ from tensordict import TensorDict, TensorDictBase
 
 from ..buffers import EliteEpisodeBuffer
 from ..buffers.elite import rank_values, slot_weights
-from ..config import AlgoConfig
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
-from .base import Algorithm, RoundInfo, pad_slots, register
+from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
 
 
 @dataclass
@@ -62,8 +61,9 @@ class SMADDPGConfig(AlgoConfig):
     """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
     ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
     assign_step: int | None = None
-    """Step at which this side's global network assigns (null: ``scenario.assign_step``). An adversary that must
-    read the goal off the cooperators' flight assigns later (conf/adversary_algo/smaddpg.yaml)."""
+    """Step at which this side's global network assigns (null: the group's own default, `Group.assign_step`, else
+    ``scenario.assign_step``). Deception's adversary, which must read the goal off the cooperators' flight,
+    defaults to step 10."""
 
 
 def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tensor, v_max: float,

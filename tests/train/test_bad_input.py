@@ -41,6 +41,8 @@ CASES = [
     (["algo.credit=agent"], "algo.credit must be 'slot' or 'episode'"),
     (["algo.memory=newest"], "algo.memory must be one of ['best', 'recent']"),
     (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
+    (["trainer.num_envs=1"], "trainer.num_envs must have a divisor in [2, algo.start_group=8] for algo=smaddpg"),
+    (["trainer.num_envs=4", "algo.start_group=8"], "algo.start_group must be >= 2 and a divisor of trainer.num_envs"),
 ]
 
 
@@ -104,6 +106,16 @@ def test_a_crafted_checkpoint_cannot_run_code_on_resume_or_in_evaluate(finished_
     assert p.returncode != 0 and "a safe load refuses (builtins.exec)" in p.stderr, p.stderr[-1500:]
     assert "Traceback" not in p.stderr and not (ok / "cross.json").exists()
     assert not marker.exists() and snapshot(bad) == before
+
+
+def test_a_default_that_clashes_with_the_users_key_adapts(tmp_path):
+    """``trainer.num_envs=4``: SMADDPG's default start_group (8) becomes 4, and the run says so."""
+    run = tmp_path / "run"
+    p = run_module("smaddpg_trl.train", *RUN, "trainer.num_envs=4", "trainer.episodes=8", "trainer.eval_episodes=4",
+                   f"hydra.run.dir={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-1500:]
+    assert "note: algo.start_group 8 -> 4 (a divisor of trainer.num_envs=4)" in p.stderr
+    assert (run / "metrics.csv").exists()
 
 
 def test_resume_where_no_run_was_checkpointed(tmp_path):

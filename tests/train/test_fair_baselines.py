@@ -133,7 +133,7 @@ def test_an_algorithm_that_cannot_learn_a_side_is_refused_in_one_line(tmp_path, 
     # every shipped algorithm can learn every side of every shipped scenario
     for scen in sorted(SCENARIOS):
         groups = make_env(scen, n_agents=2, max_agents=2).groups
-        for side in ([g for g in groups if g.name != "adversary"], [g for g in groups if g.name == "adversary"]):
+        for side in ([g for g in groups if g.side == "algo"], [g for g in groups if g.side == "adversary_algo"]):
             for name in sorted(ALGOS):
                 assert not side or ALGOS[name].supports(side) is None
     # a side it cannot learn is refused by the trainer with the algorithm's own reason, before anything is built
@@ -141,7 +141,8 @@ def test_an_algorithm_that_cannot_learn_a_side_is_refused_in_one_line(tmp_path, 
 
     groups = dec.Deception.groups
     monkeypatch.setattr(dec.Deception, "groups", lambda self: [
-        g if g.name != "adversary" else Group(g.name, g.size, g.obs_dim, sets=g.sets) for g in groups(self)])
+        g if g.name != "adversary" else Group(g.name, g.size, g.obs_dim, sets=g.sets, side=g.side)
+        for g in groups(self)])
     monkeypatch.setitem(ALGOS, "assigner_probe", Assigner)
     c = cfg("scenario=deception", "scenario.n_agents=3")
     c.adversary_algo.name = "assigner_probe"

@@ -38,7 +38,9 @@ class Deception(Scenario):
         M = self.M
         return [
             Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True),
-            Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo",
+            # the adversary does not know the goal: a global network picks its landmark once the cooperators have
+            # flown for a while (their headings are what it reads the goal from), not at the reset
+            Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo", assign_step=10,
                   sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
                   relate=(("landmark_set", "uav_set"),)),
         ]

@@ -20,6 +20,7 @@ algo:
   sigma_end: 0.05
   buffer_size: 200000
   max_grad_norm: null
+  share_params: true
 adversary_algo:
   name: ddpg
   lr: 0.001
@@ -33,6 +34,7 @@ adversary_algo:
   sigma_end: 0.05
   buffer_size: 200000
   max_grad_norm: null
+  share_params: true
 schedule:
   name: fixed
   phases: []

@@ -1,14 +1,14 @@
-seed: 0
+seed: 1
 device: cpu
 resume: false
 scenario:
-  name: deception
-  n_agents: 6
+  name: communication
+  n_agents: 1
   max_agents: null
-  assign_step: 0
+  assign_step: 1
   world: {}
 algo:
-  name: ddpg
+  name: maddpg
   lr: 0.001
   gamma: 0.95
   tau: 0.01

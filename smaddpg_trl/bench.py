@@ -2,6 +2,7 @@
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
+    python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
@@ -9,6 +10,10 @@
 ``train`` measures training frames/s and updates/s of each algorithm on ``deception`` (64 envs, one
 update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio is 60) after a
 warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
+
+``update`` times one local update of every side (minibatch 1024; what each training env step does),
+counts its matmul FLOPs (forward + backward, the profiler's ``with_flops``) and prints the rate beside this machine's
+matmul rate for the update's shapes.
 
 ``checkpoint`` measures what exact resume costs: writing ``last.pt`` + the replay buffers filled to
 their capacity (deception, the default algorithms), the file sizes, and reading them back.
@@ -310,6 +315,69 @@ def bench_collection(trainer, rounds: int) -> None:
           f"{lean_fps:,.0f} frames/s, torchrl Collector {col_fps:,.0f} frames/s (x{lean_fps / col_fps:.2f})")
 
 
+def matmul_rate(repeats: int = 30) -> dict[str, float]:
+    """GFLOP/s of the matmul shapes one update is made of (median of ``repeats`` timings each)."""
+    import torch
+
+    shapes = {"7168x86 @ 86x64 (mm)": ((7168, 86), (86, 64)),
+              "6 x [1024x86 @ 86x64] (bmm)": ((6, 1024, 86), (6, 86, 64)),
+              "6 x [1024x64 @ 64x64] (bmm)": ((6, 1024, 64), (6, 64, 64)),
+              "1024x64 @ 64x64 (mm)": ((1024, 64), (64, 64))}
+    out = {}
+    for name, (sa, sb) in shapes.items():
+        a, b = torch.randn(*sa), torch.randn(*sb)
+        flop = 2 * a.numel() * sb[-1]
+        for _ in range(3):
+            a @ b
+        ts = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            a @ b
+            ts.append(time.perf_counter() - t)
+        out[name] = flop / statistics.median(ts) / 1e9
+    return out
+
+
+def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception") -> None:
+    """One local update of every side (what each env step of training does): its time, its FLOPs
+    (`torch.utils.flop_counter`, forward + backward), and that rate against the machine's matmul rate."""
+    import tempfile
+
+    import torch
+    from torch.profiler import ProfilerActivity, profile
+
+    from smaddpg_trl.trainer import Trainer
+
+    torch.set_num_threads(_threads())
+    rates = matmul_rate()
+    print(f"# one update of every side — {scenario}, minibatch 1024, {_threads()} threads, torch {torch.__version__}, "
+          f"{time.strftime('%Y-%m-%d')}; medians over {repeats} updates\n\nmatmul rate (GFLOP/s): "
+          + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
+    peak = max(rates.values())
+    print("\n| algo | N | ms per update (all sides) | GFLOP per update | GFLOP/s | share of the best matmul rate |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for algo in algos:
+        for n in scales:
+            cfg = _train_cfg([f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+                              "trainer.progress=false", "trainer.warmup_frames=1000000000"])
+            tr = Trainer(cfg, tempfile.mkdtemp())
+            tr.run_round()  # fills the buffers (no updates: warm-up not reached)
+            for _ in range(3):
+                tr.update()
+            # the profiler's FLOP count of every matmul (forward and backward; FlopCounterMode's module tracker
+            # cannot walk TensorDictParams)
+            with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
+                tr.update()
+            gflop = sum(e.flops for e in prof.key_averages()) / 1e9
+            ts = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                tr.update()
+                ts.append(time.perf_counter() - t)
+            dt = statistics.median(ts)
+            print(f"| {algo} | {n} | {1000 * dt:.1f} | {gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
+
+
 def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
     import shutil
     import tempfile
@@ -363,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "flight", "train", "checkpoint"], help="what to benchmark")
+    p.add_argument("what", choices=["env", "flight", "train", "update", "checkpoint"], help="what to benchmark")
     p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
     p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
     p.add_argument("--scales", default="6,12", help="train: N values")
@@ -390,6 +458,9 @@ def main(argv: list[str] | None = None) -> int:
         if set(algos) - set(ALGOS) or a.rounds < 1:
             p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1")
         bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds)
+        return 0
+    if a.what == "update":
+        bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5))
         return 0
     if a.what == "checkpoint":
         bench_checkpoint([int(x) for x in a.scales.split(",")])

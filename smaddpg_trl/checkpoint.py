@@ -113,9 +113,9 @@ def load_checkpoint(path: Path, device) -> dict:
     path = Path(path)
     try:
         return from_plain(torch.load(path, map_location=device, weights_only=True))
-    except pickle.UnpicklingError as e:
-        names = _unsafe_globals(path)
-        if not names:  # not a torch zip file at all (garbage): the same line as any unreadable file
+    except Exception as e:
+        names = _unsafe_globals(path) if isinstance(e, pickle.UnpicklingError) else []
+        if not names:  # truncated, corrupt, not a torch zip file at all
             raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
                               ) from None
         if all(n.startswith(LEGACY) for n in names):
@@ -125,9 +125,6 @@ def load_checkpoint(path: Path, device) -> dict:
         shown = ", ".join(n for n in names if not n.startswith(LEGACY)) or "unknown objects"
         raise ConfigError(f"checkpoint {path} holds objects a safe load refuses ({shown}): it was not loaded "
                           "and was left untouched") from None
-    except Exception as e:
-        raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
-                          ) from None
 
 
 def migrate(path: Path) -> str:

@@ -29,10 +29,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from .algos import RoundInfo
-
-SECTIONS = ("act", "env", "store", "update", "global")
-"""Named timing sections of a round (seconds, metrics.csv ``time_<section>``): host wall-clock, no device sync
-(on CUDA they show where the host waits, not kernel time)."""
+from .metrics import SECTIONS
 
 
 class RoundStats:
@@ -105,7 +102,7 @@ def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=Non
     stats = RoundStats(td, policy.target_groups)
     targets: dict = {}
     decisions: dict[str, TensorDictBase] = {}
-    stats.lap("act")
+    stats.lap("env")  # the reset and the start-state copies
     for t in range(env.cfg.max_steps):  # line 7
         td, targets, decided = policy.act(td, t, targets, explore)  # lines 8-10
         for name in decided:

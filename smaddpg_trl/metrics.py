@@ -11,7 +11,10 @@ import os
 import warnings
 from pathlib import Path
 
-TIMING_COLUMNS = ("fps", "wall_s", "time_act", "time_env", "time_store", "time_update", "time_global")
+SECTIONS = ("act", "env", "store", "update", "global")
+"""Named timing sections of a training round (seconds, metrics.csv ``time_<section>``, `loop.run_round`): host
+wall-clock, no device sync (on CUDA they show where the host waits, not kernel time)."""
+TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
 """Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
 
 

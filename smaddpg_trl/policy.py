@@ -25,13 +25,16 @@ def seed_everything(seed: int) -> None:
     np.random.seed(seed)
 
 
-def make_run_env(cfg, num_envs: int, n_agents: int, capacity: int):
-    """The run's env: its scenario and world overrides at ``capacity`` agent slots."""
+def make_run_env(cfg, num_envs: int, capacity: int):
+    """The run's env: its scenario and world overrides at ``capacity`` agent slots, starting at the schedule's
+    first scale (the trainer and a loaded `Policy` build it alike, so their envs make the same random draws)."""
     from .envs import make_env
 
     sc = cfg.scenario
+    schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
+    first = int(schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
     # make_env checks the device (a clear error naming the available ones) and owns it
-    return make_env(sc.name, num_envs=num_envs, n_agents=n_agents, max_agents=capacity, device=cfg.device,
+    return make_env(sc.name, num_envs=num_envs, n_agents=first, max_agents=capacity, device=cfg.device,
                     seed=cfg.seed, compile=cfg.trainer.compile_env, **OmegaConf.to_container(sc.world))
 
 
@@ -129,9 +132,7 @@ class Policy:
         n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
         cfg.scenario.max_agents = max(M, n)
         seed_everything(seed)
-        first = int(Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=cfg.scenario.n_agents).n_agents(
-            torch.zeros(1, dtype=torch.long))[0])  # the env starts where the trainer's did (the same random draws)
-        env = make_run_env(cfg, num_envs, n_agents=first, capacity=max_agents(cfg))
+        env = make_run_env(cfg, num_envs, capacity=max_agents(cfg))
         algos, _, assign_step = build_sides(cfg, env, total_steps=1)
         dims = {g.name: g.obs_dim for g in env.groups}
         if n <= M:

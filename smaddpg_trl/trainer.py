@@ -21,15 +21,14 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from .algos import Algorithm
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, max_agents
-from .loop import SECTIONS, run_round
-from .metrics import WandbSink
+from .loop import run_round
+from .metrics import SECTIONS, WandbSink
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
 from .runlog import RunLog
 from .schedule import Schedule
 
 logging.getLogger("torchrl").setLevel(logging.WARNING)  # no per-buffer INFO lines under the progress bar
-
 
 
 class TrainingDiverged(RuntimeError):
@@ -71,12 +70,11 @@ class Trainer:
         tr, sc = cfg.trainer, cfg.scenario
         if tr.threads:
             torch.set_num_threads(tr.threads)
-        self._seed(cfg.seed)
+        seed_everything(cfg.seed)
         self.schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
         self.M = max_agents(cfg)
         self.B = tr.num_envs
-        first = int(self.schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-        self.env = make_run_env(cfg, self.B, n_agents=first, capacity=self.M)
+        self.env = make_run_env(cfg, self.B, capacity=self.M)
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
         self.rounds = math.ceil(tr.episodes / self.B)
@@ -99,9 +97,6 @@ class Trainer:
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
     # ------------------------------------------------------------------ rng
-    def _seed(self, seed: int) -> None:
-        seed_everything(seed)
-
     def rng_state(self) -> dict:
         return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
                 "numpy": np.random.get_state()}
@@ -138,9 +133,8 @@ class Trainer:
     def update(self) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 16-25: one local update of every side, each from its own replay buffer."""
         out: dict[str, torch.Tensor] = {}
-        for s in self.sides.values():
-            for k, v in s.algo.update(s.rb.sample()).items():
-                out[k] = out[k] + v if k in out else v
+        for s in self.sides.values():  # every loss key names its group, so the sides' keys never meet
+            out.update(s.algo.update(s.rb.sample()))
         return out
 
     # ------------------------------------------------------------------ checkpoints

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from .cli import UserError, parse_kv, run_cli
 from .metrics import read_metrics
-from .stats import interval, mean_ci
+from .stats import bounds, mean_ci
 
 SPEC = {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)}
 HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # overrides that do not make a configuration
@@ -110,8 +110,8 @@ def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
             xs = [r.final(k, tail) for r in g.runs]
             xs = [x for x in xs if x is not None]
             m, h = mean_ci(xs) if xs else (float("nan"), float("nan"))
-            _, lo, hi = interval(xs, rate=k in RATES) if xs else (m, h, h)
-            row[k], row[f"{k}_ci95"], row[f"{k}_lo"], row[f"{k}_hi"] = m, h, lo, hi
+            row[k], row[f"{k}_ci95"] = m, h
+            row[f"{k}_lo"], row[f"{k}_hi"] = bounds(m, h, rate=k in RATES)
         rows.append(row)
     return keys, rows
 

@@ -45,10 +45,15 @@ def mean_ci(xs: list[float]) -> tuple[float, float]:
     return m, float(t.ppf(0.5 + LEVEL / 2, n - 1)) * sd / math.sqrt(n)
 
 
-def interval(xs: list[float], rate: bool = False) -> tuple[float, float, float]:
-    """(mean, low, high) over seeds; a rate's bounds are clipped to [0, 1] (NaN bounds for one seed)."""
-    m, h = mean_ci(xs)
+def bounds(m: float, h: float, rate: bool = False) -> tuple[float, float]:
+    """``m ± h`` as (low, high); a rate's are clipped to [0, 1] (NaN stays NaN)."""
     lo, hi = m - h, m + h
     if rate and not math.isnan(h):
         lo, hi = max(lo, 0.0), min(hi, 1.0)
-    return m, lo, hi
+    return lo, hi
+
+
+def interval(xs: list[float], rate: bool = False) -> tuple[float, float, float]:
+    """(mean, low, high) over seeds; a rate's bounds are clipped to [0, 1] (NaN bounds for one seed)."""
+    m, h = mean_ci(xs)
+    return (m, *bounds(m, h, rate))

@@ -36,13 +36,13 @@ class Group:
     presence flag; a set-based network pools over it, so the group's policy does not depend on the set
     size (the adversary's view of every cooperator)."""
     relate: tuple[tuple[str, str], ...] = ()
+    """Pairs of set keys ``(a, b)``: the set network lets every element of ``a`` look at the elements of ``b``
+    relative to itself (which landmark the cooperators are gathering at)."""
     side: str = "algo"
     """Which learner trains the group: ``algo`` (the cooperating side) or ``adversary_algo`` (the opponents)."""
     assign_step: int | None = None
     """The step at which a global network picks this group's targets unless the side's config sets one
     (null: ``scenario.assign_step``)."""
-    """Pairs of set keys ``(a, b)``: the set network lets every element of ``a`` look at the elements of ``b``
-    relative to itself (which landmark the cooperators are gathering at)."""
 
 
 class Scenario:

@@ -60,6 +60,11 @@ class SMADDPGConfig(AlgoConfig):
     memory: str = "recent"
     """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
     ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
+    global_loss: str = "mle"
+    """``mle``: eq. 10, weighted maximum likelihood on the elite memory (the paper). ``reinforce`` (ablation):
+    a policy gradient on each round's own episodes, each pick's log-probability times its slot's credit against
+    the same slot in the other rollouts of its start state, both signs (POMO's shared per-start-state baseline);
+    no memory."""
     assign_step: int | None = None
     """Step at which this side's global network assigns (null: the group's own default, `Group.assign_step`, else
     ``scenario.assign_step``). Deception's adversary, which must read the goal off the cooperators' flight,
@@ -101,6 +106,7 @@ class SMADDPG(Algorithm):
     name = "smaddpg"
     config_class = SMADDPGConfig
     needs_personality = True
+    CLIP = 0.2  # the ablation's ratio clip (PPO's default)
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps):
         specs = {g.name: g for g in env.groups}
@@ -118,6 +124,11 @@ class SMADDPG(Algorithm):
                              "network per UAV (eqs. 8-9)")
         if cfg.credit not in ("slot", "episode"):
             raise ValueError(f"algo.credit must be 'slot' or 'episode', got {cfg.credit!r}")
+        if cfg.global_loss not in ("mle", "reinforce"):
+            raise ValueError(f"algo.global_loss must be 'mle' or 'reinforce', got {cfg.global_loss!r}")
+        if cfg.global_loss == "reinforce" and cfg.rank != "relative":
+            raise ValueError("algo.global_loss=reinforce needs algo.rank=relative (its baseline is the start group's "
+                             f"mean), got rank={cfg.rank!r}")
         if cfg.memory not in EliteEpisodeBuffer.MODES:
             raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
@@ -155,14 +166,15 @@ class SMADDPG(Algorithm):
         return "flight_reward" if group == self.target_group else "reward"
 
     def loss_keys(self) -> list[str]:
-        return super().loss_keys() + [f"{self._prefix}loss_nll"]
+        return super().loss_keys() + [f"{self._prefix}loss_{'pg' if self.cfg.global_loss == 'reinforce' else 'nll'}"]
 
     def diag_keys(self) -> list[str]:
-        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")]
+        mle = self.cfg.global_loss == "mle"  # the ablation keeps no memory
+        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")] if mle else []
         if self.one_to_one:
             keys.append(f"{self._prefix}assign_ratio")
         if self.scenario.true_targets(self._fake, self.target_group) is not None:
-            keys += [f"{self._prefix}assign_acc", f"{self._prefix}memory_acc"]
+            keys += [f"{self._prefix}assign_acc"] + ([f"{self._prefix}memory_acc"] if mle else [])
         return keys
 
     @property
@@ -207,6 +219,8 @@ class SMADDPG(Algorithm):
             return {}
         obs, mask, lm, lm_mask = self._inputs(info.decision)
         B = obs.shape[0]
+        if self.cfg.global_loss == "reinforce":
+            return self._reinforce(info, obs, mask, lm, lm_mask)
         rank, weight = self._credit(info, mask)
         episodes = TensorDict({"observation": obs, "mask": mask, "landmarks": lm, "landmarks_mask": lm_mask,
                                "target": info.targets, "n_agents": mask.sum(-1), "rank": rank, "weight": weight},
@@ -236,6 +250,32 @@ class SMADDPG(Algorithm):
             out[f"{p}loss_nll"] = torch.stack(losses).mean()
         return {**out, **self.diagnostics(info.decision, truth)}
 
+    def _reinforce(self, info: RoundInfo, obs, mask, lm, lm_mask) -> dict[str, torch.Tensor]:
+        """The ablation ``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the round's
+        active picks, A_i the slot's credit (as ``credit=slot``, both signs, in units of its mean |A|), taken as PPO's
+        clipped importance-weighted surrogate for ``global_updates`` steps."""
+        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
+        signal = info.slot_flight if self.shared else info.slot_task
+        adv = rank_values(signal.float(), "relative", group) * mask
+        if self.scenario.unique_targets:  # pick i also decides what is left for the picks after it
+            adv = adv.flip(-1).cumsum(-1).flip(-1) * mask
+        adv = adv / (adv.abs().sum() / mask.sum().clamp_min(1)).clamp_min(1e-8)
+        with torch.no_grad():  # what the picks were sampled from (the ε-mixture of the network before this update)
+            behaviour = self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets, epsilon=self.cfg.assign_epsilon)
+        losses = []
+        for _ in range(self.cfg.global_updates):
+            # importance-weighted and clipped (PPO's surrogate): several steps on one round stay near the sampler, and
+            # an ε-pick of tiny probability with a negative credit cannot drive its log-probability to −∞
+            r = (self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets) - behaviour).exp()
+            surr = torch.minimum(r * adv, r.clamp(1 - self.CLIP, 1 + self.CLIP) * adv)
+            loss = -(surr * mask).sum() / mask.sum().clamp_min(1)
+            self.opt_global.zero_grad(set_to_none=True)
+            loss.backward()
+            self.opt_global.step()
+            losses.append(loss.detach())
+        truth = self.scenario.true_targets(info.decision, self.target_group)
+        return {f"{self._prefix}loss_pg": torch.stack(losses).mean(), **self.diagnostics(info.decision, truth)}
+
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:
         """How good this round's *greedy* assignment is: over the Hungarian optimum where targets are
@@ -250,7 +290,8 @@ class SMADDPG(Algorithm):
         if truth is not None:
             right = ((greedy == truth) & mask).float().sum() / mask.sum().clamp_min(1)
             out[f"{p}assign_acc"] = right
-            out[f"{p}memory_acc"] = self.memory_accuracy()
+            if self.cfg.global_loss == "mle":
+                out[f"{p}memory_acc"] = self.memory_accuracy()
         return out
 
     def memory_accuracy(self) -> torch.Tensor:

@@ -72,16 +72,20 @@ class PointerSeq2Seq(nn.Module):
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
     # ------------------------------------------------------------------ scoring (eq. 10)
-    def log_prob(self, obs, mask, lm, lm_mask, actions):
-        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel."""
+    def log_prob(self, obs, mask, lm, lm_mask, actions, epsilon: float = 0.0):
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel; with
+        ``epsilon`` under `act`'s sampling distribution (1 − ε)·p + ε·uniform over the allowed landmarks."""
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i
         count = prev.sum(-1, keepdim=True).clamp_min(1.0)
         ctx = (prev @ e) / count
-        logits = self._logits(h, keys, ctx, self.allowed_given(prev, lm_mask))
-        lp = torch.log_softmax(logits, -1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-        return lp * mask
+        allowed = self.allowed_given(prev, lm_mask)
+        logp = torch.log_softmax(self._logits(h, keys, ctx, allowed), -1)
+        if epsilon > 0:
+            ok = allowed.float()
+            logp = torch.log((1 - epsilon) * logp.exp() + epsilon * ok / ok.sum(-1, keepdim=True))
+        return logp.gather(-1, actions.unsqueeze(-1)).squeeze(-1) * mask
 
     def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None) -> torch.Tensor:
         """Eq. 10 as a loss: −(1/N) Σ_n log p(a_n | a_<n, o), averaged over active agents; with ``weight``

@@ -39,6 +39,7 @@ CASES = [
     (["scenario.max_agents=8"], "incompatible configuration: observation sizes"),
     (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
     (["algo.credit=agent"], "algo.credit must be 'slot' or 'episode'"),
+    (["algo.global_loss=ppo"], "algo.global_loss must be 'mle' or 'reinforce'"),
     (["algo.memory=newest"], "algo.memory must be one of ['best', 'recent']"),
     (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
     (["trainer.num_envs=1"], "trainer.num_envs must have a divisor in [2, algo.start_group=8] for algo=smaddpg"),

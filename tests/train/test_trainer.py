@@ -9,7 +9,7 @@ import json
 import pytest
 import torch
 
-from smaddpg_trl.algos import ALGOS
+from smaddpg_trl.algos import ALGOS, RoundInfo
 from smaddpg_trl.config import max_agents
 from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.schedule import Schedule
@@ -130,6 +130,31 @@ def test_slot_credit_weights_each_pick_against_its_start_group(tmp_path):
     w = stored["weight"]
     want = adv.view(8, -1)[kept] > 0
     assert torch.equal(w > 0, want & mask[kept])
+
+
+def test_reinforce_ablation_raises_the_better_pick_and_lowers_the_worse(tmp_path):
+    """``global_loss=reinforce``: two rollouts of one layout whose first slot took different targets; the one with
+    the higher return gains log-probability, the other loses it, and no memory is kept."""
+    c = cfg("scenario=planning", "algo=smaddpg", "algo.global_loss=reinforce", "algo.start_group=2",
+            "scenario.n_agents=2", "algo.global_updates=4", "algo.global_lr=0.01")
+    tr = Trainer(c, tmp_path)
+    sm = tr.main
+    tr.env.reset()
+    td = tr.env.copy_start(torch.zeros(tr.env.batch_size[0], dtype=torch.long))  # one layout everywhere
+    targets = torch.tensor([[0, 1], [1, 0]]).repeat(tr.env.batch_size[0] // 2, 1)
+    better = torch.tensor([[1.0, 1.0], [0.0, 0.0]]).repeat(tr.env.batch_size[0] // 2, 1)  # rollout 0 wins, both slots
+    inputs = sm._inputs(td)
+    before = sm.global_net.log_prob(*inputs, targets).detach()
+    n = td["agents", "mask"].sum(-1)
+    out = sm.end_round(RoundInfo(decision=td, targets=targets, returns=better.mean(-1), n_agents=n,
+                                 slot_task=better, slot_flight=better))
+    after = sm.global_net.log_prob(*inputs, targets).detach()
+    assert (after[0::2, 0] > before[0::2, 0]).all() and (after[1::2, 0] < before[1::2, 0]).all()
+    assert "global/loss_pg" in out and len(sm.elite) == 0
+    row = tr.train()  # and a whole run: its column is the policy-gradient loss
+    assert 0.0 <= row["success"] <= 1.0
+    head = open(tmp_path / "metrics.csv").readline().strip().split(",")
+    assert "global/loss_pg" in head and "global/memory" not in head and "global/assign_ratio" in head
 
 
 def test_confidence_intervals():

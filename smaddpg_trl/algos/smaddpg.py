@@ -27,7 +27,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from ..buffers import EliteEpisodeBuffer
-from ..buffers.elite import rank_values, slot_weights
+from ..buffers.elite import rank_values, slot_advantages, slot_weights
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
@@ -254,12 +254,8 @@ class SMADDPG(Algorithm):
         """The ablation ``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the round's
         active picks, A_i the slot's credit (as ``credit=slot``, both signs, in units of its mean |A|), taken as PPO's
         clipped importance-weighted surrogate for ``global_updates`` steps."""
-        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
-        signal = info.slot_flight if self.shared else info.slot_task
-        adv = rank_values(signal.float(), "relative", group) * mask
-        if self.scenario.unique_targets:  # pick i also decides what is left for the picks after it
-            adv = adv.flip(-1).cumsum(-1).flip(-1) * mask
-        adv = adv / (adv.abs().sum() / mask.sum().clamp_min(1)).clamp_min(1e-8)
+        signal, group = self._slot_signal(info)
+        adv = slot_advantages(signal, mask, group, causal=self.scenario.unique_targets)
         with torch.no_grad():  # what the picks were sampled from (the ε-mixture of the network before this update)
             behaviour = self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets, epsilon=self.cfg.assign_epsilon)
         losses = []
@@ -316,13 +312,18 @@ class SMADDPG(Algorithm):
         credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``).
         ``credit=episode``: the episode's
         (raw or relative) return ranks it and every pick has weight 1."""
-        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
+        signal, group = self._slot_signal(info)
         if self.slot_credit:
-            signal = info.slot_flight if self.shared else info.slot_task
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight
         rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
         return rank, mask.float()
+
+    def _slot_signal(self, info: RoundInfo) -> tuple[torch.Tensor, torch.Tensor]:
+        """(each slot's credit signal [B, M], each episode's start-state group [B]): the slot's own task return, or
+        its flight return where the side shares one task reward."""
+        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
+        return (info.slot_flight if self.shared else info.slot_task), group
 
     def parameters(self) -> list[torch.Tensor]:
         central = [v for sync in self.syncs for v in sync.central.values(True, True)]

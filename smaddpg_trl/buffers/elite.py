@@ -39,22 +39,28 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
     return returns - (sums / counts)[inv]
 
 
-def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, causal: bool = False) -> torch.Tensor:
-    """Per-agent credit for the elite memory (the paper's R^seq = (r_0 … r_{N−1}), compared like with like).
+def slot_advantages(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor,
+                    causal: bool = False) -> torch.Tensor:
+    """Per-agent credit (the paper's R^seq = (r_0 … r_{N−1}), compared like with like), both signs [E, n].
 
     values: [E, n] each slot's return; mask: [E, n] bool (active slots); group: [E] start-state ids.
     Slot i's advantage A_i is its return minus the mean return of slot i over the episodes of its start
     state. With ``causal`` (one-to-one targets, where pick i also decides what is left for the slots after
     it) pick i is credited with A_i + A_{i+1} + … + A_{n−1}, the outcomes it can influence (reward-to-go
-    along the decoding order); otherwise with A_i alone. The weight is the positive part, in units of the
-    mean |credit| over the active slots of all the episodes given (scale-free across rewards; a pick no
-    better than its group's mean gets 0).
+    along the decoding order); otherwise with A_i alone. In units of the mean |credit| over the active slots
+    of all the episodes given (scale-free across rewards).
     """
     adv = rank_values(values.float(), "relative", group) * mask
     if causal:
         adv = (adv.flip(-1).cumsum(-1).flip(-1)) * mask
     scale = adv.abs().sum() / mask.sum().clamp_min(1)
-    return adv.clamp_min(0.0) / scale.clamp_min(1e-8)
+    return adv / scale.clamp_min(1e-8)
+
+
+def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, causal: bool = False) -> torch.Tensor:
+    """The elite memory's per-pick weights in eq. 10: the positive part of `slot_advantages` (a pick no better
+    than its group's mean gets 0)."""
+    return slot_advantages(values, mask, group, causal).clamp_min(0.0)
 
 
 class EliteEpisodeBuffer:

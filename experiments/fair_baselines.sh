@@ -23,8 +23,16 @@ for s in $SEEDS; do
   $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/deception_n${N}_smaddpg_vs_ddpg/seed$s \
     adversary=outputs/exp9/deception_n${N}_ddpg_vs_ddpg/seed$s out=eval_vs_ddpg_adversary.json | tail -n 1
   train planning_n${N}_smaddpg scenario=planning scenario.n_agents=$N algo=smaddpg
+  # 2 eq.-10 steps a round instead of 8 (docs/training.md, the assignment bandit): the planning rows of session 6
+  train planning_n${N}_smaddpg_gu2 scenario=planning scenario.n_agents=$N algo=smaddpg algo.global_updates=2
+  train planning_n${N}_smaddpg_gu2_lr5e-4_e24k scenario=planning scenario.n_agents=$N algo=smaddpg \
+    algo.global_updates=2 algo.global_lr=5e-4 trainer.episodes=24000
   train communication_n${N}_smaddpg scenario=communication scenario.n_agents=$N algo=smaddpg
   train communication_n${N}_maddpg scenario=communication scenario.n_agents=$N algo=maddpg
   train communication_n${N}_ddpg scenario=communication scenario.n_agents=$N algo=ddpg
   train communication_n1_maddpg scenario=communication scenario.n_agents=1 algo=maddpg
+  train communication_n1_maddpg_e32k scenario=communication scenario.n_agents=1 algo=maddpg trainer.episodes=32000
+  # the paper's alternation; evaluated at both scales (the run's own eval.json is at N=12)
+  train communication_alt_smaddpg scenario=communication schedule=alternate_6_12 algo=smaddpg
+  $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/communication_alt_smaddpg/seed$s n_agents=6 out=eval_n6.json | tail -n 1
 done

@@ -82,7 +82,8 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
             keys += [(g.name, "observation")] + [(g.name, k) for k, _, _ in g.sets] + [(g.name, "action"),
                                                                                        (g.name, "mask")]
         ids = share_params and n_slots > 1
-        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids), in_keys=keys,
+        own = next(k for k, g in enumerate(joint) if g.name == group)
+        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids, own=own), in_keys=keys,
                                out_keys=[(group, "_critic_in")])
         mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint) + (n_slots if ids else 0), n_agent_outputs=1,
                             n_agents=n_slots, centralized=False,

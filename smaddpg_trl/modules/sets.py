@@ -92,28 +92,43 @@ class JointInput(nn.Module):
     [*, F] and repeat it for the ``n_slots`` slots of the critic's own group: [*, n_slots, F].
 
     ``layout``: for each group, in the order of the inputs, how many set tensors follow its
-    observation; each group's inputs are ``observation, *sets, action, mask``.
+    observation; each group's inputs are ``observation, *sets, action, mask``. ``own``: the index in
+    ``layout`` of the critic's own group. Slot i's copy carries the gradient of slot i's action only (the
+    other slots' actions enter it detached, with the same values): in the actor loss, where DDPGLoss puts
+    the current policy's action in every slot of the group, each agent is then moved by ∇_{a_i} Q_i alone,
+    as in Lowe et al.'s eq. 5 — not also by the other agents' Q_j, whose dependence on a_i is whatever the
+    critics fitted (listeners with rewards of their own: none).
     """
 
-    def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False):
+    def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False, own: int | None = None):
         super().__init__()
         # slot_ids: append each slot's one-hot index, so that one critic shared by the slots still gives each
         # agent its own Q (listeners have rewards of their own)
-        self.layout, self.n_slots, self.slot_ids = layout, n_slots, slot_ids
+        self.layout, self.n_slots, self.slot_ids, self.own = layout, n_slots, slot_ids, own
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         parts, i = [], 0
-        for n_sets in self.layout:
+        for k, n_sets in enumerate(self.layout):
             obs, sets, act, mask = inputs[i], inputs[i + 1 : i + 1 + n_sets], inputs[i + 1 + n_sets], \
                 inputs[i + 2 + n_sets]
             i += 3 + n_sets
-            x = torch.cat([obs, *[s.flatten(-2) for s in sets], act], -1) * mask.unsqueeze(-1).to(obs.dtype)
-            parts.append(x.flatten(-2))  # [*, n_h * f_h]
-        joint = torch.cat(parts, -1)
-        out = joint.unsqueeze(-2).expand(*joint.shape[:-1], self.n_slots, joint.shape[-1])
+            feats = [obs, *[s.flatten(-2) for s in sets]]
+            m = mask.unsqueeze(-1).to(obs.dtype)
+            if k == self.own and act.requires_grad:
+                # copy c, slot j: a_j's value, with a_j's gradient only where j == c
+                live = torch.eye(act.shape[-2], dtype=act.dtype, device=act.device).unsqueeze(-1)
+                act_c = act.detach().unsqueeze(-3) + live * (act - act.detach()).unsqueeze(-3)  # [*, n, n, a]
+                x = torch.cat([*[f.unsqueeze(-3).expand(*act_c.shape[:-1], f.shape[-1]) for f in feats], act_c],
+                              -1) * m.unsqueeze(-3)
+                parts.append(x.flatten(-2))  # [*, n_slots, n_h * f_h]
+            else:
+                x = torch.cat([*feats, act], -1) * m
+                x = x.flatten(-2)
+                parts.append(x.unsqueeze(-2).expand(*x.shape[:-1], self.n_slots, x.shape[-1]))
+        out = torch.cat(parts, -1)
         if self.slot_ids:
-            eye = torch.eye(self.n_slots, dtype=joint.dtype, device=joint.device)
-            out = torch.cat([out, eye.expand(*joint.shape[:-1], self.n_slots, self.n_slots)], -1)
+            eye = torch.eye(self.n_slots, dtype=out.dtype, device=out.device)
+            out = torch.cat([out, eye.expand(*out.shape[:-2], self.n_slots, self.n_slots)], -1)
         return out
 
 

@@ -86,3 +86,25 @@ def test_central_sync_acts_on_the_networks_the_loss_trains():
     # the loss trains the very same tensors: it sees the spawned parameters too
     in_loss = loss.actor_network_params.get(("module", "0", "params") + (key if isinstance(key, tuple) else (key,)))
     torch.testing.assert_close(in_loss[0], mlp.params.get(key)[3])
+
+
+def test_joint_critic_moves_each_agent_by_its_own_q_only():
+    """MADDPG's actor gradient (Lowe et al., eq. 5): agent i's action is moved by ∇_{a_i} Q_i, not by the other
+    agents' Q_j — the joint input carries, in slot j's copy, only a_j's gradient; its values are unchanged."""
+    from smaddpg_trl.modules.sets import JointInput
+
+    torch.manual_seed(0)
+    B, n, d, a = 5, 3, 4, 2
+    obs, act = torch.randn(B, n, d), torch.randn(B, n, a, requires_grad=True)
+    other_obs, other_act = torch.randn(B, 1, 6), torch.randn(B, 1, 3)
+    mask, omask = torch.tensor([True, True, False]).expand(B, n), torch.ones(B, 1, dtype=torch.bool)
+    inp = JointInput([0, 0], n, slot_ids=True, own=0)
+    out = inp(obs, act, mask, other_obs, other_act, omask)
+    plain = torch.cat([(torch.cat([obs, act], -1) * mask.unsqueeze(-1)).flatten(-2),
+                       torch.cat([other_obs, other_act], -1).flatten(-2)], -1)
+    torch.testing.assert_close(out[..., :-n], plain.unsqueeze(1).expand(B, n, -1))  # same values in every copy
+    q = (out * torch.randn(n, out.shape[-1])).sum(-1)  # a linear Q_c per slot copy
+    for c in range(n):
+        g = torch.autograd.grad(q[:, c].sum(), act, retain_graph=True)[0]
+        assert (g[:, [j for j in range(n) if j != c]] == 0).all()  # Q_c never moves another slot's action
+        assert (g[:, c].abs().sum() > 0) == bool(mask[0, c])  # and moves its own (an active slot's)

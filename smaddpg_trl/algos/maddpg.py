@@ -2,8 +2,9 @@
 agent's (masked, padded) observation and action — all the groups of the env, its own side's (speaker and
 listeners) and the opponents' (deception's adversary or cooperators) — trained on the task reward. The TD
 target's next actions come from every agent's target policy, the opponents' included (`GroupLearner.update`
-with the trainer's peers); the actor's gradient flows through its own action, the others' come from the
-replay buffer, as in the paper."""
+with the trainer's peers). The actor's gradient is grad_{a_i} Q_i, through its own action only (`JointInput`'s
+per-slot copies): the other groups' actions come from the replay buffer, as in the paper; the other slots of
+its own group carry the current policy's actions (DDPGLoss acts for the whole group), detached."""
 
 from __future__ import annotations
 

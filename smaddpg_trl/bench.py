@@ -11,8 +11,9 @@
 update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio is 60) after a
 warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
 
-``update`` times one local update of every side (minibatch 1024; what each training env step does),
-counts its matmul FLOPs (forward + backward, the profiler's ``with_flops``) and prints the rate beside this machine's
+``update`` times one local update of every side (minibatch 1024; what each training env step does) with
+the fused losses and with TorchRL's `DDPGLoss` alternated in one process, counts its matmul FLOPs (forward +
+backward, the profiler's ``with_flops``) and prints the rate beside this machine's
 matmul rate for the update's shapes.
 
 ``checkpoint`` measures what exact resume costs: writing ``last.pt`` + the replay buffers filled to
@@ -339,8 +340,9 @@ def matmul_rate(repeats: int = 30) -> dict[str, float]:
 
 
 def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception") -> None:
-    """One local update of every side (what each env step of training does): its time, its FLOPs
-    (`torch.utils.flop_counter`, forward + backward), and that rate against the machine's matmul rate."""
+    """One local update of every side (what each env step of training does): its time with the fused losses
+    (`smaddpg_trl.modules.fused`) and with TorchRL's `DDPGLoss` (the reference), alternated in one process, its
+    FLOPs (the profiler's count, forward + backward), and that rate against the machine's matmul rate."""
     import tempfile
 
     import torch
@@ -351,17 +353,25 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     torch.set_num_threads(_threads())
     rates = matmul_rate()
     print(f"# one update of every side — {scenario}, minibatch 1024, {_threads()} threads, torch {torch.__version__}, "
-          f"{time.strftime('%Y-%m-%d')}; medians over {repeats} updates\n\nmatmul rate (GFLOP/s): "
-          + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
+          f"{time.strftime('%Y-%m-%d')}; medians of {repeats} updates x 5 alternations (fused, DDPGLoss)\n\n"
+          "matmul rate (GFLOP/s): " + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
     peak = max(rates.values())
-    print("\n| algo | N | ms per update (all sides) | GFLOP per update | GFLOP/s | share of the best matmul rate |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("\n| algo | N | ms per update, fused (per group) | ms, DDPGLoss | x | GFLOP per update | GFLOP/s (fused) "
+          "| share of the best matmul rate |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|")
     for algo in algos:
         for n in scales:
             cfg = _train_cfg([f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
                               "trainer.progress=false", "trainer.warmup_frames=1000000000"])
             tr = Trainer(cfg, tempfile.mkdtemp())
             tr.run_round()  # fills the buffers (no updates: warm-up not reached)
+            learners = [(s, lr) for s in tr.sides.values() for lr in s.algo.learners.values()]
+            fused = [lr.fused for _, lr in learners]
+
+            def use(on: bool, learners=learners, fused=fused) -> None:
+                for (_, lr), f in zip(learners, fused):
+                    lr.fused = f if on else None
+
             for _ in range(3):
                 tr.update()
             # the profiler's FLOP count of every matmul (forward and backward; FlopCounterMode's module tracker
@@ -369,13 +379,29 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
             with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
                 tr.update()
             gflop = sum(e.flops for e in prof.key_averages()) / 1e9
-            ts = []
-            for _ in range(repeats):
-                t = time.perf_counter()
-                tr.update()
-                ts.append(time.perf_counter() - t)
-            dt = statistics.median(ts)
-            print(f"| {algo} | {n} | {1000 * dt:.1f} | {gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
+            times = {True: [], False: []}
+            for _ in range(5):
+                for on in (True, False):
+                    use(on)
+                    ts = []
+                    for _ in range(repeats):
+                        t = time.perf_counter()
+                        tr.update()
+                        ts.append(time.perf_counter() - t)
+                    times[on].append(statistics.median(ts))
+            use(True)
+            per = []
+            for s, lr in learners:
+                ts = []
+                for _ in range(repeats):
+                    b = s.rb.sample()
+                    t = time.perf_counter()
+                    lr.update(b, s.algo.peers)
+                    ts.append(time.perf_counter() - t)
+                per.append(f"{lr.group} {1000 * statistics.median(ts):.1f}" + ("" if lr.fused else " (DDPGLoss)"))
+            dt, ref = statistics.median(times[True]), statistics.median(times[False])
+            print(f"| {algo} | {n} | {1000 * dt:.1f} ({', '.join(per)}) | {1000 * ref:.1f} | {ref / dt:.2f} | "
+                  f"{gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
 
 
 def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:

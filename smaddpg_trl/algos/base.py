@@ -20,6 +20,7 @@ from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import SoftUpdate
 
+from ..modules.fused import FusedDDPG, FusedSetDDPG, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
 
 
@@ -42,6 +43,10 @@ class AlgoConfig:
     share_params: bool = False
     """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
     of one per slot; a shared centralised critic also reads the slot's one-hot index."""
+    fused: bool = True
+    """Compute a group's losses with `FusedDDPG` (per-slot MLPs in batched matmuls) or `FusedSetDDPG` (a set
+    group); false: every update through TorchRL's `DDPGLoss`, the reference both are pinned to (slower; MADDPG's
+    joint critics and shared networks always use it)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -93,8 +98,22 @@ class GroupLearner:
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
-        self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr)
-        self.opt_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr)
+        # the hot path: per-slot MLPs through batched matmuls on the same tensors (DDPGLoss is its reference)
+        self.fused = None
+        if cfg.fused and not centralised:
+            if self.spec.sets:
+                self.fused = FusedSetDDPG(self.loss, self.actor, self.critic, group, [k for k, _, _ in self.spec.sets],
+                                          reward_key, cfg.gamma)
+            elif not cfg.share_params:
+                self.fused = FusedDDPG(self.loss, group, reward_key, cfg.gamma)
+        # (target, source) tensors by key, for SoftUpdate's rule in one foreach call (`soft_update`)
+        nets = ("actor_network_params", "value_network_params")
+        self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets
+                         for k in getattr(self.loss, n).keys(True, True)]
+        self._sources = [v for n in nets for v in getattr(self.loss, n).values(True, True)]
+        # fused Adam: one kernel per step over every tensor instead of a Python loop over them
+        self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
+        self.opt_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr, fused=True)
         self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end,
                                             annealing_num_steps=max(total_steps, 1), action_key=(group, "action"),
                                             device=device)
@@ -141,22 +160,26 @@ class GroupLearner:
             for h in self.joint:
                 if h.name != self.group:
                     peers[h.name].target_act(nxt)
-        if self.cfg.reward_scale != 1.0:
-            key = ("next", self.group, self.reward_key)
-            batch.set(key, batch.get(key) * self.cfg.reward_scale)
-        out = self.loss(batch)
+        if self.fused is not None:
+            loss_actor, loss_value = self.fused(batch, self.cfg.reward_scale)
+        else:
+            if self.cfg.reward_scale != 1.0:
+                key = ("next", self.group, self.reward_key)
+                batch.set(key, batch.get(key) * self.cfg.reward_scale)
+            out = self.loss(batch)
+            loss_actor, loss_value = out["loss_actor"], out["loss_value"]
         self.opt_actor.zero_grad(set_to_none=True)
         self.opt_critic.zero_grad(set_to_none=True)
-        # DDPGLoss evaluates the actor loss through detached critic parameters: one backward serves both
-        (out["loss_actor"] + out["loss_value"]).backward()
+        # both losses evaluate the actor's through detached critic parameters: one backward serves both
+        (loss_actor + loss_value).backward()
         if self.cfg.max_grad_norm:
             torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
             torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
         self.opt_actor.step()
         self.opt_critic.step()
-        self.target.step()
-        return {f"{self.group}/loss_actor": out["loss_actor"].detach(),
-                f"{self.group}/loss_value": out["loss_value"].detach()}
+        # `self.target.step()`'s rule (θ' ← θ' + τ (θ − θ')), one foreach call instead of a TensorDict walk
+        soft_update(self._targets, self._sources, self.cfg.tau)
+        return {f"{self.group}/loss_actor": loss_actor.detach(), f"{self.group}/loss_value": loss_value.detach()}
 
     def step_exploration(self, frames: int = 1) -> None:
         self.noise.step(frames)

@@ -73,18 +73,26 @@ class SetNet(nn.Module):
         self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
-        sets, extra = rest[: self.n_sets], rest[self.n_sets :]
+        return self.head(torch.cat([self.embed(obs, *rest[: self.n_sets]), *rest[self.n_sets :]], -1))
+
+    def embed(self, obs: torch.Tensor, *sets: torch.Tensor) -> torch.Tensor:
+        """The flat observation and every set's pooled code, before the head: [*, obs_dim + 2 c n_sets] (a
+        critic's value and actor losses share it, `FusedSetDDPG`)."""
         codes = [phi(s) for phi, s in zip(self.phi, sets)]  # [*, S_k, c] per element
         for (i, j), pair, mix in zip(self.relate, self.pair, self.mix):
             a, b = sets[i], sets[j]  # [*, S_i, f_i], [*, S_j, f_j]
             w_p = pair.weight[:, :3]  # acts on the position of j's element relative to i's
-            u = pair(b[..., :-1])  # [*, S_j, h] = W_p p_j + W_x x_j + b
+            present = b[..., -1:]  # [*, S_j, 1]
+            # [*, S_j, h] = W_p p_j + W_x x_j + b; absent elements at −inf, so that relu(· − v) is 0 for them
+            u = pair(b[..., :-1]).masked_fill(present <= 0, float("-inf"))
             v = a[..., :3] @ w_p.T  # [*, S_i, h] = W_p p_i
-            h = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2))  # j's elements seen from each i: [*, S_i, S_j, h]
-            seen = _pool(h, b[..., -1:].unsqueeze(-3))  # [*, S_i, 2h]
+            # j's elements seen from each i, relu(u_j − v_i), pooled over j by their mean and their max (as `_pool`).
+            # The max needs no pair tensor: max_j relu(u_j − v_i) = relu(max_j u_j − v_i) (both maps are monotone);
+            # only the mean builds the [*, S_i, S_j, h] tensor (it was most of the adversary's update)
+            mean = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2)).sum(-2) / present.sum(-2, keepdim=True).clamp_min(1.0)
+            seen = torch.cat([mean, torch.relu(u.amax(-2, keepdim=True) - v)], -1)  # [*, S_i, 2h]
             codes[i] = mix(torch.cat([codes[i], seen], -1))
-        feats = [obs] + [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)]
-        return self.head(torch.cat(feats + list(extra), -1))
+        return torch.cat([obs] + [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)], -1)
 
 
 class JointInput(nn.Module):

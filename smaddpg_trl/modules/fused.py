@@ -1,0 +1,158 @@
+"""DDPG's losses for a group of per-slot MLPs in batched matmuls: the training hot path.
+
+`DDPGLoss` (TorchRL) is the reference and stays the definition: `make_ddpg_loss` builds it and
+`tests/modules/test_fused.py` pins these losses and their gradients to its own on a fixed batch.
+What it costs on a group of small per-slot MLPs is not arithmetic: every forward swaps a parameter
+TensorDict into the module (`to_module`), `MultiAgentMLP` runs through `vmap`, and the batch is copied
+and re-keyed several times (profiled: ~2x the matmul time at N = 6, minibatch 1024). Here the four
+networks (actor, critic and their targets) are read as lists of stacked ``[n_slots, out, in]`` weights —
+the *same* tensors `DDPGLoss` holds, so the optimisers, `SoftUpdate`-style targets, `CentralSync` and the
+checkpoints see no difference — and each layer of every slot is one ``baddbmm`` over the agent dim.
+
+No library does this for TorchRL's `MultiAgentMLP` parameter layout (`torch.func.functional_call` +
+`vmap` is what `MultiAgentMLP` already does, and is the overhead measured above), hence this module.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+from torchrl.objectives import DDPGLoss
+
+
+def _layers(params) -> list[tuple[Tensor, Tensor]]:
+    """The (weight, bias) pairs of a stacked MLP's parameter TensorDict, input layer first."""
+    leaves = list(params.items(True, True))
+    w = [v for k, v in leaves if k[-1] == "weight"]
+    b = [v for k, v in leaves if k[-1] == "bias"]
+    if len(w) != len(b) or len(w) * 2 != len(leaves):
+        raise ValueError(f"not a stacked MLP: {[k for k, _ in leaves]}")
+    return list(zip(w, b))
+
+
+def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = None) -> Tensor:
+    """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out]: one ``bmm`` per layer for all n slots.
+    ``first``: the first layer's pre-activation, if the caller has it (then ``x`` is not read)."""
+    last = len(layers) - 1
+    for i, (w, b) in enumerate(layers):
+        if i == 0 and first is not None:
+            x = first
+        else:
+            x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
+        if i < last:
+            x = torch.relu(x)
+    return x
+
+
+class FusedDDPG:
+    """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask,
+    for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)`` with one network per slot.
+
+    ``__call__(batch, reward_scale)`` returns ``(loss_actor, loss_value)``: the same numbers as
+    ``DDPGLoss(batch)`` (after the reward is scaled), the actor loss evaluated through detached critic
+    parameters, so one backward of their sum trains both networks.
+
+    Two exact savings over running the networks as DDPGLoss does: the critic's first layer is split,
+    ``W [o, a] = W_o o + W_a a``, so ``W_o o`` is computed once and serves both the value loss and (detached)
+    the actor loss's Q(o, μ(o)); and the mask does not multiply the current inputs — a padded slot's Q only
+    ever meets ``torch.where(mask, ...)``, which drops it and its gradient, so zeroing its input first
+    changes no number (the next state's inputs are still masked: the TD target reads them as DDPGLoss does).
+    """
+
+    def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
+        self.actor = _layers(loss.actor_network_params)
+        self.critic = _layers(loss.value_network_params)
+        self.target_actor = _layers(loss.target_actor_network_params)
+        self.target_critic = _layers(loss.target_value_network_params)
+        self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
+
+    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
+        g = self.group
+        nxt = batch.get("next")
+        # [B, n, f] -> [n, B, f] (contiguous): the agent dim leads, as the stacked weights do
+        obs = batch.get((g, "observation")).transpose(0, 1).contiguous()
+        act = batch.get((g, "action")).transpose(0, 1).contiguous()
+        mask = batch.get((g, "mask")).transpose(0, 1).unsqueeze(-1)  # [n, B, 1] bool
+        d = obs.shape[-1]
+        with torch.no_grad():  # the TD(0) target: r + γ (1 − terminated) Q'(o', μ'(o'))
+            obs2 = nxt.get((g, "observation")).transpose(0, 1).contiguous()
+            m2 = nxt.get((g, "mask")).transpose(0, 1).unsqueeze(-1).to(obs.dtype)
+            a2 = torch.tanh(mlp(self.target_actor, obs2))
+            q2 = mlp(self.target_critic, torch.cat([obs2, a2], -1) * m2)
+            r = nxt.get((g, self.reward_key)).transpose(0, 1)
+            if reward_scale != 1.0:
+                r = r * reward_scale
+            term = nxt.get((g, "terminated")).transpose(0, 1).to(obs.dtype)
+            y = r + self.gamma * (1.0 - term) * q2
+        count = mask.sum().clamp_min(1)
+        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+        w0, b0 = self.critic[0]
+        w_o, w_a = w0[..., :d], w0[..., d:]
+        z_o = torch.baddbmm(b0.unsqueeze(-2), obs, w_o.transpose(-1, -2))  # W_o o + b, shared below
+        q = mlp(self.critic, None, first=torch.baddbmm(z_o, act, w_a.transpose(-1, -2)))
+        # select, not multiply, as DDPGLoss does: a padded slot may hold non-finite values
+        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        pi = torch.tanh(mlp(self.actor, obs))
+        detached = [(w.detach(), b.detach()) for w, b in self.critic]
+        q_pi = mlp(detached, None, first=torch.baddbmm(z_o.detach(), pi, w_a.detach().transpose(-1, -2)))
+        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        return loss_actor, loss_value
+
+
+def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
+    """A `SetNet` head (Linear/ReLU layers) through detached parameters (DDPGLoss's actor loss reads the critic so)."""
+    for layer in seq:
+        x = F.linear(x, layer.weight.detach(), layer.bias.detach()) if isinstance(layer, torch.nn.Linear) else layer(x)
+    return x
+
+
+class FusedSetDDPG:
+    """The same losses for a group whose actor and critic are `SetNet`s (the deception adversary): DDPGLoss's
+    numbers, without its per-forward parameter swaps and batch copies, and with the critic's set embedding
+    computed once for the value loss and (detached, as DDPGLoss detaches the critic) the actor loss — it is the
+    same function of the same inputs in both. The target networks are copies of the modules that hold the
+    loss's target tensors themselves (updated in place by the soft update and by checkpoint loads)."""
+
+    def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
+                 gamma: float):
+        self.actor_net = actor.module.net  # `_TanhSet(SetNet)` inside the actor's TensorDictModule
+        self.critic_net = critic.module[0].module  # the SetNet inside the critic's TensorDictSequential
+        self.target_actor, self.target_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+        loss.target_actor_network_params.to_module(self.target_actor)  # the copies now read the target tensors
+        loss.target_value_network_params.to_module(self.target_critic)
+        self.target_actor_net = self.target_actor.module.net
+        self.target_critic_net = self.target_critic.module[0].module
+        self.group, self.set_keys, self.reward_key, self.gamma = group, list(set_keys), reward_key, float(gamma)
+
+    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
+        g = self.group
+        nxt = batch.get("next")
+        obs, sets = batch.get((g, "observation")), [batch.get((g, k)) for k in self.set_keys]
+        mask = batch.get((g, "mask"))
+        with torch.no_grad():
+            obs2, sets2 = nxt.get((g, "observation")), [nxt.get((g, k)) for k in self.set_keys]
+            a2 = torch.tanh(self.target_actor_net(obs2, *sets2))
+            q2 = self.target_critic_net(obs2, *sets2, a2).squeeze(-1)
+            r = nxt.get((g, self.reward_key)).squeeze(-1)
+            if reward_scale != 1.0:
+                r = r * reward_scale
+            term = nxt.get((g, "terminated")).squeeze(-1).to(obs.dtype)
+            y = r + self.gamma * (1.0 - term) * q2
+        count = mask.sum().clamp_min(1)
+        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+        e = self.critic_net.embed(obs, *sets)
+        q = self.critic_net.head(torch.cat([e, batch.get((g, "action"))], -1)).squeeze(-1)
+        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        pi = torch.tanh(self.actor_net(obs, *sets))
+        q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
+        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        return loss_actor, loss_value
+
+
+@torch.no_grad()
+def soft_update(targets: list[Tensor], sources: list[Tensor], tau: float) -> None:
+    """θ' ← (1 − τ) θ' + τ θ for every pair at once (`SoftUpdate`'s rule, one ``_foreach_lerp_``)."""
+    torch._foreach_lerp_(targets, sources, tau)

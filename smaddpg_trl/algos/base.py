@@ -46,7 +46,7 @@ class AlgoConfig:
     fused: bool = True
     """Compute a group's losses with `FusedDDPG` (per-slot MLPs in batched matmuls) or `FusedSetDDPG` (a set
     group); false: every update through TorchRL's `DDPGLoss`, the reference both are pinned to (slower; MADDPG's
-    joint critics and shared networks always use it)."""
+    joint critics always use it)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -104,7 +104,7 @@ class GroupLearner:
             if self.spec.sets:
                 self.fused = FusedSetDDPG(self.loss, self.actor, self.critic, group, [k for k, _, _ in self.spec.sets],
                                           reward_key, cfg.gamma)
-            elif not cfg.share_params:
+            else:
                 self.fused = FusedDDPG(self.loss, group, reward_key, cfg.gamma)
         # (target, source) tensors by key, for SoftUpdate's rule in one foreach call (`soft_update`)
         nets = ("actor_network_params", "value_network_params")

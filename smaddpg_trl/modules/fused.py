@@ -33,15 +33,20 @@ def _layers(params) -> list[tuple[Tensor, Tensor]]:
     return list(zip(w, b))
 
 
+def linear(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
+    """``x`` [n, B, in] through per-slot weights [n, out, in] (one ``baddbmm``) or one shared [out, in] (one
+    matmul over all n B rows): [n, B, out]."""
+    if w.dim() == 3:
+        return torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
+    return F.linear(x, w, b)
+
+
 def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = None) -> Tensor:
-    """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out]: one ``bmm`` per layer for all n slots.
+    """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out], all n slots in one matmul per layer.
     ``first``: the first layer's pre-activation, if the caller has it (then ``x`` is not read)."""
     last = len(layers) - 1
     for i, (w, b) in enumerate(layers):
-        if i == 0 and first is not None:
-            x = first
-        else:
-            x = torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
+        x = first if i == 0 and first is not None else linear(x, w, b)
         if i < last:
             x = torch.relu(x)
     return x
@@ -49,7 +54,8 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
 
 class FusedDDPG:
     """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask,
-    for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)`` with one network per slot.
+    for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, one network per slot or
+    one shared by the slots (``share_params``).
 
     ``__call__(batch, reward_scale)`` returns ``(loss_actor, loss_value)``: the same numbers as
     ``DDPGLoss(batch)`` (after the reward is scaled), the actor loss evaluated through detached critic
@@ -91,13 +97,13 @@ class FusedDDPG:
         zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
         w0, b0 = self.critic[0]
         w_o, w_a = w0[..., :d], w0[..., d:]
-        z_o = torch.baddbmm(b0.unsqueeze(-2), obs, w_o.transpose(-1, -2))  # W_o o + b, shared below
-        q = mlp(self.critic, None, first=torch.baddbmm(z_o, act, w_a.transpose(-1, -2)))
+        z_o = linear(obs, w_o, b0)  # W_o o + b, shared below
+        q = mlp(self.critic, None, first=z_o + linear(act, w_a, torch.zeros_like(b0)))
         # select, not multiply, as DDPGLoss does: a padded slot may hold non-finite values
         loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
         pi = torch.tanh(mlp(self.actor, obs))
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
-        q_pi = mlp(detached, None, first=torch.baddbmm(z_o.detach(), pi, w_a.detach().transpose(-1, -2)))
+        q_pi = mlp(detached, None, first=z_o.detach() + linear(pi, w_a.detach(), torch.zeros_like(b0)))
         loss_actor = torch.where(mask, -q_pi, zero).sum() / count
         return loss_actor, loss_value
 

@@ -12,9 +12,10 @@ from smaddpg_trl.modules.local import make_actor, make_critic, make_ddpg_loss
 from .test_local import batch
 
 
-def _loss(seed=0, d=7, M=5, depth=2):
+def _loss(seed=0, d=7, M=5, depth=2, share=False):
     torch.manual_seed(seed)
-    loss = make_ddpg_loss(make_actor(d, M, depth=depth), make_critic(d, M, depth=depth), gamma=0.95)
+    loss = make_ddpg_loss(make_actor(d, M, depth=depth, share_params=share),
+                          make_critic(d, M, depth=depth, share_params=share), gamma=0.95)
     with torch.no_grad():  # targets unlike the online networks, so the TD target's path is exercised
         for p in list(loss.target_actor_network_params.values(True, True)) + list(
                 loss.target_value_network_params.values(True, True)):
@@ -22,10 +23,11 @@ def _loss(seed=0, d=7, M=5, depth=2):
     return loss
 
 
+@pytest.mark.parametrize("share", [False, True])
 @pytest.mark.parametrize("depth", [1, 2])
 @pytest.mark.parametrize("scale", [1.0, 0.1])
-def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale):
-    loss = _loss(depth=depth)
+def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share):
+    loss = _loss(depth=depth, share=share)
     td, mask = batch(n=256)
     term = td.get(("next", "agents", "terminated")).clone()
     term[::3] = True  # some transitions end the episode

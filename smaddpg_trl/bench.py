@@ -2,6 +2,7 @@
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
+                                      [--benchmarl-python ../anchor-bm/bin/python]
     python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
@@ -238,7 +239,7 @@ def bench_flight(updates: int, scenario: str, per_agent: bool, assign: str = "ne
         print(f"| {u} | {t:.0f} | {a:.0%} |")
 
 
-ANCHOR_FPS = 1545.0  # BenchMARL 1.5.2 MADDPG on VMAS simple_adversary, 4 agents, this machine kind (issue 3)
+ANCHOR = "benchmarl_maddpg_same_work.py"  # ../shared/anchors/: BenchMARL 1.5 MADDPG at our work size
 
 
 def _train_cfg(overrides: list[str]):
@@ -254,8 +255,17 @@ def _train_cfg(overrides: list[str]):
         return compose("config", overrides=overrides)
 
 
+def _anchor_fps(python: str, script: str, n_agents: int, width: int) -> float:
+    """Frames/s of the BenchMARL anchor (its own venv: its pins clash with ours), parsed from its last line."""
+    out = subprocess.run([python, script, str(n_agents), str(width)], capture_output=True, text=True, check=True)
+    line = [x for x in out.stdout.splitlines() if x.startswith("BENCHMARL")][-1]
+    return float(line.rsplit("->", 1)[1].split()[0].replace(",", ""))
+
+
 def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str = "deception",
-                collector: bool = True) -> None:
+                collector: bool = True, benchmarl_python: str | None = None, anchor: str | None = None) -> None:
+    """Training frames/s of every (algo, N), each timed once per alternation; with ``benchmarl_python`` the
+    anchor runs in each alternation too (2x64 and 2x256, N = 6 + 1 agents), so every ratio is of one sitting."""
     import tempfile
 
     import torch
@@ -263,29 +273,44 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
     from smaddpg_trl.trainer import Trainer
 
     torch.set_num_threads(_threads())
-    print(f"# training speed — {scenario}, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step, "
-          f"{_threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians over {rounds} rounds")
-    print("\n| algo | N | frames/s | updates/s | ms / env step (act + step + store + update) | x anchor (1,545 fps) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(f"# training speed — {scenario}, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step for "
+          f"every learner, {_threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
+          f"over {rounds} alternations" + (" with BenchMARL's MADDPG at the same work" if benchmarl_python else ""))
     tmp = tempfile.mkdtemp()
-    trainer = None
+    trainers = {}
     for algo in algos:
         for n in scales:
             cfg = _train_cfg([f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
                               "trainer.progress=false", "trainer.warmup_frames=2048"])
-            trainer = Trainer(cfg, tmp)
-            trainer.run_round()  # fills the buffer past warm-up
-            fps, ups = [], []
-            for _ in range(rounds):
-                t = time.perf_counter()
-                r = trainer.run_round()
-                dt = time.perf_counter() - t
-                fps.append(trainer.B * trainer.S / dt)
-                ups.append(r["updates"] / dt)
-            f, u = statistics.median(fps), statistics.median(ups)
-            print(f"| {algo} | {n} | {f:,.0f} | {u:.1f} | {1000 * trainer.B / f:.1f} | {f / ANCHOR_FPS:.2f} |")
-    if collector and trainer is not None:
-        bench_collection(trainer, rounds)
+            trainers[algo, n] = Trainer(cfg, tmp)
+            trainers[algo, n].run_round()  # fills the buffer past warm-up
+    fps: dict = {k: [] for k in trainers}
+    ups: dict = {k: [] for k in trainers}
+    bm: dict = {64: [], 256: []}
+    for _ in range(rounds):
+        if benchmarl_python:
+            for w in bm:
+                bm[w].append(_anchor_fps(benchmarl_python, anchor, 6, w))
+        for k, tr in trainers.items():
+            t = time.perf_counter()
+            r = tr.run_round()
+            dt = time.perf_counter() - t
+            fps[k].append(tr.B * tr.S / dt)
+            ups[k].append(r["updates"] / dt)
+    ref = statistics.median(bm[64]) if benchmarl_python else None
+    if ref:
+        print(f"\nBenchMARL MADDPG, VMAS simple_adversary 6+1 agents, 40-step episodes, 60 frames per update of 1024: "
+              f"2x64 {ref:,.0f} frames/s ({', '.join(f'{x:,.0f}' for x in bm[64])}), 2x256 "
+              f"{statistics.median(bm[256]):,.0f} ({', '.join(f'{x:,.0f}' for x in bm[256])})")
+    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for (algo, n), tr in trainers.items():
+        f = statistics.median(fps[algo, n])
+        x = f"{f / ref:.2f}" if ref else "–"
+        print(f"| {algo} | {n} | {f:,.0f} ({', '.join(f'{v:,.0f}' for v in fps[algo, n])}) | "
+              f"{statistics.median(ups[algo, n]):.1f} | {1000 * tr.B / f:.1f} | {x} |")
+    if collector and trainers:
+        bench_collection(next(iter(trainers.values())), rounds)
 
 
 def bench_collection(trainer, rounds: int) -> None:
@@ -471,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--compile", choices=["off", "on", "both"], default="both",
                    help="torch.compile the step (B >= 1024 only)")
     p.add_argument("--vmas-python", default=None, help="a Python with vmas installed, to run VMAS beside us")
+    p.add_argument("--benchmarl-python", default=None,
+                   help="train: a Python with benchmarl installed, to run its MADDPG at the same work beside us")
+    p.add_argument("--anchor", default=None, help=f"train: path of {ANCHOR} (default: ../shared/anchors/)")
     p.add_argument("--parts", default="table,scaling,vmas", help="comma list of: table, scaling, vmas")
     a = p.parse_args(argv)
     parts = tuple(x.strip() for x in a.parts.split(","))
@@ -483,7 +511,12 @@ def main(argv: list[str] | None = None) -> int:
         algos = [x for x in a.algos.split(",") if x]
         if set(algos) - set(ALGOS) or a.rounds < 1:
             p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1")
-        bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds)
+        anchor = a.anchor or os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "anchors",
+                                          ANCHOR)
+        if a.benchmarl_python and not os.path.exists(anchor):
+            p.error(f"--anchor: {anchor} does not exist (the BenchMARL script of ../shared/anchors/)")
+        bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds, benchmarl_python=a.benchmarl_python,
+                    anchor=anchor)
         return 0
     if a.what == "update":
         bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5))

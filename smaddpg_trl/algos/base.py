@@ -20,7 +20,7 @@ from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import SoftUpdate
 
-from ..modules.fused import FusedDDPG, FusedSetDDPG, soft_update
+from ..modules.fused import FusedDDPG, FusedJointDDPG, FusedSetDDPG, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
 
 
@@ -44,9 +44,9 @@ class AlgoConfig:
     """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
     of one per slot; a shared centralised critic also reads the slot's one-hot index."""
     fused: bool = True
-    """Compute a group's losses with `FusedDDPG` (per-slot MLPs in batched matmuls) or `FusedSetDDPG` (a set
-    group); false: every update through TorchRL's `DDPGLoss`, the reference both are pinned to (slower; MADDPG's
-    joint critics always use it)."""
+    """Compute a group's losses with `FusedDDPG` (per-slot or shared MLPs in batched matmuls), `FusedSetDDPG` (a
+    set group) or `FusedJointDDPG` (MADDPG's joint critic of a flat group); false: every update through TorchRL's
+    `DDPGLoss`, the reference all three are pinned to (slower; a set group's joint critic always uses it)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -100,7 +100,10 @@ class GroupLearner:
         self.critic_params = list(self.loss.value_network_params.values(True, True))
         # the hot path: per-slot MLPs through batched matmuls on the same tensors (DDPGLoss is its reference)
         self.fused = None
-        if cfg.fused and not centralised:
+        if cfg.fused and centralised and not self.spec.sets:
+            self.fused = FusedJointDDPG(self.loss, group, self.joint, reward_key, cfg.gamma,
+                                        slot_ids=bool(cfg.share_params) and n > 1)
+        elif cfg.fused and not centralised:
             if self.spec.sets:
                 self.fused = FusedSetDDPG(self.loss, self.actor, self.critic, group, [k for k, _, _ in self.spec.sets],
                                           reward_key, cfg.gamma)

@@ -158,6 +158,91 @@ class FusedSetDDPG:
         return loss_actor, loss_value
 
 
+class FusedJointDDPG:
+    """The same losses for MADDPG's centralised critic (`JointInput` + a `MultiAgentMLP`, see `make_critic`):
+    every group's masked ``[observation, sets, action]`` in one joint vector x [B, F], the same for every slot
+    of the critic's group, which appends its one-hot slot index when the slots share one critic.
+
+    DDPGLoss runs the critic on n materialised copies of x [B, n, F]; here the first layer reads x once:
+    ``W_x x + b`` (one matmul for a shared critic, one per slot otherwise) plus the slot's index column. In the
+    actor loss the copies differ only in their gradients (slot c's carries a_c's alone, Lowe et al.'s eq. 5, as
+    `JointInput` does): their common value comes from the detached x, and each slot's own action adds
+    ``W_c a_c − (W_c a_c).detach()`` — zero in value, a_c's gradient through Q_c. The next actions of the other
+    groups are in the batch already (`GroupLearner.update` writes their target policies' actions there); this
+    group's come from its own target actor here. The group itself must be a flat-observation group (no sets)."""
+
+    def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool):
+        self.actor = _layers(loss.actor_network_params)
+        self.critic = _layers(loss.value_network_params)
+        self.target_actor = _layers(loss.target_actor_network_params)
+        self.target_critic = _layers(loss.target_value_network_params)
+        self.group, self.reward_key, self.gamma, self.slot_ids = group, reward_key, float(gamma), bool(slot_ids)
+        self.joint = [(g.name, [k for k, _, _ in g.sets]) for g in joint]
+        own = next(g for g in joint if g.name == group)
+        if own.sets:
+            raise ValueError(f"FusedJointDDPG needs a flat-observation group, {group!r} has sets")
+        width = [g.size * (g.obs_dim + sum(n * f for _, n, f in g.sets) + g.action_dim) for g in joint]
+        self.F = sum(width)
+        off = sum(w for g, w in zip(joint, width) if joint.index(g) < joint.index(own))
+        per = own.obs_dim + own.action_dim
+        # where slot c's action sits in x: [n, a]
+        self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
+                        + torch.arange(own.action_dim)).to(self.critic[0][0].device)
+        self.n = own.size
+
+    def _x(self, td, own_action: Tensor | None = None) -> Tensor:
+        parts = []
+        for name, sets in self.joint:
+            obs = td.get((name, "observation"))
+            act = own_action if own_action is not None and name == self.group else td.get((name, "action"))
+            m = td.get((name, "mask")).unsqueeze(-1).to(obs.dtype)
+            parts.append((torch.cat([obs, *[td.get((name, k)).flatten(-2) for k in sets], act], -1) * m).flatten(-2))
+        return torch.cat(parts, -1)
+
+    def _first(self, layers, x: Tensor) -> Tensor:
+        """Layer 0's pre-activation for every slot [n, B, h] (or [1, B, h] for one shared critic without ids)."""
+        w, b = layers[0]
+        wx = w[..., : self.F]
+        z = torch.matmul(x, wx.transpose(-1, -2)) + b.unsqueeze(-2) if w.dim() == 3 else F.linear(x, wx, b).unsqueeze(0)
+        if self.slot_ids:  # a shared critic: the slot's one-hot index selects a column of the last n
+            z = z + w[..., self.F :].transpose(-1, -2).unsqueeze(-2)
+        return z
+
+    def _own_blocks(self, w: Tensor) -> Tensor:
+        """The columns of layer 0 that slot c's own action meets in slot c's copy: [n, h, a]."""
+        n, a = self.act_idx.shape
+        cols = w[..., self.act_idx.reshape(-1)]
+        if w.dim() == 3:  # per-slot critics: slot c's weights, slot c's columns
+            return torch.diagonal(cols.view(n, -1, n, a), dim1=0, dim2=2).permute(2, 0, 1)
+        return cols.view(-1, n, a).transpose(0, 1)
+
+    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
+        g = self.group
+        nxt = batch.get("next")
+        obs = batch.get((g, "observation"))
+        mask = batch.get((g, "mask")).transpose(0, 1).unsqueeze(-1)  # [n, B, 1]
+        with torch.no_grad():
+            a2 = torch.tanh(mlp(self.target_actor, nxt.get((g, "observation")).transpose(0, 1))).transpose(0, 1)
+            q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(nxt, a2)))
+            r = nxt.get((g, self.reward_key)).transpose(0, 1)
+            if reward_scale != 1.0:
+                r = r * reward_scale
+            term = nxt.get((g, "terminated")).transpose(0, 1).to(obs.dtype)
+            y = r + self.gamma * (1.0 - term) * q2
+        count = mask.sum().clamp_min(1)
+        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+        q = mlp(self.critic, None, first=self._first(self.critic, self._x(batch)))
+        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
+        detached = [(w.detach(), b.detach()) for w, b in self.critic]
+        own = torch.einsum("bna,nha->nbh", pi * batch.get((g, "mask")).unsqueeze(-1).to(pi.dtype),
+                           self._own_blocks(detached[0][0]))
+        first = self._first(detached, self._x(batch, pi.detach())) + (own - own.detach())
+        q_pi = mlp(detached, None, first=first)
+        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        return loss_actor, loss_value
+
+
 @torch.no_grad()
 def soft_update(targets: list[Tensor], sources: list[Tensor], tau: float) -> None:
     """θ' ← (1 − τ) θ' + τ θ for every pair at once (`SoftUpdate`'s rule, one ``_foreach_lerp_``)."""

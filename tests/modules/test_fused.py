@@ -173,3 +173,54 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss():
     ref2 = loss(td.clone())
     torch.testing.assert_close(v2, ref2["loss_value"], atol=1e-5, rtol=1e-5)
     assert not torch.allclose(v2, v)
+
+
+@pytest.mark.parametrize("share", [True, False])
+def test_fused_joint_losses_and_gradients_match_ddpg_loss(share):
+    """MADDPG's joint critic (listeners + a speaker with sets, as a scenario's groups): the fused first layer and
+    the own-action gradient trick give DDPGLoss's numbers on JointInput's materialised per-slot copies."""
+    from tensordict import TensorDict
+
+    from smaddpg_trl.envs.scenarios.base import Group
+    from smaddpg_trl.modules.fused import FusedJointDDPG
+
+    torch.manual_seed(0)
+    B, n, d = 128, 4, 6
+    joint = [Group("agents", n, d), Group("speaker", 1, 5, action_dim=2, sets=(("seen", 3, 4),))]
+    ids = share and n > 1
+    actor = make_actor(d, n, share_params=share)
+    critic = make_critic(d, n, share_params=share, joint=joint)
+    loss = make_ddpg_loss(actor, critic, gamma=0.95)
+    with torch.no_grad():
+        for p in list(loss.target_actor_network_params.values(True, True)) + list(
+                loss.target_value_network_params.values(True, True)):
+            p.add_(0.1 * torch.randn_like(p))
+    mask = torch.rand(B, n) < 0.7
+    mask[:, 0] = True
+
+    def groups():
+        return {"agents": {"observation": torch.randn(B, n, d), "mask": mask},
+                "speaker": {"observation": torch.randn(B, 1, 5), "seen": torch.randn(B, 1, 3, 4),
+                            "mask": torch.ones(B, 1, dtype=torch.bool)}}
+
+    now, nxt = groups(), groups()
+    now["agents"]["action"] = torch.rand(B, n, 3) * 2 - 1
+    now["speaker"]["action"] = torch.rand(B, 1, 2) * 2 - 1
+    nxt["speaker"]["action"] = torch.rand(B, 1, 2) * 2 - 1  # the peer's target action, as GroupLearner writes it
+    nxt["agents"]["reward"] = torch.randn(B, n, 1)
+    term = torch.zeros(B, 1, dtype=torch.bool)
+    term[::5] = True
+    td = TensorDict({**now, "next": {**nxt, "done": term.clone(), "terminated": term}}, batch_size=[B])
+    from smaddpg_trl.modules.local import expand_done
+
+    td = expand_done(td)
+    params = list(loss.actor_network_params.values(True, True)) + list(loss.value_network_params.values(True, True))
+    ref = loss(td.clone())
+    g_ref = torch.autograd.grad(ref["loss_actor"] + ref["loss_value"], params)
+    a, v = FusedJointDDPG(loss, "agents", joint, "reward", 0.95, slot_ids=ids)(td.clone())
+    torch.testing.assert_close(a, ref["loss_actor"], atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(v, ref["loss_value"], atol=1e-5, rtol=1e-5)
+    assert v > 0.01 and a.abs() > 1e-3
+    for x, y in zip(torch.autograd.grad(a + v, params), g_ref):
+        torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-5)
+        assert y.abs().sum() > 0

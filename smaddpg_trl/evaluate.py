@@ -8,7 +8,14 @@ assignment's total distance over the Hungarian optimum where targets are one-to-
 ``nearest_ratio`` and ``random_ratio`` on the same layouts) and the right-pick rate where the task defines
 one (``assign_acc``, ``adv_assign_acc``), ``n_agents``, each with a 95% confidence interval — and writes it to
 ``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
-cooperators against another run's adversary (Table 3's cross-play).
+cooperators against another run's adversary (Table 3's cross-play). Every result also carries issue 11's
+safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /
+``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
+of the episode, metres).
+
+``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] out=<path>.json``
+runs the classical baseline (Hungarian assignment + reciprocal velocity obstacles, `ScriptedPolicy`) through the
+same loop and metrics, with its decision time per env step (``ms_per_step``).
 """
 
 from __future__ import annotations
@@ -19,11 +26,13 @@ import sys
 from pathlib import Path
 
 from .cli import UserError, parse_kv, run_cli
+from .metrics import SAFETY_COLUMNS
 from .stats import ci95
 
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
-        "out": (str, "eval.json")}
+        "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo")}
+METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist")
 
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
@@ -47,20 +56,81 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     with torch.no_grad():
         for _ in range(rounds):
             r = ev.rollout(torch.full((B,), n, dtype=torch.long))
-            for k in ("success", "adv_success", "reward", "arrived", "collisions", "goal_dist", "adv_goal_dist"):
-                if k in r:
-                    cols.setdefault(k, []).append(r[k].cpu())
+            _collect(cols, r)
             for k, v in assignment_columns(ev, r, gen).items():
                 cols.setdefault(k, []).append(v)
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": rounds * B, "seed": seed}
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
+    return _summarise(out, cols)
+
+
+def _collect(cols: dict, r: dict) -> None:
+    for k in METRICS:
+        if k in r:
+            cols.setdefault(k, []).append(r[k].cpu())
+
+
+def _summarise(out: dict, cols: dict) -> dict:
+    import torch
+
     for k, v in cols.items():
         x = torch.cat(v)
         out[k] = x.double().mean().item()
         out[f"{k}_ci95"] = ci95(x)
     return out
+
+
+class _Scripted:
+    """`ScriptedPolicy` behind the interface `loop.run_round` drives (no learners, no global network), timed."""
+
+    algos: dict = {}
+    target_groups: set = set()
+
+    def __init__(self, scripted):
+        self.scripted, self.seconds, self.calls = scripted, 0.0, 0
+
+    def act(self, td, t: int, targets, explore: bool):
+        import time
+
+        t0 = time.perf_counter()
+        td = self.scripted(td)
+        self.seconds += time.perf_counter() - t0
+        self.calls += 1
+        return td, targets or {}, []
+
+
+def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
+                      num_envs: int = 250, device: str = "cpu") -> dict:
+    """The classical baseline (Hungarian assignment + ``avoid`` flight, `ScriptedPolicy`) through the same loop
+    and metrics as a trained run, on the scenario's default world; ``ms_per_step``: its decision time per env
+    step of the batch (host wall clock, the assignment at step 0 included)."""
+    import torch
+
+    from .envs import make_env
+    from .envs.scripted import ScriptedPolicy
+    from .loop import run_round
+    from .policy import seed_everything
+
+    B = max(1, min(num_envs, episodes))
+    seed_everything(seed)
+    env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device)
+    runner = _Scripted(ScriptedPolicy(env, avoid=avoid))
+    cols: dict[str, list] = {}
+    rounds = math.ceil(episodes / B)
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for _ in range(rounds):
+            r = run_round(env, runner, torch.full((B,), n_agents, dtype=torch.long), explore=False)
+            _collect(cols, r)
+            ev = type("Ev", (), {"env": env, "algos": {}})()
+            for k, v in assignment_columns(ev, r, gen).items():
+                cols.setdefault(k, []).append(v)
+    out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
+           "episodes": rounds * B, "seed": seed, "num_envs": B,
+           "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1)}
+    return _summarise(out, cols)
 
 
 def assignment_columns(ev, r: dict, gen) -> dict:
@@ -101,6 +171,11 @@ def save(out: dict, path: Path) -> Path:
 
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
+    if a["policy"] == "scripted":
+        return main_scripted(a)
+    if a["policy"] != "trained":
+        raise UserError(f"policy must be 'trained' (a run_dir's networks) or 'scripted' (the classical baseline), "
+                        f"got {a['policy']!r}")
     if not a["run_dir"]:
         raise UserError("run_dir=<a training run directory> is required")
     run_dir = Path(a["run_dir"])
@@ -115,6 +190,33 @@ def main(argv: list[str]) -> int:
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"])
     save(out, run_dir / a["out"])
+    print(json.dumps(out))
+    return 0
+
+
+def main_scripted(a: dict) -> int:
+    from .envs.scenarios import SCENARIOS
+    from .envs.scripted import ScriptedPolicy
+
+    if a["scenario"] not in SCENARIOS:
+        raise UserError(f"policy=scripted needs scenario= one of {sorted(SCENARIOS)}, got {a['scenario']!r}")
+    if a["avoid"] not in ScriptedPolicy.AVOID:
+        raise UserError(f"avoid must be one of {list(ScriptedPolicy.AVOID)}, got {a['avoid']!r}")
+    if a["episodes"] < 1:
+        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
+    n = a["n_agents"] or 6
+    if n < 1:
+        raise UserError(f"n_agents must be >= 1, got {a['n_agents']}")
+    if a["run_dir"] or a["adversary"]:
+        raise UserError("policy=scripted takes no run_dir= or adversary= (it has no trained networks)")
+    if a["out"] == "eval.json" or not a["out"].endswith(".json"):
+        raise UserError(f"policy=scripted needs out=<path>.json (where to write the result), got {a['out']!r}")
+    path = Path(a["out"])
+    if path.exists():
+        raise UserError(f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
+    out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save(out, path)
     print(json.dumps(out))
     return 0
 

@@ -29,7 +29,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 
 from .algos import RoundInfo
-from .metrics import SECTIONS
+from .metrics import SAFETY_SUMS, SECTIONS
 
 
 class RoundStats:
@@ -43,6 +43,9 @@ class RoundStats:
         B = self.mask.shape[0]
         self.ret = torch.zeros(B, device=dev)
         self.collisions = torch.zeros(B, device=dev)
+        # issue 11's safety record: contacts by kind, pseudo-collisions, the closest gap of the episode
+        self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
+        self.min_separation = torch.full((B,), float("inf"), device=dev)
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
         self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
         self.losses: dict[str, torch.Tensor] = {}
@@ -59,6 +62,9 @@ class RoundStats:
     def step(self, nxt: TensorDictBase) -> None:
         self.ret += (nxt.get(("agents", "reward")).squeeze(-1) * self.mask).sum(-1) / self.n_active
         self.collisions += nxt.get("collisions").squeeze(-1)
+        for k, v in self.safety.items():
+            v += nxt.get(k).squeeze(-1)
+        self.min_separation = torch.minimum(self.min_separation, nxt.get("min_separation").squeeze(-1))
         for g in self.slot_task:
             self.slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
             self.slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
@@ -76,8 +82,12 @@ class RoundStats:
 
     def result(self, td: TensorDictBase, n_agents, start, decisions) -> dict:
         arrived = (td.get(("agents", "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
-        out = {"n_agents": n_agents.float(), "reward": self.ret, "success": td.get("success").squeeze(-1),
-               "arrived": arrived, "collisions": self.collisions, "updates": self.updates,
+        success = td.get("success").squeeze(-1)
+        out = {"n_agents": n_agents.float(), "reward": self.ret, "success": success,
+               "arrived": arrived, "collisions": self.collisions,
+               # success with no real contact at any step (a single contact step spoils the episode)
+               "collision_free": success * (self.collisions == 0).float(), **self.safety,
+               "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
         for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
             if k in td.keys():

@@ -14,6 +14,11 @@ from pathlib import Path
 SECTIONS = ("act", "env", "store", "update", "global")
 """Named timing sections of a training round (seconds, metrics.csv ``time_<section>``, `loop.run_round`): host
 wall-clock, no device sync (on CUDA they show where the host waits, not kernel time)."""
+SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions")
+"""Per-step counts an episode sums (UAVs in contact with another UAV / an obstacle, UAVs in a critical zone)."""
+SAFETY_COLUMNS = ("collision_free", *SAFETY_SUMS, "min_separation")
+"""Issue 11's per-episode safety record beside ``collisions`` (metrics.csv, evaluate's JSON): ``collision_free``
+= success and zero real contacts; ``min_separation`` = the closest surface gap of the episode in metres."""
 TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
 """Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
 
@@ -123,6 +128,8 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
     ax_s.plot(ep, m["success"], lw=1.2, label="success (AG)" if "adv_success" in m else "success")
     if "adv_success" in m:
         ax_s.plot(ep, m["adv_success"], lw=1.2, label="adversary success (ADV)")
+    if "collision_free" in m:  # issue 11: success with no real contact in the episode
+        ax_s.plot(ep, m["collision_free"], lw=1.2, ls="--", label="collision-free success")
     ax_s.set_ylim(-0.02, 1.02)
     ax_s.set_ylabel("success at episode end")
     scales = sorted({s for _, _, s in phases or []})

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .metrics import MetricsWriter, plot_curves
+from .metrics import SAFETY_COLUMNS, MetricsWriter, plot_curves
 
 
 class RunLog:
@@ -32,6 +32,7 @@ class RunLog:
             if k in r:
                 row[k] = r[k].mean().item()
         row["collisions"] = r["collisions"].mean().item()
+        row.update({k: r[k].mean().item() for k in SAFETY_COLUMNS})
         row.update({k: v.item() for k, v in r["losses"].items()})
         row.update(counters)  # updates, fps, wall_s
         row.update({f"time_{k}": v for k, v in r["time"].items()})  # the round's named timing sections (s)

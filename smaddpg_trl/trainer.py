@@ -22,7 +22,7 @@ from .algos import Algorithm
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, max_agents
 from .loop import run_round
-from .metrics import SECTIONS, WandbSink
+from .metrics import SAFETY_COLUMNS, SECTIONS, WandbSink
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
 from .runlog import RunLog
@@ -225,7 +225,7 @@ class Trainer:
 
     def columns(self) -> list[str]:
         cols = ["episode", "frames", "n_agents", "reward", "success"] + (["adv_success"] if self.has_adv else [])
-        cols += ["arrived", "goal_dist"] + (["adv_goal_dist"] if self.has_adv else []) + ["collisions"]
+        cols += ["arrived", "goal_dist"] + (["adv_goal_dist"] if self.has_adv else []) + ["collisions", *SAFETY_COLUMNS]
         for s in self.sides.values():
             cols += s.algo.loss_keys() + s.algo.diag_keys()
         return cols + ["updates", "fps", "wall_s"] + [f"time_{k}" for k in SECTIONS]

@@ -2,13 +2,24 @@
 
 `ScriptedPolicy` assigns targets with the Hungarian algorithm (`scipy.optimize.linear_sum_assignment`
 on UAV–landmark distances; per env on the CPU, so it is for evaluation and renders, not for the
-training hot loop) and flies each UAV straight at its target with a short-range repulsion from
-obstacles and other UAVs. In ``deception`` the cooperators cover one landmark each and the
+training hot loop) and flies each UAV straight at its target, avoiding obstacles and other UAVs with
+``avoid="repulse"`` (a short-range repulsion) or ``avoid="rvo"``: reciprocal velocity obstacles (van den Berg
+et al. 2008) by sampling, batched over envs and UAVs — every UAV scores candidate velocities within one
+step's acceleration of its own by ``|v − v_pref| + w / time-to-collision`` against each neighbour (the other
+cooperators reciprocally, taking half the avoidance; obstacles and the other groups as movers that do not
+avoid, at their current velocity) and takes the best. Written here rather than bound: the maintained
+binding (`jt-pyrvo23d` 0.1.6, RVO2-3D's ORCA, has a wheel for this Python) runs one C++ simulator per scene,
+so B envs would be B simulators stepped from a Python loop every step; sampling, the original RVO's method,
+vectorises over envs x UAVs x candidates x neighbours (not compared against the binding yet).
+
+In ``deception`` the cooperators cover one landmark each and the
 adversary heads for the nearest landmark; in ``communication`` listeners fly to the goal the
 speaker would name (the policy reads the scenario state — a privileged oracle, for pictures).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
@@ -18,10 +29,45 @@ from tensordict import TensorDictBase
 from .env import UAVEnv
 
 
+def _sphere(n: int) -> torch.Tensor:
+    """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
+    i = torch.arange(n, dtype=torch.float32) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = i * math.pi * (3.0 - math.sqrt(5.0))
+    r = (1.0 - z * z).clamp_min(0).sqrt()
+    return torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1)
+
+
+def time_to_collision(d: torch.Tensor, w: torch.Tensor, radius: torch.Tensor) -> torch.Tensor:
+    """First t >= 0 at which a body at relative position ``d`` [..., 3], approached at relative velocity ``w``
+    [..., 3], comes within ``radius`` [...]: inf if never; 0 if already within and still closing."""
+    return ttc_from_products((w * w).sum(-1), (d * w).sum(-1), (d * d).sum(-1) - radius * radius)
+
+
+def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """`time_to_collision` from ``a = |w|²``, ``b = d·w`` (> 0 while closing) and ``c = |d|² − radius²``: the
+    smaller root of ``a t² − 2 b t + c = 0``."""
+    disc = b * b - a * c
+    t = (b - disc.clamp_min(0).sqrt()) / a.clamp_min(1e-9)
+    inf = torch.full_like(t, float("inf"))
+    t = torch.where((disc < 0) | (b <= 0) | (a < 1e-9), inf, t.clamp_min(0.0))
+    return torch.where(c <= 0, torch.where(b > 0, torch.zeros_like(t), inf), t)
+
+
 class ScriptedPolicy:
-    def __init__(self, env: UAVEnv, repulse: float = 12.0):
-        self.env, self.repulse = env, repulse
+    AVOID = ("repulse", "rvo")
+
+    def __init__(self, env: UAVEnv, repulse: float = 12.0, avoid: str = "repulse", candidates: int = 64,
+                 margin: float = 1.0, weight: float = 10.0, horizon: float = 10.0):
+        if avoid not in self.AVOID:
+            raise ValueError(f"avoid must be one of {list(self.AVOID)}, got {avoid!r}")
+        self.env, self.repulse, self.avoid = env, repulse, avoid
         self.assignment: torch.Tensor | None = None
+        # candidate velocity changes (m/s): one step's acceleration in every direction, at full and half length
+        c = env.cfg
+        dirs = _sphere(candidates).to(env.device)
+        self._dv = torch.cat([torch.zeros(1, 3, device=env.device), dirs, 0.5 * dirs]) * c.a_max * c.dt
+        self.margin, self.weight, self.horizon = margin, weight, horizon
 
     def assign(self, td: TensorDictBase) -> torch.Tensor:
         """Hungarian assignment of active agents to active landmarks [B, M] (min total distance)."""
@@ -65,7 +111,60 @@ class ScriptedPolicy:
                 bodies.append(td[g.name, "position"])
                 masks.append(td[g.name, "mask"])
         others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
-        td["agents", "action"] = self._fly(td["agents", "position"], goal, others, omask)
+        if self.avoid == "rvo":
+            td["agents", "action"] = self._rvo(td, goal)
+        else:
+            td["agents", "action"] = self._fly(td["agents", "position"], goal, others, omask)
         td["agents", "target"] = target
         sc.scripted_others(env, td, self._fly, others, omask)  # the scenario's other groups
         return td
+
+    def _rvo(self, td: TensorDictBase, goal: torch.Tensor) -> torch.Tensor:
+        """Velocity command in [-1, 1]^3 for the cooperators by sampled reciprocal velocity obstacles."""
+        env, cfg = self.env, self.env.cfg
+        pos, vel, mask = td["agents", "position"], td["agents", "velocity"], td["agents", "mask"]
+        B, n, _ = pos.shape
+        # preferred velocity: straight at the goal, slowing down over the last 20 m
+        to_goal = goal - pos
+        d = to_goal.norm(dim=-1, keepdim=True)
+        v_pref = to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0) * cfg.v_max
+        # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
+        cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
+        cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
+        # neighbours: the other cooperators (reciprocal), obstacles and any other mobile group (they do not avoid)
+        bodies, vels, masks, radii, recip = [pos], [vel], [mask], [cfg.r_uav], [1.0]
+        bodies.append(td["obstacles", "position"])
+        vels.append(td["obstacles", "velocity"])
+        masks.append(td["obstacles", "mask"])
+        radii.append(cfg.r_adv)
+        recip.append(0.0)
+        for g in env.groups[1:]:
+            if g.mobile:
+                bodies.append(td[g.name, "position"])
+                vels.append(td[g.name, "velocity"])
+                masks.append(td[g.name, "mask"])
+                radii.append(cfg.r_uav)
+                recip.append(0.0)
+        sizes = [b.shape[1] for b in bodies]
+        p_o, v_o = torch.cat(bodies, 1), torch.cat(vels, 1)  # [B, m, 3]
+        m_o = torch.cat(masks, 1).clone()
+        rad = torch.cat([torch.full((k,), r) for k, r in zip(sizes, radii)]).to(pos)
+        rec = torch.cat([torch.full((k,), r) for k, r in zip(sizes, recip)]).to(pos)
+        rel = p_o.unsqueeze(1) - pos.unsqueeze(2)  # [B, n, m, 3]: neighbour j seen from UAV i
+        live = m_o.unsqueeze(1) & mask.unsqueeze(-1)
+        live[:, :, :n] &= ~torch.eye(n, dtype=torch.bool, device=pos.device)  # not itself
+        # the relative velocity a candidate u implies, w = (1 + r) u − (r v_i + v_j): a reciprocal neighbour (r = 1)
+        # takes half the change (RVO's apex). |w|² and d·w from [B, n, K, m] products (two batched matmuls), not
+        # from the [B, n, K, m, 3] tensor of every w
+        sr = (1.0 + rec).view(1, 1, 1, -1)
+        q = rec.view(1, 1, -1, 1) * vel.unsqueeze(2) + v_o.unsqueeze(1)  # [B, n, m, 3]
+        uq, ud = cand @ q.transpose(-1, -2), cand @ rel.transpose(-1, -2)  # [B, n, K, m]
+        a = sr * sr * (cand * cand).sum(-1, keepdim=True) - 2 * sr * uq + (q * q).sum(-1).unsqueeze(2)
+        b = sr * ud - (rel * q).sum(-1).unsqueeze(2)
+        c = (rel * rel).sum(-1).unsqueeze(2) - ((cfg.r_uav + rad + self.margin) ** 2).view(1, 1, 1, -1)
+        tc = ttc_from_products(a, b, c)
+        tc = torch.where(live.unsqueeze(2), tc, torch.full_like(tc, float("inf"))).amin(-1)  # [B, n, K]
+        risk = torch.where(tc < self.horizon, self.weight * cfg.v_max / tc.clamp_min(1e-3), torch.zeros_like(tc))
+        cost = (cand - v_pref.unsqueeze(-2)).norm(dim=-1) + risk
+        best = torch.gather(cand, 2, cost.argmin(-1)[..., None, None].expand(B, n, 1, 3)).squeeze(2)
+        return best / cfg.v_max

@@ -186,6 +186,11 @@ class World:
         min_gap = self.gap.amin(1)
         act_u = self.act[:U]
         self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
+        # the same contacts split by what was hit, and the closest surface-to-surface gap (metres) of each UAV
+        self.collision_uav = (self.gap[:, :U].amin(1) <= 0).float() * act_u
+        self.collision_obstacle = ((self.gap[:, U : U + self.O].amin(1) <= 0).float() * act_u if self.O
+                                   else torch.zeros_like(act_u))
+        self.min_gap = min_gap + (1.0 - act_u) * BIG
         self.pseudo_collision = (min_gap <= 2 * cfg.r_critic).float() * act_u - self.real_collision
         off = ((self.p[:, :U] - self.center).abs() - self.half).amax(0) > 0
         self.out_of_range = off.float() * act_u

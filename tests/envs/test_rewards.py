@@ -42,6 +42,8 @@ def test_planning_pseudo_and_real_collisions_between_uavs():
         assert out["agents", "reward"][0, 0, 0].item() == pytest.approx(-d0 - 0.1 + term, abs=1e-4)
         assert out["collisions"].item() == (2.0 if term == -20.0 else 0.0)
         assert out["pseudo_collisions"].item() == (2.0 if term == -10.0 else 0.0)
+        assert out["collisions_uav"].item() == out["collisions"].item() and out["collisions_obstacle"].item() == 0
+        assert out["min_separation"].item() == pytest.approx(gap - 6.0, abs=1e-4)  # surface to surface
 
 
 def test_planning_obstacle_collision_and_out_of_range():
@@ -56,6 +58,9 @@ def test_planning_obstacle_collision_and_out_of_range():
     # UAV 1 is 5 m outside the task region (x half-extent 100 m): r_out = -2
     assert r[1].item() == pytest.approx(-0.55 - 0.1 - 2.0, abs=1e-4)
     assert out["out_of_range"].item() == 1.0
+    # the contact is with an obstacle, not a UAV; the closest surfaces: 10 m apart minus 3 + 8 = -1 m
+    assert (out["collisions_obstacle"].item(), out["collisions_uav"].item()) == (1.0, 0.0)
+    assert out["min_separation"].item() == pytest.approx(-1.0, abs=1e-4)
 
 
 def test_assignment_overrides_nearest_target():

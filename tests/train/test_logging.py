@@ -63,3 +63,34 @@ def test_trains_on_cuda(tmp_path):
     row = tr.train()
     assert row["episode"] == 16
     assert next(iter(tr.main.learners["agents"].actor_params)).device.type == "cuda"
+
+
+def test_one_contact_step_makes_an_episode_not_collision_free():
+    """Issue 11's metric on hand-made episodes: collision_free = success and no real contact at any step; the
+    contacts split by kind, pseudo-collisions summed, min_separation the episode's closest gap."""
+    import torch
+    from tensordict import TensorDict
+
+    from smaddpg_trl.loop import RoundStats
+
+    B, n = 3, 2
+    mask = torch.ones(B, n, dtype=torch.bool)
+    td = TensorDict({"agents": {"mask": mask}}, batch_size=[B])
+    stats = RoundStats(td, set())
+    zero = torch.zeros(B, 1)
+    for t in range(4):
+        hit = torch.zeros(B, 1)
+        if t == 2:
+            hit[1] = 2.0  # env 1: two UAVs touch at one step of four
+        nxt = TensorDict({"agents": {"reward": torch.zeros(B, n, 1)}, "collisions": hit, "collisions_uav": hit,
+                          "collisions_obstacle": zero, "pseudo_collisions": torch.full((B, 1), 1.0),
+                          "min_separation": torch.tensor([[5.0 + t], [-0.5 if t == 2 else 3.0], [7.0]])},
+                         batch_size=[B])
+        stats.step(nxt)
+    end = TensorDict({"success": torch.tensor([[1.0], [1.0], [0.0]]),
+                      "agents": {"arrived": mask.clone()}}, batch_size=[B])
+    out = stats.result(end, torch.full((B,), n), None, {})
+    assert out["collision_free"].tolist() == [1.0, 0.0, 0.0]  # env 2 is contact-free but did not succeed
+    assert out["collisions"].tolist() == [0.0, 2.0, 0.0] and out["collisions_uav"].tolist() == [0.0, 2.0, 0.0]
+    assert out["pseudo_collisions"].tolist() == [4.0, 4.0, 4.0]
+    assert out["min_separation"].tolist() == [5.0, -0.5, 7.0]

@@ -18,6 +18,9 @@ import torch
 from ..config import WorldConfig
 from ..world import World
 
+MIN_SEPARATION_CAP = 1000.0
+"""`min_separation` when nothing is there to meet (one UAV alone, no obstacles), metres."""
+
 
 @dataclass(frozen=True)
 class Group:
@@ -178,8 +181,13 @@ class Scenario:
         """Per-env counts over *all* active UAVs this step: [1, B] float each."""
         return {
             "collisions": world.real_collision.sum(0, keepdim=True),
+            "collisions_uav": world.collision_uav.sum(0, keepdim=True),
+            "collisions_obstacle": world.collision_obstacle.sum(0, keepdim=True),
             "pseudo_collisions": world.pseudo_collision.sum(0, keepdim=True),
             "out_of_range": world.out_of_range.sum(0, keepdim=True),
+            # the closest any two active UAVs' (or a UAV's and an obstacle's) surfaces came this step, metres
+            # (capped at MIN_SEPARATION_CAP when a UAV has nothing to meet)
+            "min_separation": world.min_gap.amin(0, keepdim=True).clamp(max=MIN_SEPARATION_CAP),
         }
 
     @staticmethod

@@ -1,0 +1,80 @@
+"""The classical baseline: Hungarian assignment + reciprocal velocity obstacles, batched over envs."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs.scripted import ScriptedPolicy, time_to_collision
+
+from .helpers import place
+
+T = torch.tensor
+
+
+def test_time_to_collision_by_hand():
+    d = T([[10.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    w = T([[2.0, 0.0, 0.0], [-2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    t = time_to_collision(d, w, torch.full((5,), 4.0))
+    assert t[0].item() == pytest.approx(3.0)  # closes 10 -> 4 m at 2 m/s
+    assert t[1].isinf() and t[2].isinf()  # moving away; passing 10 m abreast
+    assert t[3].item() == 0.0 and t[4].isinf()  # inside the radius: closing now, or already leaving
+
+
+@pytest.mark.parametrize("B", [1, 5])
+def test_rvo_avoids_a_head_on_pair_that_straight_flight_hits(B):
+    """Two UAVs sent at each other's side of the arena: straight flight meets head on; RVO passes by."""
+    seps = {}
+    for avoid, kw in (("rvo", {}), ("repulse", {"repulse": 1e-6})):  # repulse ~0: straight at the target
+        env = make_env("planning", num_envs=B, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
+        td = env.reset()
+        lm = T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]]).expand(B, 2, 3)
+        # the reset's bookkeeping (step 0) with the placed bodies
+        td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]).expand(B, 2, 3),
+                             landmarks=lm))
+        pol = ScriptedPolicy(env, avoid=avoid, **kw)
+        pol(td)
+        pol.assignment = T([[0, 1]]).expand(B, 2).clone()  # each flies to the far landmark: head on
+        td["step_count"] = torch.ones_like(td["step_count"])  # held: no new assignment at this step
+        sep = torch.full((B,), float("inf"))
+        for _ in range(30):
+            td = env.step(pol(td)).get("next")
+            sep = torch.minimum(sep, td["min_separation"].squeeze(-1))
+        seps[avoid] = sep
+        assert td["agents", "arrived"].all() or avoid == "repulse"  # RVO still gets both to their targets
+    assert (seps["repulse"] <= 0).all()  # the straight pair touches
+    assert (seps["rvo"] > 0).all()  # the avoiding pair never does
+
+
+def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp_path):
+    from smaddpg_trl.evaluate import evaluate_scripted
+
+    out = evaluate_scripted("deception", episodes=6, n_agents=3, avoid="rvo", seed=1, num_envs=3)
+    assert out["episodes"] == 6 and out["num_envs"] == 3 and out["ms_per_step"] > 0
+    for k in ("success", "collision_free", "collisions_uav", "collisions_obstacle", "pseudo_collisions",
+              "min_separation", "adv_success"):
+        assert k in out and f"{k}_ci95" in out
+    assert out["collision_free"] <= out["success"]
+
+
+@pytest.mark.parametrize("args, says", [
+    (["policy=scripted", "scenario=nope", "out=x.json"], "policy=scripted needs scenario= one of"),
+    (["policy=scripted", "scenario=planning", "avoid=orca", "out=x.json"], "avoid must be one of ['repulse', 'rvo']"),
+    (["policy=scripted", "scenario=planning"], "policy=scripted needs out=<path>.json"),
+    (["policy=learned", "run_dir=."], "policy must be 'trained'"),
+])
+def test_evaluate_scripted_bad_input_is_one_line(args, says, tmp_path):
+    from tests.train.helpers import run_module
+
+    p = run_module("smaddpg_trl.evaluate", *args, cwd=tmp_path)
+    assert p.returncode != 0 and says in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_evaluate_scripted_never_overwrites(tmp_path):
+    from tests.train.helpers import run_module
+
+    (tmp_path / "r.json").write_text("{}")
+    p = run_module("smaddpg_trl.evaluate", "policy=scripted", "scenario=planning", "out=r.json", cwd=tmp_path)
+    assert p.returncode != 0 and "exists already" in p.stderr and (tmp_path / "r.json").read_text() == "{}"

@@ -5,6 +5,7 @@
                                       [--benchmarl-python ../anchor-bm/bin/python]
     python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
+    python -m smaddpg_trl.bench decide [--scenario planning]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
 
@@ -429,6 +430,52 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
                   f"{gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
 
 
+def bench_decide(scenario: str = "planning", n_agents: int = 6, repeats: int = 20) -> None:
+    """Cost per decision (one env step of actions for the batch) of the classical baseline (`ScriptedPolicy`,
+    ``avoid=rvo`` / ``repulse``, its Hungarian assignment at step 0 excluded) and of SMADDPG's trained-policy
+    shape (local actors; the global network's assignment at its assign step excluded), at B = 1 and 1024."""
+    import torch
+
+    from smaddpg_trl.envs import make_env
+    from smaddpg_trl.envs.scripted import ScriptedPolicy
+    from smaddpg_trl.policy import Policy, build_sides
+
+    torch.set_num_threads(_threads())
+    print(f"# cost per decision — {scenario}, N = {n_agents}, {_threads()} threads, torch {torch.__version__}, "
+          f"{time.strftime('%Y-%m-%d')}; median of {repeats} steps, ms per env step for the whole batch\n")
+    print("| policy | B = 1 | B = 1024 |\n|---|---:|---:|")
+    rows: dict = {}
+    for B in (1, 1024):
+        env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=0)
+        td = env.reset()
+        for avoid in ScriptedPolicy.AVOID:
+            pol = ScriptedPolicy(env, avoid=avoid)
+            pol(td)  # the assignment, once
+            step = td.clone()
+            step["step_count"] = torch.ones_like(step["step_count"])
+            ts = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                pol(step)
+                ts.append(time.perf_counter() - t)
+            rows.setdefault(f"scripted, Hungarian + {avoid}", []).append(1000 * statistics.median(ts))
+        cfg = _train_cfg([f"scenario={scenario}", "algo=smaddpg", f"scenario.n_agents={n_agents}",
+                          f"scenario.max_agents={n_agents}", "trainer.progress=false"])
+        algos, _, assign = build_sides(cfg, env, total_steps=1)
+        policy = Policy(env, algos, assign, cfg)
+        with torch.no_grad():
+            _, targets, _ = policy.act(td.clone(), min(assign.values()), None, False)
+            ts = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                policy.act(td.clone(), -1, targets, False)
+                ts.append(time.perf_counter() - t)
+        rows.setdefault("SMADDPG local actors (the trained policy's per-step cost)", []).append(
+            1000 * statistics.median(ts))
+    for k, (a, b) in rows.items():
+        print(f"| {k} | {a:.2f} | {b:.1f} |")
+
+
 def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
     import shutil
     import tempfile
@@ -482,7 +529,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "flight", "train", "update", "checkpoint"], help="what to benchmark")
+    p.add_argument("what", choices=["env", "flight", "train", "update", "checkpoint", "decide"],
+                   help="what to benchmark")
     p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
     p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
     p.add_argument("--scales", default="6,12", help="train: N values")
@@ -520,6 +568,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.what == "update":
         bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5))
+        return 0
+    if a.what == "decide":
+        bench_decide(a.scenario)
         return 0
     if a.what == "checkpoint":
         bench_checkpoint([int(x) for x in a.scales.split(",")])

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Issue 11's classical baseline rows: Hungarian assignment + reciprocal velocity obstacles (avoid=rvo) or the
+# earlier short-range repulsion (avoid=repulse), 1000 episodes, seed 12345, into experiments/results/issue11/.
+#   bash experiments/collision_free.sh [N=6]
+set -euo pipefail
+N=${1:-6}; PY=${PY:-.venv/bin/python}; D=experiments/results/issue11
+mkdir -p $D
+for sc in planning deception communication; do
+  for a in rvo repulse; do
+    f=$D/scripted_${sc}_n${N}_${a}.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=$a out=$f | tail -c 200
+  done
+done

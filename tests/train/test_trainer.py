@@ -40,6 +40,37 @@ def test_every_algorithm_trains_on_every_scenario(tmp_path, scenario, algo):
     assert 0.0 <= row["success"] <= 1.0
     assert (tmp_path / "curves.png").stat().st_size > 0
     assert (tmp_path / "checkpoints" / "last.pt").exists() and (tmp_path / "checkpoints" / "best.pt").exists()
+    assert {"collision_free", "collisions_uav", "collisions_obstacle", "pseudo_collisions", "min_separation"} <= set(
+        rows[0])
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_each_learners_fused_losses_are_its_ddpg_loss_on_a_sampled_batch(tmp_path, scenario, algo):
+    """The wiring in the real stack: every learner's fused path (its reward key, reward scale, masks, MADDPG's
+    peers' next actions) gives its own `DDPGLoss`'s numbers on a batch from its replay buffer."""
+    c = cfg(f"scenario={scenario}", f"algo={algo}", "scenario.n_agents=3", "trainer.warmup_frames=100000000")
+    tr = Trainer(c, tmp_path)
+    tr.run_round()
+    checked = 0
+    for side in tr.sides.values():
+        batch = side.rb.sample()
+        for lr in side.algo.learners.values():
+            if lr.fused is None:
+                continue
+            b = batch.clone()
+            for h in lr.joint:  # what GroupLearner.update writes before either loss
+                if h.name != lr.group:
+                    side.algo.peers[h.name].target_act(b.get("next"))
+            ref_b = b.clone()
+            key = ("next", lr.group, lr.reward_key)
+            ref_b.set(key, ref_b.get(key) * lr.cfg.reward_scale)
+            ref = lr.loss(ref_b)
+            a, v = lr.fused(b.clone(), lr.cfg.reward_scale)
+            torch.testing.assert_close(a, ref["loss_actor"], atol=1e-5, rtol=1e-5)
+            torch.testing.assert_close(v, ref["loss_value"], atol=1e-5, rtol=1e-5)
+            checked += 1
+    assert checked >= 1
 
 
 def test_alternating_schedule_is_the_papers_formula():

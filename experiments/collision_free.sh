@@ -11,3 +11,13 @@ for sc in planning deception communication; do
     [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=$a out=$f | tail -c 200
   done
 done
+# harder worlds (part 4): N = 12, moving targets and 8 obstacles
+if [ "${HARD:-0}" = 1 ]; then
+  for a in rvo repulse; do
+    f=$D/scripted_planning_n12_${a}.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 avoid=$a out=$f | tail -c 200
+    f=$D/scripted_planning_n6_moving8_${a}.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=$a \
+      world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
+  done
+fi

@@ -578,13 +578,12 @@ def main(argv: list[str] | None = None) -> int:
     if a.what == "flight":
         if a.updates < 1:
             p.error(f"--updates must be >= 1, got {a.updates}")
-        world = {}
-        for kv in filter(None, a.world.split(",")):
-            k, _, v = kv.partition("=")
-            try:
-                world[k] = int(v) if v.lstrip("-").isdigit() else float(v)
-            except ValueError:
-                p.error(f"--world takes key=number pairs, got {kv!r}")
+        from smaddpg_trl.cli import UserError, parse_world
+
+        try:
+            world = parse_world(a.world, "--world")
+        except UserError as e:
+            p.error(str(e))
         bench_flight(a.updates, a.scenario, a.per_agent, a.assign, a.reward_scale, world)
         return 0
     bench_env(a.quick, a.compile, a.vmas_python, parts)

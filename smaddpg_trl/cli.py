@@ -31,6 +31,25 @@ def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]])
     return out
 
 
+def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
+    """``"n_obstacles=8,moving_targets=true"`` -> env overrides (numbers, true / false); `make_env` checks names
+    and ranges."""
+    out: dict[str, Any] = {}
+    for kv in filter(None, spec.split(",")):
+        k, eq, v = kv.partition("=")
+        if not eq or not k:
+            raise UserError(f"{what} takes key=value pairs separated by commas, got {kv!r}")
+        low = v.strip().lower()
+        if low in ("true", "false"):
+            out[k] = low == "true"
+            continue
+        try:
+            out[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+        except ValueError:
+            raise UserError(f"{what}: {k} takes a number or true/false, got {v!r}") from None
+    return out
+
+
 def fail(e: Exception, code: int = 2) -> NoReturn:
     """One line ``error: ...`` on stderr and exit ``code``; ``HYDRA_FULL_ERROR=1`` re-raises for the traceback.
     Call it from the ``except`` block that caught ``e``."""

@@ -13,7 +13,8 @@ safety record: ``collision_free`` (success with no real contact in the episode),
 ``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
 of the episode, metres).
 
-``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] out=<path>.json``
+``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse]
+[world=n_obstacles=8,moving_targets=true] out=<path>.json``
 runs the classical baseline (Hungarian assignment + reciprocal velocity obstacles, `ScriptedPolicy`) through the
 same loop and metrics, with its decision time per env step (``ms_per_step``).
 """
@@ -25,13 +26,14 @@ import math
 import sys
 from pathlib import Path
 
-from .cli import UserError, parse_kv, run_cli
+from .cli import UserError, parse_kv, parse_world, run_cli
 from .metrics import SAFETY_COLUMNS
 from .stats import ci95
 
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
-        "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo")}
+        "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
+        "world": (str, "")}
 METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist")
 
 
@@ -102,10 +104,10 @@ class _Scripted:
 
 
 def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
-                      num_envs: int = 250, device: str = "cpu") -> dict:
+                      num_envs: int = 250, device: str = "cpu", world: dict | None = None) -> dict:
     """The classical baseline (Hungarian assignment + ``avoid`` flight, `ScriptedPolicy`) through the same loop
-    and metrics as a trained run, on the scenario's default world; ``ms_per_step``: its decision time per env
-    step of the batch (host wall clock, the assignment at step 0 included)."""
+    and metrics as a trained run, on the scenario's world with ``world`` overrides (`make_env`); ``ms_per_step``:
+    its decision time per env step of the batch (host wall clock, the assignment at step 0 included)."""
     import torch
 
     from .envs import make_env
@@ -115,7 +117,8 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
 
     B = max(1, min(num_envs, episodes))
     seed_everything(seed)
-    env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device)
+    env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device,
+                   **(world or {}))
     runner = _Scripted(ScriptedPolicy(env, avoid=avoid))
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
@@ -128,7 +131,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
             for k, v in assignment_columns(ev, r, gen).items():
                 cols.setdefault(k, []).append(v)
     out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
-           "episodes": rounds * B, "seed": seed, "num_envs": B,
+           "world": dict(world or {}), "episodes": rounds * B, "seed": seed, "num_envs": B,
            "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1)}
     return _summarise(out, cols)
 
@@ -214,7 +217,12 @@ def main_scripted(a: dict) -> int:
     path = Path(a["out"])
     if path.exists():
         raise UserError(f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
-    out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"])
+    world = parse_world(a["world"])
+    try:
+        out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],
+                                world)
+    except (ValueError, TypeError) as e:  # make_env names the bad world key or value
+        raise UserError(f"world: {e}") from None
     path.parent.mkdir(parents=True, exist_ok=True)
     save(out, path)
     print(json.dumps(out))

@@ -63,6 +63,8 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["policy=scripted", "scenario=planning", "avoid=orca", "out=x.json"], "avoid must be one of ['repulse', 'rvo']"),
     (["policy=scripted", "scenario=planning"], "policy=scripted needs out=<path>.json"),
     (["policy=learned", "run_dir=."], "policy must be 'trained'"),
+    (["policy=scripted", "scenario=planning", "world=n_obstaclez=8", "out=x.json"], "unknown parameter 'n_obstaclez'"),
+    (["policy=scripted", "scenario=planning", "world=n_obstacles", "out=x.json"], "world takes key=value pairs"),
 ])
 def test_evaluate_scripted_bad_input_is_one_line(args, says, tmp_path):
     from tests.train.helpers import run_module

@@ -89,6 +89,10 @@ class WorldConfig:
     """Arrival at the target area, eq. 18."""
     r_out: float = -2.0
     """Out of the task region, eq. 19."""
+    arrival_needs_clearance: bool = False
+    """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum of terms):
+    inside the target a step in contact still pays r_arr + r_col = +30 − 20 = +10, so holding the target through
+    a contact beats leaving it (issue 11: most trained contacts happen at the target)."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
 

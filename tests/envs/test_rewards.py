@@ -165,3 +165,18 @@ def test_reward_constants_come_from_config():
     out = place(env, agents=T([[[0.0, 0.0, 150.0], [60.0, 60.0, 150.0]]]),
                 landmarks=T([[[50.0, 0.0, 150.0], [64.0, 60.0, 150.0]]]), obstacles=far_obstacles(env))
     assert out["agents", "reward"][0, 0, 0].item() == pytest.approx(-5.0 - 1.0, abs=1e-4)
+
+
+@pytest.mark.parametrize("clear", [False, True])
+def test_arrival_in_contact_pays_unless_the_arrival_needs_clearance(clear):
+    """Eq. 20 at the target in contact: +30 − 20 by default; with arrival_needs_clearance only −20."""
+    env = planning_env(arrival_needs_clearance=clear, n_obstacles=1)
+    env.reset()
+    # UAV 0 on its target (4 m away) and 10 m below an obstacle (D_col = 3 + 8 = 11 m): arrived and in contact
+    lm = T([[[4.0, 0.0, 150.0], [-80.0, 80.0, 150.0]]])
+    obst = T([[[0.0, 0.0, 160.0]]])
+    out = place(env, agents=T([[[0.0, 0.0, 150.0], [80.0, -80.0, 150.0]]]), landmarks=lm, obstacles=obst)
+    r = out["agents", "reward"][0, 0, 0].item()
+    assert out["agents", "arrived"][0, 0].item() and out["collisions_obstacle"].item() == 1.0
+    arrival = 0.0 if clear else 30.0
+    assert r == pytest.approx(-4 / 100 - 0.1 - 20.0 + arrival, abs=1e-4)

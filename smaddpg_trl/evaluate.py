@@ -85,13 +85,14 @@ def _summarise(out: dict, cols: dict) -> dict:
 
 
 class _Scripted:
-    """`ScriptedPolicy` behind the interface `loop.run_round` drives (no learners, no global network), timed."""
+    """`ScriptedPolicy` behind the interface `loop.run_round` and `assignment_columns` read (its env; no learners,
+    no global network), timed."""
 
     algos: dict = {}
     target_groups: set = set()
 
     def __init__(self, scripted):
-        self.scripted, self.seconds, self.calls = scripted, 0.0, 0
+        self.scripted, self.env, self.seconds, self.calls = scripted, scripted.env, 0.0, 0
 
     def act(self, td, t: int, targets, explore: bool):
         import time
@@ -127,8 +128,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
         for _ in range(rounds):
             r = run_round(env, runner, torch.full((B,), n_agents, dtype=torch.long), explore=False)
             _collect(cols, r)
-            ev = type("Ev", (), {"env": env, "algos": {}})()
-            for k, v in assignment_columns(ev, r, gen).items():
+            for k, v in assignment_columns(runner, r, gen).items():  # the layouts' nearest-free / random ratios
                 cols.setdefault(k, []).append(v)
     out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
            "world": dict(world or {}), "episodes": rounds * B, "seed": seed, "num_envs": B,

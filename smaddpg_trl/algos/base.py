@@ -95,6 +95,7 @@ class GroupLearner:
         self.actor = make_actor(obs_dim, n, **kw)
         self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
+        # registered as DDPGLoss's target updater (its rule is what `soft_update` applies each step, in one foreach)
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))

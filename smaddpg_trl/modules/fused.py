@@ -52,6 +52,29 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
     return x
 
 
+def td0_target(nxt, group: str, reward_key: str, gamma: float, reward_scale: float, q2: Tensor, view) -> Tensor:
+    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), the group's reward and terminated flags read
+    from ``nxt`` and put in ``q2``'s layout by ``view``."""
+    r = view(nxt.get((group, reward_key)))
+    if reward_scale != 1.0:
+        r = r * reward_scale
+    return r + gamma * (1.0 - view(nxt.get((group, "terminated"))).to(q2.dtype)) * q2
+
+
+def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
+    """DDPGLoss's masked mean: select, not multiply (a padded slot may hold non-finite values), over the active
+    entries."""
+    return torch.where(mask, x, torch.zeros((), dtype=x.dtype, device=x.device)).sum() / mask.sum().clamp_min(1)
+
+
+def _networks(obj, loss: DDPGLoss) -> None:
+    """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``: the very tensors DDPGLoss trains."""
+    obj.actor = _layers(loss.actor_network_params)
+    obj.critic = _layers(loss.value_network_params)
+    obj.target_actor = _layers(loss.target_actor_network_params)
+    obj.target_critic = _layers(loss.target_value_network_params)
+
+
 class FusedDDPG:
     """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask,
     for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, one network per slot or
@@ -69,10 +92,7 @@ class FusedDDPG:
     """
 
     def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
-        self.actor = _layers(loss.actor_network_params)
-        self.critic = _layers(loss.value_network_params)
-        self.target_actor = _layers(loss.target_actor_network_params)
-        self.target_critic = _layers(loss.target_value_network_params)
+        _networks(self, loss)
         self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
@@ -88,23 +108,16 @@ class FusedDDPG:
             m2 = nxt.get((g, "mask")).transpose(0, 1).unsqueeze(-1).to(obs.dtype)
             a2 = torch.tanh(mlp(self.target_actor, obs2))
             q2 = mlp(self.target_critic, torch.cat([obs2, a2], -1) * m2)
-            r = nxt.get((g, self.reward_key)).transpose(0, 1)
-            if reward_scale != 1.0:
-                r = r * reward_scale
-            term = nxt.get((g, "terminated")).transpose(0, 1).to(obs.dtype)
-            y = r + self.gamma * (1.0 - term) * q2
-        count = mask.sum().clamp_min(1)
-        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.transpose(0, 1))
         w0, b0 = self.critic[0]
         w_o, w_a = w0[..., :d], w0[..., d:]
         z_o = linear(obs, w_o, b0)  # W_o o + b, shared below
         q = mlp(self.critic, None, first=z_o + linear(act, w_a, torch.zeros_like(b0)))
-        # select, not multiply, as DDPGLoss does: a padded slot may hold non-finite values
-        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs))
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
         q_pi = mlp(detached, None, first=z_o.detach() + linear(pi, w_a.detach(), torch.zeros_like(b0)))
-        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        loss_actor = masked_mean(-q_pi, mask)
         return loss_actor, loss_value
 
 
@@ -142,19 +155,13 @@ class FusedSetDDPG:
             obs2, sets2 = nxt.get((g, "observation")), [nxt.get((g, k)) for k in self.set_keys]
             a2 = torch.tanh(self.target_actor_net(obs2, *sets2))
             q2 = self.target_critic_net(obs2, *sets2, a2).squeeze(-1)
-            r = nxt.get((g, self.reward_key)).squeeze(-1)
-            if reward_scale != 1.0:
-                r = r * reward_scale
-            term = nxt.get((g, "terminated")).squeeze(-1).to(obs.dtype)
-            y = r + self.gamma * (1.0 - term) * q2
-        count = mask.sum().clamp_min(1)
-        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.squeeze(-1))
         e = self.critic_net.embed(obs, *sets)
         q = self.critic_net.head(torch.cat([e, batch.get((g, "action"))], -1)).squeeze(-1)
-        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(self.actor_net(obs, *sets))
         q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
-        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        loss_actor = masked_mean(-q_pi, mask)
         return loss_actor, loss_value
 
 
@@ -172,10 +179,7 @@ class FusedJointDDPG:
     group's come from its own target actor here. The group itself must be a flat-observation group (no sets)."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool):
-        self.actor = _layers(loss.actor_network_params)
-        self.critic = _layers(loss.value_network_params)
-        self.target_actor = _layers(loss.target_actor_network_params)
-        self.target_critic = _layers(loss.target_value_network_params)
+        _networks(self, loss)
         self.group, self.reward_key, self.gamma, self.slot_ids = group, reward_key, float(gamma), bool(slot_ids)
         self.joint = [(g.name, [k for k, _, _ in g.sets]) for g in joint]
         own = next(g for g in joint if g.name == group)
@@ -224,22 +228,16 @@ class FusedJointDDPG:
         with torch.no_grad():
             a2 = torch.tanh(mlp(self.target_actor, nxt.get((g, "observation")).transpose(0, 1))).transpose(0, 1)
             q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(nxt, a2)))
-            r = nxt.get((g, self.reward_key)).transpose(0, 1)
-            if reward_scale != 1.0:
-                r = r * reward_scale
-            term = nxt.get((g, "terminated")).transpose(0, 1).to(obs.dtype)
-            y = r + self.gamma * (1.0 - term) * q2
-        count = mask.sum().clamp_min(1)
-        zero = torch.zeros((), dtype=obs.dtype, device=obs.device)
+            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.transpose(0, 1))
         q = mlp(self.critic, None, first=self._first(self.critic, self._x(batch)))
-        loss_value = torch.where(mask, (q - y).pow(2), zero).sum() / count
+        loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
         own = torch.einsum("bna,nha->nbh", pi * batch.get((g, "mask")).unsqueeze(-1).to(pi.dtype),
                            self._own_blocks(detached[0][0]))
         first = self._first(detached, self._x(batch, pi.detach())) + (own - own.detach())
         q_pi = mlp(detached, None, first=first)
-        loss_actor = torch.where(mask, -q_pi, zero).sum() / count
+        loss_actor = masked_mean(-q_pi, mask)
         return loss_actor, loss_value
 
 

@@ -47,6 +47,9 @@ class AlgoConfig:
     """Compute a group's losses with `FusedDDPG` (per-slot or shared MLPs in batched matmuls), `FusedSetDDPG` (a
     set group) or `FusedJointDDPG` (MADDPG's joint critic of a flat group); false: every update through TorchRL's
     `DDPGLoss`, the reference all three are pinned to (slower; a set group's joint critic always uses it)."""
+    set_attention: bool = False
+    """A set group's actor and critic (the deception adversary's `SetNet`) also read each set through an
+    attention readout (a soft pick of one element, its position included) beside the mean and max pooling."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -91,7 +94,8 @@ class GroupLearner:
         # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
         self.joint = list(env.groups) if centralised else [self.spec]
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
-                  sets=self.spec.sets, relate=self.spec.relate, share_params=bool(cfg.share_params))
+                  sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
+                  share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
         self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)

@@ -48,14 +48,14 @@ class _MaskedInput(nn.Module):
 
 def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                share_params: bool = False, group: str = "agents", sets: tuple = (), relate: tuple = (),
-               device="cpu") -> TensorDictModule:
+               attend: bool = False, device="cpu") -> TensorDictModule:
     """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot.
 
     ``sets``: the group's set observations ``(key, size, features)`` (`Group.sets`): the actor is then a
     permutation-invariant `SetNet` shared by the group's slots (the deception adversary: one slot)."""
     if sets:
         net = SetNet(obs_dim, [f for _, _, f in sets], action_dim, hidden=hidden, depth=depth,
-                     relate=_pairs(sets, relate)).to(device)
+                     relate=_pairs(sets, relate), attend=attend).to(device)
         return TensorDictModule(_TanhSet(net),
                                 in_keys=[(group, "observation")] + [(group, k) for k, _, _ in sets],
                                 out_keys=[(group, "action")])
@@ -68,7 +68,8 @@ def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int =
 
 def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                 share_params: bool = False, centralised: bool = False, group: str = "agents", sets: tuple = (),
-                relate: tuple = (), joint: list | None = None, device="cpu") -> TensorDictSequential:
+                relate: tuple = (), attend: bool = False, joint: list | None = None,
+                device="cpu") -> TensorDictSequential:
     """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG.
 
     ``joint`` (MADDPG as in Lowe et al.): the env's groups (`Group`s) whose every slot's observation, sets
@@ -92,7 +93,7 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
         return TensorDictSequential(inp, TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=out))
     if sets:
         net = SetNet(obs_dim, [f for _, _, f in sets], 1, extra_dim=action_dim, hidden=hidden, depth=depth,
-                     relate=_pairs(sets, relate)).to(device)
+                     relate=_pairs(sets, relate), attend=attend).to(device)
         keys = [(group, "observation")] + [(group, k) for k, _, _ in sets] + [(group, "action")]
         return TensorDictSequential(TensorDictModule(net, in_keys=keys, out_keys=out))
     mlp = MultiAgentMLP(n_agent_inputs=obs_dim + action_dim, n_agent_outputs=1, n_agents=n_slots,

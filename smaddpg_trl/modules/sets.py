@@ -41,6 +41,13 @@ def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     return torch.cat([mean, h.amax(-2)], -1)
 
 
+def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
+    """Masked softmax over the element dim (-2) of logit [*, S, 1], the weighted sum of x [*, S, f]: [*, f]
+    (an empty set reads 0: a finite fill keeps the softmax and its gradient free of NaN)."""
+    w = torch.softmax(logit.masked_fill(present <= 0, -1e9), -2) * present
+    return (w * x).sum(-2)
+
+
 class SetNet(nn.Module):
     """``forward(obs [*, d], *sets [*, S_k, f_k], *extra [*, e_j]) -> [*, out]``.
 
@@ -54,12 +61,16 @@ class SetNet(nn.Module):
             the elements of set j *as seen from it* (their position relative to it and their other
             features), before set i is pooled — so the network can tell which landmark the cooperators
             are gathering at, which independent pooling of the two sets cannot express.
+        attend: each set also gets an attention readout (one learned score per element, a masked softmax over
+            the set, the weighted sum of the elements' raw features and codes): a soft pick of one element
+            whose position the head reads directly — "fly to the landmark the cooperators gather at" is a
+            selection, which mean and max pooling of the codes express only indirectly.
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
-                 depth: int = 2, set_hidden: int = 32, relate: tuple = ()):
+                 depth: int = 2, set_hidden: int = 32, relate: tuple = (), attend: bool = False):
         super().__init__()
-        self.n_sets, self.relate = len(set_dims), tuple(relate)
+        self.n_sets, self.relate, self.attend = len(set_dims), tuple(relate), bool(attend)
         # φ runs once per element (B x set size rows): a narrower φ keeps the set group's update as cheap as
         # a 2x64 MLP's (measured: 2x64 φ made the 1-slot adversary's update 75 ms, twice the 6-slot cooperators')
         self.phi = nn.ModuleList(_phi(f, set_hidden) for f in set_dims)
@@ -70,7 +81,9 @@ class SetNet(nn.Module):
         self.pair = nn.ModuleList(nn.Linear(set_dims[j] - 1, pair_hidden) for _, j in self.relate)
         self.mix = nn.ModuleList(nn.Sequential(nn.Linear(set_hidden + 2 * pair_hidden, set_hidden), nn.ReLU())
                                  for _ in self.relate)
-        self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets, out_dim, hidden, depth)
+        self.score = nn.ModuleList(nn.Linear(set_hidden, 1) for _ in set_dims) if self.attend else None
+        read = sum(set_hidden + f for f in set_dims) if self.attend else 0
+        self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets + read, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
         return self.head(torch.cat([self.embed(obs, *rest[: self.n_sets]), *rest[self.n_sets :]], -1))
@@ -92,7 +105,10 @@ class SetNet(nn.Module):
             mean = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2)).sum(-2) / present.sum(-2, keepdim=True).clamp_min(1.0)
             seen = torch.cat([mean, torch.relu(u.amax(-2, keepdim=True) - v)], -1)  # [*, S_i, 2h]
             codes[i] = mix(torch.cat([codes[i], seen], -1))
-        return torch.cat([obs] + [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)], -1)
+        pooled = [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)]
+        if self.attend:
+            pooled += [_attend(score(h), torch.cat([s, h], -1), s[..., -1:]) for score, h, s in zip(self.score, codes, sets)]
+        return torch.cat([obs] + pooled, -1)
 
 
 class JointInput(nn.Module):

@@ -159,6 +159,23 @@ def test_communication_rewards_and_speaker_observation():
     assert out["speaker", "observation"][0, 0].tolist() == [0, 0, 1, 1, 1, 0, 0, 1, 0, 0, 0, 0]
 
 
+def test_communication_arrival_reward_adds_eq18_inside_the_radius():
+    """``arrival_reward=true``: the listener's task term is −d/100 + 30 inside r_uav + r_aim, −d/100 outside;
+    the speaker gets the listeners' mean of that."""
+    env = make_env("communication", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=True)
+    env.reset()
+    env.state["goal"] = T([[0], [1]])
+    d_in = env.cfg.d_aim - 1.0
+    out = place(env, agents=T([[[-60.0 + d_in, 0.0, 150.0], [0.0, 50.0, 150.0]]]),
+                landmarks=T([[[-60.0, 0.0, 150.0], [0.0, -60.0, 150.0], [60.0, 0.0, 150.0]]]),
+                obstacles=far_obstacles(env))
+    r = out["agents", "reward"][0, :, 0].tolist()
+    assert r == pytest.approx([-d_in / 100 + 30.0, -110.0 / 100], abs=1e-4)
+    assert out["speaker", "reward"].item() == pytest.approx((r[0] + r[1]) / 2, abs=1e-4)
+    with pytest.raises(ValueError, match="arrival_reward must be true or false"):
+        make_env("communication", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=1)
+
+
 def test_reward_constants_come_from_config():
     env = planning_env(r_step=-1.0, distance_scale=10.0)
     env.reset()

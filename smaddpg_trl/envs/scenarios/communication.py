@@ -6,7 +6,9 @@ listeners (group ``agents``) see every landmark's position and colour and their 
 not their goal. Landmark j has colour j. A listener's reward is −d(listener, its goal) /
 distance_scale (linear, like eq. 16, instead of MPE's squared distance) — no safety terms by default,
 as in MPE (``collide=False``; ``safety_terms=True`` adds them; SMADDPG's flight reward keeps them); the
-speaker gets the listeners' mean task term. Success (read at episode end): the fraction of
+speaker gets the listeners' mean task term. ``arrival_reward=True`` (``+scenario.world.arrival_reward=true``)
+adds eq. 18's arrival term r_a (+30 inside the arrival radius) to the listener's task term, as the paper's
+reward (eq. 20) has it for every algorithm; off by default (MPE has no arrival term). Success (read at episode end): the fraction of
 listeners within r_uav + r_aim of their goal.
 """
 
@@ -25,7 +27,7 @@ class Communication(Scenario):
     defaults = {"n_obstacles": 2, "safety_terms": False}
     unique_targets = False  # several listeners may have the same goal landmark
     global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
-    extra_defaults = {"n_landmarks": 3, "message_dim": 3}
+    extra_defaults = {"n_landmarks": 3, "message_dim": 3, "arrival_reward": False}
 
     def __init__(self, cfg, max_agents):
         super().__init__(cfg, max_agents)
@@ -33,6 +35,8 @@ class Communication(Scenario):
             v = self.params[k]
             if not (isinstance(v, int) and v >= 1):
                 raise ValueError(f"{k} must be an integer >= 1, got {v!r}")
+        if not isinstance(self.params["arrival_reward"], bool):
+            raise ValueError(f"arrival_reward must be true or false, got {self.params['arrival_reward']!r}")
         self.Lc, self.dc = self.params["n_landmarks"], self.params["message_dim"]
 
     def n_landmarks(self) -> int:
@@ -84,7 +88,10 @@ class Communication(Scenario):
 
     def rewards(self, world, state, goal_dist):
         c = self.cfg
-        task = -self._goal_dist(world, state) / c.distance_scale
+        d = self._goal_dist(world, state)
+        task = -d / c.distance_scale
+        if self.params["arrival_reward"]:  # the paper's eq. 18 beside MPE's distance term
+            task = task + c.r_arr * (d <= c.d_aim).float()
         speaker = self.masked_mean(task, world.act[self.agents])
         listener = task + world.safety_reward(self.agents) if c.safety_terms else task
         return {"agents": listener, "speaker": speaker}

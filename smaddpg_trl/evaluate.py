@@ -6,7 +6,8 @@ episodes and prints one JSON object as its last line — ``success``, ``adv_succ
 cooperator, communication's mean listener, planning's mean target-to-closest-UAV; ``adv_goal_dist``), the
 assignment's total distance over the Hungarian optimum where targets are one-to-one (``assign_ratio``, beside
 ``nearest_ratio`` and ``random_ratio`` on the same layouts) and the right-pick rate where the task defines
-one (``assign_acc``, ``adv_assign_acc``), ``n_agents``, each with a 95% confidence interval — and writes it to
+one (``assign_acc``, ``adv_assign_acc``), in communication the fraction of listeners that end nearer their own goal
+than any other landmark (``goal_nearest``: the code learned, whatever the flight's precision), ``n_agents``, each with a 95% confidence interval — and writes it to
 ``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
 cooperators against another run's adversary (Table 3's cross-play). Every result also carries issue 11's
 safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /
@@ -34,7 +35,8 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, "")}
-METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist")
+METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist",
+           "goal_nearest")
 
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",

@@ -89,7 +89,7 @@ class RoundStats:
                "collision_free": success * (self.collisions == 0).float(), **self.safety,
                "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
-        for k in ("adv_success", "goal_dist", "adv_goal_dist"):  # final values (distances in metres)
+        for k in ("adv_success", "goal_dist", "adv_goal_dist", "goal_nearest"):  # final values (distances in metres)
             if k in td.keys():
                 out[k] = td.get(k).squeeze(-1)
         out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)

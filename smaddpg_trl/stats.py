@@ -2,7 +2,8 @@
 
 - `ci95(x)`: over the episodes of one evaluation (``evaluate``'s ``*_ci95``): Wilson's score interval
   when every value is 0 or 1 (a success rate: inside [0, 1] even at 0% and 100%), the normal
-  approximation of the mean otherwise.
+  approximation of the mean otherwise — clipped to [0, 1] when every value lies in it (a per-episode
+  fraction, such as the share of N listeners that arrived).
 - `mean_ci(xs)`: over seeds (``aggregate``, ``experiments/table.py``): the mean and Student's t 95%
   half-width (n − 1 degrees of freedom).
 - `interval(xs, rate)`: the same as bounds, clipped to [0, 1] for a rate — with 2 seeds t's factor is
@@ -30,7 +31,7 @@ def ci95(x) -> list[float]:
     m = sum(xs) / n
     sd = math.sqrt(sum((v - m) ** 2 for v in xs) / (n - 1))
     half = float(norm.ppf(0.5 + LEVEL / 2)) * sd / math.sqrt(n)
-    return [m - half, m + half]
+    return list(bounds(m, half, rate=all(0.0 <= v <= 1.0 for v in xs)))
 
 
 def mean_ci(xs: list[float]) -> tuple[float, float]:

@@ -172,6 +172,8 @@ def test_communication_arrival_reward_adds_eq18_inside_the_radius():
     r = out["agents", "reward"][0, :, 0].tolist()
     assert r == pytest.approx([-d_in / 100 + 30.0, -110.0 / 100], abs=1e-4)
     assert out["speaker", "reward"].item() == pytest.approx((r[0] + r[1]) / 2, abs=1e-4)
+    # listener 0 ends nearest its own goal; listener 1 (goal at 110 m) is 78 m from the two others
+    assert out["goal_nearest"].item() == pytest.approx(0.5)
     with pytest.raises(ValueError, match="arrival_reward must be true or false"):
         make_env("communication", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=1)
 

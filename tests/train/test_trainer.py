@@ -201,6 +201,9 @@ def test_confidence_intervals():
     lo, hi = ci95(x)  # normal approximation: mean ± z(0.975) sd / sqrt(n)
     half = norm.ppf(0.975) * x.std().item() / 10
     assert abs(lo - (4.95 - half)) < 1e-5 and abs(hi - (4.95 + half)) < 1e-5
+    # per-episode fractions (5 of 6 listeners in one episode, all 6 in the other 999): clipped to [0, 1]
+    lo, hi = ci95(torch.tensor([5 / 6] + [1.0] * 999))
+    assert hi == 1.0 and 0.999 < lo < 1.0
 
 
 def test_resume_continues_from_the_last_checkpoint(tmp_path, capsys):

@@ -99,8 +99,12 @@ class Communication(Scenario):
     def info(self, world, state):
         d = self._goal_dist(world, state)
         act = world.act[self.agents]
+        rel = world.rel[:, self.agents, world.landmarks]  # [3, M, L, B]
+        nearest = (rel * rel).sum(0).argmin(1)  # [M, B]: each listener's nearest landmark
         return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
                 "goal_dist": self.masked_mean(d, act),  # m: the listeners' mean distance to their own goals
+                # the code learned, whatever the precision: the listener is nearer its own goal than any other landmark
+                "goal_nearest": self.masked_mean((nearest == state["goal"]).float(), act),
                 **self.safety_counts(world)}
 
     def true_targets(self, td, group="agents"):

@@ -70,7 +70,8 @@ def main():
     a = ap.parse_args()
     for n in sorted({a.n_agents, 12}):
         ag, adv = floors(n)
-        print(f"floor at N={n} (20000 resets): a cooperator starts on the goal {100 * ag:.2f}%, the adversary {100 * adv:.2f}%")
+        print(f"floor at N={n} (20000 resets): a cooperator starts on the goal {100 * ag:.2f}%, "
+              f"the adversary {100 * adv:.2f}%")
     print(f"\ndeception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
     print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
     print("|---|---|---|---:|---:|---:|---:|")

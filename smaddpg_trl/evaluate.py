@@ -7,7 +7,8 @@ cooperator, communication's mean listener, planning's mean target-to-closest-UAV
 assignment's total distance over the Hungarian optimum where targets are one-to-one (``assign_ratio``, beside
 ``nearest_ratio`` and ``random_ratio`` on the same layouts) and the right-pick rate where the task defines
 one (``assign_acc``, ``adv_assign_acc``), in communication the fraction of listeners that end nearer their own goal
-than any other landmark (``goal_nearest``: the code learned, whatever the flight's precision), ``n_agents``, each with a 95% confidence interval — and writes it to
+than any other landmark (``goal_nearest``: the code learned, whatever the flight's precision), ``n_agents``,
+each with a 95% confidence interval — and writes it to
 ``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
 cooperators against another run's adversary (Table 3's cross-play). Every result also carries issue 11's
 safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /

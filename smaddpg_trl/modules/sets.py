@@ -107,7 +107,8 @@ class SetNet(nn.Module):
             codes[i] = mix(torch.cat([codes[i], seen], -1))
         pooled = [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)]
         if self.attend:
-            pooled += [_attend(score(h), torch.cat([s, h], -1), s[..., -1:]) for score, h, s in zip(self.score, codes, sets)]
+            pooled += [_attend(score(h), torch.cat([s, h], -1), s[..., -1:])
+                       for score, h, s in zip(self.score, codes, sets)]
         return torch.cat([obs] + pooled, -1)
 
 

@@ -8,8 +8,8 @@ distance_scale (linear, like eq. 16, instead of MPE's squared distance) — no s
 as in MPE (``collide=False``; ``safety_terms=True`` adds them; SMADDPG's flight reward keeps them); the
 speaker gets the listeners' mean task term. ``arrival_reward=True`` (``+scenario.world.arrival_reward=true``)
 adds eq. 18's arrival term r_a (+30 inside the arrival radius) to the listener's task term, as the paper's
-reward (eq. 20) has it for every algorithm; off by default (MPE has no arrival term). Success (read at episode end): the fraction of
-listeners within r_uav + r_aim of their goal.
+reward (eq. 20) has it for every algorithm; off by default (MPE has no arrival term). Success (read at
+episode end): the fraction of listeners within r_uav + r_aim of their goal.
 """
 
 from __future__ import annotations

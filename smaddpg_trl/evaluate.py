@@ -10,7 +10,8 @@ one (``assign_acc``, ``adv_assign_acc``), in communication the fraction of liste
 than any other landmark (``goal_nearest``: the code learned, whatever the flight's precision), ``n_agents``,
 each with a 95% confidence interval — and writes it to
 ``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
-cooperators against another run's adversary (Table 3's cross-play). Every result also carries issue 11's
+cooperators against another run's adversary (Table 3's cross-play; of any algorithm: that side is built from the
+other run's config). Every result also carries issue 11's
 safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /
 ``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
 of the episode, metres).

@@ -161,6 +161,15 @@ class Policy:
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:
                 raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
                                 f"adversary observation {[other['obs_dims'].get(g) for g in opp]})")
+            if ocfg.adversary_algo.name != cfg.adversary_algo.name or dict(ocfg.adversary_algo) != dict(
+                    cfg.adversary_algo):
+                # an adversary of another algorithm or shape (Table 3's cross-play: SMADDPG cooperators against the
+                # DDPG adversary of a DDPG-vs-DDPG run): that side is built from the other run's own config
+                mixed = cfg.copy()
+                mixed.adversary_algo = ocfg.adversary_algo
+                other_algos, _, other_step = build_sides(mixed, env, total_steps=1)
+                algos["adversary_algo"] = other_algos["adversary_algo"]
+                assign_step["adversary_algo"] = other_step["adversary_algo"]
             algos["adversary_algo"].load_state_dict(other["sides"]["adversary_algo"])
             adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
         return cls(env, algos, assign_step, cfg), n, adv_from

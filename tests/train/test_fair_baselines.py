@@ -161,3 +161,32 @@ def test_sides_with_different_start_groups_are_refused(tmp_path):
     c = cfg("scenario=deception", "adversary_algo=smaddpg", "adversary_algo.start_group=4")
     with pytest.raises(ConfigError, match=r"adversary_algo.assign_step must be in \[0, S_max=6\), got 10"):
         Trainer(c, tmp_path)
+
+
+@pytest.mark.parametrize(("ours", "theirs"), [("smaddpg", "ddpg"), ("ddpg", "smaddpg")])
+def test_cross_play_against_an_adversary_of_another_algorithm(tmp_path, ours, theirs):
+    """Table 3's cross-play: ``evaluate adversary=<run>`` builds the adversary side from that run's own config
+    (its algorithm, its assign step) and loads its weights, whatever this run's adversary was."""
+    from smaddpg_trl.checkpoint import load_checkpoint
+    from smaddpg_trl.evaluate import evaluate, load_trained
+    from smaddpg_trl.train import run
+
+    dirs = {}
+    for name, algo in (("ours", ours), ("theirs", theirs)):
+        extra = ["adversary_algo.assign_step=2"] if algo == "smaddpg" else []
+        dirs[name] = tmp_path / name
+        run(cfg("scenario=deception", f"algo={algo}", f"adversary_algo={algo}", "scenario.n_agents=3",
+                "trainer.eval_episodes=0", *extra), dirs[name])
+    pol, n, adv_from = load_trained(dirs["ours"], 8, 0, adversary=str(dirs["theirs"]))
+    adv = pol.algos["adversary_algo"]
+    assert adv.name == theirs and adv_from.startswith(theirs)
+    assert pol.algos["algo"].name == ours
+    assert pol.assign_step["adversary_algo"] == (2 if theirs == "smaddpg" else pol.assign_step["algo"])
+    saved = load_checkpoint(dirs["theirs"] / "checkpoints" / "last.pt", "cpu")["sides"]["adversary_algo"]
+    mine = adv.state_dict()["learners"]["adversary"]["loss"]
+    theirs_loss = saved["learners"]["adversary"]["loss"]
+    assert set(mine.keys()) == set(theirs_loss.keys())
+    for k, v in theirs_loss.items():
+        torch.testing.assert_close(mine[k], v)
+    out = evaluate(dirs["ours"], episodes=16, num_envs=8, adversary=str(dirs["theirs"]))
+    assert out["adversary"].startswith(theirs) and 0.0 <= out["adv_success"] <= 1.0

@@ -22,6 +22,16 @@ for s in $SEEDS; do
   # SMADDPG's cooperators against the adversary that learned against DDPG cooperators (it learned to follow)
   $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/deception_n${N}_smaddpg_vs_ddpg/seed$s \
     adversary=outputs/exp9/deception_n${N}_ddpg_vs_ddpg/seed$s out=eval_vs_ddpg_adversary.json | tail -n 1
+  # what an adversary could score against the DDPG cooperators: scripted rules reading its own observation, and a
+  # behaviour clone of one into the adversary's own network (README, "The DDPG adversary is a learning failure")
+  $PY experiments/adversary_probe.py outputs/exp9/deception_n${N}_ddpg_vs_ddpg/seed$s \
+    --out outputs/exp9/deception_n${N}_ddpg_vs_ddpg/seed$s/adversary_probe.json
+  [ "$N" = 6 ] && $PY experiments/adversary_probe.py outputs/exp9/deception_n${N}_ddpg_vs_ddpg/seed$s --clone closest
+  # the adversary's set networks with an attention readout; the paper's 30000-episode budget
+  train deception_n${N}_ddpg_vs_ddpg_attention scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
+    adversary_algo.set_attention=true
+  train deception_n${N}_ddpg_vs_ddpg_e30k scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
+    trainer.episodes=30000
   train planning_n${N}_smaddpg scenario=planning scenario.n_agents=$N algo=smaddpg
   # 2 eq.-10 steps a round instead of 8 (docs/training.md, the assignment bandit): the planning rows of session 6
   train planning_n${N}_smaddpg_gu2 scenario=planning scenario.n_agents=$N algo=smaddpg algo.global_updates=2
@@ -32,6 +42,12 @@ for s in $SEEDS; do
   train communication_n${N}_ddpg scenario=communication scenario.n_agents=$N algo=ddpg
   train communication_n1_maddpg scenario=communication scenario.n_agents=1 algo=maddpg
   train communication_n1_maddpg_e32k scenario=communication scenario.n_agents=1 algo=maddpg trainer.episodes=32000
+  # session 8's tries at MADDPG N=1's precision (README)
+  train communication_n1_maddpg_sigma015 scenario=communication scenario.n_agents=1 algo=maddpg algo.sigma_end=0.15
+  train communication_n1_maddpg_rs1 scenario=communication scenario.n_agents=1 algo=maddpg algo.reward_scale=1.0
+  train communication_n1_maddpg_arrival scenario=communication scenario.n_agents=1 algo=maddpg \
+    +scenario.world.arrival_reward=true
+  train communication_n1_maddpg_ups2 scenario=communication scenario.n_agents=1 algo=maddpg trainer.updates_per_step=2
   # the paper's alternation; evaluated at both scales (the run's own eval.json is at N=12)
   train communication_alt_smaddpg scenario=communication schedule=alternate_6_12 algo=smaddpg
   $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/communication_alt_smaddpg/seed$s n_agents=6 out=eval_n6.json | tail -n 1

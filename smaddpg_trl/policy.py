@@ -155,7 +155,7 @@ class Policy:
             if "adversary_algo" not in algos:
                 raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
             other = read(Path(adversary))
-            ocfg = OmegaConf.create(other["config"])
+            ocfg = restore_config(other["config"])  # today's schema: keys added since it was written take defaults
             opp = [g.name for g in env.groups if g.side == "adversary_algo"]
             same_obs = all(other["obs_dims"].get(g) == state["obs_dims"][g] for g in opp)
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:

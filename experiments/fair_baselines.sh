@@ -32,6 +32,10 @@ for s in $SEEDS; do
     adversary_algo.set_attention=true
   train deception_n${N}_ddpg_vs_ddpg_e30k scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
     trainer.episodes=30000
+  train deception_n${N}_ddpg_vs_ddpg_sigma03 scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
+    adversary_algo.sigma_end=0.3
+  train deception_n${N}_ddpg_vs_ddpg_attention_sigma03 scenario=deception scenario.n_agents=$N algo=ddpg \
+    adversary_algo=ddpg adversary_algo.sigma_end=0.3 adversary_algo.set_attention=true
   train planning_n${N}_smaddpg scenario=planning scenario.n_agents=$N algo=smaddpg
   # 2 eq.-10 steps a round instead of 8 (docs/training.md, the assignment bandit): the planning rows of session 6
   train planning_n${N}_smaddpg_gu2 scenario=planning scenario.n_agents=$N algo=smaddpg algo.global_updates=2

@@ -18,16 +18,9 @@ import json
 from pathlib import Path
 
 import torch
+from scripted_deception import fly  # experiments/: the same straight flight as the scripted-policy table
 
 from smaddpg_trl.evaluate import load_trained
-
-
-def fly(pos, goal):
-    """Unit-ball command towards goal [B, n, 3]: full speed, slowing down inside the last 20 m (as
-    experiments/scripted_deception.py flies)."""
-    v = goal - pos
-    d = v.norm(dim=-1, keepdim=True)
-    return v / d.clamp_min(1e-6) * (d / 20.0).clamp(max=1.0)
 
 
 def pick(rule: str, td, state: dict) -> torch.Tensor:

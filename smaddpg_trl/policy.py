@@ -161,8 +161,7 @@ class Policy:
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:
                 raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
                                 f"adversary observation {[other['obs_dims'].get(g) for g in opp]})")
-            if ocfg.adversary_algo.name != cfg.adversary_algo.name or dict(ocfg.adversary_algo) != dict(
-                    cfg.adversary_algo):
+            if dict(ocfg.adversary_algo) != dict(cfg.adversary_algo):
                 # an adversary of another algorithm or shape (Table 3's cross-play: SMADDPG cooperators against the
                 # DDPG adversary of a DDPG-vs-DDPG run): that side is built from the other run's own config
                 mixed = cfg.copy()

@@ -21,3 +21,6 @@ hidden: 128
 # greedy acting (evaluate, render) reads an average of the actor's iterates (AlgoConfig.policy_ema): +9-12 points at
 # N = 1 on the same runs, since near a goal the latest actor's actions follow the critic's gradient noise
 policy_ema: 0.001
+# agent-centric joint critic (MADDPGConfig.ego_critic): slot i's critic input lists its own agent (and its speaker
+# channel) first, so the shared critic need not route every agent's inputs by the slot index (identical at N = 1)
+ego_critic: true

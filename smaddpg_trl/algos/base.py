@@ -22,6 +22,7 @@ from torchrl.objectives import SoftUpdate
 
 from ..modules.fused import FusedDDPG, FusedJointDDPG, FusedSetDDPG, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
+from ..modules.sets import ego_groups
 
 
 @dataclass
@@ -105,7 +106,9 @@ class GroupLearner:
                   sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
                   share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
-        self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, **kw)
+        # MADDPGConfig.ego_critic (read by name: only a centralised algorithm's config has it)
+        ego = centralised and bool(getattr(cfg, "ego_critic", False))
+        self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, ego=ego, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
         # registered as DDPGLoss's target updater (its rule is what `soft_update` applies each step, in one foreach)
         self.target = SoftUpdate(self.loss, tau=cfg.tau)
@@ -115,7 +118,8 @@ class GroupLearner:
         self.fused = None
         if cfg.fused and centralised and not self.spec.sets:
             self.fused = FusedJointDDPG(self.loss, group, self.joint, reward_key, cfg.gamma,
-                                        slot_ids=bool(cfg.share_params) and n > 1)
+                                        slot_ids=bool(cfg.share_params) and n > 1,
+                                        rotate=ego_groups(self.joint, group) if ego else None)
         elif cfg.fused and not centralised:
             if self.spec.sets:
                 self.fused = FusedSetDDPG(self.loss, self.actor, self.critic, group, [k for k, _, _ in self.spec.sets],

@@ -16,6 +16,12 @@ from .base import AlgoConfig, Algorithm, register
 @dataclass
 class MADDPGConfig(AlgoConfig):
     name: str = "maddpg"
+    ego_critic: bool = False
+    """Agent-centric joint critic input (`JointInput`'s ``rotate``): slot i's copy lists its group's slots, and those
+    of the group paired with it slot by slot, from slot i on, so that a critic shared by the slots reads its own
+    agent at fixed inputs (with it off it must route them by the one-hot slot index). Every agent's observation and
+    action still enters every critic (Lowe et al.). False here so that a run saved before the option keeps its
+    layout; conf/algo/maddpg.yaml turns it on."""
 
 
 @register

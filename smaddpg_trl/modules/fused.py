@@ -176,9 +176,14 @@ class FusedJointDDPG:
     `JointInput` does): their common value comes from the detached x, and each slot's own action adds
     ``W_c a_c − (W_c a_c).detach()`` — zero in value, a_c's gradient through Q_c. The next actions of the other
     groups are in the batch already (`GroupLearner.update` writes their target policies' actions there); this
-    group's come from its own target actor here. The group itself must be a flat-observation group (no sets)."""
+    group's come from its own target actor here. The group itself must be a flat-observation group (no sets).
 
-    def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool):
+    ``rotate`` (`JointInput`'s agent-centric layout): slot c's copy is x with the rotated groups' slots listed
+    from c on, a permutation P_c of x; instead of materialising n permuted copies, layer 0 reads x through the
+    column-permuted weights W P_c (one batched matmul over the slots)."""
+
+    def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
+                 rotate: tuple[bool, ...] | None = None):
         _networks(self, loss)
         self.group, self.reward_key, self.gamma, self.slot_ids = group, reward_key, float(gamma), bool(slot_ids)
         self.joint = [(g.name, [k for k, _, _ in g.sets]) for g in joint]
@@ -190,9 +195,23 @@ class FusedJointDDPG:
         off = sum(w for g, w in zip(joint, width) if joint.index(g) < joint.index(own))
         per = own.obs_dim + own.action_dim
         # where slot c's action sits in x: [n, a]
+        dev = self.critic[0][0].device
         self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
-                        + torch.arange(own.action_dim)).to(self.critic[0][0].device)
+                        + torch.arange(own.action_dim)).to(dev)
         self.n = own.size
+        # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
+        self.inv = None
+        if rotate is not None and any(rotate):
+            n, cols, start = own.size, torch.arange(self.F).repeat(own.size, 1), 0
+            for g, w, rot in zip(joint, width, rotate):
+                if rot:  # copy c's position j holds slot (c + j) mod n: x_c[start + j per + t] = x[start + slot per + t]
+                    per_g, ar = w // g.size, torch.arange(n)
+                    slot = (ar.unsqueeze(-1) + ar) % n
+                    cols[:, start : start + w] = (start + slot.unsqueeze(-1) * per_g + torch.arange(per_g)).flatten(1)
+                start += w
+            self.inv = cols.argsort(-1).to(dev)
+        # the columns slot c's own action meets in slot c's copy: [n, a]
+        self.own_cols = self.act_idx if self.inv is None else torch.gather(self.inv, 1, self.act_idx)
 
     def _x(self, td, own_action: Tensor | None = None) -> Tensor:
         parts = []
@@ -207,18 +226,22 @@ class FusedJointDDPG:
         """Layer 0's pre-activation for every slot [n, B, h] (or [1, B, h] for one shared critic without ids)."""
         w, b = layers[0]
         wx = w[..., : self.F]
-        z = torch.matmul(x, wx.transpose(-1, -2)) + b.unsqueeze(-2) if w.dim() == 3 else F.linear(x, wx, b).unsqueeze(0)
+        if self.inv is not None:  # slot c's copy through W P_c: [n, F, h]
+            wt = wx[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.inv] if w.dim() == 3 else wx.T[self.inv]
+            z = torch.matmul(x, wt) + b.unsqueeze(-2)
+        elif w.dim() == 3:
+            z = torch.matmul(x, wx.transpose(-1, -2)) + b.unsqueeze(-2)
+        else:
+            z = F.linear(x, wx, b).unsqueeze(0)
         if self.slot_ids:  # a shared critic: the slot's one-hot index selects a column of the last n
             z = z + w[..., self.F :].transpose(-1, -2).unsqueeze(-2)
         return z
 
     def _own_blocks(self, w: Tensor) -> Tensor:
         """The columns of layer 0 that slot c's own action meets in slot c's copy: [n, h, a]."""
-        n, a = self.act_idx.shape
-        cols = w[..., self.act_idx.reshape(-1)]
         if w.dim() == 3:  # per-slot critics: slot c's weights, slot c's columns
-            return torch.diagonal(cols.view(n, -1, n, a), dim1=0, dim2=2).permute(2, 0, 1)
-        return cols.view(-1, n, a).transpose(0, 1)
+            return w[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.own_cols].transpose(-1, -2)
+        return w[:, self.own_cols].transpose(0, 1)
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
         g = self.group

@@ -19,7 +19,7 @@ from torch import nn
 from torchrl.modules import MultiAgentMLP
 from torchrl.objectives import DDPGLoss, ValueEstimators
 
-from .sets import JointInput, SetNet, joint_dim
+from .sets import JointInput, SetNet, ego_groups, joint_dim
 
 
 def _pairs(sets: tuple, relate: tuple) -> tuple:
@@ -68,13 +68,14 @@ def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int =
 
 def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                 share_params: bool = False, centralised: bool = False, group: str = "agents", sets: tuple = (),
-                relate: tuple = (), attend: bool = False, joint: list | None = None,
+                relate: tuple = (), attend: bool = False, joint: list | None = None, ego: bool = False,
                 device="cpu") -> TensorDictSequential:
     """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG.
 
     ``joint`` (MADDPG as in Lowe et al.): the env's groups (`Group`s) whose every slot's observation, sets
     and action the critic reads (`JointInput`), both sides included; each slot of this group keeps its
-    own critic parameters. ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
+    own critic parameters; ``ego``: slot c's copy lists its own group (and its paired group) from slot c on
+    (`JointInput`'s ``rotate``, the agent-centric layout). ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
     """
     out = [(group, "state_action_value")]
     if joint:
@@ -84,8 +85,9 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
                                                                                        (g.name, "mask")]
         ids = share_params and n_slots > 1
         own = next(k for k, g in enumerate(joint) if g.name == group)
-        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids, own=own), in_keys=keys,
-                               out_keys=[(group, "_critic_in")])
+        rotate = ego_groups(joint, group) if ego else None
+        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids, own=own, rotate=rotate),
+                               in_keys=keys, out_keys=[(group, "_critic_in")])
         mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint) + (n_slots if ids else 0), n_agent_outputs=1,
                             n_agents=n_slots, centralized=False,
                             share_params=share_params, depth=depth, num_cells=hidden, activation_class=nn.ReLU,

@@ -123,16 +123,27 @@ class JointInput(nn.Module):
     the current policy's action in every slot of the group, each agent is then moved by ∇_{a_i} Q_i alone,
     as in Lowe et al.'s eq. 5 — not also by the other agents' Q_j, whose dependence on a_i is whatever the
     critics fitted (listeners with rewards of their own: none).
+
+    ``rotate`` (`ego_groups`): for each group, whether slot c's copy lists that group's slots from c on
+    (c, c + 1, …, c − 1) instead of from 0 — the agent-centric ("ego") layout: a critic shared by the slots finds
+    its own agent's observation and action, and its paired slot's (the per-listener speaker's), at the same
+    inputs whichever slot it evaluates, instead of having to route them by the one-hot index. Every agent's
+    observation and action is still in every copy; only their order differs.
     """
 
-    def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False, own: int | None = None):
+    def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False, own: int | None = None,
+                 rotate: tuple[bool, ...] | None = None):
         super().__init__()
         # slot_ids: append each slot's one-hot index, so that one critic shared by the slots still gives each
         # agent its own Q (listeners have rewards of their own)
         self.layout, self.n_slots, self.slot_ids, self.own = layout, n_slots, slot_ids, own
+        self.rotate = tuple(rotate) if rotate is not None else (False,) * len(layout)
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         parts, i = [], 0
+        # copy c, position j: slot (c + j) mod n (not a buffer: the loss's functional parameters would take it up)
+        ar = torch.arange(self.n_slots, device=inputs[0].device).unsqueeze(-1)
+        roll = (ar + ar.T) % self.n_slots
         for k, n_sets in enumerate(self.layout):
             obs, sets, act, mask = inputs[i], inputs[i + 1 : i + 1 + n_sets], inputs[i + 1 + n_sets], \
                 inputs[i + 2 + n_sets]
@@ -145,9 +156,14 @@ class JointInput(nn.Module):
                 act_c = act.detach().unsqueeze(-3) + live * (act - act.detach()).unsqueeze(-3)  # [*, n, n, a]
                 x = torch.cat([*[f.unsqueeze(-3).expand(*act_c.shape[:-1], f.shape[-1]) for f in feats], act_c],
                               -1) * m.unsqueeze(-3)
+                if self.rotate[k]:
+                    x = x[..., ar, roll, :]  # copy c keeps its own gradient pattern, reordered
                 parts.append(x.flatten(-2))  # [*, n_slots, n_h * f_h]
             else:
                 x = torch.cat([*feats, act], -1) * m
+                if self.rotate[k]:  # [*, n_slots (copy), n_h (position), f_h]
+                    parts.append(x[..., roll, :].flatten(-2))
+                    continue
                 x = x.flatten(-2)
                 parts.append(x.unsqueeze(-2).expand(*x.shape[:-1], self.n_slots, x.shape[-1]))
         out = torch.cat(parts, -1)
@@ -155,6 +171,15 @@ class JointInput(nn.Module):
             eye = torch.eye(self.n_slots, dtype=out.dtype, device=out.device)
             out = torch.cat([out, eye.expand(*out.shape[:-2], self.n_slots, self.n_slots)], -1)
         return out
+
+
+def ego_groups(joint, group: str) -> tuple[bool, ...]:
+    """`JointInput`'s ``rotate`` for the critic of ``group``: its own group and the group paired with it slot by
+    slot (`Group.mask_like`: communication's per-listener speaker and its listeners), when they have several
+    slots; a group of another size (deception's one adversary) keeps its order."""
+    own = next(g for g in joint if g.name == group)
+    return tuple(g.size == own.size > 1 and (g.name == group or g.mask_like == group or own.mask_like == g.name)
+                 for g in joint)
 
 
 def joint_dim(groups) -> int:

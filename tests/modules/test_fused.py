@@ -221,10 +221,13 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss(attend):
     assert not torch.allclose(v2, v)
 
 
+@pytest.mark.parametrize("ego", [False, True])
 @pytest.mark.parametrize("share", [True, False])
-def test_fused_joint_losses_and_gradients_match_ddpg_loss(share):
-    """MADDPG's joint critic (listeners + a speaker with sets, as a scenario's groups): the fused first layer and
-    the own-action gradient trick give DDPGLoss's numbers on JointInput's materialised per-slot copies."""
+def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego):
+    """MADDPG's joint critic (listeners + a speaker with sets + a per-listener channel group, as a scenario's
+    groups): the fused first layer and the own-action gradient trick give DDPGLoss's numbers on JointInput's
+    materialised per-slot copies — in the agent-centric layout too (``ego``: the copies' slots rotated, the fused
+    path's weights column-permuted instead)."""
     from tensordict import TensorDict
 
     from smaddpg_trl.envs.scenarios.base import Group
@@ -232,10 +235,15 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share):
 
     torch.manual_seed(0)
     B, n, d = 128, 4, 6
-    joint = [Group("agents", n, d), Group("speaker", 1, 5, action_dim=2, sets=(("seen", 3, 4),))]
+    joint = [Group("agents", n, d), Group("speaker", 1, 5, action_dim=2, sets=(("seen", 3, 4),)),
+             Group("channel", n, 3, action_dim=2, mobile=False, mask_like="agents")]
     ids = share and n > 1
     actor = make_actor(d, n, share_params=share)
-    critic = make_critic(d, n, share_params=share, joint=joint)
+    critic = make_critic(d, n, share_params=share, joint=joint, ego=ego)
+    from smaddpg_trl.modules.sets import ego_groups
+
+    rotate = ego_groups(joint, "agents") if ego else None
+    assert rotate in (None, (True, False, True))
     loss = make_ddpg_loss(actor, critic, gamma=0.95)
     with torch.no_grad():
         for p in list(loss.target_actor_network_params.values(True, True)) + list(
@@ -247,12 +255,15 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share):
     def groups():
         return {"agents": {"observation": torch.randn(B, n, d), "mask": mask},
                 "speaker": {"observation": torch.randn(B, 1, 5), "seen": torch.randn(B, 1, 3, 4),
-                            "mask": torch.ones(B, 1, dtype=torch.bool)}}
+                            "mask": torch.ones(B, 1, dtype=torch.bool)},
+                "channel": {"observation": torch.randn(B, n, 3), "mask": mask}}
 
     now, nxt = groups(), groups()
     now["agents"]["action"] = torch.rand(B, n, 3) * 2 - 1
     now["speaker"]["action"] = torch.rand(B, 1, 2) * 2 - 1
+    now["channel"]["action"] = torch.rand(B, n, 2) * 2 - 1
     nxt["speaker"]["action"] = torch.rand(B, 1, 2) * 2 - 1  # the peer's target action, as GroupLearner writes it
+    nxt["channel"]["action"] = torch.rand(B, n, 2) * 2 - 1
     nxt["agents"]["reward"] = torch.randn(B, n, 1)
     term = torch.zeros(B, 1, dtype=torch.bool)
     term[::5] = True
@@ -263,7 +274,7 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share):
     params = list(loss.actor_network_params.values(True, True)) + list(loss.value_network_params.values(True, True))
     ref = loss(td.clone())
     g_ref = torch.autograd.grad(ref["loss_actor"] + ref["loss_value"], params)
-    a, v = FusedJointDDPG(loss, "agents", joint, "reward", 0.95, slot_ids=ids)(td.clone())
+    a, v = FusedJointDDPG(loss, "agents", joint, "reward", 0.95, slot_ids=ids, rotate=rotate)(td.clone())
     torch.testing.assert_close(a, ref["loss_actor"], atol=1e-5, rtol=1e-5)
     torch.testing.assert_close(v, ref["loss_value"], atol=1e-5, rtol=1e-5)
     assert v > 0.01 and a.abs() > 1e-3

@@ -108,3 +108,36 @@ def test_joint_critic_moves_each_agent_by_its_own_q_only():
         g = torch.autograd.grad(q[:, c].sum(), act, retain_graph=True)[0]
         assert (g[:, [j for j in range(n) if j != c]] == 0).all()  # Q_c never moves another slot's action
         assert (g[:, c].abs().sum() > 0) == bool(mask[0, c])  # and moves its own (an active slot's)
+
+
+def test_joint_critic_ego_layout_puts_each_slot_first():
+    """The agent-centric layout (`MADDPGConfig.ego_critic`): slot c's copy lists its group's slots c, c + 1, … and
+    the paired group's (the per-listener speaker's) the same way; a group of another size keeps its order; values
+    are the plain layout's, permuted, and Q_c still moves a_c alone."""
+    from smaddpg_trl.envs.scenarios.base import Group
+    from smaddpg_trl.modules.sets import JointInput, ego_groups
+
+    torch.manual_seed(0)
+    B, n, d, a = 5, 3, 4, 2
+    joint = [Group("agents", n, d, action_dim=a), Group("adversary", 1, 6),
+             Group("speaker", n, 2, action_dim=1, mobile=False, mask_like="agents")]
+    assert ego_groups(joint, "agents") == (True, False, True)
+    assert ego_groups(joint, "speaker") == (True, False, True)
+    assert ego_groups(joint, "adversary") == (False, False, False)  # one slot: nothing to rotate
+    obs, act = torch.randn(B, n, d), torch.randn(B, n, a, requires_grad=True)
+    adv_obs, adv_act = torch.randn(B, 1, 6), torch.randn(B, 1, 3)
+    sp_obs, sp_act = torch.randn(B, n, 2), torch.randn(B, n, 1)
+    mask = torch.ones(B, n, dtype=torch.bool)
+    inp = JointInput([0, 0, 0], n, own=0, rotate=ego_groups(joint, "agents"))
+    out = inp(obs, act, mask, adv_obs, adv_act, torch.ones(B, 1, dtype=torch.bool), sp_obs, sp_act, mask)
+    own, sp = torch.cat([obs, act], -1), torch.cat([sp_obs, sp_act], -1)
+    for c in range(n):
+        order = [(c + j) % n for j in range(n)]
+        want = torch.cat([own[:, order].flatten(1), torch.cat([adv_obs, adv_act], -1).flatten(1),
+                          sp[:, order].flatten(1)], -1)
+        torch.testing.assert_close(out[:, c], want)
+    assert out[:, 1, : d + a].equal(own[:, 1])  # slot 1's own inputs come first in its copy
+    q = (out * torch.randn(out.shape[-1])).sum(-1)  # one shared linear Q, as a shared critic
+    for c in range(n):
+        g = torch.autograd.grad(q[:, c].sum(), act, retain_graph=True)[0]
+        assert (g[:, [j for j in range(n) if j != c]] == 0).all() and g[:, c].abs().sum() > 0

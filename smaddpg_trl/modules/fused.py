@@ -204,7 +204,7 @@ class FusedJointDDPG:
         if rotate is not None and any(rotate):
             n, cols, start = own.size, torch.arange(self.F).repeat(own.size, 1), 0
             for g, w, rot in zip(joint, width, rotate):
-                if rot:  # copy c's position j holds slot (c + j) mod n: x_c[start + j per + t] = x[start + slot per + t]
+                if rot:  # copy c's position j holds slot (c + j) mod n: x_c[s + j·per + t] = x[s + slot·per + t]
                     per_g, ar = w // g.size, torch.arange(n)
                     slot = (ar.unsqueeze(-1) + ar) % n
                     cols[:, start : start + w] = (start + slot.unsqueeze(-1) * per_g + torch.arange(per_g)).flatten(1)
@@ -227,7 +227,8 @@ class FusedJointDDPG:
         w, b = layers[0]
         wx = w[..., : self.F]
         if self.inv is not None:  # slot c's copy through W P_c: [n, F, h]
-            wt = wx[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.inv] if w.dim() == 3 else wx.T[self.inv]
+            slots = torch.arange(self.n, device=w.device).unsqueeze(-1)
+            wt = wx[slots, :, self.inv] if w.dim() == 3 else wx.T[self.inv]
             z = torch.matmul(x, wt) + b.unsqueeze(-2)
         elif w.dim() == 3:
             z = torch.matmul(x, wx.transpose(-1, -2)) + b.unsqueeze(-2)

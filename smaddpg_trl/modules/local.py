@@ -75,7 +75,8 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
     ``joint`` (MADDPG as in Lowe et al.): the env's groups (`Group`s) whose every slot's observation, sets
     and action the critic reads (`JointInput`), both sides included; each slot of this group keeps its
     own critic parameters; ``ego``: slot c's copy lists its own group (and its paired group) from slot c on
-    (`JointInput`'s ``rotate``, the agent-centric layout). ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
+    (`JointInput`'s ``rotate``, the agent-centric layout).
+    ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
     """
     out = [(group, "state_action_value")]
     if joint:

@@ -103,6 +103,29 @@ def test_deception_rewards_match_mpe_formula(safety):
         assert out["agents", "reward"][0, 0, 0].item() < coop - 9
 
 
+def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form():
+    """``arrival_reward=true``: the adversary gets −d/100 + 30 inside r_uav + r_aim of the goal; the cooperators
+    (d_adv − min d_coop)/100 + 30 while one of them is inside, − 30 while the adversary is."""
+    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=True)
+    env.reset()
+    env.state["goal"] = T([1])
+    lms = T([[[-80.0, -80.0, 150.0], [40.0, 70.0, 150.0]]])
+    far = T([90.0, 70.0]).norm().item()  # the adversary at (-50, 0) from the goal at (40, 70)
+    # (cooperator 1's position, the adversary's, d_coop, d_adv): both outside / a cooperator inside / both inside
+    cases = [((40.0, 40.0), (-50.0, 0.0), 30.0, far), ((40.0, 65.0), (-50.0, 0.0), 5.0, far),
+             ((40.0, 65.0), (40.0, 62.0), 5.0, 8.0)]
+    for (x1, y1), (xa, ya), d_coop, d_adv in cases:
+        out = place(env, agents=T([[[0.0, 0.0, 150.0], [x1, y1, 150.0]]]), adversary=T([[[xa, ya, 150.0]]]),
+                    landmarks=lms, obstacles=far_obstacles(env))
+        coop_in, adv_in = 30.0 * (d_coop <= env.cfg.d_aim), 30.0 * (d_adv <= env.cfg.d_aim)
+        assert out["agents", "reward"][0, :, 0].tolist() == pytest.approx(
+            [(d_adv - d_coop) / 100 + coop_in - adv_in] * 2, abs=1e-4)
+        assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100 + adv_in, abs=1e-4)
+    assert out["adv_success"].item() == 1.0 and out["success"].item() == 1.0
+    with pytest.raises(ValueError, match="arrival_reward must be true or false"):
+        make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward="yes")
+
+
 def test_deception_adversary_sees_every_cooperator_and_landmark_at_any_scale():
     for M, n in ((3, 2), (6, 6), (12, 7)):
         env = make_env("deception", num_envs=2, n_agents=n, max_agents=M, seed=0)

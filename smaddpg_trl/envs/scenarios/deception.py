@@ -18,6 +18,13 @@ position, presence), read by a permutation-invariant set network, so its policy 
 observation is the fixed-size flight part (with the vector to its landmark: its personality action when
 a learner assigns one, else the nearest). Success (read at episode end): AG — some cooperator within
 r_uav + r_aim of the goal; ADV — the adversary within it.
+
+``arrival_reward=True`` (``+scenario.world.arrival_reward=true``) adds eq. 18's arrival term r_a (+30 a step
+inside the arrival radius), which the paper's reward (eq. 20) gives every algorithm, to both sides' task
+rewards in MPE's zero-sum form: the adversary gets +r_a at the goal, the cooperators +r_a when one of them
+is at it and −r_a when the adversary is. Under −d alone an adversary unsure of the goal does best hovering
+at the weighted geometric median of its belief, between landmarks (README); with r_a, committing to its
+likeliest landmark pays. Off by default (MPE has no arrival term).
 """
 
 from __future__ import annotations
@@ -33,6 +40,12 @@ class Deception(Scenario):
     defaults = {"safety_terms": False}  # MPE's simple_adversary (see the module docstring)
     shared_reward = ("agents",)  # the cooperators' task reward is one team number
     hidden_flags = {"adversary": ("is_goal",)}
+    extra_defaults = {"arrival_reward": False}
+
+    def __init__(self, cfg, max_agents):
+        super().__init__(cfg, max_agents)
+        if not isinstance(self.params["arrival_reward"], bool):
+            raise ValueError(f"arrival_reward must be true or false, got {self.params['arrival_reward']!r}")
 
     def groups(self) -> list[Group]:
         M = self.M
@@ -90,8 +103,13 @@ class Deception(Scenario):
         M, c = self.M, self.cfg
         _, d = self._goal(world, state)
         d_adv = d[M : M + 1]
-        coop = (d_adv - self._d_coop(world, d)) / c.distance_scale
+        d_coop = self._d_coop(world, d)
+        coop = (d_adv - d_coop) / c.distance_scale
         adv = -d_adv / c.distance_scale
+        if self.params["arrival_reward"]:  # eq. 18's r_a beside MPE's distance terms, mirrored for the cooperators
+            adv_in = c.r_arr * (d_adv <= c.d_aim).float()
+            coop = coop + c.r_arr * (d_coop <= c.d_aim).float() - adv_in
+            adv = adv + adv_in
         if c.safety_terms:
             coop = coop + world.safety_reward(self.agents)
             adv = adv + world.safety_reward(slice(M, M + 1))

@@ -103,6 +103,13 @@ class WorldConfig:
     """Nearest obstacles in a local observation."""
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
+    contact_features: bool = False
+    """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next (issue 11): the
+    surface gap now, the smallest gap over the next ``contact_horizon`` s if both keep their velocities, and the
+    time to it / horizon (gaps in units of 2 r_critic, clipped to [−1, 2]). Off: 7 numbers per body, as before
+    (relative position and velocity, presence), from which a network must compute the closest approach itself."""
+    contact_horizon: float = 5.0
+    """Look-ahead of ``contact_features``, seconds."""
 
     # --- checks -----------------------------------------------------------------------------------
     validate_actions: bool = True
@@ -136,7 +143,7 @@ class WorldConfig:
 
     def validate(self) -> None:
         positive = ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale",
-                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin"]
+                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin", "contact_horizon"]
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")

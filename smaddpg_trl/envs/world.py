@@ -205,8 +205,8 @@ class World:
         """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
         (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
 
-        Per body: position relative to the UAV / distance_scale, [relative velocity / v_max],
-        present flag; sorted by distance (invisible bodies last), zero-padded to k.
+        Per body: position relative to the UAV / distance_scale, [relative velocity / v_max, [the 3
+        `_contact_features`]], present flag; sorted by distance (invisible bodies last), zero-padded to k.
 
         Eager mode selects with `torch.topk`; under `torch.compile` with `_rank_select`, which
         inductor fuses (topk stays an opaque library call there). Both order ties by index.
@@ -215,7 +215,11 @@ class World:
         d = self.dist[:, block]  # [U, m, B]
         parts = [self.rel[:, :, block] / cfg.distance_scale]
         if with_vel:
-            parts.append((self.v[:, block].unsqueeze(1) - self.v[:, :U].unsqueeze(2)) / cfg.v_max)
+            w = self.v[:, block].unsqueeze(1) - self.v[:, :U].unsqueeze(2)  # [3, U, m, B], m/s
+            parts.append(w / cfg.v_max)
+            if cfg.contact_features:
+                parts.append(self._contact_features(self.rel[:, :, block], w, self.gap[:, block],
+                                                    self.contact_d[:, block]))
         m = d.shape[1]
         x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m, B]; last channel = distance
         if m > 1:
@@ -230,6 +234,19 @@ class World:
         if feat.shape[2] < k:
             feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
         return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major
+
+    def _contact_features(self, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor,
+                          contact_d: torch.Tensor) -> torch.Tensor:
+        """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the surface gap now, the smallest gap
+        over the next ``contact_horizon`` seconds if both keep their velocities (closest approach of r + w t,
+        t in [0, H]), and that time / H; gaps in units of the critical zone's width 2 r_critic, clipped to
+        [−1, 2] (beyond it the pair is outside every safety term)."""
+        cfg = self.cfg
+        H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
+        ww = (w * w).sum(0)
+        t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
+        ahead = norm(r + w * t) - contact_d  # the gap at closest approach (hidden bodies: zeroed by `nearest`)
+        return torch.stack([(gap / scale).clamp(-1.0, 2.0), (ahead / scale).clamp(-1.0, 2.0), t / H], 0)
 
     def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
         """Indices [U, k, B] of the k smallest of d [U, m, B] by rank:

@@ -99,7 +99,8 @@ class Scenario:
     def flight_obs_dim(self, with_goal: bool = True) -> int:
         """Size of the shared UAV observation built by `flight_obs`."""
         c = self.cfg
-        return 6 + (3 if with_goal else 0) + 7 * c.k_agents + 7 * c.k_obstacles + 4 * c.k_landmarks
+        mover = 7 + (3 if c.contact_features else 0)
+        return 6 + (3 if with_goal else 0) + mover * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
 
     # ----------------------------------------------------------- per-episode / per-step hooks
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
@@ -161,7 +162,8 @@ class Scenario:
 
         own velocity / v_max (3), own position in the task region scaled to [-1, 1] (3),
         [vector to its goal / distance_scale (3)], k nearest UAVs (rel pos, rel vel, present),
-        k nearest obstacles (rel pos, rel vel, present), k nearest landmarks (rel pos, present).
+        k nearest obstacles (rel pos, rel vel, present), k nearest landmarks (rel pos, present); with
+        ``contact_features`` each UAV / obstacle also gap now, smallest gap ahead, time to it (before present).
         """
         c = self.cfg
         feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]

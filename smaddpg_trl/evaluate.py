@@ -14,7 +14,9 @@ cooperators against another run's adversary (Table 3's cross-play; of any algori
 other run's config). Every result also carries issue 11's
 safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /
 ``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
-of the episode, metres).
+of the episode, metres). ``safety_filter=rvo out=<name>.json`` passes the cooperators' commands through the
+classical baseline's RVO (`SafetyFilter`: the policy's command is the preferred velocity), reported apart from the
+policy alone, with its cost (``filter_ms_per_step``).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse]
 [world=n_obstacles=8,moving_targets=true] out=<path>.json``
@@ -36,7 +38,7 @@ from .stats import ci95
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
-        "world": (str, "")}
+        "world": (str, ""), "safety_filter": (str, "none")}
 METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist",
            "goal_nearest")
 
@@ -50,11 +52,16 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
 
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
-             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu") -> dict:
+             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none") -> dict:
+    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart)."""
     import torch
 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device)
+    if safety_filter == "rvo":
+        from .envs.scripted import SafetyFilter
+
+        ev = SafetyFilter(ev)
     cfg = ev.cfg
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
@@ -69,6 +76,9 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
            "episodes": rounds * B, "seed": seed}
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
+    if safety_filter != "none":
+        out["safety_filter"] = safety_filter
+        out["filter_ms_per_step"] = 1000 * ev.seconds / max(ev.calls, 1)
     return _summarise(out, cols)
 
 
@@ -194,8 +204,13 @@ def main(argv: list[str]) -> int:
         raise UserError(f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
     if "/" in a["out"] or not a["out"].endswith(".json"):
         raise UserError(f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
+    if a["safety_filter"] not in ("none", "rvo"):
+        raise UserError(f"safety_filter must be 'none' or 'rvo', got {a['safety_filter']!r}")
+    if a["safety_filter"] != "none" and a["out"] == "eval.json":
+        raise UserError("safety_filter=rvo needs out=<name>.json other than eval.json (the policy alone's result "
+                        "stays there; the filtered one is reported apart)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"])
+                   a["device"], a["safety_filter"])
     save(out, run_dir / a["out"])
     print(json.dumps(out))
     return 0

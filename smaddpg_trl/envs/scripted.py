@@ -121,13 +121,17 @@ class ScriptedPolicy:
 
     def _rvo(self, td: TensorDictBase, goal: torch.Tensor) -> torch.Tensor:
         """Velocity command in [-1, 1]^3 for the cooperators by sampled reciprocal velocity obstacles."""
+        # preferred velocity: straight at the goal, slowing down over the last 20 m
+        to_goal = goal - td["agents", "position"]
+        d = to_goal.norm(dim=-1, keepdim=True)
+        return self.rvo_command(td, to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0) * self.env.cfg.v_max)
+
+    def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor) -> torch.Tensor:
+        """The cooperators' velocity command in [-1, 1]^3 [B, n, 3]: among v_pref [B, n, 3] (m/s) and the candidates
+        within one step's acceleration of their velocity, the one that scores best by ``|v − v_pref| + w / ttc``."""
         env, cfg = self.env, self.env.cfg
         pos, vel, mask = td["agents", "position"], td["agents", "velocity"], td["agents", "mask"]
         B, n, _ = pos.shape
-        # preferred velocity: straight at the goal, slowing down over the last 20 m
-        to_goal = goal - pos
-        d = to_goal.norm(dim=-1, keepdim=True)
-        v_pref = to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0) * cfg.v_max
         # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
@@ -168,3 +172,37 @@ class ScriptedPolicy:
         cost = (cand - v_pref.unsqueeze(-2)).norm(dim=-1) + risk
         best = torch.gather(cand, 2, cost.argmin(-1)[..., None, None].expand(B, n, 1, 3)).squeeze(2)
         return best / cfg.v_max
+
+
+class SafetyFilter:
+    """A policy's cooperators' commanded velocities through `ScriptedPolicy.rvo_command` (the same sampled RVO as the
+    classical baseline, with the policy's command as the preferred velocity): a safety filter on the learned
+    controller, offered as an option and reported apart from the policy alone (issue 11 asks the learned policy
+    alone to fly collision-free). Wraps anything `loop.run_round` drives (``act``, ``algos``, ``target_groups``,
+    ``env``); every other attribute is the wrapped policy's."""
+
+    def __init__(self, policy, **rvo_kw):
+        self.policy = policy
+        self.rvo = ScriptedPolicy(policy.env, avoid="rvo", **rvo_kw)
+        self.seconds, self.calls = 0.0, 0
+
+    def __getattr__(self, name):
+        return getattr(self.__dict__["policy"], name)
+
+    def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
+        """`Policy.rollout` with this filter acting (the wrapped policy's own would act unfiltered)."""
+        from ..loop import run_round
+
+        return run_round(self.env, self, n_agents, explore=explore)
+
+    def act(self, td: TensorDictBase, t: int, targets, explore: bool):
+        import time
+
+        td, targets, decided = self.policy.act(td, t, targets, explore)
+        t0 = time.perf_counter()
+        a = td["agents", "action"]
+        v_pref = a / a.norm(dim=-1, keepdim=True).clamp_min(1.0) * self.policy.env.cfg.v_max  # what the env would fly
+        td["agents", "action"] = self.rvo.rvo_command(td, v_pref)
+        self.seconds += time.perf_counter() - t0
+        self.calls += 1
+        return td, targets, decided

@@ -47,6 +47,45 @@ def test_rvo_avoids_a_head_on_pair_that_straight_flight_hits(B):
     assert (seps["rvo"] > 0).all()  # the avoiding pair never does
 
 
+def test_safety_filter_turns_a_policy_that_flies_head_on_into_one_that_passes():
+    """`SafetyFilter` around a policy that commands two UAVs straight at each other's side at full speed: alone
+    they touch; filtered by RVO (its command as the preferred velocity) they pass and still arrive."""
+    from smaddpg_trl.envs.scripted import SafetyFilter
+
+    class Straight:  # a stand-in for a trained `Policy`: full speed at the other side, no avoidance
+        algos, target_groups = {}, set()
+
+        def __init__(self, env, goal):
+            self.env, self.goal, self.marker = env, goal, "inner"
+
+        def act(self, td, t, targets, explore):
+            d = self.goal - td["agents", "position"]
+            td["agents", "action"] = d / d.norm(dim=-1, keepdim=True).clamp_min(1e-6) * (d.norm(dim=-1, keepdim=True)
+                                                                                          / 20).clamp(max=1)
+            return td, targets or {}, []
+
+    B, seps = 2, {}
+    goal = T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]]).expand(B, 2, 3)
+    for filtered in (False, True):
+        env = make_env("planning", num_envs=B, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
+        td = env.reset()
+        td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]).expand(B, 2, 3),
+                             landmarks=goal))
+        pol = Straight(env, goal)
+        pol = SafetyFilter(pol) if filtered else pol
+        assert pol.marker == "inner"  # the wrapper reads through to the policy
+        sep = torch.full((B,), float("inf"))
+        for t in range(30):
+            td, _, _ = pol.act(td, t, {}, False)
+            td = env.step(td).get("next")
+            sep = torch.minimum(sep, td["min_separation"].squeeze(-1))
+        seps[filtered] = sep
+        arrived = (td["agents", "position"] - goal).norm(dim=-1) <= env.cfg.d_aim
+        assert arrived.all()
+    assert (seps[False] <= 0).all() and (seps[True] > 0).all()
+    assert pol.calls == 30 and pol.seconds > 0
+
+
 def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp_path):
     from smaddpg_trl.evaluate import evaluate_scripted
 
@@ -63,6 +102,8 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["policy=scripted", "scenario=planning", "avoid=orca", "out=x.json"], "avoid must be one of ['repulse', 'rvo']"),
     (["policy=scripted", "scenario=planning"], "policy=scripted needs out=<path>.json"),
     (["policy=learned", "run_dir=."], "policy must be 'trained'"),
+    (["run_dir=.", "safety_filter=orca", "out=x.json"], "safety_filter must be 'none' or 'rvo'"),
+    (["run_dir=.", "safety_filter=rvo"], "safety_filter=rvo needs out=<name>.json other than eval.json"),
     (["policy=scripted", "scenario=planning", "world=n_obstaclez=8", "out=x.json"], "unknown parameter 'n_obstaclez'"),
     (["policy=scripted", "scenario=planning", "world=n_obstacles", "out=x.json"], "world takes key=value pairs"),
 ])

@@ -63,3 +63,12 @@ def test_runs_without_central_parameters_or_with_a_growing_observation_are_refus
     load_trained(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
     # one network shared by every slot (algo.share_params, DDPG's default) is scale-free: nothing to start from
     assert evaluate(runs["ddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8
+
+
+def test_evaluate_with_the_rvo_safety_filter_acts_through_it(runs):
+    """``safety_filter=rvo``: the trained policy's commands pass through `SafetyFilter` in `evaluate`'s own rollouts
+    (its time per step is counted), reported with the filter named; the unfiltered call has neither."""
+    plain = evaluate(runs["planning"], episodes=8, num_envs=8)
+    out = evaluate(runs["planning"], episodes=8, num_envs=8, safety_filter="rvo")
+    assert out["safety_filter"] == "rvo" and out["filter_ms_per_step"] > 0
+    assert "safety_filter" not in plain and out["collision_free"] <= out["success"]

@@ -16,7 +16,8 @@ safety record: ``collision_free`` (success with no real contact in the episode),
 ``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
 of the episode, metres). ``safety_filter=rvo out=<name>.json`` passes the cooperators' commands through the
 classical baseline's RVO (`SafetyFilter`: the policy's command is the preferred velocity), reported apart from the
-policy alone, with its cost (``filter_ms_per_step``).
+policy alone, with its cost (``filter_ms_per_step``). ``world=n_obstacles=8,moving_targets=true out=<name>.json``
+evaluates the run's policies in a harder world than the one they trained in (observations must keep their sizes).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse]
 [world=n_obstacles=8,moving_targets=true] out=<path>.json``
@@ -44,20 +45,22 @@ METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_
 
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
-                 checkpoint: str = "last", device: str = "cpu"):
+                 checkpoint: str = "last", device: str = "cpu", world: dict | None = None):
     """A run's trained `Policy` on fresh envs: (policy, n_agents to evaluate at, adversary description or None)."""
     from .policy import Policy
 
-    return Policy.load(run_dir, num_envs, seed, n_agents, adversary, checkpoint, device)
+    return Policy.load(run_dir, num_envs, seed, n_agents, adversary, checkpoint, device, world)
 
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
-             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none") -> dict:
-    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart)."""
+             num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
+             world: dict | None = None) -> dict:
+    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart); ``world``:
+    overrides of the run's world (`Policy.load`)."""
     import torch
 
     B = max(1, min(num_envs, episodes))
-    ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device)
+    ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     if safety_filter == "rvo":
         from .envs.scripted import SafetyFilter
 
@@ -74,6 +77,8 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
                 cols.setdefault(k, []).append(v)
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": rounds * B, "seed": seed}
+    if world:
+        out["world"] = dict(world)
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     if safety_filter != "none":
@@ -209,8 +214,11 @@ def main(argv: list[str]) -> int:
     if a["safety_filter"] != "none" and a["out"] == "eval.json":
         raise UserError("safety_filter=rvo needs out=<name>.json other than eval.json (the policy alone's result "
                         "stays there; the filtered one is reported apart)")
+    world = parse_world(a["world"])
+    if world and a["out"] == "eval.json":
+        raise UserError("world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"], a["safety_filter"])
+                   a["device"], a["safety_filter"], world)
     save(out, run_dir / a["out"])
     print(json.dumps(out))
     return 0

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
+from omegaconf import OmegaConf, open_dict
 from tensordict import TensorDictBase
 
 from .algos import ALGOS, Algorithm
@@ -108,11 +108,13 @@ class Policy:
 
     @classmethod
     def load(cls, run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
-             checkpoint: str = "last", device: str = "cpu") -> tuple[Policy, int, str | None]:
+             checkpoint: str = "last", device: str = "cpu",
+             world: dict | None = None) -> tuple[Policy, int, str | None]:
         """A run's trained policies (and optionally another run's adversary) on ``num_envs`` fresh envs seeded
         ``seed``: (policy, n_agents to run at, adversary description or None). ``n_agents`` beyond the run's
         agent slots: the env is built at that capacity and each algorithm's `load_policy` fills the new slots
-        (SMADDPG from its central parameters θ_N) or refuses."""
+        (SMADDPG from its central parameters θ_N) or refuses. ``world``: overrides of the run's world (a harder one:
+        ``{"n_obstacles": 8, "moving_targets": True}``); the observations must keep their sizes."""
         from .checkpoint import load_checkpoint
         from .cli import UserError
         from .config import restore_config
@@ -126,13 +128,21 @@ class Policy:
         state = read(run_dir)
         cfg = restore_config(state["config"])
         cfg.trainer.num_envs, cfg.trainer.progress, cfg.seed, cfg.device = num_envs, False, seed, device
+        if world:
+            with open_dict(cfg.scenario.world):
+                cfg.scenario.world.update(world)
         M = state["max_agents"]
         if n_agents < 0:
             raise UserError(f"n_agents must be >= 1 (0: the run's largest scale), got {n_agents}")
         n = n_agents or max(schedule_scales(cfg))  # default: the largest scale it trained at
         cfg.scenario.max_agents = max(M, n)
         seed_everything(seed)
-        env = make_run_env(cfg, num_envs, capacity=max_agents(cfg))
+        try:
+            env = make_run_env(cfg, num_envs, capacity=max_agents(cfg))
+        except (ValueError, TypeError) as e:  # make_env names a bad world key or value
+            if not world:
+                raise
+            raise UserError(f"world: {e}") from None
         algos, _, assign_step = build_sides(cfg, env, total_steps=1)
         dims = {g.name: g.obs_dim for g in env.groups}
         if n <= M:

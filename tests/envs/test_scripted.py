@@ -104,6 +104,7 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["policy=learned", "run_dir=."], "policy must be 'trained'"),
     (["run_dir=.", "safety_filter=orca", "out=x.json"], "safety_filter must be 'none' or 'rvo'"),
     (["run_dir=.", "safety_filter=rvo"], "safety_filter=rvo needs out=<name>.json other than eval.json"),
+    (["run_dir=.", "world=n_obstacles=8"], "world= needs out=<name>.json other than eval.json"),
     (["policy=scripted", "scenario=planning", "world=n_obstaclez=8", "out=x.json"], "unknown parameter 'n_obstaclez'"),
     (["policy=scripted", "scenario=planning", "world=n_obstacles", "out=x.json"], "world takes key=value pairs"),
 ])

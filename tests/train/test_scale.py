@@ -72,3 +72,14 @@ def test_evaluate_with_the_rvo_safety_filter_acts_through_it(runs):
     out = evaluate(runs["planning"], episodes=8, num_envs=8, safety_filter="rvo")
     assert out["safety_filter"] == "rvo" and out["filter_ms_per_step"] > 0
     assert "safety_filter" not in plain and out["collision_free"] <= out["success"]
+
+
+def test_evaluate_in_a_harder_world_than_the_run_trained_in(runs):
+    """``world=``: the run's policies in a world with other obstacle counts / moving targets (the obstacle and landmark
+    observations are the k nearest, so their sizes do not change); a bad key is one line naming it."""
+    out = evaluate(runs["planning"], episodes=8, num_envs=8, world={"n_obstacles": 8, "moving_targets": True})
+    assert out["world"] == {"n_obstacles": 8, "moving_targets": True} and "collision_free" in out
+    ev = load_trained(runs["planning"], num_envs=2, seed=0, world={"n_obstacles": 8})[0]
+    assert ev.env.world.O == 8
+    with pytest.raises(UserError, match="world: .*n_obstaclez"):
+        load_trained(runs["planning"], num_envs=2, seed=0, world={"n_obstaclez": 8})

@@ -244,8 +244,14 @@ ANCHOR = "benchmarl_maddpg_same_work.py"  # ../shared/anchors/: BenchMARL 1.5 MA
 
 
 # the pinned work of `bench train` / `bench update` (issue 10): 2x64 MLPs for every learner, whatever a yaml's default
-# width (MADDPG's is 128 since session 9), and no greedy-policy average (BenchMARL keeps none)
+# width (MADDPG's is 128 since session 9), and no greedy-policy average (BenchMARL keeps none); see `pinned`
 PINNED = ["algo.hidden=64", "adversary_algo.hidden=64", "algo.policy_ema=null", "adversary_algo.policy_ema=null"]
+
+
+def pinned(algo: str) -> list[str]:
+    """`PINNED` for ``algo``: MADDPG also keeps its pre-session-10 critic layout (one joint input for every slot,
+    `MADDPGConfig.ego_critic` off: the agent-centric copies cost n first-layer products instead of one)."""
+    return PINNED + (["algo.ego_critic=false"] if algo == "maddpg" else [])
 
 
 def _train_cfg(overrides: list[str]):
@@ -286,7 +292,7 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
     trainers = {}
     for algo in algos:
         for n in scales:
-            cfg = _train_cfg([*PINNED, f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+            cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
                               "trainer.progress=false", "trainer.warmup_frames=2048"])
             trainers[algo, n] = Trainer(cfg, tmp)
             trainers[algo, n].run_round()  # fills the buffer past warm-up
@@ -392,7 +398,7 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     print("|---|---:|---|---:|---:|---:|---:|---:|")
     for algo in algos:
         for n in scales:
-            cfg = _train_cfg([*PINNED, f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+            cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
                               "trainer.progress=false", "trainer.warmup_frames=1000000000"])
             tr = Trainer(cfg, tempfile.mkdtemp())
             tr.run_round()  # fills the buffers (no updates: warm-up not reached)

@@ -3,8 +3,8 @@
     python experiments/scripted_deception.py [--episodes 256] [--n-agents 6]
 
 Each side flies straight at a landmark at full speed (or hovers), for every pairing of scripted behaviours,
-with the task rewards as MPE has them (``safety_terms=False``, today's default) and with the safety terms
-(the earlier default). Prints each side's mean undiscounted task return per episode (unscaled) and its
+with the task rewards as MPE has them (``safety_terms=False``, today's default), with eq. 18's arrival term
+added (``arrival_reward=True``, session 10) and with the safety terms (the earlier default). Prints each side's mean undiscounted task return per episode (unscaled) and its
 success rate. A strategy that reaches the goal should pay more than hovering for both sides; with the
 safety terms it did not (two UAVs on one landmark are fined -10 a step), which is why DDPG learned 0%.
 """
@@ -27,10 +27,12 @@ def fly(pos, goal):
     return v / d.clamp_min(1e-6) * (d / 20.0).clamp(max=1.0)
 
 
-def run(coop: str, adv: str, safety: bool, episodes: int, n: int, seed: int = 0):
-    env = make_env("deception", num_envs=episodes, n_agents=n, max_agents=n, seed=seed, safety_terms=safety)
+def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
+    env = make_env("deception", num_envs=episodes, n_agents=n, max_agents=n, seed=seed,
+                   safety_terms=reward == "safety", arrival_reward=reward == "arrival")
     td = env.reset()
     lm = td["landmarks", "position"]
+    pick = lm[torch.arange(episodes), torch.randint(n, (episodes,), generator=torch.Generator().manual_seed(seed))]
     goal = lm[torch.arange(episodes), td["landmarks", "is_goal"].float().argmax(-1)]  # [B, 3]
     cover = ScriptedPolicy(env).assign(td)  # one cooperator per landmark (Hungarian)
     ret_c = torch.zeros(episodes)
@@ -47,6 +49,10 @@ def run(coop: str, adv: str, safety: bool, episodes: int, n: int, seed: int = 0)
             b = fly(pa, goal.unsqueeze(1))
         elif adv == "follow":  # flies where the cooperators' centroid flies
             b = fly(pa, p.mean(1, keepdim=True))
+        elif adv == "random":  # commits to a random landmark (what an adversary that reads nothing can do)
+            b = fly(pa, pick.unsqueeze(1))
+        elif adv == "middle":  # hedges: the landmarks' centroid
+            b = fly(pa, lm.mean(1, keepdim=True))
         else:
             b = torch.zeros_like(pa)
         td = env.step(td.update(TensorDict({("agents", "action"): a, ("adversary", "action"): b},
@@ -75,11 +81,11 @@ def main():
     print(f"\ndeception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
     print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
     print("|---|---|---|---:|---:|---:|---:|")
-    for safety in (False, True):
-        label = "with safety terms (before)" if safety else "MPE (default)"
+    labels = {"mpe": "MPE (default)", "arrival": "MPE + eq. 18's arrival term", "safety": "with safety terms (before)"}
+    for reward, label in labels.items():
         for coop in ("goal", "cover", "hover"):
-            for adv in ("goal", "follow", "hover"):
-                rc, sc, ra, sa = run(coop, adv, safety, a.episodes, a.n_agents)
+            for adv in ("goal", "follow", "random", "middle", "hover"):
+                rc, sc, ra, sa = run(coop, adv, reward, a.episodes, a.n_agents)
                 print(f"| {label} | {coop} | {adv} | {rc:.1f} | {100 * sc:.1f}% | {ra:.1f} | {100 * sa:.1f}% |")
 
 

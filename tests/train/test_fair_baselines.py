@@ -263,3 +263,27 @@ def test_every_algorithm_trains_with_a_per_listener_speaker(tmp_path, algo):
     assert (batch.get(("speaker", "mask")) == batch.get(("agents", "mask"))).all()
     if algo == "maddpg":
         assert {("speaker", "observation"), ("agents", "observation")} <= set(sp.critic.in_keys)
+
+
+def test_maddpg_default_critic_is_agent_centric_and_each_slot_sees_its_own_agent_first(tmp_path):
+    """conf/algo/maddpg.yaml turns `MADDPGConfig.ego_critic` on: with the per-listener speaker the listeners' critic
+    input for slot i starts with listener i's observation and action, and the speaker block with speaker slot i's."""
+    c = cfg("scenario=communication", "algo=maddpg", "scenario.n_agents=3", "scenario.max_agents=3",
+            "+scenario.world.speaker_per_listener=true")
+    assert c.algo.ego_critic is True
+    tr = Trainer(c, tmp_path)
+    tr.run_round()
+    lst = tr.main.learners["agents"]
+    assert lst.fused.inv is not None  # the fused path reads the rotated layout too
+    b = tr.sides["algo"].rb.sample()[:64].clone()
+    x = lst.critic[0](b.clone()).get(("agents", "_critic_in"))  # [64, 3 slots, F (+ ids)]
+    own = torch.cat([b.get(("agents", "observation")), b.get(("agents", "action"))], -1)
+    own = own * b.get(("agents", "mask")).unsqueeze(-1)
+    sp = torch.cat([b.get(("speaker", "observation")), b.get(("speaker", "action"))], -1)
+    sp = sp * b.get(("speaker", "mask")).unsqueeze(-1)
+    per, start = own.shape[-1], 3 * own.shape[-1]  # the joint vector: the listeners' blocks, then the speaker's
+    for i in range(3):
+        order = [(i + j) % 3 for j in range(3)]
+        torch.testing.assert_close(x[:, i, :start], own[:, order].flatten(1))
+        torch.testing.assert_close(x[:, i, start : start + 3 * sp.shape[-1]], sp[:, order].flatten(1))
+    assert x[:, 1, :per].equal(own[:, 1])

@@ -4,7 +4,8 @@
 
 Each side flies straight at a landmark at full speed (or hovers), for every pairing of scripted behaviours,
 with the task rewards as MPE has them (``safety_terms=False``, today's default), with eq. 18's arrival term
-added (``arrival_reward=True``, session 10) and with the safety terms (the earlier default). Prints each side's mean undiscounted task return per episode (unscaled) and its
+added (``arrival_reward=True``, session 10) and with the safety terms (the earlier default). Prints each
+side's mean undiscounted task return per episode (unscaled) and its
 success rate. A strategy that reaches the goal should pay more than hovering for both sides; with the
 safety terms it did not (two UAVs on one landmark are fined -10 a step), which is why DDPG learned 0%.
 """

@@ -38,4 +38,28 @@ if [ "${TRAIN:-0}" = 1 ]; then
     [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=planning scenario.n_agents=$N algo=smaddpg seed=$3 \
       +scenario.world.arrival_needs_clearance=true $2 trainer.threads=1 trainer.progress=false hydra.run.dir=$d
   done
+  # session 10: 128 wide seed 2, 256 wide, the closest-approach features in the observation; then communication
+  # and deception with the arrival needing clearance (SMADDPG)
+  clear() {  # name seed overrides...
+    local d=outputs/exp11/$1/seed$2; shift 2
+    [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario.n_agents=$N algo=smaddpg \
+      +scenario.world.arrival_needs_clearance=true "$@" trainer.threads=1 trainer.progress=false hydra.run.dir=$d
+  }
+  clear planning_n${N}_clear_h128 2 scenario=planning seed=2 algo.hidden=128
+  clear planning_n${N}_clear_h256 0 scenario=planning seed=0 algo.hidden=256
+  clear planning_n${N}_clear_h128_cf 0 scenario=planning seed=0 algo.hidden=128 +scenario.world.contact_features=true
+  clear communication_n${N}_smaddpg_clear 0 scenario=communication seed=0
+  clear deception_n${N}_smaddpg_clear 0 scenario=deception adversary_algo=ddpg seed=0
+  # the 128-wide runs in the harder worlds and with the RVO safety filter (evaluation only)
+  hard="world=n_obstacles=8,moving_targets=true"
+  for s in 0 1 2; do
+    d=outputs/exp11/planning_n${N}_clear_h128/seed$s
+    [ -f $d/eval_rvo_filter.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d safety_filter=rvo out=eval_rvo_filter.json
+    [ -f $d/eval_n12.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d n_agents=12 out=eval_n12.json
+    [ -f $d/eval_n12_rvo_filter.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d n_agents=12 safety_filter=rvo \
+      out=eval_n12_rvo_filter.json
+    [ -f $d/eval_moving8.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d $hard out=eval_moving8.json
+    [ -f $d/eval_moving8_rvo_filter.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d $hard safety_filter=rvo \
+      out=eval_moving8_rvo_filter.json
+  done
 fi

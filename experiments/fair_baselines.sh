@@ -70,6 +70,12 @@ for s in $SEEDS; do
     algo.policy_ema=0.001 adversary_algo.policy_ema=0.001
   train deception_n${N}_ddpg_vs_ddpg_h128_ema scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
     algo.hidden=128 adversary_algo.hidden=128 algo.policy_ema=0.001 adversary_algo.policy_ema=0.001
+  # session 10: MADDPG's agent-centric joint critic (now its default) with the per-listener speaker is the plain
+  # communication_n${N}_maddpg_per_listener row; eq. 18's arrival term in deception's task reward (the paper's eq. 20)
+  train deception_n${N}_ddpg_vs_ddpg_arrival scenario=deception scenario.n_agents=$N algo=ddpg adversary_algo=ddpg \
+    +scenario.world.arrival_reward=true
+  train deception_n${N}_smaddpg_vs_ddpg_arrival scenario=deception scenario.n_agents=$N algo=smaddpg \
+    adversary_algo=ddpg +scenario.world.arrival_reward=true
   # the paper's alternation; evaluated at both scales (the run's own eval.json is at N=12)
   train communication_alt_smaddpg scenario=communication schedule=alternate_6_12 algo=smaddpg
   $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/communication_alt_smaddpg/seed$s n_agents=6 out=eval_n6.json | tail -n 1

@@ -69,6 +69,14 @@ class TrainerConfig:
     progress: bool = True
     compile_env: bool = False
     threads: int | None = None
+    teacher: str = "none"
+    """Issue 11: ``rvo`` passes the cooperators' exploring commands through the RVO safety filter during training
+    (`smaddpg_trl.envs.scripted.Teacher`): the filtered command is stored as ``("agents", "teacher_action")``, a
+    label the local actors imitate with weight ``algo.teacher_weight`` (DDPG from demonstrations, Nair et al.
+    2018), and it is what flies in a ``teacher_envs`` share of the envs. Evaluation runs the learned policy alone."""
+    teacher_envs: float = 0.5
+    """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
+    the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
     """torch intra-op threads (null: torch's default)."""
 
 
@@ -149,6 +157,13 @@ def validate(cfg) -> None:
         need(max(scales) <= sc.max_agents, "schedule.phases", f"scales <= scenario.max_agents ({sc.max_agents})",
              scales)
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
+    need(tr.teacher in ("none", "rvo"), "trainer.teacher", "'none' or 'rvo'", tr.teacher)
+    need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
+    w = cfg.algo.teacher_weight
+    need(w == 0 or tr.teacher != "none", "algo.teacher_weight",
+         "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)
+    w = cfg.adversary_algo.teacher_weight
+    need(w == 0, "adversary_algo.teacher_weight", "0 (the teacher labels the cooperators only)", w)
 
 
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:

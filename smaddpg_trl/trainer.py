@@ -89,6 +89,13 @@ class Trainer:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
                               f"round's rollout groups), got {sorted(groups)}")
         self.start_group = groups.pop() if groups else 1
+        self.teacher = None  # issue 11: the RVO filter labels (and, in whole start-state groups, flies) the commands
+        if tr.teacher == "rvo":
+            from .envs.scripted import Teacher
+
+            K = self.start_group
+            teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))
+            self.teacher = Teacher(self.policy, teach)
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0
@@ -115,7 +122,8 @@ class Trainer:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
         if n_agents is None:
             n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
-        return run_round(self.env, self.policy, n_agents, explore=explore, learner=self if learn else None)
+        policy = self.teacher if learn and self.teacher is not None else self.policy
+        return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
 
     @property
     def updates_per_step(self) -> int:

@@ -20,7 +20,7 @@ from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import SoftUpdate
 
-from ..modules.fused import FusedDDPG, FusedJointDDPG, FusedSetDDPG, soft_update
+from ..modules.fused import FusedDDPG, FusedJointDDPG, FusedSetDDPG, masked_mean, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
 from ..modules.sets import ego_groups
 
@@ -59,6 +59,12 @@ class AlgoConfig:
     target actor is such an average with rate ``tau``; a smaller rate averages over longer. Training acts with
     the latest actor plus noise either way."""
 
+    teacher_weight: float = 0.0
+    """Issue 11: the weight of a behaviour-cloning term in the actor loss towards the training teacher's label
+    (``trainer.teacher``), ``teacher_weight · mean|Q| · |μ(o) − a_teacher|²`` (TD3+BC's scaling, Fujimoto & Gu
+    2021, so that the weight does not depend on the reward's scale); 0: plain DDPG. Only groups whose batch holds
+    a label (the cooperators) get the term."""
+
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
         """(ok, key, allowed range, value) for the ranges a schema cannot express; a subclass adds its own."""
@@ -66,7 +72,8 @@ class AlgoConfig:
                 (0 < a.tau <= 1, "tau", "in (0, 1]", a.tau), (a.batch_size > 0, "batch_size", "> 0", a.batch_size),
                 (a.reward_scale > 0, "reward_scale", "> 0", a.reward_scale),
                 (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size),
-                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema)]
+                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema),
+                (a.teacher_weight >= 0, "teacher_weight", ">= 0", a.teacher_weight)]
 
 
 ALGOS: dict[str, type[Algorithm]] = {}
@@ -99,6 +106,8 @@ class GroupLearner:
         act_spec = env.full_action_spec[group, "action"]
         n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
+        # the training teacher labels the cooperators' commands (`envs.scripted.Teacher`): they imitate the label
+        self.teach = cfg.teacher_weight > 0 and group == "agents"
         self.spec = next(g for g in env.groups if g.name == group)
         # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
         self.joint = list(env.groups) if centralised else [self.spec]
@@ -156,6 +165,8 @@ class GroupLearner:
             obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
             out += obs + [(h.name, "action"), (h.name, "mask")]
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
+        if self.teach:
+            out.append((self.group, "teacher_action"))
         return out + [("next", self.group, self.reward_key)]
 
     @torch.no_grad()
@@ -193,6 +204,11 @@ class GroupLearner:
                 batch.set(key, batch.get(key) * self.cfg.reward_scale)
             out = self.loss(batch)
             loss_actor, loss_value = out["loss_actor"], out["loss_value"]
+        losses = {}
+        if self.teach:
+            bc = self.imitation(batch)
+            losses[f"{self.group}/loss_teacher"] = bc.detach()
+            loss_actor = loss_actor + self.cfg.teacher_weight * loss_actor.detach().abs() * bc
         self.opt_actor.zero_grad(set_to_none=True)
         self.opt_critic.zero_grad(set_to_none=True)
         # both losses evaluate the actor's through detached critic parameters: one backward serves both
@@ -206,7 +222,15 @@ class GroupLearner:
         soft_update(self._targets, self._sources, self.cfg.tau)
         if self._ema:
             soft_update(self._ema, self.actor_params, self.cfg.policy_ema)
-        return {f"{self.group}/loss_actor": loss_actor.detach(), f"{self.group}/loss_value": loss_value.detach()}
+        return {f"{self.group}/loss_actor": loss_actor.detach(), f"{self.group}/loss_value": loss_value.detach(),
+                **losses}
+
+    def imitation(self, batch: TensorDictBase) -> torch.Tensor:
+        """Mean over active slots of |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored)."""
+        g = self.group
+        pi = self.actor(batch.select(*self.actor.in_keys)).get((g, "action"))  # a new TensorDict: batch untouched
+        err = (pi - batch.get((g, "teacher_action"))).pow(2).sum(-1)
+        return masked_mean(err, batch.get((g, "mask")))
 
     def step_exploration(self, frames: int = 1) -> None:
         self.noise.step(frames)
@@ -284,7 +308,8 @@ class Algorithm:
 
     def loss_keys(self) -> list[str]:
         """Names of the losses `update` and `end_round` report (metrics.csv columns, checked for NaN/Inf)."""
-        return [f"{g}/{k}" for g in self.learners for k in ("loss_actor", "loss_value")]
+        return [f"{g}/{k}" for g, lr in self.learners.items()
+                for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
 
     def diag_keys(self) -> list[str]:
         """Names of the diagnostics `end_round` reports besides losses (metrics.csv columns)."""

@@ -195,14 +195,37 @@ class SafetyFilter:
 
         return run_round(self.env, self, n_agents, explore=explore)
 
+    def filtered(self, td: TensorDictBase) -> torch.Tensor:
+        """The cooperators' commands in ``td`` through the filter [B, n, 3]."""
+        a = td["agents", "action"]
+        v_pref = a / a.norm(dim=-1, keepdim=True).clamp_min(1.0) * self.policy.env.cfg.v_max  # what the env would fly
+        return self.rvo.rvo_command(td, v_pref)
+
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         import time
 
         td, targets, decided = self.policy.act(td, t, targets, explore)
         t0 = time.perf_counter()
-        a = td["agents", "action"]
-        v_pref = a / a.norm(dim=-1, keepdim=True).clamp_min(1.0) * self.policy.env.cfg.v_max  # what the env would fly
-        td["agents", "action"] = self.rvo.rvo_command(td, v_pref)
+        td["agents", "action"] = self.filtered(td)
         self.seconds += time.perf_counter() - t0
         self.calls += 1
+        return td, targets, decided
+
+
+class Teacher(SafetyFilter):
+    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11): every cooperator's exploring command
+    through the filter is stored as the label ``("agents", "teacher_action")`` the local actors imitate
+    (``algo.teacher_weight``); in the envs of ``teach`` [B] (whole start-state groups, so that SMADDPG's elite
+    memory compares rollouts flown the same way) the filtered command is also what flies, in the others the
+    policy's own, so the labels cover the states the policy alone reaches (DAgger, Ross et al. 2011)."""
+
+    def __init__(self, policy, teach: torch.Tensor, **rvo_kw):
+        super().__init__(policy, **rvo_kw)
+        self.teach = teach.view(-1, 1, 1)
+
+    def act(self, td: TensorDictBase, t: int, targets, explore: bool):
+        td, targets, decided = self.policy.act(td, t, targets, explore)
+        label = self.filtered(td)
+        td["agents", "teacher_action"] = label
+        td["agents", "action"] = torch.where(self.teach, label, td["agents", "action"])
         return td, targets, decided

@@ -76,6 +76,10 @@ for s in $SEEDS; do
     +scenario.world.arrival_reward=true
   train deception_n${N}_smaddpg_vs_ddpg_arrival scenario=deception scenario.n_agents=$N algo=smaddpg \
     adversary_algo=ddpg +scenario.world.arrival_reward=true
+  # session 11: its cooperators against the arrival-reward DDPG adversary (which learned to follow DDPG cooperators
+  # onto the goal); the README's row used seed 2's adversary, the only arrival DDPG-vs-DDPG checkpoint kept
+  $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/deception_n${N}_smaddpg_vs_ddpg_arrival/seed$s \
+    adversary=outputs/exp9/deception_n${N}_ddpg_vs_ddpg_arrival/seed$s out=eval_vs_ddpg_arrival_adversary.json | tail -n 1
   # the paper's alternation; evaluated at both scales (the run's own eval.json is at N=12)
   train communication_alt_smaddpg scenario=communication schedule=alternate_6_12 algo=smaddpg
   $PY -m smaddpg_trl.evaluate run_dir=outputs/exp9/communication_alt_smaddpg/seed$s n_agents=6 out=eval_n6.json | tail -n 1

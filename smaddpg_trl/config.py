@@ -74,6 +74,9 @@ class TrainerConfig:
     (`smaddpg_trl.envs.scripted.Teacher`): the filtered command is stored as ``("agents", "teacher_action")``, a
     label the local actors imitate with weight ``algo.teacher_weight`` (DDPG from demonstrations, Nair et al.
     2018), and it is what flies in a ``teacher_envs`` share of the envs. Evaluation runs the learned policy alone."""
+    teacher_label: str = "greedy"
+    """What the actors imitate: ``greedy`` (the filter on the actor's own greedy command) or ``executed`` (the filter
+    on the exploring command, noise included)."""
     teacher_envs: float = 0.5
     """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
     the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
@@ -159,6 +162,8 @@ def validate(cfg) -> None:
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
     need(tr.teacher in ("none", "rvo"), "trainer.teacher", "'none' or 'rvo'", tr.teacher)
     need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
+    need(tr.teacher_label in ("greedy", "executed"), "trainer.teacher_label", "'greedy' or 'executed'",
+         tr.teacher_label)
     w = cfg.algo.teacher_weight
     need(w == 0 or tr.teacher != "none", "algo.teacher_weight",
          "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)

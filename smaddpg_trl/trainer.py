@@ -95,7 +95,7 @@ class Trainer:
 
             K = self.start_group
             teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))
-            self.teacher = Teacher(self.policy, teach)
+            self.teacher = Teacher(self.policy, teach, label=tr.teacher_label)
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0

@@ -195,9 +195,9 @@ class SafetyFilter:
 
         return run_round(self.env, self, n_agents, explore=explore)
 
-    def filtered(self, td: TensorDictBase) -> torch.Tensor:
-        """The cooperators' commands in ``td`` through the filter [B, n, 3]."""
-        a = td["agents", "action"]
+    def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None) -> torch.Tensor:
+        """The cooperators' commands ``a`` [B, n, 3] (default: ``td``'s) through the filter [B, n, 3]."""
+        a = td["agents", "action"] if a is None else a
         v_pref = a / a.norm(dim=-1, keepdim=True).clamp_min(1.0) * self.policy.env.cfg.v_max  # what the env would fly
         return self.rvo.rvo_command(td, v_pref)
 
@@ -213,19 +213,28 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11): every cooperator's exploring command
-    through the filter is stored as the label ``("agents", "teacher_action")`` the local actors imitate
-    (``algo.teacher_weight``); in the envs of ``teach`` [B] (whole start-state groups, so that SMADDPG's elite
-    memory compares rollouts flown the same way) the filtered command is also what flies, in the others the
-    policy's own, so the labels cover the states the policy alone reaches (DAgger, Ross et al. 2011)."""
+    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11). Each step every cooperator gets a label
+    ``("agents", "teacher_action")`` that the local actors imitate (``algo.teacher_weight``): with ``label="greedy"``
+    the filter applied to the actor's own greedy command — equal to that command wherever the filter does not step
+    in, so imitating it only corrects what the filter corrects — or with ``"executed"`` the filter applied to the
+    exploring command (the label then carries the exploration noise). In the envs of ``teach`` [B] (whole
+    start-state groups, so that SMADDPG's elite memory compares rollouts flown the same way) the filtered exploring
+    command is what flies, in the others the policy's own, so that the labels also cover the states the policy
+    alone reaches (DAgger, Ross et al. 2011)."""
 
-    def __init__(self, policy, teach: torch.Tensor, **rvo_kw):
+    def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", **rvo_kw):
         super().__init__(policy, **rvo_kw)
-        self.teach = teach.view(-1, 1, 1)
+        self.teach, self.label = teach.view(-1, 1, 1), label
+        self.actor = next(a.learners["agents"].actor for a in policy.algos.values() if "agents" in a.learners)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
-        label = self.filtered(td)
-        td["agents", "teacher_action"] = label
-        td["agents", "action"] = torch.where(self.teach, label, td["agents", "action"])
+        flown = self.filtered(td)
+        if self.label == "greedy":
+            with torch.no_grad():
+                greedy = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
+            td["agents", "teacher_action"] = self.filtered(td, greedy)
+        else:
+            td["agents", "teacher_action"] = flown
+        td["agents", "action"] = torch.where(self.teach, flown, td["agents", "action"])
         return td, targets, decided

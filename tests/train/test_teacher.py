@@ -3,7 +3,9 @@ cooperator's exploring command, flies it in whole start-state groups, and the ac
 
 from __future__ import annotations
 
+import pytest
 import torch
+from tensordict import TensorDict
 
 from smaddpg_trl.algos.base import GroupLearner
 from smaddpg_trl.trainer import Trainer
@@ -14,19 +16,30 @@ TEACH = ["scenario=planning", "algo=smaddpg", "scenario.n_agents=3", "algo.start
          "algo.teacher_weight=1.0", "trainer.teacher_envs=0.5", "trainer.warmup_frames=100000000"]
 
 
-def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp_path):
-    tr = Trainer(cfg(*TEACH), tmp_path)
+@pytest.mark.parametrize("label", ["greedy", "executed"])
+def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp_path, label):
+    tr = Trainer(cfg(*TEACH, f"trainer.teacher_label={label}"), tmp_path)
     assert tr.teacher.teach.view(-1).tolist() == [True] * 4 + [False] * 4  # 8 envs, groups of 4: the first group
     tr.run_round()
     data = tr.sides["algo"].rb.storage[: len(tr.sides["algo"].rb)]  # steps in order, each the 8 envs in order
-    act, label = data["agents", "action"].view(-1, 8, 3, 3), data["agents", "teacher_action"].view(-1, 8, 3, 3)
+    act, lab = data["agents", "action"].view(-1, 8, 3, 3), data["agents", "teacher_action"].view(-1, 8, 3, 3)
     mask = data["agents", "mask"].view(-1, 8, 3)[..., None].expand_as(act)
-    assert torch.equal(act[:, :4][mask[:, :4]], label[:, :4][mask[:, :4]])  # the teacher's group flew the label
-    # the others flew the policy's own exploring command, which the filter changes (labels differ somewhere)
-    assert not torch.equal(act[:, 4:][mask[:, 4:]], label[:, 4:][mask[:, 4:]])
-    assert label.abs().max() <= 1.0 + 1e-6  # a command in the action's range
-    assert "agents/loss_teacher" in tr.columns()
-    assert tr.sides["algo"].algo.learners["agents"].teach and "global/loss_nll" in tr.columns()
+    if label == "executed":  # the teacher's group flew the label
+        assert torch.equal(act[:, :4][mask[:, :4]], lab[:, :4][mask[:, :4]])
+    # the others flew the policy's own exploring command, which is not the label
+    assert not torch.equal(act[:, 4:][mask[:, 4:]], lab[:, 4:][mask[:, 4:]])
+    assert lab.abs().max() <= 1.0 + 1e-6  # a command in the action's range
+    assert "agents/loss_teacher" in tr.columns() and "global/loss_nll" in tr.columns()
+    # one step by hand: the greedy label is the filter on the actor's greedy command, whatever the noise
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    actor = tr.main.learners["agents"].actor
+    greedy = actor(td.select(*actor.in_keys))["agents", "action"]
+    want = tr.teacher.filtered(td, greedy)
+    if label == "greedy":
+        torch.testing.assert_close(td["agents", "teacher_action"], want)
+    else:
+        assert not torch.allclose(td["agents", "teacher_action"], want)  # the noise is in the label
 
 
 def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_the_label(tmp_path):

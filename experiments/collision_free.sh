@@ -62,4 +62,15 @@ if [ "${TRAIN:-0}" = 1 ]; then
     [ -f $d/eval_moving8_rvo_filter.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d $hard safety_filter=rvo \
       out=eval_moving8_rvo_filter.json
   done
+  # session 11: the RVO filter as a training teacher (trainer.teacher=rvo), evaluated alone (the run's eval.json)
+  clear planning_n${N}_teach_executed_w04 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
+    trainer.teacher_label=executed algo.teacher_weight=0.4
+  clear planning_n${N}_teach_greedy_w1 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
+    algo.teacher_weight=1.0
+  clear planning_n${N}_teach_greedy_w4 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
+    algo.teacher_weight=4.0
+  d=outputs/exp11/deception_n${N}_smaddpg_teach/seed0
+  [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=deception scenario.n_agents=$N algo=smaddpg \
+    adversary_algo=ddpg trainer.teacher=rvo algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \
+    hydra.run.dir=$d
 fi

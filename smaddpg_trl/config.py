@@ -69,6 +69,7 @@ class TrainerConfig:
     progress: bool = True
     compile_env: bool = False
     threads: int | None = None
+    """torch intra-op threads (null: torch's default)."""
     teacher: str = "none"
     """Issue 11: ``rvo`` passes the cooperators' exploring commands through the RVO safety filter during training
     (`smaddpg_trl.envs.scripted.Teacher`): the filtered command is stored as ``("agents", "teacher_action")``, a
@@ -80,7 +81,6 @@ class TrainerConfig:
     teacher_envs: float = 0.5
     """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
     the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
-    """torch intra-op threads (null: torch's default)."""
 
 
 @dataclass

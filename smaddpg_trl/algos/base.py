@@ -61,9 +61,9 @@ class AlgoConfig:
 
     teacher_weight: float = 0.0
     """Issue 11: the weight of a behaviour-cloning term in the actor loss towards the training teacher's label
-    (``trainer.teacher``), ``teacher_weight · mean|Q| · |μ(o) − a_teacher|²`` (TD3+BC's scaling, Fujimoto & Gu
-    2021, so that the weight does not depend on the reward's scale); 0: plain DDPG. Only groups whose batch holds
-    a label (the cooperators) get the term."""
+    (``trainer.teacher``), ``teacher_weight · |mean Q| · |μ(o) − a_teacher|²`` (TD3+BC's scaling, Fujimoto & Gu
+    2021, read off the actor loss, the minibatch's mean −Q(o, μ(o)): the weight does not depend on the reward's
+    scale); 0: plain DDPG. Only groups whose batch holds a label (the cooperators) get the term."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:

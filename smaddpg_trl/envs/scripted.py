@@ -20,6 +20,7 @@ speaker would name (the policy reads the scenario state — a privileged oracle,
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import torch
@@ -202,8 +203,6 @@ class SafetyFilter:
         return self.rvo.rvo_command(td, v_pref)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
-        import time
-
         td, targets, decided = self.policy.act(td, t, targets, explore)
         t0 = time.perf_counter()
         td["agents", "action"] = self.filtered(td)

@@ -48,6 +48,12 @@ class AlgoConfig:
     """Compute a group's losses with `FusedDDPG` (per-slot or shared MLPs in batched matmuls), `FusedSetDDPG` (a
     set group) or `FusedJointDDPG` (MADDPG's joint critic of a flat group); false: every update through TorchRL's
     `DDPGLoss`, the reference all three are pinned to (slower; a set group's joint critic always uses it)."""
+    compile: bool | None = None
+    """``torch.compile`` the fused losses and their backward (`modules.fused.compile_losses`): null (the default)
+    compiles where it pays, a minibatch of >= 512 (measured at 1024, deception N = 6: the adversary's set networks
+    ~2x faster a step, README "Training speed"); its warm-up is paid once per group on the first update (~10-25 s on
+    2 CPU cores, then cached on disk by Inductor). true: always; false: never (eager, the same numbers to
+    float rounding). Needs ``fused``."""
     set_attention: bool = False
     """A set group's actor and critic (the deception adversary's `SetNet`) also read each set through an
     attention readout (a soft pick of one element, its position included) beside the mean and max pooling."""
@@ -73,8 +79,13 @@ class AlgoConfig:
                 (a.reward_scale > 0, "reward_scale", "> 0", a.reward_scale),
                 (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size),
                 (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema),
-                (a.teacher_weight >= 0, "teacher_weight", ">= 0", a.teacher_weight)]
+                (a.teacher_weight >= 0, "teacher_weight", ">= 0", a.teacher_weight),
+                (not (a.compile and not a.fused), "compile", "false or null when fused=false (it compiles the fused "
+                 "losses)", a.compile)]
 
+
+# `AlgoConfig.compile`'s default threshold: the smallest minibatch at which compiling was measured to pay
+COMPILE_BATCH = 512
 
 ALGOS: dict[str, type[Algorithm]] = {}
 
@@ -135,6 +146,8 @@ class GroupLearner:
                                           reward_key, cfg.gamma)
             else:
                 self.fused = FusedDDPG(self.loss, group, reward_key, cfg.gamma)
+        if self.fused is not None and (cfg.compile if cfg.compile is not None else cfg.batch_size >= COMPILE_BATCH):
+            self.fused.compile()
         # (target, source) tensors by key, for SoftUpdate's rule in one foreach call (`soft_update`)
         nets = ("actor_network_params", "value_network_params")
         self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets

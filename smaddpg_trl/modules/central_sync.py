@@ -60,15 +60,17 @@ class CentralSync:
         expo = (c.view(-1, 1) - c.view(1, -1)).clamp_min(0.0)
         W = torch.tril(tau * (1.0 - tau) ** expo) * a.view(1, -1)
 
-        def update(th_n, th_i):
-            flat = th_i.reshape(self.n_slots, -1)
-            seq = keep.view(-1, 1) * th_n.reshape(1, -1) + W @ flat  # centre after agent i
-            new_i = flat + a.view(-1, 1) * tau * (seq - flat)  # eq. 9 with that centre
-            th_i.copy_(new_i.view_as(th_i))
-            th_n.copy_(seq[-1].view_as(th_n))  # after the last slot = after the last active agent
-
-        for key, th_n in self.central.items(True, True):
-            update(th_n, self.local.get(key).data)
+        # every parameter tensor at once: the slots' flattened tensors side by side [n, P] (the columns do not mix,
+        # so this is the per-tensor rule above in a handful of ops instead of six per tensor)
+        keys = list(self.central.keys(True, True))
+        local = [self.local.get(k).data.view(self.n_slots, -1) for k in keys]  # views: copying in writes θ_i
+        centre = [self.central.get(k).view(1, -1) for k in keys]
+        flat, th_n = torch.cat(local, 1), torch.cat(centre, 1)
+        seq = keep.view(-1, 1) * th_n + W @ flat  # the centre after agent i, row i
+        new_i = flat + a.view(-1, 1) * tau * (seq - flat)  # eq. 9 with that centre
+        sizes = [t.shape[1] for t in local]
+        torch._foreach_copy_(local, list(new_i.split(sizes, 1)))
+        torch._foreach_copy_(centre, list(seq[-1:].split(sizes, 1)))  # after the last slot = the last active agent
 
     @torch.no_grad()
     def spawn(self, slots: torch.Tensor) -> None:

@@ -52,13 +52,12 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
     return x
 
 
-def td0_target(nxt, group: str, reward_key: str, gamma: float, reward_scale: float, q2: Tensor, view) -> Tensor:
-    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), the group's reward and terminated flags read
-    from ``nxt`` and put in ``q2``'s layout by ``view``."""
-    r = view(nxt.get((group, reward_key)))
+def td0_target(r: Tensor, terminated: Tensor, gamma: float, reward_scale: float, q2: Tensor) -> Tensor:
+    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), the group's reward and terminated flags already
+    in ``q2``'s layout."""
     if reward_scale != 1.0:
         r = r * reward_scale
-    return r + gamma * (1.0 - view(nxt.get((group, "terminated"))).to(q2.dtype)) * q2
+    return r + gamma * (1.0 - terminated.to(q2.dtype)) * q2
 
 
 def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
@@ -75,7 +74,58 @@ def _networks(obj, loss: DDPGLoss) -> None:
     obj.target_critic = _layers(loss.target_value_network_params)
 
 
-class FusedDDPG:
+def compile_losses(fn):
+    """``torch.compile`` (Inductor) of a fused loss function of tensors, forward and backward.
+
+    AOTAutograd's *default* partition (the backward reads what eager autograd saves: each ReLU's output) instead of
+    the min-cut one Inductor picks: min-cut saves every ReLU's mask as a bool tensor, and this torch build's CPU
+    kernels write bool tensors ~20x slower than float ones (measured 1.23 ms against 66 µs eager for a
+    [1024, 6, 32] relu + mask), which made the compiled adversary update slower than eager (33 vs 25 ms a
+    forward + backward); with the default partition it is ~12 ms. ``dynamic=False``: the minibatch size is fixed."""
+    import functools
+
+    from torch._dynamo.backends.common import aot_autograd
+    from torch._functorch.partitioners import default_partition
+    from torch._inductor.compile_fx import compile_fx_inner
+    from torch._inductor.decomposition import select_decomp_table
+
+    backend = aot_autograd(fw_compiler=compile_fx_inner, bw_compiler=functools.partial(compile_fx_inner, is_backward=True),
+                           partition_fn=default_partition, decompositions=select_decomp_table())
+    return torch.compile(fn, backend=backend, dynamic=False)
+
+
+class _Fused:
+    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``: the batch's tensors are read
+    out first so that ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
+
+    _compiled = None
+
+    def inputs(self, batch) -> tuple:
+        raise NotImplementedError
+
+    def losses(self, *args) -> tuple[Tensor, Tensor]:
+        raise NotImplementedError
+
+    def compile(self) -> None:
+        """Run ``losses`` (and its backward) compiled from the next call on; if compiling fails (no C++ compiler, an
+        op Inductor lacks) the eager losses — the same numbers — take over, with one warning."""
+        self._compiled = compile_losses(self.losses)
+
+    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
+        args = (*self.inputs(batch), float(reward_scale))
+        if self._compiled is not None:
+            try:
+                return self._compiled(*args)
+            except Exception as e:  # noqa: BLE001 — a genuine error in the losses raises again from the eager call
+                import warnings
+
+                warnings.warn(f"torch.compile of the fused losses failed ({type(e).__name__}: {str(e)[:200]}); "
+                              "running them eagerly (algo.compile=false skips the attempt)", stacklevel=2)
+                self._compiled = None
+        return self.losses(*args)
+
+
+class FusedDDPG(_Fused):
     """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask,
     for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, one network per slot or
     one shared by the slots (``share_params``).
@@ -95,20 +145,23 @@ class FusedDDPG:
         _networks(self, loss)
         self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
 
-    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
-        g = self.group
-        nxt = batch.get("next")
+    def inputs(self, batch) -> tuple:
+        g, nxt = self.group, batch.get("next")
+        return (batch.get((g, "observation")), batch.get((g, "action")), batch.get((g, "mask")),
+                nxt.get((g, "observation")), nxt.get((g, "mask")), nxt.get((g, self.reward_key)),
+                nxt.get((g, "terminated")))
+
+    def losses(self, obs, act, mask, obs2, mask2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
         # [B, n, f] -> [n, B, f] (contiguous): the agent dim leads, as the stacked weights do
-        obs = batch.get((g, "observation")).transpose(0, 1).contiguous()
-        act = batch.get((g, "action")).transpose(0, 1).contiguous()
-        mask = batch.get((g, "mask")).transpose(0, 1).unsqueeze(-1)  # [n, B, 1] bool
+        obs, act = obs.transpose(0, 1).contiguous(), act.transpose(0, 1).contiguous()
+        mask = mask.transpose(0, 1).unsqueeze(-1)  # [n, B, 1] bool
         d = obs.shape[-1]
         with torch.no_grad():  # the TD(0) target: r + γ (1 − terminated) Q'(o', μ'(o'))
-            obs2 = nxt.get((g, "observation")).transpose(0, 1).contiguous()
-            m2 = nxt.get((g, "mask")).transpose(0, 1).unsqueeze(-1).to(obs.dtype)
+            obs2 = obs2.transpose(0, 1).contiguous()
+            m2 = mask2.transpose(0, 1).unsqueeze(-1).to(obs.dtype)
             a2 = torch.tanh(mlp(self.target_actor, obs2))
             q2 = mlp(self.target_critic, torch.cat([obs2, a2], -1) * m2)
-            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.transpose(0, 1))
+            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
         w0, b0 = self.critic[0]
         w_o, w_a = w0[..., :d], w0[..., d:]
         z_o = linear(obs, w_o, b0)  # W_o o + b, shared below
@@ -128,7 +181,7 @@ def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
     return x
 
 
-class FusedSetDDPG:
+class FusedSetDDPG(_Fused):
     """The same losses for a group whose actor and critic are `SetNet`s (the deception adversary): DDPGLoss's
     numbers, without its per-forward parameter swaps and batch copies, and with the critic's set embedding
     computed once for the value loss and (detached, as DDPGLoss detaches the critic) the actor loss — it is the
@@ -146,18 +199,19 @@ class FusedSetDDPG:
         self.target_critic_net = self.target_critic.module[0].module
         self.group, self.set_keys, self.reward_key, self.gamma = group, list(set_keys), reward_key, float(gamma)
 
-    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
-        g = self.group
-        nxt = batch.get("next")
-        obs, sets = batch.get((g, "observation")), [batch.get((g, k)) for k in self.set_keys]
-        mask = batch.get((g, "mask"))
+    def inputs(self, batch) -> tuple:
+        g, nxt = self.group, batch.get("next")
+        return (batch.get((g, "observation")), tuple(batch.get((g, k)) for k in self.set_keys),
+                batch.get((g, "action")), batch.get((g, "mask")), nxt.get((g, "observation")),
+                tuple(nxt.get((g, k)) for k in self.set_keys), nxt.get((g, self.reward_key)), nxt.get((g, "terminated")))
+
+    def losses(self, obs, sets, act, mask, obs2, sets2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
         with torch.no_grad():
-            obs2, sets2 = nxt.get((g, "observation")), [nxt.get((g, k)) for k in self.set_keys]
             a2 = torch.tanh(self.target_actor_net(obs2, *sets2))
             q2 = self.target_critic_net(obs2, *sets2, a2).squeeze(-1)
-            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.squeeze(-1))
+            y = td0_target(r.squeeze(-1), term.squeeze(-1), self.gamma, reward_scale, q2)
         e = self.critic_net.embed(obs, *sets)
-        q = self.critic_net.head(torch.cat([e, batch.get((g, "action"))], -1)).squeeze(-1)
+        q = self.critic_net.head(torch.cat([e, act], -1)).squeeze(-1)
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(self.actor_net(obs, *sets))
         q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
@@ -165,7 +219,7 @@ class FusedSetDDPG:
         return loss_actor, loss_value
 
 
-class FusedJointDDPG:
+class FusedJointDDPG(_Fused):
     """The same losses for MADDPG's centralised critic (`JointInput` + a `MultiAgentMLP`, see `make_critic`):
     every group's masked ``[observation, sets, action]`` in one joint vector x [B, F], the same for every slot
     of the critic's group, which appends its one-hot slot index when the slots share one critic.
@@ -213,14 +267,20 @@ class FusedJointDDPG:
         # the columns slot c's own action meets in slot c's copy: [n, a]
         self.own_cols = self.act_idx if self.inv is None else torch.gather(self.inv, 1, self.act_idx)
 
-    def _x(self, td, own_action: Tensor | None = None) -> Tensor:
-        parts = []
-        for name, sets in self.joint:
-            obs = td.get((name, "observation"))
-            act = own_action if own_action is not None and name == self.group else td.get((name, "action"))
-            m = td.get((name, "mask")).unsqueeze(-1).to(obs.dtype)
-            parts.append((torch.cat([obs, *[td.get((name, k)).flatten(-2) for k in sets], act], -1) * m).flatten(-2))
-        return torch.cat(parts, -1)
+    def _parts(self, td, own: bool = True) -> tuple:
+        """Every joint group's (observation, sets, action, mask) in ``td``; the critic's own group's action left
+        out (None) when ``own`` is false (the next state's: its own target actor computes it)."""
+        return tuple((td.get((name, "observation")), tuple(td.get((name, k)) for k in sets),
+                      td.get((name, "action")) if own or name != self.group else None, td.get((name, "mask")))
+                     for name, sets in self.joint)
+
+    def _x(self, parts, own_action: Tensor | None = None) -> Tensor:
+        out = []
+        for (name, _), (obs, sets, act, mask) in zip(self.joint, parts):
+            act = own_action if own_action is not None and name == self.group else act
+            m = mask.unsqueeze(-1).to(obs.dtype)
+            out.append((torch.cat([obs, *[s.flatten(-2) for s in sets], act], -1) * m).flatten(-2))
+        return torch.cat(out, -1)
 
     def _first(self, layers, x: Tensor) -> Tensor:
         """Layer 0's pre-activation for every slot [n, B, h] (or [1, B, h] for one shared critic without ids)."""
@@ -244,22 +304,26 @@ class FusedJointDDPG:
             return w[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.own_cols].transpose(-1, -2)
         return w[:, self.own_cols].transpose(0, 1)
 
-    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
-        g = self.group
-        nxt = batch.get("next")
-        obs = batch.get((g, "observation"))
-        mask = batch.get((g, "mask")).transpose(0, 1).unsqueeze(-1)  # [n, B, 1]
+    def inputs(self, batch) -> tuple:
+        g, nxt = self.group, batch.get("next")
+        return (self._parts(batch), self._parts(nxt, own=False), nxt.get((g, self.reward_key)),
+                nxt.get((g, "terminated")))
+
+    def losses(self, parts, parts2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
+        own = [name for name, _ in self.joint].index(self.group)
+        obs, obs2, own_mask = parts[own][0], parts2[own][0], parts[own][3]
+        mask = own_mask.transpose(0, 1).unsqueeze(-1)  # [n, B, 1]
         with torch.no_grad():
-            a2 = torch.tanh(mlp(self.target_actor, nxt.get((g, "observation")).transpose(0, 1))).transpose(0, 1)
-            q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(nxt, a2)))
-            y = td0_target(nxt, g, self.reward_key, self.gamma, reward_scale, q2, lambda t: t.transpose(0, 1))
-        q = mlp(self.critic, None, first=self._first(self.critic, self._x(batch)))
+            a2 = torch.tanh(mlp(self.target_actor, obs2.transpose(0, 1))).transpose(0, 1)
+            q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(parts2, a2)))
+            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
+        q = mlp(self.critic, None, first=self._first(self.critic, self._x(parts)))
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
-        own = torch.einsum("bna,nha->nbh", pi * batch.get((g, "mask")).unsqueeze(-1).to(pi.dtype),
-                           self._own_blocks(detached[0][0]))
-        first = self._first(detached, self._x(batch, pi.detach())) + (own - own.detach())
+        own_q = torch.einsum("bna,nha->nbh", pi * own_mask.unsqueeze(-1).to(pi.dtype),
+                             self._own_blocks(detached[0][0]))
+        first = self._first(detached, self._x(parts, pi.detach())) + (own_q - own_q.detach())
         q_pi = mlp(detached, None, first=first)
         loss_actor = masked_mean(-q_pi, mask)
         return loss_actor, loss_value

@@ -77,21 +77,14 @@ def _networks(obj, loss: DDPGLoss) -> None:
 def compile_losses(fn):
     """``torch.compile`` (Inductor) of a fused loss function of tensors, forward and backward.
 
-    AOTAutograd's *default* partition (the backward reads what eager autograd saves: each ReLU's output) instead of
-    the min-cut one Inductor picks: min-cut saves every ReLU's mask as a bool tensor, and this torch build's CPU
-    kernels write bool tensors ~20x slower than float ones (measured 1.23 ms against 66 µs eager for a
-    [1024, 6, 32] relu + mask), which made the compiled adversary update slower than eager (33 vs 25 ms a
-    forward + backward); with the default partition it is ~12 ms. ``dynamic=False``: the minibatch size is fixed."""
-    import functools
+    The backward reads what eager autograd saves (each ReLU's output: AOTAutograd's ``default_partition``, through
+    Inductor's `custom_partitioner_fn` hook, `modules.compiled`) instead of what Inductor's min-cut partition picks: min-cut saves every
+    ReLU's mask as a bool tensor, and this torch build's CPU kernels write bool tensors ~20x slower than float ones
+    (measured 1.23 ms against 66 µs eager for a [1024, 6, 32] relu + mask), which made the compiled adversary update
+    slower than eager (33 vs 25 ms a forward + backward). ``dynamic=False``: the minibatch size is fixed."""
+    from .compiled import EagerSaves
 
-    from torch._dynamo.backends.common import aot_autograd
-    from torch._functorch.partitioners import default_partition
-    from torch._inductor.compile_fx import compile_fx_inner
-    from torch._inductor.decomposition import select_decomp_table
-
-    backend = aot_autograd(fw_compiler=compile_fx_inner, bw_compiler=functools.partial(compile_fx_inner, is_backward=True),
-                           partition_fn=default_partition, decompositions=select_decomp_table())
-    return torch.compile(fn, backend=backend, dynamic=False)
+    return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
 
 class _Fused:

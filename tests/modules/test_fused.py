@@ -23,10 +23,12 @@ def _loss(seed=0, d=7, M=5, depth=2, share=False):
     return loss
 
 
-@pytest.mark.parametrize("share", [False, True])
-@pytest.mark.parametrize("depth", [1, 2])
-@pytest.mark.parametrize("scale", [1.0, 0.1])
-def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share):
+# every eager combination, and the compiled losses (`FusedDDPG.compile`, Inductor) once: the same numbers
+CASES = [(d, sc, sh, False) for d in (1, 2) for sc in (1.0, 0.1) for sh in (False, True)] + [(2, 0.1, False, True)]
+
+
+@pytest.mark.parametrize("depth,scale,share,compiled", CASES)
+def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share, compiled):
     loss = _loss(depth=depth, share=share)
     td, mask = batch(n=256)
     term = td.get(("next", "agents", "terminated")).clone()
@@ -37,7 +39,10 @@ def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share):
     ref_td.set(("next", "agents", "reward"), ref_td.get(("next", "agents", "reward")) * scale)
     ref = loss(ref_td)
     g_ref = torch.autograd.grad(ref["loss_actor"] + ref["loss_value"], params)
-    actor, value = FusedDDPG(loss, "agents", "reward", 0.95)(td.clone(), reward_scale=scale)
+    fused = FusedDDPG(loss, "agents", "reward", 0.95)
+    if compiled:
+        fused.compile()
+    actor, value = fused(td.clone(), reward_scale=scale)
     g = torch.autograd.grad(actor + value, params)
     torch.testing.assert_close(actor, ref["loss_actor"], atol=1e-5, rtol=1e-5)
     torch.testing.assert_close(value, ref["loss_value"], atol=1e-5, rtol=1e-5)
@@ -45,6 +50,13 @@ def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share):
     for a, b in zip(g, g_ref):
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
         assert b.abs().sum() > 0
+    if compiled:  # it reads the live tensors, not a copy taken when it compiled: an optimiser step moves it too
+        with torch.no_grad():
+            for p in params:
+                p.add_(0.05 * torch.randn_like(p))
+        ref_td.set(("next", "agents", "reward"), td.get(("next", "agents", "reward")) * scale)
+        torch.testing.assert_close(fused(td.clone(), reward_scale=scale)[1], loss(ref_td)["loss_value"], atol=1e-5,
+                                   rtol=1e-5)
     # the actor's gradient reaches the actor only, the value loss's the critic only (as DDPGLoss's)
     n_actor = len(list(loss.actor_network_params.values(True, True)))
     g_actor = torch.autograd.grad(FusedDDPG(loss, "agents", "reward", 0.95)(td.clone())[0], params,
@@ -168,8 +180,8 @@ def test_fused_losses_ignore_junk_in_padded_slots():
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("attend", [False, True])
-def test_fused_set_losses_and_gradients_match_ddpg_loss(attend):
+@pytest.mark.parametrize("attend,compiled", [(False, False), (True, False), (False, True)])
+def test_fused_set_losses_and_gradients_match_ddpg_loss(attend, compiled):
     from tensordict import TensorDict
 
     from smaddpg_trl.modules.fused import FusedSetDDPG
@@ -204,6 +216,8 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss(attend):
     }, batch_size=[B]), "adversary")
     params = list(loss.actor_network_params.values(True, True)) + list(loss.value_network_params.values(True, True))
     fused = FusedSetDDPG(loss, actor, critic, "adversary", [k for k, _, _ in sets], "reward", 0.95)
+    if compiled:
+        fused.compile()
     ref = loss(td.clone())
     g_ref = torch.autograd.grad(ref["loss_actor"] + ref["loss_value"], params)
     a, v = fused(td.clone())
@@ -221,9 +235,9 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss(attend):
     assert not torch.allclose(v2, v)
 
 
-@pytest.mark.parametrize("ego", [False, True])
-@pytest.mark.parametrize("share", [True, False])
-def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego):
+@pytest.mark.parametrize("share,ego,compiled", [(True, False, False), (True, True, False), (False, False, False),
+                                                (False, True, False), (True, True, True)])
+def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego, compiled):
     """MADDPG's joint critic (listeners + a speaker with sets + a per-listener channel group, as a scenario's
     groups): the fused first layer and the own-action gradient trick give DDPGLoss's numbers on JointInput's
     materialised per-slot copies — in the agent-centric layout too (``ego``: the copies' slots rotated, the fused
@@ -274,10 +288,33 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego):
     params = list(loss.actor_network_params.values(True, True)) + list(loss.value_network_params.values(True, True))
     ref = loss(td.clone())
     g_ref = torch.autograd.grad(ref["loss_actor"] + ref["loss_value"], params)
-    a, v = FusedJointDDPG(loss, "agents", joint, "reward", 0.95, slot_ids=ids, rotate=rotate)(td.clone())
+    fused = FusedJointDDPG(loss, "agents", joint, "reward", 0.95, slot_ids=ids, rotate=rotate)
+    if compiled:
+        fused.compile()
+    a, v = fused(td.clone())
     torch.testing.assert_close(a, ref["loss_actor"], atol=1e-5, rtol=1e-5)
     torch.testing.assert_close(v, ref["loss_value"], atol=1e-5, rtol=1e-5)
     assert v > 0.01 and a.abs() > 1e-3
     for x, y in zip(torch.autograd.grad(a + v, params), g_ref):
         torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-5)
         assert y.abs().sum() > 0
+
+
+def test_a_failed_compile_falls_back_to_the_eager_losses(monkeypatch):
+    import smaddpg_trl.modules.fused as fused_mod
+
+    def broken(fn):
+        def run(*args):
+            raise RuntimeError("no C++ compiler")
+        return run
+
+    monkeypatch.setattr(fused_mod, "compile_losses", broken)
+    loss = _loss()
+    td, _ = batch(n=64)
+    fused = FusedDDPG(loss, "agents", "reward", 0.95)
+    fused.compile()
+    with pytest.warns(UserWarning, match="torch.compile of the fused losses failed .*no C\\+\\+ compiler"):
+        a, v = fused(td.clone())
+    ref_a, ref_v = FusedDDPG(loss, "agents", "reward", 0.95)(td.clone())
+    assert torch.equal(a, ref_a) and torch.equal(v, ref_v)
+    assert fused._compiled is None  # tried once, not at every update

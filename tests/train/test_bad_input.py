@@ -32,6 +32,7 @@ CASES = [
     (["algo.tau=0"], "algo.tau must be in (0, 1]"),
     (["adversary_algo.tau=2"], "adversary_algo.tau must be in (0, 1]"),
     (["algo.batch_size=0"], "algo.batch_size must be > 0"),
+    (["algo.fused=false", "algo.compile=true"], "algo.compile must be false or null when fused=false"),
     (["trainer.episodes=0"], "trainer.episodes must be > 0"),
     (["trainer.nope=1"], "nope"),
     (["device=cuda:7" if CPU_ONLY else "device=cuda:99"], "device"),

@@ -14,7 +14,8 @@ update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio 
 warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
 
 ``update`` times one local update of every side (minibatch 1024; what each training env step does) with
-the fused losses and with TorchRL's `DDPGLoss` alternated in one process, counts its matmul FLOPs (forward +
+the compiled fused losses (the default at this minibatch), the eager fused losses and TorchRL's `DDPGLoss`,
+alternated in one process, counts its matmul FLOPs (forward +
 backward, the profiler's ``with_flops``) and prints the rate beside this machine's
 matmul rate for the update's shapes.
 
@@ -289,13 +290,15 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
           f"every learner, {_threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
           f"over {rounds} alternations" + (" with BenchMARL's MADDPG at the same work" if benchmarl_python else ""))
     tmp = tempfile.mkdtemp()
-    trainers = {}
+    trainers, warm = {}, {}
     for algo in algos:
         for n in scales:
             cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
                               "trainer.progress=false", "trainer.warmup_frames=2048"])
             trainers[algo, n] = Trainer(cfg, tmp)
-            trainers[algo, n].run_round()  # fills the buffer past warm-up
+            t = time.perf_counter()
+            trainers[algo, n].run_round()  # fills the buffer past warm-up; the first updates compile the losses
+            warm[algo, n] = time.perf_counter() - t
     fps: dict = {k: [] for k in trainers}
     ups: dict = {k: [] for k in trainers}
     bm: dict = {64: [], 256: []}
@@ -314,13 +317,14 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
         print(f"\nBenchMARL MADDPG, VMAS simple_adversary 6+1 agents, 40-step episodes, 60 frames per update of 1024: "
               f"2x64 {ref:,.0f} frames/s ({', '.join(f'{x:,.0f}' for x in bm[64])}), 2x256 "
               f"{statistics.median(bm[256]):,.0f} ({', '.join(f'{x:,.0f}' for x in bm[256])})")
-    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 | warm-up round, s "
+          "(compiles) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for (algo, n), tr in trainers.items():
         f = statistics.median(fps[algo, n])
         x = f"{f / ref:.2f}" if ref else "–"
         print(f"| {algo} | {n} | {f:,.0f} ({', '.join(f'{v:,.0f}' for v in fps[algo, n])}) | "
-              f"{statistics.median(ups[algo, n]):.1f} | {1000 * tr.B / f:.1f} | {x} |")
+              f"{statistics.median(ups[algo, n]):.1f} | {1000 * tr.B / f:.1f} | {x} | {warm[algo, n]:.1f} |")
     if collector and trainers:
         bench_collection(next(iter(trainers.values())), rounds)
 
@@ -378,7 +382,8 @@ def matmul_rate(repeats: int = 30) -> dict[str, float]:
 
 def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception") -> None:
     """One local update of every side (what each env step of training does): its time with the fused losses
-    (`smaddpg_trl.modules.fused`) and with TorchRL's `DDPGLoss` (the reference), alternated in one process, its
+    (`smaddpg_trl.modules.fused`) compiled and eager, and with TorchRL's `DDPGLoss` (the reference), alternated in
+    one process, its
     FLOPs (the profiler's count, forward + backward), and that rate against the machine's matmul rate."""
     import tempfile
 
@@ -390,12 +395,13 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     torch.set_num_threads(_threads())
     rates = matmul_rate()
     print(f"# one update of every side — {scenario}, minibatch 1024, {_threads()} threads, torch {torch.__version__}, "
-          f"{time.strftime('%Y-%m-%d')}; medians of {repeats} updates x 5 alternations (fused, DDPGLoss)\n\n"
-          "matmul rate (GFLOP/s): " + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
+          f"{time.strftime('%Y-%m-%d')}; medians of {repeats} updates x 5 alternations (compiled fused, eager fused, "
+          "DDPGLoss)\n\nmatmul rate (GFLOP/s): " + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
     peak = max(rates.values())
-    print("\n| algo | N | ms per update, fused (per group) | ms, DDPGLoss | x | GFLOP per update | GFLOP/s (fused) "
-          "| share of the best matmul rate |")
-    print("|---|---:|---|---:|---:|---:|---:|---:|")
+    print("\n| algo | N | ms per update, compiled (per group) | ms, eager fused | ms, DDPGLoss | x DDPGLoss | x eager "
+          "| GFLOP per update | GFLOP/s (compiled) | share of the best matmul rate |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+    modes = ("compiled", "eager", "ddpg")
     for algo in algos:
         for n in scales:
             cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
@@ -404,29 +410,33 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
             tr.run_round()  # fills the buffers (no updates: warm-up not reached)
             learners = [(s, lr) for s in tr.sides.values() for lr in s.algo.learners.values()]
             fused = [lr.fused for _, lr in learners]
+            compiled = [getattr(f, "_compiled", None) for f in fused]
 
-            def use(on: bool, learners=learners, fused=fused) -> None:
-                for (_, lr), f in zip(learners, fused):
-                    lr.fused = f if on else None
+            def use(mode: str, learners=learners, fused=fused, compiled=compiled) -> None:
+                for (_, lr), f, c in zip(learners, fused, compiled):
+                    lr.fused = None if mode == "ddpg" else f
+                    if f is not None:
+                        f._compiled = c if mode == "compiled" else None
 
             for _ in range(3):
-                tr.update()
-            # the profiler's FLOP count of every matmul (forward and backward; FlopCounterMode's module tracker
-            # cannot walk TensorDictParams)
+                tr.update()  # the first one compiles
+            # the profiler's FLOP count of every matmul (forward and backward, the eager fused path: the same
+            # matmuls; FlopCounterMode's module tracker cannot walk TensorDictParams)
+            use("eager")
             with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
                 tr.update()
             gflop = sum(e.flops for e in prof.key_averages()) / 1e9
-            times = {True: [], False: []}
+            times = {m: [] for m in modes}
             for _ in range(5):
-                for on in (True, False):
-                    use(on)
+                for m in modes:
+                    use(m)
                     ts = []
                     for _ in range(repeats):
                         t = time.perf_counter()
                         tr.update()
                         ts.append(time.perf_counter() - t)
-                    times[on].append(statistics.median(ts))
-            use(True)
+                    times[m].append(statistics.median(ts))
+            use("compiled")
             per = []
             for s, lr in learners:
                 ts = []
@@ -436,9 +446,9 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
                     lr.update(b, s.algo.peers)
                     ts.append(time.perf_counter() - t)
                 per.append(f"{lr.group} {1000 * statistics.median(ts):.1f}" + ("" if lr.fused else " (DDPGLoss)"))
-            dt, ref = statistics.median(times[True]), statistics.median(times[False])
-            print(f"| {algo} | {n} | {1000 * dt:.1f} ({', '.join(per)}) | {1000 * ref:.1f} | {ref / dt:.2f} | "
-                  f"{gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
+            dt, eager, ref = (statistics.median(times[m]) for m in modes)
+            print(f"| {algo} | {n} | {1000 * dt:.1f} ({', '.join(per)}) | {1000 * eager:.1f} | {1000 * ref:.1f} | "
+                  f"{ref / dt:.2f} | {eager / dt:.2f} | {gflop:.2f} | {gflop / dt:.0f} | {gflop / dt / peak:.0%} |")
 
 
 def bench_decide(scenario: str = "planning", n_agents: int = 6, repeats: int = 20) -> None:

@@ -317,8 +317,8 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
         print(f"\nBenchMARL MADDPG, VMAS simple_adversary 6+1 agents, 40-step episodes, 60 frames per update of 1024: "
               f"2x64 {ref:,.0f} frames/s ({', '.join(f'{x:,.0f}' for x in bm[64])}), 2x256 "
               f"{statistics.median(bm[256]):,.0f} ({', '.join(f'{x:,.0f}' for x in bm[256])})")
-    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 | warm-up round, s "
-          "(compiles) |")
+    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 "
+          "| warm-up round, s (compiles) |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for (algo, n), tr in trainers.items():
         f = statistics.median(fps[algo, n])

@@ -78,10 +78,11 @@ def compile_losses(fn):
     """``torch.compile`` (Inductor) of a fused loss function of tensors, forward and backward.
 
     The backward reads what eager autograd saves (each ReLU's output: AOTAutograd's ``default_partition``, through
-    Inductor's `custom_partitioner_fn` hook, `modules.compiled`) instead of what Inductor's min-cut partition picks: min-cut saves every
-    ReLU's mask as a bool tensor, and this torch build's CPU kernels write bool tensors ~20x slower than float ones
-    (measured 1.23 ms against 66 µs eager for a [1024, 6, 32] relu + mask), which made the compiled adversary update
-    slower than eager (33 vs 25 ms a forward + backward). ``dynamic=False``: the minibatch size is fixed."""
+    Inductor's `custom_partitioner_fn` hook, `modules.compiled`) instead of what Inductor's min-cut partition picks:
+    min-cut saves every ReLU's mask as a bool tensor, and this torch build's CPU kernels write bool tensors ~20x
+    slower than float ones (measured 1.23 ms against 66 µs eager for a [1024, 6, 32] relu + mask), which made the
+    compiled adversary update slower than eager (33 vs 25 ms a forward + backward). ``dynamic=False``: the
+    minibatch size is fixed."""
     from .compiled import EagerSaves
 
     return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
@@ -196,7 +197,8 @@ class FusedSetDDPG(_Fused):
         g, nxt = self.group, batch.get("next")
         return (batch.get((g, "observation")), tuple(batch.get((g, k)) for k in self.set_keys),
                 batch.get((g, "action")), batch.get((g, "mask")), nxt.get((g, "observation")),
-                tuple(nxt.get((g, k)) for k in self.set_keys), nxt.get((g, self.reward_key)), nxt.get((g, "terminated")))
+                tuple(nxt.get((g, k)) for k in self.set_keys), nxt.get((g, self.reward_key)),
+                nxt.get((g, "terminated")))
 
     def losses(self, obs, sets, act, mask, obs2, sets2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
         with torch.no_grad():

@@ -69,6 +69,11 @@ if [ "${TRAIN:-0}" = 1 ]; then
     algo.teacher_weight=1.0
   clear planning_n${N}_teach_greedy_w4 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
     algo.teacher_weight=4.0
+  # session 12 (the compiled update): the greedy-label teacher's seed 2, and 256-wide local networks with it
+  clear planning_n${N}_teach_greedy_w1 2 scenario=planning seed=2 algo.hidden=128 trainer.teacher=rvo \
+    algo.teacher_weight=1.0
+  clear planning_n${N}_teach_greedy_w1_h256 0 scenario=planning seed=0 algo.hidden=256 trainer.teacher=rvo \
+    algo.teacher_weight=1.0
   d=outputs/exp11/deception_n${N}_smaddpg_teach/seed0
   [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=deception scenario.n_agents=$N algo=smaddpg \
     adversary_algo=ddpg trainer.teacher=rvo algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \

@@ -61,7 +61,7 @@ class CentralSync:
         W = torch.tril(tau * (1.0 - tau) ** expo) * a.view(1, -1)
 
         # every parameter tensor at once: the slots' flattened tensors side by side [n, P] (the columns do not mix,
-        # so this is the per-tensor rule above in a handful of ops instead of six per tensor)
+        # so this is eqs. 8-9 tensor by tensor, in a handful of ops instead of six per tensor)
         keys = list(self.central.keys(True, True))
         local = [self.local.get(k).data.view(self.n_slots, -1) for k in keys]  # views: copying in writes θ_i
         centre = [self.central.get(k).view(1, -1) for k in keys]

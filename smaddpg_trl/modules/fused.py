@@ -16,6 +16,7 @@ No library does this for TorchRL's `MultiAgentMLP` parameter layout (`torch.func
 from __future__ import annotations
 
 import copy
+import warnings
 
 import torch
 import torch.nn.functional as F
@@ -111,8 +112,6 @@ class _Fused:
             try:
                 return self._compiled(*args)
             except Exception as e:  # noqa: BLE001 — a genuine error in the losses raises again from the eager call
-                import warnings
-
                 warnings.warn(f"torch.compile of the fused losses failed ({type(e).__name__}: {str(e)[:200]}); "
                               "running them eagerly (algo.compile=false skips the attempt)", stacklevel=2)
                 self._compiled = None
@@ -248,6 +247,7 @@ class FusedJointDDPG(_Fused):
         self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
                         + torch.arange(own.action_dim)).to(dev)
         self.n = own.size
+        self.own = joint.index(own)  # the critic's own group's place in ``self.joint`` (and in `inputs`' parts)
         # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
         self.inv = None
         if rotate is not None and any(rotate):
@@ -305,8 +305,7 @@ class FusedJointDDPG(_Fused):
                 nxt.get((g, "terminated")))
 
     def losses(self, parts, parts2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
-        own = [name for name, _ in self.joint].index(self.group)
-        obs, obs2, own_mask = parts[own][0], parts2[own][0], parts[own][3]
+        obs, obs2, own_mask = parts[self.own][0], parts2[self.own][0], parts[self.own][3]
         mask = own_mask.transpose(0, 1).unsqueeze(-1)  # [n, B, 1]
         with torch.no_grad():
             a2 = torch.tanh(mlp(self.target_actor, obs2.transpose(0, 1))).transpose(0, 1)

@@ -81,6 +81,13 @@ class TrainerConfig:
     teacher_envs: float = 0.5
     """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
     the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
+    intervention_cost: float = 0.0
+    """Issue 11, with ``teacher=rvo``: the cooperators' local learners train on their reward minus ``c · |f(a) − a|``
+    per step, where ``a`` is the stored (executed) command, clipped to the unit ball as the env flies it, and ``f(a)``
+    the filter's output for it — a cost that grows before a contact happens (the filter steps in when the time to
+    collision gets short), so the critic sees the danger of an action, not only the rare contact it ends in
+    (shielding's penalty for the shield's interventions, Alshiekh et al. 2018). The logged returns and what the global
+    network ranks by stay the env's. 0: off (the paper's reward)."""
 
 
 @dataclass
@@ -164,6 +171,9 @@ def validate(cfg) -> None:
     need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
     need(tr.teacher_label in ("greedy", "executed"), "trainer.teacher_label", "'greedy' or 'executed'",
          tr.teacher_label)
+    need(tr.intervention_cost >= 0, "trainer.intervention_cost", ">= 0", tr.intervention_cost)
+    need(tr.intervention_cost == 0 or tr.teacher != "none", "trainer.intervention_cost",
+         "0 unless trainer.teacher is set (the filter measures the intervention)", tr.intervention_cost)
     w = cfg.algo.teacher_weight
     need(w == 0 or tr.teacher != "none", "algo.teacher_weight",
          "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)

@@ -43,8 +43,13 @@ class Side:
         self.keys = list(dict.fromkeys(algo.keys()))
         self.rb = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size, device=device), batch_size=batch_size)
 
-    def store(self, td: TensorDictBase) -> None:
+    def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
+        """``cost`` (`TrainerConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
+        minus ``cost`` times the filter's intervention on their command (the env's reward in ``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
+        if cost:
+            key = ("next", "agents", self.algo.reward_key("agents"))
+            data.set(key, data.get(key) - cost * td.get(("agents", "intervention")))
         for g in self.groups:
             expand_done(data, g)
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")))
@@ -95,7 +100,8 @@ class Trainer:
 
             K = self.start_group
             teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))
-            self.teacher = Teacher(self.policy, teach, label=tr.teacher_label)
+            label = tr.teacher_label if cfg.algo.teacher_weight > 0 else None  # no label when nothing imitates one
+            self.teacher = Teacher(self.policy, teach, label=label, cost=tr.intervention_cost)
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0
@@ -131,8 +137,9 @@ class Trainer:
 
     def store(self, td: TensorDictBase) -> None:
         """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
+        c = self.cfg.trainer.intervention_cost
         for s in self.sides.values():
-            s.store(td)
+            s.store(td, cost=c if "agents" in s.algo.learners else 0.0)
             s.algo.step_exploration()
 
     def warm(self) -> bool:

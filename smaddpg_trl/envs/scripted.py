@@ -221,19 +221,26 @@ class Teacher(SafetyFilter):
     command is what flies, in the others the policy's own, so that the labels also cover the states the policy
     alone reaches (DAgger, Ross et al. 2011)."""
 
-    def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", **rvo_kw):
+    def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
-        self.teach, self.label = teach.view(-1, 1, 1), label
+        self.teach, self.label, self.cost = teach.view(-1, 1, 1), label, float(cost)
         self.actor = next(a.learners["agents"].actor for a in policy.algos.values() if "agents" in a.learners)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         flown = self.filtered(td)
-        if self.label == "greedy":
+        if self.label is None:  # nothing imitates a label (`algo.teacher_weight` = 0): the filter only flies / costs
+            pass
+        elif self.label == "greedy":
             with torch.no_grad():
                 greedy = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
             td["agents", "teacher_action"] = self.filtered(td, greedy)
         else:
             td["agents", "teacher_action"] = flown
-        td["agents", "action"] = torch.where(self.teach, flown, td["agents", "action"])
+        own = td["agents", "action"]
+        if self.cost:  # how far the filter moves the command that flies (`TrainerConfig.intervention_cost`): the
+            # policy's own, clipped as the env flies it; 0 where the filtered command flies
+            moved = (flown - own / own.norm(dim=-1, keepdim=True).clamp_min(1.0)).norm(dim=-1, keepdim=True)
+            td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
+        td["agents", "action"] = torch.where(self.teach, flown, own)
         return td, targets, decided

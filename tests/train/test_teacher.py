@@ -64,3 +64,34 @@ def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_t
     assert "agents/loss_teacher" in out
     with torch.no_grad():
         assert lr.imitation(batch) < 0.7 * got  # imitating: the actor moved towards the labels
+
+
+def test_the_intervention_cost_charges_the_filters_correction_to_the_stored_reward_only(tmp_path):
+    """``trainer.intervention_cost=c``: what the cooperators' learner stores is its reward minus c |f(a) − a| (a the
+    flown command clipped to the unit ball, f the filter), 0 in the envs that fly the filtered command; the env's
+    reward, which the logged returns sum, is untouched. The teacher computes no label when nothing imitates one."""
+    c = 5.0
+    tr = Trainer(cfg(*TEACH, "algo.teacher_weight=0.0", f"trainer.intervention_cost={c}"), tmp_path)
+    assert tr.teacher.label is None
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    # the UAVs start with obstacles around them: fly every UAV straight at the first obstacle so the filter steps in
+    pos, obst = td["agents", "position"], td["obstacles", "position"][:, :1]
+    tr.teacher.policy.act = lambda td, t, targets, explore: (
+        td.set(("agents", "action"), 3.0 * (obst - pos) / (obst - pos).norm(dim=-1, keepdim=True)), targets, [])
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    assert "teacher_action" not in td["agents"].keys()
+    a = td["agents", "action"]
+    flown_own = 3.0 * (obst - pos) / (obst - pos).norm(dim=-1, keepdim=True)
+    want = (tr.teacher.filtered(td.clone().set(("agents", "action"), flown_own)) - flown_own / 3.0).norm(dim=-1)
+    got = td["agents", "intervention"].squeeze(-1)
+    assert torch.equal(got[:4], torch.zeros_like(got[:4]))  # the teacher's group flies the filtered command
+    torch.testing.assert_close(got[4:], want[4:])
+    assert (got[4:] > 0.05).any()  # heading into an obstacle: the filter moved some command
+    assert torch.equal(a[4:], flown_own[4:])  # the others fly their own (unclipped) command
+    td = tr.env.step(td)
+    env_reward = td["next", "agents", "flight_reward"].clone()
+    tr.store(td)
+    stored = tr.sides["algo"].rb.storage[:8]
+    assert tr.main.reward_key("agents") == "flight_reward"
+    torch.testing.assert_close(stored["next", "agents", "flight_reward"], env_reward - c * td["agents", "intervention"])
+    assert torch.equal(td["next", "agents", "flight_reward"], env_reward)  # the env's reward, as the logs see it

@@ -174,8 +174,11 @@ class World:
             return torch.zeros_like(self.p[:, : self.U])
         # (F.softplus, not its log form: on the real gaps, most of them far or masked to 1e9, the log form's
         # exp() lands in subnormals and is 2-4x slower — measured on the env's own tensors, not random ones)
-        mag = cfg.contact_force * cfg.contact_margin * torch.nn.functional.softplus(-self.gap / cfg.contact_margin)
-        return -(self.rel * (mag / self.dist.clamp_min(1e-6))).sum(2)
+        # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
+        c = slice(0, self.U + self.O)
+        softplus = torch.nn.functional.softplus
+        mag = cfg.contact_force * cfg.contact_margin * softplus(-self.gap[:, c] / cfg.contact_margin)
+        return -(self.rel[:, :, c] * (mag / self.dist[:, c].clamp_min(1e-6))).sum(2)
 
     # ------------------------------------------------------------------ geometry
     def geometry(self) -> None:
@@ -208,26 +211,34 @@ class World:
         Per body: position relative to the UAV / distance_scale, [relative velocity / v_max, [the 3
         `_contact_features`]], present flag; sorted by distance (invisible bodies last), zero-padded to k.
 
-        Eager mode selects with `torch.topk`; under `torch.compile` with `_rank_select`, which
-        inductor fuses (topk stays an opaque library call there). Both order ties by index.
+        Eager mode selects with `torch.topk` (`_topk_select`); under `torch.compile` with `_rank_select`, which
+        inductor fuses (topk stays an opaque library call there). Both order ties by index. A block of more than 2k
+        bodies builds the k selected bodies' features only (their gathered positions and velocities); a smaller one
+        every pair's, then gathers once (fewer ops: what the trainer's small batches pay for).
         """
         cfg, U = self.cfg, self.U
-        d = self.dist[:, block]  # [U, m, B]
-        parts = [self.rel[:, :, block] / cfg.distance_scale]
-        if with_vel:
-            w = self.v[:, block].unsqueeze(1) - self.v[:, :U].unsqueeze(2)  # [3, U, m, B], m/s
-            parts.append(w / cfg.v_max)
-            if cfg.contact_features:
-                parts.append(self._contact_features(self.rel[:, :, block], w, self.gap[:, block],
-                                                    self.contact_d[:, block]))
+        d, gap = self.dist[:, block], self.gap[:, block]  # [U, m, B]
         m = d.shape[1]
-        x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m, B]; last channel = distance
+        kk = min(k, m)
+        idx = None
         if m > 1:
-            kk = min(k, m)
-            if torch.compiler.is_compiling():
-                idx = self._rank_select(d, kk)
-            else:
-                idx = torch.topk(d, kk, dim=1, largest=False, sorted=True).indices  # [U, k, B]
+            idx = self._rank_select(d, kk) if torch.compiler.is_compiling() else self._topk_select(d, kk)  # [U, k, B]
+        if idx is not None and m > 2 * kk:  # many bodies: the k selected bodies' features only (gathered first)
+            d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
+            i3 = idx.unsqueeze(0).expand(3, -1, -1, -1)
+            rel = torch.gather(self.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - self.p[:, :U].unsqueeze(2)
+            vel = torch.gather(self.v[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3)
+            idx = None
+        else:  # few (at most 2k): every pair's features, then one gather (fewer, larger ops)
+            rel, vel = self.rel[:, :, block], self.v[:, block].unsqueeze(1)
+        parts = [rel / cfg.distance_scale]  # rel: the same numbers as `self.rel`'s entries either way
+        if with_vel:
+            w = vel - self.v[:, :U].unsqueeze(2)  # [3, U, m or k, B], m/s
+            parts.append(w / cfg.v_max)
+            if cfg.contact_features:  # (a block holds one kind of body: one contact distance)
+                parts.append(self._contact_features(rel, w, gap, self.contact_d[:, block][:, : d.shape[1]]))
+        x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m or k, B]; last channel = distance
+        if idx is not None:
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
         feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]
@@ -248,6 +259,16 @@ class World:
         ahead = norm(r + w * t) - contact_d  # the gap at closest approach (hidden bodies: zeroed by `nearest`)
         return torch.stack([(gap / scale).clamp(-1.0, 2.0), (ahead / scale).clamp(-1.0, 2.0), t / H], 0)
 
+    @staticmethod
+    def _topk_select(d: torch.Tensor, k: int) -> torch.Tensor:
+        """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on int64 keys (the
+        distance's float32 bits, monotone for non-negative floats, then the index). `torch.topk` on the distances
+        themselves does not order ties by index (two UAVs at one place came out in either order)."""
+        m = d.shape[1]
+        shift = max(m - 1, 1).bit_length()
+        key = (d.view(torch.int32).to(torch.int64) << shift) | torch.arange(m, device=d.device).view(1, m, 1)
+        return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
+
     def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
         """Indices [U, k, B] of the k smallest of d [U, m, B] by rank:
         rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
@@ -267,6 +288,15 @@ class World:
         L = d.shape[1]
         idx = torch.arange(L, device=d.device, dtype=d.dtype).view(1, L, 1)
         return torch.where(d == m, idx, float(L)).amin(1).long()
+
+    def rel_to(self, rows, cols) -> torch.Tensor:
+        """Vectors (other − self) from each UAV of ``rows`` to each body of ``cols`` (slices or indices):
+        [3, n, m, B] (an index drops its dim). Scenarios read pairs through this and `dist_to`, not the tables."""
+        return self.rel[:, rows, cols]
+
+    def dist_to(self, rows, cols) -> torch.Tensor:
+        """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
+        return self.dist[rows, cols]
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""

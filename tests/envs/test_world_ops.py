@@ -47,3 +47,50 @@ def test_contact_features_of_a_head_on_pair_by_hand():
     torch.testing.assert_close(obs[6:], T([1.9, 1.9, 0.0, 1.0]), atol=1e-5, rtol=0)
     assert env.scenario.flight_obs_dim() == 6 + 3 + 10 * 2 + 4 * env.cfg.k_landmarks
     check_env_specs(env, seed=0)
+
+
+def _nearest_from_all_pairs(w, block, k, with_vel):
+    """The reference `World.nearest`: every pair's features from the all-pairs tables, sorted by (distance, index)."""
+    cfg, U = w.cfg, w.U
+    d = w.dist[:, block]
+    parts = [w.rel[:, :, block] / cfg.distance_scale]
+    if with_vel:
+        vel = w.v[:, block].unsqueeze(1) - w.v[:, :U].unsqueeze(2)
+        parts.append(vel / cfg.v_max)
+        if cfg.contact_features:
+            parts.append(w._contact_features(w.rel[:, :, block], vel, w.gap[:, block], w.contact_d[:, block]))
+    x = torch.cat(parts, 0)
+    order = torch.sort(d, dim=1, stable=True).indices[:, :k]  # ties by index
+    x = torch.gather(x, 2, order.unsqueeze(0).expand(x.shape[0], -1, -1, -1))
+    present = (torch.gather(d, 1, order) < 1e8).float()
+    feat = torch.cat([x, torch.ones_like(present).unsqueeze(0)], 0) * present
+    if feat.shape[2] < k:
+        feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], w.B)], 2)
+    return feat.permute(1, 2, 0, 3).reshape(U, -1, w.B).transpose(0, 1)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 12), scenario=st.sampled_from(["planning", "deception"]),
+       cf=st.booleans(), tie=st.booleans(), n_obstacles=st.sampled_from([0, 1, 4]), big=st.booleans())
+def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, cf, tie, n_obstacles, big):
+    """`World.nearest` builds the k selected bodies' features only: bit for bit what sorting every pair's gives,
+    with inactive slots, ties (two bodies at one place), blocks smaller than k and no obstacles at all; blocks of
+    at most 2k bodies (every pair's features, one gather) and of more (``big``: the k selected bodies' only)."""
+    M = 12 if big else 6
+    env = make_env(scenario, num_envs=8, n_agents=min(n, M), max_agents=M, seed=seed, contact_features=cf,
+                   n_obstacles=n_obstacles, max_obstacles=12 if big and n_obstacles else None)
+    td = env.reset()
+    for _ in range(3):
+        td = env.step(env.full_action_spec.rand().update(td.exclude(*env.full_action_spec.keys(True, True))))
+        td = td.get("next").exclude("reward", "done", "terminated", "truncated")
+    w = env.world
+    if tie:
+        p = w.p.clone()
+        p[:, w.landmarks.start + 1] = p[:, w.landmarks.start]
+        p[:, 1] = p[:, 0] if w.U > 2 else p[:, 1]
+        w.p = p
+        w.geometry()
+    for block, k, vel in ((w.uav, w.cfg.k_agents, True), (w.obstacles, w.cfg.k_obstacles, True),
+                          (w.landmarks, w.cfg.k_landmarks, False), (w.landmarks, 1, False)):
+        torch.testing.assert_close(w.nearest(block, k, vel), _nearest_from_all_pairs(w, block, k, vel), rtol=0,
+                                   atol=0)

@@ -88,7 +88,7 @@ class Communication(Scenario):
 
     def observe(self, world, state, goal_vec):
         M, c, B, Lc = self.M, self.cfg, world.B, self.Lc
-        rel = world.rel[:, :M, world.landmarks] / c.distance_scale  # [3, M, L, B]
+        rel = world.rel_to(slice(0, M), world.landmarks) / c.distance_scale  # [3, M, L, B]
         colours = torch.eye(Lc, device=world.device).view(Lc, 1, Lc, 1).expand(Lc, M, Lc, B)
         lm = torch.cat([rel, colours], 0).permute(1, 2, 0, 3).reshape(M, -1, B).transpose(0, 1)  # per landmark
         agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), state["message"], lm)

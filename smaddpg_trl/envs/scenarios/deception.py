@@ -82,7 +82,7 @@ class Deception(Scenario):
     def observe(self, world, state, goal_vec):
         M, c = self.M, self.cfg
         to_goal, _ = self._goal(world, state)
-        adv_rel = world.rel[:, :M, M]  # adversary − cooperator, [3, M, B]
+        adv_rel = world.rel_to(slice(0, M), M)  # adversary − cooperator, [3, M, B]
         adv_vel = world.v[:, M : M + 1] - world.v[:, :M]
         agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), to_goal[:, :M] / c.distance_scale,
                              adv_rel / c.distance_scale, adv_vel / c.v_max)
@@ -92,10 +92,10 @@ class Deception(Scenario):
     def observe_sets(self, world, state):
         M, c = self.M, self.cfg
         coop = world.act[:M].unsqueeze(0)  # [1, M, B]
-        uav = torch.cat([world.rel[:, M, :M] / c.distance_scale, (world.v[:, :M] - world.v[:, M : M + 1]) / c.v_max,
-                         torch.ones_like(coop)], 0) * coop  # [7, M, B]
+        rel_v = (world.v[:, :M] - world.v[:, M : M + 1]) / c.v_max
+        uav = torch.cat([world.rel_to(M, slice(0, M)) / c.distance_scale, rel_v, torch.ones_like(coop)], 0) * coop
         present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
-        lm = torch.cat([world.rel[:, M, world.landmarks] / c.distance_scale, torch.ones_like(present)], 0) * present
+        lm = torch.cat([world.rel_to(M, world.landmarks) / c.distance_scale, torch.ones_like(present)], 0) * present
         return {("adversary", "uav_set"): uav.permute(2, 1, 0).unsqueeze(1),
                 ("adversary", "landmark_set"): lm.permute(2, 1, 0).unsqueeze(1)}
 

@@ -74,6 +74,11 @@ if [ "${TRAIN:-0}" = 1 ]; then
     algo.teacher_weight=1.0
   clear planning_n${N}_teach_greedy_w1_h256 0 scenario=planning seed=0 algo.hidden=256 trainer.teacher=rvo \
     algo.teacher_weight=1.0
+  # session 13: the filter's interventions as a cost in the cooperators' stored reward (trainer.intervention_cost)
+  clear planning_n${N}_intervention10 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
+    trainer.intervention_cost=10 algo.teacher_weight=0.0 trainer.teacher_envs=0.0
+  clear planning_n${N}_teach_greedy_w1_intervention10 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
+    trainer.intervention_cost=10 algo.teacher_weight=1.0
   d=outputs/exp11/deception_n${N}_smaddpg_teach/seed0
   [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=deception scenario.n_agents=$N algo=smaddpg \
     adversary_algo=ddpg trainer.teacher=rvo algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \

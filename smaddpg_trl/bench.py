@@ -24,7 +24,8 @@ their capacity (deception, the default algorithms), the file sizes, and reading 
 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
-in its own subprocess, so ``ru_maxrss`` is its own), the step time against N up to 48, and — with
+in its own subprocess, so ``ru_maxrss`` is its own), the step time against N up to 256 at B = 64 and 1024
+(where the all-pairs tables stay under 4 GB), and — with
 ``--vmas-python`` (a Python that has ``vmas`` installed, e.g. a separate venv) — VMAS's
 ``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run to
 cancel machine noise. Medians of 5 repeats; agent-steps count every policy-controlled agent
@@ -107,6 +108,18 @@ def _subprocess(args: list[str], python: str = sys.executable) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+PAIR_TABLE_CAP_GB = 4.0
+"""The scaling table skips a configuration whose all-pairs tables would pass this (issue 12's memory bound)."""
+
+
+def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
+    """The world's all-pairs tables in GB for deception at N (U = N + 1 UAVs, E = U + obstacles + N landmarks):
+    ``rel`` [3, U, E, B], ``dist`` and ``gap`` [U, E, B], and the contact force's [3, U, U + O, B] product."""
+    U = N + 1
+    E = U + n_obstacles + N
+    return 4 * B * U * (5 * E + 3 * (U + n_obstacles)) / 1e9
+
+
 def _one(scenario: str, B: int, N: int, compile: bool) -> dict:
     return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile))])
 
@@ -135,16 +148,23 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
         print(f"| {r['scenario']} | {r['B']} | {r['N']} | {r['agents']} | {'yes' if r['compile'] else 'no'} | "
               f"{r['step_ms']:.2f} | {_fmt_rate(r['rate'])} | {r['peak_mb']:.0f} |")
 
-    # step cost against N at fixed B (linear or better is the target)
+    # step cost against N (linear or better is the target), B = 64 and 1024 where the all-pairs tables fit
     comp = modes[-1]
-    ns = [6, 12, 24] if quick else [6, 12, 24, 48]
-    scal = [_one("deception", 1024, n, comp) for n in tqdm(ns if "scaling" in parts else [], desc="N scaling",
-                                                             leave=False)]
+    ns = [6, 12, 24] if quick else [6, 12, 24, 48, 96, 256]
+    grid = [(b, n) for b in (64, 1024) for n in ns]
+    scal = {(b, n): _one("deception", b, n, comp) if pair_table_gb(b, n) <= PAIR_TABLE_CAP_GB else None
+            for b, n in tqdm(grid if "scaling" in parts else [], desc="N scaling", leave=False)}
     if scal:
-        print(f"\n| deception, B=1024, compiled={'yes' if comp else 'no'}: N | ms/step | time vs N=6 | N vs 6 |")
-        print("|---:|---:|---:|---:|")
-    for r in scal:
-        print(f"| {r['N']} | {r['step_ms']:.2f} | {r['step_ms'] / scal[0]['step_ms']:.2f}x | {r['N'] / 6:.0f}x |")
+        print(f"\n| deception, compiled={'yes' if comp else 'no'}: N | N vs 6 | B = 64: ms/step | vs N=6 | peak MB "
+              "| B = 1024: ms/step | vs N=6 | peak MB |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n in ns if scal else []:
+        cells = []
+        for b in (64, 1024):
+            r, r6 = scal[(b, n)], scal[(b, 6)]
+            cells += ([f"{r['step_ms']:.2f}", f"{r['step_ms'] / r6['step_ms']:.1f}x", f"{r['peak_mb']:.0f}"] if r
+                      else [f"not run (pair tables ~{pair_table_gb(b, n):.1f} GB)", "", ""])
+        print(f"| {n} | {n / 6:.0f}x | " + " | ".join(cells) + " |")
 
     if vmas_python and "vmas" in parts:
         ours_c, ours_e, vm = [], [], []

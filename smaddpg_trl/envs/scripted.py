@@ -30,6 +30,11 @@ from tensordict import TensorDictBase
 from .env import UAVEnv
 
 
+def unit_ball(a: torch.Tensor) -> torch.Tensor:
+    """A command [..., 3] clipped to the unit ball, as the env flies it (`UAVEnv` scales that ball to v_max)."""
+    return a / a.norm(dim=-1, keepdim=True).clamp_min(1.0)
+
+
 def _sphere(n: int) -> torch.Tensor:
     """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
     i = torch.arange(n, dtype=torch.float32) + 0.5
@@ -96,7 +101,7 @@ class ScriptedPolicy:
         push = rel / dist.clamp_min(1e-6) * torch.clamp(1.0 - dist / self.repulse, min=0.0)
         push = (push * others_mask.unsqueeze(-2).unsqueeze(-1) * (dist > 1e-3)).sum(-2)  # mask [B, 1, m, 1]
         cmd = cmd + 1.5 * push
-        return cmd / cmd.norm(dim=-1, keepdim=True).clamp_min(1.0)
+        return unit_ball(cmd)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
         env, sc = self.env, self.env.scenario
@@ -199,7 +204,7 @@ class SafetyFilter:
     def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None) -> torch.Tensor:
         """The cooperators' commands ``a`` [B, n, 3] (default: ``td``'s) through the filter [B, n, 3]."""
         a = td["agents", "action"] if a is None else a
-        v_pref = a / a.norm(dim=-1, keepdim=True).clamp_min(1.0) * self.policy.env.cfg.v_max  # what the env would fly
+        v_pref = unit_ball(a) * self.policy.env.cfg.v_max  # what the env would fly
         return self.rvo.rvo_command(td, v_pref)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
@@ -229,18 +234,17 @@ class Teacher(SafetyFilter):
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         flown = self.filtered(td)
-        if self.label is None:  # nothing imitates a label (`algo.teacher_weight` = 0): the filter only flies / costs
-            pass
-        elif self.label == "greedy":
+        # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
+        if self.label == "greedy":
             with torch.no_grad():
                 greedy = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
             td["agents", "teacher_action"] = self.filtered(td, greedy)
-        else:
+        elif self.label == "executed":
             td["agents", "teacher_action"] = flown
         own = td["agents", "action"]
         if self.cost:  # how far the filter moves the command that flies (`TrainerConfig.intervention_cost`): the
             # policy's own, clipped as the env flies it; 0 where the filtered command flies
-            moved = (flown - own / own.norm(dim=-1, keepdim=True).clamp_min(1.0)).norm(dim=-1, keepdim=True)
+            moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
             td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
         td["agents", "action"] = torch.where(self.teach, flown, own)
         return td, targets, decided

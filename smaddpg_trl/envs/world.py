@@ -220,15 +220,14 @@ class World:
         d, gap = self.dist[:, block], self.gap[:, block]  # [U, m, B]
         m = d.shape[1]
         kk = min(k, m)
-        idx = None
         if m > 1:
             idx = self._rank_select(d, kk) if torch.compiler.is_compiling() else self._topk_select(d, kk)  # [U, k, B]
-        if idx is not None and m > 2 * kk:  # many bodies: the k selected bodies' features only (gathered first)
+        first = m > 1 and m > 2 * kk  # many bodies: gather the k selected bodies first, then build their features only
+        if first:
             d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
             i3 = idx.unsqueeze(0).expand(3, -1, -1, -1)
             rel = torch.gather(self.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - self.p[:, :U].unsqueeze(2)
             vel = torch.gather(self.v[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3)
-            idx = None
         else:  # few (at most 2k): every pair's features, then one gather (fewer, larger ops)
             rel, vel = self.rel[:, :, block], self.v[:, block].unsqueeze(1)
         parts = [rel / cfg.distance_scale]  # rel: the same numbers as `self.rel`'s entries either way
@@ -238,7 +237,7 @@ class World:
             if cfg.contact_features:  # (a block holds one kind of body: one contact distance)
                 parts.append(self._contact_features(rel, w, gap, self.contact_d[:, block][:, : d.shape[1]]))
         x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m or k, B]; last channel = distance
-        if idx is not None:
+        if m > 1 and not first:
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
         feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]

@@ -1,0 +1,66 @@
+"""A/B of `World.nearest` and `World.contact_force` against an earlier commit's, in one process, alternated.
+
+    python experiments/ab_world.py c88000c [steps]
+
+The earlier commit's `envs/world.py` (`git show <commit>:smaddpg_trl/envs/world.py`) supplies the two methods,
+swapped into the current `World` for the "old" timings; everything else is the current code. Deception, random
+actions, `EnvBase.step` + `step_mdp`, 1 thread; medians of ``steps`` steps, then of 3 alternations.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+import types
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import step_mdp
+
+import smaddpg_trl.envs.world as W
+from smaddpg_trl.envs import make_env
+
+
+def old_world(commit: str) -> types.ModuleType:
+    src = subprocess.run(["git", "show", f"{commit}:smaddpg_trl/envs/world.py"], capture_output=True, text=True,
+                         check=True).stdout
+    mod = types.ModuleType("world_old")
+    src = src.replace("from .config", "from smaddpg_trl.envs.config").replace("from .kinematics",
+                                                                             "from smaddpg_trl.envs.kinematics")
+    exec(compile(src, "world_old", "exec"), mod.__dict__)  # our own repository's file at that commit
+    return mod
+
+
+def step_ms(B: int, N: int, steps: int) -> float:
+    env = make_env("deception", num_envs=B, n_agents=N, max_agents=N, seed=0)
+    td = env.reset(TensorDict({"n_agents": torch.full((B,), N)}, batch_size=[B]))
+    for _ in range(3):
+        td = step_mdp(env.step(td.update(env.full_action_spec.rand())))
+    ts = []
+    for _ in range(steps):
+        t = time.perf_counter()
+        td = step_mdp(env.step(td.update(env.full_action_spec.rand())))
+        ts.append(time.perf_counter() - t)
+    return 1e3 * statistics.median(ts)
+
+
+def main() -> None:
+    commit, steps = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20
+    torch.set_num_threads(1)
+    old = old_world(commit)
+    impls = {"old": (old.World.nearest, old.World.contact_force), "new": (W.World.nearest, W.World.contact_force)}
+    print(f"| deception: B | N | {commit}: ms/step | now: ms/step | speed-up |\n|---:|---:|---:|---:|---:|")
+    for B, N in [(64, 6), (1024, 6), (1024, 24), (64, 48)]:
+        r = {k: [] for k in impls}
+        for _ in range(3):
+            for k, (nearest, force) in impls.items():
+                W.World.nearest, W.World.contact_force = nearest, force
+                r[k].append(step_ms(B, N, steps))
+        o, n = statistics.median(r["old"]), statistics.median(r["new"])
+        print(f"| {B} | {N} | {o:.2f} | {n:.2f} | {o / n:.2f}x |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -73,6 +73,38 @@ def test_each_learners_fused_losses_are_its_ddpg_loss_on_a_sampled_batch(tmp_pat
     assert checked >= 1
 
 
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_each_learners_action_is_its_actor_modules_bit_for_bit(tmp_path, scenario, algo):
+    """`GroupLearner.act` runs a flat group's actor through the stacked weights (`fused.mlp`), not the
+    `TensorDictModule`: the same actions exactly, greedy and through the policy average, for per-slot and shared
+    parameters, at the env's batch and unbatched."""
+    for shared in ("false",) if algo == "smaddpg" else ("false", "true"):  # SMADDPG keeps one network per UAV
+        c = cfg(f"scenario={scenario}", f"algo={algo}", "scenario.n_agents=3", f"algo.share_params={shared}",
+                "algo.policy_ema=0.5")
+        tr = Trainer(c, tmp_path / shared)
+        td = tr.env.reset()
+        checked = 0
+        for side in tr.sides.values():
+            for lr in side.algo.learners.values():
+                if lr.spec.sets:
+                    continue
+                key = (lr.group, "action")
+                for p in lr.actor_params:  # non-trivial weights, and an average that differs from them
+                    p.data.normal_()
+                torch._foreach_mul_(lr._ema, 0.5)
+                assert torch.equal(lr.act(td.clone(), explore=False).get(key), lr.actor(td.clone()).get(key)) is False
+                with lr.ema.to_module(lr.actor):
+                    ref = lr.actor(td.clone()).get(key)
+                assert torch.equal(lr.act(td.clone(), explore=False).get(key), ref)
+                lr.ema = None  # greedy without an average, and a single env (no batch dim)
+                assert torch.equal(lr.act(td.clone(), explore=False).get(key), lr.actor(td.clone()).get(key))
+                one = td[0].clone()
+                assert torch.equal(lr.act(one.clone(), explore=False).get(key), lr.actor(one.clone()).get(key))
+                checked += 1
+        assert checked >= 1
+
+
 def test_alternating_schedule_is_the_papers_formula():
     s = Schedule([[6, 300], [12, 300]], cycle=True)
     e = torch.arange(0, 3000)

@@ -296,13 +296,18 @@ def _anchor_fps(python: str, script: str, n_agents: int, width: int) -> float:
 
 
 def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str = "deception",
-                collector: bool = True, benchmarl_python: str | None = None, anchor: str | None = None) -> None:
-    """Training frames/s of every (algo, N), each timed once per alternation; with ``benchmarl_python`` the
-    anchor runs in each alternation too (2x64 and 2x256, N = 6 + 1 agents), so every ratio is of one sitting."""
+                collector: bool = True, benchmarl_python: str | None = None, anchor: str | None = None,
+                env_modes: tuple[bool, ...] = (True,)) -> None:
+    """Training frames/s of every (algo, N), each timed once per alternation, with the time of each section of a
+    round (`loop.run_round`'s act / env / store / update / global) per env step; ``env_modes``: the env's step
+    compiled (`TrainerConfig.compile_env`; the default at these runs' length) and/or eager, each a row. With
+    ``benchmarl_python`` the anchor runs in each alternation too (2x64 and 2x256, N = 6 + 1 agents), so every ratio
+    is of one sitting."""
     import tempfile
 
     import torch
 
+    from smaddpg_trl.metrics import SECTIONS
     from smaddpg_trl.trainer import Trainer
 
     torch.set_num_threads(_threads())
@@ -313,14 +318,18 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
     trainers, warm = {}, {}
     for algo in algos:
         for n in scales:
-            cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
-                              "trainer.progress=false", "trainer.warmup_frames=2048"])
-            trainers[algo, n] = Trainer(cfg, tmp)
-            t = time.perf_counter()
-            trainers[algo, n].run_round()  # fills the buffer past warm-up; the first updates compile the losses
-            warm[algo, n] = time.perf_counter() - t
+            for comp in env_modes:
+                cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+                                  "trainer.progress=false", "trainer.warmup_frames=2048",
+                                  f"trainer.compile_env={str(comp).lower()}"])
+                trainers[algo, n, comp] = tr = Trainer(cfg, tmp)
+                t = time.perf_counter()
+                tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
+                tr.run_round()  # the adversary's first targets: the env's last graph
+                warm[algo, n, comp] = time.perf_counter() - t
     fps: dict = {k: [] for k in trainers}
     ups: dict = {k: [] for k in trainers}
+    sections: dict = {k: [] for k in trainers}
     bm: dict = {64: [], 256: []}
     for _ in range(rounds):
         if benchmarl_python:
@@ -332,19 +341,24 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
             dt = time.perf_counter() - t
             fps[k].append(tr.B * tr.S / dt)
             ups[k].append(r["updates"] / dt)
+            sections[k].append(r["time"])
     ref = statistics.median(bm[64]) if benchmarl_python else None
     if ref:
         print(f"\nBenchMARL MADDPG, VMAS simple_adversary 6+1 agents, 40-step episodes, 60 frames per update of 1024: "
               f"2x64 {ref:,.0f} frames/s ({', '.join(f'{x:,.0f}' for x in bm[64])}), 2x256 "
               f"{statistics.median(bm[256]):,.0f} ({', '.join(f'{x:,.0f}' for x in bm[256])})")
-    print("\n| algo | N | frames/s (each alternation) | updates/s | ms / env step | x BenchMARL 2x64 "
-          "| warm-up round, s (compiles) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for (algo, n), tr in trainers.items():
-        f = statistics.median(fps[algo, n])
+    names = list(SECTIONS)
+    print("\n| algo | N | env step | frames/s (each alternation) | updates/s | ms / env step | "
+          + " | ".join(f"ms {k}" for k in names) + " | x BenchMARL 2x64 | warm-up rounds, s (compiles) |")
+    print("|---|---:|---|---:|---:|---:|" + "---:|" * len(names) + "---:|---:|")
+    for (algo, n, comp), tr in trainers.items():
+        k = algo, n, comp
+        f = statistics.median(fps[k])
         x = f"{f / ref:.2f}" if ref else "–"
-        print(f"| {algo} | {n} | {f:,.0f} ({', '.join(f'{v:,.0f}' for v in fps[algo, n])}) | "
-              f"{statistics.median(ups[algo, n]):.1f} | {1000 * tr.B / f:.1f} | {x} | {warm[algo, n]:.1f} |")
+        per = [1000 * statistics.median(r[name] for r in sections[k]) / tr.S for name in names]
+        print(f"| {algo} | {n} | {'compiled' if comp else 'eager'} | {f:,.0f} ({', '.join(f'{v:,.0f}' for v in fps[k])}) "
+              f"| {statistics.median(ups[k]):.1f} | {1000 * tr.B / f:.1f} | " + " | ".join(f"{v:.1f}" for v in per)
+              + f" | {x} | {warm[k]:.1f} |")
     if collector and trainers:
         bench_collection(next(iter(trainers.values())), rounds)
 
@@ -583,7 +597,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--world", default="", help="flight: env overrides, e.g. r_arr=1,n_obstacles=0")
     p.add_argument("--quick", action="store_true", help="fewer configurations")
     p.add_argument("--compile", choices=["off", "on", "both"], default="both",
-                   help="torch.compile the step (B >= 1024 only)")
+                   help="env: torch.compile the step (B >= 1024 only); train: the env step compiled, eager or both")
     p.add_argument("--vmas-python", default=None, help="a Python with vmas installed, to run VMAS beside us")
     p.add_argument("--benchmarl-python", default=None,
                    help="train: a Python with benchmarl installed, to run its MADDPG at the same work beside us")
@@ -604,8 +618,9 @@ def main(argv: list[str] | None = None) -> int:
                                           ANCHOR)
         if a.benchmarl_python and not os.path.exists(anchor):
             p.error(f"--anchor: {anchor} does not exist (the BenchMARL script of ../shared/anchors/)")
+        modes = {"on": (True,), "off": (False,), "both": (True, False)}[a.compile]
         bench_train(algos, [int(x) for x in a.scales.split(",")], a.rounds, benchmarl_python=a.benchmarl_python,
-                    anchor=anchor)
+                    anchor=anchor, env_modes=modes)
         return 0
     if a.what == "update":
         bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5))

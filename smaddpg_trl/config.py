@@ -17,6 +17,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from .algos import ALGOS
+from .envs.config import WorldConfig
 
 
 @dataclass
@@ -67,7 +68,14 @@ class TrainerConfig:
     """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB at the defaults) so that a
     resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
     progress: bool = True
-    compile_env: bool = False
+    compile_env: bool | None = None
+    """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs 1.9 against 6.2 ms
+    a step, README "Training speed"). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache
+    in the system's temp dir holds this layout), one graph per layout of actions the env receives (with and without
+    each side's targets). null: compile when the run has at least `COMPILE_ENV_STEPS` env steps (``episodes /
+    num_envs x max_steps``), where the saving repays a cold compile; true / false force it. A failed compile (no C++
+    compiler) warns once and steps eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``)
+    always steps eagerly: its batch differs from training's, and a compile would cost more than its few steps."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
     teacher: str = "none"
@@ -105,6 +113,21 @@ class Config:
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     out_dir: str | None = None
     """Where outputs go; null: Hydra's run directory."""
+
+
+COMPILE_ENV_STEPS = 10_000
+"""`TrainerConfig.compile_env`'s null rule: the env steps of a run from which compiling its env pays (measured on 2
+cores, README "Training speed": a cold compile costs ~40 s more than the eager warm-up, and saves ~4 ms of each of
+the default 64 envs' steps; ``make train``'s defaults are 10,000 steps)."""
+
+
+def env_compiles(cfg) -> bool:
+    """Whether the training env of ``cfg`` steps through `torch.compile` (`TrainerConfig.compile_env`)."""
+    tr = cfg.trainer
+    if tr.compile_env is not None:
+        return bool(tr.compile_env)
+    steps = cfg.scenario.world.get("max_steps", WorldConfig.max_steps)
+    return -(-tr.episodes // tr.num_envs) * steps >= COMPILE_ENV_STEPS
 
 
 def register_configs() -> None:

@@ -25,9 +25,10 @@ def seed_everything(seed: int) -> None:
     np.random.seed(seed)
 
 
-def make_run_env(cfg, num_envs: int, capacity: int):
+def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
     """The run's env: its scenario and world overrides at ``capacity`` agent slots, starting at the schedule's
-    first scale (the trainer and a loaded `Policy` build it alike, so their envs make the same random draws)."""
+    first scale (the trainer and a loaded `Policy` build it alike, so their envs make the same random draws);
+    ``compile``: its step through `torch.compile` (the trainer's choice, `config.env_compiles`)."""
     from .envs import make_env
 
     sc = cfg.scenario
@@ -35,7 +36,7 @@ def make_run_env(cfg, num_envs: int, capacity: int):
     first = int(schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
     # make_env checks the device (a clear error naming the available ones) and owns it
     return make_env(sc.name, num_envs=num_envs, n_agents=first, max_agents=capacity, device=cfg.device,
-                    seed=cfg.seed, compile=cfg.trainer.compile_env, **OmegaConf.to_container(sc.world))
+                    seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
 
 
 def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:

@@ -20,7 +20,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from .algos import Algorithm
 from .checkpoint import load_checkpoint, write_checkpoint
-from .config import ConfigError, max_agents
+from .config import ConfigError, env_compiles, max_agents
 from .loop import run_round
 from .metrics import SAFETY_COLUMNS, SECTIONS, WandbSink
 from .modules.local import expand_done
@@ -79,7 +79,7 @@ class Trainer:
         self.schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
         self.M = max_agents(cfg)
         self.B = tr.num_envs
-        self.env = make_run_env(cfg, self.B, capacity=self.M)
+        self.env = make_run_env(cfg, self.B, capacity=self.M, compile=env_compiles(cfg))
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
         self.rounds = math.ceil(tr.episodes / self.B)

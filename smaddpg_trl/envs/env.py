@@ -9,6 +9,8 @@ observation and zero reward and take no part in the physics.
 
 from __future__ import annotations
 
+import warnings
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
@@ -299,9 +301,23 @@ class UAVEnv(EnvBase):
             with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
                 flat = self._step_fn(actions, targets)
         else:
-            flat = self._step_fn(actions, targets)
+            flat = self._first_steps(actions, targets)
             self._warm[kind] = self._warm.get(kind, 0) + 1
         return self._pack(flat)
+
+    def _first_steps(self, actions: dict, targets: dict) -> dict:
+        """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
+        lacks) the eager step — the same function — takes over, with one warning. Dynamo runs a graph only once it
+        is compiled, so a failed compile has changed no state; a genuine error raises again from the eager call."""
+        if not self._compiled:
+            return self._step_fn(actions, targets)
+        try:
+            return self._step_fn(actions, targets)
+        except Exception as e:  # noqa: BLE001
+            warnings.warn(f"torch.compile of the env step failed ({type(e).__name__}: {str(e)[:200]}); stepping "
+                          "eagerly (trainer.compile_env=false skips the attempt)", stacklevel=3)
+            self._compiled, self._step_fn = False, self._core_step
+            return self._step_fn(actions, targets)
 
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict:
         """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""

@@ -29,3 +29,32 @@ def test_compiled_step_matches_eager():
                     ("adversary", "reward"), ("obstacles", "position")]:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
         assert torch.equal(tc["agents", "assigned"], te["agents", "assigned"])
+
+
+def test_a_failed_compile_steps_eagerly_with_one_warning():
+    """`compile=True` where Inductor cannot compile (no C++ compiler, say): one warning, then the eager step — the
+    same world as an env built eagerly."""
+    import warnings
+
+    import pytest
+
+    kw = dict(num_envs=4, n_agents=3, max_agents=3, seed=2)
+    eager, comp = make_env("planning", **kw), make_env("planning", compile=True, **kw)
+
+    def broken(*_):
+        raise RuntimeError("InductorError: no working C++ compiler found")
+
+    comp._step_fn = broken
+    te, tc = eager.reset(), comp.reset()
+    act = eager.full_action_spec.rand()
+    with pytest.warns(UserWarning, match="torch.compile of the env step failed.*compile_env=false"):
+        tc = comp.step(tc.update(act.clone()))["next"]
+    te = eager.step(te.update(act.clone()))["next"]
+    assert not comp._compiled
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # warned once: later steps are plain eager ones
+        for _ in range(3):
+            tc = comp.step(tc.update(act.clone()))["next"]
+            te = eager.step(te.update(act.clone()))["next"]
+    for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward")]:
+        assert torch.equal(tc[key], te[key])

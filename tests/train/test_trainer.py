@@ -248,3 +248,27 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, capsys):
     rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
     assert [int(r["episode"]) for r in rows] == [8, 16, 24]
     assert int(rows[-1]["frames"]) == 24 * 6
+
+
+def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eagerly(tmp_path):
+    """`trainer.compile_env`'s null rule: runs of >= COMPILE_ENV_STEPS env steps (make train's defaults: 16000
+    episodes / 64 envs x 40 steps = 10,000) compile their env, shorter ones (the tests') do not; true / false force
+    it; a loaded `Policy` (evaluate, render, eval.json) always steps eagerly."""
+    from smaddpg_trl.config import COMPILE_ENV_STEPS, env_compiles
+    from smaddpg_trl.policy import Policy
+
+    defaults = cfg(tiny=False)
+    assert env_compiles(defaults) and 16000 // 64 * 40 == COMPILE_ENV_STEPS
+    assert not env_compiles(cfg(tiny=False, *["trainer.episodes=15936"]))  # 249 rounds: 9,960 steps
+    assert not env_compiles(cfg(tiny=False, *["trainer.compile_env=false"]))
+    assert not env_compiles(cfg())
+    assert env_compiles(cfg("trainer.compile_env=true"))
+    (tmp_path / "tiny").mkdir()
+    (tmp_path / "forced").mkdir()
+    tr = Trainer(cfg(), tmp_path / "tiny")
+    assert not tr.env._compiled
+    tr = Trainer(cfg("trainer.compile_env=true", "trainer.episodes=8"), tmp_path / "forced")
+    assert tr.env._compiled
+    tr.train()
+    pol, _, _ = Policy.load(tmp_path / "forced", num_envs=4, seed=0)
+    assert not pol.env._compiled

@@ -79,6 +79,11 @@ if [ "${TRAIN:-0}" = 1 ]; then
     trainer.intervention_cost=10 algo.teacher_weight=0.0 trainer.teacher_envs=0.0
   clear planning_n${N}_teach_greedy_w1_intervention10 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
     trainer.intervention_cost=10 algo.teacher_weight=1.0
+  # session 14: the arrival term only outside every critical zone (+scenario.world.arrival_needs_margin), alone and
+  # with the greedy-label teacher
+  clear planning_n${N}_margin_h128 0 scenario=planning seed=0 algo.hidden=128 +scenario.world.arrival_needs_margin=true
+  clear planning_n${N}_margin_teach_greedy_w1 0 scenario=planning seed=0 algo.hidden=128 \
+    +scenario.world.arrival_needs_margin=true trainer.teacher=rvo algo.teacher_weight=1.0
   d=outputs/exp11/deception_n${N}_smaddpg_teach/seed0
   [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=deception scenario.n_agents=$N algo=smaddpg \
     adversary_algo=ddpg trainer.teacher=rvo algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \

@@ -93,6 +93,12 @@ class WorldConfig:
     """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum of terms):
     inside the target a step in contact still pays r_arr + r_col = +30 − 20 = +10, so holding the target through
     a contact beats leaving it (issue 11: most trained contacts happen at the target)."""
+    arrival_needs_margin: bool = False
+    """Pay eq. 18's arrival term only to a UAV outside every critical zone this step (no real and no pseudo-collision,
+    eq. 17's D_critic = D_col + 2 r_critic). With clearance alone, inside the target a step with an obstacle within
+    2 r_critic of contact still pays r_arr + r_pseudo = +30 − 10 = +20: holding the target until the very step
+    before a contact is what the reward makes optimal, a dodge with no margin; with this, the margin is the
+    critical zone's (issue 11). Implies ``arrival_needs_clearance``."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
 
@@ -180,6 +186,9 @@ class WorldConfig:
                 f"max_obstacles must be an integer >= n_obstacles={self.n_obstacles} (or None), "
                 f"got {self.max_obstacles!r}"
             )
+        for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
+            if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
+                raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
         for name in ["k_agents", "k_obstacles", "k_landmarks"]:
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")

@@ -439,7 +439,8 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     for algo in algos:
         for n in scales:
             cfg = _train_cfg([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
-                              "trainer.progress=false", "trainer.warmup_frames=1000000000"])
+                              "trainer.progress=false", "trainer.warmup_frames=1000000000",
+                              "trainer.compile_env=false"])  # (the env only fills the buffers here)
             tr = Trainer(cfg, tempfile.mkdtemp())
             tr.run_round()  # fills the buffers (no updates: warm-up not reached)
             learners = [(s, lr) for s in tr.sides.values() for lr in s.algo.learners.values()]
@@ -547,7 +548,8 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
     print("\n| N | last.pt | replay-<episode>.pt | write (s) | resume: read + load (s) | best.pt write (s) |")
     print("|---:|---:|---:|---:|---:|---:|")
     for n in scales:
-        cfg = _train_cfg(["scenario=deception", f"scenario.n_agents={n}", "trainer.updates_per_step=0"])
+        cfg = _train_cfg(["scenario=deception", f"scenario.n_agents={n}", "trainer.updates_per_step=0",
+                          "trainer.compile_env=false"])
         d = Path(tempfile.mkdtemp(dir=os.getcwd(), prefix=".bench_ckpt_"))  # on the disk a run writes to
         try:
             t = Trainer(cfg, d)

@@ -356,7 +356,8 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
         f = statistics.median(fps[k])
         x = f"{f / ref:.2f}" if ref else "–"
         per = [1000 * statistics.median(r[name] for r in sections[k]) / tr.S for name in names]
-        print(f"| {algo} | {n} | {'compiled' if comp else 'eager'} | {f:,.0f} ({', '.join(f'{v:,.0f}' for v in fps[k])}) "
+        each = ", ".join(f"{v:,.0f}" for v in fps[k])
+        print(f"| {algo} | {n} | {'compiled' if comp else 'eager'} | {f:,.0f} ({each}) "
               f"| {statistics.median(ups[k]):.1f} | {1000 * tr.B / f:.1f} | " + " | ".join(f"{v:.1f}" for v in per)
               + f" | {x} | {warm[k]:.1f} |")
     if collector and trainers:

@@ -259,8 +259,8 @@ def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eager
 
     defaults = cfg(tiny=False)
     assert env_compiles(defaults) and 16000 // 64 * 40 == COMPILE_ENV_STEPS
-    assert not env_compiles(cfg(tiny=False, *["trainer.episodes=15936"]))  # 249 rounds: 9,960 steps
-    assert not env_compiles(cfg(tiny=False, *["trainer.compile_env=false"]))
+    assert not env_compiles(cfg("trainer.episodes=15936", tiny=False))  # 249 rounds: 9,960 steps
+    assert not env_compiles(cfg("trainer.compile_env=false", tiny=False))
     assert not env_compiles(cfg())
     assert env_compiles(cfg("trainer.compile_env=true"))
     (tmp_path / "tiny").mkdir()

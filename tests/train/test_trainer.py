@@ -264,11 +264,21 @@ def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eager
     assert not env_compiles(cfg())
     assert env_compiles(cfg("trainer.compile_env=true"))
     (tmp_path / "tiny").mkdir()
-    (tmp_path / "forced").mkdir()
     tr = Trainer(cfg(), tmp_path / "tiny")
     assert not tr.env._compiled
-    tr = Trainer(cfg("trainer.compile_env=true", "trainer.episodes=8"), tmp_path / "forced")
-    assert tr.env._compiled
-    tr.train()
+    for run in ("forced", "again"):  # same seed, compiled env: the same metrics.csv (the second from Inductor's cache)
+        (tmp_path / run).mkdir(exist_ok=True)
+        tr = Trainer(cfg("trainer.compile_env=true", "trainer.episodes=16"), tmp_path / run)
+        assert tr.env._compiled
+        tr.train()
+    a, b = (_metrics_rows(tmp_path / run / "metrics.csv") for run in ("forced", "again"))
+    assert len(a) == 2 and a == b
     pol, _, _ = Policy.load(tmp_path / "forced", num_envs=4, seed=0)
     assert not pol.env._compiled
+
+
+def _metrics_rows(path) -> list[dict]:
+    from smaddpg_trl.metrics import TIMING_COLUMNS
+
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]

@@ -69,7 +69,7 @@ class TrainerConfig:
     resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
     progress: bool = True
     compile_env: bool | None = None
-    """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs 1.9 against 6.2 ms
+    """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs ~2 against ~6 ms
     a step, README "Training speed"). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache
     in the system's temp dir holds this layout), one graph per layout of actions the env receives (with and without
     each side's targets). null: compile when the run has at least `COMPILE_ENV_STEPS` env steps (``episodes /

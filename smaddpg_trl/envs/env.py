@@ -308,8 +308,8 @@ class UAVEnv(EnvBase):
     def _first_steps(self, actions: dict, targets: dict) -> dict:
         """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
         lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph (no
-        breaks, `torch._dynamo.explain`), which runs only once it
-        is compiled, so a failed compile has changed no state; a genuine error raises again from the eager call."""
+        breaks, `torch._dynamo.explain`), which runs only once it is compiled, so a failed compile has changed no
+        state; a genuine error raises again from the eager call."""
         if not self._compiled:
             return self._step_fn(actions, targets)
         try:

@@ -300,7 +300,7 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
                 env_modes: tuple[bool, ...] = (True,)) -> None:
     """Training frames/s of every (algo, N), each timed once per alternation, with the time of each section of a
     round (`loop.run_round`'s act / env / store / update / global) per env step; ``env_modes``: the env's step
-    compiled (`TrainerConfig.compile_env`; the default at these runs' length) and/or eager, each a row. With
+    compiled (`TrainerConfig.compile_env=true`) and/or eager (the trainer's default), each a row. With
     ``benchmarl_python`` the anchor runs in each alternation too (2x64 and 2x256, N = 6 + 1 agents), so every ratio
     is of one sitting."""
     import tempfile

@@ -297,7 +297,7 @@ def _anchor_fps(python: str, script: str, n_agents: int, width: int) -> float:
 
 def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str = "deception",
                 collector: bool = True, benchmarl_python: str | None = None, anchor: str | None = None,
-                env_modes: tuple[bool, ...] = (True,)) -> None:
+                env_modes: tuple[bool, ...] = (False,)) -> None:
     """Training frames/s of every (algo, N), each timed once per alternation, with the time of each section of a
     round (`loop.run_round`'s act / env / store / update / global) per env step; ``env_modes``: the env's step
     compiled (`TrainerConfig.compile_env=true`) and/or eager (the trainer's default), each a row. With

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import csv
 import os
 import subprocess
 import sys
@@ -8,6 +9,7 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 
 from smaddpg_trl.config import register_configs
+from smaddpg_trl.metrics import TIMING_COLUMNS
 
 CONF = str(Path(__file__).resolve().parents[2] / "conf")
 register_configs()
@@ -30,3 +32,11 @@ def cli_env(**extra: str) -> dict[str, str]:
 def run_module(module: str, *args: str, cwd=None, timeout=300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, cwd=cwd,
                           env=cli_env(), timeout=timeout)
+
+
+def rows(path: Path) -> list[dict]:
+    """A run's metrics.csv rows without the timing columns ([] if the file is not there yet)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]

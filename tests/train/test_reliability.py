@@ -3,7 +3,6 @@ with the last good checkpoint kept, checkpoints are written atomically."""
 
 from __future__ import annotations
 
-import csv
 import random
 import signal
 import subprocess
@@ -15,9 +14,8 @@ import pytest
 import torch
 
 from smaddpg_trl.checkpoint import load_checkpoint, save_atomic
-from smaddpg_trl.metrics import TIMING_COLUMNS
 
-from .helpers import TINY, cli_env, run_module
+from .helpers import TINY, cli_env, rows, run_module
 
 # 14 rounds of 8 episodes of 10 steps; a checkpoint every 2 rounds; SMADDPG (central sync, global network,
 # elite memory) against a DDPG adversary: every piece of state a checkpoint must carry is in play
@@ -30,13 +28,6 @@ def start(run_dir: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "smaddpg_trl.train", *LONG, f"hydra.run.dir={run_dir}", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=cli_env(),
                             cwd=run_dir.parent)
-
-
-def rows(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]
 
 
 def kill_after(p: subprocess.Popen, metrics: Path, n_rows: int, rng: random.Random) -> None:

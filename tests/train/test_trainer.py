@@ -15,7 +15,7 @@ from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.schedule import Schedule
 from smaddpg_trl.trainer import Trainer
 
-from .helpers import cfg, run_module
+from .helpers import cfg, rows, run_module
 
 
 @pytest.mark.parametrize("scenario", sorted(SCENARIOS))
@@ -271,14 +271,7 @@ def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eager
         tr = Trainer(cfg("trainer.compile_env=true", "trainer.episodes=16"), tmp_path / run)
         assert tr.env._compiled
         tr.train()
-    a, b = (_metrics_rows(tmp_path / run / "metrics.csv") for run in ("forced", "again"))
+    a, b = (rows(tmp_path / run / "metrics.csv") for run in ("forced", "again"))
     assert len(a) == 2 and a == b
     pol, _, _ = Policy.load(tmp_path / "forced", num_envs=4, seed=0)
     assert not pol.env._compiled
-
-
-def _metrics_rows(path) -> list[dict]:
-    from smaddpg_trl.metrics import TIMING_COLUMNS
-
-    with open(path, newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in csv.DictReader(f)]

@@ -68,15 +68,16 @@ class TrainerConfig:
     """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB at the defaults) so that a
     resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
     progress: bool = True
-    compile_env: bool | None = False
+    compile_env: bool | None = None
     """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs ~2 against ~6 ms
     a step, README "Training speed"). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache
     in the system's temp dir holds this layout), one graph per layout of actions the env receives (with and without
-    each side's targets). true / false force it; null: compile when the run has at least `COMPILE_ENV_STEPS` env
-    steps (``episodes / num_envs x max_steps``), where the saving repays a cold compile. Off by default: two
-    deception runs trained with it (seeds 0, 1) evaluated AG 99.0 and 98.4% against 99.3-100.0% for every eager run
-    (README "Training speed", session 14) — not yet explained. A failed compile (no C++ compiler) warns once and
-    steps eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``) always steps eagerly: its batch
+    each side's targets). null: compile when the run has at least `COMPILE_ENV_STEPS` env steps (``episodes /
+    num_envs x max_steps``, ``make train``'s run), where the saving repays a cold compile; true / false force it.
+    Its floats differ from the eager step's in the last bits, so a run trained with it is another sample of its seed
+    (README "Training speed", session 15: a trained policy evaluates alike on both envs; 3 of 140,000 UAV-steps
+    differ by more than 1e-3 m/s from the same state). A failed compile (no C++ compiler) warns once and steps
+    eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``) always steps eagerly: its batch
     differs from training's, and a compile would cost more than its few steps."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""

@@ -251,16 +251,15 @@ def test_resume_continues_from_the_last_checkpoint(tmp_path, capsys):
 
 
 def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eagerly(tmp_path):
-    """`trainer.compile_env` is off by default; its null rule: runs of >= COMPILE_ENV_STEPS env steps (make train's
-    run length: 16000 episodes / 64 envs x 40 steps = 10,000) compile their env, shorter ones (the tests') do not;
-    true / false force it; a loaded `Policy` (evaluate, render, eval.json) always steps eagerly."""
+    """`trainer.compile_env`'s null rule, the default: runs of >= COMPILE_ENV_STEPS env steps (make train's defaults:
+    16000 episodes / 64 envs x 40 steps = 10,000) compile their env, shorter ones (the tests') do not; true / false
+    force it; a loaded `Policy` (evaluate, render, eval.json) always steps eagerly."""
     from smaddpg_trl.config import COMPILE_ENV_STEPS, env_compiles
     from smaddpg_trl.policy import Policy
 
-    assert not env_compiles(cfg(tiny=False))
-    assert env_compiles(cfg("trainer.compile_env=null", tiny=False)) and 16000 // 64 * 40 == COMPILE_ENV_STEPS
-    assert not env_compiles(cfg("trainer.compile_env=null", "trainer.episodes=15936", tiny=False))  # 9,960 steps
-    assert not env_compiles(cfg("trainer.compile_env=null"))
+    assert env_compiles(cfg(tiny=False)) and 16000 // 64 * 40 == COMPILE_ENV_STEPS
+    assert not env_compiles(cfg("trainer.episodes=15936", tiny=False))  # 249 rounds: 9,960 steps
+    assert not env_compiles(cfg())
     assert not env_compiles(cfg("trainer.compile_env=false", tiny=False))
     assert env_compiles(cfg("trainer.compile_env=true"))
     (tmp_path / "tiny").mkdir()

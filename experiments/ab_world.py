@@ -1,10 +1,11 @@
-"""A/B of `World.nearest` and `World.contact_force` against an earlier commit's, in one process, alternated.
+"""A/B of `World` against an earlier commit's, in one process, alternated.
 
-    python experiments/ab_world.py c88000c [steps]
+    python experiments/ab_world.py c88000c [steps] [B:N,B:N,...]
 
-The earlier commit's `envs/world.py` (`git show <commit>:smaddpg_trl/envs/world.py`) supplies the two methods,
-swapped into the current `World` for the "old" timings; everything else is the current code. Deception, random
-actions, `EnvBase.step` + `step_mdp`, 1 thread; medians of ``steps`` steps, then of 3 alternations.
+The earlier commit's `envs/world.py` (`git show <commit>:smaddpg_trl/envs/world.py`) supplies every method of its
+`World`, swapped into the current class for the "old" timings; everything else (scenarios, env) is the current code.
+Deception, random actions, `EnvBase.step` + `step_mdp`, 1 thread; medians of ``steps`` steps, then of 3
+alternations.
 """
 
 from __future__ import annotations
@@ -48,15 +49,19 @@ def step_ms(B: int, N: int, steps: int) -> float:
 
 def main() -> None:
     commit, steps = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20
+    configs = [tuple(int(x) for x in c.split(":")) for c in sys.argv[3].split(",")] if len(sys.argv) > 3 else [
+        (64, 6), (1024, 6), (1024, 24), (64, 48)]
     torch.set_num_threads(1)
     old = old_world(commit)
-    impls = {"old": (old.World.nearest, old.World.contact_force), "new": (W.World.nearest, W.World.contact_force)}
+    methods = lambda cls: {k: v for k, v in vars(cls).items() if isinstance(v, (types.FunctionType, property))}
+    impls = {"old": methods(old.World), "new": methods(W.World)}
     print(f"| deception: B | N | {commit}: ms/step | now: ms/step | speed-up |\n|---:|---:|---:|---:|---:|")
-    for B, N in [(64, 6), (1024, 6), (1024, 24), (64, 48)]:
+    for B, N in configs:
         r = {k: [] for k in impls}
         for _ in range(3):
-            for k, (nearest, force) in impls.items():
-                W.World.nearest, W.World.contact_force = nearest, force
+            for k, impl in impls.items():
+                for name, fn in impl.items():
+                    setattr(W.World, name, fn)
                 r[k].append(step_ms(B, N, steps))
         o, n = statistics.median(r["old"]), statistics.median(r["new"])
         print(f"| {B} | {N} | {o:.2f} | {n:.2f} | {o / n:.2f}x |", flush=True)

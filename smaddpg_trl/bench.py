@@ -113,11 +113,15 @@ PAIR_TABLE_CAP_GB = 4.0
 
 
 def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
-    """The world's all-pairs tables in GB for deception at N (U = N + 1 UAVs, E = U + obstacles + N landmarks):
-    ``rel`` [3, U, E, B], ``dist`` and ``gap`` [U, E, B], and the contact force's [3, U, U + O, B] product."""
+    """The world's pair tables in GB for deception at N (U = N + 1 UAVs, E = U + obstacles + N landmarks): ``dist``
+    and ``gap`` [U, E, B], and where they are built in one pass (`world.ONE_PASS`) also ``rel`` [3, U, E, B] and the
+    contact force's [3, U, U + O, B] product."""
+    from smaddpg_trl.envs.world import ONE_PASS
+
     U = N + 1
     E = U + n_obstacles + N
-    return 4 * B * U * (5 * E + 3 * (U + n_obstacles)) / 1e9
+    vectors = 3 * E + 3 * (U + n_obstacles) if U * E * B <= ONE_PASS else 0
+    return 4 * B * U * (2 * E + vectors) / 1e9
 
 
 def _one(scenario: str, B: int, N: int, compile: bool) -> dict:
@@ -297,10 +301,11 @@ def _anchor_fps(python: str, script: str, n_agents: int, width: int) -> float:
 
 def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str = "deception",
                 collector: bool = True, benchmarl_python: str | None = None, anchor: str | None = None,
-                env_modes: tuple[bool, ...] = (False,)) -> None:
+                env_modes: tuple[bool, ...] = (True,)) -> None:
     """Training frames/s of every (algo, N), each timed once per alternation, with the time of each section of a
     round (`loop.run_round`'s act / env / store / update / global) per env step; ``env_modes``: the env's step
-    compiled (`TrainerConfig.compile_env=true`) and/or eager (the trainer's default), each a row. With
+    compiled (what `TrainerConfig.compile_env`'s default gives a run of >= 10,000 env steps, ``make train``'s) and/or
+    eager (shorter runs'), each a row. With
     ``benchmarl_python`` the anchor runs in each alternation too (2x64 and 2x256, N = 6 + 1 agents), so every ratio
     is of one sitting."""
     import tempfile

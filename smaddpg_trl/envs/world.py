@@ -31,6 +31,15 @@ BIG = 1e9
 
 _M32 = 0xFFFFFFFF
 
+ONE_PASS, PAIR_CHUNK = 1 << 21, 1 << 20
+"""Pair tables ([UAV rows, m, B]) of at most `ONE_PASS` elements are built in one pass, as always (the trainer's batch,
+the tests' sizes, N <= 24 at B = 1024, N <= 96 at B = 64); larger ones in chunks of UAV rows of at most `PAIR_CHUNK`
+elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance tables', and each chunk's
+temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reused instead of page-faulted in afresh
+every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
+the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked step to the one-pass one bit
+for bit)."""
+
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
     """Counter-based uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B].
@@ -165,7 +174,7 @@ class World:
         self.v = project(self.p[2], self.v, acc, self.limits) * self.act
         self.p = self.p + self.v * cfg.dt  # eq. 12 exactly; inactive bodies add 0
         self.steps = self.steps + 1
-        self.geometry()
+        self.geometry(visibility=False)  # bodies moved; none appeared or left
 
     def contact_force(self) -> torch.Tensor:
         """MPE-style soft contact, k · margin · softplus(−gap / margin) along the separation: [3,U,B]."""
@@ -177,17 +186,45 @@ class World:
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
         c = slice(0, self.U + self.O)
         softplus = torch.nn.functional.softplus
-        mag = cfg.contact_force * cfg.contact_margin * softplus(-self.gap[:, c] / cfg.contact_margin)
-        return -(self.rel[:, :, c] * (mag / self.dist[:, c].clamp_min(1e-6))).sum(2)
+        out = []
+        for r in self.row_chunks(self.U + self.O):
+            mag = cfg.contact_force * cfg.contact_margin * softplus(-self.gap[r, c] / cfg.contact_margin)
+            out.append(-(self.rel_to(r, c) * (mag / self.dist[r, c].clamp_min(1e-6))).sum(2))  # [3, rows, B]
+        return out[0] if len(out) == 1 else torch.cat(out, 1)
+
+    def row_chunks(self, m: int) -> list[slice]:
+        """UAV rows in one chunk while the pair tables [U, m, B] hold at most `ONE_PASS` elements, else in chunks of
+        at most `PAIR_CHUNK` elements."""
+        if self.U * m * self.B <= ONE_PASS:
+            return [slice(0, self.U)]
+        per = max(1, PAIR_CHUNK // max(m * self.B, 1))
+        return [slice(i, min(i + per, self.U)) for i in range(0, self.U, per)] or [slice(0, self.U)]
 
     # ------------------------------------------------------------------ geometry
-    def geometry(self) -> None:
-        """Vectors (others − self) and masked distances from every UAV to every body."""
+    def geometry(self, visibility: bool = True) -> None:
+        """Vectors (others − self) and masked distances from every UAV to every body. ``visibility``: recompute which
+        pairs see each other (`act` changed: init, reset, start-state copies); a step moves bodies only and reuses
+        the last mask, `BIG` on hidden pairs [U, E, B]."""
         cfg, U = self.cfg, self.U
-        self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)  # [3, U, E, B]
-        vis = self.act.unsqueeze(0) * self.act[:U].unsqueeze(1) * self.not_self
-        self.dist = norm(self.rel) + (1.0 - vis) * BIG  # [U, E, B]
-        self.gap = self.dist - self.contact_d
+        chunks = self.row_chunks(self.E)
+        if visibility:
+            self.hidden = None if len(chunks) == 1 else self.p.new_empty(U, self.E, self.B)
+            for r in chunks:
+                hidden = (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG
+                if len(chunks) == 1:
+                    self.hidden = hidden
+                else:
+                    self.hidden[r] = hidden
+        if len(chunks) == 1:
+            self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)  # [3, U, E, B]
+            self.dist = norm(self.rel) + self.hidden  # [U, E, B]
+            self.gap = self.dist - self.contact_d
+        else:  # many UAVs: no vector table (`rel_to` builds what is asked), the last step's tables freed first
+            self.rel = self.dist = self.gap = None
+            self.dist, self.gap = self.p.new_empty(U, self.E, self.B), self.p.new_empty(U, self.E, self.B)
+            for r in chunks:  # each element: the one-pass form's operations, in its order
+                self.dist[r] = norm(self.p.unsqueeze(1) - self.p[:, r].unsqueeze(2)) + self.hidden[r]
+                self.gap[r] = self.dist[r] - self.contact_d[r]
         min_gap = self.gap.amin(1)
         act_u = self.act[:U]
         self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
@@ -221,7 +258,9 @@ class World:
         m = d.shape[1]
         kk = min(k, m)
         if m > 1:
-            idx = self._rank_select(d, kk) if torch.compiler.is_compiling() else self._topk_select(d, kk)  # [U, k, B]
+            select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
+            idx = [select(d[r], kk) for r in self.row_chunks(2 * m)]  # (the int64 keys: 2 floats an element)
+            idx = idx[0] if len(idx) == 1 else torch.cat(idx, 0)  # [U, k, B]
         first = m > 1 and m > 2 * kk  # many bodies: gather the k selected bodies first, then build their features only
         if first:
             d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
@@ -229,7 +268,7 @@ class World:
             rel = torch.gather(self.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - self.p[:, :U].unsqueeze(2)
             vel = torch.gather(self.v[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3)
         else:  # few (at most 2k): every pair's features, then one gather (fewer, larger ops)
-            rel, vel = self.rel[:, :, block], self.v[:, block].unsqueeze(1)
+            rel, vel = self.rel_to(self.uav, block), self.v[:, block].unsqueeze(1)
         parts = [rel / cfg.distance_scale]  # rel: the same numbers as `self.rel`'s entries either way
         if with_vel:
             w = vel - self.v[:, :U].unsqueeze(2)  # [3, U, m or k, B], m/s
@@ -265,7 +304,9 @@ class World:
         themselves does not order ties by index (two UAVs at one place came out in either order)."""
         m = d.shape[1]
         shift = max(m - 1, 1).bit_length()
-        key = (d.view(torch.int32).to(torch.int64) << shift) | torch.arange(m, device=d.device).view(1, m, 1)
+        # (x * 2^shift + index: the shift and the or themselves, bit for bit; this torch's CPU `<<` on int64 is ~5x
+        # slower than its multiply — 30 against 6.5 ms on a [48, 48, 1024] table)
+        key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
         return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
 
     def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
@@ -291,7 +332,14 @@ class World:
     def rel_to(self, rows, cols) -> torch.Tensor:
         """Vectors (other − self) from each UAV of ``rows`` to each body of ``cols`` (slices or indices):
         [3, n, m, B] (an index drops its dim). Scenarios read pairs through this and `dist_to`, not the tables."""
-        return self.rel[:, rows, cols]
+        if self.rel is not None:
+            return self.rel[:, rows, cols]
+        r = rows if isinstance(rows, slice) else slice(rows, rows + 1)
+        c = cols if isinstance(cols, slice) else slice(cols, cols + 1)
+        rel = self.p[:, c].unsqueeze(1) - self.p[:, r].unsqueeze(2)  # the entries `rel` would hold, bit for bit
+        if not isinstance(cols, slice):
+            rel = rel.squeeze(2)
+        return rel if isinstance(rows, slice) else rel.squeeze(1)
 
     def dist_to(self, rows, cols) -> torch.Tensor:
         """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
@@ -299,7 +347,9 @@ class World:
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""
-        rel = self.rel[:, rows, block]  # [3, n, m, B]
+        if self.rel is None:  # no vector table: the chosen bodies' positions first (the same subtraction, bit for bit)
+            return torch.gather(self.p[:, block], 1, idx.unsqueeze(0).expand(3, -1, -1)) - self.p[:, rows]
+        rel = self.rel_to(rows, block)  # [3, n, m, B]
         return torch.gather(rel, 2, idx.view(1, idx.shape[0], 1, -1).expand(3, -1, 1, -1)).squeeze(2)
 
     # ------------------------------------------------------------------ shared reward terms

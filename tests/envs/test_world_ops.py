@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -94,3 +95,39 @@ def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, cf, tie, 
                           (w.landmarks, w.cfg.k_landmarks, False), (w.landmarks, 1, False)):
         torch.testing.assert_close(w.nearest(block, k, vel), _nearest_from_all_pairs(w, block, k, vel), rtol=0,
                                    atol=0)
+
+
+def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, **world) -> list:
+    """Every output of `steps` steps under fixed random actions, with pair tables in chunks of ``chunk`` elements."""
+    import smaddpg_trl.envs.world as world_mod
+
+    if chunk is not None:
+        monkeypatch.setattr(world_mod, "PAIR_CHUNK", chunk)
+        monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    env = make_env(scenario, num_envs=5, n_agents=n, max_agents=n + 2, seed=3, **world)
+    gen = torch.Generator().manual_seed(0)
+    td, outs = env.reset(), []
+    for _ in range(steps):
+        act = env.full_action_spec.zero()
+        for key in act.keys(True, True):
+            if key[-1] == "action":
+                act.set(key, torch.rand(act.get(key).shape, generator=gen) * 2 - 1)
+        td = env.step(td.update(act))
+        outs.append(td.get("next").clone())
+        td = td.get("next").exclude("reward", "done", "terminated", "truncated")
+    assert (env.world.rel is None) == (chunk is not None)  # the chunked path was the one taken
+    monkeypatch.undo()
+    return outs
+
+
+@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
+def test_pair_tables_built_in_row_chunks_give_the_one_pass_step_bit_for_bit(scenario, monkeypatch):
+    """Above `ONE_PASS` the world builds its pair tables a few UAV rows at a time and keeps no vector table (what
+    lets hundreds of UAVs fit): observations, rewards, contacts and kinematics must not change by one bit. Chunks of
+    one row (``PAIR_CHUNK=1``) and of a few, with contact forces and features on, inactive slots (n < capacity)."""
+    kw = dict(contact_features=True, n_obstacles=3)
+    ref = _rollout(scenario, 5, 25, None, monkeypatch, **kw)
+    for chunk in (1, 150):  # one row a chunk; two or three
+        got = _rollout(scenario, 5, 25, chunk, monkeypatch, **kw)
+        for a, b in zip(ref, got):
+            assert (a == b).all(), f"chunk={chunk}: {[k for k in a.keys(True, True) if not (a[k] == b[k]).all()]}"

@@ -53,7 +53,9 @@ def main() -> None:
         (64, 6), (1024, 6), (1024, 24), (64, 48)]
     torch.set_num_threads(1)
     old = old_world(commit)
-    methods = lambda cls: {k: v for k, v in vars(cls).items() if isinstance(v, (types.FunctionType, property))}
+    def methods(cls) -> dict:
+        return {k: v for k, v in vars(cls).items() if isinstance(v, (types.FunctionType, property))}
+
     impls = {"old": methods(old.World), "new": methods(W.World)}
     print(f"| deception: B | N | {commit}: ms/step | now: ms/step | speed-up |\n|---:|---:|---:|---:|---:|")
     for B, N in configs:

@@ -13,7 +13,9 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from ab_world import old_world
+
 from smaddpg_trl.envs import make_env
+
 torch.set_num_threads(1)
 old = old_world(sys.argv[3] if len(sys.argv) > 3 else "77da17a")
 B, N = int(sys.argv[1]), int(sys.argv[2])
@@ -31,7 +33,9 @@ def feats(w):
 res = {"old": [], "new": []}
 for i in range(400):
     for name, w in (("old", wo), ("new", wn)) if i % 2 else (("new", wn), ("old", wo)):
-        t = time.perf_counter(); out = feats(w); res[name].append(time.perf_counter() - t)
+        t = time.perf_counter()
+        feats(w)
+        res[name].append(time.perf_counter() - t)
 a, b = feats(wo), feats(wn)
 print("same:", all(torch.equal(x, y) for x, y in zip(a, b)), torch.equal(wo.dist, wn.dist), torch.equal(wo.p, wn.p))
 o, n = statistics.median(res["old"]) * 1e3, statistics.median(res["new"]) * 1e3

@@ -186,11 +186,12 @@ class World:
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
         c = slice(0, self.U + self.O)
         softplus = torch.nn.functional.softplus
-        out = []
-        for r in self.row_chunks(self.U + self.O):
+
+        def force(r: slice) -> torch.Tensor:  # [3, rows, B]
             mag = cfg.contact_force * cfg.contact_margin * softplus(-self.gap[r, c] / cfg.contact_margin)
-            out.append(-(self.rel_to(r, c) * (mag / self.dist[r, c].clamp_min(1e-6))).sum(2))  # [3, rows, B]
-        return out[0] if len(out) == 1 else torch.cat(out, 1)
+            return -(self.rel_to(r, c) * (mag / self.dist[r, c].clamp_min(1e-6))).sum(2)
+
+        return self.by_rows(self.U + self.O, force, dim=1)
 
     def row_chunks(self, m: int) -> list[slice]:
         """UAV rows in one chunk while the pair tables [U, m, B] hold at most `ONE_PASS` elements, else in chunks of
@@ -200,31 +201,38 @@ class World:
         per = max(1, PAIR_CHUNK // max(m * self.B, 1))
         return [slice(i, min(i + per, self.U)) for i in range(0, self.U, per)] or [slice(0, self.U)]
 
+    def by_rows(self, m: int, fn, dim: int = 0) -> torch.Tensor:
+        """``fn(rows)`` over the `row_chunks` of pair tables [U, m, B], joined along ``dim`` (one call: one chunk)."""
+        chunks = self.row_chunks(m)
+        return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], dim)
+
+    def _pair_table(self, fn) -> torch.Tensor:
+        """A [U, E, B] table from ``fn(rows)`` over the `row_chunks`, chunk by chunk into one buffer (no joined copy:
+        these are the largest tensors of a step)."""
+        chunks = self.row_chunks(self.E)
+        if len(chunks) == 1:
+            return fn(chunks[0])
+        out = self.p.new_empty(self.U, self.E, self.B)
+        for r in chunks:
+            out[r] = fn(r)
+        return out
+
     # ------------------------------------------------------------------ geometry
     def geometry(self, visibility: bool = True) -> None:
         """Vectors (others − self) and masked distances from every UAV to every body. ``visibility``: recompute which
         pairs see each other (`act` changed: init, reset, start-state copies); a step moves bodies only and reuses
         the last mask, `BIG` on hidden pairs [U, E, B]."""
         cfg, U = self.cfg, self.U
-        chunks = self.row_chunks(self.E)
         if visibility:
-            self.hidden = None if len(chunks) == 1 else self.p.new_empty(U, self.E, self.B)
-            for r in chunks:
-                hidden = (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG
-                if len(chunks) == 1:
-                    self.hidden = hidden
-                else:
-                    self.hidden[r] = hidden
-        if len(chunks) == 1:
-            self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)  # [3, U, E, B]
-            self.dist = norm(self.rel) + self.hidden  # [U, E, B]
-            self.gap = self.dist - self.contact_d
-        else:  # many UAVs: no vector table (`rel_to` builds what is asked), the last step's tables freed first
-            self.rel = self.dist = self.gap = None
-            self.dist, self.gap = self.p.new_empty(U, self.E, self.B), self.p.new_empty(U, self.E, self.B)
-            for r in chunks:  # each element: the one-pass form's operations, in its order
-                self.dist[r] = norm(self.p.unsqueeze(1) - self.p[:, r].unsqueeze(2)) + self.hidden[r]
-                self.gap[r] = self.dist[r] - self.contact_d[r]
+            self.hidden = self._pair_table(
+                lambda r: (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG)
+        # the last step's tables go first; the vector table [3, U, E, B] is kept only when built in one pass (else
+        # `rel_to` builds the vectors asked for: each element the same subtraction)
+        self.rel = self.dist = self.gap = None
+        if len(self.row_chunks(self.E)) == 1:
+            self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)
+        self.dist = self._pair_table(lambda r: norm(self.rel_to(r, slice(None))) + self.hidden[r])  # [U, E, B]
+        self.gap = self.dist - self.contact_d
         min_gap = self.gap.amin(1)
         act_u = self.act[:U]
         self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
@@ -259,8 +267,7 @@ class World:
         kk = min(k, m)
         if m > 1:
             select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
-            idx = [select(d[r], kk) for r in self.row_chunks(2 * m)]  # (the int64 keys: 2 floats an element)
-            idx = idx[0] if len(idx) == 1 else torch.cat(idx, 0)  # [U, k, B]
+            idx = self.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (the int64 keys: 2 floats an element)
         first = m > 1 and m > 2 * kk  # many bodies: gather the k selected bodies first, then build their features only
         if first:
             d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
@@ -347,10 +354,8 @@ class World:
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""
-        if self.rel is None:  # no vector table: the chosen bodies' positions first (the same subtraction, bit for bit)
-            return torch.gather(self.p[:, block], 1, idx.unsqueeze(0).expand(3, -1, -1)) - self.p[:, rows]
-        rel = self.rel_to(rows, block)  # [3, n, m, B]
-        return torch.gather(rel, 2, idx.view(1, idx.shape[0], 1, -1).expand(3, -1, 1, -1)).squeeze(2)
+        # the chosen bodies' positions first, then the subtraction `rel_to` would make: its entries, bit for bit
+        return torch.gather(self.p[:, block], 1, idx.unsqueeze(0).expand(3, -1, -1)) - self.p[:, rows]
 
     # ------------------------------------------------------------------ shared reward terms
     def safety_reward(self, rows: slice) -> torch.Tensor:

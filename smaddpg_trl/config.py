@@ -99,6 +99,12 @@ class TrainerConfig:
     collision gets short), so the critic sees the danger of an action, not only the rare contact it ends in
     (shielding's penalty for the shield's interventions, Alshiekh et al. 2018). The logged returns and what the global
     network ranks by stay the env's. 0: off (the paper's reward)."""
+    near_miss_priority: float = 1.0
+    """Issue 11: a stored transition in which some UAV is in contact or inside a critical zone (eq. 17's real or
+    pseudo-collision) at the next step is drawn this many times as often as another from the cooperators' replay
+    buffer (`buffers.priority.StoredPrioritySampler`: priorities fixed at storage, alpha 1, no importance weights —
+    the critic sees the rare near-misses more often; Schaul et al. 2016's prioritised replay with the event as the
+    priority). 1: uniform (the paper's replay)."""
 
 
 @dataclass
@@ -197,6 +203,7 @@ def validate(cfg) -> None:
     need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
     need(tr.teacher_label in ("greedy", "executed"), "trainer.teacher_label", "'greedy' or 'executed'",
          tr.teacher_label)
+    need(tr.near_miss_priority >= 1, "trainer.near_miss_priority", ">= 1", tr.near_miss_priority)
     need(tr.intervention_cost >= 0, "trainer.intervention_cost", ">= 0", tr.intervention_cost)
     need(tr.intervention_cost == 0 or tr.teacher != "none", "trainer.intervention_cost",
          "0 unless trainer.teacher is set (the filter measures the intervention)", tr.intervention_cost)

@@ -19,6 +19,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from .algos import Algorithm
+from .buffers.priority import StoredPrioritySampler
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .loop import run_round
@@ -35,13 +36,22 @@ class TrainingDiverged(RuntimeError):
     """A loss or a parameter became NaN/Inf: the run stops, its last good checkpoint is kept."""
 
 
+NEAR_MISS = "near_miss_priority"
+"""The stored key of a transition's sampling priority (`TrainerConfig.near_miss_priority`)."""
+
+
 class Side:
     """One side's algorithm and its replay buffer."""
 
-    def __init__(self, algo: Algorithm, groups: list[str], buffer_size: int, batch_size: int, device):
+    def __init__(self, algo: Algorithm, groups: list[str], buffer_size: int, batch_size: int, device,
+                 near_miss: float = 1.0):
         self.algo, self.groups = algo, groups
         self.keys = list(dict.fromkeys(algo.keys()))
-        self.rb = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size, device=device), batch_size=batch_size)
+        self.near_miss = near_miss  # `TrainerConfig.near_miss_priority`
+        # near-miss replay: priorities fixed when stored, a key of the stored data (a refilled buffer keeps them)
+        sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
+        self.rb = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size, device=device), batch_size=batch_size,
+                                         sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
         """``cost`` (`TrainerConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
@@ -50,6 +60,10 @@ class Side:
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
             data.set(key, data.get(key) - cost * td.get(("agents", "intervention")))
+        if self.near_miss > 1:  # some UAV in contact or inside a critical zone after this step
+            nxt = td.get("next")
+            hit = (nxt.get("collisions") + nxt.get("pseudo_collisions")).squeeze(-1) > 0
+            data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")))
@@ -86,7 +100,8 @@ class Trainer:
         total_steps = self.rounds * self.S
         algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
         self.sides: dict[str, Side] = {
-            side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device)
+            side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
+                       near_miss=tr.near_miss_priority if "agents" in a.learners else 1.0)
             for side, a in algos.items()}
         self.policy = Policy(self.env, algos, self.assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}

@@ -16,10 +16,11 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 from tensordict import TensorDictBase
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data import TensorDictReplayBuffer
 
 from .algos import Algorithm
 from .buffers.priority import StoredPrioritySampler
+from .buffers.storage import GatherStorage
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .loop import run_round
@@ -50,7 +51,7 @@ class Side:
         self.near_miss = near_miss  # `TrainerConfig.near_miss_priority`
         # near-miss replay: priorities fixed when stored, a key of the stored data (a refilled buffer keeps them)
         sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
-        self.rb = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size, device=device), batch_size=batch_size,
+        self.rb = TensorDictReplayBuffer(storage=GatherStorage(buffer_size, device=device), batch_size=batch_size,
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
@@ -66,7 +67,11 @@ class Side:
             data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
-        self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")))
+        # contiguous rows: the env emits batch-last views (the world's [..., B] layout, strides (1, B, ...)), and the
+        # lazy storage copies the layout of the first batch it gets, so without this every sampled transition would
+        # be gathered from ~500 scattered floats (measured: the cooperators' observation 1.7 ms a minibatch of
+        # 1024 against 0.2 ms from contiguous rows, deception N = 6)
+        self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
         """The filled part of the replay buffer and its write cursor. (`ReplayBuffer.state_dict` would save

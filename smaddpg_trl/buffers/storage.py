@@ -1,0 +1,28 @@
+"""The replay buffers' storage: TorchRL's `LazyTensorStorage` with a faster minibatch read.
+
+The parent reads a minibatch with TensorDict's advanced indexing (``storage[index]``), which costs several times the
+copy itself: measured on the cooperators' buffer of deception N = 6 (9 stored tensors, 4 KB a transition, 1024
+transitions, 1 thread) 5.1 ms against 1.3 ms for one ``index_select`` per stored tensor — for both sides' buffers
+~7 ms of every training env step. `GatherStorage.get` does the latter for a 1-D index tensor (what a sampler
+returns) and leaves every other read (slices, the checkpoint's ``storage[:n]``) to the parent.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase, is_tensor_collection
+from torchrl.data import LazyTensorStorage
+
+
+def take(td: TensorDictBase, index: torch.Tensor) -> TensorDictBase:
+    """``td[index]`` for a 1-D long ``index`` along the first dim: the same values and nested batch sizes."""
+    out = {k: take(v, index) if is_tensor_collection(v) else v.index_select(0, index) for k, v in td.items()}
+    return TensorDict(out, batch_size=[index.shape[0], *td.batch_size[1:]], device=td.device)
+
+
+class GatherStorage(LazyTensorStorage):
+    def get(self, index):
+        if (torch.is_tensor(index) and index.dim() == 1 and not index.dtype.is_floating_point
+                and index.dtype != torch.bool and self.initialized and is_tensor_collection(self._storage)):
+            return take(self._storage, index.long())  # sampled indices are < len(self): no slice to the filled part
+        return super().get(index)

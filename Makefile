@@ -14,7 +14,7 @@ install:
 	$(BIN)/pip install -e ".[dev,sweep,pettingzoo]"
 
 test:
-	WANDB_MODE=disabled MPLBACKEND=Agg $(BIN)/python -m pytest tests -n auto --maxprocesses 4
+	WANDB_MODE=disabled MPLBACKEND=Agg $(BIN)/python -m pytest tests -n auto --maxprocesses 4 --dist worksteal
 
 lint:
 	$(BIN)/ruff check smaddpg_trl tests

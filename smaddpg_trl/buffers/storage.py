@@ -22,7 +22,7 @@ def take(td: TensorDictBase, index: torch.Tensor) -> TensorDictBase:
 
 class GatherStorage(LazyTensorStorage):
     def get(self, index):
-        if (torch.is_tensor(index) and index.dim() == 1 and not index.dtype.is_floating_point
-                and index.dtype != torch.bool and self.initialized and is_tensor_collection(self._storage)):
-            return take(self._storage, index.long())  # sampled indices are < len(self): no slice to the filled part
+        if (torch.is_tensor(index) and index.dim() == 1 and index.dtype == torch.long and self.initialized
+                and is_tensor_collection(self._storage)):
+            return take(self._storage, index)  # sampled indices are < len(self): no slice to the filled part
         return super().get(index)

@@ -1,6 +1,6 @@
 """Issue 11's near-miss replay (``trainer.near_miss_priority=k``): a transition after which some UAV is in contact or
 inside a critical zone is stored with priority k, every other with 1, and the cooperators' minibatches draw them in
-that proportion (TorchRL's prioritised sampler, alpha 1); a buffer refilled from its saved state keeps them."""
+that proportion (`StoredPrioritySampler`, alpha 1); a buffer refilled from its saved state draws alike."""
 
 from __future__ import annotations
 

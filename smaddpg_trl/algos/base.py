@@ -70,6 +70,11 @@ class AlgoConfig:
     (``trainer.teacher``), ``teacher_weight · |mean Q| · |μ(o) − a_teacher|²`` (TD3+BC's scaling, Fujimoto & Gu
     2021, read off the actor loss, the minibatch's mean −Q(o, μ(o)): the weight does not depend on the reward's
     scale); 0: plain DDPG. Only groups whose batch holds a label (the cooperators) get the term."""
+    teacher_interventions_only: bool = False
+    """Issue 11: average the behaviour-cloning term over the stored samples where the filter changed the command
+    (``("agents", "teacher_intervened")``, written by `envs.scripted.Teacher`) instead of over every sample. A
+    greedy label equals the actor's own (unit-ball clipped) command wherever the filter does not step in, so there
+    the term only pulls the actor back towards its past self; false: every active slot (the sessions 11-16 runs)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -80,6 +85,9 @@ class AlgoConfig:
                 (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size),
                 (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema),
                 (a.teacher_weight >= 0, "teacher_weight", ">= 0", a.teacher_weight),
+                (not a.teacher_interventions_only or a.teacher_weight > 0, "teacher_interventions_only",
+                 "false unless teacher_weight > 0 (it selects the imitation term's samples)",
+                 a.teacher_interventions_only),
                 (not (a.compile and not a.fused), "compile", "false or null when fused=false (it compiles the fused "
                  "losses)", a.compile)]
 
@@ -180,6 +188,8 @@ class GroupLearner:
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
         if self.teach:
             out.append((self.group, "teacher_action"))
+            if self.cfg.teacher_interventions_only:
+                out.append((self.group, "teacher_intervened"))
         return out + [("next", self.group, self.reward_key)]
 
     @torch.no_grad()
@@ -252,11 +262,15 @@ class GroupLearner:
                 **losses}
 
     def imitation(self, batch: TensorDictBase) -> torch.Tensor:
-        """Mean over active slots of |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored)."""
+        """Mean over active slots (``teacher_interventions_only``: those whose command the filter changed) of
+        |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored); 0 for a minibatch without such a slot."""
         g = self.group
         pi = self.actor(batch.select(*self.actor.in_keys)).get((g, "action"))  # a new TensorDict: batch untouched
         err = (pi - batch.get((g, "teacher_action"))).pow(2).sum(-1)
-        return masked_mean(err, batch.get((g, "mask")))
+        mask = batch.get((g, "mask"))
+        if self.cfg.teacher_interventions_only:
+            mask = mask & batch.get((g, "teacher_intervened"))
+        return masked_mean(err, mask)
 
     def step_exploration(self, frames: int = 1) -> None:
         self.noise.step(frames)

@@ -235,13 +235,18 @@ class Teacher(SafetyFilter):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         flown = self.filtered(td)
         # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
-        if self.label == "greedy":
-            with torch.no_grad():
-                greedy = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
-            td["agents", "teacher_action"] = self.filtered(td, greedy)
-        elif self.label == "executed":
-            td["agents", "teacher_action"] = flown
         own = td["agents", "action"]
+        if self.label is not None:
+            if self.label == "greedy":
+                with torch.no_grad():
+                    cmd = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
+                label = self.filtered(td, cmd)
+            else:  # "executed"
+                cmd, label = own, flown
+            td["agents", "teacher_action"] = label
+            # where the filter changed the command (no neighbour in its horizon: the label is the command itself,
+            # clipped to the unit ball as the env flies it), for `AlgoConfig.teacher_interventions_only`
+            td["agents", "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
         if self.cost:  # how far the filter moves the command that flies (`TrainerConfig.intervention_cost`): the
             # policy's own, clipped as the env flies it; 0 where the filtered command flies
             moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)

@@ -45,6 +45,7 @@ CASES = [
     (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
     (["trainer.num_envs=1"], "trainer.num_envs must have a divisor in [2, algo.start_group=8] for algo=smaddpg"),
     (["algo.teacher_weight=1"], "algo.teacher_weight must be 0 unless trainer.teacher is set"),
+    (["algo.teacher_interventions_only=true"], "algo.teacher_interventions_only must be false unless teacher_weight"),
     (["trainer.teacher=orca"], "trainer.teacher must be 'none' or 'rvo', got 'orca'"),
     (["trainer.teacher=rvo", "trainer.teacher_envs=1.5"], "trainer.teacher_envs must be in [0, 1], got 1.5"),
     (["trainer.teacher=rvo", "trainer.teacher_label=noisy"], "trainer.teacher_label must be 'greedy' or 'executed'"),

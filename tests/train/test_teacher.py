@@ -95,3 +95,36 @@ def test_the_intervention_cost_charges_the_filters_correction_to_the_stored_rewa
     assert tr.main.reward_key("agents") == "flight_reward"
     torch.testing.assert_close(stored["next", "agents", "flight_reward"], env_reward - c * td["agents", "intervention"])
     assert torch.equal(td["next", "agents", "flight_reward"], env_reward)  # the env's reward, as the logs see it
+
+
+def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_changed(tmp_path):
+    """``algo.teacher_interventions_only``: the teacher flags the slots whose label differs from the command it
+    filtered (clipped to the unit ball) — a UAV flown straight at an obstacle is flagged, one with nothing in the
+    filter's horizon is not — the flag is stored, and the imitation term is the squared error's mean over the
+    flagged active slots only."""
+    tr = Trainer(cfg(*TEACH, "algo.teacher_interventions_only=true", "trainer.teacher_label=executed"), tmp_path)
+    lr: GroupLearner = tr.main.learners["agents"]
+    assert ("agents", "teacher_intervened") in lr.keys()
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    pos, obst = td["agents", "position"], td["obstacles", "position"][:, :1]
+    head_on = 3.0 * (obst - pos) / (obst - pos).norm(dim=-1, keepdim=True)
+    cmd = torch.where(torch.arange(8).view(8, 1, 1) % 2 == 0, head_on, torch.zeros_like(head_on))
+    tr.teacher.policy.act = lambda td, t, targets, explore: (td.set(("agents", "action"), cmd.clone()), targets, [])
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    flag, label = td["agents", "teacher_intervened"], td["agents", "teacher_action"]
+    assert flag.dtype == torch.bool and flag.shape == td["agents", "mask"].shape
+    moved = (label - cmd / cmd.norm(dim=-1, keepdim=True).clamp_min(1.0)).abs().amax(-1) > 1e-6
+    assert torch.equal(flag, moved)
+    assert flag.any() and not flag.all()
+    tr.store(tr.env.step(td))
+    assert torch.equal(tr.sides["algo"].rb.storage[:8]["agents", "teacher_intervened"], flag)
+    # the loss on a hand-made batch: the mean over flagged active slots, not over every active slot
+    batch = tr.sides["algo"].rb.storage[:8].clone()
+    batch["agents", "teacher_intervened"] = torch.tensor([[True, False, True]] * 8)
+    batch["agents", "mask"][0] = torch.tensor([False, True, True])
+    with torch.no_grad():
+        pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
+        err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
+        keep = batch["agents", "mask"] & batch["agents", "teacher_intervened"]
+        torch.testing.assert_close(lr.imitation(batch), err[keep].sum() / keep.sum())
+        assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())

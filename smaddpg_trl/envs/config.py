@@ -109,6 +109,10 @@ class WorldConfig:
     """Nearest obstacles in a local observation."""
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
+    neighbour_search: str = "all_pairs"
+    """How the eager step finds each UAV's nearest UAVs and landmarks: ``all_pairs`` (every UAV–body distance, the
+    default) or ``blocks`` (`envs.spatial.knn`: Morton-sorted blocks pruned by their bounding boxes, the same
+    neighbours, order and distances; issue 12, not yet faster — README "World speed", session 17)."""
     contact_features: bool = False
     """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next (issue 11): the
     surface gap now, the smallest gap over the next ``contact_horizon`` s if both keep their velocities, and the
@@ -189,6 +193,8 @@ class WorldConfig:
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
             if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
                 raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
+        if self.neighbour_search not in ("all_pairs", "blocks"):
+            raise ValueError(f"neighbour_search must be 'all_pairs' or 'blocks', got {self.neighbour_search!r}")
         for name in ["k_agents", "k_obstacles", "k_landmarks"]:
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")

@@ -23,6 +23,7 @@ import math
 
 import torch
 
+from . import spatial
 from .config import WorldConfig
 from .kinematics import Limits, norm, project
 
@@ -39,6 +40,19 @@ temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reus
 every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
 the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked step to the one-pass one bit
 for bit)."""
+
+
+SMALL_BLOCK = 64
+"""The spatial step (``WorldConfig.neighbour_search=blocks``) builds no all-pairs tables: the k nearest UAVs and
+landmarks come from `spatial.knn` (exact: the same bodies, order and distances), blocks of at most `SMALL_BLOCK`
+bodies (obstacles; a few landmarks) from their own small pair tables, and the contact force from the nearest UAVs
+and every obstacle (`CONTACT_REACH`)."""
+
+CONTACT_REACH = 20.0
+"""UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes), or every UAV
+when the last of them is within 20 contact margins of contact (a crowd). A pair left out is then more than 20 margins
+from contact: its force k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9 (the all-pairs step sums
+every pair, most of them 0 or subnormal)."""
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
@@ -61,7 +75,7 @@ def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor
 
 class World:
     def __init__(self, cfg: WorldConfig, batch: int, n_uav: int, n_obstacles: int, n_landmarks: int,
-                 device: torch.device, generator: torch.Generator):
+                 device: torch.device, generator: torch.Generator, use_spatial: bool | None = None):
         self.cfg, self.B, self.device, self.gen = cfg, batch, device, generator
         self.U, self.O, self.L = n_uav, n_obstacles, n_landmarks
         self.E = E = n_uav + n_obstacles + n_landmarks
@@ -92,6 +106,10 @@ class World:
         self.act = torch.zeros(E, batch, **f32)
         self.steps = torch.zeros(batch, dtype=torch.long, device=device)
         self.noise_seed = torch.zeros(batch, dtype=torch.long, device=device)
+        # the spatial step (`SMALL_BLOCK`); ``use_spatial`` overrides the config (tests compare the two)
+        self.spatial = cfg.neighbour_search == "blocks" if use_spatial is None else bool(use_spatial)
+        self._sel: dict = {}
+        self.probe = spatial.PROBE  # blocks a spatial query reads before it falls back to every body
         self.geometry()
 
     # ------------------------------------------------------------------ views and slices
@@ -181,6 +199,8 @@ class World:
         cfg = self.cfg
         if cfg.contact_force == 0:
             return torch.zeros_like(self.p[:, : self.U])
+        if self.dist is None:
+            return self._contact_force_spatial()
         # (F.softplus, not its log form: on the real gaps, most of them far or masked to 1e9, the log form's
         # exp() lands in subnormals and is 2-4x slower — measured on the env's own tensors, not random ones)
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
@@ -192,6 +212,35 @@ class World:
             return -(self.rel_to(r, c) * (mag / self.dist[r, c].clamp_min(1e-6))).sum(2)
 
         return self.by_rows(self.U + self.O, force, dim=1)
+
+    def _contact_force_spatial(self) -> torch.Tensor:
+        """`contact_force` from the ``k_agents`` nearest UAVs and every obstacle (the spatial step's selections); a UAV
+        whose ``k_agents``-th nearest is within `CONTACT_REACH` margins of contact feels every UAV (the fallback)."""
+        cfg, U = self.cfg, self.U
+        q = self.p[:, :U].unsqueeze(2)
+        idx, d = self._sel["uav"]
+        rel = torch.gather(self.p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
+                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+        gap = d - self.contact_d[:, :1]
+        force = self._push(rel, d, gap)  # [3, U, B]
+        if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
+            crowded = (gap[:, -1] < CONTACT_REACH * cfg.contact_margin) & (self.act[:U] > 0.5)
+            qi, bi = crowded.nonzero(as_tuple=True)
+            if len(qi):
+                rel_f = self.p[:, :U, bi] - self.p[:, qi, bi].unsqueeze(1)  # [3, U, F]
+                others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
+                d_f = norm(rel_f) + (1.0 - self.act[:U, bi] * self.act[qi, bi] * others) * BIG  # [U, F]
+                force[:, qi, bi] = self._push(rel_f, d_f, d_f - self.contact_d[0, 0, 0], dim=1)
+        if self.O:
+            d_o, gap_o = self._sel["obstacles"]
+            force = force + self._push(self.p[:, self.obstacles].unsqueeze(1) - q, d_o, gap_o)
+        return force
+
+    def _push(self, rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, dim: int = 2) -> torch.Tensor:
+        """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``."""
+        cfg = self.cfg
+        mag = cfg.contact_force * cfg.contact_margin * torch.nn.functional.softplus(-gap / cfg.contact_margin)
+        return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
 
     def row_chunks(self, m: int) -> list[slice]:
         """UAV rows in one chunk while the pair tables [U, m, B] hold at most `ONE_PASS` elements, else in chunks of
@@ -223,7 +272,10 @@ class World:
         pairs see each other (`act` changed: init, reset, start-state copies); a step moves bodies only and reuses
         the last mask, `BIG` on hidden pairs [U, E, B]."""
         cfg, U = self.cfg, self.U
-        if visibility:
+        if self.spatial and not torch.compiler.is_compiling():
+            return self._geometry_spatial()
+        self._sel = {}
+        if visibility or getattr(self, "hidden", None) is None:
             self.hidden = self._pair_table(
                 lambda r: (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG)
         # the last step's tables go first; the vector table [3, U, E, B] is kept only when built in one pass (else
@@ -249,7 +301,49 @@ class World:
                                      self.nearest(self.obstacles, cfg.k_obstacles, True),
                                      self.nearest(self.landmarks, cfg.k_landmarks, False)], dim=0)
 
-    def nearest(self, block: slice, k: int, with_vel: bool) -> torch.Tensor:
+    def _small_table(self, block: slice) -> tuple[torch.Tensor, torch.Tensor]:
+        """The all-pairs ``dist`` and ``gap`` columns of a small block [U, m, B] (the spatial step's obstacles), the
+        same float operations as the full tables' entries."""
+        a = self.act[block].unsqueeze(0) * self.act[: self.U].unsqueeze(1)
+        d = norm(self.p[:, block].unsqueeze(1) - self.p[:, : self.U].unsqueeze(2)) + (1.0 - a) * BIG
+        return d, d - self.contact_d[:, block]
+
+    def _geometry_spatial(self) -> None:
+        """`geometry` without all-pairs tables (`SMALL_BLOCK`): the same flags, gaps and neighbour features."""
+        cfg, U = self.cfg, self.U
+        self.rel = self.dist = self.gap = self.hidden = None
+        act = self.act > 0.5
+        q, qa, act_u = self.p[:, :U], act[:U], self.act[:U]
+        box = dict(lo=self.center - self.half, span=2 * self.half, probe=self.probe)
+        sel = self._sel = {"uav": spatial.knn(q, q, qa, qa, min(cfg.k_agents, U), same=True, **box)}
+        gaps = [sel["uav"][1][:, 0] - self.contact_d[:, 0, :]]  # the nearest UAV's gap (a gap is monotone in d)
+        if self.O:
+            sel["obstacles"] = self._small_table(self.obstacles)
+            gaps.append(sel["obstacles"][1].amin(1))
+        lm = self.landmarks
+        if self.L > SMALL_BLOCK:
+            sel["landmarks"] = spatial.knn(q, self.p[:, lm], act[lm], qa, min(cfg.k_landmarks, self.L), **box)
+            gaps.append(sel["landmarks"][1][:, 0] - self.contact_d[:, lm][:, 0])
+        elif self.L:
+            sel["landmark_table"] = self._small_table(lm)
+            gaps.append(sel["landmark_table"][1].amin(1))
+        min_gap = gaps[0]
+        for g in gaps[1:]:
+            min_gap = torch.minimum(min_gap, g)
+        self.real_collision = (min_gap <= 0).float() * act_u
+        self.collision_uav = (gaps[0] <= 0).float() * act_u
+        self.collision_obstacle = (gaps[1] <= 0).float() * act_u if self.O else torch.zeros_like(act_u)
+        self.min_gap = min_gap + (1.0 - act_u) * BIG
+        self.pseudo_collision = (min_gap <= 2 * cfg.r_critic).float() * act_u - self.real_collision
+        off = ((self.p[:, :U] - self.center).abs() - self.half).amax(0) > 0
+        self.out_of_range = off.float() * act_u
+        lm_feat = (self.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"]) if "landmarks" in sel
+                   else self.nearest(lm, cfg.k_landmarks, False, table=sel.get("landmark_table")))
+        self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True, selected=sel["uav"]),
+                                     self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel.get("obstacles")),
+                                     lm_feat], dim=0)
+
+    def nearest(self, block: slice, k: int, with_vel: bool, table=None, selected=None) -> torch.Tensor:
         """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
         (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
 
@@ -260,17 +354,26 @@ class World:
         inductor fuses (topk stays an opaque library call there). Both order ties by index. A block of more than 2k
         bodies builds the k selected bodies' features only (their gathered positions and velocities); a smaller one
         every pair's, then gathers once (fewer ops: what the trainer's small batches pay for).
+
+        The spatial step (`SMALL_BLOCK`) passes the block's small pair tables (``table``: dist, gap [U, m, B]) or the
+        selection `spatial.knn` made (``selected``: indices, distances [U, >= k, B]); the features are the same.
         """
         cfg, U = self.cfg, self.U
-        d, gap = self.dist[:, block], self.gap[:, block]  # [U, m, B]
-        m = d.shape[1]
+        m = block.stop - block.start
         kk = min(k, m)
-        if m > 1:
-            select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
-            idx = self.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (the int64 keys: 2 floats an element)
-        first = m > 1 and m > 2 * kk  # many bodies: gather the k selected bodies first, then build their features only
-        if first:
+        if selected is not None:
+            idx, d = selected[0][:, :kk], selected[1][:, :kk]
+            gap = d - self.contact_d[:, block][:, :1]  # (a block holds one kind of body: one contact distance)
+        else:
+            d, gap = table if table is not None else (self.dist[:, block], self.gap[:, block])  # [U, m, B]
+            if m > 1:
+                select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
+                idx = self.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
+        # many bodies (or a selection made): gather the k selected bodies first, then build their features only
+        first = selected is not None or (m > 1 and m > 2 * kk)
+        if first and selected is None:
             d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
+        if first:
             i3 = idx.unsqueeze(0).expand(3, -1, -1, -1)
             rel = torch.gather(self.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - self.p[:, :U].unsqueeze(2)
             vel = torch.gather(self.v[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3)
@@ -329,8 +432,14 @@ class World:
         """Index of the nearest visible landmark of every UAV [U, B] (the first on ties, as ``argmin``).
 
         amin + a masked index min: ``argmin`` over a middle dim of these batch-last shapes is ~6x slower on CPU
-        (measured on the env's own [7, 6, 1024] distances, 1 thread: 0.83-1.54 vs 0.13-0.23 ms)."""
-        d = self.dist[:, self.landmarks]  # [U, L, B]
+        (measured on the env's own [7, 6, 1024] distances, 1 thread: 0.83-1.54 vs 0.13-0.23 ms). The spatial step: the
+        first of its selection (ordered by distance, then index: the same landmark)."""
+        if self.dist is None:
+            if "landmarks" in self._sel:
+                return self._sel["landmarks"][0][:, 0]
+            d = self._sel["landmark_table"][0]
+        else:
+            d = self.dist[:, self.landmarks]  # [U, L, B]
         m = d.amin(1, keepdim=True)
         L = d.shape[1]
         idx = torch.arange(L, device=d.device, dtype=d.dtype).view(1, L, 1)
@@ -350,7 +459,24 @@ class World:
 
     def dist_to(self, rows, cols) -> torch.Tensor:
         """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
+        if self.dist is None:
+            raise RuntimeError("World.dist_to: the spatial step (World.spatial, large worlds) keeps no all-pairs "
+                               "tables; read neighbours through nearest / closest_uav")
         return self.dist[rows, cols]
+
+    def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:
+        """Distance from each body of ``block`` to the closest visible UAV of ``rows`` [m, B] (BIG or more if none):
+        ``dist_to(rows, block).amin(0)``, from `spatial.knn` in the spatial step (the same float distances)."""
+        if self.dist is not None:
+            return self.dist[rows, block].amin(0)
+        act = self.act > 0.5
+        p = self.p[:, block]
+        if rows.stop - rows.start <= SMALL_BLOCK:  # few UAVs: their table [n, m, B]
+            a = self.act[block].unsqueeze(0) * self.act[rows].unsqueeze(1)
+            return (norm(p.unsqueeze(1) - self.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG).amin(0)
+        # (p_uav − p_body: the all-pairs entry's negation, bit for bit, so the same norm)
+        return spatial.knn(p, self.p[:, rows], act[rows], act[block], 1, lo=self.center - self.half,
+                           span=2 * self.half, probe=self.probe)[1][:, 0]
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""

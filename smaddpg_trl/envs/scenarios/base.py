@@ -180,7 +180,7 @@ class Scenario:
 
     def cover_dist(self, world: World) -> torch.Tensor:
         """Distance from each landmark to its closest active agent: [L, B] (BIG if none)."""
-        return world.dist_to(self.agents, world.landmarks).amin(0)
+        return world.closest_uav(self.agents, world.landmarks)
 
     def safety_counts(self, world: World) -> dict[str, torch.Tensor]:
         """Per-env counts over *all* active UAVs this step: [1, B] float each."""

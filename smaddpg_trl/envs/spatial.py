@@ -1,0 +1,118 @@
+"""Exact k-nearest-neighbour search for large worlds: Morton-sorted blocks with bounding boxes, pruned by a lower bound.
+
+The all-pairs tables of `World` cost U x E entries per env (136M a step at N = 256, B = 1024). Here each env's bodies
+are sorted along a Morton (Z-order) curve of the arena and cut into blocks of `BLOCK` consecutive bodies — spatially
+compact groups that adapt to the layout, clustered or not — and every query reads only the `PROBE` blocks whose
+bounding boxes are nearest to it: U x (M / BLOCK) box bounds and U x PROBE x BLOCK distances instead of U x M.
+
+Exact, not approximate: the selected bodies, their order (distance, then index, as `World._topk_select`) and their
+distances are the all-pairs result bit for bit. The candidates' distances are the all-pairs entries themselves (the same
+subtraction and `norm` on the same floats); a box's bound is computed with the same float operations on coordinates
+that are, axis by axis, never further from the query than any body inside it, so (IEEE rounding being monotone) it
+never exceeds the float distance of a body in the box. A query whose k-th candidate is not strictly closer than the
+next unread box's bound is recomputed against every body (the fallback: rare on spread layouts, every query when a
+cluster is denser than `PROBE` blocks can hold). `tests/envs/test_spatial.py` pins all of it to the all-pairs tables.
+
+Hand-written: no library in this stack does batched, per-env, exact kNN on CPU and CUDA with index tie-breaking
+(`torch.cdist` + `topk` is the all-pairs form; FAISS / torch_cluster are neither exact with these ties nor installed).
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .kinematics import norm
+
+BIG = 1e9  # (world.BIG: distance of an invisible pair)
+BLOCK, PROBE = 4, 16
+"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest. Measured at N = 256 (B = 64,
+uniform layouts, k = 3 and 4): 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
+_BITS = 7  # Morton levels per axis: 128^3 cells over the arena
+
+
+def _spread_table(device) -> torch.Tensor:
+    """v -> v's bits spread three apart (bit i to bit 3 i), for v < 2^_BITS: the Morton interleave as a lookup."""
+    v = torch.arange(1 << _BITS, dtype=torch.int64)
+    out = torch.zeros_like(v)
+    for i in range(_BITS):
+        out += ((v >> i) & 1) * (1 << (3 * i))
+    return out.to(device)
+
+
+def morton(p: torch.Tensor, lo: torch.Tensor, span: torch.Tensor) -> torch.Tensor:
+    """Z-order codes [M, B] of positions p [3, M, B] in the box lo + [0, span] (outside points clamp to its faces)."""
+    cells = 1 << _BITS
+    u = ((p - lo) * (cells / span)).clamp(0, cells - 1).long()
+    t = _spread_table(p.device)
+    return t[u[0]] + 2 * t[u[1]] + 4 * t[u[2]]
+
+
+def _keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
+    """`World._topk_select`'s int64 sort keys: the distance's float bits, then the body's index (ties by index)."""
+    shift = max(m - 1, 1).bit_length()
+    return d.view(torch.int32).to(torch.int64) * (1 << shift) + idx
+
+
+def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch.Tensor, k: int, *,
+        lo: torch.Tensor, span: torch.Tensor, same: bool = False, block: int = BLOCK,
+        probe: int = PROBE) -> tuple[torch.Tensor, torch.Tensor]:
+    """The k nearest visible bodies of p [3, M, B] (``visible`` [M, B] bool) for every query q [3, Q, B]: their indices
+    into p and distances, [Q, k, B] each, nearest first, ties by index — `World.nearest`'s selection on the all-pairs
+    distances ``norm(p_j − q_i) + hidden``. Missing ones (fewer than k visible, or an inactive query, ``q_active``
+    [Q, B] bool) have a distance >= BIG. ``same``: q is p[:, :Q] (a body does not see itself). ``lo``/``span``
+    [3, 1, 1]: the box the Morton codes cover. Needs k <= M."""
+    M, B = p.shape[1], p.shape[2]
+    Q, dev = q.shape[1], p.device
+    nb = -(-M // block)
+    T = min(max(probe, -(-k // block)), nb)  # at least k candidates
+    # sort each env's bodies along the Z curve (invisible ones last) and cut the order into blocks; slot M: no body
+    code = torch.where(visible, morton(p, lo, span), torch.full((), 1 << 62, device=dev, dtype=torch.int64))
+    order = code.argsort(0)
+    order = torch.cat([order, order.new_full((nb * block - M, B), M)], 0)  # [nb·block, B]
+    p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
+    vis_ext = torch.cat([visible, visible.new_zeros(1, B)], 0)
+    ps = torch.gather(p_ext, 1, order.unsqueeze(0).expand(3, -1, -1)).view(3, nb, block, B)
+    vs = torch.gather(vis_ext, 0, order).view(1, nb, block, B)
+    inf = torch.tensor(float("inf"), device=dev)
+    box_lo = torch.where(vs, ps, inf).amin(2)  # [3, nb, B]; an empty block: +inf (its bound is +inf)
+    box_hi = torch.where(vs, ps, -inf).amax(2)
+    qe = q.unsqueeze(2)  # [3, Q, 1, B]
+    # per axis the distance to the box (one of the two differences is positive, or neither): [3, Q, nb, B]
+    gap = torch.maximum(box_lo.unsqueeze(1) - qe, qe - box_hi.unsqueeze(1)).clamp_min(0)
+    bound = norm(gap)  # [Q, nb, B]: <= the float distance of every body in the block
+    if T < nb:  # (topk along the last, contiguous dim: ~10x faster than along the middle of a batch-last table)
+        near = bound.transpose(1, 2).contiguous().topk(T + 1, dim=-1, largest=False, sorted=True)
+        blocks, next_bound = near.indices[..., :T].transpose(1, 2), near.values[..., T]
+    else:
+        blocks = torch.arange(nb, device=dev).view(1, nb, 1).expand(Q, nb, B)
+        next_bound = torch.full((Q, B), float("inf"), device=dev)
+    slot = (blocks.unsqueeze(2) * block + torch.arange(block, device=dev).view(1, 1, block, 1)).flatten(1, 2)
+    ci = torch.gather(order.unsqueeze(0).expand(Q, -1, -1), 1, slot)  # [Q, C, B] body indices (M: none)
+    idx, d = _select(q, p_ext, vis_ext, q_active, ci, k, M, same)
+    ok = (d[:, -1] < next_bound) | ~q_active  # nothing unread can be as close as the k-th (strictly: ties by index)
+    bad = (~ok).nonzero()  # [F, 2] (query, env): the fallback, against every body
+    if bad.numel():
+        qi, bi = bad[:, 0], bad[:, 1]
+        ci_all = torch.arange(M, device=dev).view(1, M).expand(len(qi), M)
+        # one "env" per failing query: the same `_select` on [3, 1, M, F]-shaped inputs
+        qf = q[:, qi, bi].unsqueeze(1)  # [3, 1, F]
+        pf = torch.cat([p[:, :, bi], p.new_zeros(3, 1, len(qi))], 1)  # [3, M + 1, F]
+        vf = torch.cat([visible[:, bi], visible.new_zeros(1, len(qi))], 0)
+        idx_f, d_f = _select(qf, pf, vf, q_active[qi, bi].unsqueeze(0), ci_all.T.unsqueeze(0), k, M, same, rows=qi)
+        idx[qi, :, bi], d[qi, :, bi] = idx_f[0].T, d_f[0].T
+    return idx.clamp_max(M - 1), d  # (a missing neighbour may be the padding slot M: any body will do, d >= BIG)
+
+
+def _select(q, p_ext, vis_ext, q_active, ci, k, M, same, rows=None):
+    """The k nearest of the candidates ci [Q, C, B] (indices into p_ext [3, M + 1, B], M: none) of each query."""
+    Q = q.shape[1]
+    vis = torch.gather(vis_ext.unsqueeze(0).expand(Q, -1, -1), 1, ci) & q_active.unsqueeze(1)
+    if same:  # a body does not see itself
+        me = torch.arange(Q, device=q.device).view(Q, 1, 1) if rows is None else rows.view(1, 1, -1)
+        vis = vis & (ci != me)
+    cp = torch.gather(p_ext.unsqueeze(1).expand(-1, Q, -1, -1), 2, ci.unsqueeze(0).expand(3, -1, -1, -1))
+    # the all-pairs entry: norm(p_j − q_i) + hidden (0 for a visible pair, BIG otherwise)
+    d = norm(cp - q.unsqueeze(2)) + (~vis).to(q.dtype) * BIG  # [Q, C, B]
+    key = _keys(d, ci, M).transpose(1, 2).contiguous()  # [Q, B, C]: topk along the contiguous dim
+    pos = key.topk(k, dim=-1, largest=False, sorted=True).indices.transpose(1, 2)
+    return torch.gather(ci, 1, pos), torch.gather(d, 1, pos)

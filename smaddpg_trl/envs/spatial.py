@@ -24,6 +24,7 @@ import torch
 from .kinematics import norm
 
 BIG = 1e9  # (world.BIG: distance of an invisible pair)
+CHUNK = 1 << 20  # (world.PAIR_CHUNK: elements of a temporary table)
 BLOCK, PROBE = 4, 16
 """Bodies per block, blocks read per query: 64 candidates for each query's k nearest. Measured at N = 256 (B = 64,
 uniform layouts, k = 3 and 4): 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
@@ -76,6 +77,35 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
     inf = torch.tensor(float("inf"), device=dev)
     box_lo = torch.where(vs, ps, inf).amin(2)  # [3, nb, B]; an empty block: +inf (its bound is +inf)
     box_hi = torch.where(vs, ps, -inf).amax(2)
+    # the queries in chunks whose [3, rows, blocks, B] temporaries stay ~4 MB (`world.PAIR_CHUNK`: reused, not
+    # page-faulted in afresh; one chunk at the trainer's sizes)
+    rows = max(1, CHUNK // (3 * max(nb, T * block) * B))
+    idx, d, ok = [], [], []
+    for r0 in range(0, Q, rows):
+        r = slice(r0, min(r0 + rows, Q))
+        out = _probe(q[:, r], q_active[r], p_ext, vis_ext, order, box_lo, box_hi, k, M, T, block, same, r0)
+        for acc, x in zip((idx, d, ok), out):
+            acc.append(x)
+    idx, d, ok = (torch.cat(x, 0) if len(x) > 1 else x[0] for x in (idx, d, ok))
+    bad = (~ok).nonzero()  # [F, 2] (query, env): the fallback, against every body
+    per = max(1, CHUNK // (3 * (M + 1)))
+    for f0 in range(0, len(bad), per):
+        qi, bi = bad[f0 : f0 + per, 0], bad[f0 : f0 + per, 1]
+        ci_all = torch.arange(M, device=dev).view(M, 1).expand(M, len(qi))
+        # one "env" per failing query: the same `_select` on [3, 1, M, F]-shaped inputs
+        qf = q[:, qi, bi].unsqueeze(1)  # [3, 1, F]
+        pf = torch.cat([p[:, :, bi], p.new_zeros(3, 1, len(qi))], 1)  # [3, M + 1, F]
+        vf = torch.cat([visible[:, bi], visible.new_zeros(1, len(qi))], 0)
+        idx_f, d_f = _select(qf, pf, vf, q_active[qi, bi].unsqueeze(0), ci_all.unsqueeze(0), k, M, same, rows=qi)
+        idx[qi, :, bi], d[qi, :, bi] = idx_f[0].T, d_f[0].T
+    return idx.clamp_max(M - 1), d  # (a missing neighbour may be the padding slot M: any body will do, d >= BIG)
+
+
+def _probe(q, q_active, p_ext, vis_ext, order, box_lo, box_hi, k, M, T, block, same, r0):
+    """`knn` for the queries q [3, Q, B] (rows r0 ... of the caller's): the k nearest among the T blocks of smallest
+    bound, and whether that is exact (the k-th strictly closer than the next block's bound)."""
+    Q, B, dev = q.shape[1], q.shape[2], q.device
+    nb = box_lo.shape[1]
     qe = q.unsqueeze(2)  # [3, Q, 1, B]
     # per axis the distance to the box (one of the two differences is positive, or neither): [3, Q, nb, B]
     gap = torch.maximum(box_lo.unsqueeze(1) - qe, qe - box_hi.unsqueeze(1)).clamp_min(0)
@@ -88,27 +118,18 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
         next_bound = torch.full((Q, B), float("inf"), device=dev)
     slot = (blocks.unsqueeze(2) * block + torch.arange(block, device=dev).view(1, 1, block, 1)).flatten(1, 2)
     ci = torch.gather(order.unsqueeze(0).expand(Q, -1, -1), 1, slot)  # [Q, C, B] body indices (M: none)
-    idx, d = _select(q, p_ext, vis_ext, q_active, ci, k, M, same)
-    ok = (d[:, -1] < next_bound) | ~q_active  # nothing unread can be as close as the k-th (strictly: ties by index)
-    bad = (~ok).nonzero()  # [F, 2] (query, env): the fallback, against every body
-    if bad.numel():
-        qi, bi = bad[:, 0], bad[:, 1]
-        ci_all = torch.arange(M, device=dev).view(1, M).expand(len(qi), M)
-        # one "env" per failing query: the same `_select` on [3, 1, M, F]-shaped inputs
-        qf = q[:, qi, bi].unsqueeze(1)  # [3, 1, F]
-        pf = torch.cat([p[:, :, bi], p.new_zeros(3, 1, len(qi))], 1)  # [3, M + 1, F]
-        vf = torch.cat([visible[:, bi], visible.new_zeros(1, len(qi))], 0)
-        idx_f, d_f = _select(qf, pf, vf, q_active[qi, bi].unsqueeze(0), ci_all.T.unsqueeze(0), k, M, same, rows=qi)
-        idx[qi, :, bi], d[qi, :, bi] = idx_f[0].T, d_f[0].T
-    return idx.clamp_max(M - 1), d  # (a missing neighbour may be the padding slot M: any body will do, d >= BIG)
+    idx, d = _select(q, p_ext, vis_ext, q_active, ci, k, M, same, first_row=r0)
+    return idx, d, (d[:, -1] < next_bound) | ~q_active  # nothing unread as close as the k-th (strictly: ties by index)
 
 
-def _select(q, p_ext, vis_ext, q_active, ci, k, M, same, rows=None):
-    """The k nearest of the candidates ci [Q, C, B] (indices into p_ext [3, M + 1, B], M: none) of each query."""
+def _select(q, p_ext, vis_ext, q_active, ci, k, M, same, rows=None, first_row=0):
+    """The k nearest of the candidates ci [Q, C, B] (indices into p_ext [3, M + 1, B], M: none) of each query (query
+    i is body ``first_row + i``, or ``rows`` [B] when each "env" is one query: the fallback)."""
     Q = q.shape[1]
     vis = torch.gather(vis_ext.unsqueeze(0).expand(Q, -1, -1), 1, ci) & q_active.unsqueeze(1)
     if same:  # a body does not see itself
-        me = torch.arange(Q, device=q.device).view(Q, 1, 1) if rows is None else rows.view(1, 1, -1)
+        me = (torch.arange(Q, device=q.device).view(Q, 1, 1) + first_row if rows is None
+              else rows.view(1, 1, -1))
         vis = vis & (ci != me)
     cp = torch.gather(p_ext.unsqueeze(1).expand(-1, Q, -1, -1), 2, ci.unsqueeze(0).expand(3, -1, -1, -1))
     # the all-pairs entry: norm(p_j − q_i) + hidden (0 for a visible pair, BIG otherwise)

@@ -317,16 +317,17 @@ class World:
         box = dict(lo=self.center - self.half, span=2 * self.half, probe=self.probe)
         sel = self._sel = {"uav": spatial.knn(q, q, qa, qa, min(cfg.k_agents, U), same=True, **box)}
         gaps = [sel["uav"][1][:, 0] - self.contact_d[:, 0, :]]  # the nearest UAV's gap (a gap is monotone in d)
+        sel["obstacles"] = self._small_table(self.obstacles)  # (an empty [U, 0, B] table without obstacles)
         if self.O:
-            sel["obstacles"] = self._small_table(self.obstacles)
             gaps.append(sel["obstacles"][1].amin(1))
         lm = self.landmarks
         if self.L > SMALL_BLOCK:
             sel["landmarks"] = spatial.knn(q, self.p[:, lm], act[lm], qa, min(cfg.k_landmarks, self.L), **box)
             gaps.append(sel["landmarks"][1][:, 0] - self.contact_d[:, lm][:, 0])
-        elif self.L:
+        else:
             sel["landmark_table"] = self._small_table(lm)
-            gaps.append(sel["landmark_table"][1].amin(1))
+            if self.L:
+                gaps.append(sel["landmark_table"][1].amin(1))
         min_gap = gaps[0]
         for g in gaps[1:]:
             min_gap = torch.minimum(min_gap, g)

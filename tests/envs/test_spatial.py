@@ -50,7 +50,8 @@ def _both(w):
 
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 10_000), kind=st.sampled_from(["random", "clustered", "ties", "outside"]),
-       scenario=st.sampled_from(["planning", "deception", "communication"]), n=st.integers(20, 70), inactive=st.booleans(),
+       scenario=st.sampled_from(["planning", "deception", "communication"]), n=st.integers(20, 70),
+       inactive=st.booleans(),
        probe=st.sampled_from([1, 4]), chunk=st.sampled_from([spatial.CHUNK, 3000]), obstacles=st.sampled_from([0, 4]))
 def test_the_spatial_step_gives_the_all_pairs_geometry(seed, kind, scenario, n, inactive, probe, chunk, obstacles):
     env = make_env(scenario, num_envs=6, n_agents=n if not inactive else n // 2, max_agents=n, seed=seed,

@@ -12,6 +12,8 @@ that are, axis by axis, never further from the query than any body inside it, so
 never exceeds the float distance of a body in the box. A query whose k-th candidate is not strictly closer than the
 next unread box's bound is recomputed against every body (the fallback: rare on spread layouts, every query when a
 cluster is denser than `PROBE` blocks can hold). `tests/envs/test_spatial.py` pins all of it to the all-pairs tables.
+The fallback's size is data-dependent: one host sync per call (a `nonzero`), which is why this is an opt-in path for
+large worlds and not the trainer's (``WorldConfig.neighbour_search``).
 
 Hand-written: no library in this stack does batched, per-env, exact kNN on CPU and CUDA with index tie-breaking
 (`torch.cdist` + `topk` is the all-pairs form; FAISS / torch_cluster are neither exact with these ties nor installed).

@@ -21,18 +21,23 @@ Hand-written: no library in this stack does batched, per-env, exact kNN on CPU a
 
 from __future__ import annotations
 
+from functools import cache
+
 import torch
 
 from .kinematics import norm
 
-BIG = 1e9  # (world.BIG: distance of an invisible pair)
-CHUNK = 1 << 20  # (world.PAIR_CHUNK: elements of a temporary table)
+BIG = 1e9
+"""Distance of an invisible pair (`world.BIG` is this one)."""
+CHUNK = 1 << 20
+"""Elements of a temporary pair table, here and in `World`'s chunked tables (`world.PAIR_CHUNK` is this one)."""
 BLOCK, PROBE = 4, 16
 """Bodies per block, blocks read per query: 64 candidates for each query's k nearest. Measured at N = 256 (B = 64,
 uniform layouts, k = 3 and 4): 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
 _BITS = 7  # Morton levels per axis: 128^3 cells over the arena
 
 
+@cache
 def _spread_table(device) -> torch.Tensor:
     """v -> v's bits spread three apart (bit i to bit 3 i), for v < 2^_BITS: the Morton interleave as a lookup."""
     v = torch.arange(1 << _BITS, dtype=torch.int64)

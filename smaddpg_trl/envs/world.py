@@ -27,12 +27,13 @@ from . import spatial
 from .config import WorldConfig
 from .kinematics import Limits, norm, project
 
-BIG = 1e9
-"""Distance given to invisible pairs (finite, so that float masks never meet inf * 0)."""
+BIG = spatial.BIG
+"""Distance given to invisible pairs (finite, so that float masks never meet inf * 0); defined in `spatial`, which
+world imports (not the other way)."""
 
 _M32 = 0xFFFFFFFF
 
-ONE_PASS, PAIR_CHUNK = 1 << 21, 1 << 20
+ONE_PASS, PAIR_CHUNK = 1 << 21, spatial.CHUNK
 """Pair tables ([UAV rows, m, B]) of at most `ONE_PASS` elements are built in one pass, as always (the trainer's batch,
 the tests' sizes, N <= 24 at B = 1024, N <= 96 at B = 64); larger ones in chunks of UAV rows of at most `PAIR_CHUNK`
 elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance tables', and each chunk's
@@ -275,7 +276,7 @@ class World:
         if self.spatial and not torch.compiler.is_compiling():
             return self._geometry_spatial()
         self._sel = {}
-        if visibility or getattr(self, "hidden", None) is None:
+        if visibility or self.hidden is None:  # (None: the spatial step ran last)
             self.hidden = self._pair_table(
                 lambda r: (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG)
         # the last step's tables go first; the vector table [3, U, E, B] is kept only when built in one pass (else
@@ -285,63 +286,63 @@ class World:
             self.rel = self.p.unsqueeze(1) - self.p[:, :U].unsqueeze(2)
         self.dist = self._pair_table(lambda r: norm(self.rel_to(r, slice(None))) + self.hidden[r])  # [U, E, B]
         self.gap = self.dist - self.contact_d
-        min_gap = self.gap.amin(1)
-        act_u = self.act[:U]
-        self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
-        # the same contacts split by what was hit, and the closest surface-to-surface gap (metres) of each UAV
-        self.collision_uav = (self.gap[:, :U].amin(1) <= 0).float() * act_u
-        self.collision_obstacle = ((self.gap[:, U : U + self.O].amin(1) <= 0).float() * act_u if self.O
-                                   else torch.zeros_like(act_u))
-        self.min_gap = min_gap + (1.0 - act_u) * BIG
-        self.pseudo_collision = (min_gap <= 2 * cfg.r_critic).float() * act_u - self.real_collision
-        off = ((self.p[:, :U] - self.center).abs() - self.half).amax(0) > 0
-        self.out_of_range = off.float() * act_u
+        self._contact_flags(self.gap.amin(1), self.gap[:, :U].amin(1),
+                            self.gap[:, U : U + self.O].amin(1) if self.O else None)
         # neighbour part of every local observation, shared by all groups: [F, U, B]
         self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True),
                                      self.nearest(self.obstacles, cfg.k_obstacles, True),
                                      self.nearest(self.landmarks, cfg.k_landmarks, False)], dim=0)
 
-    def _small_table(self, block: slice) -> tuple[torch.Tensor, torch.Tensor]:
-        """The all-pairs ``dist`` and ``gap`` columns of a small block [U, m, B] (the spatial step's obstacles), the
-        same float operations as the full tables' entries."""
-        a = self.act[block].unsqueeze(0) * self.act[: self.U].unsqueeze(1)
-        d = norm(self.p[:, block].unsqueeze(1) - self.p[:, : self.U].unsqueeze(2)) + (1.0 - a) * BIG
-        return d, d - self.contact_d[:, block]
+    def _contact_flags(self, min_gap: torch.Tensor, uav_gap: torch.Tensor, obstacle_gap: torch.Tensor | None) -> None:
+        """Contacts, critical zones and range from each UAV's closest gap over every body, over UAVs and over obstacles
+        (None: no obstacles) [U, B] — the same for the all-pairs and the spatial step."""
+        act_u = self.act[: self.U]
+        self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
+        # the same contacts split by what was hit, and the closest surface-to-surface gap (metres) of each UAV
+        self.collision_uav = (uav_gap <= 0).float() * act_u
+        self.collision_obstacle = ((obstacle_gap <= 0).float() * act_u if obstacle_gap is not None
+                                   else torch.zeros_like(act_u))
+        self.min_gap = min_gap + (1.0 - act_u) * BIG
+        self.pseudo_collision = (min_gap <= 2 * self.cfg.r_critic).float() * act_u - self.real_collision
+        off = ((self.p[:, : self.U] - self.center).abs() - self.half).amax(0) > 0
+        self.out_of_range = off.float() * act_u
+
+    def _small_table(self, block: slice, rows: slice | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The all-pairs ``dist`` and ``gap`` entries of the UAVs ``rows`` (default: all) against a small block
+        [n, m, B] (the spatial step's obstacles, a few landmarks), the same float operations as the full tables'."""
+        rows = slice(0, self.U) if rows is None else rows
+        a = self.act[block].unsqueeze(0) * self.act[rows].unsqueeze(1)
+        d = norm(self.p[:, block].unsqueeze(1) - self.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
+        return d, d - self.contact_d[rows, block]
 
     def _geometry_spatial(self) -> None:
         """`geometry` without all-pairs tables (`SMALL_BLOCK`): the same flags, gaps and neighbour features."""
         cfg, U = self.cfg, self.U
         self.rel = self.dist = self.gap = self.hidden = None
         act = self.act > 0.5
-        q, qa, act_u = self.p[:, :U], act[:U], self.act[:U]
+        q, qa = self.p[:, :U], act[:U]
         box = dict(lo=self.center - self.half, span=2 * self.half, probe=self.probe)
         sel = self._sel = {"uav": spatial.knn(q, q, qa, qa, min(cfg.k_agents, U), same=True, **box)}
-        gaps = [sel["uav"][1][:, 0] - self.contact_d[:, 0, :]]  # the nearest UAV's gap (a gap is monotone in d)
+        gap_u = sel["uav"][1][:, 0] - self.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
         sel["obstacles"] = self._small_table(self.obstacles)  # (an empty [U, 0, B] table without obstacles)
-        if self.O:
-            gaps.append(sel["obstacles"][1].amin(1))
+        gap_o = sel["obstacles"][1].amin(1) if self.O else None
         lm = self.landmarks
+        gap_l = None
         if self.L > SMALL_BLOCK:
             sel["landmarks"] = spatial.knn(q, self.p[:, lm], act[lm], qa, min(cfg.k_landmarks, self.L), **box)
-            gaps.append(sel["landmarks"][1][:, 0] - self.contact_d[:, lm][:, 0])
+            gap_l = sel["landmarks"][1][:, 0] - self.contact_d[:, lm][:, 0]
         else:
             sel["landmark_table"] = self._small_table(lm)
-            if self.L:
-                gaps.append(sel["landmark_table"][1].amin(1))
-        min_gap = gaps[0]
-        for g in gaps[1:]:
-            min_gap = torch.minimum(min_gap, g)
-        self.real_collision = (min_gap <= 0).float() * act_u
-        self.collision_uav = (gaps[0] <= 0).float() * act_u
-        self.collision_obstacle = (gaps[1] <= 0).float() * act_u if self.O else torch.zeros_like(act_u)
-        self.min_gap = min_gap + (1.0 - act_u) * BIG
-        self.pseudo_collision = (min_gap <= 2 * cfg.r_critic).float() * act_u - self.real_collision
-        off = ((self.p[:, :U] - self.center).abs() - self.half).amax(0) > 0
-        self.out_of_range = off.float() * act_u
+            gap_l = sel["landmark_table"][1].amin(1) if self.L else None
+        min_gap = gap_u
+        for g in (gap_o, gap_l):
+            if g is not None:
+                min_gap = torch.minimum(min_gap, g)
+        self._contact_flags(min_gap, gap_u, gap_o)
         lm_feat = (self.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"]) if "landmarks" in sel
-                   else self.nearest(lm, cfg.k_landmarks, False, table=sel.get("landmark_table")))
+                   else self.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"]))
         self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True, selected=sel["uav"]),
-                                     self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel.get("obstacles")),
+                                     self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel["obstacles"]),
                                      lm_feat], dim=0)
 
     def nearest(self, block: slice, k: int, with_vel: bool, table=None, selected=None) -> torch.Tensor:
@@ -470,13 +471,11 @@ class World:
         ``dist_to(rows, block).amin(0)``, from `spatial.knn` in the spatial step (the same float distances)."""
         if self.dist is not None:
             return self.dist[rows, block].amin(0)
-        act = self.act > 0.5
-        p = self.p[:, block]
         if rows.stop - rows.start <= SMALL_BLOCK:  # few UAVs: their table [n, m, B]
-            a = self.act[block].unsqueeze(0) * self.act[rows].unsqueeze(1)
-            return (norm(p.unsqueeze(1) - self.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG).amin(0)
+            return self._small_table(block, rows)[0].amin(0)
         # (p_uav − p_body: the all-pairs entry's negation, bit for bit, so the same norm)
-        return spatial.knn(p, self.p[:, rows], act[rows], act[block], 1, lo=self.center - self.half,
+        act = self.act > 0.5
+        return spatial.knn(self.p[:, block], self.p[:, rows], act[rows], act[block], 1, lo=self.center - self.half,
                            span=2 * self.half, probe=self.probe)[1][:, 0]
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:

@@ -92,6 +92,13 @@ class TrainerConfig:
     teacher_envs: float = 0.5
     """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
     the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
+    teacher_margin: float = 1.0
+    """Issue 11, with ``teacher=rvo``: the extra clearance (m) the teacher's filter keeps beyond contact (the RVO's
+    ``margin``; the classical baseline's 1 m by default). A wider one gives the imitating actor slack for its own
+    imitation error."""
+    teacher_horizon: float = 10.0
+    """Issue 11, with ``teacher=rvo``: how far ahead (s) the teacher's filter looks for collisions (the RVO's
+    ``horizon``)."""
     intervention_cost: float = 0.0
     """Issue 11, with ``teacher=rvo``: the cooperators' local learners train on their reward minus ``c · |f(a) − a|``
     per step, where ``a`` is the stored (executed) command, clipped to the unit ball as the env flies it, and ``f(a)``
@@ -203,6 +210,8 @@ def validate(cfg) -> None:
     need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
     need(tr.teacher_label in ("greedy", "executed"), "trainer.teacher_label", "'greedy' or 'executed'",
          tr.teacher_label)
+    need(tr.teacher_margin >= 0, "trainer.teacher_margin", ">= 0 (metres)", tr.teacher_margin)
+    need(tr.teacher_horizon > 0, "trainer.teacher_horizon", "> 0 (seconds)", tr.teacher_horizon)
     need(tr.near_miss_priority >= 1, "trainer.near_miss_priority", ">= 1", tr.near_miss_priority)
     need(tr.intervention_cost >= 0, "trainer.intervention_cost", ">= 0", tr.intervention_cost)
     need(tr.intervention_cost == 0 or tr.teacher != "none", "trainer.intervention_cost",

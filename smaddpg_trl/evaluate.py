@@ -39,7 +39,8 @@ from .stats import ci95
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
-        "world": (str, ""), "safety_filter": (str, "none")}
+        "world": (str, ""), "safety_filter": (str, "none"),
+        "rvo_margin": (float, 1.0), "rvo_horizon": (float, 10.0)}
 METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist",
            "goal_nearest")
 
@@ -54,9 +55,9 @@ def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adv
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
-             world: dict | None = None) -> dict:
-    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart); ``world``:
-    overrides of the run's world (`Policy.load`)."""
+             world: dict | None = None, rvo: dict | None = None) -> dict:
+    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart; ``rvo``: its
+    ``margin`` / ``horizon``); ``world``: overrides of the run's world (`Policy.load`)."""
     import torch
 
     B = max(1, min(num_envs, episodes))
@@ -64,7 +65,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     if safety_filter == "rvo":
         from .envs.scripted import SafetyFilter
 
-        ev = SafetyFilter(ev)
+        ev = SafetyFilter(ev, **(rvo or {}))
     cfg = ev.cfg
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
@@ -83,6 +84,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     if safety_filter != "none":
         out["safety_filter"] = safety_filter
+        out.update({f"rvo_{k}": v for k, v in (rvo or {}).items()})
         out["filter_ms_per_step"] = 1000 * ev.seconds / max(ev.calls, 1)
     return _summarise(out, cols)
 
@@ -124,7 +126,8 @@ class _Scripted:
 
 
 def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
-                      num_envs: int = 250, device: str = "cpu", world: dict | None = None) -> dict:
+                      num_envs: int = 250, device: str = "cpu", world: dict | None = None,
+                      rvo: dict | None = None) -> dict:
     """The classical baseline (Hungarian assignment + ``avoid`` flight, `ScriptedPolicy`) through the same loop
     and metrics as a trained run, on the scenario's world with ``world`` overrides (`make_env`); ``ms_per_step``:
     its decision time per env step of the batch (host wall clock, the assignment at step 0 included)."""
@@ -139,7 +142,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     seed_everything(seed)
     env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device,
                    **(world or {}))
-    runner = _Scripted(ScriptedPolicy(env, avoid=avoid))
+    runner = _Scripted(ScriptedPolicy(env, avoid=avoid, **((rvo or {}) if avoid == "rvo" else {})))
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
     gen = torch.Generator().manual_seed(seed)
@@ -150,6 +153,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
             for k, v in assignment_columns(runner, r, gen).items():  # the layouts' nearest-free / random ratios
                 cols.setdefault(k, []).append(v)
     out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
+           **({f"rvo_{k}": v for k, v in rvo.items()} if rvo and avoid == "rvo" else {}),
            "world": dict(world or {}), "episodes": rounds * B, "seed": seed, "num_envs": B,
            "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1)}
     return _summarise(out, cols)
@@ -214,14 +218,32 @@ def main(argv: list[str]) -> int:
     if a["safety_filter"] != "none" and a["out"] == "eval.json":
         raise UserError("safety_filter=rvo needs out=<name>.json other than eval.json (the policy alone's result "
                         "stays there; the filtered one is reported apart)")
+    rvo = rvo_options(a)
+    if rvo and a["safety_filter"] == "none":
+        raise UserError("rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
     world = parse_world(a["world"])
     if world and a["out"] == "eval.json":
         raise UserError("world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"], a["safety_filter"], world)
+                   a["device"], a["safety_filter"], world, rvo)
     save(out, run_dir / a["out"])
     print(json.dumps(out))
     return 0
+
+
+def rvo_options(a: dict) -> dict:
+    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) where the user set them (``rvo_margin=``,
+    ``rvo_horizon=``); defaults are `ScriptedPolicy`'s (1 m, 10 s)."""
+    if a["rvo_margin"] < 0:
+        raise UserError(f"rvo_margin must be >= 0 (metres), got {a['rvo_margin']}")
+    if a["rvo_horizon"] <= 0:
+        raise UserError(f"rvo_horizon must be > 0 (seconds), got {a['rvo_horizon']}")
+    out = {}
+    if a["rvo_margin"] != SPEC["rvo_margin"][1]:
+        out["margin"] = a["rvo_margin"]
+    if a["rvo_horizon"] != SPEC["rvo_horizon"][1]:
+        out["horizon"] = a["rvo_horizon"]
+    return out
 
 
 def main_scripted(a: dict) -> int:
@@ -244,10 +266,13 @@ def main_scripted(a: dict) -> int:
     path = Path(a["out"])
     if path.exists():
         raise UserError(f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
+    rvo = rvo_options(a)
+    if rvo and a["avoid"] != "rvo":
+        raise UserError("rvo_margin= / rvo_horizon= tune avoid=rvo, not avoid=" + a["avoid"])
     world = parse_world(a["world"])
     try:
         out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],
-                                world)
+                                world, rvo)
     except (ValueError, TypeError) as e:  # make_env names the bad world key or value
         raise UserError(f"world: {e}") from None
     path.parent.mkdir(parents=True, exist_ok=True)

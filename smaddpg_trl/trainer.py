@@ -121,7 +121,8 @@ class Trainer:
             K = self.start_group
             teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))
             label = tr.teacher_label if cfg.algo.teacher_weight > 0 else None  # no label when nothing imitates one
-            self.teacher = Teacher(self.policy, teach, label=label, cost=tr.intervention_cost)
+            self.teacher = Teacher(self.policy, teach, label=label, cost=tr.intervention_cost,
+                                   margin=tr.teacher_margin, horizon=tr.teacher_horizon)
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0

@@ -47,6 +47,28 @@ def test_rvo_avoids_a_head_on_pair_that_straight_flight_hits(B):
     assert (seps["rvo"] > 0).all()  # the avoiding pair never does
 
 
+def test_a_wider_rvo_margin_passes_the_head_on_pair_further_apart():
+    """``margin`` (`evaluate ... rvo_margin=`, `trainer.teacher_margin`): the head-on pair passes with about that much
+    more clearance (the gap at contact distance + margin is what RVO's time to collision is measured to)."""
+    seps = {}
+    for margin in (1.0, 5.0):
+        env = make_env("planning", num_envs=1, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
+        td = env.reset()
+        td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]),
+                             landmarks=T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]])))
+        pol = ScriptedPolicy(env, avoid="rvo", margin=margin)
+        pol(td)
+        pol.assignment = T([[0, 1]]).long()
+        td["step_count"] = torch.ones_like(td["step_count"])
+        sep = float("inf")
+        for _ in range(30):
+            td = env.step(pol(td)).get("next")
+            sep = min(sep, td["min_separation"].item())
+        assert td["agents", "arrived"].all()
+        seps[margin] = sep
+    assert seps[1.0] > 0 and seps[5.0] >= seps[1.0] + 3.0, seps
+
+
 def test_safety_filter_turns_a_policy_that_flies_head_on_into_one_that_passes():
     """`SafetyFilter` around a policy that commands two UAVs straight at each other's side at full speed: alone
     they touch; filtered by RVO (its command as the preferred velocity) they pass and still arrive."""
@@ -107,6 +129,10 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["run_dir=.", "world=n_obstacles=8"], "world= needs out=<name>.json other than eval.json"),
     (["policy=scripted", "scenario=planning", "world=n_obstaclez=8", "out=x.json"], "unknown parameter 'n_obstaclez'"),
     (["policy=scripted", "scenario=planning", "world=n_obstacles", "out=x.json"], "world takes key=value pairs"),
+    (["policy=scripted", "scenario=planning", "rvo_margin=-1", "out=x.json"], "rvo_margin must be >= 0 (metres)"),
+    (["policy=scripted", "scenario=planning", "rvo_horizon=0", "out=x.json"], "rvo_horizon must be > 0 (seconds)"),
+    (["policy=scripted", "scenario=planning", "avoid=repulse", "rvo_margin=3", "out=x.json"], "tune avoid=rvo"),
+    (["run_dir=.", "rvo_margin=3", "out=x.json"], "they need safety_filter=rvo"),
 ])
 def test_evaluate_scripted_bad_input_is_one_line(args, says, tmp_path):
     from tests.train.helpers import run_module

@@ -50,6 +50,8 @@ CASES = [
     (["trainer.teacher=rvo", "trainer.teacher_envs=1.5"], "trainer.teacher_envs must be in [0, 1], got 1.5"),
     (["trainer.teacher=rvo", "trainer.teacher_label=noisy"], "trainer.teacher_label must be 'greedy' or 'executed'"),
     (["trainer.teacher=rvo", "adversary_algo.teacher_weight=1"], "adversary_algo.teacher_weight must be 0"),
+    (["trainer.teacher=rvo", "trainer.teacher_margin=-2"], "trainer.teacher_margin must be >= 0 (metres), got -2"),
+    (["trainer.teacher=rvo", "trainer.teacher_horizon=0"], "trainer.teacher_horizon must be > 0 (seconds), got 0"),
     (["trainer.intervention_cost=5"], "trainer.intervention_cost must be 0 unless trainer.teacher is set"),
     (["trainer.teacher=rvo", "trainer.intervention_cost=-1"], "trainer.intervention_cost must be >= 0, got -1"),
     (["trainer.num_envs=4", "algo.start_group=8"], "algo.start_group must be >= 2 and a divisor of trainer.num_envs"),

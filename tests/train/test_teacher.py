@@ -30,6 +30,7 @@ def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp
     assert not torch.equal(act[:, 4:][mask[:, 4:]], lab[:, 4:][mask[:, 4:]])
     assert lab.abs().max() <= 1.0 + 1e-6  # a command in the action's range
     assert "agents/loss_teacher" in tr.columns() and "global/loss_nll" in tr.columns()
+    assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (1.0, 10.0)  # the classical baseline's RVO
     # one step by hand: the greedy label is the filter on the actor's greedy command, whatever the noise
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     td, _, _ = tr.teacher.act(td, 0, {}, True)
@@ -128,3 +129,8 @@ def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_
         keep = batch["agents", "mask"] & batch["agents", "teacher_intervened"]
         torch.testing.assert_close(lr.imitation(batch), err[keep].sum() / keep.sum())
         assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())
+
+
+def test_the_teachers_filter_takes_its_margin_and_horizon_from_the_trainer_config(tmp_path):
+    tr = Trainer(cfg(*TEACH, "trainer.teacher_margin=4.0", "trainer.teacher_horizon=12.0"), tmp_path)
+    assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (4.0, 12.0)

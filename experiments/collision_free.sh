@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Issue 11's classical baseline rows: Hungarian assignment + reciprocal velocity obstacles (avoid=rvo) or the
 # earlier short-range repulsion (avoid=repulse), 1000 episodes, seed 12345, into experiments/results/issue11/.
-#   bash experiments/collision_free.sh [N=6]        (HARD=1: N = 12 and moving-target worlds; TRAIN=1: part 2 runs)
+#   bash experiments/collision_free.sh [N=6]        (HARD=1: N = 12 and moving-target worlds; TRAIN=1: part 2 runs;
+#                                                    WIDE=1: the RVO with a 5 m margin, 15 s horizon)
 set -euo pipefail
 N=${1:-6}; PY=${PY:-.venv/bin/python}; D=experiments/results/issue11
 mkdir -p $D
@@ -20,6 +21,20 @@ if [ "${HARD:-0}" = 1 ]; then
     [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=$a \
       world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
   done
+fi
+# session 18: the RVO with a 5 m margin and a 15 s horizon (rvo_margin / rvo_horizon; the rows above: 1 m, 10 s)
+if [ "${WIDE:-0}" = 1 ]; then
+  for sc in planning deception communication; do
+    f=$D/scripted_${sc}_n${N}_rvo_m5h15.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=rvo rvo_margin=5 \
+      rvo_horizon=15 out=$f | tail -c 200
+  done
+  f=$D/scripted_planning_n12_rvo_m5h15.json
+  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 avoid=rvo rvo_margin=5 \
+    rvo_horizon=15 out=$f | tail -c 200
+  f=$D/scripted_planning_n6_moving8_rvo_m5h15.json
+  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=rvo rvo_margin=5 \
+    rvo_horizon=15 world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
 fi
 # part 2's first experiment: the planning flight reward with and without eq. 18's arrival needing clearance
 # (world.arrival_needs_clearance), trained and evaluated (eval.json has the safety record)

@@ -420,11 +420,13 @@ def matmul_rate(repeats: int = 30) -> dict[str, float]:
     return out
 
 
-def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception") -> None:
+def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception",
+                 fill: int = 8) -> None:
     """One local update of every side (what each env step of training does): its time with the fused losses
     (`smaddpg_trl.modules.fused`) compiled and eager, and with TorchRL's `DDPGLoss` (the reference), alternated in
-    one process, its
-    FLOPs (the profiler's count, forward + backward), and that rate against the machine's matmul rate."""
+    one process, its FLOPs (the profiler's count, forward + backward), and that rate against the machine's matmul
+    rate. The minibatches come from buffers filled by ``fill`` rounds (64 envs x 40 steps each): a training run
+    samples from 10^4-10^5 stored steps, and one round's 2,560 stay in cache and flatter the update."""
     import tempfile
 
     import torch
@@ -436,7 +438,8 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     rates = matmul_rate()
     print(f"# one update of every side — {scenario}, minibatch 1024, {_threads()} threads, torch {torch.__version__}, "
           f"{time.strftime('%Y-%m-%d')}; medians of {repeats} updates x 5 alternations (compiled fused, eager fused, "
-          "DDPGLoss)\n\nmatmul rate (GFLOP/s): " + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
+          f"DDPGLoss); minibatches from {fill} rounds of stored steps\n\nmatmul rate (GFLOP/s): "
+          + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
     peak = max(rates.values())
     print("\n| algo | N | ms per update, compiled (per group) | ms, eager fused | ms, DDPGLoss | x DDPGLoss | x eager "
           "| GFLOP per update | GFLOP/s (compiled) | share of the best matmul rate |")
@@ -448,7 +451,8 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
                               "trainer.progress=false", "trainer.warmup_frames=1000000000",
                               "trainer.compile_env=false"])  # (the env only fills the buffers here)
             tr = Trainer(cfg, tempfile.mkdtemp())
-            tr.run_round()  # fills the buffers (no updates: warm-up not reached)
+            for _ in range(fill):
+                tr.run_round()  # fills the buffers (no updates: warm-up not reached)
             learners = [(s, lr) for s in tr.sides.values() for lr in s.algo.learners.values()]
             fused = [lr.fused for _, lr in learners]
             compiled = [getattr(f, "_compiled", None) for f in fused]
@@ -603,6 +607,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--assign", choices=["nearest", "random"], default="nearest", help="flight: goals")
     p.add_argument("--reward-scale", type=float, default=1.0, help="flight: reward multiplier for the learner")
     p.add_argument("--world", default="", help="flight: env overrides, e.g. r_arr=1,n_obstacles=0")
+    p.add_argument("--fill", type=int, default=8, help="update: rounds of stored steps the minibatches come from")
     p.add_argument("--quick", action="store_true", help="fewer configurations")
     p.add_argument("--compile", choices=["off", "on", "both"], default="both",
                    help="env: torch.compile the step (B >= 1024 only); train: the env step compiled, eager or both")
@@ -631,7 +636,10 @@ def main(argv: list[str] | None = None) -> int:
                     anchor=anchor, env_modes=modes)
         return 0
     if a.what == "update":
-        bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5))
+        if a.fill < 1:
+            p.error(f"--fill must be >= 1, got {a.fill}")
+        bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5),
+                     fill=a.fill)
         return 0
     if a.what == "decide":
         bench_decide(a.scenario)

@@ -75,6 +75,12 @@ class AlgoConfig:
     (``("agents", "teacher_intervened")``, written by `envs.scripted.Teacher`) instead of over every sample. A
     greedy label equals the actor's own (unit-ball clipped) command wherever the filter does not step in, so there
     the term only pulls the actor back towards its past self; false: every active slot (the sessions 11-16 runs)."""
+    teacher_intervention_weight: float = 1.0
+    """Issue 11: in the behaviour-cloning term's mean, the weight of a sample whose command the filter changed
+    against 1 for one it left alone (a weighted mean, so the term's scale stays that of a mean error). The filter
+    steps in on a few percent of the samples, the ones that decide a contact; supervised imitation of the RVO expert
+    went from 53% to 66% collision-free with such samples drawn 10x as often (`experiments/imitate_rvo.py`).
+    1: every sample alike; ``teacher_interventions_only`` is the limit of a large weight."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -88,6 +94,10 @@ class AlgoConfig:
                 (not a.teacher_interventions_only or a.teacher_weight > 0, "teacher_interventions_only",
                  "false unless teacher_weight > 0 (it selects the imitation term's samples)",
                  a.teacher_interventions_only),
+                (a.teacher_intervention_weight > 0, "teacher_intervention_weight", "> 0",
+                 a.teacher_intervention_weight),
+                (a.teacher_intervention_weight == 1 or a.teacher_weight > 0, "teacher_intervention_weight",
+                 "1 unless teacher_weight > 0 (it weighs the imitation term's samples)", a.teacher_intervention_weight),
                 (not (a.compile and not a.fused), "compile", "false or null when fused=false (it compiles the fused "
                  "losses)", a.compile)]
 
@@ -188,7 +198,7 @@ class GroupLearner:
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
         if self.teach:
             out.append((self.group, "teacher_action"))
-            if self.cfg.teacher_interventions_only:
+            if self.cfg.teacher_interventions_only or self.cfg.teacher_intervention_weight != 1:
                 out.append((self.group, "teacher_intervened"))
         return out + [("next", self.group, self.reward_key)]
 
@@ -263,13 +273,18 @@ class GroupLearner:
 
     def imitation(self, batch: TensorDictBase) -> torch.Tensor:
         """Mean over active slots (``teacher_interventions_only``: those whose command the filter changed) of
-        |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored); 0 for a minibatch without such a slot."""
+        |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored), weighted ``teacher_intervention_weight`` where
+        the filter changed the command; 0 for a minibatch without such a slot."""
         g = self.group
         pi = self.actor(batch.select(*self.actor.in_keys)).get((g, "action"))  # a new TensorDict: batch untouched
         err = (pi - batch.get((g, "teacher_action"))).pow(2).sum(-1)
         mask = batch.get((g, "mask"))
         if self.cfg.teacher_interventions_only:
             mask = mask & batch.get((g, "teacher_intervened"))
+        c = self.cfg.teacher_intervention_weight
+        if c != 1:
+            w = mask * torch.where(batch.get((g, "teacher_intervened")), c, 1.0)
+            return (err * w).sum() / w.sum().clamp_min(1e-12)
         return masked_mean(err, mask)
 
     def step_exploration(self, frames: int = 1) -> None:

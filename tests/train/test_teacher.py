@@ -134,3 +134,22 @@ def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_
 def test_the_teachers_filter_takes_its_margin_and_horizon_from_the_trainer_config(tmp_path):
     tr = Trainer(cfg(*TEACH, "trainer.teacher_margin=4.0", "trainer.teacher_horizon=12.0"), tmp_path)
     assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (4.0, 12.0)
+
+
+def test_the_intervention_weight_weighs_the_imitation_mean_towards_the_changed_commands(tmp_path):
+    """``algo.teacher_intervention_weight=c``: the flag is stored and the imitation term is the squared error's mean
+    over active slots with weight c on the flagged ones, 1 on the others (by hand on a made batch)."""
+    tr = Trainer(cfg(*TEACH, "algo.teacher_intervention_weight=10.0"), tmp_path)
+    lr: GroupLearner = tr.main.learners["agents"]
+    assert ("agents", "teacher_intervened") in lr.keys()
+    tr.run_round()
+    batch = tr.sides["algo"].rb.storage[:8].clone()
+    batch["agents", "teacher_intervened"] = torch.tensor([[True, False, False]] * 8)
+    batch["agents", "mask"][0] = torch.tensor([False, True, True])
+    batch["agents", "teacher_action"][:, 0] = 1.0  # a label far from the actor's command on the flagged slot
+    with torch.no_grad():
+        pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
+        err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
+        w = batch["agents", "mask"].float() * torch.tensor([10.0, 1.0, 1.0])
+        torch.testing.assert_close(lr.imitation(batch), (err * w).sum() / w.sum())
+        assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())

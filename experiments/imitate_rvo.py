@@ -5,7 +5,10 @@ the classical baseline's flight (Hungarian targets held, sampled RVO)? Supervise
 Hungarian targets, its own commands) for 1000 greedy episodes, seed 12345, as `evaluate` measures a policy.
 
     python experiments/imitate_rvo.py [--hidden 128] [--layers 2] [--norm] [--iters 8] [--steps 3000]
-                                      [--margin 1] [--horizon 10] [--threads 1]
+                                      [--margin 1] [--horizon 10] [--prio 1] [--threads 1]
+
+``--prio c`` draws the stored samples where the expert's command differs from straight flight at the target (its
+RVO stepped in) c times as often as the others.
 
 Prints per iteration the squared command error's median / 90th / 99th percentile on 100k stored samples and the
 last round's success / collision-free rate (the mixed rollout), then the network alone's figures.
@@ -39,6 +42,7 @@ class Imitator:
         self.expert = ScriptedPolicy(env, avoid="rvo", **rvo)
         self.x: list[torch.Tensor] = []
         self.y: list[torch.Tensor] = []
+        self.changed: list[torch.Tensor] = []  # the expert's command is not straight flight at the target
 
     def act(self, td, t, targets, explore):
         obs = td["agents", "observation"].clone()
@@ -46,8 +50,13 @@ class Imitator:
         label = unit_ball(td["agents", "action"])
         if self.record:
             m = td["agents", "mask"]
+            lm, target = td["landmarks", "position"], self.expert.assignment
+            to_goal = torch.gather(lm, 1, target.unsqueeze(-1).expand(*target.shape, 3)) - td["agents", "position"]
+            d = to_goal.norm(dim=-1, keepdim=True)
+            straight = to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)  # `ScriptedPolicy._rvo`'s v_pref
             self.x.append(obs[m])
             self.y.append(label[m])
+            self.changed.append(((label - straight).norm(dim=-1) > 1e-3)[m])
         if self.beta < 1.0:
             with torch.no_grad():
                 own = self.net(obs)
@@ -75,6 +84,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000, help="Adam steps (minibatch 1024) per iteration")
     ap.add_argument("--margin", type=float, default=1.0, help="the expert RVO's margin (m)")
     ap.add_argument("--horizon", type=float, default=10.0, help="the expert RVO's horizon (s)")
+    ap.add_argument("--prio", type=float, default=1.0, help="draw the samples the expert's RVO changed this often")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
@@ -90,6 +100,7 @@ def main() -> None:
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
     xs: list[torch.Tensor] = []
     ys: list[torch.Tensor] = []
+    changed: list[torch.Tensor] = []
     six = torch.full((B,), 6, dtype=torch.long)
     t0 = time.time()
     for it in range(a.iters):
@@ -100,12 +111,15 @@ def main() -> None:
                 out = run_round(env, im, six, explore=False)
             xs += im.x
             ys += im.y
-        x, y = torch.cat(xs), torch.cat(ys)
+            changed += im.changed
+        x, y, ch = torch.cat(xs), torch.cat(ys), torch.cat(changed)
+        prob = torch.where(ch, a.prio, 1.0)
         if it == 0 and a.norm:
             net[0].mu.copy_(x.mean(0))
             net[0].sd.copy_(x.std(0).clamp_min(1e-3))
         for _ in range(a.steps):
-            i = torch.randint(0, x.shape[0], (1024,))
+            i = (torch.randint(0, x.shape[0], (1024,)) if a.prio == 1  # (the uniform rows' draws, as recorded)
+                 else torch.multinomial(prob, 1024, replacement=True))
             loss = (net(x[i]) - y[i]).pow(2).sum(-1).mean()
             opt.zero_grad()
             loss.backward()
@@ -113,7 +127,8 @@ def main() -> None:
         with torch.no_grad():
             j = torch.randint(0, x.shape[0], (100_000,))
             e = (net(x[j]) - y[j]).pow(2).sum(-1)
-        print(f"iteration {it}: beta {beta:.3f}, {x.shape[0]} samples, squared error p50 {e.median():.4f} "
+        print(f"iteration {it}: beta {beta:.3f}, {x.shape[0]} samples ({ch.float().mean():.3f} changed), squared "
+              f"error p50 {e.median():.4f} "
               f"p90 {e.quantile(0.9):.4f} p99 {e.quantile(0.99):.4f}; last round success "
               f"{out['success'].mean():.3f}, collision-free {out['collision_free'].mean():.3f} "
               f"({time.time() - t0:.0f} s)", flush=True)

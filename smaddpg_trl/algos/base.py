@@ -78,8 +78,9 @@ class AlgoConfig:
     teacher_intervention_weight: float = 1.0
     """Issue 11: in the behaviour-cloning term's mean, the weight of a sample whose command the filter changed
     against 1 for one it left alone (a weighted mean, so the term's scale stays that of a mean error). The filter
-    steps in on a few percent of the samples, the ones that decide a contact; supervised imitation of the RVO expert
-    went from 53% to 66% collision-free with such samples drawn 10x as often (`experiments/imitate_rvo.py`).
+    steps in on a few percent of the samples, the ones that decide a contact: supervised imitation of the RVO expert
+    went from 53% to 66% / 81% collision-free with them drawn 10x / 30x as often (`experiments/imitate_rvo.py`), and
+    the planning recipe of README "Collision-free flight" from 81.5% to 88.3% (seed 0) with c = 10.
     1: every sample alike; ``teacher_interventions_only`` is the limit of a large weight."""
 
     @staticmethod

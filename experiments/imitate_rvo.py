@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy, unit_ball
+from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at, unit_ball
 from smaddpg_trl.loop import run_round
 from smaddpg_trl.policy import seed_everything
 
@@ -51,9 +51,8 @@ class Imitator:
         if self.record:
             m = td["agents", "mask"]
             lm, target = td["landmarks", "position"], self.expert.assignment
-            to_goal = torch.gather(lm, 1, target.unsqueeze(-1).expand(*target.shape, 3)) - td["agents", "position"]
-            d = to_goal.norm(dim=-1, keepdim=True)
-            straight = to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)  # `ScriptedPolicy._rvo`'s v_pref
+            goal = torch.gather(lm, 1, target.unsqueeze(-1).expand(*target.shape, 3))
+            straight = straight_at(td["agents", "position"], goal)  # the expert's preferred velocity / v_max
             self.x.append(obs[m])
             self.y.append(label[m])
             self.changed.append(((label - straight).norm(dim=-1) > 1e-3)[m])

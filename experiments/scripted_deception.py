@@ -19,13 +19,7 @@ from tensordict import TensorDict
 
 from smaddpg_trl.envs import make_env
 from smaddpg_trl.envs.scripted import ScriptedPolicy
-
-
-def fly(pos, goal):
-    """Unit-ball command towards goal [B, n, 3]: full speed, slowing down inside the last 20 m."""
-    v = goal - pos
-    d = v.norm(dim=-1, keepdim=True)
-    return v / d.clamp_min(1e-6) * (d / 20.0).clamp(max=1.0)
+from smaddpg_trl.envs.scripted import straight_at as fly  # full speed at the goal, slowing inside the last 20 m
 
 
 def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):

@@ -40,7 +40,7 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, ""), "safety_filter": (str, "none"),
-        "rvo_margin": (float, 1.0), "rvo_horizon": (float, 10.0)}
+        "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
 METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist",
            "goal_nearest")
 
@@ -142,7 +142,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     seed_everything(seed)
     env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device,
                    **(world or {}))
-    runner = _Scripted(ScriptedPolicy(env, avoid=avoid, **((rvo or {}) if avoid == "rvo" else {})))
+    runner = _Scripted(ScriptedPolicy(env, avoid=avoid, **(rvo or {})))
     cols: dict[str, list] = {}
     rounds = math.ceil(episodes / B)
     gen = torch.Generator().manual_seed(seed)
@@ -153,7 +153,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
             for k, v in assignment_columns(runner, r, gen).items():  # the layouts' nearest-free / random ratios
                 cols.setdefault(k, []).append(v)
     out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
-           **({f"rvo_{k}": v for k, v in rvo.items()} if rvo and avoid == "rvo" else {}),
+           **{f"rvo_{k}": v for k, v in (rvo or {}).items()},
            "world": dict(world or {}), "episodes": rounds * B, "seed": seed, "num_envs": B,
            "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1)}
     return _summarise(out, cols)
@@ -232,17 +232,13 @@ def main(argv: list[str]) -> int:
 
 
 def rvo_options(a: dict) -> dict:
-    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) where the user set them (``rvo_margin=``,
-    ``rvo_horizon=``); defaults are `ScriptedPolicy`'s (1 m, 10 s)."""
-    if a["rvo_margin"] < 0:
-        raise UserError(f"rvo_margin must be >= 0 (metres), got {a['rvo_margin']}")
-    if a["rvo_horizon"] <= 0:
-        raise UserError(f"rvo_horizon must be > 0 (seconds), got {a['rvo_horizon']}")
-    out = {}
-    if a["rvo_margin"] != SPEC["rvo_margin"][1]:
-        out["margin"] = a["rvo_margin"]
-    if a["rvo_horizon"] != SPEC["rvo_horizon"][1]:
-        out["horizon"] = a["rvo_horizon"]
+    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) the user set (``rvo_margin=``, ``rvo_horizon=``); the
+    others stay `ScriptedPolicy`'s (1 m, 10 s)."""
+    out = {k: a[f"rvo_{k}"] for k in ("margin", "horizon") if a[f"rvo_{k}"] is not None}
+    if out.get("margin", 0.0) < 0:
+        raise UserError(f"rvo_margin must be >= 0 (metres), got {out['margin']}")
+    if out.get("horizon", 1.0) <= 0:
+        raise UserError(f"rvo_horizon must be > 0 (seconds), got {out['horizon']}")
     return out
 
 

@@ -283,9 +283,9 @@ class GroupLearner:
         if self.cfg.teacher_interventions_only:
             mask = mask & batch.get((g, "teacher_intervened"))
         c = self.cfg.teacher_intervention_weight
-        if c != 1:
-            w = mask * torch.where(batch.get((g, "teacher_intervened")), c, 1.0)
-            return (err * w).sum() / w.sum().clamp_min(1e-12)
+        if c != 1:  # `masked_mean` weighted: select, not multiply (a padded slot may hold non-finite values)
+            w = torch.where(mask, torch.where(batch.get((g, "teacher_intervened")), c, 1.0), 0.0)
+            return torch.where(mask, err * w, 0.0).sum() / w.sum().clamp_min(1e-12)
         return masked_mean(err, mask)
 
     def step_exploration(self, frames: int = 1) -> None:

@@ -35,6 +35,14 @@ def unit_ball(a: torch.Tensor) -> torch.Tensor:
     return a / a.norm(dim=-1, keepdim=True).clamp_min(1.0)
 
 
+def straight_at(pos: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    """The command [..., 3] that flies straight from ``pos`` at ``goal``, at full speed until the last 20 m, then in
+    proportion to the distance left: the scripted flight before any avoidance."""
+    to_goal = goal - pos
+    d = to_goal.norm(dim=-1, keepdim=True)
+    return to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)
+
+
 def _sphere(n: int) -> torch.Tensor:
     """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
     i = torch.arange(n, dtype=torch.float32) + 0.5
@@ -93,9 +101,7 @@ class ScriptedPolicy:
 
     def _fly(self, pos, goal, others, others_mask):
         """Velocity command in [-1, 1]^3: toward the goal, away from anything too close."""
-        to_goal = goal - pos
-        d = to_goal.norm(dim=-1, keepdim=True)
-        cmd = to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)
+        cmd = straight_at(pos, goal)
         rel = pos.unsqueeze(-2) - others.unsqueeze(-3)  # [B, n, m, 3]
         dist = rel.norm(dim=-1, keepdim=True)
         push = rel / dist.clamp_min(1e-6) * torch.clamp(1.0 - dist / self.repulse, min=0.0)
@@ -128,9 +134,7 @@ class ScriptedPolicy:
     def _rvo(self, td: TensorDictBase, goal: torch.Tensor) -> torch.Tensor:
         """Velocity command in [-1, 1]^3 for the cooperators by sampled reciprocal velocity obstacles."""
         # preferred velocity: straight at the goal, slowing down over the last 20 m
-        to_goal = goal - td["agents", "position"]
-        d = to_goal.norm(dim=-1, keepdim=True)
-        return self.rvo_command(td, to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0) * self.env.cfg.v_max)
+        return self.rvo_command(td, straight_at(td["agents", "position"], goal) * self.env.cfg.v_max)
 
     def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor) -> torch.Tensor:
         """The cooperators' velocity command in [-1, 1]^3 [B, n, 3]: among v_pref [B, n, 3] (m/s) and the candidates

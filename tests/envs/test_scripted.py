@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy, time_to_collision
+from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at, time_to_collision
 
 from .helpers import place
 
@@ -22,29 +22,33 @@ def test_time_to_collision_by_hand():
     assert t[3].item() == 0.0 and t[4].isinf()  # inside the radius: closing now, or already leaving
 
 
+def fly_head_on(B: int, avoid: str, **kw) -> tuple[torch.Tensor, torch.Tensor]:
+    """Two UAVs in each of B envs sent at each other's side of the arena by `ScriptedPolicy(avoid=..., **kw)` for
+    30 steps: the closest gap each env's pair reached [B] and whether both arrived [B, 2]."""
+    env = make_env("planning", num_envs=B, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
+    td = env.reset()
+    lm = T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]]).expand(B, 2, 3)
+    # the reset's bookkeeping (step 0) with the placed bodies
+    td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]).expand(B, 2, 3), landmarks=lm))
+    pol = ScriptedPolicy(env, avoid=avoid, **kw)
+    pol(td)
+    pol.assignment = T([[0, 1]]).expand(B, 2).clone()  # each flies to the far landmark: head on
+    td["step_count"] = torch.ones_like(td["step_count"])  # held: no new assignment at this step
+    sep = torch.full((B,), float("inf"))
+    for _ in range(30):
+        td = env.step(pol(td)).get("next")
+        sep = torch.minimum(sep, td["min_separation"].squeeze(-1))
+    return sep, td["agents", "arrived"]
+
+
 @pytest.mark.parametrize("B", [1, 5])
 def test_rvo_avoids_a_head_on_pair_that_straight_flight_hits(B):
     """Two UAVs sent at each other's side of the arena: straight flight meets head on; RVO passes by."""
-    seps = {}
-    for avoid, kw in (("rvo", {}), ("repulse", {"repulse": 1e-6})):  # repulse ~0: straight at the target
-        env = make_env("planning", num_envs=B, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
-        td = env.reset()
-        lm = T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]]).expand(B, 2, 3)
-        # the reset's bookkeeping (step 0) with the placed bodies
-        td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]).expand(B, 2, 3),
-                             landmarks=lm))
-        pol = ScriptedPolicy(env, avoid=avoid, **kw)
-        pol(td)
-        pol.assignment = T([[0, 1]]).expand(B, 2).clone()  # each flies to the far landmark: head on
-        td["step_count"] = torch.ones_like(td["step_count"])  # held: no new assignment at this step
-        sep = torch.full((B,), float("inf"))
-        for _ in range(30):
-            td = env.step(pol(td)).get("next")
-            sep = torch.minimum(sep, td["min_separation"].squeeze(-1))
-        seps[avoid] = sep
-        assert td["agents", "arrived"].all() or avoid == "repulse"  # RVO still gets both to their targets
-    assert (seps["repulse"] <= 0).all()  # the straight pair touches
-    assert (seps["rvo"] > 0).all()  # the avoiding pair never does
+    rvo, arrived = fly_head_on(B, "rvo")
+    assert arrived.all()  # RVO still gets both to their targets
+    straight, _ = fly_head_on(B, "repulse", repulse=1e-6)  # repulse ~0: straight at the target
+    assert (straight <= 0).all()  # the straight pair touches
+    assert (rvo > 0).all()  # the avoiding pair never does
 
 
 def test_a_wider_rvo_margin_passes_the_head_on_pair_further_apart():
@@ -52,20 +56,9 @@ def test_a_wider_rvo_margin_passes_the_head_on_pair_further_apart():
     more clearance (the gap at contact distance + margin is what RVO's time to collision is measured to)."""
     seps = {}
     for margin in (1.0, 5.0):
-        env = make_env("planning", num_envs=1, n_agents=2, max_agents=2, seed=0, n_obstacles=0)
-        td = env.reset()
-        td = td.update(place(env, agents=T([[[-60.0, 0.0, 150.0], [60.0, 0.0, 150.0]]]),
-                             landmarks=T([[[80.0, 0.0, 150.0], [-80.0, 0.0, 150.0]]])))
-        pol = ScriptedPolicy(env, avoid="rvo", margin=margin)
-        pol(td)
-        pol.assignment = T([[0, 1]]).long()
-        td["step_count"] = torch.ones_like(td["step_count"])
-        sep = float("inf")
-        for _ in range(30):
-            td = env.step(pol(td)).get("next")
-            sep = min(sep, td["min_separation"].item())
-        assert td["agents", "arrived"].all()
-        seps[margin] = sep
+        sep, arrived = fly_head_on(1, "rvo", margin=margin)
+        assert arrived.all()
+        seps[margin] = sep.item()
     assert seps[1.0] > 0 and seps[5.0] >= seps[1.0] + 3.0, seps
 
 
@@ -81,9 +74,7 @@ def test_safety_filter_turns_a_policy_that_flies_head_on_into_one_that_passes():
             self.env, self.goal, self.marker = env, goal, "inner"
 
         def act(self, td, t, targets, explore):
-            d = self.goal - td["agents", "position"]
-            td["agents", "action"] = d / d.norm(dim=-1, keepdim=True).clamp_min(1e-6) * (d.norm(dim=-1, keepdim=True)
-                                                                                          / 20).clamp(max=1)
+            td["agents", "action"] = straight_at(td["agents", "position"], self.goal)
             return td, targets or {}, []
 
     B, seps = 2, {}

@@ -86,7 +86,8 @@ class RoundStats:
         out = {"n_agents": n_agents.float(), "reward": self.ret, "success": success,
                "arrived": arrived, "collisions": self.collisions,
                # success with no real contact at any step (a single contact step spoils the episode)
-               "collision_free": success * (self.collisions == 0).float(), **self.safety,
+               "collision_free": success * (self.collisions == 0).float(),
+               "collision_free_agents": success * (self.safety["collisions_agents"] == 0).float(), **self.safety,
                "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
         for k in ("adv_success", "goal_dist", "adv_goal_dist", "goal_nearest"):  # final values (distances in metres)

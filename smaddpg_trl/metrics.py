@@ -14,11 +14,14 @@ from pathlib import Path
 SECTIONS = ("act", "env", "store", "update", "global")
 """Named timing sections of a training round (seconds, metrics.csv ``time_<section>``, `loop.run_round`): host
 wall-clock, no device sync (on CUDA they show where the host waits, not kernel time)."""
-SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions")
-"""Per-step counts an episode sums (UAVs in contact with another UAV / an obstacle, UAVs in a critical zone)."""
-SAFETY_COLUMNS = ("collision_free", *SAFETY_SUMS, "min_separation")
+SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions", "collisions_agents")
+"""Per-step counts an episode sums (UAVs in contact with another UAV / an obstacle, UAVs in a critical zone, the
+cooperators' own contacts)."""
+SAFETY_COLUMNS = ("collision_free", "collision_free_agents", *SAFETY_SUMS, "min_separation")
 """Issue 11's per-episode safety record beside ``collisions`` (metrics.csv, evaluate's JSON): ``collision_free``
-= success and zero real contacts; ``min_separation`` = the closest surface gap of the episode in metres."""
+= success and zero real contacts of any UAV; ``collision_free_agents`` = success and zero contacts of the
+cooperators (the side that is scored: in deception the adversary's own contacts do not count; elsewhere the same
+number); ``min_separation`` = the closest surface gap of the episode in metres."""
 TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
 """Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
 

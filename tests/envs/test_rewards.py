@@ -103,6 +103,24 @@ def test_deception_rewards_match_mpe_formula(safety):
         assert out["agents", "reward"][0, 0, 0].item() < coop - 9
 
 
+def test_deception_cooperators_own_contacts_leave_out_the_adversarys():
+    """``collisions`` counts every active UAV in contact; ``collisions_agents`` the cooperators only: the adversary
+    inside an obstacle counts in the first, a cooperator touching the adversary in both (it is in contact too)."""
+    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, safety_terms=True)
+    env.reset()
+    lm = T([[[-80.0, -80.0, 150.0], [40.0, 70.0, 150.0]]])
+    coop = T([[[0.0, 0.0, 150.0], [40.0, 40.0, 150.0]]])
+    obst = far_obstacles(env).clone()
+    obst[:, 0] = T([-50.0, 0.0, 152.0])  # the first obstacle 2 m above the adversary: in contact
+    out = place(env, agents=coop, adversary=T([[[-50.0, 0.0, 150.0]]]), landmarks=lm, obstacles=obst)
+    assert out["collisions"].item() == 1.0 and out["collisions_obstacle"].item() == 1.0
+    assert out["collisions_agents"].item() == 0.0
+    # the adversary 1 m beside cooperator 0, the obstacle gone: both UAVs in contact, one of them a cooperator
+    out = place(env, adversary=T([[[1.0, 0.0, 150.0]]]), obstacles=far_obstacles(env))
+    assert out["collisions"].item() == 2.0 and out["collisions_uav"].item() == 2.0
+    assert out["collisions_agents"].item() == 1.0
+
+
 def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form():
     """``arrival_reward=true``: the adversary gets −d/100 + 30 inside r_uav + r_aim of the goal; the cooperators
     (d_adv − min d_coop)/100 + 30 while one of them is inside, − 30 while the adversary is."""

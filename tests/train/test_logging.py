@@ -84,6 +84,7 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
             hit[1] = 2.0  # env 1: two UAVs touch at one step of four
         nxt = TensorDict({"agents": {"reward": torch.zeros(B, n, 1)}, "collisions": hit, "collisions_uav": hit,
                           "collisions_obstacle": zero, "pseudo_collisions": torch.full((B, 1), 1.0),
+                          "collisions_agents": hit,
                           "min_separation": torch.tensor([[5.0 + t], [-0.5 if t == 2 else 3.0], [7.0]])},
                          batch_size=[B])
         stats.step(nxt)
@@ -91,6 +92,7 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
                       "agents": {"arrived": mask.clone()}}, batch_size=[B])
     out = stats.result(end, torch.full((B,), n), None, {})
     assert out["collision_free"].tolist() == [1.0, 0.0, 0.0]  # env 2 is contact-free but did not succeed
+    assert out["collision_free_agents"].tolist() == [1.0, 0.0, 0.0] and out["collisions_agents"].tolist() == [0, 2, 0]
     assert out["collisions"].tolist() == [0.0, 2.0, 0.0] and out["collisions_uav"].tolist() == [0.0, 2.0, 0.0]
     assert out["pseudo_collisions"].tolist() == [4.0, 4.0, 4.0]
     assert out["min_separation"].tolist() == [5.0, -0.5, 7.0]

@@ -183,9 +183,12 @@ class Scenario:
         return world.closest_uav(self.agents, world.landmarks)
 
     def safety_counts(self, world: World) -> dict[str, torch.Tensor]:
-        """Per-env counts over *all* active UAVs this step: [1, B] float each."""
+        """Per-env counts over *all* active UAVs this step (``collisions_agents``: the cooperators only): [1, B] float each."""
         return {
             "collisions": world.real_collision.sum(0, keepdim=True),
+            # the cooperators' own contacts (with a UAV, the adversary included, or an obstacle): an adversary that
+            # flies into an obstacle by itself counts in ``collisions`` but not here
+            "collisions_agents": world.real_collision[self.agents].sum(0, keepdim=True),
             "collisions_uav": world.collision_uav.sum(0, keepdim=True),
             "collisions_obstacle": world.collision_obstacle.sum(0, keepdim=True),
             "pseudo_collisions": world.pseudo_collision.sum(0, keepdim=True),

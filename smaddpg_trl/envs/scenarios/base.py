@@ -183,7 +183,8 @@ class Scenario:
         return world.closest_uav(self.agents, world.landmarks)
 
     def safety_counts(self, world: World) -> dict[str, torch.Tensor]:
-        """Per-env counts over *all* active UAVs this step (``collisions_agents``: the cooperators only): [1, B] float each."""
+        """Per-env counts over *all* active UAVs this step (``collisions_agents``: the cooperators only): [1, B]
+        float each."""
         return {
             "collisions": world.real_collision.sum(0, keepdim=True),
             # the cooperators' own contacts (with a UAV, the adversary included, or an obstacle): an adversary that

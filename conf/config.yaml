@@ -6,6 +6,7 @@ defaults:
   - adversary_algo: ddpg      # the other side's learner (deception only)
   - schedule: fixed
   - logger: csv
+  - flight: null              # flight=collision_free: issue 11's measured recipe (conf/flight/)
   - _self_
 
 seed: 0

@@ -153,3 +153,19 @@ def test_the_intervention_weight_weighs_the_imitation_mean_towards_the_changed_c
         w = batch["agents", "mask"].float() * torch.tensor([10.0, 1.0, 1.0])
         torch.testing.assert_close(lr.imitation(batch), (err * w).sum() / w.sum())
         assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())
+
+
+def test_the_collision_free_preset_sets_the_measured_recipe_and_trains(tmp_path):
+    """``flight=collision_free`` (conf/flight/): the README's recipe in one word, under any command-line key."""
+    c = cfg("scenario=planning", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
+            "algo.hidden=32")
+    assert c.scenario.world.arrival_needs_clearance is True and c.algo.hidden == 32  # the user's key wins
+    assert (c.algo.teacher_weight, c.algo.teacher_intervention_weight) == (1.0, 10.0)
+    assert (c.trainer.teacher, c.trainer.teacher_label, c.trainer.near_miss_priority) == ("rvo", "greedy", 5.0)
+    tr = Trainer(c, tmp_path)
+    assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (8.0, 15.0)
+    assert tr.env.world.cfg.arrival_needs_clearance
+    row = tr.train()
+    assert row["episode"] > 0 and "agents/loss_teacher" in tr.columns()
+    plain = cfg("scenario=planning")  # off by default: the paper's reward and training
+    assert plain.trainer.teacher == "none" and "arrival_needs_clearance" not in plain.scenario.world

@@ -2,7 +2,8 @@
 # Issue 11's classical baseline rows: Hungarian assignment + reciprocal velocity obstacles (avoid=rvo) or the
 # earlier short-range repulsion (avoid=repulse), 1000 episodes, seed 12345, into experiments/results/issue11/.
 #   bash experiments/collision_free.sh [N=6]        (HARD=1: N = 12 and moving-target worlds; TRAIN=1: part 2 runs;
-#                                                    WIDE=1: the RVO with a 5 m margin, 15 s horizon)
+#                                                    WIDE=1: the RVO with a 5 m and an 8 m margin, 15 s horizon;
+#                                                    FLIGHT=1: session 19's flight=collision_free runs, seeds 0-2)
 set -euo pipefail
 N=${1:-6}; PY=${PY:-.venv/bin/python}; D=experiments/results/issue11
 mkdir -p $D
@@ -35,6 +36,33 @@ if [ "${WIDE:-0}" = 1 ]; then
   f=$D/scripted_planning_n6_moving8_rvo_m5h15.json
   [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=rvo rvo_margin=5 \
     rvo_horizon=15 world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
+  # session 19: the teacher's 8 m (flight=collision_free), as a scripted policy
+  for sc in planning deception; do
+    f=$D/scripted_${sc}_n${N}_rvo_m8h15.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=rvo rvo_margin=8 \
+      rvo_horizon=15 out=$f | tail -c 200
+  done
+  f=$D/scripted_planning_n12_rvo_m8h15.json
+  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 avoid=rvo rvo_margin=8 \
+    rvo_horizon=15 out=$f | tail -c 200
+  f=$D/scripted_planning_n6_moving8_rvo_m8h15.json
+  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=rvo rvo_margin=8 \
+    rvo_horizon=15 world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
+fi
+# session 19: the measured recipe (conf/flight/collision_free.yaml), planning and deception, seeds 0-2; the seed-0
+# runs also at N = 12 and with moving targets + 8 obstacles (evaluation only). Two runs side by side: ~20-35 min each.
+if [ "${FLIGHT:-0}" = 1 ]; then
+  for sc in planning deception; do
+    for s in 0 1 2; do
+      d=outputs/exp11/${sc}_n${N}_flight_cf/seed$s
+      [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=$sc scenario.n_agents=$N algo=smaddpg \
+        adversary_algo=ddpg flight=collision_free seed=$s trainer.threads=1 trainer.progress=false hydra.run.dir=$d
+    done
+    d=outputs/exp11/${sc}_n${N}_flight_cf/seed0
+    [ -f $d/eval_n12.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d n_agents=12 out=eval_n12.json
+    [ -f $d/eval_moving8.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d world=n_obstacles=8,moving_targets=true \
+      out=eval_moving8.json
+  done
 fi
 # part 2's first experiment: the planning flight reward with and without eq. 18's arrival needing clearance
 # (world.arrival_needs_clearance), trained and evaluated (eval.json has the safety record)

@@ -63,6 +63,13 @@ if [ "${FLIGHT:-0}" = 1 ]; then
     [ -f $d/eval_moving8.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d world=n_obstacles=8,moving_targets=true \
       out=eval_moving8.json
   done
+  # communication: the filter at the classical baseline's 1 m / 10 s, no near-miss replay
+  for s in 0 1 2; do
+    d=outputs/exp11/communication_n${N}_flight_cf_m1/seed$s
+    [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=communication scenario.n_agents=$N algo=smaddpg \
+      flight=collision_free trainer.teacher_margin=1.0 trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 \
+      seed=$s trainer.threads=1 trainer.progress=false hydra.run.dir=$d
+  done
 fi
 # part 2's first experiment: the planning flight reward with and without eq. 18's arrival needing clearance
 # (world.arrival_needs_clearance), trained and evaluated (eval.json has the safety record)

@@ -23,52 +23,43 @@ if [ "${HARD:-0}" = 1 ]; then
       world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
   done
 fi
-# session 18: the RVO with a 5 m margin and a 15 s horizon (rvo_margin / rvo_horizon; the rows above: 1 m, 10 s)
+# sessions 18 / 19: the RVO with a 5 m / an 8 m margin (the teacher's in flight=collision_free) and a 15 s horizon
+# (rvo_margin / rvo_horizon; the rows above: 1 m, 10 s); communication at 5 m only
 if [ "${WIDE:-0}" = 1 ]; then
-  for sc in planning deception communication; do
-    f=$D/scripted_${sc}_n${N}_rvo_m5h15.json
-    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=rvo rvo_margin=5 \
-      rvo_horizon=15 out=$f | tail -c 200
+  for m in 5 8; do
+    scs="planning deception"; [ $m = 5 ] && scs="$scs communication"
+    rvo="avoid=rvo rvo_margin=$m rvo_horizon=15"
+    for sc in $scs; do
+      f=$D/scripted_${sc}_n${N}_rvo_m${m}h15.json
+      [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N $rvo out=$f | tail -c 200
+    done
+    f=$D/scripted_planning_n12_rvo_m${m}h15.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 $rvo out=$f | tail -c 200
+    f=$D/scripted_planning_n6_moving8_rvo_m${m}h15.json
+    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 $rvo \
+      world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
   done
-  f=$D/scripted_planning_n12_rvo_m5h15.json
-  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 avoid=rvo rvo_margin=5 \
-    rvo_horizon=15 out=$f | tail -c 200
-  f=$D/scripted_planning_n6_moving8_rvo_m5h15.json
-  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=rvo rvo_margin=5 \
-    rvo_horizon=15 world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
-  # session 19: the teacher's 8 m (flight=collision_free), as a scripted policy
-  for sc in planning deception; do
-    f=$D/scripted_${sc}_n${N}_rvo_m8h15.json
-    [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=$sc n_agents=$N avoid=rvo rvo_margin=8 \
-      rvo_horizon=15 out=$f | tail -c 200
-  done
-  f=$D/scripted_planning_n12_rvo_m8h15.json
-  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=12 avoid=rvo rvo_margin=8 \
-    rvo_horizon=15 out=$f | tail -c 200
-  f=$D/scripted_planning_n6_moving8_rvo_m8h15.json
-  [ -f $f ] || $PY -m smaddpg_trl.evaluate policy=scripted scenario=planning n_agents=6 avoid=rvo rvo_margin=8 \
-    rvo_horizon=15 world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
 fi
-# session 19: the measured recipe (conf/flight/collision_free.yaml), planning and deception, seeds 0-2; the seed-0
+# session 19: the measured recipe (conf/flight/collision_free.yaml), seeds 0-2; the planning and deception seed-0
 # runs also at N = 12 and with moving targets + 8 obstacles (evaluation only). Two runs side by side: ~20-35 min each.
 if [ "${FLIGHT:-0}" = 1 ]; then
+  flight() {  # name seed overrides...
+    local d=outputs/exp11/$1/seed$2; shift 2
+    [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario.n_agents=$N algo=smaddpg flight=collision_free "$@" \
+      trainer.threads=1 trainer.progress=false hydra.run.dir=$d
+  }
+  for s in 0 1 2; do
+    flight planning_n${N}_flight_cf $s scenario=planning seed=$s
+    flight deception_n${N}_flight_cf $s scenario=deception adversary_algo=ddpg seed=$s
+    # communication: the filter at the classical baseline's 1 m / 10 s, no near-miss replay
+    flight communication_n${N}_flight_cf_m1 $s scenario=communication trainer.teacher_margin=1.0 \
+      trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 seed=$s
+  done
   for sc in planning deception; do
-    for s in 0 1 2; do
-      d=outputs/exp11/${sc}_n${N}_flight_cf/seed$s
-      [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=$sc scenario.n_agents=$N algo=smaddpg \
-        adversary_algo=ddpg flight=collision_free seed=$s trainer.threads=1 trainer.progress=false hydra.run.dir=$d
-    done
     d=outputs/exp11/${sc}_n${N}_flight_cf/seed0
     [ -f $d/eval_n12.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d n_agents=12 out=eval_n12.json
     [ -f $d/eval_moving8.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d world=n_obstacles=8,moving_targets=true \
       out=eval_moving8.json
-  done
-  # communication: the filter at the classical baseline's 1 m / 10 s, no near-miss replay
-  for s in 0 1 2; do
-    d=outputs/exp11/communication_n${N}_flight_cf_m1/seed$s
-    [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=communication scenario.n_agents=$N algo=smaddpg \
-      flight=collision_free trainer.teacher_margin=1.0 trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 \
-      seed=$s trainer.threads=1 trainer.progress=false hydra.run.dir=$d
   done
 fi
 # part 2's first experiment: the planning flight reward with and without eq. 18's arrival needing clearance

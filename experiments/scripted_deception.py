@@ -18,8 +18,7 @@ import torch
 from tensordict import TensorDict
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy
-from smaddpg_trl.envs.scripted import straight_at as fly  # full speed at the goal, slowing inside the last 20 m
+from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at
 
 
 def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
@@ -35,19 +34,19 @@ def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
     for _ in range(env.cfg.max_steps):
         p, pa = td["agents", "position"], td["adversary", "position"]
         if coop == "goal":
-            a = fly(p, goal.unsqueeze(1))
+            a = straight_at(p, goal.unsqueeze(1))
         elif coop == "cover":
-            a = fly(p, torch.gather(lm, 1, cover.unsqueeze(-1).expand(-1, -1, 3)))
+            a = straight_at(p, torch.gather(lm, 1, cover.unsqueeze(-1).expand(-1, -1, 3)))
         else:
             a = torch.zeros_like(p)
         if adv == "goal":  # an adversary that knows the goal (an upper bound on what it can learn)
-            b = fly(pa, goal.unsqueeze(1))
+            b = straight_at(pa, goal.unsqueeze(1))
         elif adv == "follow":  # flies where the cooperators' centroid flies
-            b = fly(pa, p.mean(1, keepdim=True))
+            b = straight_at(pa, p.mean(1, keepdim=True))
         elif adv == "random":  # commits to a random landmark (what an adversary that reads nothing can do)
-            b = fly(pa, pick.unsqueeze(1))
+            b = straight_at(pa, pick.unsqueeze(1))
         elif adv == "middle":  # hedges: the landmarks' centroid
-            b = fly(pa, lm.mean(1, keepdim=True))
+            b = straight_at(pa, lm.mean(1, keepdim=True))
         else:
             b = torch.zeros_like(pa)
         td = env.step(td.update(TensorDict({("agents", "action"): a, ("adversary", "action"): b},

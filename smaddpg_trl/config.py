@@ -220,7 +220,8 @@ def validate(cfg) -> None:
     need(w == 0 or tr.teacher != "none", "algo.teacher_weight",
          "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)
     w = cfg.adversary_algo.teacher_weight
-    need(w == 0, "adversary_algo.teacher_weight", "0 (the teacher labels the cooperators only)", w)
+    need(w == 0 or tr.teacher != "none", "adversary_algo.teacher_weight",
+         "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)
 
 
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:

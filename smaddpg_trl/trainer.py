@@ -106,7 +106,7 @@ class Trainer:
         algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
         self.sides: dict[str, Side] = {
             side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
-                       near_miss=tr.near_miss_priority if "agents" in a.learners else 1.0)
+                       near_miss=tr.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
             for side, a in algos.items()}
         self.policy = Policy(self.env, algos, self.assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}

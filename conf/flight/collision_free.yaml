@@ -7,10 +7,15 @@ scenario:
   world:
     arrival_needs_clearance: true   # eq. 18's +30 only for a UAV in no real contact (inside the target a contact
                                     # step would otherwise still pay +30 - 20)
+    adversary_contacts: true        # deception: the adversary pays eq. 17's -20 a step in contact (MPE's reward has
+                                    # no collisions; it crashed into obstacles on its own)
 algo:
   hidden: 128                       # the local networks (64 is the paper's width)
   teacher_weight: 1.0               # imitate the RVO filter's labels (DDPG from demonstrations, TD3+BC scaling)
   teacher_intervention_weight: 10   # ... 10x on the samples whose command the filter changed
+adversary_algo:                     # deception's adversary learns from the same teacher (its own RVO labels)
+  teacher_weight: 1.0
+  teacher_intervention_weight: 10
 trainer:
   teacher: rvo                      # label every cooperator's greedy command with the RVO filter's output and fly
   teacher_label: greedy             # the filtered command in half the start-state groups

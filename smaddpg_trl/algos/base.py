@@ -136,9 +136,9 @@ class GroupLearner:
         act_spec = env.full_action_spec[group, "action"]
         n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
-        # the training teacher labels the cooperators' commands (`envs.scripted.Teacher`): they imitate the label
-        self.teach = cfg.teacher_weight > 0 and group == "agents"
         self.spec = next(g for g in env.groups if g.name == group)
+        # the training teacher labels a flying group's commands (`envs.scripted.Teacher`): its actor imitates the label
+        self.teach = cfg.teacher_weight > 0 and self.spec.mobile
         # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
         self.joint = list(env.groups) if centralised else [self.spec]
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
@@ -366,6 +366,10 @@ class Algorithm:
         """Names of the losses `update` and `end_round` report (metrics.csv columns, checked for NaN/Inf)."""
         return [f"{g}/{k}" for g, lr in self.learners.items()
                 for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
+
+    def taught(self) -> bool:
+        """Some learner of this side imitates the training teacher's labels (`GroupLearner.teach`)."""
+        return any(lr.teach for lr in self.learners.values())
 
     def diag_keys(self) -> list[str]:
         """Names of the diagnostics `end_round` reports besides losses (metrics.csv columns)."""

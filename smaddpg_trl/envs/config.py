@@ -101,6 +101,11 @@ class WorldConfig:
     critical zone's (issue 11). Implies ``arrival_needs_clearance``."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
+    adversary_contacts: bool = False
+    """`deception` without ``safety_terms``: the adversary still pays eq. 17's real-contact term r_col (−20 a step in
+    contact) — not the pseudo-collision term, whose 16 m zone would fine it for sharing the goal with a cooperator
+    (see `deception`). Off: MPE's reward, which has no collisions (the fair-baselines setting), under which the
+    adversary crashes into obstacles on its own (issue 11: 0.5–0.7 contacts an episode)."""
 
     # --- observation ------------------------------------------------------------------------------
     k_agents: int = 3

@@ -136,24 +136,26 @@ class ScriptedPolicy:
         # preferred velocity: straight at the goal, slowing down over the last 20 m
         return self.rvo_command(td, straight_at(td["agents", "position"], goal) * self.env.cfg.v_max)
 
-    def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor) -> torch.Tensor:
-        """The cooperators' velocity command in [-1, 1]^3 [B, n, 3]: among v_pref [B, n, 3] (m/s) and the candidates
-        within one step's acceleration of their velocity, the one that scores best by ``|v − v_pref| + w / ttc``."""
+    def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor, group: str = "agents") -> torch.Tensor:
+        """The velocity command in [-1, 1]^3 [B, n, 3] of the mobile ``group``'s UAVs (default the cooperators): among
+        v_pref [B, n, 3] (m/s) and the candidates within one step's acceleration of their velocity, the one that
+        scores best by ``|v − v_pref| + w / ttc``."""
         env, cfg = self.env, self.env.cfg
-        pos, vel, mask = td["agents", "position"], td["agents", "velocity"], td["agents", "mask"]
+        pos, vel, mask = td[group, "position"], td[group, "velocity"], td[group, "mask"]
         B, n, _ = pos.shape
         # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
-        # neighbours: the other cooperators (reciprocal), obstacles and any other mobile group (they do not avoid)
+        # neighbours: the group's other UAVs (reciprocal), obstacles and every other mobile group (as movers that do
+        # not avoid: the classical baseline's view of the other side, and the one a taught opponent takes of it)
         bodies, vels, masks, radii, recip = [pos], [vel], [mask], [cfg.r_uav], [1.0]
         bodies.append(td["obstacles", "position"])
         vels.append(td["obstacles", "velocity"])
         masks.append(td["obstacles", "mask"])
         radii.append(cfg.r_adv)
         recip.append(0.0)
-        for g in env.groups[1:]:
-            if g.mobile:
+        for g in env.groups:
+            if g.mobile and g.name != group:
                 bodies.append(td[g.name, "position"])
                 vels.append(td[g.name, "velocity"])
                 masks.append(td[g.name, "mask"])
@@ -205,11 +207,11 @@ class SafetyFilter:
 
         return run_round(self.env, self, n_agents, explore=explore)
 
-    def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None) -> torch.Tensor:
-        """The cooperators' commands ``a`` [B, n, 3] (default: ``td``'s) through the filter [B, n, 3]."""
-        a = td["agents", "action"] if a is None else a
+    def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None, group: str = "agents") -> torch.Tensor:
+        """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter [B, n, 3]."""
+        a = td[group, "action"] if a is None else a
         v_pref = unit_ball(a) * self.policy.env.cfg.v_max  # what the env would fly
-        return self.rvo.rvo_command(td, v_pref)
+        return self.rvo.rvo_command(td, v_pref, group)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
@@ -221,39 +223,46 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11). Each step every cooperator gets a label
-    ``("agents", "teacher_action")`` that the local actors imitate (``algo.teacher_weight``): with ``label="greedy"``
+    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11). Each step every UAV of a taught group
+    (the cooperators, and the adversary where ``adversary_algo.teacher_weight`` > 0) gets a label
+    ``(group, "teacher_action")`` that its local actor imitates (``teacher_weight``): with ``label="greedy"``
     the filter applied to the actor's own greedy command — equal to that command wherever the filter does not step
     in, so imitating it only corrects what the filter corrects — or with ``"executed"`` the filter applied to the
     exploring command (the label then carries the exploration noise). In the envs of ``teach`` [B] (whole
     start-state groups, so that SMADDPG's elite memory compares rollouts flown the same way) the filtered exploring
     command is what flies, in the others the policy's own, so that the labels also cover the states the policy
-    alone reaches (DAgger, Ross et al. 2011)."""
+    alone reaches (DAgger, Ross et al. 2011). A group without a label (nothing imitates one) still flies filtered
+    there when it is the cooperators (their ``intervention_cost``)."""
 
     def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
         self.teach, self.label, self.cost = teach.view(-1, 1, 1), label, float(cost)
-        self.actor = next(a.learners["agents"].actor for a in policy.algos.values() if "agents" in a.learners)
+        learners = {g: lr for a in policy.algos.values() for g, lr in a.learners.items()}
+        # the cooperators always (the filter flies / costs their command); any other mobile group its learner imitates
+        self.actors = {g: lr.actor for g, lr in learners.items() if g == "agents" or getattr(lr, "teach", False)}
+        self.actor = self.actors["agents"]
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
-        flown = self.filtered(td)
-        # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
-        own = td["agents", "action"]
-        if self.label is not None:
-            if self.label == "greedy":
-                with torch.no_grad():
-                    cmd = self.actor(td.select(*self.actor.in_keys)).get(("agents", "action"))
-                label = self.filtered(td, cmd)
-            else:  # "executed"
-                cmd, label = own, flown
-            td["agents", "teacher_action"] = label
-            # where the filter changed the command (no neighbour in its horizon: the label is the command itself,
-            # clipped to the unit ball as the env flies it), for `AlgoConfig.teacher_interventions_only`
-            td["agents", "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
-        if self.cost:  # how far the filter moves the command that flies (`TrainerConfig.intervention_cost`): the
-            # policy's own, clipped as the env flies it; 0 where the filtered command flies
-            moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
-            td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
-        td["agents", "action"] = torch.where(self.teach, flown, own)
+        for g, actor in self.actors.items():
+            flown = self.filtered(td, group=g)
+            # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
+            own = td[g, "action"]
+            if self.label is not None:
+                if self.label == "greedy":
+                    with torch.no_grad():
+                        cmd = actor(td.select(*actor.in_keys)).get((g, "action"))
+                    label = self.filtered(td, cmd, group=g)
+                else:  # "executed"
+                    cmd, label = own, flown
+                td[g, "teacher_action"] = label
+                # where the filter changed the command (no neighbour in its horizon: the label is the command itself,
+                # clipped to the unit ball as the env flies it), for `AlgoConfig.teacher_interventions_only`
+                td[g, "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
+            if self.cost and g == "agents":  # how far the filter moves the command that flies
+                # (`TrainerConfig.intervention_cost`): the policy's own, clipped as the env flies it; 0 where the
+                # filtered command flies
+                moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
+                td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
+            td[g, "action"] = torch.where(self.teach, flown, own)
         return td, targets, decided

@@ -121,6 +121,29 @@ def test_deception_cooperators_own_contacts_leave_out_the_adversarys():
     assert out["collisions_agents"].item() == 1.0
 
 
+@pytest.mark.parametrize("contacts", [False, True])
+def test_deception_adversary_contacts_add_eq17s_real_contact_term_to_the_adversary_alone(contacts):
+    """``adversary_contacts=True`` (MPE's reward otherwise): the adversary inside an obstacle gets −d/100 − 20, not the
+    pseudo-collision's −10 when it merely shares the goal's neighbourhood with a cooperator, and the cooperators'
+    reward is MPE's either way."""
+    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, adversary_contacts=contacts)
+    env.reset()
+    env.state["goal"] = T([1])
+    lm = T([[[-80.0, -80.0, 150.0], [40.0, 70.0, 150.0]]])
+    coop = T([[[0.0, 0.0, 150.0], [40.0, 40.0, 150.0]]])
+    obst = far_obstacles(env).clone()
+    obst[:, 0] = T([-50.0, 0.0, 152.0])  # in contact with the adversary
+    out = place(env, agents=coop, adversary=T([[[-50.0, 0.0, 150.0]]]), landmarks=lm, obstacles=obst)
+    d_adv = T([90.0, 70.0]).norm().item()
+    want = -d_adv / 100 - (20.0 if contacts else 0.0)
+    assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(want, abs=1e-4)
+    assert out["agents", "reward"][0, :, 0].tolist() == pytest.approx([(d_adv - 30.0) / 100] * 2, abs=1e-4)
+    # the adversary 12 m from cooperator 1 (inside the 16 m critical zone, not in contact), the obstacle gone
+    out = place(env, adversary=T([[[52.0, 40.0, 150.0]]]), obstacles=far_obstacles(env))
+    d_adv = T([12.0, 30.0]).norm().item()
+    assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100, abs=1e-4)
+
+
 def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form():
     """``arrival_reward=true``: the adversary gets −d/100 + 30 inside r_uav + r_aim of the goal; the cooperators
     (d_adv − min d_coop)/100 + 30 while one of them is inside, − 30 while the adversary is."""

@@ -169,3 +169,31 @@ def test_the_collision_free_preset_sets_the_measured_recipe_and_trains(tmp_path)
     assert row["episode"] > 0 and "agents/loss_teacher" in tr.columns()
     plain = cfg("scenario=planning")  # off by default: the paper's reward and training
     assert plain.trainer.teacher == "none" and "arrival_needs_clearance" not in plain.scenario.world
+
+
+def test_a_taught_adversary_gets_its_own_labels_flies_them_and_imitates_them(tmp_path):
+    """``adversary_algo.teacher_weight`` > 0 (deception): the adversary's greedy command through the same filter — its
+    reciprocal set is its own group, the cooperators are movers that do not avoid — is its label, stored in its
+    side's buffer (drawn k times as often after a near miss there too) and imitated; the teacher's group flies it."""
+    c = cfg("scenario=deception", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
+            "trainer.warmup_frames=100000000")
+    assert c.adversary_algo.teacher_weight == 1.0 and c.scenario.world.adversary_contacts is True
+    tr = Trainer(c, tmp_path)
+    assert set(tr.teacher.actors) == {"agents", "adversary"}
+    assert tr.sides["adversary_algo"].near_miss == 5.0
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    actor = tr.sides["adversary_algo"].algo.learners["adversary"].actor
+    greedy = actor(td.select(*actor.in_keys))["adversary", "action"]
+    want = tr.teacher.filtered(td, greedy, group="adversary")
+    torch.testing.assert_close(td["adversary", "teacher_action"], want)
+    # the filter sees the cooperators as neighbours: moving them onto the adversary changes its label
+    moved = td.clone()
+    moved["agents", "position"][:, 0] = td["adversary", "position"][:, 0] + torch.tensor([0.0, 0.0, 30.0])
+    moved["agents", "velocity"][:, 0] = torch.tensor([0.0, 0.0, -10.0])
+    assert not torch.allclose(tr.teacher.filtered(moved, greedy, group="adversary"), want)
+    tr.run_round()
+    data = tr.sides["adversary_algo"].rb.storage[: len(tr.sides["adversary_algo"].rb)]
+    act, lab = data["adversary", "action"].view(-1, 8, 1, 3), data["adversary", "teacher_action"].view(-1, 8, 1, 3)
+    assert not torch.equal(act[:, 4:], lab[:, 4:])  # the others fly the exploring command
+    assert "adversary/loss_teacher" in tr.columns() and "agents/loss_teacher" in tr.columns()

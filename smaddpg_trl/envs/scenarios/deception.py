@@ -113,6 +113,8 @@ class Deception(Scenario):
         if c.safety_terms:
             coop = coop + world.safety_reward(self.agents)
             adv = adv + world.safety_reward(slice(M, M + 1))
+        elif c.adversary_contacts:  # eq. 17's real-contact term alone (WorldConfig.adversary_contacts)
+            adv = adv + c.r_col * world.real_collision[M : M + 1]
         return {"agents": coop.expand(M, -1), "adversary": adv}
 
     def info(self, world, state):

@@ -13,7 +13,7 @@ so B envs would be B simulators stepped from a Python loop every step; sampling,
 vectorises over envs x UAVs x candidates x neighbours (not compared against the binding yet).
 
 In ``deception`` the cooperators cover one landmark each and the
-adversary heads for the nearest landmark; in ``communication`` listeners fly to the goal the
+adversary heads for the nearest landmark (avoiding as they do); in ``communication`` listeners fly to the goal the
 speaker would name (the policy reads the scenario state — a privileged oracle, for pictures).
 """
 
@@ -123,18 +123,18 @@ class ScriptedPolicy:
                 bodies.append(td[g.name, "position"])
                 masks.append(td[g.name, "mask"])
         others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
-        if self.avoid == "rvo":
-            td["agents", "action"] = self._rvo(td, goal)
-        else:
-            td["agents", "action"] = self._fly(td["agents", "position"], goal, others, omask)
-        td["agents", "target"] = target
-        sc.scripted_others(env, td, self._fly, others, omask)  # the scenario's other groups
-        return td
 
-    def _rvo(self, td: TensorDictBase, goal: torch.Tensor) -> torch.Tensor:
-        """Velocity command in [-1, 1]^3 for the cooperators by sampled reciprocal velocity obstacles."""
-        # preferred velocity: straight at the goal, slowing down over the last 20 m
-        return self.rvo_command(td, straight_at(td["agents", "position"], goal) * self.env.cfg.v_max)
+        def fly(group: str, goal: torch.Tensor) -> torch.Tensor:
+            """A mobile group's command toward ``goal`` [B, n, 3] with this policy's avoidance (every scripted UAV,
+            the scenario's other groups included, avoids the same way)."""
+            if self.avoid == "rvo":
+                return self.rvo_command(td, straight_at(td[group, "position"], goal) * env.cfg.v_max, group)
+            return self._fly(td[group, "position"], goal, others, omask)
+
+        td["agents", "action"] = fly("agents", goal)
+        td["agents", "target"] = target
+        sc.scripted_others(env, td, fly)  # the scenario's other groups
+        return td
 
     def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor, group: str = "agents") -> torch.Tensor:
         """The velocity command in [-1, 1]^3 [B, n, 3] of the mobile ``group``'s UAVs (default the cooperators): among

@@ -62,6 +62,42 @@ def test_a_wider_rvo_margin_passes_the_head_on_pair_further_apart():
     assert seps[1.0] > 0 and seps[5.0] >= seps[1.0] + 3.0, seps
 
 
+@pytest.mark.parametrize("avoid", ["rvo", "repulse"])
+def test_the_scripted_adversary_avoids_as_the_scripted_cooperators_do(avoid):
+    """Deception, 3 envs: the scripted adversary's command is the same avoidance as the cooperators' toward its nearest
+    landmark — RVO (`rvo_command` for its group, the cooperators as movers) or the repulsion — and with RVO the
+    adversary sent head on at a cooperator parked on its landmark's line passes it."""
+    B = 3
+    env = make_env("deception", num_envs=B, n_agents=1, max_agents=1, seed=0, n_obstacles=0)
+    td = env.reset()
+    lm = T([[[80.0, 0.0, 150.0]]]).expand(B, 1, 3)
+    td = td.update(place(env, agents=T([[[0.0, 0.0, 150.0]]]).expand(B, 1, 3),
+                         adversary=T([[[-60.0, 0.0, 150.0]]]).expand(B, 1, 3), landmarks=lm))
+    pol = ScriptedPolicy(env, avoid=avoid)
+    td = pol(td)
+    adv = td["adversary", "position"]
+    if avoid == "rvo":
+        want = pol.rvo_command(td, straight_at(adv, lm) * env.cfg.v_max, "adversary")
+    else:
+        others = torch.cat([td["agents", "position"], td["obstacles", "position"], adv], 1)
+        omask = torch.cat([td["agents", "mask"], td["obstacles", "mask"], td["adversary", "mask"]], 1).float()
+        want = pol._fly(adv, lm, others, omask)
+    torch.testing.assert_close(td["adversary", "action"], want)
+    if avoid == "rvo":
+        start = td.clone()
+        seps = {}
+        for name, p in (("straight", ScriptedPolicy(env, avoid="repulse", repulse=1e-6)), ("rvo", pol)):
+            td, sep = start.clone(), torch.full((B,), float("inf"))
+            for _ in range(20):  # the cooperator holds its place on the line: the adversary must go round it
+                td = p(td)
+                td["agents", "action"] = torch.zeros_like(td["agents", "action"])
+                td = env.step(td).get("next")
+                sep = torch.minimum(sep, td["min_separation"].squeeze(-1))
+            seps[name] = sep
+        assert (seps["straight"] <= 0).all() and (seps["rvo"] > 0).all(), seps
+        assert ((td["adversary", "position"] - lm).norm(dim=-1) <= env.cfg.d_aim).all()  # the RVO one arrives
+
+
 def test_safety_filter_turns_a_policy_that_flies_head_on_into_one_that_passes():
     """`SafetyFilter` around a policy that commands two UAVs straight at each other's side at full speed: alone
     they touch; filtered by RVO (its command as the preferred velocity) they pass and still arrive."""

@@ -141,8 +141,9 @@ class Scenario:
         distance) held for the episode, unless the scenario knows better (communication's oracle goal)."""
         return assign(td)
 
-    def scripted_others(self, env, td, fly, others, others_mask) -> None:
-        """The scripted actions of the scenario's other groups (an adversary, a speaker), set into ``td``."""
+    def scripted_others(self, env, td, fly) -> None:
+        """The scripted actions of the scenario's other groups (an adversary, a speaker), set into ``td``;
+        ``fly(group, goal)`` is a mobile group's command toward ``goal`` [B, n, 3] with the scripted avoidance."""
 
     def true_targets(self, td, group: str = "agents") -> torch.Tensor | None:
         """The right landmark of every slot of ``group`` [B, n] where the task defines one (communication's

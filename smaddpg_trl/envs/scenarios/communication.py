@@ -65,7 +65,7 @@ class Communication(Scenario):
     def scripted_targets(self, env, td, assign) -> torch.Tensor:
         return env.state["goal"].T  # [B, M]: the oracle (what a perfect speaker would name)
 
-    def scripted_others(self, env, td, fly, others, others_mask) -> None:
+    def scripted_others(self, env, td, fly) -> None:
         """The scripted speaker names each listener's goal colour (one-hot code per listener)."""
         B, M, Lc, dc = env.batch_size[0], env.M, self.Lc, self.dc
         msg = torch.nn.functional.one_hot(env.state["goal"].T, max(Lc, dc))[..., :dc].float()

@@ -58,12 +58,12 @@ class Deception(Scenario):
                   relate=(("landmark_set", "uav_set"),)),
         ]
 
-    def scripted_others(self, env, td, fly, others, others_mask) -> None:
-        """The scripted adversary heads for the landmark nearest to it."""
+    def scripted_others(self, env, td, fly) -> None:
+        """The scripted adversary heads for the landmark nearest to it (avoiding as the scripted cooperators do)."""
         lm, adv = td["landmarks", "position"], td["adversary", "position"]
         d = (adv - lm).norm(dim=-1) + (~td["landmarks", "mask"]) * 1e9
         nearest = torch.gather(lm, 1, d.argmin(-1).view(-1, 1, 1).expand(-1, 1, 3))
-        td["adversary", "action"] = fly(adv, nearest, others, others_mask)
+        td["adversary", "action"] = fly("adversary", nearest)
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         pos = self.separated_layout(world)

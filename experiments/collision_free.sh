@@ -23,6 +23,8 @@ if [ "${HARD:-0}" = 1 ]; then
       world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
   done
 fi
+# (session 20: deception's scripted adversary flies the same avoidance as the cooperators; the records from before,
+# when it flew repulsion under avoid=rvo too, are kept as scripted_deception_n6_rvo*_adv_repulse.json)
 # sessions 18 / 19: the RVO with a 5 m / an 8 m margin (the teacher's in flight=collision_free) and a 15 s horizon
 # (rvo_margin / rvo_horizon; the rows above: 1 m, 10 s); communication at 5 m only
 if [ "${WIDE:-0}" = 1 ]; then

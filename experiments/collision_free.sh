@@ -42,7 +42,8 @@ if [ "${WIDE:-0}" = 1 ]; then
       world=moving_targets=true,n_obstacles=8,max_obstacles=8 out=$f | tail -c 200
   done
 fi
-# session 19: the measured recipe (conf/flight/collision_free.yaml), seeds 0-2; the planning and deception seed-0
+# session 19: the measured recipe (conf/flight/collision_free.yaml), seeds 0-2 (since session 20 the preset also teaches
+# deception's adversary and makes it pay for contacts: records dec_flightcf2_s*); the planning and deception seed-0
 # runs also at N = 12 and with moving targets + 8 obstacles (evaluation only). Two runs side by side: ~20-35 min each.
 if [ "${FLIGHT:-0}" = 1 ]; then
   flight() {  # name seed overrides...

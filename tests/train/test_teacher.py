@@ -197,3 +197,44 @@ def test_a_taught_adversary_gets_its_own_labels_flies_them_and_imitates_them(tmp
     act, lab = data["adversary", "action"].view(-1, 8, 1, 3), data["adversary", "teacher_action"].view(-1, 8, 1, 3)
     assert not torch.equal(act[:, 4:], lab[:, 4:])  # the others fly the exploring command
     assert "adversary/loss_teacher" in tr.columns() and "agents/loss_teacher" in tr.columns()
+
+
+def test_with_a_taught_adversary_only_the_cooperators_pay_the_intervention_cost(tmp_path):
+    """``trainer.intervention_cost`` with deception's adversary taught too: the cooperators' stored reward is charged
+    c |f(a) − a| as before, the adversary's stored reward is the env's own (its filter's corrections cost it
+    nothing), and no ``(adversary, intervention)`` is written."""
+    c = 5.0
+    tr = Trainer(cfg("scenario=deception", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
+                     f"trainer.intervention_cost={c}", "trainer.warmup_frames=100000000"), tmp_path)
+    assert set(tr.teacher.actors) == {"agents", "adversary"}
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    # every UAV, the adversary too, flies straight at the first obstacle so that the filter steps in for both groups
+    obst = td["obstacles", "position"][:, :1]
+    inner = tr.teacher.policy.act
+
+    def at_obstacle(td, t, targets, explore):
+        td, targets, decided = inner(td, t, targets, explore)
+        for g in ("agents", "adversary"):
+            d = obst - td[g, "position"]
+            td[g, "action"] = 3.0 * d / d.norm(dim=-1, keepdim=True)
+        return td, targets, decided
+
+    tr.teacher.policy.act = at_obstacle
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    assert "intervention" not in td["adversary"].keys()
+    cost = td["agents", "intervention"]
+    assert (cost[4:] > 0.05).any() and torch.equal(cost[:4], torch.zeros_like(cost[:4]))
+    d = obst - td["adversary", "position"]
+    # the teacher's envs fly the adversary's filtered command: the filter did correct it there (it pays nothing)
+    assert (td["adversary", "action"][:4] - d[:4] / d[:4].norm(dim=-1, keepdim=True)).abs().amax() > 0.05
+    td = tr.env.step(td)
+    coop_key = ("next", "agents", tr.main.reward_key("agents"))
+    adv_algo = tr.sides["adversary_algo"].algo
+    adv_key = ("next", "adversary", adv_algo.reward_key("adversary"))
+    coop_env, adv_env = td.get(coop_key).clone(), td.get(adv_key).clone()
+    tr.store(td)
+    coop_stored = tr.sides["algo"].rb.storage[:8]
+    adv_stored = tr.sides["adversary_algo"].rb.storage[:8]
+    torch.testing.assert_close(coop_stored.get(coop_key), coop_env - c * cost)
+    assert torch.equal(adv_stored.get(adv_key), adv_env)
+    assert torch.equal(td.get(coop_key), coop_env)  # the env's reward, as the logs see it

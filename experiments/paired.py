@@ -17,6 +17,7 @@ from pathlib import Path
 from smaddpg_trl.stats import interval
 
 RATES = {"success", "arrived", "collision_free", "collision_free_agents", "adv_success"}
+COUNTS = ("collisions", "pseudo_collisions")  # per-episode counts: their ratio A / B is printed too
 
 
 def records(root: Path, row: str) -> dict[int, dict]:
@@ -41,20 +42,20 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"paired.py: need >= 2 seeds that both {args.a} and {args.b} have, found {seeds}")
     print(f"seeds {seeds}: A = {args.a}, B = {args.b}")
     for k in args.keys.split(","):
-        rate = k in RATES
+        rate, count = k in RATES, k.startswith(COUNTS)
         scale = 100.0 if rate else 1.0
         xa, xb = [ra[s][k] for s in seeds], [rb[s][k] for s in seeds]
         d = [b - a for a, b in zip(xa, xb)]
         print(f"\n{k}{' (%)' if rate else ''}")
         for s, a, b, di in zip(seeds, xa, xb, d):
-            ratio = f"  A/B {a / b:.1f}x" if not rate and b else ""
+            ratio = f"  A/B {a / b:.1f}x" if count and b else ""
             print(f"  seed {s}: A {scale * a:.2f}  B {scale * b:.2f}  B-A {scale * di:+.2f}{ratio}")
         (ma, la, ha), (mb, lb, hb) = interval(xa, rate), interval(xb, rate)
         md, ld, hd = interval(d)
         print(f"  mean A {scale * ma:.2f} [{scale * la:.2f}, {scale * ha:.2f}]  "
               f"B {scale * mb:.2f} [{scale * lb:.2f}, {scale * hb:.2f}]")
         print(f"  paired B-A {scale * md:+.2f} [{scale * ld:+.2f}, {scale * hd:+.2f}]"
-              + (f"  A/B of the means {ma / mb:.1f}x" if not rate and mb else ""))
+              + (f"  A/B of the means {ma / mb:.1f}x" if count and mb else ""))
 
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@ episodes are not eval.json's) and prints, for the listeners outside the arrival 
 against every listener: how far they started, whether they had been inside earlier, their distance 10 and 5 steps
 before the end, whether a partner on the same landmark is inside, their nearest other listener, their closest gap
 to an obstacle over the last 10 steps, speed, and the vertical / horizontal parts of the miss. Session 22 read from
-it that `flight=collision_free`'s extra misses are listeners that had arrived and moved out of the way of an
-obstacle passing the landmark."""
+it that `flight=collision_free`'s extra misses are listeners that had arrived and either moved out of the way of an
+obstacle passing the landmark or were held apart from the partner on their landmark, and did not fly back."""
 
 from __future__ import annotations
 

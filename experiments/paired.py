@@ -10,23 +10,14 @@ seed does to both recipes alike); for a count (contacts) also the ratio A / B pe
 from __future__ import annotations
 
 import argparse
-import json
-import re
 from pathlib import Path
+
+from seeds_table import seed_records  # experiments/: the same ``<row>_s<seed>`` record naming
 
 from smaddpg_trl.stats import interval
 
 RATES = {"success", "arrived", "collision_free", "collision_free_agents", "adv_success"}
 COUNTS = ("collisions", "pseudo_collisions")  # per-episode counts: their ratio A / B is printed too
-
-
-def records(root: Path, row: str) -> dict[int, dict]:
-    out = {}
-    for f in root.glob(f"{row}_s[0-9]*/eval.json"):
-        m = re.fullmatch(rf"{re.escape(row)}_s(\d+)", f.parent.name)
-        if m is not None:
-            out[int(m.group(1))] = json.loads(f.read_text())
-    return out
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -36,7 +27,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("b", help="the recipe compared with it")
     p.add_argument("--keys", default="success,collisions,collision_free")
     args = p.parse_args(argv)
-    ra, rb = records(args.root, args.a), records(args.root, args.b)
+    rows = seed_records(args.root)
+    ra, rb = rows.get(args.a, {}), rows.get(args.b, {})
     seeds = sorted(set(ra) & set(rb))
     if len(seeds) < 2:
         raise SystemExit(f"paired.py: need >= 2 seeds that both {args.a} and {args.b} have, found {seeds}")

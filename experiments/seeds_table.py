@@ -19,14 +19,19 @@ KEYS = (("success", True), ("adv_success", True), ("assign_ratio", False), ("ass
         ("adv_assign_acc", True), ("goal_dist", False), ("adv_goal_dist", False))
 
 
-def main(root: str, name: str = "eval.json") -> None:
+def seed_records(root: str | Path, name: str = "eval.json") -> dict[str, dict[int, dict]]:
+    """``{row: {seed: <root>/<row>_s<seed>/<name> as read}}`` for every record named by the seed naming."""
     rows = defaultdict(dict)
     for f in sorted(Path(root).glob(f"*_s[0-9]*/{name}")):
         m = re.fullmatch(r"(.+)_s(\d+)", f.parent.name)
         if m is None:  # a record outside the seed naming (a rerun, an ablation): not a seed row
             continue
         rows[m.group(1)][int(m.group(2))] = json.loads(f.read_text())
-    for row, seeds in sorted(rows.items()):
+    return rows
+
+
+def main(root: str, name: str = "eval.json") -> None:
+    for row, seeds in sorted(seed_records(root, name).items()):
         cells = []
         for k, rate in KEYS:
             xs = [seeds[s][k] for s in sorted(seeds) if k in seeds[s]]

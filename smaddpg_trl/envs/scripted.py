@@ -228,7 +228,9 @@ class Teacher(SafetyFilter):
     ``(group, "teacher_action")`` that its local actor imitates (``teacher_weight``): with ``label="greedy"``
     the filter applied to the actor's own greedy command — equal to that command wherever the filter does not step
     in, so imitating it only corrects what the filter corrects — or with ``"executed"`` the filter applied to the
-    exploring command (the label then carries the exploration noise). In the envs of ``teach`` [B] (whole
+    exploring command (the label then carries the exploration noise), or with ``"goal"`` the filter applied to
+    straight flight at the goal landmark the UAV observes (`straight_at`, the classical baseline's preferred
+    velocity; a group without goal landmarks gets the greedy label). In the envs of ``teach`` [B] (whole
     start-state groups, so that SMADDPG's elite memory compares rollouts flown the same way) the filtered exploring
     command is what flies, in the others the policy's own, so that the labels also cover the states the policy
     alone reaches (DAgger, Ross et al. 2011). A group without a label (nothing imitates one) still flies filtered
@@ -249,7 +251,17 @@ class Teacher(SafetyFilter):
             # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
             own = td[g, "action"]
             if self.label is not None:
-                if self.label == "greedy":
+                if self.label == "goal" and (g, "assigned") in td.keys(True):
+                    # straight at the landmark the UAV observes as its goal, through the filter: after a dodge the
+                    # label points back (the greedy label only corrects what the filter corrects, so a policy that
+                    # drifts once the threat has passed is never told to return), and two UAVs of one landmark are
+                    # held apart reciprocally around its centre
+                    lm = td["landmarks", "position"]
+                    goal_idx = td[g, "assigned"]
+                    cmd = straight_at(td[g, "position"], torch.gather(lm, 1, goal_idx.unsqueeze(-1).expand(
+                        *goal_idx.shape, 3)))
+                    label = self.filtered(td, cmd, group=g)
+                elif self.label in ("greedy", "goal"):  # "goal" for a group with no goal landmark: greedy
                     with torch.no_grad():
                         cmd = actor(td.select(*actor.in_keys)).get((g, "action"))
                     label = self.filtered(td, cmd, group=g)

@@ -51,7 +51,7 @@ CASES = [
      "algo.teacher_intervention_weight must be > 0, got 0"),
     (["trainer.teacher=orca"], "trainer.teacher must be 'none' or 'rvo', got 'orca'"),
     (["trainer.teacher=rvo", "trainer.teacher_envs=1.5"], "trainer.teacher_envs must be in [0, 1], got 1.5"),
-    (["trainer.teacher=rvo", "trainer.teacher_label=noisy"], "trainer.teacher_label must be 'greedy' or 'executed'"),
+    (["trainer.teacher=rvo", "trainer.teacher_label=noisy"], "trainer.teacher_label must be 'greedy', 'executed' or 'goal'"),
     (["adversary_algo.teacher_weight=1"], "adversary_algo.teacher_weight must be 0 unless trainer.teacher is set"),
     (["trainer.teacher=rvo", "trainer.teacher_margin=-2"], "trainer.teacher_margin must be >= 0 (metres), got -2"),
     (["trainer.teacher=rvo", "trainer.teacher_horizon=0"], "trainer.teacher_horizon must be > 0 (seconds), got 0"),

@@ -43,6 +43,35 @@ def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp
         assert not torch.allclose(td["agents", "teacher_action"], want)  # the noise is in the label
 
 
+def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tmp_path):
+    """``trainer.teacher_label=goal``: the label is the filter on `straight_at` the landmark the UAV observes as its
+    goal (``("agents", "assigned")``), whatever the actor commands — so a UAV pushed off its landmark is labelled
+    back towards it — and a slot is flagged where the filter changed that straight flight."""
+    from smaddpg_trl.envs.scripted import straight_at
+
+    tr = Trainer(cfg(*TEACH, "trainer.teacher_label=goal", "algo.teacher_interventions_only=true"), tmp_path)
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    # the actor commands away from everything (+x at full speed): the label must not follow it
+    tr.teacher.policy.act = lambda td, t, targets, explore: (
+        td.set(("agents", "action"), torch.tensor([1.0, 0.0, 0.0]).expand(8, 3, 3).clone()), targets, [])
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    lm, idx = td["landmarks", "position"], td["agents", "assigned"]
+    goal = torch.stack([lm[b, idx[b]] for b in range(8)])  # by hand, env by env
+    pref = straight_at(td["agents", "position"], goal)
+    to_goal = goal - td["agents", "position"]
+    torch.testing.assert_close(pref, to_goal / to_goal.norm(dim=-1, keepdim=True)
+                               * (to_goal.norm(dim=-1, keepdim=True) / 20).clamp(max=1))
+    label = td["agents", "teacher_action"]
+    torch.testing.assert_close(label, tr.teacher.filtered(td, pref))
+    flagged = td["agents", "teacher_intervened"]
+    assert torch.equal(flagged, (label - pref).abs().amax(-1) > 1e-6)
+    # where the filter left the flight alone the label is the straight flight itself, not the actor's +x
+    free = ~flagged & td["agents", "mask"]
+    assert free.any()
+    torch.testing.assert_close(label[free], pref[free])
+    assert not torch.allclose(label[free], torch.tensor([1.0, 0.0, 0.0]).expand_as(label[free]))
+
+
 def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_the_label(tmp_path):
     tr = Trainer(cfg(*TEACH, "algo.teacher_weight=50.0"), tmp_path)
     tr.run_round()

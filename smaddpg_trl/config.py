@@ -89,7 +89,8 @@ class TrainerConfig:
     teacher_label: str = "greedy"
     """What the actors imitate: ``greedy`` (the filter on the actor's own greedy command), ``executed`` (the filter
     on the exploring command, noise included) or ``goal`` (the filter on straight flight at the UAV's observed goal
-    landmark: the classical baseline's command, which flies back after a dodge)."""
+    landmark: the classical baseline's command, which flies back after a dodge) or ``return`` (``greedy`` inside the
+    goal's arrival radius, ``goal`` outside it)."""
     teacher_envs: float = 0.5
     """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
     the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
@@ -209,8 +210,8 @@ def validate(cfg) -> None:
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
     need(tr.teacher in ("none", "rvo"), "trainer.teacher", "'none' or 'rvo'", tr.teacher)
     need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
-    need(tr.teacher_label in ("greedy", "executed", "goal"), "trainer.teacher_label", "'greedy', 'executed' or 'goal'",
-         tr.teacher_label)
+    need(tr.teacher_label in ("greedy", "executed", "goal", "return"), "trainer.teacher_label",
+         "'greedy', 'executed', 'goal' or 'return'", tr.teacher_label)
     need(tr.teacher_margin >= 0, "trainer.teacher_margin", ">= 0 (metres)", tr.teacher_margin)
     need(tr.teacher_horizon > 0, "trainer.teacher_horizon", "> 0 (seconds)", tr.teacher_horizon)
     need(tr.near_miss_priority >= 1, "trainer.near_miss_priority", ">= 1", tr.near_miss_priority)

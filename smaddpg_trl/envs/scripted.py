@@ -228,9 +228,10 @@ class Teacher(SafetyFilter):
     ``(group, "teacher_action")`` that its local actor imitates (``teacher_weight``): with ``label="greedy"``
     the filter applied to the actor's own greedy command — equal to that command wherever the filter does not step
     in, so imitating it only corrects what the filter corrects — or with ``"executed"`` the filter applied to the
-    exploring command (the label then carries the exploration noise), or with ``"goal"`` the filter applied to
+    exploring command (the label then carries the exploration noise), with ``"goal"`` the filter applied to
     straight flight at the goal landmark the UAV observes (`straight_at`, the classical baseline's preferred
-    velocity; a group without goal landmarks gets the greedy label). In the envs of ``teach`` [B] (whole
+    velocity), with ``"return"`` the greedy label inside that landmark's arrival radius and the goal label outside
+    (see `_preferred`). In the envs of ``teach`` [B] (whole
     start-state groups, so that SMADDPG's elite memory compares rollouts flown the same way) the filtered exploring
     command is what flies, in the others the policy's own, so that the labels also cover the states the policy
     alone reaches (DAgger, Ross et al. 2011). A group without a label (nothing imitates one) still flies filtered
@@ -244,6 +245,26 @@ class Teacher(SafetyFilter):
         self.actors = {g: lr.actor for g, lr in learners.items() if g == "agents" or getattr(lr, "teach", False)}
         self.actor = self.actors["agents"]
 
+    def _preferred(self, td: TensorDictBase, g: str, actor) -> torch.Tensor:
+        """The command [B, n, 3] the ``greedy`` / ``goal`` / ``return`` label filters: the actor's greedy command,
+        straight flight (`straight_at`) at the goal landmark the UAV observes (``(g, "assigned")``), or the greedy
+        command inside that landmark's arrival radius and straight flight outside it. The goal label points back
+        after a dodge (the greedy label only corrects what the filter corrects: a policy that drifts once the threat
+        has passed is never told to return); ``return`` leaves the policy's own way of sharing a landmark alone. A
+        group with no goal landmark gets the greedy label."""
+        goal = self.label in ("goal", "return") and (g, "assigned") in td.keys(True)
+        if self.label != "goal" or not goal:
+            with torch.no_grad():
+                greedy = actor(td.select(*actor.in_keys)).get((g, "action"))
+            if not goal:
+                return greedy
+        idx = td[g, "assigned"]
+        lm = torch.gather(td["landmarks", "position"], 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
+        straight = straight_at(td[g, "position"], lm)
+        if self.label == "goal":
+            return straight
+        return torch.where(td[g, "arrived"].unsqueeze(-1), greedy, straight)
+
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         for g, actor in self.actors.items():
@@ -251,22 +272,11 @@ class Teacher(SafetyFilter):
             # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
             own = td[g, "action"]
             if self.label is not None:
-                if self.label == "goal" and (g, "assigned") in td.keys(True):
-                    # straight at the landmark the UAV observes as its goal, through the filter: after a dodge the
-                    # label points back (the greedy label only corrects what the filter corrects, so a policy that
-                    # drifts once the threat has passed is never told to return), and two UAVs of one landmark are
-                    # held apart reciprocally around its centre
-                    lm = td["landmarks", "position"]
-                    goal_idx = td[g, "assigned"]
-                    cmd = straight_at(td[g, "position"], torch.gather(lm, 1, goal_idx.unsqueeze(-1).expand(
-                        *goal_idx.shape, 3)))
-                    label = self.filtered(td, cmd, group=g)
-                elif self.label in ("greedy", "goal"):  # "goal" for a group with no goal landmark: greedy
-                    with torch.no_grad():
-                        cmd = actor(td.select(*actor.in_keys)).get((g, "action"))
-                    label = self.filtered(td, cmd, group=g)
-                else:  # "executed"
+                if self.label == "executed":
                     cmd, label = own, flown
+                else:
+                    cmd = self._preferred(td, g, actor)
+                    label = self.filtered(td, cmd, group=g)
                 td[g, "teacher_action"] = label
                 # where the filter changed the command (no neighbour in its horizon: the label is the command itself,
                 # clipped to the unit ball as the env flies it), for `AlgoConfig.teacher_interventions_only`

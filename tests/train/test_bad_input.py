@@ -52,7 +52,7 @@ CASES = [
     (["trainer.teacher=orca"], "trainer.teacher must be 'none' or 'rvo', got 'orca'"),
     (["trainer.teacher=rvo", "trainer.teacher_envs=1.5"], "trainer.teacher_envs must be in [0, 1], got 1.5"),
     (["trainer.teacher=rvo", "trainer.teacher_label=noisy"],
-     "trainer.teacher_label must be 'greedy', 'executed' or 'goal'"),
+     "trainer.teacher_label must be 'greedy', 'executed', 'goal' or 'return'"),
     (["adversary_algo.teacher_weight=1"], "adversary_algo.teacher_weight must be 0 unless trainer.teacher is set"),
     (["trainer.teacher=rvo", "trainer.teacher_margin=-2"], "trainer.teacher_margin must be >= 0 (metres), got -2"),
     (["trainer.teacher=rvo", "trainer.teacher_horizon=0"], "trainer.teacher_horizon must be > 0 (seconds), got 0"),

@@ -72,6 +72,34 @@ def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tm
     assert not torch.allclose(label[free], torch.tensor([1.0, 0.0, 0.0]).expand_as(label[free]))
 
 
+def test_the_return_label_is_greedy_inside_the_goal_sphere_and_straight_at_the_goal_outside(tmp_path):
+    """``trainer.teacher_label=return``: a UAV inside its goal's arrival radius (``("agents", "arrived")``) is
+    labelled with the filter on the actor's greedy command, one outside with the filter on straight flight at the
+    goal."""
+    from smaddpg_trl.envs.scripted import straight_at
+
+    tr = Trainer(cfg(*TEACH, "trainer.teacher_label=return"), tmp_path)
+    td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
+    lm, idx = td["landmarks", "position"], td["agents", "assigned"]
+    goal = torch.stack([lm[b, idx[b]] for b in range(8)])
+    # put the first UAV of every env 4 m from its goal (inside the 10 m radius); the others stay where they start
+    pos = td["agents", "position"].clone()
+    pos[:, 0] = goal[:, 0] + torch.tensor([4.0, 0.0, 0.0])
+    td["agents", "position"] = pos
+    d = (goal - pos).norm(dim=-1)
+    td["agents", "arrived"] = (d <= tr.env.cfg.d_aim) & td["agents", "mask"]
+    inside = td["agents", "arrived"]
+    assert inside[:, 0].all() and (~inside[:, 1:]).any()
+    tr.teacher.policy.act = lambda td, t, targets, explore: (td, targets, [])
+    td["agents", "action"] = torch.zeros(8, 3, 3)
+    td, _, _ = tr.teacher.act(td, 0, {}, True)
+    actor = tr.main.learners["agents"].actor
+    greedy = actor(td.select(*actor.in_keys))["agents", "action"]
+    want = torch.where(inside.unsqueeze(-1), tr.teacher.filtered(td, greedy),
+                       tr.teacher.filtered(td, straight_at(pos, goal)))
+    torch.testing.assert_close(td["agents", "teacher_action"], want)
+
+
 def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_the_label(tmp_path):
     tr = Trainer(cfg(*TEACH, "algo.teacher_weight=50.0"), tmp_path)
     tr.run_round()

@@ -58,6 +58,15 @@ if [ "${FLIGHT:-0}" = 1 ]; then
     flight communication_n${N}_flight_cf_m1 $s scenario=communication trainer.teacher_margin=1.0 \
       trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 seed=$s
   done
+  # sessions 22-23: communication over seeds 0-4 (the headline recipe beside it for the paired comparison); session
+  # 23's label: the filter on the greedy command inside the goal's arrival radius, on straight flight at it outside
+  for s in 0 1 2 3 4; do
+    d=outputs/exp11/communication_n${N}_headline/seed$s
+    [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=communication scenario.n_agents=$N algo=smaddpg seed=$s \
+      trainer.threads=1 trainer.progress=false hydra.run.dir=$d
+    flight communication_n${N}_flight_cf_return $s scenario=communication trainer.teacher_margin=1.0 \
+      trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 trainer.teacher_label=return seed=$s
+  done
   for sc in planning deception; do
     d=outputs/exp11/${sc}_n${N}_flight_cf/seed0
     [ -f $d/eval_n12.json ] || $PY -m smaddpg_trl.evaluate run_dir=$d n_agents=12 out=eval_n12.json

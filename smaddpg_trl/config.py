@@ -88,7 +88,7 @@ class TrainerConfig:
     is what flies in a ``teacher_envs`` share of the envs. Evaluation runs the learned policy alone."""
     teacher_label: str = "greedy"
     """What the actors imitate: ``greedy`` (the filter on the actor's own greedy command), ``executed`` (the filter
-    on the exploring command, noise included) or ``goal`` (the filter on straight flight at the UAV's observed goal
+    on the exploring command, noise included), ``goal`` (the filter on straight flight at the UAV's observed goal
     landmark: the classical baseline's command, which flies back after a dodge) or ``return`` (``greedy`` inside the
     goal's arrival radius, ``goal`` outside it)."""
     teacher_envs: float = 0.5

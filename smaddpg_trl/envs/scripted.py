@@ -43,6 +43,11 @@ def straight_at(pos: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
     return to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)
 
 
+def landmark_positions(td: TensorDictBase, idx: torch.Tensor) -> torch.Tensor:
+    """The positions [B, n, 3] of the landmarks ``idx`` [B, n] (one per UAV) in ``td``."""
+    return torch.gather(td["landmarks", "position"], 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
+
+
 def _sphere(n: int) -> torch.Tensor:
     """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
     i = torch.arange(n, dtype=torch.float32) + 0.5
@@ -114,8 +119,7 @@ class ScriptedPolicy:
         if self.assignment is None or (td["step_count"] == 0).any():
             self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
         target = self.assignment
-        lm = td["landmarks", "position"]
-        goal = torch.gather(lm, 1, target.unsqueeze(-1).expand(*target.shape, 3))
+        goal = landmark_positions(td, target)
         bodies = [td["agents", "position"], td["obstacles", "position"]]
         masks = [td["agents", "mask"], td["obstacles", "mask"]]
         for g in env.groups[1:]:
@@ -252,18 +256,16 @@ class Teacher(SafetyFilter):
         after a dodge (the greedy label only corrects what the filter corrects: a policy that drifts once the threat
         has passed is never told to return); ``return`` leaves the policy's own way of sharing a landmark alone. A
         group with no goal landmark gets the greedy label."""
-        goal = self.label in ("goal", "return") and (g, "assigned") in td.keys(True)
-        if self.label != "goal" or not goal:
+        def greedy() -> torch.Tensor:
             with torch.no_grad():
-                greedy = actor(td.select(*actor.in_keys)).get((g, "action"))
-            if not goal:
-                return greedy
-        idx = td[g, "assigned"]
-        lm = torch.gather(td["landmarks", "position"], 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
-        straight = straight_at(td[g, "position"], lm)
+                return actor(td.select(*actor.in_keys)).get((g, "action"))
+
+        if self.label == "greedy" or (g, "assigned") not in td.keys(True):
+            return greedy()
+        straight = straight_at(td[g, "position"], landmark_positions(td, td[g, "assigned"]))
         if self.label == "goal":
             return straight
-        return torch.where(td[g, "arrived"].unsqueeze(-1), greedy, straight)
+        return torch.where(td[g, "arrived"].unsqueeze(-1), greedy(), straight)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)

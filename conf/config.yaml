@@ -6,7 +6,8 @@ defaults:
   - adversary_algo: ddpg      # the other side's learner (deception only)
   - schedule: fixed
   - logger: csv
-  - flight: null              # flight=collision_free: issue 11's measured recipe (conf/flight/)
+  - flight: paper             # flight=collision_free: issue 11's measured recipe (conf/flight/)
+  - optional flight_scenario: ${flight}_${scenario}   # a scenario's own recipe on top, where one exists
   - _self_
 
 seed: 0

@@ -54,18 +54,18 @@ if [ "${FLIGHT:-0}" = 1 ]; then
   for s in 0 1 2; do
     flight planning_n${N}_flight_cf $s scenario=planning seed=$s
     flight deception_n${N}_flight_cf $s scenario=deception adversary_algo=ddpg seed=$s
-    # communication: the filter at the classical baseline's 1 m / 10 s, no near-miss replay
-    flight communication_n${N}_flight_cf_m1 $s scenario=communication trainer.teacher_margin=1.0 \
-      trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 seed=$s
+    # communication, session 22: the filter at the classical baseline's 1 m / 10 s, no near-miss replay, the greedy
+    # label (the preset's communication recipe since session 24 is the same with the return label, below)
+    flight communication_n${N}_flight_cf_m1 $s scenario=communication trainer.teacher_label=greedy seed=$s
   done
   # sessions 22-23: communication over seeds 0-4 (the headline recipe beside it for the paired comparison); session
   # 23's label: the filter on the greedy command inside the goal's arrival radius, on straight flight at it outside
+  # (conf/flight_scenario/collision_free_communication.yaml: the 1 m filter, no near-miss replay, the return label)
   for s in 0 1 2 3 4; do
     d=outputs/exp11/communication_n${N}_headline/seed$s
     [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=communication scenario.n_agents=$N algo=smaddpg seed=$s \
       trainer.threads=1 trainer.progress=false hydra.run.dir=$d
-    flight communication_n${N}_flight_cf_return $s scenario=communication trainer.teacher_margin=1.0 \
-      trainer.teacher_horizon=10.0 trainer.near_miss_priority=1 trainer.teacher_label=return seed=$s
+    flight communication_n${N}_flight_cf_return $s scenario=communication seed=$s
   done
   for sc in planning deception; do
     d=outputs/exp11/${sc}_n${N}_flight_cf/seed0

@@ -140,7 +140,7 @@ def main(cfg: DictConfig) -> None:
         fail(e, 3 if isinstance(e, TrainingDiverged) else 2)
 
 
-GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger")
+GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 

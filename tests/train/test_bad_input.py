@@ -21,6 +21,7 @@ CASES = [
     (["adversary_algo=nope"], "adversary_algo must be one of"),
     (["schedule=nope"], "schedule must be one of alternate_6_12, fixed, phases"),
     (["logger=nope"], "logger must be one of csv, wandb"),
+    (["flight=nope"], "flight must be one of collision_free, paper"),
     (["scenario.n_agents=0"], "scenario.n_agents must be >= 1"),
     (["scenario.n_agents=8"], "scenario.n_agents must be <= scenario.max_agents (6)"),
     (["schedule=alternate_6_12"], "schedule.phases must be scales <= scenario.max_agents (6)"),

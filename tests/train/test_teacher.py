@@ -228,6 +228,23 @@ def test_the_collision_free_preset_sets_the_measured_recipe_and_trains(tmp_path)
     assert plain.trainer.teacher == "none" and "arrival_needs_clearance" not in plain.scenario.world
 
 
+def test_communication_gets_its_own_collision_free_recipe_on_top_of_the_preset():
+    """conf/flight_scenario/collision_free_communication.yaml: under ``flight=collision_free`` communication's
+    listeners learn the return label with a 1 m filter and no near-miss replay (the README's measured row); the other
+    scenarios keep the preset's, and a key on the command line still wins."""
+    comm = cfg("scenario=communication", "flight=collision_free")
+    tr = comm.trainer
+    assert (tr.teacher, tr.teacher_label, tr.teacher_margin, tr.teacher_horizon, tr.near_miss_priority) == (
+        "rvo", "return", 1.0, 10.0, 1.0)
+    assert comm.algo.hidden == 128 and comm.scenario.world.arrival_needs_clearance is True  # the preset underneath
+    for other in ("planning", "deception"):
+        tr = cfg(f"scenario={other}", "flight=collision_free").trainer
+        assert (tr.teacher_label, tr.teacher_margin, tr.near_miss_priority) == ("greedy", 8.0, 5.0)
+    assert cfg("scenario=communication", "flight=collision_free", "trainer.teacher_label=goal").trainer.teacher_label == "goal"
+    assert cfg("scenario=communication").trainer.teacher == "none"  # flight=paper, the default: nothing added
+    assert cfg("scenario=communication", "flight=paper") == cfg("scenario=communication")
+
+
 def test_a_taught_adversary_gets_its_own_labels_flies_them_and_imitates_them(tmp_path):
     """``adversary_algo.teacher_weight`` > 0 (deception): the adversary's greedy command through the same filter — its
     reciprocal set is its own group, the cooperators are movers that do not avoid — is its label, stored in its

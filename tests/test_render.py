@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 from PIL import Image
 
 from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.render import render
+from tests.train.helpers import run_cli
 
 
 @pytest.mark.parametrize("scenario", sorted(SCENARIOS))
@@ -24,8 +22,7 @@ def test_render_writes_png_and_gif(tmp_path, scenario):
                                      ("n_agents=x", "n_agents must be a int"),
                                      ("colour=red", "unknown key 'colour'")])
 def test_render_cli_bad_input_exits_2_without_traceback(tmp_path, arg, msg):
-    r = subprocess.run([sys.executable, "-m", "smaddpg_trl.render", arg, f"out={tmp_path}"],
-                       capture_output=True, text=True)
+    r = run_cli("smaddpg_trl.render", arg, f"out={tmp_path}")
     assert r.returncode == 2
     assert msg in r.stderr and "Traceback" not in r.stderr
     assert not any(tmp_path.iterdir())  # nothing written

@@ -162,9 +162,9 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["run_dir=.", "rvo_margin=3", "out=x.json"], "they need safety_filter=rvo"),
 ])
 def test_evaluate_scripted_bad_input_is_one_line(args, says, tmp_path):
-    from tests.train.helpers import run_module
+    from tests.train.helpers import run_cli
 
-    p = run_module("smaddpg_trl.evaluate", *args, cwd=tmp_path)
+    p = run_cli("smaddpg_trl.evaluate", *args, cwd=tmp_path)
     assert p.returncode != 0 and says in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "x.json").exists()
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from .helpers import TINY, cli_env, run_module
+from .helpers import TINY, cli_env, run_cli, run_module
 
 RUN = ["scenario=deception", "algo=smaddpg", "scenario.n_agents=3", "scenario.max_agents=6", *TINY]
 CPU_ONLY = not torch.cuda.is_available()
@@ -77,7 +77,7 @@ def snapshot(d: Path) -> dict[str, bytes]:
 
 def refuse(run: Path, *args: str, needle: str) -> None:
     before = snapshot(run)
-    p = run_module("smaddpg_trl.train", *RUN, f"hydra.run.dir={run}", *args, cwd=run.parent, timeout=120)
+    p = run_cli("smaddpg_trl.train", *RUN, f"hydra.run.dir={run}", *args, cwd=run.parent, timeout=120)
     assert p.returncode != 0
     assert needle in p.stderr, p.stderr[-1500:]
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) <= 8, p.stderr
@@ -91,6 +91,21 @@ def test_bad_input_names_the_parameter_and_leaves_the_run_untouched(finished_run
     shutil.copytree(finished_run, run)
     resume = [] if any(a.startswith("resume=") for a in args) else ["resume=true", "trainer.episodes=24"]
     refuse(run, *resume, *args, needle=needle)
+
+
+@pytest.mark.parametrize("args", [["scenario=nope"], ["algo.lr=0"], ["algo=ddpg"], ["trainer.teacher=orca"]])
+def test_the_cli_server_answers_as_a_fresh_interpreter_does(finished_run, tmp_path, args):
+    """``run_cli`` (a child forked off a process with the imports done, tests/cli_server.py) gives the bad-input
+    table the exit code, stdout and stderr of ``python -m smaddpg_trl.train`` in a new interpreter, byte for byte:
+    before Hydra (a group choice), in validation, and after loading the run's checkpoint (``algo=ddpg``)."""
+    answers = []
+    for runner in (run_module, run_cli):
+        run = tmp_path / runner.__name__
+        shutil.copytree(finished_run, run)
+        p = runner("smaddpg_trl.train", *RUN, f"hydra.run.dir={run}", "resume=true", "trainer.episodes=24", *args,
+                   cwd=tmp_path, timeout=120)
+        answers.append((p.returncode, p.stdout, p.stderr.replace(runner.__name__, "RUN")))
+    assert answers[0] == answers[1] and answers[0][0] == 2
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage"])

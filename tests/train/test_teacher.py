@@ -240,7 +240,8 @@ def test_communication_gets_its_own_collision_free_recipe_on_top_of_the_preset()
     for other in ("planning", "deception"):
         tr = cfg(f"scenario={other}", "flight=collision_free").trainer
         assert (tr.teacher_label, tr.teacher_margin, tr.near_miss_priority) == ("greedy", 8.0, 5.0)
-    assert cfg("scenario=communication", "flight=collision_free", "trainer.teacher_label=goal").trainer.teacher_label == "goal"
+    mine = cfg("scenario=communication", "flight=collision_free", "trainer.teacher_label=goal")
+    assert mine.trainer.teacher_label == "goal"
     assert cfg("scenario=communication").trainer.teacher == "none"  # flight=paper, the default: nothing added
     assert cfg("scenario=communication", "flight=paper") == cfg("scenario=communication")
 

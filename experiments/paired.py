@@ -26,13 +26,15 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("a", help="the reference recipe's record prefix (<a>_s<seed>)")
     p.add_argument("b", help="the recipe compared with it")
     p.add_argument("--keys", default="success,collisions,collision_free")
-    p.add_argument("--seeds", default="", help="only these seeds (e.g. 0,1,2: the issue's bar); default every shared one")
+    p.add_argument("--seeds", default="",
+                   help="only these seeds (e.g. 0,1,2: the issue's bar); default every shared one")
     args = p.parse_args(argv)
     rows = seed_records(args.root)
     ra, rb = rows.get(args.a, {}), rows.get(args.b, {})
     seeds = sorted(set(ra) & set(rb))
     if args.seeds:
-        seeds = [s for s in seeds if s in {int(x) for x in args.seeds.split(",")}]
+        wanted = {int(x) for x in args.seeds.split(",")}
+        seeds = [s for s in seeds if s in wanted]
     if len(seeds) < 2:
         raise SystemExit(f"paired.py: need >= 2 seeds that both {args.a} and {args.b} have, found {seeds}")
     print(f"seeds {seeds}: A = {args.a}, B = {args.b}")

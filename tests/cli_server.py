@@ -1,5 +1,5 @@
 """A CLI runner for the bad-input tables: ``python -m <module> <args>`` without paying the interpreter's start and the
-~8 s import of torch + torchrl + Hydra for every case (~40 cases were a third of ``make test``).
+~7–8 s import of torch + torchrl + Hydra for every case (~55 cases, the largest share of ``make test``: 655 -> 468 s).
 
 One server process per pytest worker imports the package's dependencies once (never the entry modules themselves,
 and it runs no tensor op: forking after OpenMP work is what hangs a child), then forks a child per request; the

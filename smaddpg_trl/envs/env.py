@@ -242,8 +242,13 @@ class UAVEnv(EnvBase):
                 raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
             targets[g.name] = target.to(self.device, torch.long).contiguous()
         if self.cfg.validate_actions:
-            bad = torch.stack([~torch.isfinite(a).all() for a in actions.values()]
-                              + [((t < 0) | (t >= self.world.L)).any() for t in targets.values()])
+            # (max |a| is NaN or inf exactly when some entry is — amax propagates NaN —, and one pass of min / max
+            # bounds the targets: a reduction each where `isfinite(a).all()` makes ~5 passes at B = 1024)
+            checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
+            for t in targets.values():
+                lo, hi = torch.aminmax(t)
+                checks.append((lo < 0) | (hi >= self.world.L))
+            bad = torch.stack(checks)
             if bad.any():  # one host sync per step; disable with validate_actions=False
                 names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
                 names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"

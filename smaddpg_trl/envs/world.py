@@ -391,7 +391,9 @@ class World:
         if m > 1 and not first:
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
-        feat = torch.cat([x[:-1], torch.ones_like(present).unsqueeze(0)], 0) * present  # [c, U, m', B]
+        # (x · present and present itself: the numbers of cat([x, 1]) · present, in one pass — no ones to write and
+        # multiply; written buffers are what a compiled step's time goes to, README "World speed", session 25)
+        feat = torch.cat([x[:-1] * present, present.unsqueeze(0)], 0)  # [c, U, m', B]
         if feat.shape[2] < k:
             feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
         return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major

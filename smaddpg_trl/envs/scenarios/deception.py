@@ -93,9 +93,10 @@ class Deception(Scenario):
         M, c = self.M, self.cfg
         coop = world.act[:M].unsqueeze(0)  # [1, M, B]
         rel_v = (world.v[:, :M] - world.v[:, M : M + 1]) / c.v_max
-        uav = torch.cat([world.rel_to(M, slice(0, M)) / c.distance_scale, rel_v, torch.ones_like(coop)], 0) * coop
+        # (each part times the flag, and the flag itself: cat([.., 1]) · flag without writing the ones, as `nearest`)
+        uav = torch.cat([world.rel_to(M, slice(0, M)) / c.distance_scale * coop, rel_v * coop, coop], 0)
         present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
-        lm = torch.cat([world.rel_to(M, world.landmarks) / c.distance_scale, torch.ones_like(present)], 0) * present
+        lm = torch.cat([world.rel_to(M, world.landmarks) / c.distance_scale * present, present], 0)
         return {("adversary", "uav_set"): uav.permute(2, 1, 0).unsqueeze(1),
                 ("adversary", "landmark_set"): lm.permute(2, 1, 0).unsqueeze(1)}
 

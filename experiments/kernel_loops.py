@@ -6,7 +6,7 @@ The compiled step (`make_env(..., compile=True)`) is one Inductor C++ kernel of 
 `torch.profiler` sees as a single call. This compiles the step into a fresh Inductor cache, copies the generated
 module with a timestamp (after a barrier) before every ``#pragma omp for``, loads the copy and calls it on the inputs
 the env's own graph received (captured from a real step), and prints each loop's share, the slowest first, with its
-line in the generated file. ``--twice`` runs every loop a second time right after the first (each loop only writes
+line in the generated file (compiled for 2 threads or more, run at ``threads``). ``--twice`` runs every loop a second time right after the first (each loop only writes
 its outputs, so the copy times the same work on memory the first run just touched): the difference is what writing
 and reading cold buffers costs. Why hand-written: no profiler splits an Inductor CPU kernel below the kernel.
 
@@ -98,8 +98,9 @@ def main() -> None:
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
     scenario, B, N, threads = (args + ["deception", "1024", "6", "1"][len(args):])[:4]
     B, N, threads = int(B), int(N), int(threads)
-    torch.set_num_threads(threads)
+    torch.set_num_threads(max(threads, 2))  # (compiled for one thread, the kernel has no OpenMP loops to find)
     path, inputs = capture(scenario, B, N)
+    torch.set_num_threads(threads)
     text, where = instrument(open(path).read(), "--twice" in sys.argv)
     ns: dict = {}
     exec(compile(text, "kernel_loops_instrumented", "exec"), ns)  # the generated module of our own compile
@@ -115,9 +116,13 @@ def main() -> None:
         ns["call"](list(inputs))
     wall = (time.perf_counter() - t0) / calls * 1e3
     dump(acc, ctypes.byref(n), ctypes.byref(nl))
-    us = [acc[i] / n.value / 1e3 for i in range(nl.value)]
+    # interval 0: from the kernel's start to its first loop; interval i: loop i - 1 (to the next loop's barrier)
+    prologue, us = acc[0] / n.value / 1e3, [acc[i] / n.value / 1e3 for i in range(1, nl.value)]
+    copies = 2 if "--twice" in sys.argv else 1
+    if len(us) != copies * len(where):
+        raise SystemExit(f"kernel_loops: {len(us)} loops ran, {copies * len(where)} were instrumented")
     print(f"# {scenario} B={B} N={N}, {threads} thread(s): {len(us)} timed loops, kernel {sum(us) / 1e3:.2f} ms a call "
-          f"(wall {wall:.2f}); generated module {path}")
+          f"(wall {wall:.2f}; before the first loop {prologue:.1f} us); generated module {path}")
     if "--twice" in sys.argv:
         first, second = us[0::2], us[1::2]
         print(f"# first runs {sum(first) / 1e3:.2f} ms, the same loops again right after {sum(second) / 1e3:.2f} ms")

@@ -355,7 +355,8 @@ class World:
         Eager mode selects with `torch.topk` (`_topk_select`); under `torch.compile` with `_rank_select`, which
         inductor fuses (topk stays an opaque library call there). Both order ties by index. A block of more than 2k
         bodies builds the k selected bodies' features only (their gathered positions and velocities); a smaller one
-        every pair's, then gathers once (fewer ops: what the trainer's small batches pay for).
+        every pair's, then gathers once (fewer ops: what the trainer's small batches pay for) — compiled, by the rank
+        selection's one-hot weights rather than by index.
 
         The spatial step (`SMALL_BLOCK`) passes the block's small pair tables (``table``: dist, gap [U, m, B]) or the
         selection `spatial.knn` made (``selected``: indices, distances [U, >= k, B]); the features are the same.
@@ -368,11 +369,17 @@ class World:
             gap = d - self.contact_d[:, block][:, :1]  # (a block holds one kind of body: one contact distance)
         else:
             d, gap = table if table is not None else (self.dist[:, block], self.gap[:, block])  # [U, m, B]
-            if m > 1:
-                select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
-                idx = self.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
         # many bodies (or a selection made): gather the k selected bodies first, then build their features only
         first = selected is not None or (m > 1 and m > 2 * kk)
+        # compiled, few bodies, one pass: the features are picked by the rank selection's one-hot weights (a sum over
+        # the m bodies, fused into the loops around it) instead of an index gather (scalar loads inside the kernel)
+        onehot = None
+        if selected is None and m > 1:
+            if torch.compiler.is_compiling() and not first and len(self.row_chunks(2 * m)) == 1:
+                onehot = self._rank_onehot(d, kk)  # [U, k, m, B]
+            else:
+                select = self._rank_select if torch.compiler.is_compiling() else self._topk_select
+                idx = self.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
         if first and selected is None:
             d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
         if first:
@@ -388,11 +395,12 @@ class World:
             if cfg.contact_features:  # (a block holds one kind of body: one contact distance)
                 parts.append(self._contact_features(rel, w, gap, self.contact_d[:, block][:, : d.shape[1]]))
         x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m or k, B]; last channel = distance
-        if m > 1 and not first:
+        if onehot is not None:  # one weight is 1, the others 0 and every feature finite: the gathered numbers
+            x = (x.unsqueeze(2) * onehot.unsqueeze(0)).sum(3)  # [c, U, k, B]
+        elif m > 1 and not first:
             x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
         present = (x[-1] < 0.5 * BIG).float()
-        # (x · present and present itself: the numbers of cat([x, 1]) · present, in one pass — no ones to write and
-        # multiply; written buffers are what a compiled step's time goes to, README "World speed", session 25)
+        # (x · present and present itself: the numbers of cat([x, 1]) · present, without a ones tensor and a pass more)
         feat = torch.cat([x[:-1] * present, present.unsqueeze(0)], 0)  # [c, U, m', B]
         if feat.shape[2] < k:
             feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
@@ -423,14 +431,18 @@ class World:
         key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
         return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
 
-    def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
-        """Indices [U, k, B] of the k smallest of d [U, m, B] by rank:
+    def _rank_onehot(self, d: torch.Tensor, k: int) -> torch.Tensor:
+        """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, by rank:
         rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
         m = d.shape[1]
         di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
         rank = ((di < dj).float() + (di == dj).float() * self._tie[:m, :m]).sum(1)  # [U, m, B]
-        sel = (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()  # [U, k, m, B]
-        return (sel * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()
+        return (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()
+
+    def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:
+        """Indices [U, k, B] of the k smallest of d [U, m, B] (`_rank_onehot`'s picks)."""
+        m = d.shape[1]
+        return (self._rank_onehot(d, k) * self._ranks[:m].view(1, 1, m, 1)).sum(2).long()
 
     def nearest_landmark(self) -> torch.Tensor:
         """Index of the nearest visible landmark of every UAV [U, B] (the first on ties, as ``argmin``).

@@ -10,8 +10,8 @@ line in the generated file (compiled for 2 threads or more, run at ``threads``).
 its outputs, so the copy times the same work on memory the first run just touched): the difference is what writing
 and reading cold buffers costs. Why hand-written: no profiler splits an Inductor CPU kernel below the kernel.
 
-Measured with it (README "World speed", session 25): at B = 1024, N = 6 deception, one thread, a loop that fills a
-[28672] buffer with ones took ~800 us the first time and ~28 us the second, on this VM.
+Measured with it (README "World speed", session 25): at B = 1024, N = 6 deception, one thread, no loop above ~8% of
+a 12.9–15.6 ms kernel; ``--twice`` 14.75 ms the first time against 12.15 ms again (cold buffers: ~18%).
 """
 
 from __future__ import annotations

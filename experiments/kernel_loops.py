@@ -6,9 +6,10 @@ The compiled step (`make_env(..., compile=True)`) is one Inductor C++ kernel of 
 `torch.profiler` sees as a single call. This compiles the step into a fresh Inductor cache, copies the generated
 module with a timestamp (after a barrier) before every ``#pragma omp for``, loads the copy and calls it on the inputs
 the env's own graph received (captured from a real step), and prints each loop's share, the slowest first, with its
-line in the generated file (compiled for 2 threads or more, run at ``threads``). ``--twice`` runs every loop a second time right after the first (each loop only writes
-its outputs, so the copy times the same work on memory the first run just touched): the difference is what writing
-and reading cold buffers costs. Why hand-written: no profiler splits an Inductor CPU kernel below the kernel.
+line in the generated file (compiled for 2 threads or more, run at ``threads``). ``--twice`` runs every loop a second
+time right after the first (the copy times the same work on memory the first run just touched; a loop that updates a
+buffer in place updates it twice, so the outputs of that run are not the step's): the difference is what writing and
+reading cold buffers costs. Why hand-written: no profiler splits an Inductor CPU kernel below the kernel.
 
 Measured with it (README "World speed", session 25): at B = 1024, N = 6 deception, one thread, no loop above ~8% of
 a 12.9–15.6 ms kernel; ``--twice`` 14.75 ms the first time against 12.15 ms again (cold buffers: ~18%).
@@ -75,7 +76,7 @@ def instrument(text: str, twice: bool) -> tuple[str, list[int]]:
                 j += 1
             lines[j + 1 : j + 1] = lines[p - 1 : j + 1]
     out, n_timed, closed = [], 0, False
-    for i, line in enumerate(lines):
+    for line in lines:
         pad = line[: len(line) - len(line.lstrip())]
         if "#pragma omp for" in line:
             out += [pad + "#pragma omp barrier", pad + "if (omp_get_thread_num() == 0) { kl_t[kl_k++] = kl_now(); }"]
@@ -107,7 +108,7 @@ def main() -> None:
     for _ in range(20):
         ns["call"](list(inputs))
     maps = {m.split()[-1] for m in open("/proc/self/maps").read().splitlines() if m.endswith(".so")}
-    dump = next(getattr(ctypes.CDLL(p), "kl_dump") for p in maps if "kernel_loops_" in p and _has(p, "kl_dump"))
+    dump = next(ctypes.CDLL(p).kl_dump for p in maps if "kernel_loops_" in p and _has(p, "kl_dump"))
     acc, n, nl = (ctypes.c_double * 1024)(), ctypes.c_long(), ctypes.c_int()
     dump(acc, ctypes.byref(n), ctypes.byref(nl))
     calls = 200

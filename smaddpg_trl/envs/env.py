@@ -186,9 +186,7 @@ class UAVEnv(EnvBase):
         lm_sl, ob_sl = w.landmarks, w.obstacles
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
             out[name, "position"], out[name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
-            # (this block's rows only: compiled, `w.active` made the whole [E, B] bool table for each block — a bool
-            # store is ~25 ns an element in the Inductor kernel, 0.9 ms for the two at B = 1024; `kernel_loops.py`)
-            out[name, "mask"] = (w.act[sl] > 0.5).T
+            out[name, "mask"] = w.active_of(sl)
         for k, v in sc.landmark_flags(w, self.state).items():
             out["landmarks", k] = v
         out["step_count"] = w.steps.unsqueeze(-1).clone()

@@ -126,7 +126,12 @@ class World:
     @property
     def active(self) -> torch.Tensor:
         """[B, E] bool."""
-        return (self.act > 0.5).T
+        return self.active_of(slice(None))
+
+    def active_of(self, block: slice) -> torch.Tensor:
+        """[B, n] bool of the bodies in ``block``, from their rows only (compiled, a bool store costs ~25 ns an element:
+        the env's landmark and obstacle masks built from the whole table paid 0.9 ms at B = 1024, `kernel_loops.py`)."""
+        return (self.act[block] > 0.5).T
 
     @property
     def uav(self) -> slice:

@@ -12,7 +12,7 @@ buffer in place updates it twice, so the outputs of that run are not the step's)
 reading cold buffers costs. Why hand-written: no profiler splits an Inductor CPU kernel below the kernel.
 
 Measured with it (README "World speed", session 25): at B = 1024, N = 6 deception, one thread, no loop above ~8% of
-a 12.9–15.6 ms kernel; ``--twice`` 14.75 ms the first time against 12.15 ms again (cold buffers: ~18%).
+the kernel; ``--twice`` 14.75 ms the first time against 12.15 ms again (cold buffers: ~18%).
 """
 
 from __future__ import annotations
@@ -30,12 +30,13 @@ from torch._inductor import output_code  # noqa: E402
 
 from smaddpg_trl.envs import make_env  # noqa: E402
 
+SLOTS = 1024  # stamps the C side keeps a call: a kernel with more loops (x 2 with --twice) is refused
 PROLOGUE = """#include <chrono>
-static long long kl_t[1024]; static int kl_k; static double kl_acc[1024]; static long kl_calls; static int kl_n;
+static long long kl_t[@SLOTS@]; static int kl_k; static double kl_acc[@SLOTS@]; static long kl_calls; static int kl_n;
 static inline long long kl_now() { return std::chrono::steady_clock::now().time_since_epoch().count(); }
 extern "C" void kl_dump(double* o, long* n, int* nl) {
-  for (int i = 0; i < 1024; i++) { o[i] = kl_acc[i]; kl_acc[i] = 0; } *n = kl_calls; kl_calls = 0; *nl = kl_n; }
-"""
+  for (int i = 0; i < @SLOTS@; i++) { o[i] = kl_acc[i]; kl_acc[i] = 0; } *n = kl_calls; kl_calls = 0; *nl = kl_n; }
+""".replace("@SLOTS@", str(SLOTS))
 
 
 def capture(scenario: str, B: int, N: int) -> tuple[str, list]:
@@ -66,6 +67,8 @@ def instrument(text: str, twice: bool) -> tuple[str, list[int]]:
     lines = text.split("\n")
     pragmas = [i for i, line in enumerate(lines) if "#pragma omp for" in line]
     original = [i + 1 for i in pragmas]  # each loop's line in the generated module
+    if (2 if twice else 1) * len(pragmas) + 2 > SLOTS:
+        raise SystemExit(f"kernel_loops: {len(pragmas)} loops are more than the {SLOTS} stamps it keeps allow")
     if twice:  # each loop's block, from the "{" above its pragma to the matching "}", a second time
         for p in reversed(pragmas):
             depth, j = 0, p - 1
@@ -108,8 +111,8 @@ def main() -> None:
     for _ in range(20):
         ns["call"](list(inputs))
     maps = {m.split()[-1] for m in open("/proc/self/maps").read().splitlines() if m.endswith(".so")}
-    dump = next(ctypes.CDLL(p).kl_dump for p in maps if "kernel_loops_" in p and _has(p, "kl_dump"))
-    acc, n, nl = (ctypes.c_double * 1024)(), ctypes.c_long(), ctypes.c_int()
+    dump = next(f for f in (_symbol(p, "kl_dump") for p in maps if "kernel_loops_" in p) if f is not None)
+    acc, n, nl = (ctypes.c_double * SLOTS)(), ctypes.c_long(), ctypes.c_int()
     dump(acc, ctypes.byref(n), ctypes.byref(nl))
     calls = 200
     t0 = time.perf_counter()
@@ -137,12 +140,12 @@ def main() -> None:
         print(f"| {t:.1f} | {t / sum(us):.1%} | {line} |")
 
 
-def _has(path: str, symbol: str) -> bool:
+def _symbol(path: str, name: str):
+    """``name`` from the shared library at ``path``, or None (another library, or not loadable)."""
     try:
-        getattr(ctypes.CDLL(path), symbol)
-        return True
+        return getattr(ctypes.CDLL(path), name)
     except (AttributeError, OSError):
-        return False
+        return None
 
 
 if __name__ == "__main__":

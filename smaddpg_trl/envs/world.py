@@ -23,7 +23,7 @@ import math
 
 import torch
 
-from . import spatial
+from . import spatial, streamed
 from .config import WorldConfig
 from .kinematics import Limits, norm, project
 
@@ -41,6 +41,11 @@ temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reus
 every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
 the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked step to the one-pass one bit
 for bit)."""
+
+STREAM = True
+"""Above `ONE_PASS` (and not under `torch.compile`) the world keeps no pair tables: its selections, contact force and
+closest distances come from `streamed`'s fused kernels. False: the chunked tables (the eager form `streamed` is
+checked against: ``tests/envs/test_streamed.py``)."""
 
 
 SMALL_BLOCK = 64
@@ -111,6 +116,7 @@ class World:
         self.spatial = cfg.neighbour_search == "blocks" if use_spatial is None else bool(use_spatial)
         self._sel: dict = {}
         self.probe = spatial.PROBE  # blocks a spatial query reads before it falls back to every body
+        self.mode = "tables"  # how the last `geometry` ran: "tables", "spatial" (`spatial.knn`) or "streamed"
         self.geometry()
 
     # ------------------------------------------------------------------ views and slices
@@ -205,8 +211,13 @@ class World:
         cfg = self.cfg
         if cfg.contact_force == 0:
             return torch.zeros_like(self.p[:, : self.U])
-        if self.dist is None:
+        if self.mode == "spatial":
             return self._contact_force_spatial()
+        if self.mode == "streamed":  # every UAV and obstacle, as the tables' sum below
+            c = slice(0, self.U + self.O)
+            return streamed.contact(self.p[:, : self.U], self.act[: self.U], self.p[:, c], self.act[c],
+                                    self.not_self[:, c], self.contact_d[:, c], cfg.contact_force * cfg.contact_margin,
+                                    cfg.contact_margin)
         # (F.softplus, not its log form: on the real gaps, most of them far or masked to 1e9, the log form's
         # exp() lands in subnormals and is 2-4x slower — measured on the env's own tensors, not random ones)
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
@@ -278,9 +289,12 @@ class World:
         pairs see each other (`act` changed: init, reset, start-state copies); a step moves bodies only and reuses
         the last mask, `BIG` on hidden pairs [U, E, B]."""
         cfg, U = self.cfg, self.U
-        if self.spatial and not torch.compiler.is_compiling():
-            return self._geometry_spatial()
-        self._sel = {}
+        if not torch.compiler.is_compiling():
+            if self.spatial:
+                return self._geometry_selected("spatial")
+            if STREAM and U * self.E * self.B > ONE_PASS:
+                return self._geometry_selected("streamed")
+        self.mode, self._sel = "tables", {}
         if visibility or self.hidden is None:  # (None: the spatial step ran last)
             self.hidden = self._pair_table(
                 lambda r: (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG)
@@ -320,21 +334,31 @@ class World:
         d = norm(self.p[:, block].unsqueeze(1) - self.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
         return d, d - self.contact_d[rows, block]
 
-    def _geometry_spatial(self) -> None:
-        """`geometry` without all-pairs tables (`SMALL_BLOCK`): the same flags, gaps and neighbour features."""
+    def _knn(self, block: slice, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The k nearest bodies of ``block`` for every UAV, indices and distances [U, k, B] (the order and distances of
+        the all-pairs selection): `spatial.knn` or `streamed.select`, by `mode`."""
+        U, same = self.U, block == self.uav
+        if self.mode == "streamed":
+            me = self.not_self[:, block] if same else None
+            return streamed.select(self.p[:, :U], self.act[:U], self.p[:, block], self.act[block], me, k)
+        act = self.act > 0.5
+        return spatial.knn(self.p[:, :U], self.p[:, block], act[block], act[:U], k, same=same,
+                           lo=self.center - self.half, span=2 * self.half, probe=self.probe)
+
+    def _geometry_selected(self, mode: str) -> None:
+        """`geometry` without all-pairs tables (`SMALL_BLOCK`, `STREAM`): the same flags, gaps and neighbour
+        features, from the k nearest UAVs and landmarks `_knn` selects and small tables of the obstacles."""
         cfg, U = self.cfg, self.U
         self.rel = self.dist = self.gap = self.hidden = None
-        act = self.act > 0.5
-        q, qa = self.p[:, :U], act[:U]
-        box = dict(lo=self.center - self.half, span=2 * self.half, probe=self.probe)
-        sel = self._sel = {"uav": spatial.knn(q, q, qa, qa, min(cfg.k_agents, U), same=True, **box)}
+        self.mode = mode
+        sel = self._sel = {"uav": self._knn(self.uav, min(cfg.k_agents, U))}
         gap_u = sel["uav"][1][:, 0] - self.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
         sel["obstacles"] = self._small_table(self.obstacles)  # (an empty [U, 0, B] table without obstacles)
         gap_o = sel["obstacles"][1].amin(1) if self.O else None
         lm = self.landmarks
         gap_l = None
-        if self.L > SMALL_BLOCK:
-            sel["landmarks"] = spatial.knn(q, self.p[:, lm], act[lm], qa, min(cfg.k_landmarks, self.L), **box)
+        if self.L > SMALL_BLOCK or (self.L and mode == "streamed"):  # (a streamed selection costs less than a table)
+            sel["landmarks"] = self._knn(lm, min(cfg.k_landmarks, self.L))
             gap_l = sel["landmarks"][1][:, 0] - self.contact_d[:, lm][:, 0]
         else:
             sel["landmark_table"] = self._small_table(lm)
@@ -481,8 +505,9 @@ class World:
     def dist_to(self, rows, cols) -> torch.Tensor:
         """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
         if self.dist is None:
-            raise RuntimeError("World.dist_to: the spatial step (World.spatial, large worlds) keeps no all-pairs "
-                               "tables; read neighbours through nearest / closest_uav")
+            raise RuntimeError(f"World.dist_to: this world's step ({self.mode}: the spatial search or a world past "
+                               "ONE_PASS pair entries) keeps no all-pairs tables; read neighbours through nearest / "
+                               "closest_uav")
         return self.dist[rows, cols]
 
     def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:
@@ -490,6 +515,8 @@ class World:
         ``dist_to(rows, block).amin(0)``, from `spatial.knn` in the spatial step (the same float distances)."""
         if self.dist is not None:
             return self.dist[rows, block].amin(0)
+        if self.mode == "streamed":
+            return streamed.closest(self.p[:, rows], self.act[rows], self.p[:, block], self.act[block])
         if rows.stop - rows.start <= SMALL_BLOCK:  # few UAVs: their table [n, m, B]
             return self._small_table(block, rows)[0].amin(0)
         # (p_uav − p_body: the all-pairs entry's negation, bit for bit, so the same norm)

@@ -114,14 +114,15 @@ PAIR_TABLE_CAP_GB = 4.0
 
 def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
     """The world's pair tables in GB for deception at N (U = N + 1 UAVs, E = U + obstacles + N landmarks): ``dist``
-    and ``gap`` [U, E, B], and where they are built in one pass (`world.ONE_PASS`) also ``rel`` [3, U, E, B] and the
-    contact force's [3, U, U + O, B] product."""
-    from smaddpg_trl.envs.world import ONE_PASS
+    and ``gap`` [U, E, B], and the vector tables [3, U, E, B] and the contact force's [3, U, U + O, B]; 0 past
+    `world.ONE_PASS` entries, where the world keeps none (`world.STREAM`: `envs.streamed`'s kernels)."""
+    from smaddpg_trl.envs import world
 
     U = N + 1
     E = U + n_obstacles + N
-    vectors = 3 * E + 3 * (U + n_obstacles) if U * E * B <= ONE_PASS else 0
-    return 4 * B * U * (2 * E + vectors) / 1e9
+    if U * E * B > world.ONE_PASS and world.STREAM:
+        return 0.0
+    return 4 * B * U * (2 * E + 3 * E + 3 * (U + n_obstacles)) / 1e9
 
 
 def _one(scenario: str, B: int, N: int, compile: bool) -> dict:
@@ -160,14 +161,15 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
             for b, n in tqdm(grid if "scaling" in parts else [], desc="N scaling", leave=False)}
     if scal:
         print(f"\n| deception, compiled={'yes' if comp else 'no'}: N | N vs 6 | B = 64: ms/step | vs N=6 | peak MB "
-              "| B = 1024: ms/step | vs N=6 | peak MB |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+              "| first 3 steps, s | B = 1024: ms/step | vs N=6 | peak MB | first 3 steps, s |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in ns if scal else []:
         cells = []
         for b in (64, 1024):
             r, r6 = scal[(b, n)], scal[(b, 6)]
-            cells += ([f"{r['step_ms']:.2f}", f"{r['step_ms'] / r6['step_ms']:.1f}x", f"{r['peak_mb']:.0f}"] if r
-                      else [f"not run (pair tables ~{pair_table_gb(b, n):.1f} GB)", "", ""])
+            cells += ([f"{r['step_ms']:.2f}", f"{r['step_ms'] / r6['step_ms']:.1f}x", f"{r['peak_mb']:.0f}",
+                       f"{r['warmup_s']:.1f}"] if r
+                      else [f"not run (pair tables ~{pair_table_gb(b, n):.1f} GB)", "", "", ""])
         print(f"| {n} | {n / 6:.0f}x | " + " | ".join(cells) + " |")
 
     if vmas_python and "vmas" in parts:

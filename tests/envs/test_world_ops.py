@@ -104,6 +104,7 @@ def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, 
     if chunk is not None:
         monkeypatch.setattr(world_mod, "PAIR_CHUNK", chunk)
         monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+        monkeypatch.setattr(world_mod, "STREAM", False)  # the chunked tables (`test_streamed.py` checks the rest)
     env = make_env(scenario, num_envs=5, n_agents=n, max_agents=n + 2, seed=3, **world)
     gen = torch.Generator().manual_seed(0)
     td, outs = env.reset(), []

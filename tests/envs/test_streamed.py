@@ -1,0 +1,121 @@
+"""Issue 12: a world past `ONE_PASS` pair entries keeps no pair tables (`envs.streamed`) — against the chunked tables:
+the same neighbours in the same order, the same contact flags, gaps, nearest targets and closest distances, and the
+contact force to float rounding, on random, clustered and degenerate layouts; and whole rollouts bit for bit.
+
+The kernels' logic is checked eagerly (``streamed.COMPILE = False``: the same functions, the tables' own eager `sqrt`,
+so equality is exact); one test runs them compiled, where the correctly rounded `sqrt` may move a distance by 1 ulp."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import smaddpg_trl.envs.world as world_mod
+from smaddpg_trl.envs import make_env, streamed
+from smaddpg_trl.envs.world import BIG
+
+from .test_spatial import OUT, _layout
+
+
+@pytest.fixture
+def eager_kernels(monkeypatch):
+    monkeypatch.setattr(streamed, "COMPILE", False)
+
+
+def _both(w, monkeypatch):
+    """Every geometry output of the streamed step and of the chunked tables, from one state."""
+    out = {}
+    for stream in (False, True):
+        monkeypatch.setattr(world_mod, "STREAM", stream)
+        w.geometry()
+        assert w.mode == ("streamed" if stream else "tables") and (w.dist is None) == stream
+        o = {k: getattr(w, k).clone() for k in OUT}
+        o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
+        o["nearest_landmark"] = w.nearest_landmark()
+        o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
+        o["force"] = w.contact_force()
+        out[stream] = o
+    return out[False], out[True]
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 10_000), kind=st.sampled_from(["random", "clustered", "ties", "outside"]),
+       scenario=st.sampled_from(["planning", "deception", "communication"]), n=st.integers(3, 40),
+       inactive=st.booleans(), chunk=st.sampled_from([streamed.CHUNK, 500]), obstacles=st.sampled_from([0, 4]))
+def test_the_streamed_step_gives_the_tables_geometry(seed, kind, scenario, n, inactive, chunk, obstacles):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(streamed, "COMPILE", False)
+        mp.setattr(world_mod, "ONE_PASS", 0)  # every size streams
+        mp.setattr(streamed, "CHUNK", chunk)  # 500: kernels over one row, or a few, at a time
+        env = make_env(scenario, num_envs=5, n_agents=n if not inactive else max(1, n // 2), max_agents=n,
+                       seed=seed, n_obstacles=obstacles, contact_features=seed % 2 == 0)
+        env.reset()
+        w = env.world
+        _layout(w, kind, torch.Generator().manual_seed(seed))
+        ref, got = _both(w, mp)
+    act_u = w.act[: w.U] > 0.5
+    for k in OUT + ("min_gap", "closest_uav"):
+        assert torch.equal(got[k], ref[k]), k
+    assert torch.equal(got["nearest_landmark"][act_u], ref["nearest_landmark"][act_u])
+    torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)  # every pair, another sum order
+
+
+def test_select_by_hand_ties_by_index_self_and_missing(eager_kernels):
+    """Five bodies on a line, the queries are bodies 0 and 2: ties by index, a body never its own neighbour, an
+    invisible body last (>= BIG), k = every body."""
+    x = torch.tensor([0.0, 1.0, -1.0, 1.0, 3.0])
+    p = torch.stack([x, torch.zeros(5), torch.zeros(5)]).view(3, 5, 1)
+    pa = torch.tensor([1.0, 1.0, 1.0, 1.0, 0.0]).view(5, 1)  # body 4 hidden
+    me = torch.ones(2, 5, 1)
+    me[0, 0] = me[1, 2] = 0.0
+    idx, d = streamed.select(p[:, [0, 2]], torch.ones(2, 1), p, pa, me, 5)
+    assert idx[0, :, 0].tolist()[:3] == [1, 2, 3]  # 1, 2, 3 all at 1 m: index order
+    assert idx[1, :, 0].tolist()[:3] == [0, 1, 3]  # from -1: body 0 at 1 m, then 1 and 3 tie at 2 m
+    assert d[0, :3, 0].tolist() == [1.0, 1.0, 1.0] and d[1, :3, 0].tolist() == [1.0, 2.0, 2.0]
+    assert (d[:, 3:] >= BIG).all()  # itself and the hidden body
+
+
+@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
+def test_a_streamed_rollout_is_the_tables_rollout(scenario, monkeypatch, eager_kernels):
+    """25 steps past `ONE_PASS` with contact forces and features on, inactive slots: every output the chunked
+    tables give, bit for bit (the eager kernels: the same floats)."""
+    from .test_world_ops import _rollout
+
+    kw = dict(contact_features=True, n_obstacles=3)
+    monkeypatch.setattr(world_mod, "STREAM", False)
+    ref = _rollout(scenario, 5, 25, 150, monkeypatch, **kw)  # the chunked tables (it undoes its patches)
+    monkeypatch.setattr(streamed, "COMPILE", False)
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    env = make_env(scenario, num_envs=5, n_agents=5, max_agents=7, seed=3, **kw)
+    gen = torch.Generator().manual_seed(0)
+    td = env.reset()
+    for step in range(25):
+        act = env.full_action_spec.zero()
+        for key in act.keys(True, True):
+            if key[-1] == "action":
+                act.set(key, torch.rand(act.get(key).shape, generator=gen) * 2 - 1)
+        td = env.step(td.update(act))
+        a = ref[step]
+        bad = [k for k in a.keys(True, True) if not (a[k] == td["next"][k]).all()]
+        assert not bad, f"step {step}: {bad}"
+        td = td["next"].exclude("reward", "done", "terminated", "truncated")
+    assert env.world.mode == "streamed"
+
+
+def test_streamed_kernels_compiled_match_the_tables(monkeypatch):
+    """The kernels as `torch.compile` runs them (the default): the same neighbours and flags as the tables; the
+    distances, gaps and force to the rounding of the two `sqrt`s (compiled: IEEE's; eager: within 1 ulp of it)."""
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=1, contact_features=True)
+    env.reset()
+    w = env.world
+    _layout(w, "random", torch.Generator().manual_seed(1))
+    ref, got = _both(w, monkeypatch)
+    assert not streamed._failed, streamed._failed  # it compiled
+    for k in ("real_collision", "collision_uav", "collision_obstacle", "pseudo_collision", "out_of_range"):
+        assert torch.equal(got[k], ref[k]), k
+    torch.testing.assert_close(got["neighbours"], ref["neighbours"], rtol=1e-5, atol=1e-5)
+    for k in ("min_gap", "closest_uav", "force"):
+        torch.testing.assert_close(got[k], ref[k], rtol=1e-6, atol=1e-5)

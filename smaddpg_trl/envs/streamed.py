@@ -31,9 +31,13 @@ from .kinematics import norm
 
 BIG = 1e9
 """Distance of an invisible pair (`world.BIG`)."""
-CHUNK = 1 << 21
-"""Pair entries of one call's [rows, m, B] distance block (8 MB; measured at N = 256, B = 1024: blocks of 2^18
-entries, or tiles of 64 or 256 envs, made the step 1.1-1.3x slower — more calls for the same arithmetic)."""
+CHUNK = 1 << 22
+"""Pair entries of one call's distance block (16 MB). Measured at N = 256, B = 1024: 1, 4, 8 and 16 UAV rows a call
+(2^18 ... 2^22 entries) took 413, 318, 281 and 263 ms for the 3-pass selection — each call has a fixed cost."""
+LANES = 16
+"""Envs a kernel's vector runs over (`_dist`'s layout): with the envs innermost and a group's bodies contiguous, the
+k passes over one group's m distances stay in L1 (batch-last [rows, m, B] blocks read them 4 KB apart: at N = 256,
+B = 1024 the 8-pass selection took 480-630 ms against 345-350 with lanes of 16; lanes of 8 or 32 were slower)."""
 COMPILE = True
 """Run the kernels compiled (tests of the logic set it False: the same functions, eagerly)."""
 
@@ -42,43 +46,36 @@ _failed: list = []
 
 
 def _dist(q, qa, p, pa, me):
-    """The all-pairs entries from queries q [3, R, B] (active qa [R, B]) to bodies p [3, m, B] (pa [m, B]):
-    ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, m, B] (``me`` [R, m, 1]: 0 on a body itself, or None), and
-    the vectors [3, R, m, B]."""
-    rel = p.unsqueeze(1) - q.unsqueeze(2)
-    a = pa.unsqueeze(0) * qa.unsqueeze(1)
+    """The all-pairs entries from queries q [3, R, nb, 1, L] (active qa [R, nb, 1, L]) to bodies p [3, 1, nb, m, L] (pa
+    [1, nb, m, L]): ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, nb, m, L] (``me`` [R, 1, m, 1]: 0 on a body
+    itself, or None) — the envs cut into nb groups of `LANES`, the bodies of a group contiguous."""
+    a = pa * qa
     if me is not None:
         a = a * me
-    return norm(rel) + (1.0 - a) * BIG, rel
+    return norm(p - q) + (1.0 - a) * BIG
 
 
 def _select(q, qa, p, pa, me, k: int):
-    d = _dist(q, qa, p, pa, me)[0]
-    m = d.shape[1]
-    at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, m, 1)  # (float indices: exact below 2^24)
+    d = _dist(q, qa, p, pa, me)
+    m = d.shape[2]
+    at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, 1, m, 1)  # (float indices: exact below 2^24)
     vals, idx = [], []
     x = d
     for j in range(k):
         if j:  # the bodies after the last one taken, in (distance, index) order
             x = torch.where((d > v) | ((d == v) & (at > i)), d, float("inf"))
-        v = x.amin(1, keepdim=True)
-        i = torch.where(x == v, at, float("inf")).amin(1, keepdim=True)  # the first index holding the minimum
+        v = x.amin(2, keepdim=True)
+        i = torch.where(x == v, at, float("inf")).amin(2, keepdim=True)  # the first index holding the minimum
         vals.append(v)
         idx.append(i)
-    return torch.cat(idx, 1), torch.cat(vals, 1)
-
-
-def _contact(q, qa, p, pa, me, contact_d, scale: float, margin: float):
-    d, rel = _dist(q, qa, p, pa, me)
-    mag = scale * torch.nn.functional.softplus(-(d - contact_d) / margin)
-    return -(rel * (mag / d.clamp_min(1e-6))).sum(2)
+    return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 
 def _closest(q, qa, p, pa):
-    return _dist(q, qa, p, pa, None)[0].amin(0)
+    return _dist(q, qa, p, pa, None).amin(0)  # [nb, m, L]
 
 
-_KERNELS = {"select": _select, "contact": _contact, "closest": _closest}
+_KERNELS = {"select": _select, "closest": _closest}
 
 
 def _kernel(name: str):
@@ -101,37 +98,49 @@ def _call(name: str, *args, **kw):
         return _KERNELS[name](*args, **kw)
 
 
-def _run(name: str, q, qa, p, pa, per_row: tuple, *const) -> list:
-    """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each): [(rows, result)]; the
-    ``per_row`` tensors [R, m, 1] (or None) are cut by rows."""
-    per = max(1, CHUNK // max(p.shape[1] * q.shape[2], 1))
+def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
+    """[..., n, B] -> [..., B / L, n, L] (B padded with zeros, i.e. hidden envs, to a multiple of L), contiguous."""
+    B = x.shape[-1]
+    if B % L:
+        x = torch.nn.functional.pad(x, (0, L - B % L))
+    return x.unflatten(-1, (-1, L)).transpose(-2, -3).contiguous()
+
+
+def _run(name: str, q, qa, p, pa, me, *const) -> list:
+    """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
+    (`_dist`): [(rows, result)]."""
+    R, m, B = q.shape[1], p.shape[1], q.shape[2]
+    pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
+    ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
+    per = max(1, CHUNK // max(m * B, 1))
     out = []
-    for i in range(0, q.shape[1], per):
-        r = slice(i, min(i + per, q.shape[1]))
-        out.append((r, _call(name, q[:, r], qa[r], p, pa, *(None if x is None else x[r] for x in per_row), *const)))
+    for i in range(0, R, per):
+        r = slice(i, min(i + per, R))
+        mr = None if me is None else me[r].view(-1, 1, m, 1)
+        out.append((r, _call(name, ql[:, r], qal[r], pl, pal, mr, *const) if name == "select" else
+                    _call(name, ql[:, r], qal[r], pl, pal)))
     return out
+
+
+def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
+    """[..., nb, n, L] -> [..., n, B] (the padding dropped)."""
+    return x.transpose(-2, -3).flatten(-2)[..., :B]
 
 
 def select(q, qa, p, pa, me, k: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
     the query is the body itself. Needs k <= m."""
-    out = _run("select", q, qa, p, pa, (me,), k)
+    out = _run("select", q, qa, p, pa, me, k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*(o for _, o in out)))
-    return idx.long(), d
-
-
-def contact(q, qa, p, pa, me, contact_d, scale: float, margin: float) -> torch.Tensor:
-    """``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` [3, R, B] over the bodies p [3, m, B]
-    (``contact_d`` [R, m, 1]: the pairs' contact distances; gap = d − contact_d)."""
-    out = [f for _, f in _run("contact", q, qa, p, pa, (me, contact_d), scale, margin)]
-    return torch.cat(out, 1) if len(out) > 1 else out[0]
+    B = q.shape[2]
+    return _unlanes(idx, B).long(), _unlanes(d, B).contiguous()
 
 
 def closest(q, qa, p, pa) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
     the all-pairs table's ``amin(0)``, BIG or more if none."""
     out = None
-    for _, d in _run("closest", q, qa, p, pa, ()):
+    for _, d in _run("closest", q, qa, p, pa, None):
         out = d if out is None else torch.minimum(out, d)
-    return out
+    return _unlanes(out, q.shape[2]).contiguous()

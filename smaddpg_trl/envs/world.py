@@ -54,6 +54,13 @@ landmarks come from `spatial.knn` (exact: the same bodies, order and distances),
 bodies (obstacles; a few landmarks) from their own small pair tables, and the contact force from the nearest UAVs
 and every obstacle (`CONTACT_REACH`)."""
 
+CONTACT_K = 6
+"""UAVs the streamed step selects for each UAV (its ``k_agents`` nearest observed, the rest for the contact force).
+Measured in deception at N = 256 (B = 64, steps 0-39 of an episode): a UAV is crowded (`CONTACT_REACH`, so it falls
+back to every UAV) with its 3 nearest in 3-11% of (UAV, env) pairs, with 4 in ~2.5%, with 6 in 0-0.2%, with 7 in
+none. Each selected UAV is one more pass over the pairs (~40 ms at B = 1024, N = 256); the exact all-pairs force, which
+this replaces, cost ~0.9 s a step there — more than the selections and the rest of the geometry together."""
+
 CONTACT_REACH = 20.0
 """UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes), or every UAV
 when the last of them is within 20 contact margins of contact (a crowd). A pair left out is then more than 20 margins
@@ -211,13 +218,8 @@ class World:
         cfg = self.cfg
         if cfg.contact_force == 0:
             return torch.zeros_like(self.p[:, : self.U])
-        if self.mode == "spatial":
-            return self._contact_force_spatial()
-        if self.mode == "streamed":  # every UAV and obstacle, as the tables' sum below
-            c = slice(0, self.U + self.O)
-            return streamed.contact(self.p[:, : self.U], self.act[: self.U], self.p[:, c], self.act[c],
-                                    self.not_self[:, c], self.contact_d[:, c], cfg.contact_force * cfg.contact_margin,
-                                    cfg.contact_margin)
+        if self.mode != "tables":
+            return self._contact_force_selected()
         # (F.softplus, not its log form: on the real gaps, most of them far or masked to 1e9, the log form's
         # exp() lands in subnormals and is 2-4x slower — measured on the env's own tensors, not random ones)
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
@@ -230,9 +232,10 @@ class World:
 
         return self.by_rows(self.U + self.O, force, dim=1)
 
-    def _contact_force_spatial(self) -> torch.Tensor:
-        """`contact_force` from the ``k_agents`` nearest UAVs and every obstacle (the spatial step's selections); a UAV
-        whose ``k_agents``-th nearest is within `CONTACT_REACH` margins of contact feels every UAV (the fallback)."""
+    def _contact_force_selected(self) -> torch.Tensor:
+        """`contact_force` from the selected nearest UAVs (``k_agents`` in the spatial step, `CONTACT_K` streamed) and
+        every obstacle; a UAV whose last selected UAV is within `CONTACT_REACH` margins of contact feels every UAV (the
+        fallback)."""
         cfg, U = self.cfg, self.U
         q = self.p[:, :U].unsqueeze(2)
         idx, d = self._sel["uav"]
@@ -351,7 +354,8 @@ class World:
         cfg, U = self.cfg, self.U
         self.rel = self.dist = self.gap = self.hidden = None
         self.mode = mode
-        sel = self._sel = {"uav": self._knn(self.uav, min(cfg.k_agents, U))}
+        sel = self._sel = {"uav": self._knn(self.uav, min(cfg.k_agents if mode == "spatial" else
+                                                          max(cfg.k_agents, CONTACT_K), U))}
         gap_u = sel["uav"][1][:, 0] - self.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
         sel["obstacles"] = self._small_table(self.obstacles)  # (an empty [U, 0, B] table without obstacles)
         gap_o = sel["obstacles"][1].amin(1) if self.O else None

@@ -1,24 +1,24 @@
-"""Large worlds without pair tables: the all-pairs selections, contact force and closest distances in fused kernels.
+"""Large worlds without pair tables: the all-pairs selections and closest distances in fused, compiled kernels.
 
-Past `world.ONE_PASS` elements the world's [U, E, B] pair tables (136M entries a step at N = 256, B = 1024) cost
-more to build, store and re-read than the arithmetic on them: eager, each entry is written and read by ~30 separate
-ops (README "World speed", session 26). Here every result a step needs from the pairs is computed straight from the
-positions and masks, a few UAV rows at a time, by kernels `torch.compile` (Inductor) fuses — a block's distances
-are built once per call into a cache-sized buffer and reduced in place:
+Past `world.ONE_PASS` entries the world's [U, E, B] pair tables (136M entries a step at N = 256, B = 1024) cost more
+to build, store and re-read than the arithmetic on them: eager, each entry is written and read by ~30 separate ops.
+Here the results a step needs from the pairs are computed straight from the positions and masks, a few UAV rows at a
+time, by kernels `torch.compile` (Inductor) fuses — each call's distances built once into a cache-sized block and
+reduced there:
 
 - `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (`World._topk_select`'s
   order), as k passes of a masked minimum (the value, then the first index holding it);
-- `contact`: the soft contact force summed over every UAV and obstacle (`World.contact_force`'s all-pairs sum);
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`).
 
-Each distance is `norm(p_j − p_i) + hidden`, the all-pairs table's entry, with one difference: the compiled `sqrt` is
-IEEE's correctly rounded one, while this torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured:
-`torch.sqrt` against NumPy on 1M floats), so a distance here can be 1 ulp from the table's, and two bodies whose
-distances are within one ulp may swap (``tests/envs/test_streamed.py`` pins everything else to the tables).
+The world takes its contact force from the selected UAVs (`world.CONTACT_K`). Each distance is the table's entry
+``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's correctly rounded one, while this
+torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured: `torch.sqrt` against NumPy on 1M floats), so
+a distance here can be 1 ulp from the table's and two bodies within one ulp of each other may swap
+(``tests/envs/test_streamed.py`` pins the rest to the tables, and everything bit for bit with the kernels eager).
 
-Hand-written: TorchRL and VMAS build all-pairs tensors (VMAS's collisions too); `torch.cdist` + `topk` is that
-form. Without a C++ compiler (or where Inductor fails) the same functions run eagerly, with one warning: the same
-results, more slowly. Compiling costs ~10–40 s once per shape a process sees (Inductor's cache makes it ~1 s after).
+Hand-written: TorchRL and VMAS build all-pairs tensors (VMAS's collisions too); `torch.cdist` + `topk` is that form.
+Without a C++ compiler (or where Inductor fails) the same functions run eagerly, with one warning: the same results,
+more slowly. Compiling costs seconds once per shape a process sees (Inductor's disk cache makes it ~1 s after).
 """
 
 from __future__ import annotations
@@ -61,13 +61,12 @@ def _select(q, qa, p, pa, me, k: int):
     at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, 1, m, 1)  # (float indices: exact below 2^24)
     vals, idx = [], []
     x = d
-    for j in range(k):
-        if j:  # the bodies after the last one taken, in (distance, index) order
-            x = torch.where((d > v) | ((d == v) & (at > i)), d, float("inf"))
+    for _ in range(k):
         v = x.amin(2, keepdim=True)
         i = torch.where(x == v, at, float("inf")).amin(2, keepdim=True)  # the first index holding the minimum
         vals.append(v)
         idx.append(i)
+        x = torch.where((d > v) | ((d == v) & (at > i)), d, float("inf"))  # the bodies after it, (distance, index)
     return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 

@@ -37,9 +37,9 @@ ONE_PASS, PAIR_CHUNK = 1 << 21, spatial.CHUNK
 """Pair tables ([UAV rows, m, B]) of at most `ONE_PASS` elements are built in one pass, as always (the trainer's batch,
 the tests' sizes, N <= 24 at B = 1024, N <= 96 at B = 64). A larger world keeps no tables (`STREAM`: 3-4x faster at
 N = 96-256); where it still builds them — under `torch.compile`, or with `STREAM` off — they are built in chunks of UAV
-rows of at most `PAIR_CHUNK` elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance tables', and each chunk's
-temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reused instead of page-faulted in afresh
-every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
+rows of at most `PAIR_CHUNK` elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance
+tables', and each chunk's temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reused instead
+of page-faulted in afresh every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
 the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked step to the one-pass one bit
 for bit)."""
 

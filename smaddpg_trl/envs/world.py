@@ -39,9 +39,9 @@ the tests' sizes, N <= 24 at B = 1024, N <= 96 at B = 64). A larger world keeps 
 N = 96-256); where it still builds them — under `torch.compile`, or with `STREAM` off — they are built in chunks of UAV
 rows of at most `PAIR_CHUNK` elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance
 tables', and each chunk's temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reused instead
-of page-faulted in afresh every step — what made the one-pass form slow past ~2M elements (README "World speed", session 15). Each element gets
-the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked step to the one-pass one bit
-for bit)."""
+of page-faulted in afresh every step — what made the one-pass form slow past ~2M elements (README "World speed",
+session 15). Each element gets the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked
+step to the one-pass one bit for bit)."""
 
 STREAM = True
 """Above `ONE_PASS` (and not under `torch.compile`) the world keeps no pair tables: its selections, contact force and

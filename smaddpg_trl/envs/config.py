@@ -116,8 +116,9 @@ class WorldConfig:
     """Nearest landmarks in a local observation."""
     neighbour_search: str = "all_pairs"
     """How the eager step finds each UAV's nearest UAVs and landmarks: ``all_pairs`` (every UAV–body distance, the
-    default) or ``blocks`` (`envs.spatial.knn`: Morton-sorted blocks pruned by their bounding boxes, the same
-    neighbours, order and distances; issue 12, not yet faster — README "World speed", session 17)."""
+    default; past `world.ONE_PASS` entries in compiled kernels that keep no tables, `envs.streamed`) or ``blocks``
+    (`envs.spatial.knn`: Morton-sorted blocks pruned by their bounding boxes, the same neighbours, order and
+    distances; issue 12, not yet faster — README "World speed", session 17)."""
     contact_features: bool = False
     """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next (issue 11): the
     surface gap now, the smallest gap over the next ``contact_horizon`` s if both keep their velocities, and the

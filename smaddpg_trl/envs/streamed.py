@@ -107,7 +107,7 @@ def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
 
 def _run(name: str, q, qa, p, pa, me, *const) -> list:
     """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
-    (`_dist`): [(rows, result)]."""
+    (`_dist`): the results, in row order."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
     pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
     ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
@@ -116,8 +116,8 @@ def _run(name: str, q, qa, p, pa, me, *const) -> list:
     for i in range(0, R, per):
         r = slice(i, min(i + per, R))
         mr = None if me is None else me[r].view(-1, 1, m, 1)
-        out.append((r, _call(name, ql[:, r], qal[r], pl, pal, mr, *const) if name == "select" else
-                    _call(name, ql[:, r], qal[r], pl, pal)))
+        out.append(_call(name, ql[:, r], qal[r], pl, pal, mr, *const) if name == "select" else
+                   _call(name, ql[:, r], qal[r], pl, pal))
     return out
 
 
@@ -131,7 +131,7 @@ def select(q, qa, p, pa, me, k: int) -> tuple[torch.Tensor, torch.Tensor]:
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
     the query is the body itself. Needs k <= m."""
     out = _run("select", q, qa, p, pa, me, k)
-    idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*(o for _, o in out)))
+    idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
     return _unlanes(idx, B).long(), _unlanes(d, B).contiguous()
 
@@ -140,6 +140,6 @@ def closest(q, qa, p, pa) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
     the all-pairs table's ``amin(0)``, BIG or more if none."""
     out = None
-    for _, d in _run("closest", q, qa, p, pa, None):
+    for d in _run("closest", q, qa, p, pa, None):
         out = d if out is None else torch.minimum(out, d)
     return _unlanes(out, q.shape[2]).contiguous()

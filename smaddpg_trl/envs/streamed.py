@@ -8,9 +8,11 @@ reduced there:
 
 - `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (`World._topk_select`'s
   order), as k passes of a masked minimum (the value, then the first index holding it);
-- `closest`: each body's distance to its closest visible UAV (`World.closest_uav`).
+- `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
+- `contact`: the soft contact force summed over every pair, for a crowded world (below).
 
-The world takes its contact force from the selected UAVs (`world.CONTACT_K`). Each distance is the table's entry
+The world takes its contact force from the selected UAVs (`world.CONTACT_K`), or from `contact` when too many UAVs
+are crowded for that (`world.CROWDED`). Each distance is the table's entry
 ``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's correctly rounded one, while this
 torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured: `torch.sqrt` against NumPy on 1M floats), so
 a distance here can be 1 ulp from the table's and two bodies within one ulp of each other may swap
@@ -70,11 +72,17 @@ def _select(q, qa, p, pa, me, k: int):
     return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 
+def _contact(q, qa, p, pa, me, contact_d, scale: float, margin: float):
+    d = _dist(q, qa, p, pa, me)
+    mag = scale * torch.nn.functional.softplus(-(d - contact_d) / margin)
+    return -((p - q) * (mag / d.clamp_min(1e-6))).sum(3)  # [3, R, nb, L]
+
+
 def _closest(q, qa, p, pa):
     return _dist(q, qa, p, pa, None).amin(0)  # [nb, m, L]
 
 
-_KERNELS = {"select": _select, "closest": _closest}
+_KERNELS = {"select": _select, "contact": _contact, "closest": _closest}
 
 
 def _kernel(name: str):
@@ -105,9 +113,9 @@ def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
     return x.unflatten(-1, (-1, L)).transpose(-2, -3).contiguous()
 
 
-def _run(name: str, q, qa, p, pa, me, *const) -> list:
+def _run(name: str, q, qa, p, pa, per_row: tuple = (), *const) -> list:
     """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
-    (`_dist`): the results, in row order."""
+    (`_dist`): the results, in row order. ``per_row``: [R, m, 1] tensors (or None) cut by rows."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
     pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
     ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
@@ -115,9 +123,8 @@ def _run(name: str, q, qa, p, pa, me, *const) -> list:
     out = []
     for i in range(0, R, per):
         r = slice(i, min(i + per, R))
-        mr = None if me is None else me[r].view(-1, 1, m, 1)
-        out.append(_call(name, ql[:, r], qal[r], pl, pal, mr, *const) if name == "select" else
-                   _call(name, ql[:, r], qal[r], pl, pal))
+        rows = (None if x is None else x[r].view(-1, 1, m, 1) for x in per_row)
+        out.append(_call(name, ql[:, r], qal[r], pl, pal, *rows, *const))
     return out
 
 
@@ -130,7 +137,7 @@ def select(q, qa, p, pa, me, k: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
     the query is the body itself. Needs k <= m."""
-    out = _run("select", q, qa, p, pa, me, k)
+    out = _run("select", q, qa, p, pa, (me,), k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
     return _unlanes(idx, B).long(), _unlanes(d, B).contiguous()
@@ -140,6 +147,14 @@ def closest(q, qa, p, pa) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
     the all-pairs table's ``amin(0)``, BIG or more if none."""
     out = None
-    for d in _run("closest", q, qa, p, pa, None):
+    for d in _run("closest", q, qa, p, pa):
         out = d if out is None else torch.minimum(out, d)
     return _unlanes(out, q.shape[2]).contiguous()
+
+
+def contact(q, qa, p, pa, me, contact_d, scale: float, margin: float) -> torch.Tensor:
+    """The soft contact force of every pair, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)``
+    [3, R, B] over the bodies p [3, m, B] (``contact_d`` [R, m, 1]; gap = d − contact_d): `World.contact_force`'s
+    all-pairs sum, for a world too crowded for its selection's fallback."""
+    out = _run("contact", q, qa, p, pa, (me, contact_d), scale, margin)
+    return (torch.cat(out, 1) if len(out) > 1 else out[0]).flatten(-2)[..., : q.shape[2]].contiguous()  # [3, R, B]

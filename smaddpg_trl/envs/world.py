@@ -62,6 +62,11 @@ back to every UAV) with its 3 nearest in 3-11% of (UAV, env) pairs, with 4 in ~2
 none. Each selected UAV is one more pass over the pairs (~40 ms at B = 1024, N = 256); the exact all-pairs force, which
 this replaces, cost ~0.9 s a step there — more than the selections and the rest of the geometry together."""
 
+CROWDED = 0.02
+"""The share of crowded (UAV, env) pairs past which the streamed step sums every pair's contact force in a compiled
+kernel (`streamed.contact`, ~0.9 s at B = 1024, N = 256) instead of falling back row by row eagerly (three tight
+clusters per env crowd every UAV: 13-30 s a step there)."""
+
 CONTACT_REACH = 20.0
 """UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes), or every UAV
 when the last of them is within 20 contact margins of contact (a crowd). A pair left out is then more than 20 margins
@@ -246,8 +251,15 @@ class World:
         force = self._push(rel, d, gap)  # [3, U, B]
         if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
             crowded = (gap[:, -1] < CONTACT_REACH * cfg.contact_margin) & (self.act[:U] > 0.5)
-            qi, bi = crowded.nonzero(as_tuple=True)
-            if len(qi):
+            crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
+            if self.mode == "streamed" and len(crowd_q) > CROWDED * U * self.B:  # every pair, compiled
+                c = slice(0, U + self.O)
+                return streamed.contact(self.p[:, :U], self.act[:U], self.p[:, c], self.act[c], self.not_self[:, c],
+                                        self.contact_d[:, c], cfg.contact_force * cfg.contact_margin,
+                                        cfg.contact_margin)
+            per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
+            for f0 in range(0, len(crowd_q), per):
+                qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
                 rel_f = self.p[:, :U, bi] - self.p[:, qi, bi].unsqueeze(1)  # [3, U, F]
                 others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
                 d_f = norm(rel_f) + (1.0 - self.act[:U, bi] * self.act[qi, bi] * others) * BIG  # [U, F]

@@ -119,3 +119,21 @@ def test_streamed_kernels_compiled_match_the_tables(monkeypatch):
     torch.testing.assert_close(got["neighbours"], ref["neighbours"], rtol=1e-5, atol=1e-5)
     for k in ("min_gap", "closest_uav", "force"):
         torch.testing.assert_close(got[k], ref[k], rtol=1e-6, atol=1e-5)
+
+
+def test_a_crowded_world_sums_every_pair(monkeypatch, eager_kernels):
+    """Three tight clusters per env crowd every UAV (`world.CROWDED`): the force is then every pair's sum
+    (`streamed.contact`), the tables' to float rounding; a spread world takes the selected UAVs instead."""
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    calls = []
+    contact = streamed.contact
+    monkeypatch.setattr(streamed, "contact", lambda *a, **kw: calls.append(1) or contact(*a, **kw))
+    env = make_env("planning", num_envs=4, n_agents=20, max_agents=20, seed=2)
+    env.reset()
+    w = env.world
+    for kind, crowded in (("clustered", True), ("random", False)):
+        _layout(w, kind, torch.Generator().manual_seed(2))
+        calls.clear()
+        ref, got = _both(w, monkeypatch)
+        assert bool(calls) == crowded, kind
+        torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)

@@ -114,15 +114,18 @@ PAIR_TABLE_CAP_GB = 4.0
 
 def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
     """The world's pair tables in GB for deception at N (U = N + 1 UAVs, E = U + obstacles + N landmarks): ``dist``
-    and ``gap`` [U, E, B], and the vector tables [3, U, E, B] and the contact force's [3, U, U + O, B]; 0 past
-    `world.ONE_PASS` entries, where the world keeps none (`world.STREAM`: `envs.streamed`'s kernels)."""
+    and ``gap`` [U, E, B], and where they are built in one pass (`world.ONE_PASS`) also ``rel`` [3, U, E, B] and the
+    contact force's [3, U, U + O, B] product; 0 past `world.ONE_PASS` entries, where the world keeps none
+    (`world.STREAM`: `envs.streamed`'s kernels)."""
     from smaddpg_trl.envs import world
 
     U = N + 1
     E = U + n_obstacles + N
-    if U * E * B > world.ONE_PASS and world.STREAM:
+    one_pass = U * E * B <= world.ONE_PASS
+    if not one_pass and world.STREAM:
         return 0.0
-    return 4 * B * U * (2 * E + 3 * E + 3 * (U + n_obstacles)) / 1e9
+    vectors = 3 * E + 3 * (U + n_obstacles) if one_pass else 0
+    return 4 * B * U * (2 * E + vectors) / 1e9
 
 
 def _one(scenario: str, B: int, N: int, compile: bool) -> dict:

@@ -68,10 +68,10 @@ kernel (`streamed.contact`, ~0.9 s at B = 1024, N = 256) instead of falling back
 clusters per env crowd every UAV: 13-30 s a step there)."""
 
 CONTACT_REACH = 20.0
-"""UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes), or every UAV
-when the last of them is within 20 contact margins of contact (a crowd). A pair left out is then more than 20 margins
-from contact: its force k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9 (the all-pairs step sums
-every pair, most of them 0 or subnormal)."""
+"""UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes; the streamed
+step: its `CONTACT_K` nearest), or every UAV when the last of them is within 20 contact margins of contact (a crowd).
+A pair left out is then more than 20 margins from contact: its force k · margin · softplus(−gap / margin) is below
+k · margin · 2.1e-9 (the all-pairs step sums every pair, most of them 0 or subnormal)."""
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
@@ -245,10 +245,8 @@ class World:
         cfg, U = self.cfg, self.U
         q = self.p[:, :U].unsqueeze(2)
         idx, d = self._sel["uav"]
-        rel = torch.gather(self.p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
-                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
         gap = d - self.contact_d[:, :1]
-        force = self._push(rel, d, gap)  # [3, U, B]
+        crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
         if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
             crowded = (gap[:, -1] < CONTACT_REACH * cfg.contact_margin) & (self.act[:U] > 0.5)
             crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
@@ -257,13 +255,16 @@ class World:
                 return streamed.contact(self.p[:, :U], self.act[:U], self.p[:, c], self.act[c], self.not_self[:, c],
                                         self.contact_d[:, c], cfg.contact_force * cfg.contact_margin,
                                         cfg.contact_margin)
-            per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
-            for f0 in range(0, len(crowd_q), per):
-                qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
-                rel_f = self.p[:, :U, bi] - self.p[:, qi, bi].unsqueeze(1)  # [3, U, F]
-                others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
-                d_f = norm(rel_f) + (1.0 - self.act[:U, bi] * self.act[qi, bi] * others) * BIG  # [U, F]
-                force[:, qi, bi] = self._push(rel_f, d_f, d_f - self.contact_d[0, 0, 0], dim=1)
+        rel = torch.gather(self.p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
+                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+        force = self._push(rel, d, gap)  # [3, U, B]
+        per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
+        for f0 in range(0, len(crowd_q), per):
+            qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
+            rel_f = self.p[:, :U, bi] - self.p[:, qi, bi].unsqueeze(1)  # [3, U, F]
+            others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
+            d_f = norm(rel_f) + (1.0 - self.act[:U, bi] * self.act[qi, bi] * others) * BIG  # [U, F]
+            force[:, qi, bi] = self._push(rel_f, d_f, d_f - self.contact_d[0, 0, 0], dim=1)
         if self.O:
             d_o, gap_o = self._sel["obstacles"]
             force = force + self._push(self.p[:, self.obstacles].unsqueeze(1) - q, d_o, gap_o)
@@ -311,7 +312,7 @@ class World:
             if STREAM and U * self.E * self.B > ONE_PASS:
                 return self._geometry_selected("streamed")
         self.mode, self._sel = "tables", {}
-        if visibility or self.hidden is None:  # (None: the spatial step ran last)
+        if visibility or self.hidden is None:  # (None: the spatial or streamed step ran last)
             self.hidden = self._pair_table(
                 lambda r: (1.0 - self.act.unsqueeze(0) * self.act[r].unsqueeze(1) * self.not_self[r]) * BIG)
         # the last step's tables go first; the vector table [3, U, E, B] is kept only when built in one pass (else

@@ -33,18 +33,24 @@ def _layout(w, kind: str, gen: torch.Generator) -> None:
     w.v = torch.randn(w.v.shape, generator=gen)
 
 
+def outputs(w) -> dict:
+    """Every geometry output of the world's last `geometry` (the flags, gaps, features, nearest target, closest UAV and
+    contact force) — what two ways of stepping one state are compared on."""
+    o = {k: getattr(w, k).clone() for k in OUT}
+    o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
+    o["nearest_landmark"] = w.nearest_landmark()
+    o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
+    o["force"] = w.contact_force()
+    return o
+
+
 def _both(w):
     """Every geometry output of the all-pairs step and of the spatial step, from one state."""
     out = {}
     for mode in (False, True):
         w.spatial = mode
         w.geometry()
-        o = {k: getattr(w, k).clone() for k in OUT}
-        o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
-        o["nearest_landmark"] = w.nearest_landmark()
-        o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
-        o["force"] = w.contact_force()
-        out[mode] = o
+        out[mode] = outputs(w)
     return out[False], out[True]
 
 

@@ -16,7 +16,7 @@ import smaddpg_trl.envs.world as world_mod
 from smaddpg_trl.envs import make_env, streamed
 from smaddpg_trl.envs.world import BIG
 
-from .test_spatial import OUT, _layout
+from .test_spatial import OUT, _layout, outputs
 
 
 @pytest.fixture
@@ -31,12 +31,7 @@ def _both(w, monkeypatch):
         monkeypatch.setattr(world_mod, "STREAM", stream)
         w.geometry()
         assert w.mode == ("streamed" if stream else "tables") and (w.dist is None) == stream
-        o = {k: getattr(w, k).clone() for k in OUT}
-        o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
-        o["nearest_landmark"] = w.nearest_landmark()
-        o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
-        o["force"] = w.contact_force()
-        out[stream] = o
+        out[stream] = outputs(w)
     return out[False], out[True]
 
 
@@ -84,24 +79,12 @@ def test_a_streamed_rollout_is_the_tables_rollout(scenario, monkeypatch, eager_k
     from .test_world_ops import _rollout
 
     kw = dict(contact_features=True, n_obstacles=3)
-    monkeypatch.setattr(world_mod, "STREAM", False)
     ref = _rollout(scenario, 5, 25, 150, monkeypatch, **kw)  # the chunked tables (it undoes its patches)
     monkeypatch.setattr(streamed, "COMPILE", False)
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
-    env = make_env(scenario, num_envs=5, n_agents=5, max_agents=7, seed=3, **kw)
-    gen = torch.Generator().manual_seed(0)
-    td = env.reset()
-    for step in range(25):
-        act = env.full_action_spec.zero()
-        for key in act.keys(True, True):
-            if key[-1] == "action":
-                act.set(key, torch.rand(act.get(key).shape, generator=gen) * 2 - 1)
-        td = env.step(td.update(act))
-        a = ref[step]
-        bad = [k for k in a.keys(True, True) if not (a[k] == td["next"][k]).all()]
+    got = _rollout(scenario, 5, 25, 150, monkeypatch, stream=True, **kw)
+    for step, (a, b) in enumerate(zip(ref, got)):
+        bad = [k for k in a.keys(True, True) if not (a[k] == b[k]).all()]
         assert not bad, f"step {step}: {bad}"
-        td = td["next"].exclude("reward", "done", "terminated", "truncated")
-    assert env.world.mode == "streamed"
 
 
 def test_streamed_kernels_compiled_match_the_tables(monkeypatch):

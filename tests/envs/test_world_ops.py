@@ -97,14 +97,16 @@ def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, cf, tie, 
                                    atol=0)
 
 
-def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, **world) -> list:
-    """Every output of `steps` steps under fixed random actions, with pair tables in chunks of ``chunk`` elements."""
+def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, stream: bool = False,
+             **world) -> list:
+    """Every output of `steps` steps under fixed random actions, with pair tables in chunks of ``chunk`` elements (or,
+    ``stream``, past `ONE_PASS` without tables: `world.STREAM`)."""
     import smaddpg_trl.envs.world as world_mod
 
     if chunk is not None:
         monkeypatch.setattr(world_mod, "PAIR_CHUNK", chunk)
         monkeypatch.setattr(world_mod, "ONE_PASS", 0)
-        monkeypatch.setattr(world_mod, "STREAM", False)  # the chunked tables (`test_streamed.py` checks the rest)
+        monkeypatch.setattr(world_mod, "STREAM", stream)  # False: the chunked tables (`test_streamed.py`: True)
     env = make_env(scenario, num_envs=5, n_agents=n, max_agents=n + 2, seed=3, **world)
     gen = torch.Generator().manual_seed(0)
     td, outs = env.reset(), []
@@ -116,7 +118,8 @@ def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, 
         td = env.step(td.update(act))
         outs.append(td.get("next").clone())
         td = td.get("next").exclude("reward", "done", "terminated", "truncated")
-    assert (env.world.rel is None) == (chunk is not None)  # the chunked path was the one taken
+    assert (env.world.rel is None) == (chunk is not None)  # the chunked (or streamed) path was the one taken
+    assert env.world.mode == ("streamed" if stream else "tables")
     monkeypatch.undo()
     return outs
 

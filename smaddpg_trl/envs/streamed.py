@@ -95,7 +95,10 @@ def _kernel(name: str):
 
 def _call(name: str, *args, **kw):
     try:
-        return _kernel(name)(*args, **kw)
+        # (the env's compiled step may run with guard evaluation skipped, `UAVEnv._step`; these kernels see several
+        # shapes — a world's last row chunk — so their guards always run)
+        with torch.compiler.set_stance("default"):
+            return _kernel(name)(*args, **kw)
     except Exception as e:  # no C++ compiler, an op Inductor lacks: the same function eagerly, one warning
         if not COMPILE or _failed:
             raise
@@ -117,15 +120,24 @@ def _run(name: str, q, qa, p, pa, per_row: tuple = (), *const) -> list:
     """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
     (`_dist`): the results, in row order. ``per_row``: [R, m, 1] tensors (or None) cut by rows."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
-    pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
-    ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
-    per = max(1, CHUNK // max(m * B, 1))
-    out = []
-    for i in range(0, R, per):
-        r = slice(i, min(i + per, R))
-        rows = (None if x is None else x[r].view(-1, 1, m, 1) for x in per_row)
-        out.append(_call(name, ql[:, r], qal[r], pl, pal, *rows, *const))
+    # (inference mode whatever the caller's: the env's compiled step calls these ops in it, its reset does not, and the
+    # kernels' guards tell the two apart — each kernel would be compiled twice, and Dynamo keeps 8 graphs a function)
+    with torch.inference_mode():
+        pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
+        ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
+        per_row = [None if x is None else x.clone() for x in per_row]  # ([R, m, 1]: inference tensors too)
+        per = max(1, CHUNK // max(m * B, 1))
+        out = []
+        for i in range(0, R, per):
+            r = slice(i, min(i + per, R))
+            rows = (None if x is None else x[r].view(-1, 1, m, 1) for x in per_row)
+            out.append(_call(name, ql[:, r], qal[r], pl, pal, *rows, *const))
     return out
+
+
+def _plain(x: torch.Tensor) -> torch.Tensor:
+    """``x`` as a normal tensor (`_run` computes in inference mode; a caller may write into what it gets)."""
+    return x.clone() if x.is_inference() else x
 
 
 def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
@@ -133,28 +145,52 @@ def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
     return x.transpose(-2, -3).flatten(-2)[..., :B]
 
 
-def select(q, qa, p, pa, me, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+@torch.library.custom_op("smaddpg_trl::streamed_select", mutates_args=())
+def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
+           k: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
     the query is the body itself. Needs k <= m."""
     out = _run("select", q, qa, p, pa, (me,), k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
-    return _unlanes(idx, B).long(), _unlanes(d, B).contiguous()
+    return _plain(_unlanes(idx, B).long()), _plain(_unlanes(d, B).contiguous())
 
 
-def closest(q, qa, p, pa) -> torch.Tensor:
+@torch.library.custom_op("smaddpg_trl::streamed_closest", mutates_args=())
+def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
     the all-pairs table's ``amin(0)``, BIG or more if none."""
     out = None
     for d in _run("closest", q, qa, p, pa):
         out = d if out is None else torch.minimum(out, d)
-    return _unlanes(out, q.shape[2]).contiguous()
+    return _plain(_unlanes(out, q.shape[2]).contiguous())
 
 
-def contact(q, qa, p, pa, me, contact_d, scale: float, margin: float) -> torch.Tensor:
+@torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
+def contact(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
+            contact_d: torch.Tensor, scale: float, margin: float) -> torch.Tensor:
     """The soft contact force of every pair, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)``
     [3, R, B] over the bodies p [3, m, B] (``contact_d`` [R, m, 1]; gap = d − contact_d): `World.contact_force`'s
     all-pairs sum, for a world too crowded for its selection's fallback."""
     out = _run("contact", q, qa, p, pa, (me, contact_d), scale, margin)
-    return (torch.cat(out, 1) if len(out) > 1 else out[0]).flatten(-2)[..., : q.shape[2]].contiguous()  # [3, R, B]
+    return _plain((torch.cat(out, 1) if len(out) > 1 else out[0]).flatten(-2)[..., : q.shape[2]].contiguous())
+
+
+# Opaque to an enclosing `torch.compile` (the env's whole step, `make_env(..., compile=True)`): Dynamo traces these
+# ops as one node each (their shapes below) and calls them at run time, so a compiled step of a large world keeps no
+# pair tables either, and fuses everything around them.
+@select.register_fake
+def _(q, qa, p, pa, me, k):
+    R, B = q.shape[1], q.shape[2]
+    return q.new_empty((R, k, B), dtype=torch.long), q.new_empty((R, k, B))
+
+
+@closest.register_fake
+def _(q, qa, p, pa):
+    return p.new_empty(p.shape[1:])
+
+
+@contact.register_fake
+def _(q, qa, p, pa, me, contact_d, scale, margin):
+    return q.new_empty(q.shape)

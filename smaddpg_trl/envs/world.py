@@ -92,6 +92,54 @@ def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor
     return (x >> 8).float() * (1.0 / (1 << 24))
 
 
+def _push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, margin: float,
+          dim: int = 2) -> torch.Tensor:
+    """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``; ``scale`` =
+    contact_force · contact_margin."""
+    mag = scale * torch.nn.functional.softplus(-gap / margin)
+    return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
+
+
+@torch.library.custom_op("smaddpg_trl::selected_contact", mutates_args=())
+def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
+                     gap_o: torch.Tensor, not_self: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
+                     all_pairs: bool) -> torch.Tensor:
+    """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
+    UAV for a crowded one (`CONTACT_REACH`: its last selected UAV within 20 margins of contact) and every obstacle
+    (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) a crowded world (`CROWDED`) sums every pair in
+    `streamed.contact` instead. p [3, E, B], act [E, B], not_self and contact_d [U, E, 1] as `World` keeps them.
+    An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
+    calls it as one node instead of breaking its graph there."""
+    U, O = idx.shape[0], d_o.shape[1]
+    q = p[:, :U].unsqueeze(2)
+    gap = d - contact_d[:, :1]
+    crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
+    if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
+        crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
+        crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
+        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair, compiled
+            c = slice(0, U + O)
+            return streamed.contact(p[:, :U], act[:U], p[:, c], act[c], not_self[:, c], contact_d[:, c], scale,
+                                    margin)
+    rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2, idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+    force = _push(rel, d, gap, scale, margin)  # [3, U, B]
+    per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
+    for f0 in range(0, len(crowd_q), per):
+        qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
+        rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
+        others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
+        d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
+        force[:, qi, bi] = _push(rel_f, d_f, d_f - contact_d[0, 0, 0], scale, margin, dim=1)
+    if O:
+        force = force + _push(p[:, U : U + O].unsqueeze(1) - q, d_o, gap_o, scale, margin)
+    return force
+
+
+@selected_contact.register_fake
+def _(p, act, idx, d, d_o, gap_o, not_self, contact_d, scale, margin, all_pairs):
+    return p.new_empty((3, idx.shape[0], p.shape[2]))
+
+
 class World:
     def __init__(self, cfg: WorldConfig, batch: int, n_uav: int, n_obstacles: int, n_landmarks: int,
                  device: torch.device, generator: torch.Generator, use_spatial: bool | None = None):
@@ -240,41 +288,11 @@ class World:
 
     def _contact_force_selected(self) -> torch.Tensor:
         """`contact_force` from the selected nearest UAVs (``k_agents`` in the spatial step, `CONTACT_K` streamed) and
-        every obstacle; a UAV whose last selected UAV is within `CONTACT_REACH` margins of contact feels every UAV (the
-        fallback)."""
-        cfg, U = self.cfg, self.U
-        q = self.p[:, :U].unsqueeze(2)
-        idx, d = self._sel["uav"]
-        gap = d - self.contact_d[:, :1]
-        crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
-        if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
-            crowded = (gap[:, -1] < CONTACT_REACH * cfg.contact_margin) & (self.act[:U] > 0.5)
-            crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
-            if self.mode == "streamed" and len(crowd_q) > CROWDED * U * self.B:  # every pair, compiled
-                c = slice(0, U + self.O)
-                return streamed.contact(self.p[:, :U], self.act[:U], self.p[:, c], self.act[c], self.not_self[:, c],
-                                        self.contact_d[:, c], cfg.contact_force * cfg.contact_margin,
-                                        cfg.contact_margin)
-        rel = torch.gather(self.p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
-                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
-        force = self._push(rel, d, gap)  # [3, U, B]
-        per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
-        for f0 in range(0, len(crowd_q), per):
-            qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
-            rel_f = self.p[:, :U, bi] - self.p[:, qi, bi].unsqueeze(1)  # [3, U, F]
-            others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
-            d_f = norm(rel_f) + (1.0 - self.act[:U, bi] * self.act[qi, bi] * others) * BIG  # [U, F]
-            force[:, qi, bi] = self._push(rel_f, d_f, d_f - self.contact_d[0, 0, 0], dim=1)
-        if self.O:
-            d_o, gap_o = self._sel["obstacles"]
-            force = force + self._push(self.p[:, self.obstacles].unsqueeze(1) - q, d_o, gap_o)
-        return force
-
-    def _push(self, rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, dim: int = 2) -> torch.Tensor:
-        """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``."""
+        every obstacle, every UAV for a crowded UAV: `selected_contact`."""
         cfg = self.cfg
-        mag = cfg.contact_force * cfg.contact_margin * torch.nn.functional.softplus(-gap / cfg.contact_margin)
-        return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
+        d_o, gap_o = self._sel["obstacles"]
+        return selected_contact(self.p, self.act, *self._sel["uav"], d_o, gap_o, self.not_self, self.contact_d,
+                                cfg.contact_force * cfg.contact_margin, cfg.contact_margin, self.mode == "streamed")
 
     def row_chunks(self, m: int) -> list[slice]:
         """UAV rows in one chunk while the pair tables [U, m, B] hold at most `ONE_PASS` elements, else in chunks of
@@ -306,11 +324,10 @@ class World:
         pairs see each other (`act` changed: init, reset, start-state copies); a step moves bodies only and reuses
         the last mask, `BIG` on hidden pairs [U, E, B]."""
         cfg, U = self.cfg, self.U
-        if not torch.compiler.is_compiling():
-            if self.spatial:
-                return self._geometry_selected("spatial")
-            if STREAM and U * self.E * self.B > ONE_PASS:
-                return self._geometry_selected("streamed")
+        if self.spatial and not torch.compiler.is_compiling():
+            return self._geometry_selected("spatial")
+        if STREAM and U * self.E * self.B > ONE_PASS:  # (`streamed`'s ops are opaque to torch.compile: both paths)
+            return self._geometry_selected("streamed")
         self.mode, self._sel = "tables", {}
         if visibility or self.hidden is None:  # (None: the spatial or streamed step ran last)
             self.hidden = self._pair_table(

@@ -58,3 +58,40 @@ def test_a_failed_compile_steps_eagerly_with_one_warning():
             te = eager.step(te.update(act.clone()))["next"]
     for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward")]:
         assert torch.equal(tc[key], te[key])
+
+
+def test_a_compiled_large_world_streams_in_one_graph(monkeypatch):
+    """Past `world.ONE_PASS` the compiled step keeps no pair tables either: `streamed`'s selections and the contact
+    force are ops Dynamo calls as one node each (no graph break), and it steps the eager step's world — on a spread
+    layout and on a crowded one (every pair's force, `world.CROWDED`)."""
+    from torch._dynamo.utils import counters
+
+    import smaddpg_trl.envs.world as world_mod
+
+    from .test_spatial import _layout
+
+    from smaddpg_trl.envs import streamed
+
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)  # every size streams
+    calls, contact = [], streamed.contact
+    monkeypatch.setattr(streamed, "contact", lambda *a: calls.append(1) or contact(*a))
+    kw = dict(num_envs=16, n_agents=12, max_agents=12, seed=3, contact_features=True)
+    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
+    te, tc = eager.reset(), comp.reset()
+    counters.clear()
+    torch.manual_seed(3)
+    for t in range(8):
+        if t >= 4:  # three tight clusters per env (again each step, before the contacts spread them): a crowded world
+            for env in (eager, comp):
+                _layout(env.world, "clustered", torch.Generator().manual_seed(t))
+                env.world.geometry()
+        act = eager.full_action_spec.rand()
+        te = eager.step(te.update(act.clone()))["next"]
+        tc = comp.step(tc.update(act.clone()))["next"]
+        assert comp._compiled and comp.world.mode == eager.world.mode == "streamed"
+        assert bool(calls) == (t >= 4), t  # the crowded world's all-pairs force, eager and compiled
+        calls.clear()
+        for key in [("agents", "position"), ("agents", "velocity"), ("agents", "observation"), ("agents", "reward"),
+                    ("adversary", "observation"), ("adversary", "uav_set")]:
+            torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
+    assert not counters["graph_break"], dict(counters["graph_break"])

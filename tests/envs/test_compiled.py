@@ -67,10 +67,9 @@ def test_a_compiled_large_world_streams_in_one_graph(monkeypatch):
     from torch._dynamo.utils import counters
 
     import smaddpg_trl.envs.world as world_mod
+    from smaddpg_trl.envs import streamed
 
     from .test_spatial import _layout
-
-    from smaddpg_trl.envs import streamed
 
     monkeypatch.setattr(world_mod, "ONE_PASS", 0)  # every size streams
     calls, contact = [], streamed.contact

@@ -9,7 +9,7 @@ reduced there:
 - `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (`World._topk_select`'s
   order), as k passes of a masked minimum (the value, then the first index holding it);
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
-- `contact`: the soft contact force summed over every pair, for a crowded world (below).
+- `contact`: the soft contact force summed over every pair of UAVs (each pair once), for a crowded world.
 
 The world takes its contact force from the selected UAVs (`world.CONTACT_K`), or from `contact` when too many UAVs
 are crowded for that (`world.CROWDED`). Each distance is the table's entry
@@ -72,10 +72,10 @@ def _select(q, qa, p, pa, me, k: int):
     return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 
-def _contact(q, qa, p, pa, me, contact_d, scale: float, margin: float):
-    d = _dist(q, qa, p, pa, me)
-    mag = scale * torch.nn.functional.softplus(-(d - contact_d) / margin)
-    return -((p - q) * (mag / d.clamp_min(1e-6))).sum(3)  # [3, R, nb, L]
+def _contact(q, qa, p, pa, me, contact_d: float, scale: float, margin: float):
+    d = _dist(q, qa, p, pa, me)  # [t, nb, t, L]: a tile of row UAVs against a tile of column UAVs
+    push = (p - q) * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6))
+    return -push.sum(3), push.sum(1)  # the rows' force [3, t, nb, L], the columns' (equal and opposite) [3, nb, t, L]
 
 
 def _closest(q, qa, p, pa):
@@ -168,13 +168,35 @@ def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor
 
 
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
-def contact(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
-            contact_d: torch.Tensor, scale: float, margin: float) -> torch.Tensor:
-    """The soft contact force of every pair, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)``
-    [3, R, B] over the bodies p [3, m, B] (``contact_d`` [R, m, 1]; gap = d − contact_d): `World.contact_force`'s
-    all-pairs sum, for a world too crowded for its selection's fallback."""
-    out = _run("contact", q, qa, p, pa, (me, contact_d), scale, margin)
-    return _plain((torch.cat(out, 1) if len(out) > 1 else out[0]).flatten(-2)[..., : q.shape[2]].contiguous())
+def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float) -> torch.Tensor:
+    """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV, ``−Σ_j rel_ij ·
+    scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d − contact_d): `World.contact_force`'s all-pairs sum
+    over the UAVs, for a world too crowded for its selection's fallback. A pair's push is equal and
+    opposite, so the UAVs are cut into T tiles of t (padded with hidden UAVs) and each pair of tiles is computed once:
+    T (T + 1) / 2 tile pairs of t² entries, ~60% of the U² pairs at U = 257 (the transcendentals are the cost)."""
+    U, B = p.shape[1], p.shape[2]
+    t_max = max(1, int((CHUNK / max(B, 1)) ** 0.5))  # tiles of t² B <= CHUNK entries
+    T = -(-U // t_max)
+    t = -(-U // T)
+    with torch.inference_mode():  # (as `_run`)
+        pad = T * t - U
+        pl = _lanes(torch.nn.functional.pad(p, (0, 0, 0, pad)), LANES)  # [3, nb, T t, L]
+        pal = _lanes(torch.nn.functional.pad(pa, (0, 0, 0, pad)), LANES)  # [nb, T t, L]
+        rows, ra = pl.transpose(1, 2).unsqueeze(3), pal.transpose(0, 1).unsqueeze(2)  # [3, T t, nb, 1, L]
+        cols, ca = pl.unsqueeze(1), pal.unsqueeze(0)  # [3, 1, nb, T t, L]
+        diag = (1.0 - torch.eye(t, dtype=p.dtype, device=p.device)).view(t, 1, t, 1)  # a UAV does not push itself
+        one = torch.ones_like(diag)
+        force = torch.zeros(3, T * t, pl.shape[1], LANES, dtype=p.dtype, device=p.device)
+        for a in range(T):
+            ta = slice(a * t, (a + 1) * t)
+            for b in range(a, T):
+                tb = slice(b * t, (b + 1) * t)
+                f_rows, f_cols = _call("contact", rows[:, ta], ra[ta], cols[:, :, :, tb], ca[:, :, tb],
+                                       diag if a == b else one, contact_d, scale, margin)
+                force[:, ta] += f_rows
+                if a != b:
+                    force[:, tb] += f_cols.transpose(1, 2)
+    return _plain(force.flatten(-2)[:, :U, :B].contiguous())
 
 
 # Opaque to an enclosing `torch.compile` (the env's whole step, `make_env(..., compile=True)`): Dynamo traces these
@@ -192,5 +214,5 @@ def _(q, qa, p, pa):
 
 
 @contact.register_fake
-def _(q, qa, p, pa, me, contact_d, scale, margin):
-    return q.new_empty(q.shape)
+def _(p, pa, contact_d, scale, margin):
+    return p.new_empty(p.shape)

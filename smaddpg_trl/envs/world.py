@@ -106,23 +106,25 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
                      all_pairs: bool) -> torch.Tensor:
     """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
     UAV for a crowded one (`CONTACT_REACH`: its last selected UAV within 20 margins of contact) and every obstacle
-    (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) a crowded world (`CROWDED`) sums every pair in
-    `streamed.contact` instead. p [3, E, B], act [E, B], not_self and contact_d [U, E, 1] as `World` keeps them.
+    (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) a crowded world (`CROWDED`) sums every pair of
+    UAVs in `streamed.contact` instead. p [3, E, B], act [E, B], not_self and contact_d [U, E, 1] as `World` keeps them.
     An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
     calls it as one node instead of breaking its graph there."""
     U, O = idx.shape[0], d_o.shape[1]
     q = p[:, :U].unsqueeze(2)
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
+    force = None
     if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
         crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
         crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
-        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair, compiled
-            c = slice(0, U + O)
-            return streamed.contact(p[:, :U], act[:U], p[:, c], act[c], not_self[:, c], contact_d[:, c], scale,
-                                    margin)
-    rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2, idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
-    force = _push(rel, d, gap, scale, margin)  # [3, U, B]
+        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs, compiled
+            force = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin)
+            crowd_q = crowd_b = idx.new_empty(0)
+    if force is None:
+        rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
+                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+        force = _push(rel, d, gap, scale, margin)  # [3, U, B]
     per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
     for f0 in range(0, len(crowd_q), per):
         qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]

@@ -67,8 +67,25 @@ def _threads() -> int:
     return int(os.environ.get("SMADDPG_BENCH_THREADS", os.cpu_count() or 1))
 
 
-def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25) -> dict:
-    """Agent-steps/s of env.step for one configuration (in this process)."""
+def clustered_layout(world, gen) -> None:
+    """Every body of every env into one of three tight balls (centres uniform in the arena, 4 m spread), random
+    velocities: the crowded layout of the scaling table (issue 12: random and clustered layouts), as
+    ``tests/envs/test_spatial.py`` builds it."""
+    import torch
+
+    lo, span = (world.center - world.half).view(3, 1, 1), (2 * world.half).view(3, 1, 1)
+    c = lo + span * torch.rand(3, 3, world.B, generator=gen)
+    pick = torch.randint(0, 3, (world.E, world.B), generator=gen)
+    world.p = (torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1))
+               + 4.0 * torch.randn(world.p.shape, generator=gen)).to(world.p)
+    world.v = torch.randn(world.v.shape, generator=gen).to(world.v)
+    world.geometry()
+
+
+def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, layout: str = "reset") -> dict:
+    """Agent-steps/s of env.step for one configuration (in this process). ``layout="clustered"``: every timed step
+    starts from the same `clustered_layout` state (restored between steps, untimed: the contacts spread a cluster
+    within a few steps)."""
     import resource
 
     import torch
@@ -90,15 +107,26 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
     one = time.perf_counter() - t0
     n = max(3, int(min_time / max(one, 1e-6)))
     times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(n):
+    if layout == "clustered":
+        w = env.world
+        clustered_layout(w, torch.Generator(device="cpu").manual_seed(0))
+        p0, v0 = w.p.clone(), w.v.clone()
+        for _ in range(5 * n):
+            w.p, w.v = p0.clone(), v0.clone()
+            w.geometry(visibility=False)
+            t0 = time.perf_counter()
             td = env.step(td.update(act))["next"]
-        times.append((time.perf_counter() - t0) / n)
+            times.append(time.perf_counter() - t0)
+    else:
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                td = env.step(td.update(act))["next"]
+            times.append((time.perf_counter() - t0) / n)
     dt = statistics.median(times)
     peak_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
     return {"scenario": scenario, "B": B, "N": N, "agents": n_agents, "compile": compile, "step_ms": dt * 1e3,
-            "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm}
+            "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "layout": layout}
 
 
 def _subprocess(args: list[str], python: str = sys.executable) -> dict:
@@ -128,8 +156,8 @@ def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
     return 4 * B * U * (2 * E + vectors) / 1e9
 
 
-def _one(scenario: str, B: int, N: int, compile: bool) -> dict:
-    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile))])
+def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset") -> dict:
+    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile)), layout])
 
 
 def _fmt_rate(r: float) -> str:
@@ -160,19 +188,24 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
     comp = modes[-1]
     ns = [6, 12, 24] if quick else [6, 12, 24, 48, 96, 256]
     grid = [(b, n) for b in (64, 1024) for n in ns]
-    scal = {(b, n): _one("deception", b, n, comp) if pair_table_gb(b, n) <= PAIR_TABLE_CAP_GB else None
-            for b, n in tqdm(grid if "scaling" in parts else [], desc="N scaling", leave=False)}
+    grid += [(1024, n, "clustered") for n in ns]  # the crowded layout (`clustered_layout`), at the large batch
+    scal = {cfg: _one("deception", cfg[0], cfg[1], comp, *cfg[2:]) if pair_table_gb(*cfg[:2]) <= PAIR_TABLE_CAP_GB
+            else None for cfg in tqdm(grid if "scaling" in parts else [], desc="N scaling", leave=False)}
     if scal:
         print(f"\n| deception, compiled={'yes' if comp else 'no'}: N | N vs 6 | B = 64: ms/step | vs N=6 | peak MB "
-              "| first 3 steps, s | B = 1024: ms/step | vs N=6 | peak MB | first 3 steps, s |")
-        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+              "| first 3 steps, s | B = 1024: ms/step | vs N=6 | peak MB | first 3 steps, s "
+              "| B = 1024, clustered: ms/step | vs N=6 clustered |")
+        print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in ns if scal else []:
         cells = []
-        for b in (64, 1024):
-            r, r6 = scal[(b, n)], scal[(b, 6)]
-            cells += ([f"{r['step_ms']:.2f}", f"{r['step_ms'] / r6['step_ms']:.1f}x", f"{r['peak_mb']:.0f}",
-                       f"{r['warmup_s']:.1f}"] if r
-                      else [f"not run (pair tables ~{pair_table_gb(b, n):.1f} GB)", "", "", ""])
+        for key in ((64, n), (1024, n), (1024, n, "clustered")):
+            r, r6 = scal[key], scal[(key[0], 6, *key[2:])]
+            if not r:
+                cells += [f"not run (pair tables ~{pair_table_gb(*key[:2]):.1f} GB)"] + [""] * (3 - len(key[2:]) * 2)
+                continue
+            cells += [f"{r['step_ms']:.2f}", f"{r['step_ms'] / r6['step_ms']:.1f}x"]
+            if len(key) == 2:
+                cells += [f"{r['peak_mb']:.0f}", f"{r['warmup_s']:.1f}"]
         print(f"| {n} | {n / 6:.0f}x | " + " | ".join(cells) + " |")
 
     if vmas_python and "vmas" in parts:
@@ -597,7 +630,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "_one":
         s, b, n, c = argv[1], int(argv[2]), int(argv[3]), bool(int(argv[4]))
-        print(json.dumps(measure_env(s, b, n, c)))
+        print(json.dumps(measure_env(s, b, n, c, layout=argv[5] if len(argv) > 5 else "reset")))
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -18,6 +18,11 @@ torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured: `torch.s
 a distance here can be 1 ulp from the table's and two bodies within one ulp of each other may swap
 (``tests/envs/test_streamed.py`` pins the rest to the tables, and everything bit for bit with the kernels eager).
 
+`select`, `closest` and `contact` are custom ops (``torch.library``): the env's compiled step
+(`make_env(..., compile=True)`, the trainer's long runs) traces each as one node and calls it at run time, so a
+compiled large world keeps no tables either and fuses everything around them (N = 256, B = 1024: ~6 s to the first
+steps with a warm Inductor cache, ~45-55 s cold, where tracing the chunked tables had not finished in 12 minutes).
+
 Hand-written: TorchRL and VMAS build all-pairs tensors (VMAS's collisions too); `torch.cdist` + `topk` is that form.
 Without a C++ compiler (or where Inductor fails) the same functions run eagerly, with one warning: the same results,
 more slowly. Compiling costs seconds once per shape a process sees (Inductor's disk cache makes it ~1 s after).

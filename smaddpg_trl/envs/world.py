@@ -36,7 +36,7 @@ _M32 = 0xFFFFFFFF
 ONE_PASS, PAIR_CHUNK = 1 << 21, spatial.CHUNK
 """Pair tables ([UAV rows, m, B]) of at most `ONE_PASS` elements are built in one pass, as always (the trainer's batch,
 the tests' sizes, N <= 24 at B = 1024, N <= 96 at B = 64). A larger world keeps no tables (`STREAM`: 3-4x faster at
-N = 96-256); where it still builds them — under `torch.compile`, or with `STREAM` off — they are built in chunks of UAV
+N = 96-256); where it still builds them — with `STREAM` off — they are built in chunks of UAV
 rows of at most `PAIR_CHUNK` elements, keeping no [3, U, E, B] vector table. Then the peak memory is the distance
 tables', and each chunk's temporaries (<= 12 MB) stay below glibc's 32 MB mmap threshold, so they are reused instead
 of page-faulted in afresh every step — what made the one-pass form slow past ~2M elements (README "World speed",
@@ -44,9 +44,10 @@ session 15). Each element gets the same float operations either way (`tests/envs
 step to the one-pass one bit for bit)."""
 
 STREAM = True
-"""Above `ONE_PASS` (and not under `torch.compile`) the world keeps no pair tables: its selections, contact force and
-closest distances come from `streamed`'s fused kernels. False: the chunked tables (the eager form `streamed` is
-checked against: ``tests/envs/test_streamed.py``)."""
+"""Above `ONE_PASS` the world keeps no pair tables: its selections, contact force and closest distances come from
+`streamed`'s fused kernels — eagerly and under the env's `torch.compile` alike (they are custom ops, which the compiled
+step calls as one node each). False: the chunked tables (the eager form `streamed` is checked against:
+``tests/envs/test_streamed.py``)."""
 
 
 SMALL_BLOCK = 64

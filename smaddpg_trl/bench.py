@@ -25,7 +25,7 @@ their capacity (deception, the default algorithms), the file sizes, and reading 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
 in its own subprocess, so ``ru_maxrss`` is its own), the step time against N up to 256 at B = 64 and 1024
-(where the all-pairs tables stay under 4 GB), and — with
+(where the all-pairs tables stay under 4 GB) and on a clustered layout at B = 1024 (`clustered_layout`), and — with
 ``--vmas-python`` (a Python that has ``vmas`` installed, e.g. a separate venv) — VMAS's
 ``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run to
 cancel machine noise. Medians of 5 repeats; agent-steps count every policy-controlled agent

@@ -67,17 +67,23 @@ def _threads() -> int:
     return int(os.environ.get("SMADDPG_BENCH_THREADS", os.cpu_count() or 1))
 
 
-def clustered_layout(world, gen) -> None:
-    """Every body of every env into one of three tight balls (centres uniform in the arena, 4 m spread), random
-    velocities: the crowded layout of the scaling table (issue 12: random and clustered layouts), as
-    ``tests/envs/test_spatial.py`` builds it."""
+def clustered_points(world, gen):
+    """Positions [3, E, B] of every body of every env in one of three tight balls (centres uniform in the arena, 4 m
+    spread): the crowded layout of the scaling table and of ``tests/envs/test_spatial.py`` (issue 12: random and
+    clustered layouts)."""
     import torch
 
     lo, span = (world.center - world.half).view(3, 1, 1), (2 * world.half).view(3, 1, 1)
-    c = lo + span * torch.rand(3, 3, world.B, generator=gen)
+    c = lo + span * torch.rand(3, 3, world.B, generator=gen)  # three centres per env
     pick = torch.randint(0, 3, (world.E, world.B), generator=gen)
-    world.p = (torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1))
-               + 4.0 * torch.randn(world.p.shape, generator=gen)).to(world.p)
+    return torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1)) + 4.0 * torch.randn(world.p.shape, generator=gen)
+
+
+def clustered_layout(world, gen) -> None:
+    """`clustered_points` with random velocities, the geometry recomputed."""
+    import torch
+
+    world.p = clustered_points(world, gen).to(world.p)
     world.v = torch.randn(world.v.shape, generator=gen).to(world.v)
     world.geometry()
 

@@ -60,12 +60,13 @@ CONTACT_K = 6
 """UAVs the streamed step selects for each UAV (its ``k_agents`` nearest observed, the rest for the contact force).
 Measured in deception at N = 256 (B = 64, steps 0-39 of an episode): a UAV is crowded (`CONTACT_REACH`, so it falls
 back to every UAV) with its 3 nearest in 3-11% of (UAV, env) pairs, with 4 in ~2.5%, with 6 in 0-0.2%, with 7 in
-none. Each selected UAV is one more pass over the pairs (~40 ms at B = 1024, N = 256); the exact all-pairs force, which
-this replaces, cost ~0.9 s a step there — more than the selections and the rest of the geometry together."""
+none. Each selected UAV is one more pass over the pairs (~40-55 ms at B = 1024, N = 256); the exact all-pairs force,
+which this replaces, cost ~0.9 s a step there (session 26; ~0.4 s since `streamed.contact` takes each pair once — still
+more than 3 passes: with `CONTACT_K` = 3 the reset's layout crowds > 2% of the UAVs, 1,299 against 1,082 ms a step)."""
 
 CROWDED = 0.02
 """The share of crowded (UAV, env) pairs past which the streamed step sums every pair's contact force in a compiled
-kernel (`streamed.contact`, ~0.9 s at B = 1024, N = 256) instead of falling back row by row eagerly (three tight
+kernel (`streamed.contact`, ~0.4 s at B = 1024, N = 256) instead of falling back row by row eagerly (three tight
 clusters per env crowd every UAV: 13-30 s a step there)."""
 
 CONTACT_REACH = 20.0
@@ -103,12 +104,12 @@ def _push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, m
 
 @torch.library.custom_op("smaddpg_trl::selected_contact", mutates_args=())
 def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
-                     gap_o: torch.Tensor, not_self: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
+                     gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
                      all_pairs: bool) -> torch.Tensor:
     """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
     UAV for a crowded one (`CONTACT_REACH`: its last selected UAV within 20 margins of contact) and every obstacle
     (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) a crowded world (`CROWDED`) sums every pair of
-    UAVs in `streamed.contact` instead. p [3, E, B], act [E, B], not_self and contact_d [U, E, 1] as `World` keeps them.
+    UAVs in `streamed.contact` instead. p [3, E, B], act [E, B] and contact_d [U, E, 1] as `World` keeps them.
     An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
     calls it as one node instead of breaking its graph there."""
     U, O = idx.shape[0], d_o.shape[1]
@@ -139,7 +140,7 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
 
 
 @selected_contact.register_fake
-def _(p, act, idx, d, d_o, gap_o, not_self, contact_d, scale, margin, all_pairs):
+def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs):
     return p.new_empty((3, idx.shape[0], p.shape[2]))
 
 
@@ -294,7 +295,7 @@ class World:
         every obstacle, every UAV for a crowded UAV: `selected_contact`."""
         cfg = self.cfg
         d_o, gap_o = self._sel["obstacles"]
-        return selected_contact(self.p, self.act, *self._sel["uav"], d_o, gap_o, self.not_self, self.contact_d,
+        return selected_contact(self.p, self.act, *self._sel["uav"], d_o, gap_o, self.contact_d,
                                 cfg.contact_force * cfg.contact_margin, cfg.contact_margin, self.mode == "streamed")
 
     def row_chunks(self, m: int) -> list[slice]:

@@ -9,6 +9,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from smaddpg_trl.bench import clustered_points
 from smaddpg_trl.envs import make_env, spatial
 from smaddpg_trl.envs.world import BIG
 
@@ -22,9 +23,7 @@ def _layout(w, kind: str, gen: torch.Generator) -> None:
     lo, span = (w.center - w.half).view(3, 1, 1), (2 * w.half).view(3, 1, 1)
     p = lo + span * torch.rand(w.p.shape, generator=gen)
     if kind == "clustered":
-        c = lo + span * torch.rand(3, 3, w.B, generator=gen)  # three centres per env
-        pick = torch.randint(0, 3, (w.E, w.B), generator=gen)
-        p = torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1)) + 4.0 * torch.randn(w.p.shape, generator=gen)
+        p = clustered_points(w, gen)
     elif kind == "ties":
         p = lo + 20.0 * torch.randint(0, 4, w.p.shape, generator=gen).float()
     elif kind == "outside":

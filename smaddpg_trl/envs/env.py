@@ -175,7 +175,7 @@ class UAVEnv(EnvBase):
                 mask = torch.ones(g.size, B, device=self.device)
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
             # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
-            out[g.name, "observation"] = (obs[g.name] * mask).permute(2, 1, 0)
+            out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
             out[g.name, "mask"] = (mask > 0.5).T
             if rewards:
                 out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)

@@ -64,6 +64,10 @@ none. Each selected UAV is one more pass over the pairs (~40-55 ms at B = 1024, 
 which this replaces, cost ~0.9 s a step there (session 26; ~0.4 s since `streamed.contact` takes each pair once — still
 more than 3 passes: with `CONTACT_K` = 3 the reset's layout crowds > 2% of the UAVs, 1,299 against 1,082 ms a step)."""
 
+RANK_PAD = 8
+"""`World._rank_onehot` pads its comparisons to this many bodies: inductor's `unroll_reductions_threshold` (a sum of
+fewer terms is inlined into every use, not kept in a buffer)."""
+
 CROWDED = 0.02
 """The share of crowded (UAV, env) pairs past which the streamed step sums every pair's contact force in a compiled
 kernel (`streamed.contact`, ~0.4 s at B = 1024, N = 256) instead of falling back row by row eagerly (three tight
@@ -168,7 +172,7 @@ class World:
         not_self = torch.ones(n_uav, E, **f32)
         not_self[:, :n_uav] -= torch.eye(n_uav, **f32)
         self.not_self = not_self.unsqueeze(-1)
-        n = max(E, 1)
+        n = max(E, RANK_PAD)
         self._tie = torch.ones(n, n, **f32).triu(1).unsqueeze(-1)  # [i, j] = 1 if i < j
         self._ranks = torch.arange(n, **f32)
         self.p = torch.zeros(3, E, batch, **f32)
@@ -503,8 +507,14 @@ class World:
         """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, by rank:
         rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
         m = d.shape[1]
-        di, dj = d.unsqueeze(2), d.unsqueeze(1)  # [U, m(i), 1, B], [U, 1, m(j), B]
-        rank = ((di < dj).float() + (di == dj).float() * self._tie[:m, :m]).sum(1)  # [U, m, B]
+        # the i side padded to RANK_PAD bodies at +inf (never below nor equal to a body j that is there, so the ranks
+        # are unchanged): inductor unrolls a sum of fewer than 8 terms into pointwise code and then inlines it into
+        # each of its uses — the rank of every body recomputed for every feature of every pick (c · k · m² compares;
+        # 14% of the compiled N = 6 step); a sum of 8 is a reduction, kept in a buffer and read
+        P = max(m, RANK_PAD)
+        di = d if P == m else torch.cat([d, d.new_full((d.shape[0], P - m, d.shape[2]), float("inf"))], 1)
+        di, dj = di.unsqueeze(2), d.unsqueeze(1)  # [U, P(i), 1, B], [U, 1, m(j), B]
+        rank = ((di < dj).float() + (di == dj).float() * self._tie[:P, :m]).sum(1)  # [U, m, B]
         return (rank.unsqueeze(1) == self._ranks[:k].view(k, 1, 1)).float()
 
     def _rank_select(self, d: torch.Tensor, k: int) -> torch.Tensor:

@@ -49,6 +49,10 @@ class Group:
     assign_step: int | None = None
     """The step at which a global network picks this group's targets unless the side's config sets one
     (null: ``scenario.assign_step``)."""
+    obs_masked: bool = False
+    """The scenario's observation of this group is already zero on inactive slots (`Scenario.to_obs` with its
+    ``mask``): the env then skips its own masking pass over it (the same numbers; a mobile group's observation is
+    the largest tensor of a step, and the pass is a full read and write of it)."""
 
 
 class Scenario:
@@ -154,8 +158,13 @@ class Scenario:
 
     # ----------------------------------------------------------- shared helpers
     @staticmethod
-    def to_obs(*feats: torch.Tensor) -> torch.Tensor:
-        """Concatenate feature-first pieces [f_i, n, B] into an observation [sum f_i, n, B]."""
+    def to_obs(*feats: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Concatenate feature-first pieces [f_i, n, B] into an observation [sum f_i, n, B], each piece times ``mask``
+        [n, B] when one is given (the group's active slots: declare the group ``obs_masked``). Masking the pieces
+        rather than the joined tensor lets the compiled step write each one once (under inductor a CPU `cat` is
+        always materialised, so a mask after it is one more pass over the whole observation)."""
+        if mask is not None:
+            feats = [f * mask.unsqueeze(0) for f in feats]
         return torch.cat(feats, 0)
 
     def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor | None) -> list[torch.Tensor]:

@@ -60,7 +60,7 @@ class Communication(Scenario):
             speaker = Group("speaker", self.M, self.Lc + 1, action_dim=self.dc, mobile=False, mask_like="agents")
         else:
             speaker = Group("speaker", 1, self.M * (self.Lc + 1), action_dim=self.M * self.dc, mobile=False)
-        return [Group("agents", self.M, listener, personality=True), speaker]
+        return [Group("agents", self.M, listener, personality=True, obs_masked=True), speaker]
 
     def scripted_targets(self, env, td, assign) -> torch.Tensor:
         return env.state["goal"].T  # [B, M]: the oracle (what a perfect speaker would name)
@@ -91,8 +91,8 @@ class Communication(Scenario):
         rel = world.rel_to(slice(0, M), world.landmarks) / c.distance_scale  # [3, M, L, B]
         colours = torch.eye(Lc, device=world.device).view(Lc, 1, Lc, 1).expand(Lc, M, Lc, B)
         lm = torch.cat([rel, colours], 0).permute(1, 2, 0, 3).reshape(M, -1, B).transpose(0, 1)  # per landmark
-        agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), state["message"], lm)
         mask = world.act[self.agents]  # [M, B]
+        agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), state["message"], lm, mask=mask)
         goal_colour = (state["goal"].unsqueeze(0) == torch.arange(Lc, device=world.device).view(Lc, 1, 1)).float()
         speaker = torch.cat([goal_colour * mask, mask.unsqueeze(0)], 0)  # [Lc + 1, M, B]
         if self.per_listener:  # slot i: listener i's goal colour and presence [Lc + 1, M, B]

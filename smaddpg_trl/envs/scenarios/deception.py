@@ -50,10 +50,11 @@ class Deception(Scenario):
     def groups(self) -> list[Group]:
         M = self.M
         return [
-            Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True),
+            Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True, obs_masked=True),
             # the adversary does not know the goal: a global network picks its landmark once the cooperators have
             # flown for a while (their headings are what it reads the goal from), not at the reset
             Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo", assign_step=10,
+                  obs_masked=True,
                   sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
                   relate=(("landmark_set", "uav_set"),)),
         ]
@@ -85,8 +86,8 @@ class Deception(Scenario):
         adv_rel = world.rel_to(slice(0, M), M)  # adversary − cooperator, [3, M, B]
         adv_vel = world.v[:, M : M + 1] - world.v[:, :M]
         agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), to_goal[:, :M] / c.distance_scale,
-                             adv_rel / c.distance_scale, adv_vel / c.v_max)
-        adversary = self.to_obs(*self.flight_feats(world, slice(M, M + 1), goal_vec))
+                             adv_rel / c.distance_scale, adv_vel / c.v_max, mask=world.act[:M])
+        adversary = self.to_obs(*self.flight_feats(world, slice(M, M + 1), goal_vec), mask=world.act[M : M + 1])
         return {"agents": agents, "adversary": adversary}
 
     def observe_sets(self, world, state):

@@ -18,13 +18,13 @@ class Planning(Scenario):
     name = "planning"
 
     def groups(self) -> list[Group]:
-        return [Group("agents", self.M, self.flight_obs_dim(), personality=True)]
+        return [Group("agents", self.M, self.flight_obs_dim(), personality=True, obs_masked=True)]
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor):
         return self.separated_layout(world), {}
 
     def observe(self, world, state, goal_vec):
-        return {"agents": self.to_obs(*self.flight_feats(world, self.agents, goal_vec))}
+        return {"agents": self.to_obs(*self.flight_feats(world, self.agents, goal_vec), mask=world.act[self.agents])}
 
     def rewards(self, world, state, goal_dist):
         return {"agents": world.flight_reward(self.agents, goal_dist)}

@@ -19,6 +19,7 @@ Inactive slots have zero velocity, take no force, are invisible to geometry and 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import torch
@@ -166,6 +167,11 @@ class World:
             dt=cfg.dt, v_max=v_max, a_max=a_max, h_min=cfg.h_min, h_max=cfg.h_max,
             cos_theta=math.cos(cfg.theta_max), tan_psi=math.tan(cfg.psi_max), heading_eps=cfg.heading_eps,
         )
+        # bodies [0, movers) can move: UAVs, obstacles and moving targets; static landmarks keep v = 0 and their
+        # place exactly (the physics of a body with no command, no force and v = 0 gives v = 0, p + 0 · dt = p), so
+        # the step leaves them out (6 of deception's 17 bodies at N = 6)
+        self.movers = E if cfg.moving_targets else n_uav + n_obstacles
+        self._move_limits = dataclasses.replace(self.limits, v_max=v_max[: self.movers], a_max=a_max[: self.movers])
         # contact distance of each (UAV, body) pair; landmarks never collide (-BIG -> huge gap)
         radius = torch.tensor([cfg.r_uav, cfg.r_adv, -BIG], **f32)[kind]
         self.contact_d = (cfg.r_uav + radius).expand(n_uav, E).unsqueeze(-1)  # [U, E, 1]
@@ -255,23 +261,26 @@ class World:
     # ------------------------------------------------------------------ physics
     def step(self, uav_vel_cmd: torch.Tensor) -> None:
         """Advance one dt. uav_vel_cmd: desired UAV velocities [3, U, B] (m/s)."""
-        cfg, U = self.cfg, self.U
-        noise = hash_uniform(self.noise_seed, self.steps, self.E - U)
+        cfg, U, M = self.cfg, self.U, self.movers
+        # (the hash of every non-UAV body, as always: a body's noise depends on its index among them)
+        noise = hash_uniform(self.noise_seed, self.steps, self.E - U)[:, : M - U]
         # scripted movers fly to a waypoint at their own speed limit, and pick a new one on arrival
-        p, wp, scripted = self.p[:, U:], self.wp[:, U:], self.scripted[U:]
+        p, wp, scripted = self.p[:, U:M], self.wp[:, U:M], self.scripted[U:M]
         reached = (norm(wp - p) < 10.0).float() * scripted
         span = self.half - cfg.spawn_margin
         wp = torch.lerp(wp, self.center + (2.0 * noise - 1.0) * span, reached)
-        self.wp = torch.cat([self.wp[:, :U], wp], dim=1)
+        self.wp = torch.cat([self.wp[:, :U], wp, self.wp[:, M:]], dim=1)
         to_wp = wp - p
-        wp_cmd = to_wp * (self.v_max[U:] / norm(to_wp).clamp_min(1e-6)) * scripted
+        wp_cmd = to_wp * (self.v_max[U:M] / norm(to_wp).clamp_min(1e-6)) * scripted
         vel_cmd = torch.cat([uav_vel_cmd, wp_cmd], dim=1)
-        acc = (vel_cmd - self.v) / cfg.dt
+        acc = (vel_cmd - self.v[:, :M]) / cfg.dt
         # contact forces on UAVs from UAVs and obstacles: a = f / m enters before the projection
         force = torch.cat([self.contact_force(), torch.zeros_like(acc[:, U:])], dim=1)
-        acc = (acc + force / cfg.mass) * self.act
-        self.v = project(self.p[2], self.v, acc, self.limits) * self.act
-        self.p = self.p + self.v * cfg.dt  # eq. 12 exactly; inactive bodies add 0
+        act = self.act[:M]
+        acc = (acc + force / cfg.mass) * act
+        v = project(self.p[2, :M], self.v[:, :M], acc, self._move_limits) * act
+        self.v = torch.cat([v, self.v[:, M:]], dim=1)
+        self.p = torch.cat([self.p[:, :M] + v * cfg.dt, self.p[:, M:]], dim=1)  # eq. 12 exactly; inactive bodies add 0
         self.steps = self.steps + 1
         self.geometry(visibility=False)  # bodies moved; none appeared or left
 

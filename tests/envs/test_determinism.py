@@ -34,3 +34,5 @@ def test_obstacles_and_moving_targets_move_within_their_limits():
     assert lm.max() <= env.cfg.target_speed * (1 + 1e-5) and lm.mean() > 0.5
     static = make_env("planning", num_envs=2, n_agents=3, max_agents=3).rollout(10)
     assert (static["next", "landmarks", "velocity"] == 0).all()
+    # (the step leaves static landmarks out of the physics, `World.movers`: they stay exactly where they were)
+    assert torch.equal(static["next", "landmarks", "position"], static["landmarks", "position"])

@@ -6,6 +6,7 @@
     python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench decide [--scenario planning]
+    python -m smaddpg_trl.bench env-ab --against REV [--scenario deception] [--batch 1024] [--agents 6]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
 
@@ -21,6 +22,13 @@ matmul rate for the update's shapes.
 
 ``checkpoint`` measures what exact resume costs: writing ``last.pt`` + the replay buffers filled to
 their capacity (deception, the default algorithms), the file sizes, and reading them back.
+
+``env-ab`` compares the env step of this tree with the one of git revision ``REV`` **in one process**: both
+``smaddpg_trl/envs`` packages are copied side by side into a temporary directory (the package imports only
+relatively), each builds its env (compiled, eager or both: ``--compile``), and blocks of steps alternate between them
+(``--blocks`` of ``--rounds`` x 5 steps, the order flipped every block); it prints both medians, the median of the
+paired new / old ratios with its quartiles, and the largest difference of their outputs after the same actions. On a
+machine whose step time moves ±30% between processes, this is the comparison that resolves a 5% change.
 
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
@@ -230,6 +238,81 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
             if rates:
                 r = statistics.median(rates)
                 print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
+
+
+def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool, ...], blocks: int = 21,
+                 steps: int = 15) -> list[dict]:
+    """`env-ab` (see the module docstring): this tree's env step against revision ``against``'s, in one process."""
+    import importlib
+    import shutil
+    import tempfile
+
+    import torch
+
+    from smaddpg_trl.cli import UserError
+
+    torch.set_num_threads(_threads())
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = tempfile.mkdtemp(prefix="smaddpg_ab_")
+    try:
+        tar = subprocess.run(["git", "-C", os.path.dirname(here), "archive", against, "smaddpg_trl/envs"],
+                             capture_output=True, check=False)
+        if tar.returncode != 0:
+            raise UserError(f"--against: git cannot read smaddpg_trl/envs at {against!r} "
+                            f"({tar.stderr.decode(errors='replace').strip()[:200]})")
+        subprocess.run(["tar", "-x", "-C", root], input=tar.stdout, check=True)
+        tag = f"{os.getpid()}_{abs(hash(against)) % 10**6}"
+        old_name, new_name = f"ab_old_{tag}", f"ab_new_{tag}"
+        shutil.move(os.path.join(root, "smaddpg_trl", "envs"), os.path.join(root, old_name))
+        shutil.copytree(os.path.join(here, "envs"), os.path.join(root, new_name),
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        # each copy registers its custom ops (`streamed`, `world.selected_contact`) under its own namespace: a second
+        # `torch.library.custom_op` of one name silently replaces the first everywhere, old copy included
+        for name in (old_name, new_name):
+            for dirpath, _, files in os.walk(os.path.join(root, name)):
+                for f in files:
+                    if f.endswith(".py"):
+                        path = os.path.join(dirpath, f)
+                        with open(path, encoding="utf-8") as fh:
+                            text = fh.read()
+                        if '"smaddpg_trl::' in text:
+                            with open(path, "w", encoding="utf-8") as fh:
+                                fh.write(text.replace('"smaddpg_trl::', f'"{name}::'))
+        sys.path.insert(0, root)
+        try:
+            mods = [importlib.import_module(n) for n in (old_name, new_name)]
+        except ImportError as e:  # (an envs package that reaches outside itself at import time)
+            raise UserError(f"--against: smaddpg_trl/envs at {against!r} does not import on its own ({e})") from None
+        rows = []
+        for compile in modes:
+            envs = [m.make_env(scenario, num_envs=B, n_agents=N, max_agents=N, compile=compile, seed=0) for m in mods]
+            act = envs[0].full_action_spec.rand()
+            tds = [e.reset() for e in envs]
+            for _ in range(4):  # warm-up (and compilation), the same actions for both
+                tds = [e.step(td.update(act))["next"] for e, td in zip(envs, tds)]
+            diff = max((tds[0][k].float() - tds[1][k].float()).abs().max().item() for k in tds[0].keys(True, True))
+            times: list[list[float]] = [[], []]
+            for b in range(blocks):
+                for i in (0, 1) if b % 2 == 0 else (1, 0):
+                    t0 = time.perf_counter()
+                    for _ in range(steps):
+                        tds[i] = envs[i].step(tds[i].update(act))["next"]
+                    times[i].append((time.perf_counter() - t0) / steps * 1e3)
+            ratios = sorted(n / o for o, n in zip(*times))
+            rows.append({"compile": compile, "old_ms": statistics.median(times[0]),
+                         "new_ms": statistics.median(times[1]), "ratio": statistics.median(ratios),
+                         "q1": ratios[len(ratios) // 4], "q3": ratios[(3 * len(ratios)) // 4], "max_diff": diff})
+    finally:
+        sys.path[:] = [x for x in sys.path if x != root]
+        shutil.rmtree(root, ignore_errors=True)
+    print(f"# env step, this tree vs {against}, in one process — {time.strftime('%Y-%m-%d %H:%M')}, {_threads()} "
+          f"threads; {scenario}, B = {B}, N = {N}; {blocks} alternated blocks of {steps} steps")
+    print("\n| compiled | old ms/step | new ms/step | new / old (paired median) | quartiles | max output diff |")
+    print("|:---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(f"| {'yes' if r['compile'] else 'no'} | {r['old_ms']:.3f} | {r['new_ms']:.3f} | {r['ratio']:.3f} | "
+              f"{r['q1']:.3f}–{r['q3']:.3f} | {r['max_diff']:.3g} |")
+    return rows
 
 
 def bench_flight(updates: int, scenario: str, per_agent: bool, assign: str = "nearest", reward_scale: float = 1.0,
@@ -640,13 +723,17 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["env", "flight", "train", "update", "checkpoint", "decide"],
+    p.add_argument("what", choices=["env", "env-ab", "flight", "train", "update", "checkpoint", "decide"],
                    help="what to benchmark")
     p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
     p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
     p.add_argument("--scales", default="6,12", help="train: N values")
     p.add_argument("--updates", type=int, default=3000, help="flight: gradient updates")
-    p.add_argument("--scenario", default="planning", help="flight: scenario")
+    p.add_argument("--scenario", default=None, help="flight, decide: scenario (planning); env-ab: (deception)")
+    p.add_argument("--against", default=None, help="env-ab: the git revision to compare this tree with")
+    p.add_argument("--batch", type=int, default=1024, help="env-ab: num_envs")
+    p.add_argument("--agents", type=int, default=6, help="env-ab: n_agents (= max_agents)")
+    p.add_argument("--blocks", type=int, default=21, help="env-ab: alternated blocks")
     p.add_argument("--per-agent", action="store_true", help="flight: one network per agent slot")
     p.add_argument("--assign", choices=["nearest", "random"], default="nearest", help="flight: goals")
     p.add_argument("--reward-scale", type=float, default=1.0, help="flight: reward multiplier for the learner")
@@ -685,8 +772,23 @@ def main(argv: list[str] | None = None) -> int:
         bench_update([x for x in a.algos.split(",") if x], [int(x) for x in a.scales.split(",")], max(a.rounds, 5),
                      fill=a.fill)
         return 0
+    if a.what == "env-ab":
+        from smaddpg_trl.cli import UserError
+
+        if not a.against:
+            p.error("env-ab needs --against REV (a git revision, e.g. HEAD~1)")
+        if a.batch < 1 or a.agents < 1 or a.blocks < 2 or a.rounds < 1:
+            p.error(f"--batch and --agents must be >= 1, --blocks >= 2, --rounds >= 1; got {a.batch}, {a.agents}, "
+                    f"{a.blocks}, {a.rounds}")
+        modes = {"on": (True,), "off": (False,), "both": (True, False)}[a.compile]
+        try:
+            bench_env_ab(a.against, a.scenario or "deception", a.batch, a.agents, modes, a.blocks, 5 * a.rounds)
+        except UserError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        return 0
     if a.what == "decide":
-        bench_decide(a.scenario)
+        bench_decide(a.scenario or "planning")
         return 0
     if a.what == "checkpoint":
         bench_checkpoint([int(x) for x in a.scales.split(",")])
@@ -700,7 +802,7 @@ def main(argv: list[str] | None = None) -> int:
             world = parse_world(a.world, "--world")
         except UserError as e:
             p.error(str(e))
-        bench_flight(a.updates, a.scenario, a.per_agent, a.assign, a.reward_scale, world)
+        bench_flight(a.updates, a.scenario or "planning", a.per_agent, a.assign, a.reward_scale, world)
         return 0
     bench_env(a.quick, a.compile, a.vmas_python, parts)
     return 0

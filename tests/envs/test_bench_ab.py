@@ -1,0 +1,42 @@
+"""`python -m smaddpg_trl.bench env-ab`: this tree's env step against a git revision's, in one process."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from smaddpg_trl import bench
+
+ROOT = Path(__file__).resolve().parents[2]
+HAS_GIT = shutil.which("git") is not None and (ROOT / ".git").exists()
+
+
+@pytest.mark.skipif(not HAS_GIT, reason="needs the git checkout")
+def test_env_ab_against_head_compares_the_same_step(capsys):
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+    rows = bench.bench_env_ab(head.stdout.strip(), "deception", 8, 3, (False,), blocks=2, steps=2)
+    assert len(rows) == 1 and rows[0]["compile"] is False
+    r = rows[0]
+    assert r["old_ms"] > 0 and r["new_ms"] > 0 and r["ratio"] > 0 and r["q1"] <= r["q3"]
+    # HEAD's envs package and the tree's (the same code unless the tree has uncommitted env changes) step the same
+    # world from the same seed and actions: the outputs agree after the warm-up
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "smaddpg_trl/envs"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    if not dirty:
+        assert r["max_diff"] == 0.0
+    out = capsys.readouterr().out
+    assert "new / old (paired median)" in out and "| no |" in out
+
+
+@pytest.mark.skipif(not HAS_GIT, reason="needs the git checkout")
+def test_env_ab_refuses_an_unknown_revision(capsys):
+    assert bench.main(["env-ab", "--against", "no-such-revision-xyz", "--batch", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "--against" in err and "no-such-revision-xyz" in err and "Traceback" not in err
+
+
+def test_env_ab_needs_a_revision():
+    with pytest.raises(SystemExit) as e:
+        bench.main(["env-ab"])
+    assert e.value.code == 2

@@ -9,6 +9,7 @@ observation and zero reward and take no part in the physics.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import torch
@@ -241,20 +242,30 @@ class UAVEnv(EnvBase):
             if target.dtype.is_floating_point or target.dtype == torch.bool:
                 raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
             targets[g.name] = target.to(self.device, torch.long).contiguous()
-        if self.cfg.validate_actions:
-            # (max |a| is NaN or inf exactly when some entry is — amax propagates NaN —, and one pass of min / max
-            # bounds the targets: a reduction each where `isfinite(a).all()` makes ~5 passes at B = 1024)
+        if self.cfg.validate_actions and self._invalid(actions, targets):  # one host sync; validate_actions=False
+            # (the per-group checks only once something failed: they name the culprit)
             checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
             for t in targets.values():
                 lo, hi = torch.aminmax(t)
                 checks.append((lo < 0) | (hi >= self.world.L))
             bad = torch.stack(checks)
-            if bad.any():  # one host sync per step; disable with validate_actions=False
+            if bad.any():
                 names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
                 names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
                           for name, b in zip(targets, bad[len(actions):]) if b]
                 raise ValueError("invalid action: " + "; ".join(names))
         return actions, targets
+
+    def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> bool:
+        """Whether some action is NaN or inf or some target outside [0, L): one min / max over every action and one
+        over every target (NaN propagates through both; each op costs ~10 µs at the trainer's batch, where the
+        per-group checks took ~0.2 ms a step)."""
+        lo, hi = torch.aminmax(torch.cat([a.reshape(-1) for a in actions.values()]))
+        bad = ~((lo > -math.inf) & (hi < math.inf))
+        if targets:
+            tlo, thi = torch.aminmax(torch.cat([t.reshape(-1) for t in targets.values()]))
+            bad = bad | (tlo < 0) | (thi >= self.world.L)
+        return bool(bad)
 
     # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:

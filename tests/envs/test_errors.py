@@ -45,7 +45,7 @@ def test_reset_count_out_of_range(counts):
     assert env.reset()["agents", "mask"].sum(-1).tolist() == [3, 3]  # still usable
 
 
-@pytest.mark.parametrize("bad", ["nan", "inf", "shape", "target"])
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "shape", "target", "-target"])
 def test_bad_actions_raise_and_env_stays_usable(bad):
     env = make_env("deception", num_envs=2, n_agents=3, max_agents=4)
     env.reset()
@@ -57,9 +57,15 @@ def test_bad_actions_raise_and_env_stays_usable(bad):
     elif bad == "inf":
         a[1, 0, 0] = float("inf")
         match = r"\('agents', 'action'\) holds NaN or Inf"
+    elif bad == "-inf":  # (the fast check reads the minimum over every action: the low side must trip it too)
+        a[0, 3, 1] = -float("inf")
+        match = r"\('agents', 'action'\) holds NaN or Inf"
     elif bad == "shape":
         a = torch.zeros(2, 4, 2)
         match = r"\('agents', 'action'\) has shape \[2, 4, 2\], expected \[2, 4, 3\]"
+    elif bad == "-target":
+        target = torch.tensor([[0, 0, 0, 0], [0, -1, 0, 0]])
+        match = r"\('agents', 'target'\) must be in \[0, 3\]"
     else:
         target = torch.tensor([[0, 1, 9, 0], [0, 0, 0, 0]])
         match = r"\('agents', 'target'\) must be in \[0, 3\]"

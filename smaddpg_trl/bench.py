@@ -261,7 +261,9 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
             raise UserError(f"--against: git cannot read smaddpg_trl/envs at {against!r} "
                             f"({tar.stderr.decode(errors='replace').strip()[:200]})")
         subprocess.run(["tar", "-x", "-C", root], input=tar.stdout, check=True)
-        tag = f"{os.getpid()}_{abs(hash(against)) % 10**6}"
+        # package names unique to this call (the temp dir's own name): a second call in one process must not get the
+        # first call's modules back from `sys.modules`
+        tag = os.path.basename(root).removeprefix("smaddpg_ab_")
         old_name, new_name = f"ab_old_{tag}", f"ab_new_{tag}"
         shutil.move(os.path.join(root, "smaddpg_trl", "envs"), os.path.join(root, old_name))
         shutil.copytree(os.path.join(here, "envs"), os.path.join(root, new_name),

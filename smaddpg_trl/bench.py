@@ -12,7 +12,10 @@
 
 ``train`` measures training frames/s and updates/s of each algorithm on ``deception`` (64 envs, one
 update of minibatch 1024 per env step: 64 frames per update, the anchor's ratio is 60) after a
-warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only).
+warm-up round, and TorchRL's `Collector` against the trainer's lean rollout (collection only). Beside each row:
+the local update's FLOPs (`update_gflop`) and its rate in the loop against this machine's matmul rate (measured
+before and after the timed rounds); with the anchor, what 2.5x BenchMARL leaves for an env step against what the
+update's matmuls alone need at the best rate measured.
 
 ``update`` times one local update of every side (minibatch 1024; what each training env step does) with
 the compiled fused losses (the default at this minibatch), the eager fused losses and TorchRL's `DDPGLoss`,
@@ -445,6 +448,7 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
     from smaddpg_trl.trainer import Trainer
 
     torch.set_num_threads(_threads())
+    rates = [matmul_rate()]  # before and after the timed rounds: the rate moves with the machine's load
     print(f"# training speed — {scenario}, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step for "
           f"every learner, {_threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
           f"over {rounds} alternations" + (" with BenchMARL's MADDPG at the same work" if benchmarl_python else ""))
@@ -461,6 +465,7 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
                 tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
                 tr.run_round()  # the adversary's first targets: the env's last graph
                 warm[algo, n, comp] = time.perf_counter() - t
+    gflop = {k: update_gflop(tr) for k, tr in trainers.items()}
     fps: dict = {k: [] for k in trainers}
     ups: dict = {k: [] for k in trainers}
     sections: dict = {k: [] for k in trainers}
@@ -475,25 +480,40 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, scenario: str 
             dt = time.perf_counter() - t
             fps[k].append(tr.B * tr.S / dt)
             ups[k].append(r["updates"] / dt)
-            sections[k].append(r["time"])
+            sections[k].append({**r["time"], "per_update": r["time"]["update"] / max(r["updates"], 1)})
+    rates.append(matmul_rate())
+    peak = max(max(r.values()) for r in rates)
+    print("\nmatmul rate (GFLOP/s), before / after the timed rounds: " + " / ".join(_fmt_rates(r) for r in rates))
     ref = statistics.median(bm[64]) if benchmarl_python else None
     if ref:
         print(f"\nBenchMARL MADDPG, VMAS simple_adversary 6+1 agents, 40-step episodes, 60 frames per update of 1024: "
               f"2x64 {ref:,.0f} frames/s ({', '.join(f'{x:,.0f}' for x in bm[64])}), 2x256 "
               f"{statistics.median(bm[256]):,.0f} ({', '.join(f'{x:,.0f}' for x in bm[256])})")
     names = list(SECTIONS)
+    per = {k: {name: 1000 * statistics.median(r[name] for r in sections[k]) / tr.S for name in names}
+           for k, tr in trainers.items()}  # ms of each section an env step
     print("\n| algo | N | env step | frames/s (each alternation) | updates/s | ms / env step | "
-          + " | ".join(f"ms {k}" for k in names) + " | x BenchMARL 2x64 | warm-up rounds, s (compiles) |")
-    print("|---|---:|---|---:|---:|---:|" + "---:|" * len(names) + "---:|---:|")
+          + " | ".join(f"ms {k}" for k in names) + " | x BenchMARL 2x64 | warm-up rounds, s (compiles) "
+          "| GFLOP per update | update GFLOP/s (share of the best matmul rate) |")
+    print("|---|---:|---|---:|---:|---:|" + "---:|" * len(names) + "---:|---:|---:|---:|")
     for (algo, n, comp), tr in trainers.items():
         k = algo, n, comp
         f = statistics.median(fps[k])
         x = f"{f / ref:.2f}" if ref else "–"
-        per = [1000 * statistics.median(r[name] for r in sections[k]) / tr.S for name in names]
         each = ", ".join(f"{v:,.0f}" for v in fps[k])
+        rate = gflop[k] / statistics.median(r["per_update"] for r in sections[k])
         print(f"| {algo} | {n} | {'compiled' if comp else 'eager'} | {f:,.0f} ({each}) "
-              f"| {statistics.median(ups[k]):.1f} | {1000 * tr.B / f:.1f} | " + " | ".join(f"{v:.1f}" for v in per)
-              + f" | {x} | {warm[k]:.1f} |")
+              f"| {statistics.median(ups[k]):.1f} | {1000 * tr.B / f:.1f} | "
+              + " | ".join(f"{v:.1f}" for v in per[k].values())
+              + f" | {x} | {warm[k]:.1f} | {gflop[k]:.2f} | {rate:.0f} ({rate / peak:.0%}) |")
+    if ref:
+        budget = 1000 * 64 / (2.5 * ref)
+        print(f"\n2.5x BenchMARL ({2.5 * ref:,.0f} frames/s) leaves {budget:.1f} ms an env step (64 frames); at the "
+              f"best matmul rate of this run ({peak:.0f} GFLOP/s) each row's update alone needs:")
+        for (algo, n, comp), g in gflop.items():
+            other = sum(v for name, v in per[algo, n, comp].items() if name != "update")
+            print(f"  {algo} N={n} ({'compiled' if comp else 'eager'} env): {1000 * g / peak:.1f} ms of matmuls "
+                  f"(+ {other:.1f} ms measured in its other sections)")
     if collector and trainers:
         bench_collection(next(iter(trainers.values())), rounds)
 
@@ -549,6 +569,33 @@ def matmul_rate(repeats: int = 30) -> dict[str, float]:
     return out
 
 
+def update_gflop(tr) -> float:
+    """GFLOP of one `Trainer.update` (every side's local update, forward + backward): the profiler's count of every
+    matmul, on the eager fused path (the same matmuls as the compiled one, which the profiler cannot see into;
+    FlopCounterMode's module tracker cannot walk TensorDictParams). The update is a real one (it moves the weights)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    fused = [lr.fused for s in tr.sides.values() for lr in s.algo.learners.values() if lr.fused is not None]
+    saved = [f._compiled for f in fused]
+    for f in fused:
+        f._compiled = None
+    try:
+        with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
+            tr.update()
+    finally:
+        for f, c in zip(fused, saved):
+            f._compiled = c
+    # the profiler also counts elementwise mul / add: only the matmuls are compared with the matmul rate
+    return sum(e.flops for e in prof.key_averages() if e.key in MATMUL_OPS) / 1e9
+
+
+MATMUL_OPS = ("aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm")
+
+
+def _fmt_rates(rates: dict[str, float]) -> str:
+    return ", ".join(f"{k} {v:.0f}" for k, v in rates.items())
+
+
 def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: str = "deception",
                  fill: int = 8) -> None:
     """One local update of every side (what each env step of training does): its time with the fused losses
@@ -559,7 +606,6 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     import tempfile
 
     import torch
-    from torch.profiler import ProfilerActivity, profile
 
     from smaddpg_trl.trainer import Trainer
 
@@ -567,8 +613,7 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
     rates = matmul_rate()
     print(f"# one update of every side — {scenario}, minibatch 1024, {_threads()} threads, torch {torch.__version__}, "
           f"{time.strftime('%Y-%m-%d')}; medians of {repeats} updates x 5 alternations (compiled fused, eager fused, "
-          f"DDPGLoss); minibatches from {fill} rounds of stored steps\n\nmatmul rate (GFLOP/s): "
-          + ", ".join(f"{k} {v:.0f}" for k, v in rates.items()))
+          f"DDPGLoss); minibatches from {fill} rounds of stored steps\n\nmatmul rate (GFLOP/s): " + _fmt_rates(rates))
     peak = max(rates.values())
     print("\n| algo | N | ms per update, compiled (per group) | ms, eager fused | ms, DDPGLoss | x DDPGLoss | x eager "
           "| GFLOP per update | GFLOP/s (compiled) | share of the best matmul rate |")
@@ -594,12 +639,7 @@ def bench_update(algos: list[str], scales: list[int], repeats: int, scenario: st
 
             for _ in range(3):
                 tr.update()  # the first one compiles
-            # the profiler's FLOP count of every matmul (forward and backward, the eager fused path: the same
-            # matmuls; FlopCounterMode's module tracker cannot walk TensorDictParams)
-            use("eager")
-            with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
-                tr.update()
-            gflop = sum(e.flops for e in prof.key_averages()) / 1e9
+            gflop = update_gflop(tr)
             times = {m: [] for m in modes}
             for _ in range(5):
                 for m in modes:

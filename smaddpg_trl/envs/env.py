@@ -311,14 +311,25 @@ class UAVEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions, targets = self._check_actions(tensordict)
         kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
-        if self._compiled and self._warm.get(kind, 0) >= 2:
-            # every graph exists once its layout has been seen: their guards would only re-check what
-            # never changes on this env (~5% of a step), so only the differentiating ones run
-            with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
-                flat = self._step_fn(actions, targets)
-        else:
-            flat = self._first_steps(actions, targets)
-            self._warm[kind] = self._warm.get(kind, 0) + 1
+        # the step takes no gradient; one grad mode also means one graph for a trainer's loop and for a TorchRL
+        # Collector (which steps under no_grad: Dynamo guards the grad mode)
+        with torch.no_grad():
+            flat = None
+            if self._compiled and self._warm.get(kind, 0) >= 2:
+                # every graph exists once its layout has been seen: their guards would only re-check what
+                # never changes on this env (~5% of a step), so only the differentiating ones run
+                try:
+                    with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
+                        flat = self._step_fn(actions, targets)
+                except RuntimeError as e:  # raised before the graph runs: no state has changed
+                    if "skip_guard_eval_unsafe" not in str(e):
+                        raise
+                    # no graph of this layout fits the global state Dynamo guards (thread count, autocast,
+                    # inference mode, ... changed by the caller): the guarded call compiles one, then it warms again
+                    self._warm[kind] = 0
+            if flat is None:
+                flat = self._first_steps(actions, targets)
+                self._warm[kind] = self._warm.get(kind, 0) + 1
         return self._pack(flat)
 
     def _first_steps(self, actions: dict, targets: dict) -> dict:

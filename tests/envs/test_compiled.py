@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
 
 from smaddpg_trl.envs import make_env
@@ -23,12 +25,44 @@ def test_compiled_step_matches_eager():
             a = act["agents", "action"]
             act["agents", "action"] = a.transpose(1, 2).contiguous().transpose(1, 2)  # same values, other strides
             assert not act["agents", "action"].is_contiguous()
+        if t == 11:  # a policy's action that still carries its graph: the env takes no gradient
+            act["agents", "action"] = act["agents", "action"].clone().requires_grad_()
         te = eager.step(act.clone())["next"]
-        tc = comp.step(act.clone())["next"]
+        # after warm-up, under no_grad as a TorchRL Collector steps (Dynamo guards the grad mode: this once raised
+        # "Recompilation triggered with skip_guard_eval_unsafe stance")
+        with torch.no_grad() if t in (9, 10) else contextlib.nullcontext():
+            tc = comp.step(act.clone())["next"]
+        assert not tc["agents", "observation"].requires_grad
         for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward"),
                     ("adversary", "reward"), ("obstacles", "position")]:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
         assert torch.equal(tc["agents", "assigned"], te["agents", "assigned"])
+
+
+def test_a_global_state_the_graphs_were_not_warmed_in_compiles_one_instead_of_raising(monkeypatch):
+    """After warm-up the compiled step skips Dynamo's guards; when no graph fits the caller's global state (another
+    thread count, autocast, ...) Dynamo raises instead of compiling. The step then takes the guarded call (which
+    compiles), warms again, and gives the eager numbers. (A stand-in for the compiled function: it raises as Dynamo
+    does on its first unsafe call.)"""
+    kw = dict(num_envs=4, n_agents=2, max_agents=3, seed=1)
+    eager, env = make_env("planning", **kw), make_env("planning", **kw)
+    calls = []
+
+    def step_fn(actions, targets):
+        unsafe = torch._dynamo.eval_frame._stance.skip_guard_eval_unsafe
+        calls.append(unsafe)
+        if unsafe and calls.count(True) == 1:
+            raise RuntimeError("Recompilation triggered with skip_guard_eval_unsafe stance. ...")
+        return env._core_step(actions, targets)
+
+    env._compiled, env._step_fn = True, step_fn
+    te, tc = eager.reset(), env.reset()
+    for _ in range(5):
+        act = eager.full_action_spec.rand()
+        te, tc = eager.step(act.clone())["next"], env.step(act.clone())["next"]
+        torch.testing.assert_close(tc["agents", "observation"], te["agents", "observation"])
+    # guarded, guarded, unsafe (raised) -> guarded again, guarded, unsafe
+    assert calls == [False, False, True, False, False, True]
 
 
 def test_a_failed_compile_steps_eagerly_with_one_warning():

@@ -99,6 +99,22 @@ def clustered_layout(world, gen) -> None:
     world.geometry()
 
 
+def clustered_restorer(env):
+    """Put ``env``'s world in the `clustered_layout` (seed 0) and return a function that restores that state (untimed:
+    the contacts spread a cluster within a few steps, so every timed step starts from it)."""
+    import torch
+
+    w = env.world
+    clustered_layout(w, torch.Generator(device="cpu").manual_seed(0))
+    p0, v0 = w.p.clone(), w.v.clone()
+
+    def restore() -> None:
+        w.p, w.v = p0.clone(), v0.clone()
+        w.geometry(visibility=False)
+
+    return restore
+
+
 def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, layout: str = "reset") -> dict:
     """Agent-steps/s of env.step for one configuration (in this process). ``layout="clustered"``: every timed step
     starts from the same `clustered_layout` state (restored between steps, untimed: the contacts spread a cluster
@@ -125,12 +141,9 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
     n = max(3, int(min_time / max(one, 1e-6)))
     times = []
     if layout == "clustered":
-        w = env.world
-        clustered_layout(w, torch.Generator(device="cpu").manual_seed(0))
-        p0, v0 = w.p.clone(), w.v.clone()
+        restore = clustered_restorer(env)
         for _ in range(5 * n):
-            w.p, w.v = p0.clone(), v0.clone()
-            w.geometry(visibility=False)
+            restore()
             t0 = time.perf_counter()
             td = env.step(td.update(act))["next"]
             times.append(time.perf_counter() - t0)
@@ -225,6 +238,9 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
                 cells += [f"{r['peak_mb']:.0f}", f"{r['warmup_s']:.1f}"]
         print(f"| {n} | {n / 6:.0f}x | " + " | ".join(cells) + " |")
 
+    if "ratio" in parts:
+        bench_env_ratio((48, 256) if not quick else (24,), tuple(modes))
+
     if vmas_python and "vmas" in parts:
         ours_c, ours_e, vm = [], [], []
         for _ in tqdm(range(3), desc="vs VMAS (alternating)", leave=False):
@@ -241,6 +257,61 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
             if rates:
                 r = statistics.median(rates)
                 print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
+
+
+def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024) -> list[dict]:
+    """Issue 12's scaling ratios measured **in one process**: deception at N = 6 and at each N of ``ns`` (B = 1024,
+    reset and clustered layouts) built side by side and stepped in alternating blocks (the order flipped every
+    block; each block starts with one untimed step, so no env is timed on the caches the other left), the ratio of
+    each block's median steps to the N = 6 block beside it. Separate processes minutes apart (the ``scaling`` part)
+    carry this machine's drift (±30%) into every ratio; paired blocks cancel most of it."""
+    import resource
+
+    import torch
+
+    from smaddpg_trl.envs import make_env
+
+    torch.set_num_threads(_threads())
+    reps = {6: 12, 12: 8, 24: 4, 48: 3}  # timed steps per block (one step past N = 48: ~1 s)
+    print(f"\n# step cost against N, deception, B = {B}, {_threads()} threads: {blocks} paired blocks in one process\n"
+          "\n| step | layout | N | ms/step (median) | N = 6 ms/step | ratio to N = 6 (median, quartiles) | N vs 6 |")
+    print("|---|---|---:|---:|---:|---|---:|")
+    rows = []
+    for comp in modes:
+        for layout in ("reset", "clustered"):
+            envs, state = {}, {}
+            for n in (6, *ns):
+                env = make_env("deception", num_envs=B, n_agents=n, max_agents=n, compile=comp, seed=0)
+                td, act = env.reset(), env.full_action_spec.rand()
+                for _ in range(3):  # warm-up (and compilation)
+                    td = env.step(td.update(act))["next"]
+                envs[n], state[n] = env, [td, act, clustered_restorer(env) if layout == "clustered" else None]
+            times: dict = {n: [] for n in envs}
+            for blk in range(blocks):
+                for n in (list(envs) if blk % 2 else list(envs)[::-1]):
+                    env, st = envs[n], state[n]
+                    ts = []
+                    for i in range(1 + reps.get(n, 1)):
+                        if st[2] is not None:
+                            st[2]()
+                        t0 = time.perf_counter()
+                        st[0] = env.step(st[0].update(st[1]))["next"]
+                        if i:  # the first step of a block is untimed
+                            ts.append(time.perf_counter() - t0)
+                    times[n].append(statistics.median(ts))
+            for n in ns:
+                r = sorted(a / b for a, b in zip(times[n], times[6]))
+                q = statistics.quantiles(r, n=4) if len(r) > 1 else [r[0]] * 3
+                label = "compiled" if comp else "eager"
+                rows.append({"compile": comp, "layout": layout, "N": n, "ms": 1000 * statistics.median(times[n]),
+                             "ms6": 1000 * statistics.median(times[6]), "ratio": statistics.median(r),
+                             "q1": q[0], "q3": q[2]})
+                print(f"| {label} | {layout} | {n} | {1000 * statistics.median(times[n]):.1f} "
+                      f"| {1000 * statistics.median(times[6]):.2f} | **{statistics.median(r):.1f}x** "
+                      f"({q[0]:.1f}–{q[2]:.1f}) | {n / 6:.1f}x |")
+            del envs, state
+    print(f"\npeak RSS of the process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2:.2f} GB")
+    return rows
 
 
 def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool, ...], blocks: int = 21,
@@ -788,12 +859,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--benchmarl-python", default=None,
                    help="train: a Python with benchmarl installed, to run its MADDPG at the same work beside us")
     p.add_argument("--anchor", default=None, help=f"train: path of {ANCHOR} (default: ../shared/anchors/)")
-    p.add_argument("--parts", default="table,scaling,vmas", help="comma list of: table, scaling, vmas")
+    p.add_argument("--parts", default="table,scaling,ratio,vmas", help="comma list of: table, scaling, ratio, vmas")
     a = p.parse_args(argv)
     parts = tuple(x.strip() for x in a.parts.split(","))
-    bad = set(parts) - {"table", "scaling", "vmas"}
+    bad = set(parts) - {"table", "scaling", "ratio", "vmas"}
     if bad:
-        p.error(f"--parts takes table, scaling, vmas; got {sorted(bad)}")
+        p.error(f"--parts takes table, scaling, ratio, vmas; got {sorted(bad)}")
     if a.what == "train":
         from smaddpg_trl.algos import ALGOS
 

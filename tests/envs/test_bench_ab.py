@@ -5,6 +5,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import torch
 
 from smaddpg_trl import bench
 
@@ -40,3 +41,27 @@ def test_env_ab_needs_a_revision():
     with pytest.raises(SystemExit) as e:
         bench.main(["env-ab"])
     assert e.value.code == 2
+
+
+def test_env_ratio_pairs_each_n_with_the_n6_step_beside_it(capsys):
+    rows = bench.bench_env_ratio((8,), (False,), blocks=2, B=8)
+    assert [(r["layout"], r["N"]) for r in rows] == [("reset", 8), ("clustered", 8)]
+    for r in rows:
+        assert r["ms"] > 0 and r["ms6"] > 0 and r["q1"] <= r["ratio"] <= r["q3"]
+    assert "paired blocks in one process" in capsys.readouterr().out
+
+
+def test_every_clustered_step_starts_from_the_same_state():
+    from smaddpg_trl.envs import make_env
+
+    env = make_env("deception", num_envs=4, n_agents=5, max_agents=5, seed=0)
+    td, act = env.reset(), env.full_action_spec.rand()
+    restore = bench.clustered_restorer(env)
+    outs = []
+    for _ in range(2):
+        restore()
+        outs.append(env.step(td.clone().update(act))["next"])
+    for key in [("agents", "position"), ("agents", "observation"), ("adversary", "observation")]:
+        assert torch.equal(outs[0][key], outs[1][key])
+    # the layout is the crowded one: some UAV is within contact reach of another
+    assert bool((env.world.gap[:, : env.world.U] < 1.0).any())

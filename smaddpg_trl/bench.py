@@ -1,6 +1,7 @@
 """Benchmarks that print figures (never timed tests).
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
+                                    [--parts table,scaling,ratio,vmas]
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
                                       [--benchmarl-python ../anchor-bm/bin/python]
     python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
@@ -36,7 +37,8 @@ machine whose step time moves ±30% between processes, this is the comparison th
 ``env`` measures agent-steps/s of `UAVEnv.step` (the TorchRL call a trainer makes) for every
 scenario, B in {1, 64, 1024, 4096} and N in {6, 12}, the peak memory of each configuration (each runs
 in its own subprocess, so ``ru_maxrss`` is its own), the step time against N up to 256 at B = 64 and 1024
-(where the all-pairs tables stay under 4 GB) and on a clustered layout at B = 1024 (`clustered_layout`), and — with
+(where the all-pairs tables stay under 4 GB) and on a clustered layout at B = 1024 (`clustered_layout`), the same
+ratios at N = 48 and 256 measured in one process in alternating blocks (``ratio``: `bench_env_ratio`), and — with
 ``--vmas-python`` (a Python that has ``vmas`` installed, e.g. a separate venv) — VMAS's
 ``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run to
 cancel machine noise. Medians of 5 repeats; agent-steps count every policy-controlled agent

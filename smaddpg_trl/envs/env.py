@@ -248,12 +248,11 @@ class UAVEnv(EnvBase):
             for t in targets.values():
                 lo, hi = torch.aminmax(t)
                 checks.append((lo < 0) | (hi >= self.world.L))
-            bad = torch.stack(checks)
-            if bad.any():
-                names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
-                names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
-                          for name, b in zip(targets, bad[len(actions):]) if b]
-                raise ValueError("invalid action: " + "; ".join(names))
+            bad = torch.stack(checks).tolist()  # `_invalid` found one: these name it
+            names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
+            names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
+                      for name, b in zip(targets, bad[len(actions):]) if b]
+            raise ValueError("invalid action: " + "; ".join(names))
         return actions, targets
 
     def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> bool:

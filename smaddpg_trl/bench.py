@@ -261,6 +261,13 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
                 print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
 
 
+def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
+    """Median and quartiles of the block-by-block ratios new / old of two alternated measurements (`bench_env_ab`,
+    `bench_env_ratio`): the pairing cancels the machine's drift between blocks."""
+    r = sorted(n / o for n, o in zip(new, old))
+    return statistics.median(r), r[len(r) // 4], r[(3 * len(r)) // 4]
+
+
 def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024) -> list[dict]:
     """Issue 12's scaling ratios measured **in one process**: deception at N = 6 and at each N of ``ns`` (B = 1024,
     reset and clustered layouts) built side by side and stepped in alternating blocks (the order flipped every
@@ -302,15 +309,12 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
                             ts.append(time.perf_counter() - t0)
                     times[n].append(statistics.median(ts))
             for n in ns:
-                r = sorted(a / b for a, b in zip(times[n], times[6]))
-                q = statistics.quantiles(r, n=4) if len(r) > 1 else [r[0]] * 3
-                label = "compiled" if comp else "eager"
-                rows.append({"compile": comp, "layout": layout, "N": n, "ms": 1000 * statistics.median(times[n]),
-                             "ms6": 1000 * statistics.median(times[6]), "ratio": statistics.median(r),
-                             "q1": q[0], "q3": q[2]})
-                print(f"| {label} | {layout} | {n} | {1000 * statistics.median(times[n]):.1f} "
-                      f"| {1000 * statistics.median(times[6]):.2f} | **{statistics.median(r):.1f}x** "
-                      f"({q[0]:.1f}–{q[2]:.1f}) | {n / 6:.1f}x |")
+                ratio, q1, q3 = paired(times[n], times[6])
+                row = {"compile": comp, "layout": layout, "N": n, "ms": 1000 * statistics.median(times[n]),
+                       "ms6": 1000 * statistics.median(times[6]), "ratio": ratio, "q1": q1, "q3": q3}
+                rows.append(row)
+                print(f"| {'compiled' if comp else 'eager'} | {layout} | {n} | {row['ms']:.1f} | {row['ms6']:.2f} "
+                      f"| **{ratio:.1f}x** ({q1:.1f}–{q3:.1f}) | {n / 6:.1f}x |")
             del envs, state
     print(f"\npeak RSS of the process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2:.2f} GB")
     return rows
@@ -376,10 +380,9 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
                     for _ in range(steps):
                         tds[i] = envs[i].step(tds[i].update(act))["next"]
                     times[i].append((time.perf_counter() - t0) / steps * 1e3)
-            ratios = sorted(n / o for o, n in zip(*times))
+            ratio, q1, q3 = paired(times[1], times[0])
             rows.append({"compile": compile, "old_ms": statistics.median(times[0]),
-                         "new_ms": statistics.median(times[1]), "ratio": statistics.median(ratios),
-                         "q1": ratios[len(ratios) // 4], "q3": ratios[(3 * len(ratios)) // 4], "max_diff": diff})
+                         "new_ms": statistics.median(times[1]), "ratio": ratio, "q1": q1, "q3": q3, "max_diff": diff})
     finally:
         sys.path[:] = [x for x in sys.path if x != root]
         shutil.rmtree(root, ignore_errors=True)

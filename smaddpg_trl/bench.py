@@ -8,6 +8,7 @@
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench decide [--scenario planning]
     python -m smaddpg_trl.bench env-ab --against REV [--scenario deception] [--batch 1024] [--agents 6]
+                                                [--layout reset|clustered]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
 
@@ -321,8 +322,9 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
 
 
 def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool, ...], blocks: int = 21,
-                 steps: int = 15) -> list[dict]:
-    """`env-ab` (see the module docstring): this tree's env step against revision ``against``'s, in one process."""
+                 steps: int = 15, layout: str = "reset") -> list[dict]:
+    """`env-ab` (see the module docstring): this tree's env step against revision ``against``'s, in one process.
+    ``layout="clustered"``: every timed step starts from the same `clustered_layout` state (restored untimed)."""
     import importlib
     import shutil
     import tempfile
@@ -373,13 +375,18 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
             for _ in range(4):  # warm-up (and compilation), the same actions for both
                 tds = [e.step(td.update(act))["next"] for e, td in zip(envs, tds)]
             diff = max((tds[0][k].float() - tds[1][k].float()).abs().max().item() for k in tds[0].keys(True, True))
+            restore = [clustered_restorer(e) if layout == "clustered" else None for e in envs]
             times: list[list[float]] = [[], []]
             for b in range(blocks):
                 for i in (0, 1) if b % 2 == 0 else (1, 0):
-                    t0 = time.perf_counter()
+                    spent = 0.0
                     for _ in range(steps):
+                        if restore[i] is not None:
+                            restore[i]()
+                        t0 = time.perf_counter()
                         tds[i] = envs[i].step(tds[i].update(act))["next"]
-                    times[i].append((time.perf_counter() - t0) / steps * 1e3)
+                        spent += time.perf_counter() - t0
+                    times[i].append(spent / steps * 1e3)
             ratio, q1, q3 = paired(times[1], times[0])
             rows.append({"compile": compile, "old_ms": statistics.median(times[0]),
                          "new_ms": statistics.median(times[1]), "ratio": ratio, "q1": q1, "q3": q3, "max_diff": diff})
@@ -387,7 +394,7 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
         sys.path[:] = [x for x in sys.path if x != root]
         shutil.rmtree(root, ignore_errors=True)
     print(f"# env step, this tree vs {against}, in one process — {time.strftime('%Y-%m-%d %H:%M')}, {_threads()} "
-          f"threads; {scenario}, B = {B}, N = {N}; {blocks} alternated blocks of {steps} steps")
+          f"threads; {scenario}, B = {B}, N = {N}, {layout} layout; {blocks} alternated blocks of {steps} steps")
     print("\n| compiled | old ms/step | new ms/step | new / old (paired median) | quartiles | max output diff |")
     print("|:---:|---:|---:|---:|---:|---:|")
     for r in rows:
@@ -852,6 +859,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=int, default=1024, help="env-ab: num_envs")
     p.add_argument("--agents", type=int, default=6, help="env-ab: n_agents (= max_agents)")
     p.add_argument("--blocks", type=int, default=21, help="env-ab: alternated blocks")
+    p.add_argument("--layout", choices=["reset", "clustered"], default="reset",
+                   help="env-ab: the reset's layout, or every timed step from the same clustered one")
     p.add_argument("--per-agent", action="store_true", help="flight: one network per agent slot")
     p.add_argument("--assign", choices=["nearest", "random"], default="nearest", help="flight: goals")
     p.add_argument("--reward-scale", type=float, default=1.0, help="flight: reward multiplier for the learner")
@@ -900,7 +909,8 @@ def main(argv: list[str] | None = None) -> int:
                     f"{a.blocks}, {a.rounds}")
         modes = {"on": (True,), "off": (False,), "both": (True, False)}[a.compile]
         try:
-            bench_env_ab(a.against, a.scenario or "deception", a.batch, a.agents, modes, a.blocks, 5 * a.rounds)
+            bench_env_ab(a.against, a.scenario or "deception", a.batch, a.agents, modes, a.blocks, 5 * a.rounds,
+                         a.layout)
         except UserError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2

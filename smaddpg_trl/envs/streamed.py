@@ -9,10 +9,13 @@ reduced there:
 - `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (`World._topk_select`'s
   order), as k passes of a masked minimum (the value, then the first index holding it);
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
-- `contact`: the soft contact force summed over every pair of UAVs (each pair once), for a crowded world.
+- `contact`: the soft contact force of every pair of UAVs within reach of contact, for a crowded world, from
+  Morton-sorted tiles of UAVs (a spatial structure: the tile pairs out of reach are never computed);
+- `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env.
 
-The world takes its contact force from the selected UAVs (`world.CONTACT_K`), or from `contact` when too many UAVs
-are crowded for that (`world.CROWDED`). Each distance is the table's entry
+The world takes its contact force from the selected UAVs (`world.CONTACT_K`); a UAV whose last selected UAV is within
+reach of contact (`world.CONTACT_REACH`) sums every UAV instead, in `contact_rows`, or — when more than
+`world.CROWDED` of them are — every UAV takes `contact`'s force. Each distance is the table's entry
 ``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's correctly rounded one, while this
 torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured: `torch.sqrt` against NumPy on 1M floats), so
 a distance here can be 1 ulp from the table's and two bodies within one ulp of each other may swap
@@ -34,6 +37,7 @@ import warnings
 
 import torch
 
+from . import spatial
 from .kinematics import norm
 
 BIG = 1e9
@@ -77,24 +81,46 @@ def _select(q, qa, p, pa, me, k: int):
     return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 
-def _contact(q, qa, p, pa, me, contact_d: float, scale: float, margin: float):
-    d = _dist(q, qa, p, pa, me)  # [t, nb, t, L]: a tile of row UAVs against a tile of column UAVs
-    push = (p - q) * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6))
-    return -push.sum(3), push.sum(1)  # the rows' force [3, t, nb, L], the columns' (equal and opposite) [3, nb, t, L]
+def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
+    """The soft contact force of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z, active of t UAVs) against column
+    tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself (a UAV does not push itself). The rows'
+    forces [P, 3, t] and the columns' (equal and opposite) [P, 3, t]; a pair's terms are `_push`'s."""
+    t = q.shape[2]
+    a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
+    r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
+    d = norm(r.transpose(0, 1)) + (1.0 - a) * BIG
+    push = r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
+    return -push.sum(3), push.sum(2)
+
+
+def _contact_rows(pt, qi, bi, contact_d: float, scale: float, margin: float):
+    """The soft contact force [F, 3] on UAV ``qi`` [F] of env ``bi`` [F] from every other UAV of its env (pt
+    [B, 4, U]: x, y, z, active; the UAVs innermost, so the loads over them are contiguous); `_push`'s terms."""
+    e = pt[bi]  # [F, 4, U]
+    q = pt[bi, :, qi].unsqueeze(2)  # [F, 4, 1]
+    U = pt.shape[2]
+    others = (torch.arange(U, device=pt.device).view(1, U) != qi.view(-1, 1)).to(pt.dtype)
+    r = e[:, :3] - q[:, :3]  # [F, 3, U]
+    d = norm(r.transpose(0, 1)) + (1.0 - e[:, 3] * q[:, 3] * others) * BIG
+    push = r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
+    return -push.sum(2)
 
 
 def _closest(q, qa, p, pa):
     return _dist(q, qa, p, pa, None).amin(0)  # [nb, m, L]
 
 
-_KERNELS = {"select": _select, "contact": _contact, "closest": _closest}
+_KERNELS = {"select": _select, "contact": _contact, "contact_rows": _contact_rows, "closest": _closest}
+_DYNAMIC = {"contact": (0, 1, 2), "contact_rows": (1, 2)}
+"""Kernels whose item count is data (tile pairs, crowded UAVs): these arguments' first dimension is compiled
+dynamic — one graph for every count (padding counts to a few static sizes cost up to 4x the work at N = 48)."""
 
 
 def _kernel(name: str):
     if not COMPILE or _failed:
         return _KERNELS[name]
     if name not in _compiled:
-        _compiled[name] = torch.compile(_KERNELS[name], dynamic=False)
+        _compiled[name] = torch.compile(_KERNELS[name], dynamic=None if name in _DYNAMIC else False)
     return _compiled[name]
 
 
@@ -102,6 +128,8 @@ def _call(name: str, *args, **kw):
     try:
         # (the env's compiled step may run with guard evaluation skipped, `UAVEnv._step`; these kernels see several
         # shapes — a world's last row chunk — so their guards always run)
+        for i in _DYNAMIC.get(name, ()):
+            torch._dynamo.mark_dynamic(args[i], 0)
         with torch.compiler.set_stance("default"):
             return _kernel(name)(*args, **kw)
     except Exception as e:  # no C++ compiler, an op Inductor lacks: the same function eagerly, one warning
@@ -150,6 +178,15 @@ def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
     return x.transpose(-2, -3).flatten(-2)[..., :B]
 
 
+def _batches(n: int, per: int, *idx: torch.Tensor, fill: int = 0):
+    """``idx`` (index tensors of n items) in calls of at most ``per`` items (a call of one item padded with ``fill`` to
+    two: the kernels' item dimension is dynamic, one compiled graph for every size, and Dynamo specialises a size of
+    1). Yields (start, real items, the index tensors of the call)."""
+    for i in range(0, n, per):
+        m = min(per, n - i)
+        yield i, m, [torch.cat([x[i : i + m], x.new_full((1,), fill)]) if m == 1 else x[i : i + m] for x in idx]
+
+
 @torch.library.custom_op("smaddpg_trl::streamed_select", mutates_args=())
 def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
            k: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -172,36 +209,81 @@ def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor
     return _plain(_unlanes(out, q.shape[2]).contiguous())
 
 
+TILE = 8
+"""UAVs of a contact tile (`contact`): one AVX2 vector of columns. Measured on `bench.clustered_layout` at N = 256,
+B = 1024 (three tight balls per env), the share of the all-pairs work the tile pairs within reach of contact keep:
+45% with tiles of 8 (58% with 16, 84% with 32; pairs within reach: 32%); the kernel costs ~8-11 ns a pair at 8 and 16
+alike. On a spread layout (the reset's) Morton tiles of 8 span tens of metres: 44% of the tile pairs are within reach
+where 0.8% of the pairs are, which is why a spread world selects its nearest UAVs instead (`world.CROWDED`)."""
+
+
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
-def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float) -> torch.Tensor:
-    """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV, ``−Σ_j rel_ij ·
-    scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d − contact_d): `World.contact_force`'s all-pairs sum
-    over the UAVs, for a world too crowded for its selection's fallback. A pair's push is equal and
-    opposite, so the UAVs are cut into T tiles of t (padded with hidden UAVs) and each pair of tiles is computed once:
-    T (T + 1) / 2 tile pairs of t² entries, ~60% of the U² pairs at U = 257 (the transcendentals are the cost)."""
-    U, B = p.shape[1], p.shape[2]
-    t_max = max(1, int((CHUNK / max(B, 1)) ** 0.5))  # tiles of t² B <= CHUNK entries
-    T = -(-U // t_max)
-    t = -(-U // T)
+def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float,
+            reach: float) -> torch.Tensor:
+    """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV within ``reach``
+    contact margins of contact, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d −
+    contact_d): `World.contact_force`'s all-pairs sum over the UAVs, for a world too crowded for its selection.
+
+    From a spatial structure, not all pairs: each env's UAVs are sorted along a Morton curve of their bounding box
+    and cut into tiles of `TILE` (spatially compact, whatever the layout), and only the tile pairs whose bounding
+    boxes come within ``reach`` margins of contact are computed. A pair left out is further than that from contact:
+    its term is below scale · softplus(−reach), 2.1e-9 · scale at `world.CONTACT_REACH` = 20 (the selected UAVs'
+    rule), and exactly 0 in float32 past ~104 (exp underflows) — the all-pairs sum then changes only by the order its
+    terms are added in. A pair's push is equal and opposite, so each pair of tiles is computed once (its columns'
+    forces scattered back too); the kept pairs, [P, 4, t, t] at most `CHUNK` entries a call, are gathered from every
+    env into one batch (P is data: one host sync, as the crowded UAVs' `nonzero` before it)."""
+    U, B, dev = p.shape[1], p.shape[2], p.device
+    t = TILE
+    T = -(-U // t)
     with torch.inference_mode():  # (as `_run`)
-        pad = T * t - U
-        pl = _lanes(torch.nn.functional.pad(p, (0, 0, 0, pad)), LANES)  # [3, nb, T t, L]
-        pal = _lanes(torch.nn.functional.pad(pa, (0, 0, 0, pad)), LANES)  # [nb, T t, L]
-        rows, ra = pl.transpose(1, 2).unsqueeze(3), pal.transpose(0, 1).unsqueeze(2)  # [3, T t, nb, 1, L]
-        cols, ca = pl.unsqueeze(1), pal.unsqueeze(0)  # [3, 1, nb, T t, L]
-        diag = (1.0 - torch.eye(t, dtype=p.dtype, device=p.device)).view(t, 1, t, 1)  # a UAV does not push itself
-        one = torch.ones_like(diag)
-        force = torch.zeros(3, T * t, pl.shape[1], LANES, dtype=p.dtype, device=p.device)
-        for a in range(T):
-            ta = slice(a * t, (a + 1) * t)
-            for b in range(a, T):
-                tb = slice(b * t, (b + 1) * t)
-                f_rows, f_cols = _call("contact", rows[:, ta], ra[ta], cols[:, :, :, tb], ca[:, :, tb],
-                                       diag if a == b else one, contact_d, scale, margin)
-                force[:, ta] += f_rows
-                if a != b:
-                    force[:, tb] += f_cols.transpose(1, 2)
-    return _plain(force.flatten(-2)[:, :U, :B].contiguous())
+        on = pa > 0.5
+        inf = torch.tensor(float("inf"), device=dev, dtype=p.dtype)
+        lo = torch.where(on, p, inf).amin(1, keepdim=True)  # [3, 1, B]: the env's UAVs' box
+        span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)
+        lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
+        code = torch.where(on, spatial.morton(p, lo, torch.where(span.isfinite(), span, 1.0)),
+                           torch.full((), 1 << 62, device=dev, dtype=torch.int64))
+        order = torch.cat([code.T.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
+        p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
+        a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)
+        ps = torch.gather(p_ext, 1, order.unsqueeze(0).expand(3, -1, -1)).view(3, T, t, B)
+        pas = torch.gather(a_ext, 0, order).view(T, t, B)
+        # tile boxes over their active UAVs (an empty tile: +inf / -inf, never near), the smallest distance between
+        # two tiles' boxes: <= the float distance of every pair across them (IEEE rounding is monotone)
+        member = pas.unsqueeze(0) > 0.5
+        box_lo, box_hi = torch.where(member, ps, inf).amin(2), torch.where(member, ps, -inf).amax(2)  # [3, T, B]
+        gap = torch.maximum(box_lo.unsqueeze(2) - box_hi.unsqueeze(1), box_lo.unsqueeze(1) - box_hi.unsqueeze(2))
+        near = norm(gap.clamp_min(0)) < contact_d + reach * margin  # [T, T, B] (NaN between empty tiles: False)
+        near &= torch.ones(T, T, dtype=torch.bool, device=dev).triu().unsqueeze(-1)  # each tile pair once
+        ta, tb, env = near.nonzero(as_tuple=True)
+        # tiles as rows [T B + 1, 4, t]: x, y, z, active (row T B: an empty tile, the padding of the last call)
+        tiles = torch.cat([torch.cat([ps, pas.unsqueeze(0)], 0).permute(1, 3, 0, 2).reshape(T * B, 4, t),
+                           p.new_zeros(1, 4, t)], 0)
+        ra, rb = ta * B + env, tb * B + env
+        force = p.new_zeros(T * B + 1, 3, t)
+        for _, _, (a_i, b_i) in _batches(len(ra), max(1, CHUNK // (t * t)), ra, rb, fill=T * B):
+            diag = a_i == b_i  # (the padding: the empty tile against itself)
+            f_rows, f_cols = _call("contact", tiles[a_i].unsqueeze(3), tiles[b_i].unsqueeze(2),
+                                   diag.to(p.dtype).view(-1, 1, 1), contact_d, scale, margin)
+            force.index_add_(0, a_i, f_rows)
+            force.index_add_(0, torch.where(diag, T * B, b_i), f_cols)  # (a tile with itself: its rows hold all)
+        fs = force[: T * B].view(T, B, 3, t).permute(2, 0, 3, 1).reshape(3, T * t, B)
+        out = p_ext.new_zeros(3, U + 1, B).scatter_(1, order.unsqueeze(0).expand(3, -1, -1), fs)
+    return _plain(out[:, :U].contiguous())
+
+
+def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.Tensor, contact_d: float,
+                 scale: float, margin: float) -> torch.Tensor:
+    """The soft contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV
+    of its env: `contact`'s sum for a few crowded UAVs (`world.selected_contact`), compiled, F x U pairs at most
+    `CHUNK` entries a call."""
+    U, F = p.shape[1], len(qi)
+    with torch.inference_mode():  # (as `_run`)
+        pt = torch.cat([p, pa.unsqueeze(0)], 0).permute(2, 0, 1).contiguous()  # [B, 4, U]
+        out = p.new_empty(F, 3)
+        for i, m, (q_i, b_i) in _batches(F, max(1, CHUNK // max(U, 1)), qi, bi):
+            out[i : i + m] = _call("contact_rows", pt, q_i, b_i, contact_d, scale, margin)[:m]
+    return _plain(out.T.contiguous())
 
 
 # Opaque to an enclosing `torch.compile` (the env's whole step, `make_env(..., compile=True)`): Dynamo traces these
@@ -219,5 +301,5 @@ def _(q, qa, p, pa):
 
 
 @contact.register_fake
-def _(p, pa, contact_d, scale, margin):
+def _(p, pa, contact_d, scale, margin, reach):
     return p.new_empty(p.shape)

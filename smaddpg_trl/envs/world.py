@@ -57,28 +57,31 @@ landmarks come from `spatial.knn` (exact: the same bodies, order and distances),
 bodies (obstacles; a few landmarks) from their own small pair tables, and the contact force from the nearest UAVs
 and every obstacle (`CONTACT_REACH`)."""
 
-CONTACT_K = 6
-"""UAVs the streamed step selects for each UAV (its ``k_agents`` nearest observed, the rest for the contact force).
-Measured in deception at N = 256 (B = 64, steps 0-39 of an episode): a UAV is crowded (`CONTACT_REACH`, so it falls
-back to every UAV) with its 3 nearest in 3-11% of (UAV, env) pairs, with 4 in ~2.5%, with 6 in 0-0.2%, with 7 in
-none. Each selected UAV is one more pass over the pairs (~40-55 ms at B = 1024, N = 256); the exact all-pairs force,
-which this replaces, cost ~0.9 s a step there (session 26; ~0.4 s since `streamed.contact` takes each pair once — still
-more than 3 passes: with `CONTACT_K` = 3 the reset's layout crowds > 2% of the UAVs, 1,299 against 1,082 ms a step)."""
+CONTACT_K = 3
+"""UAVs the streamed step selects for each UAV: the ``k_agents`` (default 3) it observes, and at least this many for
+its contact force. A UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env
+(`streamed.contact_rows`, compiled). Measured in deception at N = 256 (B = 64, steps 0-39 of an episode): with 3
+selected, 3-11% of the (UAV, env) pairs are crowded, with 6 0-0.2%. Selecting 6 cost three passes more over every
+pair, 397 against 234 ms a call at B = 1024 (sessions 26-29 selected 6 and summed the crowded rows eagerly); the
+compiled rows of 3-11% cost ~50-100 ms a step there."""
 
 RANK_PAD = 8
 """`World._rank_onehot` pads its comparisons to this many bodies: inductor's `unroll_reductions_threshold` (a sum of
 fewer terms is inlined into every use, not kept in a buffer)."""
 
-CROWDED = 0.02
-"""The share of crowded (UAV, env) pairs past which the streamed step sums every pair's contact force in a compiled
-kernel (`streamed.contact`, ~0.4 s at B = 1024, N = 256) instead of falling back row by row eagerly (three tight
-clusters per env crowd every UAV: 13-30 s a step there)."""
+CROWDED = 0.25
+"""The share of crowded (UAV, env) pairs past which the streamed step computes every UAV's contact force from
+`streamed.contact`'s tiles (each pair once, the tile pairs out of reach skipped) instead of each crowded UAV's row
+against every UAV (`streamed.contact_rows`: F x U pairs, a pair twice when both are crowded): in a tight cluster the
+tiles keep ~45% of the U² / 2 pairs (`streamed.TILE`), so past ~25% of the rows they are the cheaper (three tight
+clusters per env crowd every UAV)."""
 
 CONTACT_REACH = 20.0
 """UAVs whose contact force a UAV feels in the spatial step: its ``k_agents`` nearest (those it observes; the streamed
 step: its `CONTACT_K` nearest), or every UAV when the last of them is within 20 contact margins of contact (a crowd).
 A pair left out is then more than 20 margins from contact: its force k · margin · softplus(−gap / margin) is below
-k · margin · 2.1e-9 (the all-pairs step sums every pair, most of them 0 or subnormal)."""
+k · margin · 2.1e-9 (the all-pairs step sums every pair, most of them 0 or subnormal). A crowded world's tiles
+(`streamed.contact`) leave out only pairs beyond this reach too."""
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
@@ -113,25 +116,33 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
                      all_pairs: bool) -> torch.Tensor:
     """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
     UAV for a crowded one (`CONTACT_REACH`: its last selected UAV within 20 margins of contact) and every obstacle
-    (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) a crowded world (`CROWDED`) sums every pair of
-    UAVs in `streamed.contact` instead. p [3, E, B], act [E, B] and contact_d [U, E, 1] as `World` keeps them.
+    (d_o, gap_o [U, O, B]); with ``all_pairs`` (the streamed step) the crowded UAVs' rows are compiled
+    (`streamed.contact_rows`), and a crowded world (`CROWDED`) takes every UAV's force from `streamed.contact`'s
+    tiles (every pair within `CONTACT_REACH` of contact). p [3, E, B], act [E, B] and contact_d [U, E, 1] as `World`
+    keeps them.
     An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
     calls it as one node instead of breaking its graph there."""
     U, O = idx.shape[0], d_o.shape[1]
     q = p[:, :U].unsqueeze(2)
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
-    force = None
+    force = crowd_f = None
     if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
         crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
         crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
         if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs, compiled
-            force = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin)
+            force = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin, CONTACT_REACH)
             crowd_q = crowd_b = idx.new_empty(0)
+        elif all_pairs and len(crowd_q):  # the crowded UAVs against every UAV, compiled
+            crowd_f = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, float(contact_d[0, 0, 0]), scale,
+                                            margin)
     if force is None:
         rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
                            idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
         force = _push(rel, d, gap, scale, margin)  # [3, U, B]
+    if crowd_f is not None:
+        force[:, crowd_q, crowd_b] = crowd_f
+        crowd_q = crowd_b = idx.new_empty(0)
     per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
     for f0 in range(0, len(crowd_q), per):
         qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]

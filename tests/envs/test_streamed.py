@@ -120,3 +120,67 @@ def test_a_crowded_world_sums_every_pair(monkeypatch, eager_kernels):
         ref, got = _both(w, monkeypatch)
         assert bool(calls) == crowded, kind
         torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_few_crowded_uavs_sum_every_uav_in_the_row_kernel(monkeypatch, compiled):
+    """A spread world with one tight group of 4 UAVs in env 0 (under `world.CROWDED` of the (UAV, env) pairs
+    crowded): those UAVs' force sums every UAV of their env (`streamed.contact_rows`, compiled or not), the others'
+    their selected UAVs — the tables' force to float rounding; the all-pairs tile kernel is not called."""
+    monkeypatch.setattr(streamed, "COMPILE", compiled)
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    calls = {"rows": [], "tiles": []}
+    rows, tiles = streamed.contact_rows, streamed.contact
+    monkeypatch.setattr(streamed, "contact_rows", lambda *a: calls["rows"].append(len(a[2])) or rows(*a))
+    monkeypatch.setattr(streamed, "contact", lambda *a: calls["tiles"].append(1) or tiles(*a))
+    env = make_env("planning", num_envs=4, n_agents=20, max_agents=20, seed=2)
+    env.reset()
+    w = env.world
+    _layout(w, "random", torch.Generator().manual_seed(2))
+    w.p[:, 1:4, 0] = w.p[:, :1, 0] + 4.0 * torch.eye(3)  # UAVs 1-3 of env 0 4 m from UAV 0: overlapping spheres
+    ref, got = _both(w, monkeypatch)
+    assert calls["rows"] and 4 <= calls["rows"][-1] < world_mod.CROWDED * 20 * 4 and not calls["tiles"], calls
+    assert ref["force"][:, :4, 0].abs().amax() > 0.1  # (the group pushes itself apart)
+    torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)
+
+
+def test_contact_rows_and_tiles_against_a_float64_sum(monkeypatch):
+    """Both kernels (compiled) against every pair summed in float64, with inactive UAVs, a far group (its tile pairs
+    with the near one pruned) and calls of a few items (`CHUNK`, a call of one item padded)."""
+    from smaddpg_trl.envs.kinematics import norm
+    from smaddpg_trl.envs.world import _push
+
+    g = torch.Generator().manual_seed(5)
+    U, B = 37, 6
+    p = torch.randn(3, U, B, generator=g) * 6.0
+    p[:, 20:] += 150.0  # a second group far away: its pairs with the first are pruned
+    pa = (torch.rand(U, B, generator=g) > 0.2).float()
+    cd, scale, margin = 6.0, 0.5, 0.5
+    ref = torch.zeros(3, U, B, dtype=torch.float64)
+    for i in range(U):
+        rel = p.double() - p[:, i : i + 1].double()  # [3, U, B]
+        a = pa.double() * pa[i].double() * (torch.arange(U) != i).double().view(U, 1)
+        d = norm(rel) + (1 - a) * BIG
+        ref[:, i] = _push(rel.unsqueeze(1), d.unsqueeze(0), (d - cd).unsqueeze(0), scale, margin)[:, 0]
+    qi, bi = torch.meshgrid(torch.arange(U), torch.arange(B), indexing="ij")
+    pick = torch.rand(U, B, generator=g) < 0.6
+    qi, bi = qi[pick], bi[pick]
+    for chunk in (streamed.CHUNK, 3 * U, 200):
+        monkeypatch.setattr(streamed, "CHUNK", chunk)
+        rows = streamed.contact_rows(p, pa, qi, bi, cd, scale, margin)  # [3, F]
+        torch.testing.assert_close(rows.double(), ref[:, qi, bi], rtol=1e-5, atol=1e-5)
+        for reach in (world_mod.CONTACT_REACH, 110.0):  # (past 104 margins a term is 0 in float32: nothing dropped)
+            got = streamed.contact(p, pa, cd, scale, margin, reach).double()
+            torch.testing.assert_close(got, ref, rtol=1e-5, atol=1e-5)
+    assert not streamed._failed, streamed._failed
+
+
+def test_batches_cover_every_item_once():
+    """`_batches` covers every item once, in order, in calls of at most ``per`` items and at least two (a call of one
+    item is padded: Dynamo would specialise the dynamic dimension at size 1)."""
+    for n, per in ((1, 64), (2, 64), (5, 64), (64, 64), (65, 64), (129, 64), (1000, 7)):
+        seen = []
+        for i, m, (xi,) in streamed._batches(n, per, torch.arange(n), fill=-1):
+            assert 2 <= len(xi) <= max(per, 2) and xi[:m].tolist() == list(range(i, i + m)) and (xi[m:] == -1).all()
+            seen.append(m)
+        assert sum(seen) == n

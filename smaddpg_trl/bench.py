@@ -31,7 +31,8 @@ their capacity (deception, the default algorithms), the file sizes, and reading 
 ``env-ab`` compares the env step of this tree with the one of git revision ``REV`` **in one process**: both
 ``smaddpg_trl/envs`` packages are copied side by side into a temporary directory (the package imports only
 relatively), each builds its env (compiled, eager or both: ``--compile``), and blocks of steps alternate between them
-(``--blocks`` of ``--rounds`` x 5 steps, the order flipped every block); it prints both medians, the median of the
+(``--blocks`` of ``--rounds`` x 5 steps, the order flipped every block; ``--layout clustered``: every timed step
+from the same `clustered_layout` state, restored untimed); it prints both medians, the median of the
 paired new / old ratios with its quartiles, and the largest difference of their outputs after the same actions. On a
 machine whose step time moves ±30% between processes, this is the comparison that resolves a 5% change.
 

@@ -81,6 +81,13 @@ def _select(q, qa, p, pa, me, k: int):
     return torch.cat(idx, 2), torch.cat(vals, 2)  # [R, nb, k, L]
 
 
+def _pushes(r, a, contact_d: float, scale: float, margin: float):
+    """Each pair's push [P, 3, ...] from its separation r [P, 3, ...] (the coordinates in dim 1) and visibility a [P,
+    ...]: `world._push`'s terms before its sum, on the all-pairs entry ``norm(r) + (1 − a) · BIG``."""
+    d = norm(r.transpose(0, 1)) + (1.0 - a) * BIG
+    return r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
+
+
 def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
     """The soft contact force of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z, active of t UAVs) against column
     tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself (a UAV does not push itself). The rows'
@@ -88,8 +95,7 @@ def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
     t = q.shape[2]
     a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
     r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
-    d = norm(r.transpose(0, 1)) + (1.0 - a) * BIG
-    push = r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
+    push = _pushes(r, a, contact_d, scale, margin)
     return -push.sum(3), push.sum(2)
 
 
@@ -101,9 +107,7 @@ def _contact_rows(pt, qi, bi, contact_d: float, scale: float, margin: float):
     U = pt.shape[2]
     others = (torch.arange(U, device=pt.device).view(1, U) != qi.view(-1, 1)).to(pt.dtype)
     r = e[:, :3] - q[:, :3]  # [F, 3, U]
-    d = norm(r.transpose(0, 1)) + (1.0 - e[:, 3] * q[:, 3] * others) * BIG
-    push = r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
-    return -push.sum(2)
+    return -_pushes(r, e[:, 3] * q[:, 3] * others, contact_d, scale, margin).sum(2)
 
 
 def _closest(q, qa, p, pa):
@@ -239,11 +243,11 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         on = pa > 0.5
         inf = torch.tensor(float("inf"), device=dev, dtype=p.dtype)
         lo = torch.where(on, p, inf).amin(1, keepdim=True)  # [3, 1, B]: the env's UAVs' box
-        span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)
+        span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)  # (no active UAVs: 1e-3)
         lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
         # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting [U, B] along its strided dim
         # 0 took ~3x as long)
-        code = torch.where(on.T, spatial.morton(p, lo, torch.where(span.isfinite(), span, 1.0)).T.int(), 1 << 30)
+        code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30)
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
         a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)

@@ -126,30 +126,28 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     q = p[:, :U].unsqueeze(2)
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
-    force = crowd_f = None
+    force = None
     if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
         crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
         crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
-        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs, compiled
+        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs within reach, compiled
             force = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin, CONTACT_REACH)
             crowd_q = crowd_b = idx.new_empty(0)
-        elif all_pairs and len(crowd_q):  # the crowded UAVs against every UAV, compiled
-            crowd_f = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, float(contact_d[0, 0, 0]), scale,
-                                            margin)
     if force is None:
         rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
                            idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
         force = _push(rel, d, gap, scale, margin)  # [3, U, B]
-    if crowd_f is not None:
-        force[:, crowd_q, crowd_b] = crowd_f
-        crowd_q = crowd_b = idx.new_empty(0)
-    per = max(1, PAIR_CHUNK // U)  # (a tight cluster crowds every UAV: [3, U, F] in pieces of ~4 MB)
-    for f0 in range(0, len(crowd_q), per):
-        qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
-        rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
-        others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
-        d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
-        force[:, qi, bi] = _push(rel_f, d_f, d_f - contact_d[0, 0, 0], scale, margin, dim=1)
+    if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV, compiled
+        force[:, crowd_q, crowd_b] = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b,
+                                                           float(contact_d[0, 0, 0]), scale, margin)
+    elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in pieces of ~4 MB
+        per = max(1, PAIR_CHUNK // U)
+        for f0 in range(0, len(crowd_q), per):
+            qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
+            rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
+            others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
+            d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
+            force[:, qi, bi] = _push(rel_f, d_f, d_f - contact_d[0, 0, 0], scale, margin, dim=1)
     if O:
         force = force + _push(p[:, U : U + O].unsqueeze(1) - q, d_o, gap_o, scale, margin)
     return force

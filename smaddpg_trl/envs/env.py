@@ -355,7 +355,10 @@ class UAVEnv(EnvBase):
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max
         self.world.step(cmd)
-        return self._outputs(rewards=True)
+        out = self._outputs(rewards=True)
+        if torch.compiler.is_compiling():
+            self.world.drop_pair_tables()
+        return out
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
         # `_outputs` already emits every reward and done entry with its spec shape and dtype, so the

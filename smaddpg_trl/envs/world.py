@@ -307,8 +307,14 @@ class World:
         softplus = torch.nn.functional.softplus
 
         def force(r: slice) -> torch.Tensor:  # [3, rows, B]
-            mag = cfg.contact_force * cfg.contact_margin * softplus(-self.gap[r, c] / cfg.contact_margin)
-            return -(self.rel_to(r, c) * (mag / self.dist[r, c].clamp_min(1e-6))).sum(2)
+            if self.dist is None:  # a compiled step's tables were not kept (`drop_pair_tables`): the same entries again
+                rel = self.rel_to(r, c)
+                dist = norm(rel) + self.hidden[r, c]
+                gap = dist - self.contact_d[r, c]
+            else:
+                rel, dist, gap = self.rel_to(r, c), self.dist[r, c], self.gap[r, c]
+            mag = cfg.contact_force * cfg.contact_margin * softplus(-gap / cfg.contact_margin)
+            return -(rel * (mag / dist.clamp_min(1e-6))).sum(2)
 
         return self.by_rows(self.U + self.O, force, dim=1)
 
@@ -344,6 +350,24 @@ class World:
             out[r] = fn(r)
         return out
 
+    def drop_pair_tables(self) -> None:
+        """Forget this step's all-pairs tables (``rel``, ``dist``, ``gap``) and neighbour features once the step's outputs
+        are built. The compiled step calls it last: every tensor a compiled function leaves on an object is one more
+        buffer its kernel must write out (the tables are the largest), and none of them is read after the step — the
+        next step's contact force builds the entries it needs from the positions again (`contact_force`), the same
+        float operations, so the same numbers."""
+        if self.mode == "tables":
+            self.rel = self.dist = self.gap = None
+        self.neighbour_parts = None
+
+    @property
+    def neighbours(self) -> torch.Tensor | None:
+        """The neighbour part of every UAV's local observation [F, U, B]: the k nearest UAVs', obstacles' and landmarks'
+        features (`nearest`), in that order. Scenarios take the three parts (``neighbour_parts``) into their
+        observations' one concatenation instead, so that a compiled step writes each part once, straight into the
+        observation (this joined copy was one more pass over them); None after a compiled step (`drop_pair_tables`)."""
+        return None if self.neighbour_parts is None else torch.cat(self.neighbour_parts, 0)
+
     # ------------------------------------------------------------------ geometry
     def geometry(self, visibility: bool = True) -> None:
         """Vectors (others − self) and masked distances from every UAV to every body. ``visibility``: recompute which
@@ -368,9 +392,9 @@ class World:
         self._contact_flags(self.gap.amin(1), self.gap[:, :U].amin(1),
                             self.gap[:, U : U + self.O].amin(1) if self.O else None)
         # neighbour part of every local observation, shared by all groups: [F, U, B]
-        self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True),
-                                     self.nearest(self.obstacles, cfg.k_obstacles, True),
-                                     self.nearest(self.landmarks, cfg.k_landmarks, False)], dim=0)
+        self.neighbour_parts = [self.nearest(self.uav, cfg.k_agents, True),
+                                self.nearest(self.obstacles, cfg.k_obstacles, True),
+                                self.nearest(self.landmarks, cfg.k_landmarks, False)]
 
     def _contact_flags(self, min_gap: torch.Tensor, uav_gap: torch.Tensor, obstacle_gap: torch.Tensor | None) -> None:
         """Contacts, critical zones and range from each UAV's closest gap over every body, over UAVs and over obstacles
@@ -431,9 +455,8 @@ class World:
         self._contact_flags(min_gap, gap_u, gap_o)
         lm_feat = (self.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"]) if "landmarks" in sel
                    else self.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"]))
-        self.neighbours = torch.cat([self.nearest(self.uav, cfg.k_agents, True, selected=sel["uav"]),
-                                     self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel["obstacles"]),
-                                     lm_feat], dim=0)
+        self.neighbour_parts = [self.nearest(self.uav, cfg.k_agents, True, selected=sel["uav"]),
+                                self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel["obstacles"]), lm_feat]
 
     def nearest(self, block: slice, k: int, with_vel: bool, table=None, selected=None) -> torch.Tensor:
         """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
@@ -494,7 +517,7 @@ class World:
         feat = torch.cat([x[:-1] * present, present.unsqueeze(0)], 0)  # [c, U, m', B]
         if feat.shape[2] < k:
             feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], self.B)], dim=2)
-        return feat.permute(1, 2, 0, 3).reshape(U, -1, self.B).transpose(0, 1)  # [(k c), U, B], body-major
+        return feat.permute(2, 0, 1, 3).reshape(-1, U, self.B)  # [(k c), U, B], body-major
 
     def _contact_features(self, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor,
                           contact_d: torch.Tensor) -> torch.Tensor:
@@ -572,9 +595,10 @@ class World:
     def dist_to(self, rows, cols) -> torch.Tensor:
         """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
         if self.dist is None:
-            raise RuntimeError(f"World.dist_to: this world's step ({self.mode}: the spatial search or a world past "
-                               "ONE_PASS pair entries) keeps no all-pairs tables; read neighbours through nearest / "
-                               "closest_uav")
+            raise RuntimeError(f"World.dist_to: this world keeps no all-pairs tables now ({self.mode}: the spatial "
+                               "search, a world past ONE_PASS pair entries, or the end of a compiled step, which drops "
+                               "them); inside a step read neighbours through nearest / closest_uav, after one call "
+                               "geometry() first")
         return self.dist[rows, cols]
 
     def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:

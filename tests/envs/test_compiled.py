@@ -37,6 +37,8 @@ def test_compiled_step_matches_eager():
                     ("adversary", "reward"), ("obstacles", "position")]:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
         assert torch.equal(tc["agents", "assigned"], te["agents", "assigned"])
+    # the compiled step leaves no pair tables behind (`World.drop_pair_tables`: buffers its kernel would write out)
+    assert comp.world.dist is None and eager.world.dist is not None
 
 
 def test_a_global_state_the_graphs_were_not_warmed_in_compiles_one_instead_of_raising(monkeypatch):

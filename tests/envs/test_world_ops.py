@@ -50,6 +50,24 @@ def test_contact_features_of_a_head_on_pair_by_hand():
     check_env_specs(env, seed=0)
 
 
+def test_the_contact_force_without_the_last_steps_tables_is_the_same_bit_for_bit():
+    """A compiled step keeps no pair tables (`World.drop_pair_tables`); the next step's contact force builds the entries
+    it reads from the positions again: the same force, bit for bit, on a world where bodies touch."""
+    env = make_env("deception", num_envs=32, n_agents=5, max_agents=6, seed=1)
+    env.reset()
+    w = env.world
+    p = w.p.clone()
+    p[:, 1] = p[:, 0] + torch.tensor([1.0, 0.5, 0.0]).view(3, 1)  # UAVs 0 and 1 about a metre apart
+    p[:, w.obstacles.start] = p[:, 2] + 2.0  # an obstacle beside UAV 2
+    w.p = p
+    w.geometry()
+    ref = w.contact_force()
+    assert ref[:, :3].abs().amax() > 1.0  # (in contact: not the ~0 force of far bodies)
+    w.drop_pair_tables()
+    assert w.rel is None and w.dist is None and w.gap is None and w.neighbours is None
+    assert torch.equal(w.contact_force(), ref)
+
+
 def _nearest_from_all_pairs(w, block, k, with_vel):
     """The reference `World.nearest`: every pair's features from the all-pairs tables, sorted by (distance, index)."""
     cfg, U = w.cfg, w.U

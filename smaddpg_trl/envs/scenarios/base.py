@@ -179,7 +179,7 @@ class Scenario:
         feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]
         if goal_vec is not None:
             feats.append(goal_vec[:, rows] / c.distance_scale)
-        return feats + [world.neighbours[:, rows]]
+        return feats + [part[:, rows] for part in world.neighbour_parts]
 
     def separated_layout(self, world: World) -> torch.Tensor:
         """Positions [B, E, 3]: UAVs and obstacles out of each other's critical zones, landmarks

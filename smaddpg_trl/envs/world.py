@@ -351,11 +351,11 @@ class World:
         return out
 
     def drop_pair_tables(self) -> None:
-        """Forget this step's all-pairs tables (``rel``, ``dist``, ``gap``) and neighbour features once the step's outputs
-        are built. The compiled step calls it last: every tensor a compiled function leaves on an object is one more
-        buffer its kernel must write out (the tables are the largest), and none of them is read after the step — the
-        next step's contact force builds the entries it needs from the positions again (`contact_force`), the same
-        float operations, so the same numbers."""
+        """Forget this step's all-pairs tables (``rel``, ``dist``, ``gap``) and neighbour features once the step's
+        outputs are built. The compiled step calls it last: every tensor a compiled function leaves on an object is
+        one more buffer its kernel must write out (the tables are the largest), and none of them is read after the
+        step — the next step's contact force builds the entries it needs from the positions again (`contact_force`),
+        the same float operations, so the same numbers."""
         if self.mode == "tables":
             self.rel = self.dist = self.gap = None
         self.neighbour_parts = None

@@ -54,7 +54,9 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        self.assigned = torch.full((B, self.world.U), -1, dtype=torch.long, device=dev)  # every UAV's landmark
+        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): read
+        # batch-last by every step, it cost the compiled step three int64 transposes when kept batch-first
+        self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
         self._make_specs(self._observe())
@@ -66,6 +68,15 @@ class UAVEnv(EnvBase):
             options = dict(compile_physics) if isinstance(compile_physics, dict) else (
                 {"cpp_wrapper": True} if self.device.type == "cpu" else {})
             self._step_fn = torch.compile(self._core_step, dynamic=False, options=options)
+
+    @property
+    def assigned(self) -> torch.Tensor:
+        """Every UAV's landmark [B, U] (-1: none yet, the nearest is flown to), a view of the batch-last buffer."""
+        return self._assigned.T
+
+    @assigned.setter
+    def assigned(self, value: torch.Tensor) -> None:
+        self._assigned = torch.as_tensor(value, device=self.device).long().T.contiguous()
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self, sample: TensorDictBase) -> None:
@@ -139,13 +150,13 @@ class UAVEnv(EnvBase):
         for k, v in state.items():  # scenario state has the env batch as its last dim
             old = self.state.get(k)
             self.state[k] = v if old is None else torch.where(mask, v, old)
-        self.assigned = torch.where(mask.unsqueeze(-1), -1, self.assigned)
+        self._assigned = torch.where(mask, -1, self._assigned)
 
     def _goal_idx(self) -> torch.Tensor:
         """Landmark each UAV flies to [U, B]: its assignment if that landmark is active, else the nearest."""
         w = self.world
         nearest = w.nearest_landmark()  # [U, B]
-        assigned = self.assigned.T
+        assigned = self._assigned
         lm_act = w.act[w.landmarks] > 0.5  # [L, B]
         valid = (assigned >= 0) & torch.gather(lm_act, 0, assigned.clamp_min(0))
         return torch.where(valid, assigned, nearest)
@@ -165,11 +176,16 @@ class UAVEnv(EnvBase):
         else:  # reset: no reward entries, a zero flight reward (it is an observation key)
             flight = torch.zeros(w.U, B, device=self.device)
         out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
+        episode: dict = {}  # what only a reset (or a start copy) changes (see below)
+        compiled = torch.compiler.is_compiling()
+        # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (which each step replaces,
+        # never writes into); no learner stores them, and a transposing copy of each cost ~70 us of the compiled
+        # B = 1024 step (experiments/kernel_loops.py)
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
                 mask = w.act[sl]  # [n, B]
-                out[g.name, "position"], out[g.name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
+                out[g.name, "position"], out[g.name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
             elif g.mask_like is not None:
                 mask = w.act[self.group_slice[g.mask_like]]
             else:
@@ -177,7 +193,8 @@ class UAVEnv(EnvBase):
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
             # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
             out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
-            out[g.name, "mask"] = (mask > 0.5).T
+            if not compiled:
+                episode[g.name, "mask"] = (mask > 0.5).T
             if rewards:
                 out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)
             if g.personality:
@@ -186,10 +203,17 @@ class UAVEnv(EnvBase):
                 out[g.name, "flight_reward"] = (flight[sl] * mask).T.unsqueeze(-1)
         lm_sl, ob_sl = w.landmarks, w.obstacles
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
-            out[name, "position"], out[name, "velocity"] = w.pos[:, sl].contiguous(), w.vel[:, sl].contiguous()
-            out[name, "mask"] = w.active_of(sl)
-        for k, v in sc.landmark_flags(w, self.state).items():
-            out["landmarks", k] = v
+            out[name, "position"], out[name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
+            if not compiled:
+                episode[name, "mask"] = w.active_of(sl)
+        if not compiled:
+            # which slots are active and the landmarks' flags change only at a reset (or a start copy): kept from there,
+            # the compiled step leaves them out and `_step` copies them in — inside it these bool tables cost ~0.3 ms
+            # of the B = 1024 kernel (a bool store runs ~13 ns an element there; experiments/kernel_loops.py)
+            episode.update({("landmarks", k): v for k, v in sc.landmark_flags(w, self.state).items()})
+            if not rewards:
+                self._episode_outputs = {k: v.clone() for k, v in episode.items()}
+            out.update(episode)
         out["step_count"] = w.steps.unsqueeze(-1).clone()
         for k, v in info.items():
             out[k] = v.T
@@ -303,8 +327,9 @@ class UAVEnv(EnvBase):
         w.steps, w.noise_seed = w.steps[src], w.noise_seed[src]
         w.geometry()
         self.state = {k: v.index_select(-1, src) for k, v in self.state.items()}
-        for k in ("n_agents", "n_obstacles", "n_landmarks", "assigned"):
+        for k in ("n_agents", "n_obstacles", "n_landmarks"):
             setattr(self, k, getattr(self, k)[src])
+        self._assigned = self._assigned.index_select(-1, src)
         return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -329,6 +354,9 @@ class UAVEnv(EnvBase):
             if flat is None:
                 flat = self._first_steps(actions, targets)
                 self._warm[kind] = self._warm.get(kind, 0) + 1
+        for k, v in self._episode_outputs.items():  # what the compiled step leaves out (`_outputs`); a copy each step,
+            if k not in flat:  # since a caller may write into its outputs
+                flat[k] = v.clone()
         return self._pack(flat)
 
     def _first_steps(self, actions: dict, targets: dict) -> dict:
@@ -349,8 +377,9 @@ class UAVEnv(EnvBase):
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict:
         """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
         if targets:  # already int64, contiguous, on the env's device (`_check_actions`)
-            self.assigned = torch.cat([targets.get(g.name, self.assigned[:, self.group_slice[g.name]])
-                                       for g in self.groups if g.mobile], 1)
+            self._assigned = torch.cat([targets[g.name].T if g.name in targets else
+                                        self._assigned[self.group_slice[g.name]]
+                                        for g in self.groups if g.mobile], 0)
         self.scenario.extra_commands(self.world, self.state, actions)
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max

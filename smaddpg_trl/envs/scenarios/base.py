@@ -136,7 +136,8 @@ class Scenario:
         """Consume non-flight actions (e.g. the speaker's message) into `state`."""
 
     def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
-        """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours)."""
+        """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours), fixed for an episode: a compiled
+        step repeats what the last reset (or start copy) computed instead of calling this again."""
         return {}
 
     # ------------------------------------------------------------------ the scripted baseline (envs/scripted.py)

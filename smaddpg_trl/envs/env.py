@@ -240,7 +240,10 @@ class UAVEnv(EnvBase):
         return self._pack(self._outputs())
 
     # ------------------------------------------------------------------ validation
-    def _check_actions(self, td: TensorDictBase) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:
+    def _check_actions(self, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
+        """The step's actions and targets, one dtype, device and layout; a missing entry or a wrong shape or dtype
+        raises. ``values``: also check that no action is NaN or Inf and every target is a landmark (one host sync;
+        the compiled step checks them inside its graph instead, `_screen`)."""
         B = self.batch_size[0]
         actions = {}
         for g in self.groups:
@@ -266,18 +269,22 @@ class UAVEnv(EnvBase):
             if target.dtype.is_floating_point or target.dtype == torch.bool:
                 raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
             targets[g.name] = target.to(self.device, torch.long).contiguous()
-        if self.cfg.validate_actions and self._invalid(actions, targets):  # one host sync; validate_actions=False
-            # (the per-group checks only once something failed: they name the culprit)
-            checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
-            for t in targets.values():
-                lo, hi = torch.aminmax(t)
-                checks.append((lo < 0) | (hi >= self.world.L))
-            bad = torch.stack(checks).tolist()  # `_invalid` found one: these name it
-            names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
-            names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
-                      for name, b in zip(targets, bad[len(actions):]) if b]
-            raise ValueError("invalid action: " + "; ".join(names))
+        if values and self.cfg.validate_actions and self._invalid(actions, targets):  # validate_actions=False skips it
+            self._raise_invalid(actions, targets)
         return actions, targets
+
+    def _raise_invalid(self, actions: dict, targets: dict) -> None:
+        """Name the groups whose actions or targets are invalid (the per-group checks run only once a check found
+        one)."""
+        checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
+        for t in targets.values():
+            lo, hi = torch.aminmax(t)
+            checks.append((lo < 0) | (hi >= self.world.L))
+        bad = torch.stack(checks).tolist()
+        names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
+        names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
+                  for name, b in zip(targets, bad[len(actions):]) if b]
+        raise ValueError("invalid action: " + "; ".join(names))
 
     def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> bool:
         """Whether some action is NaN or inf or some target outside [0, L): one min / max over every action and one
@@ -289,6 +296,19 @@ class UAVEnv(EnvBase):
             tlo, thi = torch.aminmax(torch.cat([t.reshape(-1) for t in targets.values()]))
             bad = bad | (tlo < 0) | (thi >= self.world.L)
         return bool(bad)
+
+    def _screen(self, actions: dict, targets: dict) -> tuple[torch.Tensor, dict, dict]:
+        """`_invalid` inside the compiled step (pure tensor code: a host sync less and ~0.3 ms of eager ops a step at
+        B = 1024): the flag [] and the inputs the step then runs on — zero actions and in-range targets where the flag
+        is set, so that no NaN and no out-of-range index reaches the world's ops; `_step` undoes such a step and
+        raises as the eager check does."""
+        bad = ~torch.isfinite(torch.cat([a.reshape(-1) for a in actions.values()])).all()
+        if targets:
+            t = torch.cat([t.reshape(-1) for t in targets.values()])
+            bad = bad | ((t < 0) | (t >= self.world.L)).any()
+        actions = {k: torch.where(bad, 0.0, a) for k, a in actions.items()}
+        targets = {k: t.clamp(0, self.world.L - 1) for k, t in targets.items()}
+        return bad, actions, targets
 
     # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -333,18 +353,22 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        actions, targets = self._check_actions(tensordict)
+        screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself (`_screen`)
+        actions, targets = self._check_actions(tensordict, values=not screen)
         kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
         # the step takes no gradient; one grad mode also means one graph for a trainer's loop and for a TorchRL
         # Collector (which steps under no_grad: Dynamo guards the grad mode)
         with torch.no_grad():
             flat = None
+            # (what the step replaces, to undo a step whose inputs its screen found invalid: the step rebinds the
+            # world's and the env's tensors, writing into none of them)
+            before = (dict(self.world.__dict__), self._assigned, dict(self.state)) if screen else None
             if self._compiled and self._warm.get(kind, 0) >= 2:
                 # every graph exists once its layout has been seen: their guards would only re-check what
                 # never changes on this env (~5% of a step), so only the differentiating ones run
                 try:
                     with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
-                        flat = self._step_fn(actions, targets)
+                        flat = self._step_fn(actions, targets, screen)
                 except RuntimeError as e:  # raised before the graph runs: no state has changed
                     if "skip_guard_eval_unsafe" not in str(e):
                         raise
@@ -352,30 +376,42 @@ class UAVEnv(EnvBase):
                     # inference mode, ... changed by the caller): the guarded call compiles one, then it warms again
                     self._warm[kind] = 0
             if flat is None:
-                flat = self._first_steps(actions, targets)
+                flat = self._first_steps(actions, targets, screen)
                 self._warm[kind] = self._warm.get(kind, 0) + 1
+        if screen and bool(flat.pop("_invalid")):  # (the compiled step, or the eager one after a failed compile)
+            world, self._assigned, state = before
+            self.world.__dict__.clear()
+            self.world.__dict__.update(world)
+            self.state.clear()
+            self.state.update(state)
+            self._raise_invalid(actions, targets)
         for k, v in self._episode_outputs.items():  # what the compiled step leaves out (`_outputs`); a copy each step,
             if k not in flat:  # since a caller may write into its outputs
                 flat[k] = v.clone()
         return self._pack(flat)
 
-    def _first_steps(self, actions: dict, targets: dict) -> dict:
+    def _first_steps(self, actions: dict, targets: dict, screen: bool) -> dict:
         """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
         lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph (no
         breaks, `torch._dynamo.explain`), which runs only once it is compiled, so a failed compile has changed no
         state; a genuine error raises again from the eager call."""
         if not self._compiled:
-            return self._step_fn(actions, targets)
+            return self._step_fn(actions, targets, screen)
         try:
-            return self._step_fn(actions, targets)
+            return self._step_fn(actions, targets, screen)
         except Exception as e:  # noqa: BLE001
             warnings.warn(f"torch.compile of the env step failed ({type(e).__name__}: {str(e)[:200]}); stepping "
                           "eagerly (trainer.compile_env=false skips the attempt)", stacklevel=3)
             self._compiled, self._step_fn = False, self._core_step
-            return self._step_fn(actions, targets)
+            return self._step_fn(actions, targets, screen)
 
-    def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict:
-        """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`)."""
+    def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
+                   screen: bool = False) -> dict:
+        """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`); ``screen``:
+        the inputs' check inside the step (`_screen`: its flag is the output ``_invalid``)."""
+        bad = None
+        if screen:
+            bad, actions, targets = self._screen(actions, targets)
         if targets:  # already int64, contiguous, on the env's device (`_check_actions`)
             self._assigned = torch.cat([targets[g.name].T if g.name in targets else
                                         self._assigned[self.group_slice[g.name]]
@@ -387,6 +423,8 @@ class UAVEnv(EnvBase):
         out = self._outputs(rewards=True)
         if torch.compiler.is_compiling():
             self.world.drop_pair_tables()
+        if bad is not None:
+            out["_invalid"] = bad
         return out
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:

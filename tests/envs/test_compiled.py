@@ -50,12 +50,12 @@ def test_a_global_state_the_graphs_were_not_warmed_in_compiles_one_instead_of_ra
     eager, env = make_env("planning", **kw), make_env("planning", **kw)
     calls = []
 
-    def step_fn(actions, targets):
+    def step_fn(actions, targets, screen):
         unsafe = torch._dynamo.eval_frame._stance.skip_guard_eval_unsafe
         calls.append(unsafe)
         if unsafe and calls.count(True) == 1:
             raise RuntimeError("Recompilation triggered with skip_guard_eval_unsafe stance. ...")
-        return env._core_step(actions, targets)
+        return env._core_step(actions, targets, screen)
 
     env._compiled, env._step_fn = True, step_fn
     te, tc = eager.reset(), env.reset()
@@ -65,6 +65,37 @@ def test_a_global_state_the_graphs_were_not_warmed_in_compiles_one_instead_of_ra
         torch.testing.assert_close(tc["agents", "observation"], te["agents", "observation"])
     # guarded, guarded, unsafe (raised) -> guarded again, guarded, unsafe
     assert calls == [False, False, True, False, False, True]
+
+
+def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was():
+    """The compiled step checks its inputs inside its graph (`UAVEnv._screen`): a NaN action or a target outside the
+    landmarks, before and after warm-up, raises the eager check's error naming the group, and undoes the step —
+    positions, step counters, assignments and the next step's numbers are the eager env's."""
+    import pytest
+
+    kw = dict(num_envs=4, n_agents=3, max_agents=3, seed=5)
+    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
+    te, tc = eager.reset(), comp.reset()
+    g = torch.Generator().manual_seed(1)
+    for t in range(6):
+        act = eager.full_action_spec.rand()
+        act["agents", "action"] = torch.rand(4, 3, 3, generator=g) * 2 - 1
+        if t in (1, 4):  # while warming up and after (guards skipped)
+            before = (comp.world.p.clone(), comp.world.steps.clone(), comp.assigned.clone())
+            bad = act.clone()
+            bad["agents", "action"][2, 1, 0] = float("nan")
+            with pytest.raises(ValueError, match=r"\('agents', 'action'\) holds NaN or Inf"):
+                comp.step(bad)
+            bad = act.clone()
+            bad["adversary", "target"][0, 0] = 7
+            with pytest.raises(ValueError, match=r"\('adversary', 'target'\) must be in \[0, 2\]"):
+                comp.step(bad)
+            assert torch.equal(comp.world.p, before[0]) and torch.equal(comp.world.steps, before[1])
+            assert torch.equal(comp.assigned, before[2])
+        te, tc = eager.step(act.clone())["next"], comp.step(act.clone())["next"]
+        for key in [("agents", "position"), ("agents", "observation"), ("adversary", "reward")]:
+            torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
+        assert "_invalid" not in tc.keys()
 
 
 def test_a_failed_compile_steps_eagerly_with_one_warning():

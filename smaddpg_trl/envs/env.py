@@ -157,8 +157,7 @@ class UAVEnv(EnvBase):
         w = self.world
         nearest = w.nearest_landmark()  # [U, B]
         assigned = self._assigned
-        lm_act = w.act[w.landmarks] > 0.5  # [L, B]
-        valid = (assigned >= 0) & torch.gather(lm_act, 0, assigned.clamp_min(0))
+        valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
         return torch.where(valid, assigned, nearest)
 
     def _outputs(self, rewards: bool = False) -> dict:

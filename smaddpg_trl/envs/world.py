@@ -618,7 +618,23 @@ class World:
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""
         # the chosen bodies' positions first, then the subtraction `rel_to` would make: its entries, bit for bit
-        return torch.gather(self.p[:, block], 1, idx.unsqueeze(0).expand(3, -1, -1)) - self.p[:, rows]
+        return self.pick(self.p[:, block], idx) - self.p[:, rows]
+
+    @staticmethod
+    def pick(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """``x[..., idx[i, b], b]`` for x [..., m, B] and idx [n, B] in [0, m): [..., n, B]. Compiled, a block of at
+        most `RANK_PAD` bodies is picked by one-hot weights (a sum of m products, one of them by 1 and the rest by 0:
+        the gathered numbers for finite x, every non-zero bit for bit, a -0 as +0), which Inductor fuses into the
+        loops around it — its
+        bounds-checked scalar gathers cost ~9 ns an element in the B = 1024 step (experiments/kernel_loops.py);
+        eagerly, a gather."""
+        m = x.shape[-2]
+        if torch.compiler.is_compiling() and m <= RANK_PAD:
+            onehot = (idx.unsqueeze(1) == torch.arange(m, device=idx.device).view(m, 1)).to(x.dtype)  # [n, m, B]
+            return (x.unsqueeze(-3) * onehot).sum(-2)
+        lead = x.shape[:-2]
+        index = idx.view((1,) * len(lead) + idx.shape).expand(*lead, *idx.shape)
+        return torch.gather(x, len(lead), index)
 
     # ------------------------------------------------------------------ shared reward terms
     def safety_reward(self, rows: slice) -> torch.Tensor:

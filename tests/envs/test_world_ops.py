@@ -153,3 +153,20 @@ def test_pair_tables_built_in_row_chunks_give_the_one_pass_step_bit_for_bit(scen
         got = _rollout(scenario, 5, 25, chunk, monkeypatch, **kw)
         for a, b in zip(ref, got):
             assert (a == b).all(), f"chunk={chunk}: {[k for k in a.keys(True, True) if not (a[k] == b[k]).all()]}"
+
+
+def test_pick_by_one_hot_weights_compiled_is_the_gather_bit_for_bit():
+    """`World.pick` under torch.compile (one-hot weights over a block of at most `RANK_PAD` bodies) gives the eager
+    gather's numbers exactly (a -0 comes out +0: equal as numbers), the block's last body included."""
+    from smaddpg_trl.envs.world import World
+
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(3, 6, 32, generator=g)
+    x[1, 2, :4] = -0.0
+    idx = torch.randint(0, 6, (5, 32), generator=g)
+    idx[0] = 5
+    compiled = torch.compile(World.pick, dynamic=False)
+    got, ref = compiled(x, idx), World.pick(x, idx)
+    assert torch.equal(got, ref) and torch.equal(got.view(torch.int32)[ref.ne(0)],
+                                                 ref.view(torch.int32)[ref.ne(0)])  # every non-zero bit for bit
+    assert torch.equal(ref, torch.stack([x[:, idx[i], torch.arange(32)] for i in range(5)], 1))

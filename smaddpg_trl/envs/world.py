@@ -65,6 +65,10 @@ selected, 3-11% of the (UAV, env) pairs are crowded, with 6 0-0.2%. Selecting 6 
 pair, 397 against 234 ms a call at B = 1024 (sessions 26-29 selected 6 and summed the crowded rows eagerly); the
 compiled rows of 3-11% cost ~50-100 ms a step there."""
 
+PAIRS_ONCE_MAX = 16
+"""The compiled tables step takes each UAV pair's contact term once (`World._contact_force_pairs_once`) up to this many
+UAVs (a loop of U // 2 shifts, unrolled into the graph); a larger world sums its [U, U + O] rows."""
+
 RANK_PAD = 8
 """`World._rank_onehot` pads its comparisons to this many bodies: inductor's `unroll_reductions_threshold` (a sum of
 fewer terms is inlined into every use, not kept in a buffer)."""
@@ -316,7 +320,36 @@ class World:
             mag = cfg.contact_force * cfg.contact_margin * softplus(-gap / cfg.contact_margin)
             return -(rel * (mag / dist.clamp_min(1e-6))).sum(2)
 
+        if (torch.compiler.is_compiling() and 1 < self.U <= PAIRS_ONCE_MAX
+                and len(self.row_chunks(self.U + self.O)) == 1):
+            return self._contact_force_pairs_once()
         return self.by_rows(self.U + self.O, force, dim=1)
+
+    def _contact_force_pairs_once(self) -> torch.Tensor:
+        """`contact_force` (compiled, a small world) with each UAV pair's softplus once: UAV i and UAV (i + s) mod U for
+        s = 1 .. U // 2 cover every pair once (twice for s = U / 2, U even, which is then summed without its partner
+        term), and the partner's force is the exact negation (p_i − p_j = −(p_j − p_i) in floats; the same norm and
+        magnitude), rolled back to its row. The [U, U + O] block's 77 softplus terms at N = 6 become 49: exp and log1p
+        are the step's costliest loop (~2.5 ns an element each). The same terms as the tables' form, summed in another
+        order (the compiled step's numbers move by float rounding, as they do against the eager step anyway)."""
+        cfg, U, O = self.cfg, self.U, self.O
+        k, margin = cfg.contact_force * cfg.contact_margin, cfg.contact_margin
+        p, act = self.p[:, :U], self.act[:U]
+        r_uav = self.contact_d[0, 0, 0]  # a UAV–UAV pair's contact distance
+        softplus = torch.nn.functional.softplus
+        force = torch.zeros_like(p)
+        for s in range(1, U // 2 + 1):
+            rel = torch.roll(p, -s, 1) - p  # [3, U, B]: to UAV (i + s) mod U
+            d = norm(rel) + (1.0 - torch.roll(act, -s, 0) * act) * BIG
+            g = -(rel * (k * softplus(-(d - r_uav) / margin) / d.clamp_min(1e-6)))
+            force = force + (g if 2 * s == U else g - torch.roll(g, s, 1))
+        if O:
+            ob = slice(U, U + O)
+            rel = self.rel_to(self.uav, ob)
+            d = norm(rel) + self.hidden[:, ob]
+            mag = k * softplus(-(d - self.contact_d[:, ob]) / margin)
+            force = force + -(rel * (mag / d.clamp_min(1e-6))).sum(2)
+        return force
 
     def _contact_force_selected(self) -> torch.Tensor:
         """`contact_force` from the selected nearest UAVs (``k_agents`` in the spatial step, `CONTACT_K` streamed) and

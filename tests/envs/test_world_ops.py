@@ -170,3 +170,25 @@ def test_pick_by_one_hot_weights_compiled_is_the_gather_bit_for_bit():
     assert torch.equal(got, ref) and torch.equal(got.view(torch.int32)[ref.ne(0)],
                                                  ref.view(torch.int32)[ref.ne(0)])  # every non-zero bit for bit
     assert torch.equal(ref, torch.stack([x[:, idx[i], torch.arange(32)] for i in range(5)], 1))
+
+
+@pytest.mark.parametrize("scenario,n,m", [("planning", 4, 4), ("planning", 3, 4), ("deception", 4, 4),
+                                          ("deception", 5, 6)])
+def test_the_compiled_steps_pairs_once_contact_force_is_the_rows_force(scenario, n, m):
+    """`World._contact_force_pairs_once` (the compiled tables step's form: each UAV pair's term once, the partner's the
+    exact negation) against the rows' sum on a world where UAVs touch, U even and odd, an inactive slot included: the
+    same force up to the summation order."""
+    env = make_env(scenario, num_envs=16, n_agents=n, max_agents=m, seed=3)
+    env.reset()
+    w = env.world
+    g = torch.Generator().manual_seed(0)
+    p = w.p.clone()
+    p[:, : w.U] = p[:, :1] + torch.randn(3, w.U, 16, generator=g) * 1.5  # every UAV within a few metres of UAV 0
+    p[:, w.obstacles.start] = p[:, 1] + 2.0
+    w.p = p
+    w.geometry()
+    ref = w.contact_force()
+    assert ref.abs().amax() > 1.0  # (in contact)
+    got = w._contact_force_pairs_once()
+    torch.testing.assert_close(got, ref, rtol=1e-5, atol=1e-4)
+    assert torch.equal(got[:, w.act[: w.U] < 0.5], ref[:, w.act[: w.U] < 0.5])  # inactive slots feel nothing

@@ -268,7 +268,7 @@ class UAVEnv(EnvBase):
             if target.dtype.is_floating_point or target.dtype == torch.bool:
                 raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
             targets[g.name] = target.to(self.device, torch.long).contiguous()
-        if values and self.cfg.validate_actions and self._invalid(actions, targets):  # validate_actions=False skips it
+        if values and self.cfg.validate_actions and bool(self._invalid(actions, targets)):  # validate_actions=False: no
             self._raise_invalid(actions, targets)
         return actions, targets
 
@@ -285,26 +285,25 @@ class UAVEnv(EnvBase):
                   for name, b in zip(targets, bad[len(actions):]) if b]
         raise ValueError("invalid action: " + "; ".join(names))
 
-    def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> bool:
-        """Whether some action is NaN or inf or some target outside [0, L): one min / max over every action and one
-        over every target (NaN propagates through both; each op costs ~10 µs at the trainer's batch, where the
-        per-group checks took ~0.2 ms a step)."""
+    def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Whether some action is NaN or inf or some target outside [0, L), a bool tensor []: one min / max over every
+        action and one over every target (NaN propagates through both; each op costs ~10 µs at the trainer's batch,
+        where the per-group checks took ~0.2 ms a step, and ~155 µs for all of them at B = 1024 against ~260 for
+        isfinite / any). Pure tensor code: the eager check reads it before the step, the compiled step inside its
+        graph (`_screen`)."""
         lo, hi = torch.aminmax(torch.cat([a.reshape(-1) for a in actions.values()]))
         bad = ~((lo > -math.inf) & (hi < math.inf))
         if targets:
             tlo, thi = torch.aminmax(torch.cat([t.reshape(-1) for t in targets.values()]))
             bad = bad | (tlo < 0) | (thi >= self.world.L)
-        return bool(bad)
+        return bad
 
     def _screen(self, actions: dict, targets: dict) -> tuple[torch.Tensor, dict, dict]:
-        """`_invalid` inside the compiled step (pure tensor code: a host sync less and ~0.3 ms of eager ops a step at
-        B = 1024): the flag [] and the inputs the step then runs on — zero actions and in-range targets where the flag
-        is set, so that no NaN and no out-of-range index reaches the world's ops; `_step` undoes such a step and
-        raises as the eager check does."""
-        bad = ~torch.isfinite(torch.cat([a.reshape(-1) for a in actions.values()])).all()
-        if targets:
-            t = torch.cat([t.reshape(-1) for t in targets.values()])
-            bad = bad | ((t < 0) | (t >= self.world.L)).any()
+        """`_invalid` inside the compiled step (a host sync less and ~0.3 ms of eager ops a step at B = 1024): the flag
+        [] and the inputs the step then runs on — zero actions and in-range targets where the flag is set, so that no
+        NaN and no out-of-range index reaches the world's ops; `_step` undoes such a step and raises as the eager check
+        does."""
+        bad = self._invalid(actions, targets)
         actions = {k: torch.where(bad, 0.0, a) for k, a in actions.items()}
         targets = {k: t.clamp(0, self.world.L - 1) for k, t in targets.items()}
         return bad, actions, targets

@@ -308,17 +308,9 @@ class World:
         # exp() lands in subnormals and is 2-4x slower — measured on the env's own tensors, not random ones)
         # UAVs and obstacles only: a landmark's gap is ~BIG, its softplus exactly 0
         c = slice(0, self.U + self.O)
-        softplus = torch.nn.functional.softplus
 
         def force(r: slice) -> torch.Tensor:  # [3, rows, B]
-            if self.dist is None:  # a compiled step's tables were not kept (`drop_pair_tables`): the same entries again
-                rel = self.rel_to(r, c)
-                dist = norm(rel) + self.hidden[r, c]
-                gap = dist - self.contact_d[r, c]
-            else:
-                rel, dist, gap = self.rel_to(r, c), self.dist[r, c], self.gap[r, c]
-            mag = cfg.contact_force * cfg.contact_margin * softplus(-gap / cfg.contact_margin)
-            return -(rel * (mag / dist.clamp_min(1e-6))).sum(2)
+            return _push(*self._pair_entries(r, c), cfg.contact_force * cfg.contact_margin, cfg.contact_margin)
 
         if (torch.compiler.is_compiling() and 1 < self.U <= PAIRS_ONCE_MAX
                 and len(self.row_chunks(self.U + self.O)) == 1):
@@ -344,12 +336,18 @@ class World:
             g = -(rel * (k * softplus(-(d - r_uav) / margin) / d.clamp_min(1e-6)))
             force = force + (g if 2 * s == U else g - torch.roll(g, s, 1))
         if O:
-            ob = slice(U, U + O)
-            rel = self.rel_to(self.uav, ob)
-            d = norm(rel) + self.hidden[:, ob]
-            mag = k * softplus(-(d - self.contact_d[:, ob]) / margin)
-            force = force + -(rel * (mag / d.clamp_min(1e-6))).sum(2)
+            force = force + _push(*self._pair_entries(self.uav, slice(U, U + O)), k, margin)
         return force
+
+    def _pair_entries(self, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``rel``, ``dist`` and ``gap`` of the UAVs ``rows`` against the bodies ``cols`` [(3,) n, m, B]: the tables'
+        entries, or — after a compiled step, which keeps none (`drop_pair_tables`) — the same float operations on the
+        positions again (`geometry`'s)."""
+        rel = self.rel_to(rows, cols)
+        if self.dist is not None:
+            return rel, self.dist[rows, cols], self.gap[rows, cols]
+        dist = norm(rel) + self.hidden[rows, cols]
+        return rel, dist, dist - self.contact_d[rows, cols]
 
     def _contact_force_selected(self) -> torch.Tensor:
         """`contact_force` from the selected nearest UAVs (``k_agents`` in the spatial step, `CONTACT_K` streamed) and
@@ -658,9 +656,8 @@ class World:
         """``x[..., idx[i, b], b]`` for x [..., m, B] and idx [n, B] in [0, m): [..., n, B]. Compiled, a block of at
         most `RANK_PAD` bodies is picked by one-hot weights (a sum of m products, one of them by 1 and the rest by 0:
         the gathered numbers for finite x, every non-zero bit for bit, a -0 as +0), which Inductor fuses into the
-        loops around it — its
-        bounds-checked scalar gathers cost ~9 ns an element in the B = 1024 step (experiments/kernel_loops.py);
-        eagerly, a gather."""
+        loops around it — its bounds-checked scalar gathers cost ~9 ns an element in the B = 1024 step
+        (experiments/kernel_loops.py); eagerly, a gather."""
         m = x.shape[-2]
         if torch.compiler.is_compiling() and m <= RANK_PAD:
             onehot = (idx.unsqueeze(1) == torch.arange(m, device=idx.device).view(m, 1)).to(x.dtype)  # [n, m, B]

@@ -9,10 +9,14 @@ import torch
 from smaddpg_trl.envs import make_env
 
 
+def _eager_and_compiled(scenario: str, **kw):
+    """The same env built eagerly and compiled, and their first observations."""
+    eager, comp = make_env(scenario, **kw), make_env(scenario, compile=True, **kw)
+    return eager, comp, eager.reset(), comp.reset()
+
+
 def test_compiled_step_matches_eager():
-    kw = dict(num_envs=16, n_agents=4, max_agents=5, seed=4)
-    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
-    te, tc = eager.reset(), comp.reset()
+    eager, comp, te, tc = _eager_and_compiled("deception", num_envs=16, n_agents=4, max_agents=5, seed=4)
     g = torch.Generator().manual_seed(0)
     for t in range(12):
         act = eager.full_action_spec.rand()
@@ -73,9 +77,7 @@ def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was(
     positions, step counters, assignments and the next step's numbers are the eager env's."""
     import pytest
 
-    kw = dict(num_envs=4, n_agents=3, max_agents=3, seed=5)
-    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
-    te, tc = eager.reset(), comp.reset()
+    eager, comp, te, tc = _eager_and_compiled("deception", num_envs=4, n_agents=3, max_agents=3, seed=5)
     g = torch.Generator().manual_seed(1)
     for t in range(6):
         act = eager.full_action_spec.rand()
@@ -105,14 +107,12 @@ def test_a_failed_compile_steps_eagerly_with_one_warning():
 
     import pytest
 
-    kw = dict(num_envs=4, n_agents=3, max_agents=3, seed=2)
-    eager, comp = make_env("planning", **kw), make_env("planning", compile=True, **kw)
+    eager, comp, te, tc = _eager_and_compiled("planning", num_envs=4, n_agents=3, max_agents=3, seed=2)
 
     def broken(*_):
         raise RuntimeError("InductorError: no working C++ compiler found")
 
     comp._step_fn = broken
-    te, tc = eager.reset(), comp.reset()
     act = eager.full_action_spec.rand()
     with pytest.warns(UserWarning, match="torch.compile of the env step failed.*compile_env=false"):
         tc = comp.step(tc.update(act.clone()))["next"]
@@ -141,9 +141,8 @@ def test_a_compiled_large_world_streams_in_one_graph(monkeypatch):
     monkeypatch.setattr(world_mod, "ONE_PASS", 0)  # every size streams
     calls, contact = [], streamed.contact
     monkeypatch.setattr(streamed, "contact", lambda *a: calls.append(1) or contact(*a))
-    kw = dict(num_envs=16, n_agents=12, max_agents=12, seed=3, contact_features=True)
-    eager, comp = make_env("deception", **kw), make_env("deception", compile=True, **kw)
-    te, tc = eager.reset(), comp.reset()
+    eager, comp, te, tc = _eager_and_compiled("deception", num_envs=16, n_agents=12, max_agents=12, seed=3,
+                                              contact_features=True)
     counters.clear()
     torch.manual_seed(3)
     for t in range(8):

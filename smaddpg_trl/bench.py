@@ -163,8 +163,9 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
             "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "layout": layout}
 
 
-def _subprocess(args: list[str], python: str = sys.executable) -> dict:
-    out = subprocess.run([python, *args], capture_output=True, text=True, check=False)
+def _subprocess(args: list[str], python: str = sys.executable, env: dict | None = None) -> dict:
+    out = subprocess.run([python, *args], capture_output=True, text=True, check=False,
+                         env=None if env is None else {**os.environ, **env})
     if out.returncode != 0:
         raise RuntimeError(f"benchmark subprocess failed: {' '.join(args)}\n{out.stderr[-2000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -190,8 +191,15 @@ def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
     return 4 * B * U * (2 * E + vectors) / 1e9
 
 
-def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset") -> dict:
-    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile)), layout])
+def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset", env: dict | None = None) -> dict:
+    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile)), layout],
+                       env=env)
+
+
+GLIBC_DEFAULTS = {"SMADDPG_TRL_MALLOC": "off"}
+"""Our env on glibc's default malloc settings (`envs.memory`)."""
+KEEP_FREED = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20), "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
+"""`envs.memory`'s settings for a process that does not import us (VMAS's side), through glibc's variables."""
 
 
 def _fmt_rate(r: float) -> str:
@@ -246,21 +254,31 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
         bench_env_ratio((48, 256) if not quick else (24,), tuple(modes))
 
     if vmas_python and "vmas" in parts:
-        ours_c, ours_e, vm = [], [], []
+        # each side also on the other's allocator settings: ours keeps freed memory for reuse (`envs.memory`), which
+        # VMAS's process, importing nothing of ours, does not; the glibc-defaults rows show what that setting is worth
+        def vmas(env: dict | None = None) -> float:
+            return _subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads())], python=vmas_python, env=env)["rate"]
+
+        runs = {"vmas": vmas, "vmas kept": lambda: vmas(KEEP_FREED),
+                "eager": lambda: _one("deception", 1024, 6, False)["rate"]}
+        if True in modes:
+            runs["compiled"] = lambda: _one("deception", 1024, 6, True)["rate"]
+            runs["compiled glibc"] = lambda: _one("deception", 1024, 6, True, env=GLIBC_DEFAULTS)["rate"]
+        rates: dict[str, list[float]] = {k: [] for k in runs}
         for _ in tqdm(range(3), desc="vs VMAS (alternating)", leave=False):
-            vm.append(_subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads())], python=vmas_python)["rate"])
-            ours_e.append(_one("deception", 1024, 6, False)["rate"])
-            if True in modes:
-                ours_c.append(_one("deception", 1024, 6, True)["rate"])
-        v = statistics.median(vm)
+            for k, run in runs.items():
+                rates[k].append(run())
+        med = {k: statistics.median(v) for k, v in rates.items()}
+        v = med["vmas"]
         print("\n| B=1024, 6 agents (+ adversary) | agent-steps/s (median of 3 alternated runs) | vs VMAS |")
         print("|---|---:|---:|")
-        print(f"| VMAS simple_adversary (2D), raw env.step | {_fmt_rate(v)} | 1.00x |")
         ours = "smaddpg_trl deception (3D, 4 obstacles), EnvBase.step"
-        for label, rates in (("eager", ours_e), ("compiled", ours_c)):
-            if rates:
-                r = statistics.median(rates)
-                print(f"| {ours}, {label} | {_fmt_rate(r)} | {r / v:.2f}x |")
+        labels = {"vmas": "VMAS simple_adversary (2D), raw env.step",
+                  "vmas kept": "VMAS, glibc malloc set as ours (MALLOC_MMAP/TRIM_THRESHOLD_)",
+                  "eager": f"{ours}, eager", "compiled": f"{ours}, compiled",
+                  "compiled glibc": f"{ours}, compiled, glibc's default malloc (SMADDPG_TRL_MALLOC=off)"}
+        for k, r in med.items():
+            print(f"| {labels[k]} | {_fmt_rate(r)} | {r / v:.2f}x |")
 
 
 def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:

@@ -11,7 +11,9 @@ reduced there:
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
 - `contact`: the soft contact force of every pair of UAVs within reach of contact, for a crowded world, from
   Morton-sorted tiles of UAVs (a spatial structure: the tile pairs out of reach are never computed);
-- `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env.
+- `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env;
+- ``parts`` (`world.selected_parts`, registered by `world`): the selected bodies' neighbour features, one compiled
+  pass instead of ~30 eager ops over [c, U, k, B] blocks (N = 256, B = 1024 clustered: the step 0.912x, paired).
 
 The world takes its contact force from the selected UAVs (`world.CONTACT_K`); a UAV whose last selected UAV is within
 reach of contact (`world.CONTACT_REACH`) sums every UAV instead, in `contact_rows`, or — when more than
@@ -126,6 +128,12 @@ def _kernel(name: str):
     if name not in _compiled:
         _compiled[name] = torch.compile(_KERNELS[name], dynamic=None if name in _DYNAMIC else False)
     return _compiled[name]
+
+
+def register(name: str, fn) -> None:
+    """Make ``fn`` a kernel `_call` runs by ``name`` (compiled once; eagerly where `COMPILE` is off or compiling
+    failed): the world's feature pass of a large step (`world.selected_parts`)."""
+    _KERNELS.setdefault(name, fn)
 
 
 def _call(name: str, *args, **kw):

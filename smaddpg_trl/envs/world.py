@@ -162,6 +162,19 @@ def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs):
     return p.new_empty((3, idx.shape[0], p.shape[2]))
 
 
+def selected_parts(w: World, sel: dict) -> list[torch.Tensor]:
+    """The three `World.neighbour_parts` of a step without pair tables (`World._geometry_selected`) from its selection
+    ``sel``: `World.nearest` of the UAVs, the obstacles and the landmarks."""
+    cfg, lm = w.cfg, w.landmarks
+    lm_feat = (w.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"]) if "landmarks" in sel
+               else w.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"]))
+    return [w.nearest(w.uav, cfg.k_agents, True, selected=sel["uav"]),
+            w.nearest(w.obstacles, cfg.k_obstacles, True, table=sel["obstacles"]), lm_feat]
+
+
+streamed.register("parts", selected_parts)
+
+
 class World:
     def __init__(self, cfg: WorldConfig, batch: int, n_uav: int, n_obstacles: int, n_landmarks: int,
                  device: torch.device, generator: torch.Generator, use_spatial: bool | None = None):
@@ -484,10 +497,13 @@ class World:
             if g is not None:
                 min_gap = torch.minimum(min_gap, g)
         self._contact_flags(min_gap, gap_u, gap_o)
-        lm_feat = (self.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"]) if "landmarks" in sel
-                   else self.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"]))
-        self.neighbour_parts = [self.nearest(self.uav, cfg.k_agents, True, selected=sel["uav"]),
-                                self.nearest(self.obstacles, cfg.k_obstacles, True, table=sel["obstacles"]), lm_feat]
+        if mode == "streamed" and not torch.compiler.is_compiling():
+            # one compiled pass over the selected bodies' features (gathers, arithmetic, concatenations), where eagerly
+            # each op re-reads and writes [c, U, k, B] blocks (N = 256, B = 1024: ~83 ms a step of three eager calls)
+            with torch.no_grad():
+                self.neighbour_parts = streamed._call("parts", self, sel)
+        else:
+            self.neighbour_parts = selected_parts(self, sel)
 
     def nearest(self, block: slice, k: int, with_vel: bool, table=None, selected=None) -> torch.Tensor:
         """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]

@@ -3,11 +3,12 @@
 A step at B = 1024 allocates its outputs afresh (observations, rewards, sets: ~40 tensors of 4 KB to 1.5 MB) and
 frees the previous step's once a caller drops them. glibc's malloc serves blocks above its mmap threshold
 (128 KB, raised on the fly to the largest block freed) with ``mmap`` and gives the top of its heap back to the kernel
-whenever more than twice that threshold is free there, so every step touches fresh pages: ~600 page faults a
-compiled step, ~1.5 ms of its ~2 ms on this project's 2-core VM (measured with ``ru_minflt``; README "World speed",
-session 32). VMAS's steps, made of small tensors, fault ~0 times. A fixed mmap threshold of 32 MiB (glibc's most) and
-a trim threshold of 256 MiB keep those blocks in the heap for reuse: 0-5 faults a step. The cost: up to 256 MiB
-freed at the heap's top stays mapped to the process.
+whenever more than twice that threshold is free there, so steps touch fresh pages: up to ~930 page faults a
+compiled step (0-930 from one process to the next, by the order it allocated in), ~1.5 ms on top of a ~2 ms step on
+this project's 2-core VM (measured with ``ru_minflt``; README "World speed", session 32). VMAS's steps, made of small
+tensors, fault ~0 times. A fixed mmap threshold of 32 MiB (glibc's most) and a trim threshold of 256 MiB keep those
+blocks in the heap for reuse: 0-6 faults a step in every process measured. Blocks above 32 MiB (a large world's
+observations) are still mapped afresh. The cost: up to 256 MiB freed at the heap's top stays mapped to the process.
 
 Hand-written because no library sets this for a process: PyTorch's CPU allocator is plain ``posix_memalign``, and
 its tuning guide's advice (jemalloc / tcmalloc through ``LD_PRELOAD``) needs a launcher. glibc reads the same

@@ -253,9 +253,9 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         lo = torch.where(on, p, inf).amin(1, keepdim=True)  # [3, 1, B]: the env's UAVs' box
         span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)  # (no active UAVs: 1e-3)
         lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
-        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting [U, B] along its strided dim
-        # 0 took ~3x as long)
-        code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30)
+        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting along a strided dim took ~3x
+        # as long; `where` keeps its inputs' transposed strides, so the copy: 4.3 against 17 ms at N = 256, B = 1024)
+        code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30).contiguous()
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
         a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)

@@ -198,8 +198,13 @@ def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset", en
 
 GLIBC_DEFAULTS = {"SMADDPG_TRL_MALLOC": "off"}
 """Our env on glibc's default malloc settings (`envs.memory`)."""
-KEEP_FREED = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20), "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
-"""`envs.memory`'s settings for a process that does not import us (VMAS's side), through glibc's variables."""
+
+
+def keep_freed_env() -> dict:
+    """`envs.memory`'s settings for a process that does not import us (VMAS's side), through glibc's variables."""
+    from smaddpg_trl.envs import memory  # (here: this module imports no torch at start-up)
+
+    return {"MALLOC_MMAP_THRESHOLD_": str(memory.MMAP_THRESHOLD), "MALLOC_TRIM_THRESHOLD_": str(memory.TRIM_THRESHOLD)}
 
 
 def _fmt_rate(r: float) -> str:
@@ -259,7 +264,7 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
         def vmas(env: dict | None = None) -> float:
             return _subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads())], python=vmas_python, env=env)["rate"]
 
-        runs = {"vmas": vmas, "vmas kept": lambda: vmas(KEEP_FREED),
+        runs = {"vmas": vmas, "vmas kept": lambda: vmas(keep_freed_env()),
                 "eager": lambda: _one("deception", 1024, 6, False)["rate"]}
         if True in modes:
             runs["compiled"] = lambda: _one("deception", 1024, 6, True)["rate"]

@@ -55,6 +55,6 @@ def keep_freed_memory() -> bool:
                 libc.gnu_get_libc_version  # glibc only (musl has a mallopt that does nothing)  # noqa: B018
                 _applied = bool(libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(
                     libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
-            except (OSError, AttributeError):
-                _applied = False
+            except (OSError, AttributeError):  # no libc to load, or not glibc: left False
+                pass
     return _applied

@@ -3,11 +3,12 @@
 
 def _register_gymnasium() -> None:
     # lazy entry points: registering costs no import of torch/torchrl; `gymnasium.make("smaddpg_trl/...")` then works
+    from .interop.registration import register_envs
+
     try:
-        from .interop.registration import register_envs
+        register_envs()
     except ImportError:  # gymnasium missing: the TorchRL stack works without it
         return
-    register_envs()
 
 
 _register_gymnasium()

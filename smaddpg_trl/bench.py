@@ -1,14 +1,14 @@
 """Benchmarks that print figures (never timed tests).
 
     python -m smaddpg_trl.bench env [--quick] [--compile off|on|both] [--vmas-python PATH]
-                                    [--parts table,scaling,ratio,vmas]
+                                    [--parts table,scaling,ratio,vmas] [--device cpu|cuda]
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
                                       [--benchmarl-python ../anchor-bm/bin/python]
     python -m smaddpg_trl.bench update [--rounds 20] [--algos ddpg,maddpg,smaddpg] [--scales 6,12]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
     python -m smaddpg_trl.bench decide [--scenario planning]
     python -m smaddpg_trl.bench env-ab --against REV [--scenario deception] [--batch 1024] [--agents 6]
-                                                [--layout reset|clustered]
+                                                [--layout reset|clustered] [--device cpu|cuda]
     python -m smaddpg_trl.bench flight [--updates 3000] [--assign nearest|random] [--reward-scale 1]
                                        [--world r_arr=1,n_obstacles=0] [--per-agent]
 
@@ -44,7 +44,10 @@ ratios at N = 48 and 256 measured in one process in alternating blocks (``ratio`
 ``--vmas-python`` (a Python that has ``vmas`` installed, e.g. a separate venv) — VMAS's
 ``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run to
 cancel machine noise. Medians of 5 repeats; agent-steps count every policy-controlled agent
-(cooperators + adversary, listeners + speaker).
+(cooperators + adversary, listeners + speaker). ``--device cuda`` runs all of it (VMAS too) on the GPU: the clock is
+read after `torch.cuda.synchronize`, and the memory columns are the GPU's peak allocation
+(`torch.cuda.max_memory_allocated`) instead of the process's RSS; ``experiments/cuda_table.sh`` is the whole GPU
+table in one prepared command for a lent machine.
 """
 
 from __future__ import annotations
@@ -60,18 +63,21 @@ import time
 VMAS_SNIPPET = r"""
 import json, resource, statistics, sys, time, torch, vmas
 torch.set_num_threads(int(sys.argv[2]))
-B = int(sys.argv[1])
-env = vmas.make_env("simple_adversary", num_envs=B, device="cpu", continuous_actions=True, n_agents=6, seed=0)
+B, dev = int(sys.argv[1]), sys.argv[3] if len(sys.argv) > 3 else "cpu"
+sync = torch.cuda.synchronize if dev.startswith("cuda") else (lambda: None)
+env = vmas.make_env("simple_adversary", num_envs=B, device=dev, continuous_actions=True, n_agents=6, seed=0)
 env.reset()
-acts = [torch.rand(B, 2) * 2 - 1 for _ in env.agents]
+acts = [torch.rand(B, 2, device=dev) * 2 - 1 for _ in env.agents]
 for _ in range(10):
     env.step(acts)
 n = max(10, int(20000 / B))
 times = []
 for _ in range(5):
+    sync()
     t = time.perf_counter()
     for _ in range(n):
         env.step(acts)
+    sync()
     times.append((time.perf_counter() - t) / n)
 dt = statistics.median(times)
 print(json.dumps({"step_s": dt, "agents": len(env.agents), "rate": B * len(env.agents) / dt}))
@@ -80,6 +86,13 @@ print(json.dumps({"step_s": dt, "agents": len(env.agents), "rate": B * len(env.a
 
 def _threads() -> int:
     return int(os.environ.get("SMADDPG_BENCH_THREADS", os.cpu_count() or 1))
+
+
+def _sync(device: str):
+    """What to call before reading the clock: a CUDA step is queued, not done, when ``env.step`` returns."""
+    import torch
+
+    return (lambda: torch.cuda.synchronize(device)) if torch.device(device).type == "cuda" else (lambda: None)
 
 
 def clustered_points(world, gen):
@@ -119,10 +132,13 @@ def clustered_restorer(env):
     return restore
 
 
-def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, layout: str = "reset") -> dict:
+def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, layout: str = "reset",
+                device: str = "cpu") -> dict:
     """Agent-steps/s of env.step for one configuration (in this process). ``layout="clustered"``: every timed step
     starts from the same `clustered_layout` state (restored between steps, untimed: the contacts spread a cluster
-    within a few steps)."""
+    within a few steps). On CUDA the clock is read after a synchronize and ``peak_mb`` is the device memory the
+    configuration allocated at its peak (`torch.cuda.max_memory_allocated`); on the CPU it is the growth of the
+    process's peak RSS."""
     import resource
 
     import torch
@@ -130,17 +146,23 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
     from smaddpg_trl.envs import make_env
 
     torch.set_num_threads(_threads())
+    cuda, sync = torch.device(device).type == "cuda", _sync(device)
+    if cuda:
+        torch.cuda.reset_peak_memory_stats(device)
+        mem0 = torch.cuda.memory_allocated(device)
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    env = make_env(scenario, num_envs=B, n_agents=N, max_agents=N, compile=compile, seed=0)
+    env = make_env(scenario, num_envs=B, n_agents=N, max_agents=N, compile=compile, seed=0, device=device)
     n_agents = sum(g.size for g in env.groups)
     td = env.reset()
     act = env.full_action_spec.rand()
     t0 = time.perf_counter()
     for _ in range(3):  # warm-up (and compilation)
         td = env.step(td.update(act))["next"]
+    sync()
     warm = time.perf_counter() - t0
     t0 = time.perf_counter()
     td = env.step(td.update(act))["next"]
+    sync()
     one = time.perf_counter() - t0
     n = max(3, int(min_time / max(one, 1e-6)))
     times = []
@@ -148,19 +170,26 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
         restore = clustered_restorer(env)
         for _ in range(5 * n):
             restore()
+            sync()
             t0 = time.perf_counter()
             td = env.step(td.update(act))["next"]
+            sync()
             times.append(time.perf_counter() - t0)
     else:
         for _ in range(5):
+            sync()
             t0 = time.perf_counter()
             for _ in range(n):
                 td = env.step(td.update(act))["next"]
+            sync()
             times.append((time.perf_counter() - t0) / n)
     dt = statistics.median(times)
-    peak_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
+    if cuda:
+        peak_mb = (torch.cuda.max_memory_allocated(device) - mem0) / 2**20
+    else:
+        peak_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
     return {"scenario": scenario, "B": B, "N": N, "agents": n_agents, "compile": compile, "step_ms": dt * 1e3,
-            "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "layout": layout}
+            "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "layout": layout, "device": device}
 
 
 def _subprocess(args: list[str], python: str = sys.executable, env: dict | None = None) -> dict:
@@ -191,9 +220,10 @@ def pair_table_gb(B: int, N: int, n_obstacles: int = 4) -> float:
     return 4 * B * U * (2 * E + vectors) / 1e9
 
 
-def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset", env: dict | None = None) -> dict:
-    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile)), layout],
-                       env=env)
+def _one(scenario: str, B: int, N: int, compile: bool, layout: str = "reset", env: dict | None = None,
+         device: str = "cpu") -> dict:
+    return _subprocess(["-m", "smaddpg_trl.bench", "_one", scenario, str(B), str(N), str(int(compile)), layout,
+                        device], env=env)
 
 
 GLIBC_DEFAULTS = {"SMADDPG_TRL_MALLOC": "off"}
@@ -211,9 +241,36 @@ def _fmt_rate(r: float) -> str:
     return f"{r / 1e6:.2f}M" if r >= 1e6 else f"{r / 1e3:.0f}k"
 
 
+def device_unavailable(device: str) -> str | None:
+    """Why ``device`` cannot run the world here (None where it can): the allowed values are named."""
+    import torch
+
+    n = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    allowed = "cpu" + (f", cuda, cuda:0..{n - 1}" if n else " (no CUDA device here)")
+    try:
+        d = torch.device(device)
+    except (RuntimeError, ValueError):
+        return f"{device!r} is not a device name; allowed here: {allowed}"
+    if d.type == "cpu" or (d.type == "cuda" and (d.index or 0) < n):
+        return None
+    return f"{device!r} is not available; allowed here: {allowed}"
+
+
+def device_label(device: str) -> str:
+    """The machine a table was measured on: threads and CPU, or the GPU's name."""
+    import torch
+
+    if torch.device(device).type == "cuda":
+        return f"{torch.cuda.get_device_name(device)} (CUDA {torch.version.cuda}), {_threads()} CPU threads"
+    return f"CPU ({os.uname().machine}), {_threads()} threads"
+
+
 def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
-              parts: tuple[str, ...] = ("table", "scaling", "vmas")) -> None:
+              parts: tuple[str, ...] = ("table", "scaling", "vmas"), device: str = "cpu") -> None:
     from tqdm import tqdm
+
+    cuda = device.startswith("cuda")
+    mem = "peak GPU MB" if cuda else "peak MB"
 
     scenarios = ["planning", "deception", "communication"]
     batches = [1, 64, 1024] if quick else [1, 64, 1024, 4096]
@@ -221,11 +278,12 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
     modes = {"off": [False], "on": [True], "both": [False, True]}[compile_mode]
     configs = [(s, b, n, c) for s in scenarios for b in batches for n in scales for c in modes
                if not (c and b < 1024)]  # compiling only pays at large batch
-    print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {_threads()} threads, "
-          f"torch {__import__('torch').__version__}, {os.uname().machine}")
-    rows = [_one(*cfg) for cfg in tqdm(configs if "table" in parts else [], desc="env configs", leave=False)]
+    print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {device_label(device)}, "
+          f"torch {__import__('torch').__version__}")
+    rows = [_one(*cfg, device=device) for cfg in tqdm(configs if "table" in parts else [], desc="env configs",
+                                                      leave=False)]
     if rows:
-        print("\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | peak MB |")
+        print(f"\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | {mem} |")
         print("|---|---:|---:|---:|:---:|---:|---:|---:|")
     for r in rows:
         print(f"| {r['scenario']} | {r['B']} | {r['N']} | {r['agents']} | {'yes' if r['compile'] else 'no'} | "
@@ -236,11 +294,12 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
     ns = [6, 12, 24] if quick else [6, 12, 24, 48, 96, 256]
     grid = [(b, n) for b in (64, 1024) for n in ns]
     grid += [(1024, n, "clustered") for n in ns]  # the crowded layout (`clustered_layout`), at the large batch
-    scal = {cfg: _one("deception", cfg[0], cfg[1], comp, *cfg[2:]) if pair_table_gb(*cfg[:2]) <= PAIR_TABLE_CAP_GB
+    scal = {cfg: _one("deception", cfg[0], cfg[1], comp, *cfg[2:], device=device)
+            if pair_table_gb(*cfg[:2]) <= PAIR_TABLE_CAP_GB
             else None for cfg in tqdm(grid if "scaling" in parts else [], desc="N scaling", leave=False)}
     if scal:
-        print(f"\n| deception, compiled={'yes' if comp else 'no'}: N | N vs 6 | B = 64: ms/step | vs N=6 | peak MB "
-              "| first 3 steps, s | B = 1024: ms/step | vs N=6 | peak MB | first 3 steps, s "
+        print(f"\n| deception, compiled={'yes' if comp else 'no'}: N | N vs 6 | B = 64: ms/step | vs N=6 | {mem} "
+              f"| first 3 steps, s | B = 1024: ms/step | vs N=6 | {mem} | first 3 steps, s "
               "| B = 1024, clustered: ms/step | vs N=6 clustered |")
         print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for n in ns if scal else []:
@@ -256,26 +315,30 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
         print(f"| {n} | {n / 6:.0f}x | " + " | ".join(cells) + " |")
 
     if "ratio" in parts:
-        bench_env_ratio((48, 256) if not quick else (24,), tuple(modes))
+        bench_env_ratio((48, 256) if not quick else (24,), tuple(modes), device=device)
 
     if vmas_python and "vmas" in parts:
         # each side also on the other's allocator settings: ours keeps freed memory for reuse (`envs.memory`), which
         # VMAS's process, importing nothing of ours, does not; the glibc-defaults rows show what that setting is worth
+        # (on CUDA the host's malloc is out of the step: those rows are left out)
         def vmas(env: dict | None = None) -> float:
-            return _subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads())], python=vmas_python, env=env)["rate"]
+            return _subprocess(["-c", VMAS_SNIPPET, "1024", str(_threads()), device], python=vmas_python,
+                               env=env)["rate"]
 
         runs = {"vmas": vmas, "vmas kept": lambda: vmas(keep_freed_env()),
-                "eager": lambda: _one("deception", 1024, 6, False)["rate"]}
+                "eager": lambda: _one("deception", 1024, 6, False, device=device)["rate"]}
         if True in modes:
-            runs["compiled"] = lambda: _one("deception", 1024, 6, True)["rate"]
+            runs["compiled"] = lambda: _one("deception", 1024, 6, True, device=device)["rate"]
             runs["compiled glibc"] = lambda: _one("deception", 1024, 6, True, env=GLIBC_DEFAULTS)["rate"]
+        if cuda:
+            del runs["vmas kept"], runs["compiled glibc"]
         rates: dict[str, list[float]] = {k: [] for k in runs}
         for _ in tqdm(range(3), desc="vs VMAS (alternating)", leave=False):
             for k, run in runs.items():
                 rates[k].append(run())
         med = {k: statistics.median(v) for k, v in rates.items()}
         v = med["vmas"]
-        print("\n| B=1024, 6 agents (+ adversary) | agent-steps/s (median of 3 alternated runs) | vs VMAS |")
+        print(f"\n| B=1024, 6 agents (+ adversary), {device} | agent-steps/s (median of 3 alternated runs) | vs VMAS |")
         print("|---|---:|---:|")
         ours = "smaddpg_trl deception (3D, 4 obstacles), EnvBase.step"
         labels = {"vmas": "VMAS simple_adversary (2D), raw env.step",
@@ -293,7 +356,8 @@ def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
     return statistics.median(r), r[len(r) // 4], r[(3 * len(r)) // 4]
 
 
-def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024) -> list[dict]:
+def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024,
+                    device: str = "cpu") -> list[dict]:
     """Issue 12's scaling ratios measured **in one process**: deception at N = 6 and at each N of ``ns`` (B = 1024,
     reset and clustered layouts) built side by side and stepped in alternating blocks (the order flipped every
     block; each block starts with one untimed step, so no env is timed on the caches the other left), the ratio of
@@ -306,8 +370,10 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
     from smaddpg_trl.envs import make_env
 
     torch.set_num_threads(_threads())
+    sync = _sync(device)
     reps = {6: 12, 12: 8, 24: 4, 48: 3}  # timed steps per block (one step past N = 48: ~1 s)
-    print(f"\n# step cost against N, deception, B = {B}, {_threads()} threads: {blocks} paired blocks in one process\n"
+    print(f"\n# step cost against N, deception, B = {B}, {device_label(device)}: {blocks} paired blocks in one "
+          "process\n"
           "\n| step | layout | N | ms/step (median) | N = 6 ms/step | ratio to N = 6 (median, quartiles) | N vs 6 |")
     print("|---|---|---:|---:|---:|---|---:|")
     rows = []
@@ -315,7 +381,8 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
         for layout in ("reset", "clustered"):
             envs, state = {}, {}
             for n in (6, *ns):
-                env = make_env("deception", num_envs=B, n_agents=n, max_agents=n, compile=comp, seed=0)
+                env = make_env("deception", num_envs=B, n_agents=n, max_agents=n, compile=comp, seed=0,
+                               device=device)
                 td, act = env.reset(), env.full_action_spec.rand()
                 for _ in range(3):  # warm-up (and compilation)
                     td = env.step(td.update(act))["next"]
@@ -328,8 +395,10 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
                     for i in range(1 + reps.get(n, 1)):
                         if st[2] is not None:
                             st[2]()
+                        sync()
                         t0 = time.perf_counter()
                         st[0] = env.step(st[0].update(st[1]))["next"]
+                        sync()
                         if i:  # the first step of a block is untimed
                             ts.append(time.perf_counter() - t0)
                     times[n].append(statistics.median(ts))
@@ -341,12 +410,14 @@ def bench_env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 
                 print(f"| {'compiled' if comp else 'eager'} | {layout} | {n} | {row['ms']:.1f} | {row['ms6']:.2f} "
                       f"| **{ratio:.1f}x** ({q1:.1f}–{q3:.1f}) | {n / 6:.1f}x |")
             del envs, state
-    print(f"\npeak RSS of the process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2:.2f} GB")
+    print(f"\npeak RSS of the process {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2:.2f} GB"
+          + (f", peak GPU memory {torch.cuda.max_memory_allocated(device) / 2**30:.2f} GB"
+             if torch.device(device).type == "cuda" else ""))
     return rows
 
 
 def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool, ...], blocks: int = 21,
-                 steps: int = 15, layout: str = "reset") -> list[dict]:
+                 steps: int = 15, layout: str = "reset", device: str = "cpu") -> list[dict]:
     """`env-ab` (see the module docstring): this tree's env step against revision ``against``'s, in one process.
     ``layout="clustered"``: every timed step starts from the same `clustered_layout` state (restored untimed)."""
     import importlib
@@ -358,6 +429,7 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
     from smaddpg_trl.cli import UserError
 
     torch.set_num_threads(_threads())
+    sync = _sync(device)
     here = os.path.dirname(os.path.abspath(__file__))
     root = tempfile.mkdtemp(prefix="smaddpg_ab_")
     try:
@@ -393,7 +465,8 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
             raise UserError(f"--against: smaddpg_trl/envs at {against!r} does not import on its own ({e})") from None
         rows = []
         for compile in modes:
-            envs = [m.make_env(scenario, num_envs=B, n_agents=N, max_agents=N, compile=compile, seed=0) for m in mods]
+            envs = [m.make_env(scenario, num_envs=B, n_agents=N, max_agents=N, compile=compile, seed=0, device=device)
+                    for m in mods]
             act = envs[0].full_action_spec.rand()
             tds = [e.reset() for e in envs]
             for _ in range(4):  # warm-up (and compilation), the same actions for both
@@ -407,8 +480,10 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
                     for _ in range(steps):
                         if restore[i] is not None:
                             restore[i]()
+                        sync()
                         t0 = time.perf_counter()
                         tds[i] = envs[i].step(tds[i].update(act))["next"]
+                        sync()
                         spent += time.perf_counter() - t0
                     times[i].append(spent / steps * 1e3)
             ratio, q1, q3 = paired(times[1], times[0])
@@ -417,8 +492,9 @@ def bench_env_ab(against: str, scenario: str, B: int, N: int, modes: tuple[bool,
     finally:
         sys.path[:] = [x for x in sys.path if x != root]
         shutil.rmtree(root, ignore_errors=True)
-    print(f"# env step, this tree vs {against}, in one process — {time.strftime('%Y-%m-%d %H:%M')}, {_threads()} "
-          f"threads; {scenario}, B = {B}, N = {N}, {layout} layout; {blocks} alternated blocks of {steps} steps")
+    print(f"# env step, this tree vs {against}, in one process — {time.strftime('%Y-%m-%d %H:%M')}, "
+          f"{device_label(device)}; {scenario}, B = {B}, N = {N}, {layout} layout; {blocks} alternated blocks of "
+          f"{steps} steps")
     print("\n| compiled | old ms/step | new ms/step | new / old (paired median) | quartiles | max output diff |")
     print("|:---:|---:|---:|---:|---:|---:|")
     for r in rows:
@@ -868,7 +944,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "_one":
         s, b, n, c = argv[1], int(argv[2]), int(argv[3]), bool(int(argv[4]))
-        print(json.dumps(measure_env(s, b, n, c, layout=argv[5] if len(argv) > 5 else "reset")))
+        print(json.dumps(measure_env(s, b, n, c, layout=argv[5] if len(argv) > 5 else "reset",
+                                     device=argv[6] if len(argv) > 6 else "cpu")))
         return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -898,7 +975,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="train: a Python with benchmarl installed, to run its MADDPG at the same work beside us")
     p.add_argument("--anchor", default=None, help=f"train: path of {ANCHOR} (default: ../shared/anchors/)")
     p.add_argument("--parts", default="table,scaling,ratio,vmas", help="comma list of: table, scaling, ratio, vmas")
+    p.add_argument("--device", default="cpu", help="env, env-ab: where the world runs (cpu, cuda, cuda:1, ...)")
     a = p.parse_args(argv)
+    if a.what in ("env", "env-ab"):
+        why = device_unavailable(a.device)
+        if why:
+            p.error(f"--device: {why}")
     parts = tuple(x.strip() for x in a.parts.split(","))
     bad = set(parts) - {"table", "scaling", "ratio", "vmas"}
     if bad:
@@ -934,7 +1016,7 @@ def main(argv: list[str] | None = None) -> int:
         modes = {"on": (True,), "off": (False,), "both": (True, False)}[a.compile]
         try:
             bench_env_ab(a.against, a.scenario or "deception", a.batch, a.agents, modes, a.blocks, 5 * a.rounds,
-                         a.layout)
+                         a.layout, a.device)
         except UserError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
@@ -956,7 +1038,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error(str(e))
         bench_flight(a.updates, a.scenario or "planning", a.per_agent, a.assign, a.reward_scale, world)
         return 0
-    bench_env(a.quick, a.compile, a.vmas_python, parts)
+    bench_env(a.quick, a.compile, a.vmas_python, parts, a.device)
     return 0
 
 

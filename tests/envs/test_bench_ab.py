@@ -65,3 +65,29 @@ def test_every_clustered_step_starts_from_the_same_state():
         assert torch.equal(outs[0][key], outs[1][key])
     # the layout is the crowded one: some UAV is within contact reach of another
     assert bool((env.world.gap[:, : env.world.U] < 1.0).any())
+
+
+@pytest.mark.parametrize("what", ["env", "env-ab"])
+@pytest.mark.parametrize("device", ["bogus", "cuda:99"])
+def test_bench_refuses_a_device_it_cannot_use(what, device, capsys):
+    with pytest.raises(SystemExit) as e:
+        bench.main([what, "--device", device, "--against", "HEAD"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--device" in err and repr(device) in err and "allowed here: cpu" in err and "Traceback" not in err
+
+
+def test_device_names_the_bench_accepts():
+    assert bench.device_unavailable("cpu") is None
+    cuda = bench.device_unavailable("cuda")
+    assert cuda is None if torch.cuda.is_available() else "not available" in cuda
+    assert "not a device name" in bench.device_unavailable("gpu0")
+
+
+@pytest.mark.parametrize("device", ["cpu", *(["cuda"] if torch.cuda.is_available() else [])])
+def test_measure_env_reports_the_device_and_its_memory(device):
+    r = bench.measure_env("deception", 16, 3, False, min_time=0.01, device=device)
+    assert r["device"] == device and r["agents"] == 4 and r["step_ms"] > 0 and r["rate"] > 0
+    assert r["rate"] == pytest.approx(16 * 4 / (r["step_ms"] / 1e3))
+    if device == "cuda":  # the GPU's own peak allocation, which holds at least the world's positions
+        assert r["peak_mb"] > 0

@@ -114,6 +114,28 @@ def _push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, m
     return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
 
 
+def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,
+                  p_o: torch.Tensor | None, d_o: torch.Tensor, gap_o: torch.Tensor, scale: float,
+                  margin: float) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """`selected_contact`'s dense terms in one compiled kernel (`streamed._call("contact_terms", ...)`): the force
+    [3, U, B] on the UAVs p_u [3, U, B] from their selected UAVs (idx, d, gap [U, k, B]; None: none, a crowded world's
+    tiles hold them) plus from every obstacle (p_o [3, O, B], d_o, gap_o [U, O, B]; None: no obstacles), and the
+    obstacles' part alone (None without obstacles), which a crowded UAV's row, recomputed against every UAV, adds to
+    its own. Eager, these were ~12 ops over [3, U, k, B] blocks (N = 48, B = 1024: ~2.9 of the compiled step's ~21
+    ms); compiled, the same float operations (`tests/envs/test_streamed.py` pins both forms bit for bit)."""
+    q = p_u.unsqueeze(2)
+    f_o = None if p_o is None else _push(p_o.unsqueeze(1) - q, d_o, gap_o, scale, margin)
+    if idx is None:
+        return f_o, f_o
+    U = p_u.shape[1]
+    rel = torch.gather(p_u.unsqueeze(1).expand(-1, U, -1, -1), 2, idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+    force = _push(rel, d, gap, scale, margin)  # [3, U, B]
+    return (force if f_o is None else force + f_o), f_o
+
+
+streamed.register("contact_terms", contact_terms)
+
+
 @torch.library.custom_op("smaddpg_trl::selected_contact", mutates_args=())
 def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
                      gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
@@ -127,23 +149,25 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
     calls it as one node instead of breaking its graph there."""
     U, O = idx.shape[0], d_o.shape[1]
-    q = p[:, :U].unsqueeze(2)
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
-    force = None
+    tiles = None
     if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
         crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
         crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
         if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs within reach, compiled
-            force = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin, CONTACT_REACH)
+            tiles = streamed.contact(p[:, :U], act[:U], float(contact_d[0, 0, 0]), scale, margin, CONTACT_REACH)
             crowd_q = crowd_b = idx.new_empty(0)
-    if force is None:
-        rel = torch.gather(p[:, :U].unsqueeze(1).expand(-1, U, -1, -1), 2,
-                           idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
-        force = _push(rel, d, gap, scale, margin)  # [3, U, B]
+    p_o = p[:, U : U + O] if O else None
+    if tiles is None:  # the selected UAVs' and the obstacles' terms
+        force, f_o = streamed._call("contact_terms", p[:, :U], idx, d, gap, p_o, d_o, gap_o, scale, margin)
+    else:
+        f_o = (streamed._call("contact_terms", p[:, :U], None, None, None, p_o, d_o, gap_o, scale, margin)[1]
+               if O else None)
+        force = tiles if f_o is None else tiles + f_o
     if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV, compiled
-        force[:, crowd_q, crowd_b] = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b,
-                                                           float(contact_d[0, 0, 0]), scale, margin)
+        rows = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, float(contact_d[0, 0, 0]), scale, margin)
+        force[:, crowd_q, crowd_b] = rows if f_o is None else rows + f_o[:, crowd_q, crowd_b]
     elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in pieces of ~4 MB
         per = max(1, PAIR_CHUNK // U)
         for f0 in range(0, len(crowd_q), per):
@@ -151,9 +175,8 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
             rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
             others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
             d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
-            force[:, qi, bi] = _push(rel_f, d_f, d_f - contact_d[0, 0, 0], scale, margin, dim=1)
-    if O:
-        force = force + _push(p[:, U : U + O].unsqueeze(1) - q, d_o, gap_o, scale, margin)
+            f_f = _push(rel_f, d_f, d_f - contact_d[0, 0, 0], scale, margin, dim=1)
+            force[:, qi, bi] = f_f if f_o is None else f_f + f_o[:, qi, bi]
     return force
 
 

@@ -184,3 +184,31 @@ def test_batches_cover_every_item_once():
             assert 2 <= len(xi) <= max(per, 2) and xi[:m].tolist() == list(range(i, i + m)) and (xi[m:] == -1).all()
             seen.append(m)
         assert sum(seen) == n
+
+
+@pytest.mark.parametrize("obstacles", [0, 4])
+def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(monkeypatch, obstacles):
+    """`world.contact_terms` (the selected UAVs' and the obstacles' contact terms, one compiled kernel in the streamed
+    and spatial steps) gives the eager ops' floats exactly: the same subtractions, softplus, divisions and sums; and
+    without the selected UAVs (a crowded world's tiles hold them) the obstacles' part alone."""
+    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+    env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=3, n_obstacles=obstacles)
+    env.reset()
+    w = env.world
+    _layout(w, "clustered", torch.Generator().manual_seed(3))
+    w.geometry()
+    U, O = w.U, w.O
+    idx, d = w._sel["uav"]
+    gap = d - w.contact_d[:, :1]
+    d_o, gap_o = w._sel["obstacles"]
+    p_o = w.p[:, U : U + O] if O else None
+    scale, margin = w.cfg.contact_force * w.cfg.contact_margin, w.cfg.contact_margin
+    assert (gap < 5 * margin).any()  # (the clustered layout: terms far from 0)
+    for sel in ((idx, d, gap), (None, None, None)):
+        eager = world_mod.contact_terms(w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
+        with torch.no_grad():
+            got = streamed._call("contact_terms", w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
+        assert not streamed._failed, streamed._failed
+        for a, b in zip(eager, got):
+            assert (a is None) == (b is None) and (a is None or torch.equal(a, b))
+    assert (eager[0] is None) == (O == 0)

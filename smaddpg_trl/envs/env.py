@@ -66,6 +66,7 @@ class UAVEnv(EnvBase):
         # torch.compile fuses the ~300 small tensor ops of a step into one kernel (see bench.py);
         # the C++ wrapper trims the Python side of calling it (measured ~5% at B=1024 on CPU)
         self._compiled, self._warm = bool(compile_physics), {}
+        self.world.compiled = self._compiled  # (a large compiled world streams sooner: `world.RANK_STREAM`)
         self._step_fn = self._core_step
         if compile_physics:
             options = dict(compile_physics) if isinstance(compile_physics, dict) else (

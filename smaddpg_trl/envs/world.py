@@ -44,6 +44,14 @@ of page-faulted in afresh every step — what made the one-pass form slow past ~
 session 15). Each element gets the same float operations either way (`tests/envs/test_world_ops.py` pins the chunked
 step to the one-pass one bit for bit)."""
 
+RANK_STREAM = 1 << 22
+"""A compiled step (`make_env(..., compile=True)`) streams from U³·B past this, below `ONE_PASS` too: its tables' rank
+selection (`_rank_select`, what Inductor fuses) compares every pair of a UAV's bodies, U·m² a env, where the eager
+step's `torch.topk` is ~U·m. Measured (deception, compiled, 2 threads, one process, alternated): B = 1024, N = 12
+(2.2M) tables 4.41 / streamed 5.27 ms, N = 16 (5.0M) 8.01 / 7.50, N = 24 (16M) 15.7 / 10.5; B = 256 N = 24 (4.0M)
+3.27 / 3.55; B = 64 N = 48 (7.5M) 3.50 / 3.33, N = 96 (58M) 13.3 / 4.0. The trainer's batch (B = 64, N <= 24) keeps
+its tables."""
+
 STREAM = True
 """Above `ONE_PASS` the world keeps no pair tables: its selections, contact force and closest distances come from
 `streamed`'s fused kernels — eagerly and under the env's `torch.compile` alike (they are custom ops, which the compiled
@@ -241,6 +249,7 @@ class World:
         self._sel: dict = {}
         self.probe = spatial.PROBE  # blocks a spatial query reads before it falls back to every body
         self.mode = "tables"  # how the last `geometry` ran: "tables", "spatial" (`spatial.knn`) or "streamed"
+        self.compiled = False  # the env's step is compiled (`RANK_STREAM`; `UAVEnv` sets it)
         self.geometry()
 
     # ------------------------------------------------------------------ views and slices
@@ -443,7 +452,8 @@ class World:
         cfg, U = self.cfg, self.U
         if self.spatial and not torch.compiler.is_compiling():
             return self._geometry_selected("spatial")
-        if STREAM and U * self.E * self.B > ONE_PASS:  # (`streamed`'s ops are opaque to torch.compile: both paths)
+        if STREAM and (U * self.E * self.B > ONE_PASS  # (`streamed`'s ops are opaque to torch.compile: both paths)
+                       or (self.compiled and U**3 * self.B > RANK_STREAM)):
             return self._geometry_selected("streamed")
         self.mode, self._sel = "tables", {}
         if visibility or self.hidden is None:  # (None: the spatial or streamed step ran last)

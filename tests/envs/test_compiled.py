@@ -160,3 +160,25 @@ def test_a_compiled_large_world_streams_in_one_graph(monkeypatch):
                     ("adversary", "observation"), ("adversary", "uav_set")]:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
     assert not counters["graph_break"], dict(counters["graph_break"])
+
+
+def test_a_compiled_world_past_rank_stream_streams_and_steps_the_eager_tables_world(monkeypatch):
+    """`world.RANK_STREAM`: a compiled step streams from U³·B past it, below `ONE_PASS` (its tables' rank selection is
+    U·m² a env), and reaches the eager tables step's world (the selected UAVs' contact force: float rounding and the
+    terms past `CONTACT_REACH`); an eager env of the same size keeps its tables, and so does a compiled one below."""
+    import smaddpg_trl.envs.world as world_mod
+
+    kw = dict(num_envs=8, n_agents=7, max_agents=7, seed=5)
+    U = 8  # 7 cooperators + the adversary
+    assert world_mod.ONE_PASS > U * (U + 4 + 7) * 8  # (below ONE_PASS: only the rank rule can stream it)
+    for limit, mode in ((U**3 * 8 - 1, "streamed"), (U**3 * 8, "tables")):
+        monkeypatch.setattr(world_mod, "RANK_STREAM", limit)
+        eager, comp, te, tc = _eager_and_compiled("deception", **kw)
+        for _ in range(5):
+            act = eager.full_action_spec.rand()
+            te = eager.step(te.update(act.clone()))["next"]
+            tc = comp.step(tc.update(act.clone()))["next"]
+            assert eager.world.mode == "tables" and comp.world.mode == mode
+            for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward"),
+                        ("adversary", "uav_set")]:
+                torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)

@@ -42,10 +42,11 @@ in its own subprocess, so ``ru_maxrss`` is its own), the step time against N up 
 (where the all-pairs tables stay under 4 GB) and on a clustered layout at B = 1024 (`clustered_layout`), the same
 ratios at N = 48 and 256 measured in one process in alternating blocks (``ratio``: `bench_env_ratio`), and — with
 ``--vmas-python`` (a Python that has ``vmas`` installed, e.g. a separate venv) — VMAS's
-``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run to
-cancel machine noise. Medians of 5 repeats; agent-steps count every policy-controlled agent
-(cooperators + adversary, listeners + speaker). ``--device cuda`` runs all of it (VMAS too) on the GPU: the clock is
-read after `torch.cuda.synchronize`, and the memory columns are the GPU's peak allocation
+``simple_adversary`` with 6 agents at B=1024 beside our ``deception``, alternated in one run
+(``--rounds``, default 5, each row once a round in an order flipped every round; each row's ratio to VMAS is the
+median of the rounds' ratios, printed with its quartiles and every round's). Medians of 5 repeats; agent-steps count
+every policy-controlled agent (cooperators + adversary, listeners + speaker). ``--device cuda`` runs all of it (VMAS
+too) on the GPU: the clock is read after `torch.cuda.synchronize`, and the memory columns are the GPU's peak allocation
 (`torch.cuda.max_memory_allocated`) instead of the process's RSS; ``experiments/cuda_table.sh`` is the whole GPU
 table in one prepared command for a lent machine.
 """
@@ -266,7 +267,7 @@ def device_label(device: str) -> str:
 
 
 def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
-              parts: tuple[str, ...] = ("table", "scaling", "vmas"), device: str = "cpu") -> None:
+              parts: tuple[str, ...] = ("table", "scaling", "vmas"), device: str = "cpu", vmas_rounds: int = 5) -> None:
     from tqdm import tqdm
 
     cuda = device.startswith("cuda")
@@ -332,21 +333,25 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
             runs["compiled glibc"] = lambda: _one("deception", 1024, 6, True, env=GLIBC_DEFAULTS)["rate"]
         if cuda:
             del runs["vmas kept"], runs["compiled glibc"]
+        # each round runs every row once, in an order flipped every round; a row's ratio to VMAS is taken round by
+        # round (this VM's speed can switch between rounds, every process at once: experiments/step_drift.py)
         rates: dict[str, list[float]] = {k: [] for k in runs}
-        for _ in tqdm(range(3), desc="vs VMAS (alternating)", leave=False):
-            for k, run in runs.items():
-                rates[k].append(run())
+        for rnd in tqdm(range(vmas_rounds), desc="vs VMAS (alternating)", leave=False):
+            for k in list(runs) if rnd % 2 == 0 else list(runs)[::-1]:
+                rates[k].append(runs[k]())
         med = {k: statistics.median(v) for k, v in rates.items()}
-        v = med["vmas"]
-        print(f"\n| B=1024, 6 agents (+ adversary), {device} | agent-steps/s (median of 3 alternated runs) | vs VMAS |")
-        print("|---|---:|---:|")
+        print(f"\n| B=1024, 6 agents (+ adversary), {device} | agent-steps/s (median of {vmas_rounds} alternated "
+              "rounds) | vs VMAS (median of the rounds' ratios) | quartiles | each round |")
+        print("|---|---:|---:|---|---|")
         ours = "smaddpg_trl deception (3D, 4 obstacles), EnvBase.step"
         labels = {"vmas": "VMAS simple_adversary (2D), raw env.step",
                   "vmas kept": "VMAS, glibc malloc set as ours (MALLOC_MMAP/TRIM_THRESHOLD_)",
                   "eager": f"{ours}, eager", "compiled": f"{ours}, compiled",
                   "compiled glibc": f"{ours}, compiled, glibc's default malloc (SMADDPG_TRL_MALLOC=off)"}
         for k, r in med.items():
-            print(f"| {labels[k]} | {_fmt_rate(r)} | {r / v:.2f}x |")
+            ratio, q1, q3 = paired(rates[k], rates["vmas"])
+            each = " ".join(f"{a / b:.2f}" for a, b in zip(rates[k], rates["vmas"]))
+            print(f"| {labels[k]} | {_fmt_rate(r)} | {ratio:.2f}x | {q1:.2f}–{q3:.2f} | {each} |")
 
 
 def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
@@ -951,7 +956,9 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("what", choices=["env", "env-ab", "flight", "train", "update", "checkpoint", "decide"],
                    help="what to benchmark")
-    p.add_argument("--rounds", type=int, default=3, help="train: timed rounds per configuration")
+    p.add_argument("--rounds", type=int, default=None,
+                   help="train: timed rounds per configuration (3); env: alternated rounds beside VMAS (5); env-ab: "
+                        "5 x this many steps a block (3); update: repeats (at least 5)")
     p.add_argument("--algos", default="ddpg,maddpg,smaddpg", help="train: algorithms")
     p.add_argument("--scales", default="6,12", help="train: N values")
     p.add_argument("--updates", type=int, default=3000, help="flight: gradient updates")
@@ -977,6 +984,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--parts", default="table,scaling,ratio,vmas", help="comma list of: table, scaling, ratio, vmas")
     p.add_argument("--device", default="cpu", help="env, env-ab: where the world runs (cpu, cuda, cuda:1, ...)")
     a = p.parse_args(argv)
+    if a.rounds is not None and a.rounds < 1:
+        p.error(f"--rounds must be >= 1, got {a.rounds}")
+    if a.rounds is None:
+        a.rounds = 5 if a.what == "env" else 3
     if a.what in ("env", "env-ab"):
         why = device_unavailable(a.device)
         if why:
@@ -1038,7 +1049,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error(str(e))
         bench_flight(a.updates, a.scenario or "planning", a.per_agent, a.assign, a.reward_scale, world)
         return 0
-    bench_env(a.quick, a.compile, a.vmas_python, parts, a.device)
+    bench_env(a.quick, a.compile, a.vmas_python, parts, a.device, a.rounds)
     return 0
 
 

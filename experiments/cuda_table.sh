@@ -42,4 +42,4 @@ torch.cuda.get_device_name() if torch.cuda.is_available() else 'no GPU', '| torc
 part tests 90 "$py" -m pytest -q -p no:cacheprovider tests/envs/test_cuda.py
 part vmas 180 "$py" -m smaddpg_trl.bench env --device "$dev" --compile both --parts vmas --vmas-python "$py"
 part ratio 90 "$py" -m smaddpg_trl.bench env --device "$dev" --compile off --parts ratio
-part scaling 180 "$py" -m smaddpg_trl.bench env --device "$dev" --compile off --parts scaling
+part scaling 170 "$py" -m smaddpg_trl.bench env --device "$dev" --compile off --parts scaling

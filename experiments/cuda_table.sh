@@ -40,6 +40,6 @@ part() {  # part NAME SECONDS COMMAND...: run it under a time limit, its output 
 part env 60 "$py" -c "import torch, torchrl, tensordict; print('torch', torch.__version__, 'CUDA', torch.version.cuda, \
 torch.cuda.get_device_name() if torch.cuda.is_available() else 'no GPU', '| torchrl', torchrl.__version__, '| tensordict', tensordict.__version__)"
 part tests 90 "$py" -m pytest -q -p no:cacheprovider tests/envs/test_cuda.py
-part vmas 180 "$py" -m smaddpg_trl.bench env --device "$dev" --compile both --parts vmas --vmas-python "$py"
+part vmas 180 "$py" -m smaddpg_trl.bench env --device "$dev" --compile both --parts vmas --rounds 3 --vmas-python "$py"
 part ratio 90 "$py" -m smaddpg_trl.bench env --device "$dev" --compile off --parts ratio
 part scaling 170 "$py" -m smaddpg_trl.bench env --device "$dev" --compile off --parts scaling

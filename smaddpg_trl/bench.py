@@ -243,18 +243,18 @@ def _fmt_rate(r: float) -> str:
 
 
 def device_unavailable(device: str) -> str | None:
-    """Why ``device`` cannot run the world here (None where it can): the allowed values are named."""
+    """Why ``device`` cannot run the world here (None where it can), naming the allowed values (`make_env`'s check)."""
     import torch
 
-    n = torch.cuda.device_count() if torch.cuda.is_available() else 0
-    allowed = "cpu" + (f", cuda, cuda:0..{n - 1}" if n else " (no CUDA device here)")
+    from smaddpg_trl.envs import available_devices, device_problem
+
     try:
-        d = torch.device(device)
+        torch.device(device)
     except (RuntimeError, ValueError):
-        return f"{device!r} is not a device name; allowed here: {allowed}"
-    if d.type == "cpu" or (d.type == "cuda" and (d.index or 0) < n):
+        return f"{device!r} is not a device name; allowed here: {available_devices()}"
+    if device_problem(device) is None:
         return None
-    return f"{device!r} is not available; allowed here: {allowed}"
+    return f"{device!r} is not available; allowed here: {available_devices()}"
 
 
 def device_label(device: str) -> str:
@@ -268,9 +268,10 @@ def device_label(device: str) -> str:
 
 def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
               parts: tuple[str, ...] = ("table", "scaling", "vmas"), device: str = "cpu", vmas_rounds: int = 5) -> None:
+    import torch
     from tqdm import tqdm
 
-    cuda = device.startswith("cuda")
+    cuda = torch.device(device).type == "cuda"
     mem = "peak GPU MB" if cuda else "peak MB"
 
     scenarios = ["planning", "deception", "communication"]
@@ -280,7 +281,7 @@ def bench_env(quick: bool, compile_mode: str, vmas_python: str | None,
     configs = [(s, b, n, c) for s in scenarios for b in batches for n in scales for c in modes
                if not (c and b < 1024)]  # compiling only pays at large batch
     print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {device_label(device)}, "
-          f"torch {__import__('torch').__version__}")
+          f"torch {torch.__version__}")
     rows = [_one(*cfg, device=device) for cfg in tqdm(configs if "table" in parts else [], desc="env configs",
                                                       leave=False)]
     if rows:

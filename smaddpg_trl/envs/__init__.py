@@ -11,6 +11,21 @@ from .env import UAVEnv
 from .scenarios import SCENARIOS
 
 
+def available_devices() -> str:
+    """The devices this machine can run the world on, for error messages: ``cpu[, cuda:0..n-1]``."""
+    return "cpu" + (f", cuda:0..{torch.cuda.device_count() - 1}" if torch.cuda.is_available() else "")
+
+
+def device_problem(device: str | torch.device) -> str | None:
+    """None where ``device`` can hold the world's tensors here, else the name of the error that said it cannot (an
+    unparsable name, no CUDA, an index past the last GPU)."""
+    try:
+        torch.empty(0, device=torch.device(device))
+    except (RuntimeError, AssertionError, ValueError) as e:
+        return e.__class__.__name__
+    return None
+
+
 def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: int = 12,
              device: str | torch.device = "cpu", seed: int = 0, compile: bool | dict = False,
              **overrides) -> UAVEnv:
@@ -34,13 +49,10 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
             raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
     if not (isinstance(n_agents, int) and not isinstance(n_agents, bool) and 1 <= n_agents <= max_agents):
         raise ValueError(f"n_agents must be an integer in [1, max_agents={max_agents}], got {n_agents!r}")
-    try:
-        dev = torch.device(device)
-        torch.empty(0, device=dev)
-    except (RuntimeError, AssertionError, ValueError) as e:
-        avail = "cpu" + (f", cuda:0..{torch.cuda.device_count() - 1}" if torch.cuda.is_available() else "")
-        raise ValueError(f"device {device!r} is not available here (available: {avail}; "
-                         f"{e.__class__.__name__})") from None
+    why = device_problem(device)
+    if why:
+        raise ValueError(f"device {device!r} is not available here (available: {available_devices()}; {why})")
+    dev = torch.device(device)
     fields, extra = WorldConfig.field_names(), {}
     kw = {**cls.defaults}
     for k, v in overrides.items():
@@ -60,4 +72,4 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
                   compile_physics=compile)
 
 
-__all__ = ["make_env", "UAVEnv", "WorldConfig", "SCENARIOS"]
+__all__ = ["make_env", "available_devices", "device_problem", "UAVEnv", "WorldConfig", "SCENARIOS"]

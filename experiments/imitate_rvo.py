@@ -23,9 +23,9 @@ import torch
 from torch import nn
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at, unit_ball
 from smaddpg_trl.loop import run_round
 from smaddpg_trl.policy import seed_everything
+from smaddpg_trl.scripted import ScriptedPolicy, straight_at, unit_ball
 
 WORLD = {"arrival_needs_clearance": True}  # issue 11's training world (it changes no flight, only the reward)
 

@@ -18,7 +18,7 @@ import torch
 from tensordict import TensorDict
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at
+from smaddpg_trl.scripted import ScriptedPolicy, straight_at
 
 
 def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):

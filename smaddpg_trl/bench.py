@@ -233,9 +233,7 @@ GLIBC_DEFAULTS = {"SMADDPG_TRL_MALLOC": "off"}
 
 def keep_freed_env() -> dict:
     """`envs.memory`'s settings for a process that does not import us (VMAS's side), through glibc's variables."""
-    from smaddpg_trl.envs import memory  # (here: this module imports no torch at start-up)
-
-    return {"MALLOC_MMAP_THRESHOLD_": str(memory.MMAP_THRESHOLD), "MALLOC_TRIM_THRESHOLD_": str(memory.TRIM_THRESHOLD)}
+    return {"MALLOC_MMAP_THRESHOLD_": str(32 << 20), "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
 
 
 def _fmt_rate(r: float) -> str:
@@ -861,8 +859,8 @@ def bench_decide(scenario: str = "planning", n_agents: int = 6, repeats: int = 2
     import torch
 
     from smaddpg_trl.envs import make_env
-    from smaddpg_trl.envs.scripted import ScriptedPolicy
     from smaddpg_trl.policy import Policy, build_sides
+    from smaddpg_trl.scripted import ScriptedPolicy
 
     torch.set_num_threads(_threads())
     print(f"# cost per decision — {scenario}, N = {n_agents}, {_threads()} threads, torch {torch.__version__}, "

@@ -82,7 +82,7 @@ class TrainerConfig:
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
     teacher: str = "none"
-    """Issue 11: ``rvo`` runs the RVO safety filter inside training (`smaddpg_trl.envs.scripted.Teacher`): its output
+    """Issue 11: ``rvo`` runs the RVO safety filter inside training (`smaddpg_trl.scripted.Teacher`): its output
     is stored as ``("agents", "teacher_action")`` (see ``teacher_label``), a label the local actors imitate with
     weight ``algo.teacher_weight`` (DDPG from demonstrations, Nair et al. 2018), and the filtered exploring command
     is what flies in a ``teacher_envs`` share of the envs. Evaluation runs the learned policy alone."""

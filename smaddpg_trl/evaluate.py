@@ -63,7 +63,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     if safety_filter == "rvo":
-        from .envs.scripted import SafetyFilter
+        from .scripted import SafetyFilter
 
         ev = SafetyFilter(ev, **(rvo or {}))
     cfg = ev.cfg
@@ -134,9 +134,9 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     import torch
 
     from .envs import make_env
-    from .envs.scripted import ScriptedPolicy
     from .loop import run_round
     from .policy import seed_everything
+    from .scripted import ScriptedPolicy
 
     B = max(1, min(num_envs, episodes))
     seed_everything(seed)
@@ -244,7 +244,7 @@ def rvo_options(a: dict) -> dict:
 
 def main_scripted(a: dict) -> int:
     from .envs.scenarios import SCENARIOS
-    from .envs.scripted import ScriptedPolicy
+    from .scripted import ScriptedPolicy
 
     if a["scenario"] not in SCENARIOS:
         raise UserError(f"policy=scripted needs scenario= one of {sorted(SCENARIOS)}, got {a['scenario']!r}")

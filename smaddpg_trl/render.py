@@ -46,7 +46,7 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
     from tensordict import TensorDict
 
     from .envs import make_env
-    from .envs.scripted import ScriptedPolicy
+    from .scripted import ScriptedPolicy
 
     if run_dir:
         from .evaluate import load_trained

@@ -116,7 +116,7 @@ class Trainer:
         self.start_group = groups.pop() if groups else 1
         self.teacher = None  # issue 11: the RVO filter labels (and, in whole start-state groups, flies) the commands
         if tr.teacher == "rvo":
-            from .envs.scripted import Teacher
+            from .scripted import Teacher
 
             K = self.start_group
             teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))

@@ -68,7 +68,7 @@ def serve() -> None:
 
     import smaddpg_trl.checkpoint  # noqa: F401
     import smaddpg_trl.config  # noqa: F401
-    import smaddpg_trl.envs.scripted  # noqa: F401
+    import smaddpg_trl.scripted  # noqa: F401
     import smaddpg_trl.trainer  # noqa: F401
 
     reply = sys.stdout

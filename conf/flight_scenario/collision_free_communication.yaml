@@ -6,7 +6,7 @@
 # at its goal outside that radius. Every key can still be overridden on the command line.
 trainer:
   teacher_label: return     # greedy inside the observed goal's arrival radius, the RVO filter on straight flight
-                            # at that goal outside it (smaddpg_trl/envs/scripted.py Teacher._preferred)
+                            # at that goal outside it (smaddpg_trl/scripted.py Teacher._preferred)
   teacher_margin: 1.0       # 1 m beyond contact: two listeners on one landmark cannot keep 8 m
   teacher_horizon: 10.0
   near_miss_priority: 1     # no near-miss replay: most communication steps are near misses

@@ -72,7 +72,7 @@ class AlgoConfig:
     scale); 0: plain DDPG. Only groups whose batch holds a label (the cooperators) get the term."""
     teacher_interventions_only: bool = False
     """Issue 11: average the behaviour-cloning term over the stored samples where the filter changed the command
-    (``("agents", "teacher_intervened")``, written by `envs.scripted.Teacher`) instead of over every sample. A
+    (``("agents", "teacher_intervened")``, written by `scripted.Teacher`) instead of over every sample. A
     greedy label equals the actor's own (unit-ball clipped) command wherever the filter does not step in, so there
     the term only pulls the actor back towards its past self; false: every active slot (the sessions 11-16 runs)."""
     teacher_intervention_weight: float = 1.0
@@ -137,7 +137,7 @@ class GroupLearner:
         n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
         self.spec = next(g for g in env.groups if g.name == group)
-        # the training teacher labels a flying group's commands (`envs.scripted.Teacher`): its actor imitates the label
+        # the training teacher labels a flying group's commands (`scripted.Teacher`): its actor imitates the label
         self.teach = cfg.teacher_weight > 0 and self.spec.mobile
         # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
         self.joint = list(env.groups) if centralised else [self.spec]
@@ -274,7 +274,7 @@ class GroupLearner:
 
     def imitation(self, batch: TensorDictBase) -> torch.Tensor:
         """Mean over active slots (``teacher_interventions_only``: those whose command the filter changed) of
-        |μ(o) − a_teacher|² (the label `envs.scripted.Teacher` stored), weighted ``teacher_intervention_weight`` where
+        |μ(o) − a_teacher|² (the label `scripted.Teacher` stored), weighted ``teacher_intervention_weight`` where
         the filter changed the command; 0 for a minibatch without such a slot."""
         g = self.group
         pi = self.actor(batch.select(*self.actor.in_keys)).get((g, "action"))  # a new TensorDict: batch untouched

@@ -36,10 +36,6 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
     the step through `torch.compile` (2-4x faster at B >= 1024; 30-60 s to warm up; a dict is
     passed as inductor options instead of the default ``{"cpp_wrapper": True}``). Bad values
     raise a `ValueError` that names the parameter and the allowed values.
-
-    A CPU env sets glibc's malloc thresholds for its process once (`memory.keep_freed_memory`:
-    each step's outputs then reuse freed heap instead of faulting in fresh pages, ~1.5 of ~3.5 ms
-    a compiled B = 1024 step); ``SMADDPG_TRL_MALLOC=off`` in the environment leaves them alone.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")

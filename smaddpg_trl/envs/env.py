@@ -18,7 +18,6 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from .config import WorldConfig
-from .memory import keep_freed_memory
 from .scenarios import Scenario
 from .world import World
 
@@ -37,8 +36,6 @@ class UAVEnv(EnvBase):
     def __init__(self, scenario: Scenario, cfg: WorldConfig, num_envs: int, n_agents: int,
                  device: str | torch.device = "cpu", seed: int = 0, compile_physics: bool | dict = False):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        if self.device.type == "cpu":  # each step's outputs reuse freed heap instead of fresh pages (`memory`)
-            keep_freed_memory()
         self.cfg, self.scenario, self.M = cfg, scenario, scenario.M
         self.groups = scenario.groups()
         if self.groups[0].name != "agents":

@@ -60,7 +60,7 @@ def test_a_scenario_plug_in_is_one_subclass(monkeypatch):
     the trainer's sides (from `Group.side`) take it without editing any list."""
     from smaddpg_trl.envs.scenarios import Scenario
     from smaddpg_trl.envs.scenarios.deception import Deception
-    from smaddpg_trl.envs.scripted import ScriptedPolicy
+    from smaddpg_trl.scripted import ScriptedPolicy
 
     monkeypatch.setattr(Scenario, "registry", dict(Scenario.registry))  # the definition below is undone after
 

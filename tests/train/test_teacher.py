@@ -47,7 +47,7 @@ def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tm
     """``trainer.teacher_label=goal``: the label is the filter on `straight_at` the landmark the UAV observes as its
     goal (``("agents", "assigned")``), whatever the actor commands — so a UAV pushed off its landmark is labelled
     back towards it — and a slot is flagged where the filter changed that straight flight."""
-    from smaddpg_trl.envs.scripted import straight_at
+    from smaddpg_trl.scripted import straight_at
 
     tr = Trainer(cfg(*TEACH, "trainer.teacher_label=goal", "algo.teacher_interventions_only=true"), tmp_path)
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
@@ -76,7 +76,7 @@ def test_the_return_label_is_greedy_inside_the_goal_sphere_and_straight_at_the_g
     """``trainer.teacher_label=return``: a UAV inside its goal's arrival radius (``("agents", "arrived")``) is
     labelled with the filter on the actor's greedy command, one outside with the filter on straight flight at the
     goal."""
-    from smaddpg_trl.envs.scripted import straight_at
+    from smaddpg_trl.scripted import straight_at
 
     tr = Trainer(cfg(*TEACH, "trainer.teacher_label=return"), tmp_path)
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))

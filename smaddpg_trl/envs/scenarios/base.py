@@ -140,7 +140,7 @@ class Scenario:
         step repeats what the last reset (or start copy) computed instead of calling this again."""
         return {}
 
-    # ------------------------------------------------------------------ the scripted baseline (envs/scripted.py)
+    # ------------------------------------------------------------------ the scripted baseline (scripted.py)
     def scripted_targets(self, env, td, assign) -> torch.Tensor:
         """The landmark each cooperator flies to [B, M]: ``assign(td)``, the Hungarian assignment (min total
         distance) held for the episode, unless the scenario knows better (communication's oracle goal)."""

@@ -1,10 +1,12 @@
 """Compiled vs eager env under a trained policy: (A) evaluation in each, (B) lockstep one-step diffs."""
-import sys, time, math, copy
+import sys
 from pathlib import Path
+
 import torch
-from smaddpg_trl.policy import Policy, make_run_env, seed_everything
+
 from smaddpg_trl.config import max_agents
 from smaddpg_trl.evaluate import _collect, _summarise
+from smaddpg_trl.policy import Policy, make_run_env, seed_everything
 
 run = Path(sys.argv[1]); part = sys.argv[2]; B = 250; seed = 12345
 

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.scripted import ScriptedPolicy, straight_at, time_to_collision
+from smaddpg_trl.scripted import ScriptedPolicy, straight_at, time_to_collision
 
 from .helpers import place
 
@@ -101,7 +101,7 @@ def test_the_scripted_adversary_avoids_as_the_scripted_cooperators_do(avoid):
 def test_safety_filter_turns_a_policy_that_flies_head_on_into_one_that_passes():
     """`SafetyFilter` around a policy that commands two UAVs straight at each other's side at full speed: alone
     they touch; filtered by RVO (its command as the preferred velocity) they pass and still arrive."""
-    from smaddpg_trl.envs.scripted import SafetyFilter
+    from smaddpg_trl.scripted import SafetyFilter
 
     class Straight:  # a stand-in for a trained `Policy`: full speed at the other side, no avoidance
         algos, target_groups = {}, set()

@@ -27,7 +27,7 @@ import torch
 from scipy.optimize import linear_sum_assignment
 from tensordict import TensorDictBase
 
-from .env import UAVEnv
+from .envs.env import UAVEnv
 
 
 def unit_ball(a: torch.Tensor) -> torch.Tensor:
@@ -207,7 +207,7 @@ class SafetyFilter:
 
     def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
         """`Policy.rollout` with this filter acting (the wrapped policy's own would act unfiltered)."""
-        from ..loop import run_round
+        from .loop import run_round
 
         return run_round(self.env, self, n_agents, explore=explore)
 

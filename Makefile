@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 # CPU build of torch by default; a CUDA user runs `make install TORCH_SPEC="torch --index-url https://download.pytorch.org/whl/cu124"`
 TORCH_SPEC ?= torch==2.13.0
 
-.PHONY: install test lint bench render train clean
+.PHONY: install test test-speed lint bench render train clean
 
 install:
 	$(PY) -m venv $(VENV)
@@ -13,8 +13,14 @@ install:
 	$(BIN)/pip install $(TORCH_SPEC)
 	$(BIN)/pip install -e ".[dev,sweep,pettingzoo]"
 
+PYTEST := WANDB_MODE=disabled MPLBACKEND=Agg $(BIN)/python -m pytest tests -n auto --maxprocesses 4 --dist worksteal
+
+# the correctness suite; the speed machinery's own tests (fast paths against their references) run apart
 test:
-	WANDB_MODE=disabled MPLBACKEND=Agg $(BIN)/python -m pytest tests -n auto --maxprocesses 4 --dist worksteal
+	$(PYTEST) -m "not speed"
+
+test-speed:
+	$(PYTEST) -m speed
 
 lint:
 	$(BIN)/ruff check smaddpg_trl tests

@@ -1,13 +1,11 @@
-"""What deception's reward makes optimal, with scripted policies (before trusting any learner's numbers).
+"""What deception's reward makes optimal, with scripted policies (Table 3's reading aid).
 
-    python experiments/scripted_deception.py [--episodes 256] [--n-agents 6]
+    python experiments/rewards.py [--episodes 256] [--n-agents 6]
 
-Each side flies straight at a landmark at full speed (or hovers), for every pairing of scripted behaviours,
-with the task rewards as MPE has them (``safety_terms=False``, today's default), with eq. 18's arrival term
-added (``arrival_reward=True``, session 10) and with the safety terms (the earlier default). Prints each
-side's mean undiscounted task return per episode (unscaled) and its
-success rate. A strategy that reaches the goal should pay more than hovering for both sides; with the
-safety terms it did not (two UAVs on one landmark are fined -10 a step), which is why DDPG learned 0%.
+Each side flies straight at a landmark (or hovers), for every pairing of scripted behaviours, under three task
+rewards: MPE's (``safety_terms=False``, the default), MPE's with eq. 18's arrival term (``arrival_reward=True``) and
+with the paper's safety terms. Prints each side's mean undiscounted task return per episode (unscaled) and its success
+rate, and the floors: how often some cooperator / the adversary starts inside the goal's arrival radius.
 """
 
 from __future__ import annotations
@@ -75,7 +73,7 @@ def main():
     print(f"\ndeception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
     print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
     print("|---|---|---|---:|---:|---:|---:|")
-    labels = {"mpe": "MPE (default)", "arrival": "MPE + eq. 18's arrival term", "safety": "with safety terms (before)"}
+    labels = {"mpe": "MPE (default)", "arrival": "MPE + eq. 18's arrival term", "safety": "with safety terms"}
     for reward, label in labels.items():
         for coop in ("goal", "cover", "hover"):
             for adv in ("goal", "follow", "random", "middle", "hover"):

@@ -1,0 +1,60 @@
+# Sourced by the entries (table3.sh, fig10.sh, ...): train, evaluate and record runs.
+#
+# A run trains into $OUT/<artefact>/<row>/seed<S> (skipped once it has eval.json) and its record -- config.yaml,
+# metrics.csv, eval*.json, command.txt (commit, then the overrides) -- is copied to $RESULTS/<artefact>/<row>/seed<S>.
+# Full: SEEDS="0 1 2", the committed budgets, records in experiments/results/.
+# QUICK=1: seed 0, $QUICK_EPISODES episodes (640), 100 evaluation episodes, everything under outputs/quick/
+# (the committed records are left alone). Every run: one thread (two side by side fit 2 cores), no progress bar.
+set -euo pipefail
+PY=${PY:-python}
+if [ "${QUICK:-0}" = 1 ]; then
+  SEEDS=${SEEDS:-0}
+  OUT=${OUT:-outputs/quick}
+  RESULTS=${RESULTS:-outputs/quick/results}
+  BUDGET="trainer.episodes=${QUICK_EPISODES:-640} trainer.eval_episodes=100 trainer.checkpoint_every=320"
+  EPISODES=100
+else
+  SEEDS=${SEEDS:-0 1 2}
+  OUT=${OUT:-outputs/experiments}
+  RESULTS=${RESULTS:-experiments/results}
+  BUDGET=""
+  EPISODES=1000
+fi
+
+# record SRC DEST CMD: copy a run's record files
+record() {
+  mkdir -p "$2"
+  cp "$1"/.hydra/config.yaml "$2"/config.yaml
+  cp "$1"/metrics.csv "$1"/eval*.json "$2"/
+  echo "$(git rev-parse --short HEAD 2>/dev/null || echo unknown) $3" > "$2"/command.txt
+}
+
+# train ROW SEED overrides...   (ROW = <artefact>/<row>; QUICK=1 replaces a row's own trainer.episodes)
+train() {
+  local row=$1 s=$2; shift 2
+  local args=() a
+  for a in "$@"; do
+    [ -n "$BUDGET" ] && [[ $a == trainer.episodes=* ]] && continue
+    args+=("$a")
+  done
+  local d=$OUT/$row/seed$s
+  [ -f "$d/eval.json" ] || $PY -m smaddpg_trl.train "${args[@]}" seed="$s" $BUDGET trainer.threads=1 \
+    trainer.progress=false hydra.run.dir="$d"
+  record "$d" "$RESULTS/$row/seed$s" "${args[*]} seed=$s $BUDGET"
+}
+
+# evaluate ROW SEED NAME overrides...: evaluate a trained run into NAME (e.g. eval_n12.json) beside its eval.json
+evaluate() {
+  local row=$1 s=$2 name=$3; shift 3
+  local d=$OUT/$row/seed$s
+  [ -f "$d/$name" ] || $PY -m smaddpg_trl.evaluate run_dir="$d" episodes=$EPISODES "$@" out="$name" | tail -n 1
+  mkdir -p "$RESULTS/$row/seed$s"
+  cp "$d/$name" "$RESULTS/$row/seed$s/"
+}
+
+# scripted DEST overrides...: the classical baseline (Hungarian assignment + RVO / repulsion) into one json
+scripted() {
+  local f=$1; shift
+  mkdir -p "$(dirname "$f")"
+  [ -f "$f" ] || $PY -m smaddpg_trl.evaluate policy=scripted episodes=$EPISODES "$@" out="$f" | tail -c 200
+}

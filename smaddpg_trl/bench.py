@@ -7,7 +7,7 @@
 ``env``: agent-steps/s of `UAVEnv.step` for every scenario at the trainer's batch (64) and a large one (1024), each
 configuration in its own process; then deception's step at a large N against N = 6 (`env_ratio`). ``train``: training
 frames/s of each algorithm on deception (64 envs x 40 steps a round, one update of minibatch 1024 per env step), with
-the time of each section of a round; the work is pinned (`PINNED`). ``checkpoint``: writing ``last.pt`` with the
+the time of each section of a round; the work is pinned (`pinned`). ``checkpoint``: writing ``last.pt`` with the
 replay buffers full, the file sizes, and reading them back. Comparisons with VMAS, BenchMARL or an earlier checkout
 are in the repository's ``benchmarks/``.
 """
@@ -22,14 +22,11 @@ import subprocess
 import sys
 import time
 
-PINNED = ["algo.hidden=64", "adversary_algo.hidden=64", "algo.policy_ema=null", "adversary_algo.policy_ema=null"]
-"""The pinned work of ``bench train``: 2x64 MLPs for every learner whatever a yaml's default width, no greedy-policy
-average (BenchMARL keeps none)."""
-
-
 def pinned(algo: str) -> list[str]:
-    """`PINNED` for ``algo``; MADDPG also with one joint critic input for every slot (``algo.ego_critic=false``)."""
-    return PINNED + (["algo.ego_critic=false"] if algo == "maddpg" else [])
+    """The pinned work of ``bench train``: 2x64 MLPs for every learner whatever a yaml's default width, no
+    greedy-policy average (BenchMARL keeps none); MADDPG with one joint critic input for every slot."""
+    work = [f"{s}.{k}" for s in ("algo", "adversary_algo") for k in ("hidden=64", "policy_ema=null")]
+    return work + (["algo.ego_critic=false"] if algo == "maddpg" else [])
 
 
 def threads() -> int:
@@ -37,15 +34,19 @@ def threads() -> int:
 
 
 def train_config(overrides: list[str]):
-    """The composed training config (``conf/``) with ``overrides``, as ``python -m smaddpg_trl.train`` builds it."""
+    """The composed training config (the checkout's ``conf/``) with ``overrides``, as ``smaddpg_trl.train`` builds it.
+    This module imports only the standard library at its top and smaddpg_trl inside its functions, so that
+    ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
     from pathlib import Path
 
     from hydra import compose, initialize_config_dir
 
+    import smaddpg_trl
     from smaddpg_trl.config import register_configs
 
     register_configs()
-    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+    conf = Path(smaddpg_trl.__file__).resolve().parents[1] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
         return compose("config", overrides=overrides)
 
 
@@ -138,8 +139,8 @@ def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
     return med, q1, q3
 
 
-def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024,
-              device: str = "cpu") -> list[dict]:
+def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024, device: str = "cpu",
+              layouts: tuple[str, ...] = ("reset", "clustered")) -> list[dict]:
     """Deception's step at each N of ``ns`` against N = 6 in one process (reset and clustered layouts): the envs
     stepped in alternating blocks (the order flipped every block; each block's first step untimed, so no env is
     timed on the caches the other left), each block's median over the N = 6 block beside it."""
@@ -155,7 +156,7 @@ def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: 
     print("|---|---|---:|---:|---:|---|---:|")
     rows = []
     for comp in modes:
-        for layout in ("reset", "clustered"):
+        for layout in layouts:
             envs = {}
             for n in (6, *ns):
                 env = make_env("deception", num_envs=B, n_agents=n, max_agents=n, compile=comp, seed=0, device=device)
@@ -350,9 +351,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scales", default="6,12", help="train, checkpoint: N values")
     a = p.parse_args(argv)
     modes = {"on": (True,), "off": (False,), "both": (False, True), None: None}[a.compile]
-    try:
-        scales = [int(x) for x in a.scales.split(",") if x]
-    except ValueError:
+    scales = [int(x) for x in a.scales.split(",") if x.strip().isdigit()]
+    if not scales or len(scales) != len(a.scales.split(",")):
         p.error(f"--scales takes comma-separated integers, got {a.scales!r}")
     if a.what == "env":
         why = device_unavailable(a.device)
@@ -363,8 +363,8 @@ def main(argv: list[str] | None = None) -> int:
         from smaddpg_trl.algos import ALGOS
 
         algos = [x for x in a.algos.split(",") if x]
-        if set(algos) - set(ALGOS) or a.rounds < 1 or not scales:
-            p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1, --scales at least one N")
+        if set(algos) - set(ALGOS) or a.rounds < 1:
+            p.error(f"--algos takes {sorted(ALGOS)}, --rounds >= 1")
         bench_train(algos, scales, a.rounds, modes or (True,))
     else:
         bench_checkpoint(scales)

@@ -1,4 +1,4 @@
-"""The rows of an artefact's records, ``<dir>/<row>/seed<S>/eval*.json`` (and single-file records ``<dir>/*/<name>.json``).
+"""The rows of an artefact's records, ``<dir>/<row>/seed<S>/eval*.json`` (and single-file ``<dir>/*/<name>.json``).
 
     python experiments/table.py experiments/results/table3
     python experiments/table.py paired experiments/results/collision_free communication_n6_paper communication_n6 \
@@ -45,9 +45,8 @@ def wall(run: Path) -> float | None:
     if not f.exists():
         return None
     with f.open() as fh:
-        last = None
-        for last in csv.DictReader(fh):
-            pass
+        rows = list(csv.DictReader(fh))
+    last = rows[-1] if rows else None
     return float(last["wall_s"]) if last and last.get("wall_s") else None
 
 

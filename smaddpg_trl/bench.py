@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 
+
 def pinned(algo: str) -> list[str]:
     """The pinned work of ``bench train``: 2x64 MLPs for every learner whatever a yaml's default width, no
     greedy-policy average (BenchMARL keeps none); MADDPG with one joint critic input for every slot."""

@@ -1,7 +1,7 @@
-"""`python -m smaddpg_trl.bench env-ab`: this tree's env step against a git revision's, in one process."""
+"""Benchmark tooling: the paired statistics against hand-computed examples, `benchmarks/paired.py`'s alternation,
+and the env helpers of `smaddpg_trl.bench`."""
 
-import shutil
-import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -9,48 +9,57 @@ import torch
 
 from smaddpg_trl import bench
 
-ROOT = Path(__file__).resolve().parents[2]
-HAS_GIT = shutil.which("git") is not None and (ROOT / ".git").exists()
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import paired  # noqa: E402  (benchmarks/ is not a package)
 
 
-@pytest.mark.skipif(not HAS_GIT, reason="needs the git checkout")
-def test_env_ab_against_head_compares_the_same_step(capsys):
-    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
-    rows = bench.bench_env_ab(head.stdout.strip(), "deception", 8, 3, (False,), blocks=2, steps=2)
-    assert len(rows) == 1 and rows[0]["compile"] is False
-    r = rows[0]
-    assert r["old_ms"] > 0 and r["new_ms"] > 0 and r["ratio"] > 0 and r["q1"] <= r["q3"]
-    # HEAD's envs package and the tree's (the same code unless the tree has uncommitted env changes) step the same
-    # world from the same seed and actions: the outputs agree after the warm-up
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "smaddpg_trl/envs"],
-                           capture_output=True, text=True, check=True).stdout.strip()
-    if not dirty:
-        assert r["max_diff"] == 0.0
-    out = capsys.readouterr().out
-    assert "new / old (paired median)" in out and "| no |" in out
+def test_ratio_statistics_of_hand_computed_examples():
+    # ratios 2, 1.5, 1.25, 1, 2 -> sorted 1, 1.25, 1.5, 2, 2; inclusive quartiles sit at positions 1, 2, 3
+    new, old = [2, 3, 5, 1, 6], [1, 2, 4, 1, 3]
+    assert paired.ratio_stats(new, old) == (1.5, 1.25, 2.0)
+    assert bench.paired(new, old) == (1.5, 1.25, 2.0)
+    # ratios 1, 2, 4, 8: positions 0.75, 1.5, 2.25 -> 1 + 0.75 * 1, 2 + 0.5 * 2, 4 + 0.25 * 4
+    assert paired.ratio_stats([1, 2, 4, 8], [1, 1, 1, 1]) == (3.0, 1.75, 5.0)
+    # the ratio is taken round by round: a round twice as fast on both sides leaves it at 2
+    assert paired.ratio_stats([2, 4, 8], [1, 2, 4]) == (2.0, 2.0, 2.0)
+    assert paired.ratio_stats([3.0], [2.0]) == (1.5, 1.5, 1.5)
 
 
-@pytest.mark.skipif(not HAS_GIT, reason="needs the git checkout")
-def test_env_ab_refuses_an_unknown_revision(capsys):
-    assert bench.main(["env-ab", "--against", "no-such-revision-xyz", "--batch", "4"]) == 2
-    err = capsys.readouterr().err
-    assert "--against" in err and "no-such-revision-xyz" in err and "Traceback" not in err
+speed = pytest.mark.speed  # benchmark tooling; the statistics above are plain arithmetic
 
 
-def test_env_ab_needs_a_revision():
+@speed
+def test_paired_alternates_the_trees_and_divides_round_by_round(tmp_path):
+    log = tmp_path / "order.log"
+    trees = []
+    for name, fps in (("here", 6.0), ("there", 3.0)):
+        t = tmp_path / name
+        t.mkdir()
+        (t / "probe.py").write_text(f"import json\nopen({str(log)!r}, 'a').write({name!r} + '\\n')\n"
+                                    f"print('warm-up line')\nprint(json.dumps({{'fps': {fps}, 'label': 'x'}}))\n")
+        trees.append(t)
+    cmd = [sys.executable, "-m", "probe"]
+    got = paired.alternate([lambda t=t: paired.run(cmd, {"PYTHONPATH": str(t)}) for t in trees], 3)
+    assert log.read_text().split() == ["here", "there", "there", "here", "here", "there"]
+    assert paired.summary(*got) == {"fps": (6.0, 3.0, 2.0, 2.0, 2.0)}  # the string value is left out
+
+
+@speed
+def test_paired_refuses_a_directory_that_is_no_checkout(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
-        bench.main(["env-ab"])
-    assert e.value.code == 2
+        paired.main(["--against", str(tmp_path), "--", "python", "-c", "print(1)"])
+    assert e.value.code == 2 and "smaddpg_trl/" in capsys.readouterr().err
 
 
+@speed
 def test_env_ratio_pairs_each_n_with_the_n6_step_beside_it(capsys):
-    rows = bench.bench_env_ratio((8,), (False,), blocks=2, B=8)
+    rows = bench.env_ratio((8,), (False,), blocks=2, B=8)
     assert [(r["layout"], r["N"]) for r in rows] == [("reset", 8), ("clustered", 8)]
-    for r in rows:
-        assert r["ms"] > 0 and r["ms6"] > 0 and r["q1"] <= r["ratio"] <= r["q3"]
+    assert all(r["ms"] > 0 and r["ms6"] > 0 for r in rows)
     assert "paired blocks in one process" in capsys.readouterr().out
 
 
+@speed
 def test_every_clustered_step_starts_from_the_same_state():
     from smaddpg_trl.envs import make_env
 
@@ -67,16 +76,17 @@ def test_every_clustered_step_starts_from_the_same_state():
     assert bool((env.world.gap[:, : env.world.U] < 1.0).any())
 
 
-@pytest.mark.parametrize("what", ["env", "env-ab"])
+@speed
 @pytest.mark.parametrize("device", ["bogus", "cuda:99"])
-def test_bench_refuses_a_device_it_cannot_use(what, device, capsys):
+def test_bench_refuses_a_device_it_cannot_use(device, capsys):
     with pytest.raises(SystemExit) as e:
-        bench.main([what, "--device", device, "--against", "HEAD"])
+        bench.main(["env", "--device", device])
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "--device" in err and repr(device) in err and "allowed here: cpu" in err and "Traceback" not in err
 
 
+@speed
 def test_device_names_the_bench_accepts():
     assert bench.device_unavailable("cpu") is None
     cuda = bench.device_unavailable("cuda")
@@ -84,6 +94,7 @@ def test_device_names_the_bench_accepts():
     assert "not a device name" in bench.device_unavailable("gpu0")
 
 
+@speed
 @pytest.mark.parametrize("device", ["cpu", *(["cuda"] if torch.cuda.is_available() else [])])
 def test_measure_env_reports_the_device_and_its_memory(device):
     r = bench.measure_env("deception", 16, 3, False, min_time=0.01, device=device)

@@ -1,14 +1,21 @@
-"""`bench.update_gflop` — the FLOP count behind `bench update` / `bench train`'s matmul-rate share — against the
-networks' matmuls counted by hand."""
+"""`benchmarks/flops.py`'s FLOP count of one training update against the networks' matmuls counted by hand."""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 
-from smaddpg_trl.bench import update_gflop
 from smaddpg_trl.trainer import Trainer
 
 from .helpers import cfg
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from common import backend  # noqa: E402  (benchmarks/ is not a package)
+from flops import update_gflop  # noqa: E402
+
+pytestmark = pytest.mark.speed
 
 
 @pytest.mark.parametrize("share", [True, False])
@@ -16,7 +23,7 @@ def test_one_update_is_the_ddpg_matmuls_counted_by_hand(tmp_path, share):
     # planning has one group (the UAVs): a per-slot or shared actor d -> h -> h -> a (tanh) and a local critic
     # [o, a] -> h -> h -> 1, the critic's first layer split (W_o o computed once for the value and actor losses)
     c = cfg("scenario=planning", "algo=ddpg", f"algo.share_params={str(share).lower()}", "algo.hidden=16",
-            "algo.batch_size=32", "algo.compile=false")
+            "algo.batch_size=32", *backend("fused"))
     tr = Trainer(c, str(tmp_path))
     tr.run_round()
     (g,) = [g for g in tr.env.groups if g.name == "agents"]

@@ -6,7 +6,7 @@ defaults:
   - adversary_algo: ddpg      # the other side's learner (deception only)
   - schedule: fixed
   - logger: csv
-  - flight: paper             # flight=collision_free: issue 11's measured recipe (conf/flight/)
+  - flight: paper             # flight=collision_free: the collision-free training recipe (conf/flight/)
   - optional flight_scenario: ${flight}_${scenario}   # a scenario's own recipe on top, where one exists
   - _self_
 

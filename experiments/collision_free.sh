@@ -56,7 +56,7 @@ if [ "${FLIGHT:-0}" = 1 ]; then
     flight deception_n${N}_flight_cf $s scenario=deception adversary_algo=ddpg seed=$s
     # communication, session 22: the filter at the classical baseline's 1 m / 10 s, no near-miss replay, the greedy
     # label (the preset's communication recipe since session 24 is the same with the return label, below)
-    flight communication_n${N}_flight_cf_m1 $s scenario=communication trainer.teacher_label=greedy seed=$s
+    flight communication_n${N}_flight_cf_m1 $s scenario=communication flight.teacher_label=greedy seed=$s
   done
   # sessions 22-23: communication over seeds 0-4 (the headline recipe beside it for the paired comparison); session
   # 23's label: the filter on the greedy command inside the goal's arrival radius, on straight flight at it outside
@@ -116,29 +116,29 @@ if [ "${TRAIN:-0}" = 1 ]; then
       out=eval_moving8_rvo_filter.json
   done
   # session 11: the RVO filter as a training teacher (trainer.teacher=rvo), evaluated alone (the run's eval.json)
-  clear planning_n${N}_teach_executed_w04 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
-    trainer.teacher_label=executed algo.teacher_weight=0.4
-  clear planning_n${N}_teach_greedy_w1 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
-    algo.teacher_weight=1.0
-  clear planning_n${N}_teach_greedy_w4 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
-    algo.teacher_weight=4.0
+  clear planning_n${N}_teach_executed_w04 0 scenario=planning seed=0 algo.hidden=128 flight.teacher=rvo \
+    flight.teacher_label=executed flight.algo.teacher_weight=0.4
+  clear planning_n${N}_teach_greedy_w1 0 scenario=planning seed=0 algo.hidden=128 flight.teacher=rvo \
+    flight.algo.teacher_weight=1.0
+  clear planning_n${N}_teach_greedy_w4 0 scenario=planning seed=0 algo.hidden=128 flight.teacher=rvo \
+    flight.algo.teacher_weight=4.0
   # session 12 (the compiled update): the greedy-label teacher's seed 2, and 256-wide local networks with it
-  clear planning_n${N}_teach_greedy_w1 2 scenario=planning seed=2 algo.hidden=128 trainer.teacher=rvo \
-    algo.teacher_weight=1.0
-  clear planning_n${N}_teach_greedy_w1_h256 0 scenario=planning seed=0 algo.hidden=256 trainer.teacher=rvo \
-    algo.teacher_weight=1.0
+  clear planning_n${N}_teach_greedy_w1 2 scenario=planning seed=2 algo.hidden=128 flight.teacher=rvo \
+    flight.algo.teacher_weight=1.0
+  clear planning_n${N}_teach_greedy_w1_h256 0 scenario=planning seed=0 algo.hidden=256 flight.teacher=rvo \
+    flight.algo.teacher_weight=1.0
   # session 13: the filter's interventions as a cost in the cooperators' stored reward (trainer.intervention_cost)
-  clear planning_n${N}_intervention10 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
-    trainer.intervention_cost=10 algo.teacher_weight=0.0 trainer.teacher_envs=0.0
-  clear planning_n${N}_teach_greedy_w1_intervention10 0 scenario=planning seed=0 algo.hidden=128 trainer.teacher=rvo \
-    trainer.intervention_cost=10 algo.teacher_weight=1.0
+  clear planning_n${N}_intervention10 0 scenario=planning seed=0 algo.hidden=128 flight.teacher=rvo \
+    flight.intervention_cost=10 flight.algo.teacher_weight=0.0 flight.teacher_envs=0.0
+  clear planning_n${N}_teach_greedy_w1_intervention10 0 scenario=planning seed=0 algo.hidden=128 flight.teacher=rvo \
+    flight.intervention_cost=10 flight.algo.teacher_weight=1.0
   # session 14: the arrival term only outside every critical zone (+scenario.world.arrival_needs_margin), alone and
   # with the greedy-label teacher
   clear planning_n${N}_margin_h128 0 scenario=planning seed=0 algo.hidden=128 +scenario.world.arrival_needs_margin=true
   clear planning_n${N}_margin_teach_greedy_w1 0 scenario=planning seed=0 algo.hidden=128 \
-    +scenario.world.arrival_needs_margin=true trainer.teacher=rvo algo.teacher_weight=1.0
+    +scenario.world.arrival_needs_margin=true flight.teacher=rvo flight.algo.teacher_weight=1.0
   d=outputs/exp11/deception_n${N}_smaddpg_teach/seed0
   [ -f $d/eval.json ] || $PY -m smaddpg_trl.train scenario=deception scenario.n_agents=$N algo=smaddpg \
-    adversary_algo=ddpg trainer.teacher=rvo algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \
+    adversary_algo=ddpg flight.teacher=rvo flight.algo.teacher_weight=1.0 seed=0 trainer.threads=1 trainer.progress=false \
     hydra.run.dir=$d
 fi

@@ -106,13 +106,38 @@ def _unsafe_globals(path: Path) -> list[str]:
         return []
 
 
+FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_margin", "teacher_horizon",
+                             "intervention_cost", "near_miss_priority"),
+               "algo": ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}
+"""Keys a stored config may hold outside ``flight``, where the flight extension's schema now keeps them."""
+
+
+def upgrade_config(stored: dict) -> dict:
+    """A stored run config on today's layout, in place: the flight keys of ``trainer`` / ``algo`` /
+    ``adversary_algo`` move to ``flight``, and an algorithm's ``fused`` / ``compile`` become ``backend``."""
+    for k in FLIGHT_KEYS["trainer"]:
+        if k in stored.get("trainer", {}):
+            stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
+    for side in ("algo", "adversary_algo"):
+        a = stored.get(side)
+        if not isinstance(a, dict):
+            continue
+        for k in FLIGHT_KEYS["algo"]:
+            if k in a:
+                stored.setdefault("flight", {}).setdefault(side, {})[k] = a.pop(k)
+        if "fused" in a or "compile" in a:
+            fused, compiled = a.pop("fused", True), a.pop("compile", None)
+            a.setdefault("backend", "torchrl" if not fused else {None: "auto", True: "compiled"}.get(compiled, "fused"))
+    return stored
+
+
 def load_checkpoint(path: Path, device) -> dict:
-    """Read a checkpoint with ``weights_only=True``. An unreadable file (truncated, corrupt), an old-format
-    one (named conversion command) or one holding any other object is a `ConfigError`; the file is left as
-    it is and nothing in it runs."""
+    """Read a checkpoint with ``weights_only=True`` (its run config on today's layout, `upgrade_config`). An
+    unreadable file (truncated, corrupt), an old-format one (named conversion command) or one holding any other
+    object is a `ConfigError`; the file is left as it is and nothing in it runs."""
     path = Path(path)
     try:
-        return from_plain(torch.load(path, map_location=device, weights_only=True))
+        state = from_plain(torch.load(path, map_location=device, weights_only=True))
     except Exception as e:
         names = _unsafe_globals(path) if isinstance(e, pickle.UnpicklingError) else []
         if not names:  # truncated, corrupt, not a torch zip file at all
@@ -125,6 +150,9 @@ def load_checkpoint(path: Path, device) -> dict:
         shown = ", ".join(n for n in names if not n.startswith(LEGACY)) or "unknown objects"
         raise ConfigError(f"checkpoint {path} holds objects a safe load refuses ({shown}): it was not loaded "
                           "and was left untouched") from None
+    if isinstance(state, dict) and isinstance(state.get("config"), dict):
+        upgrade_config(state["config"])
+    return state
 
 
 def migrate(path: Path) -> str:

@@ -18,6 +18,8 @@ from omegaconf import MISSING
 
 from .algos import ALGOS
 from .envs.config import WorldConfig
+from .flight import FlightConfig
+from .flight import checks as flight_checks
 
 
 @dataclass
@@ -81,39 +83,6 @@ class TrainerConfig:
     differs from training's, and a compile would cost more than its few steps."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
-    teacher: str = "none"
-    """Issue 11: ``rvo`` runs the RVO safety filter inside training (`smaddpg_trl.scripted.Teacher`): its output
-    is stored as ``("agents", "teacher_action")`` (see ``teacher_label``), a label the local actors imitate with
-    weight ``algo.teacher_weight`` (DDPG from demonstrations, Nair et al. 2018), and the filtered exploring command
-    is what flies in a ``teacher_envs`` share of the envs. Evaluation runs the learned policy alone."""
-    teacher_label: str = "greedy"
-    """What the actors imitate: ``greedy`` (the filter on the actor's own greedy command), ``executed`` (the filter
-    on the exploring command, noise included), ``goal`` (the filter on straight flight at the UAV's observed goal
-    landmark: the classical baseline's command, which flies back after a dodge) or ``return`` (``greedy`` inside the
-    goal's arrival radius, ``goal`` outside it)."""
-    teacher_envs: float = 0.5
-    """Share of a training round's envs (whole start-state groups) whose cooperators fly the filtered command;
-    the rest fly the policy's own (the states its mistakes lead to, labelled by the filter: DAgger's idea)."""
-    teacher_margin: float = 1.0
-    """Issue 11, with ``teacher=rvo``: the extra clearance (m) the teacher's filter keeps beyond contact (the RVO's
-    ``margin``; the classical baseline's 1 m by default). A wider one gives the imitating actor slack for its own
-    imitation error."""
-    teacher_horizon: float = 10.0
-    """Issue 11, with ``teacher=rvo``: how far ahead (s) the teacher's filter looks for collisions (the RVO's
-    ``horizon``)."""
-    intervention_cost: float = 0.0
-    """Issue 11, with ``teacher=rvo``: the cooperators' local learners train on their reward minus ``c · |f(a) − a|``
-    per step, where ``a`` is the stored (executed) command, clipped to the unit ball as the env flies it, and ``f(a)``
-    the filter's output for it — a cost that grows before a contact happens (the filter steps in when the time to
-    collision gets short), so the critic sees the danger of an action, not only the rare contact it ends in
-    (shielding's penalty for the shield's interventions, Alshiekh et al. 2018). The logged returns and what the global
-    network ranks by stay the env's. 0: off (the paper's reward)."""
-    near_miss_priority: float = 1.0
-    """Issue 11: a stored transition in which some UAV is in contact or inside a critical zone (eq. 17's real or
-    pseudo-collision) at the next step is drawn this many times as often as another from the cooperators' replay
-    buffer (`buffers.priority.StoredPrioritySampler`: priorities fixed at storage, alpha 1, no importance weights —
-    the critic sees the rare near-misses more often; Schaul et al. 2016's prioritised replay with the event as the
-    priority). 1: uniform (the paper's replay)."""
 
 
 @dataclass
@@ -129,6 +98,8 @@ class Config:
     schedule: Any = MISSING
     logger: Any = MISSING
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    """The collision-free training recipe (`smaddpg_trl.flight`, conf/flight/); all off by default."""
     out_dir: str | None = None
     """Where outputs go; null: Hydra's run directory."""
 
@@ -208,23 +179,8 @@ def validate(cfg) -> None:
         need(max(scales) <= sc.max_agents, "schedule.phases", f"scales <= scenario.max_agents ({sc.max_agents})",
              scales)
     need(sc.assign_step >= 0, "scenario.assign_step", ">= 0", sc.assign_step)
-    need(tr.teacher in ("none", "rvo"), "trainer.teacher", "'none' or 'rvo'", tr.teacher)
-    need(0.0 <= tr.teacher_envs <= 1.0, "trainer.teacher_envs", "in [0, 1]", tr.teacher_envs)
-    need(tr.teacher_label in ("greedy", "executed", "goal", "return"), "trainer.teacher_label",
-         "'greedy', 'executed', 'goal' or 'return'", tr.teacher_label)
-    need(tr.teacher_margin >= 0, "trainer.teacher_margin", ">= 0 (metres)", tr.teacher_margin)
-    need(tr.teacher_horizon > 0, "trainer.teacher_horizon", "> 0 (seconds)", tr.teacher_horizon)
-    need(tr.near_miss_priority >= 1, "trainer.near_miss_priority", ">= 1", tr.near_miss_priority)
-    need(tr.intervention_cost >= 0, "trainer.intervention_cost", ">= 0", tr.intervention_cost)
-    need(tr.intervention_cost == 0 or tr.teacher != "none", "trainer.intervention_cost",
-         "0 unless trainer.teacher is set (the filter measures the intervention)", tr.intervention_cost)
-    w = cfg.algo.teacher_weight
-    need(w == 0 or tr.teacher != "none", "algo.teacher_weight",
-         "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)
-    w = cfg.adversary_algo.teacher_weight
-    need(w == 0 or tr.teacher != "none", "adversary_algo.teacher_weight",
-         "0 unless trainer.teacher is set (it imitates the teacher's labels)", w)
-
+    for ok, key, allowed, value in flight_checks(cfg.flight):
+        need(ok, f"flight.{key}", allowed, value)
 
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:
     """A default that clashes with a key the user set adapts to it; returns what changed, to be shown. SMADDPG's

@@ -8,28 +8,46 @@ losses — is kept by `RoundStats` beside it. With ``learner=None`` the same fun
     lines 8-10    observations → the local actors' A^ddpg; at the side's assign step the global
                   network's A^seq (each UAV's target), held for the episode            `Policy.act`
     lines 11-13   execute, receive rewards and new observations                        `env.step`
-    line 14       store the transition in D                                            `Side.store`
+    line 14       store the transition in D                                            `Learner.store`
     line 15       keep (O^seq, A^seq) of the assign step; R^seq is summed by RoundStats
-    lines 16-21   per agent: sample from D, critic and actor updates (DDPG)            `Algorithm.update`
-    lines 22-25   target nets; SMADDPG's two-way central sync θ_i ↔ θ_N (eqs. 8-9)   (inside `update`)
+    lines 16-21   per agent: sample from D, critic and actor updates (DDPG)            `GroupLearner.update`
+    lines 22-25   target nets; SMADDPG's two-way central sync θ_i ↔ θ_N (eqs. 8-9)   (the same function)
     lines 27-30   elite memory by R^seq, then eq. 10 on the global network             `Algorithm.end_round`
 
-Collection is a lean in-process loop rather than TorchRL's `Collector`: every episode has the same length
-(S_max steps, truncation only), so a round is B synchronous episodes from one batched reset that carries
-each env's scale, and the personality action is set once per side — a collector would add a per-step
-policy/transform pass and split rounds at frame counts instead of episode boundaries
-(`python -m smaddpg_trl.bench train` measures both).
+Collection is a lean loop rather than TorchRL's `Collector`: every episode has the same length (S_max steps,
+truncation only), so a round is B synchronous episodes from one batched reset that carries each env's scale, and
+a collector would add a per-step policy/transform pass and split rounds at frame counts, not episode boundaries.
 """
 
 from __future__ import annotations
 
 from time import perf_counter as clock
+from typing import Protocol
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 
 from .algos import RoundInfo
 from .metrics import SAFETY_SUMS, SECTIONS
+
+
+class Learner(Protocol):
+    """What `run_round` drives while training (the `Trainer`)."""
+
+    start_group: int
+    """K > 1: each start state is run K times (the rollouts the elite ranking compares)."""
+
+    @property
+    def updates_per_step(self) -> int: ...
+
+    def store(self, td: TensorDictBase) -> None:
+        """Keep a transition (line 14)."""
+
+    def warm(self) -> bool:
+        """Enough transitions stored to update."""
+
+    def update(self) -> dict[str, torch.Tensor]:
+        """One local update of every learner (lines 16-25); the detached losses by name."""
 
 
 class RoundStats:
@@ -43,7 +61,7 @@ class RoundStats:
         B = self.mask.shape[0]
         self.ret = torch.zeros(B, device=dev)
         self.collisions = torch.zeros(B, device=dev)
-        # issue 11's safety record: contacts by kind, pseudo-collisions, the closest gap of the episode
+        # the safety record: contacts by kind, pseudo-collisions, the closest gap of the episode
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
@@ -97,9 +115,9 @@ class RoundStats:
         return out
 
 
-def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=None) -> dict:
-    """One round of Alg. 1 over ``env``'s B envs at the scales ``n_agents`` [B]. ``learner`` (the `Trainer`)
-    stores, updates and trains the global networks; without one the policy only acts."""
+def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner: Learner | None = None) -> dict:
+    """One round of Alg. 1 over ``env``'s B envs at the scales ``n_agents`` [B]. ``learner`` stores, updates and
+    trains the global networks; without one the policy only acts."""
     B, dev = env.batch_size[0], env.device
     n_agents = n_agents.to(dev)
     td = env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))

@@ -54,7 +54,8 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
         why = ALGOS[acfg.name].supports([specs[g] for g in groups])
         if why:
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
-        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps)
+        imitation = cfg.flight[side] if "flight" in cfg else None  # the flight extension's imitation term
+        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=imitation)
         groups_of[side] = groups
         step, why = acfg.get("assign_step"), ""
         if step is None:  # the side's group's own default (deception's adversary: 10), else the scenario's

@@ -193,9 +193,8 @@ class ScriptedPolicy:
 class SafetyFilter:
     """A policy's cooperators' commanded velocities through `ScriptedPolicy.rvo_command` (the same sampled RVO as the
     classical baseline, with the policy's command as the preferred velocity): a safety filter on the learned
-    controller, offered as an option and reported apart from the policy alone (issue 11 asks the learned policy
-    alone to fly collision-free). Wraps anything `loop.run_round` drives (``act``, ``algos``, ``target_groups``,
-    ``env``); every other attribute is the wrapped policy's."""
+    controller, reported apart from the policy alone. Wraps anything `loop.run_round` drives (``act``, ``algos``,
+    ``target_groups``, ``env``); every other attribute is the wrapped policy's."""
 
     def __init__(self, policy, **rvo_kw):
         self.policy = policy
@@ -227,19 +226,15 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``trainer.teacher=rvo``, issue 11). Each step every UAV of a taught group
-    (the cooperators, and the adversary where ``adversary_algo.teacher_weight`` > 0) gets a label
-    ``(group, "teacher_action")`` that its local actor imitates (``teacher_weight``): with ``label="greedy"``
-    the filter applied to the actor's own greedy command — equal to that command wherever the filter does not step
-    in, so imitating it only corrects what the filter corrects — or with ``"executed"`` the filter applied to the
-    exploring command (the label then carries the exploration noise), with ``"goal"`` the filter applied to
-    straight flight at the goal landmark the UAV observes (`straight_at`, the classical baseline's preferred
-    velocity), with ``"return"`` the greedy label inside that landmark's arrival radius and the goal label outside
-    (see `_preferred`). In the envs of ``teach`` [B] (whole
-    start-state groups, so that SMADDPG's elite memory compares rollouts flown the same way) the filtered exploring
-    command is what flies, in the others the policy's own, so that the labels also cover the states the policy
-    alone reaches (DAgger, Ross et al. 2011). A group without a label (nothing imitates one) still flies filtered
-    there when it is the cooperators (their ``intervention_cost``)."""
+    """The filter as a training teacher (``flight.teacher=rvo``, `smaddpg_trl.flight`). Each step every UAV of a
+    taught group (the cooperators, and the adversary where ``flight.adversary_algo.teacher_weight`` > 0) gets a label
+    ``(group, "teacher_action")`` that its actor imitates: the filter applied to the actor's greedy command
+    (``label="greedy"``: it only corrects what the filter corrects), to the exploring command (``"executed"``), to
+    straight flight at the observed goal (``"goal"``), or ``"return"`` (greedy inside the goal's arrival radius, goal
+    outside; `_preferred`). In the envs of ``teach`` [B] (whole start-state groups, so that SMADDPG's elite memory
+    compares rollouts flown alike) the filtered exploring command flies, in the others the policy's own, so the
+    labels also cover the states the policy alone reaches (DAgger). ``label=None`` (nothing imitates): the
+    cooperators still fly filtered there, and pay ``cost`` (``flight.intervention_cost``)."""
 
     def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
@@ -271,7 +266,7 @@ class Teacher(SafetyFilter):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         for g, actor in self.actors.items():
             flown = self.filtered(td, group=g)
-            # label None: nothing imitates one (`algo.teacher_weight` = 0), the filter only flies / costs
+            # label None: nothing imitates one, the filter only flies / costs
             own = td[g, "action"]
             if self.label is not None:
                 if self.label == "executed":
@@ -280,12 +275,11 @@ class Teacher(SafetyFilter):
                     cmd = self._preferred(td, g, actor)
                     label = self.filtered(td, cmd, group=g)
                 td[g, "teacher_action"] = label
-                # where the filter changed the command (no neighbour in its horizon: the label is the command itself,
-                # clipped to the unit ball as the env flies it), for `AlgoConfig.teacher_interventions_only`
+                # where the filter changed the command (else the label is the command, clipped to the unit ball as
+                # the env flies it), for `flight.Imitation.teacher_interventions_only`
                 td[g, "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
-            if self.cost and g == "agents":  # how far the filter moves the command that flies
-                # (`TrainerConfig.intervention_cost`): the policy's own, clipped as the env flies it; 0 where the
-                # filtered command flies
+            if self.cost and g == "agents":  # how far the filter moves the policy's own command (clipped as
+                # the env flies it; `FlightConfig.intervention_cost`), 0 where the filtered command flies
                 moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
                 td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
             td[g, "action"] = torch.where(self.teach, flown, own)

@@ -1,6 +1,5 @@
-"""The trainer: a run's rounds of Alg. 1 (`loop.run_round`, which reads as the paper's pseudo-code)
-with the replay buffers, RNG state, checkpoints (`checkpoint.py`) and the run log (metrics.csv, W&B,
-progress bar, curves) around them. The trained networks are a `Policy` (`policy.py`), which
+"""The trainer: a run's rounds of Alg. 1 (`loop.run_round`) with the replay buffers, RNG state, checkpoints and
+the run log (metrics.csv, W&B, progress bar, curves) around them. The trained networks are a `Policy`, which
 `evaluate` and `render` load without a trainer.
 """
 
@@ -23,6 +22,7 @@ from .buffers.priority import StoredPrioritySampler
 from .buffers.storage import GatherStorage
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
+from .flight import NEAR_MISS, Label, TeacherKind
 from .loop import run_round
 from .metrics import SAFETY_COLUMNS, SECTIONS, WandbSink
 from .modules.local import expand_done
@@ -37,10 +37,6 @@ class TrainingDiverged(RuntimeError):
     """A loss or a parameter became NaN/Inf: the run stops, its last good checkpoint is kept."""
 
 
-NEAR_MISS = "near_miss_priority"
-"""The stored key of a transition's sampling priority (`TrainerConfig.near_miss_priority`)."""
-
-
 class Side:
     """One side's algorithm and its replay buffer."""
 
@@ -48,14 +44,14 @@ class Side:
                  near_miss: float = 1.0):
         self.algo, self.groups = algo, groups
         self.keys = list(dict.fromkeys(algo.keys()))
-        self.near_miss = near_miss  # `TrainerConfig.near_miss_priority`
+        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`
         # near-miss replay: priorities fixed when stored, a key of the stored data (a refilled buffer keeps them)
         sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
         self.rb = TensorDictReplayBuffer(storage=GatherStorage(buffer_size, device=device), batch_size=batch_size,
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """``cost`` (`TrainerConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
+        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
         minus ``cost`` times the filter's intervention on their command (the env's reward in ``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
@@ -67,10 +63,8 @@ class Side:
             data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
-        # contiguous rows: the env emits batch-last views (the world's [..., B] layout, strides (1, B, ...)), and the
-        # lazy storage copies the layout of the first batch it gets, so without this every sampled transition would
-        # be gathered from ~500 scattered floats (measured: the cooperators' observation 1.7 ms a minibatch of
-        # 1024 against 0.2 ms from contiguous rows, deception N = 6)
+        # contiguous rows: the env emits batch-last views and the lazy storage copies the layout of the first batch
+        # it gets; without this a sampled transition would be gathered from scattered floats
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
@@ -104,9 +98,10 @@ class Trainer:
         self.rounds = math.ceil(tr.episodes / self.B)
         total_steps = self.rounds * self.S
         algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
+        fl = cfg.flight
         self.sides: dict[str, Side] = {
             side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
-                       near_miss=tr.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
+                       near_miss=fl.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
             for side, a in algos.items()}
         self.policy = Policy(self.env, algos, self.assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}
@@ -114,15 +109,15 @@ class Trainer:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
                               f"round's rollout groups), got {sorted(groups)}")
         self.start_group = groups.pop() if groups else 1
-        self.teacher = None  # issue 11: the RVO filter labels (and, in whole start-state groups, flies) the commands
-        if tr.teacher == "rvo":
+        self.teacher = None  # the flight extension: the RVO filter labels (and in whole start groups flies) commands
+        if fl.teacher == TeacherKind.rvo:
             from .scripted import Teacher
 
             K = self.start_group
-            teach = (torch.arange(self.B, device=self.device) // K) < round(tr.teacher_envs * (self.B // K))
-            label = tr.teacher_label if cfg.algo.teacher_weight > 0 else None  # no label when nothing imitates one
-            self.teacher = Teacher(self.policy, teach, label=label, cost=tr.intervention_cost,
-                                   margin=tr.teacher_margin, horizon=tr.teacher_horizon)
+            teach = (torch.arange(self.B, device=self.device) // K) < round(fl.teacher_envs * (self.B // K))
+            label = Label(fl.teacher_label).value if fl.algo.teacher_weight > 0 else None  # nothing imitates: no label
+            self.teacher = Teacher(self.policy, teach, label=label, cost=fl.intervention_cost,
+                                   margin=fl.teacher_margin, horizon=fl.teacher_horizon)
         self.main = self.sides["algo"].algo
         self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0
@@ -142,9 +137,6 @@ class Trainer:
         np.random.set_state(s["numpy"])
 
     # ------------------------------------------------------------------ one round (loop.run_round is Alg. 1)
-    def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
-        return self.policy.act(td, t, targets, explore)
-
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
         if n_agents is None:
@@ -152,13 +144,14 @@ class Trainer:
         policy = self.teacher if learn and self.teacher is not None else self.policy
         return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
 
+    # ------------------------------------------------------------------ the `loop.Learner` protocol
     @property
     def updates_per_step(self) -> int:
         return self.cfg.trainer.updates_per_step
 
     def store(self, td: TensorDictBase) -> None:
         """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
-        c = self.cfg.trainer.intervention_cost
+        c = self.cfg.flight.intervention_cost
         for s in self.sides.values():
             s.store(td, cost=c if "agents" in s.algo.learners else 0.0)
             s.algo.step_exploration()
@@ -167,7 +160,7 @@ class Trainer:
         return len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames
 
     def update(self) -> dict[str, torch.Tensor]:
-        """Alg. 1 lines 16-25: one local update of every side, each from its own replay buffer."""
+        """Alg. 1 lines 16-25: one local update of every side (`GroupLearner.update`), each from its own buffer."""
         out: dict[str, torch.Tensor] = {}
         for s in self.sides.values():  # every loss key names its group, so the sides' keys never meet
             out.update(s.algo.update(s.rb.sample()))
@@ -176,7 +169,7 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
         """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
-        return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
+        return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
                 "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}
@@ -271,7 +264,8 @@ def make_logger(cfg, run_dir: Path, run_id: str | None = None):
     """The W&B sink for ``logger=wandb`` (``run_id``: continue that W&B run), None for ``csv``."""
     if cfg.logger.name == "wandb":
         name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
-        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True), run_id=run_id)
+        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
+                         run_id=run_id)
     if cfg.logger.name != "csv":
         raise ConfigError(f"logger.name must be 'csv' or 'wandb', got {cfg.logger.name!r}")
     return None

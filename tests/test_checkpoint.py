@@ -82,3 +82,26 @@ def test_an_old_format_checkpoint_names_the_migration_which_converts_it_once(tmp
     assert main(["migrate", str(path)]) == 0 and "already in the safe format" in capsys.readouterr().out
     with pytest.raises(ConfigError, match="usage: python -m smaddpg_trl.checkpoint migrate"):
         main([])
+
+
+def test_a_stored_config_of_the_earlier_layout_is_read_on_todays():
+    """`upgrade_config`: the flight extension's keys move from ``trainer`` / ``algo`` / ``adversary_algo`` to
+    ``flight`` and ``fused`` / ``compile`` become ``backend``; `restore_config` then reads it on today's schemas."""
+    from smaddpg_trl.checkpoint import upgrade_config
+    from smaddpg_trl.config import restore_config
+
+    old = {"seed": 0, "trainer": {"episodes": 16, "teacher": "rvo", "teacher_margin": 8.0, "near_miss_priority": 5.0},
+           "scenario": {"name": "planning"}, "schedule": {}, "logger": {},
+           "algo": {"name": "ddpg", "teacher_weight": 1.0, "fused": True, "compile": None},
+           "adversary_algo": {"name": "ddpg", "teacher_intervention_weight": 10.0, "fused": False, "compile": False}}
+    new = upgrade_config(old)
+    assert new["trainer"] == {"episodes": 16} and new["algo"] == {"name": "ddpg", "backend": "auto"}
+    assert new["flight"] == {"teacher": "rvo", "teacher_margin": 8.0, "near_miss_priority": 5.0,
+                             "algo": {"teacher_weight": 1.0}, "adversary_algo": {"teacher_intervention_weight": 10.0}}
+    assert new["adversary_algo"]["backend"] == "torchrl"
+    for fused, compiled, want in ((True, True, "compiled"), (True, False, "fused")):
+        assert upgrade_config({"algo": {"fused": fused, "compile": compiled}})["algo"] == {"backend": want}
+    cfg = restore_config(new)
+    assert (cfg.flight.teacher, cfg.flight.teacher_margin, cfg.flight.algo.teacher_weight) == ("rvo", 8.0, 1.0)
+    assert cfg.flight.teacher_label == "greedy" and cfg.algo.backend == "auto" and cfg.trainer.episodes == 16
+    assert upgrade_config({"algo": {"name": "ddpg"}, "trainer": {}}) == {"algo": {"name": "ddpg"}, "trainer": {}}

@@ -52,7 +52,7 @@ def test_rvo_avoids_a_head_on_pair_that_straight_flight_hits(B):
 
 
 def test_a_wider_rvo_margin_passes_the_head_on_pair_further_apart():
-    """``margin`` (`evaluate ... rvo_margin=`, `trainer.teacher_margin`): the head-on pair passes with about that much
+    """``margin`` (`evaluate ... rvo_margin=`, `flight.teacher_margin`): the head-on pair passes with about that much
     more clearance (the gap at contact distance + margin is what RVO's time to collision is measured to)."""
     seps = {}
     for margin in (1.0, 5.0):

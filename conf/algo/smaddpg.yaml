@@ -14,5 +14,5 @@ elite_capacity: 512    # K elite episodes per scale
 global_updates: 8      # eq. 10 steps after each round of episodes
 global_batch: 256
 assign_epsilon: 0.2    # uniform exploration of each pick while training (the pointer collapses after MLE)
-rank: relative        # measured on communication N=6: 80.3% success vs 43.9-53.4% with raw (README); raw = Alg. 1
+rank: relative        # each return against its start group's mean; raw = Alg. 1
 start_group: 8

@@ -1,33 +1,45 @@
-"""The DDPG family's shared machinery: one `GroupLearner` per TensorDict group, and the
-`Algorithm` plug-in interface the trainer drives.
+"""The DDPG family: one `GroupLearner` per TensorDict group, and the `Algorithm` plug-in interface.
 
-A `GroupLearner` is everything TorchRL gives a DDPG learner of one group: per-slot actor and
-critic `MultiAgentMLP`s (stacked parameters, vmapped) in `TensorDictModule`s, `DDPGLoss` masked
-by the group's mask, `SoftUpdate` targets, Adam, and `AdditiveGaussianModule` exploration. An
-`Algorithm` owns the learners of the groups it controls and decides three things: which reward a
-group learns from, whether its critic is centralised, and what happens around the updates
-(SMADDPG's central sync and global network). Adding an algorithm = one file in this package
-(subclass + `@register`) and one yaml in ``conf/algo/``.
+A `GroupLearner` is a DDPG learner of one group: per-slot (or shared) actor and critic networks, TorchRL's
+`DDPGLoss` masked by the group's mask, soft-updated targets, Adam and `AdditiveGaussianModule` exploration; its
+`update` is the whole DDPG step. An `Algorithm` owns the learners of the groups it controls and decides which
+reward a group learns from, whether its critic is centralised, and what happens around the updates (SMADDPG's
+central sync and global network). Adding an algorithm is one file in this package (a subclass with `@register`)
+and one yaml in ``conf/algo/``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 import torch
 from omegaconf import MISSING
 from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
-from torchrl.objectives import SoftUpdate
 
-from ..modules.fused import FusedDDPG, FusedJointDDPG, FusedSetDDPG, _layers, masked_mean, mlp, soft_update
+from ..flight import Imitation, flagged, imitation_loss
+from ..modules.fused import ddpg_losses, layers, mlp, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
 from ..modules.sets import ego_groups
 
 
+class Backend(str, Enum):
+    """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to float rounding)."""
+
+    auto = "auto"  # fused, and compiled at a minibatch of >= COMPILE_BATCH
+    fused = "fused"  # `modules.fused`: the networks as batched matmuls on DDPGLoss's own tensors
+    compiled = "compiled"  # the fused losses and their backward through torch.compile
+    torchrl = "torchrl"  # DDPGLoss itself (the reference; also where no fused form exists)
+
+
+COMPILE_BATCH = 512
+"""`Backend.auto` compiles from this minibatch size on (where the compile's warm-up pays)."""
+
+
 @dataclass
 class AlgoConfig:
-    """Hyper-parameters shared by the DDPG family (Table 1 defaults unless the yaml says why)."""
+    """Hyper-parameters shared by the DDPG family (Table 1's values unless the yaml says why)."""
 
     name: str = MISSING
     lr: float = 1e-3
@@ -42,46 +54,16 @@ class AlgoConfig:
     buffer_size: int = 200_000
     max_grad_norm: float | None = None
     share_params: bool = False
-    """One actor and one critic shared by a group's slots (BenchMARL's default for homogeneous agents) instead
-    of one per slot; a shared centralised critic also reads the slot's one-hot index."""
-    fused: bool = True
-    """Compute a group's losses with `FusedDDPG` (per-slot or shared MLPs in batched matmuls), `FusedSetDDPG` (a
-    set group) or `FusedJointDDPG` (MADDPG's joint critic of a flat group); false: every update through TorchRL's
-    `DDPGLoss`, the reference all three are pinned to (slower; a set group's joint critic always uses it)."""
-    compile: bool | None = None
-    """``torch.compile`` the fused losses and their backward (`modules.fused.compile_losses`): null (the default)
-    compiles where it pays, a minibatch of >= 512 (measured at 1024, deception N = 6: the adversary's set networks
-    ~2x faster a step, README "Training speed"); its warm-up is paid once per group on the first update (~10-25 s on
-    2 CPU cores, then cached on disk by Inductor). true: always; false: never (eager, the same numbers to
-    float rounding). Needs ``fused``."""
+    """One actor and one critic shared by a group's slots instead of one per slot (a shared centralised critic
+    also reads the slot's one-hot index)."""
+    backend: Backend = Backend.auto
+    """The losses' implementation (`Backend`), chosen once when the learner is built."""
     set_attention: bool = False
-    """A set group's actor and critic (the deception adversary's `SetNet`) also read each set through an
-    attention readout (a soft pick of one element, its position included) beside the mean and max pooling."""
+    """A set group's networks (`SetNet`) also read each set through an attention readout beside mean/max pooling."""
     policy_ema: float | None = None
-    """Rate of an exponential moving average of the actor's parameters, updated after every gradient step
-    (SoftUpdate's rule), that greedy acting (evaluate, render, `Policy`) uses instead of the latest actor; null:
-    the latest. Weight averaging of the iterates smooths the actor where the critic's gradient is mostly
-    noise — near a goal, where DDPG's actions jitter (Nikishin et al. 2018 averaged DDPG/A2C weights, SWA). The
-    target actor is such an average with rate ``tau``; a smaller rate averages over longer. Training acts with
-    the latest actor plus noise either way."""
-
-    teacher_weight: float = 0.0
-    """Issue 11: the weight of a behaviour-cloning term in the actor loss towards the training teacher's label
-    (``trainer.teacher``), ``teacher_weight · |mean Q| · |μ(o) − a_teacher|²`` (TD3+BC's scaling, Fujimoto & Gu
-    2021, read off the actor loss, the minibatch's mean −Q(o, μ(o)): the weight does not depend on the reward's
-    scale); 0: plain DDPG. Only groups whose batch holds a label (the cooperators) get the term."""
-    teacher_interventions_only: bool = False
-    """Issue 11: average the behaviour-cloning term over the stored samples where the filter changed the command
-    (``("agents", "teacher_intervened")``, written by `scripted.Teacher`) instead of over every sample. A
-    greedy label equals the actor's own (unit-ball clipped) command wherever the filter does not step in, so there
-    the term only pulls the actor back towards its past self; false: every active slot (the sessions 11-16 runs)."""
-    teacher_intervention_weight: float = 1.0
-    """Issue 11: in the behaviour-cloning term's mean, the weight of a sample whose command the filter changed
-    against 1 for one it left alone (a weighted mean, so the term's scale stays that of a mean error). The filter
-    steps in on a few percent of the samples, the ones that decide a contact: supervised imitation of the RVO expert
-    went from 53% to 66% / 81% collision-free with them drawn 10x / 30x as often (`experiments/imitate_rvo.py`), and
-    the planning recipe of README "Collision-free flight" from 81.5% to 88.3% (seed 0) with c = 10.
-    1: every sample alike; ``teacher_interventions_only`` is the limit of a large weight."""
+    """Rate of an average of the actor's parameters (SoftUpdate's rule after every step) that greedy acting uses
+    instead of the latest actor; null: the latest. Averaging smooths the actor where the critic's gradient is
+    mostly noise (near a goal). Training acts with the latest actor plus noise either way."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -90,21 +72,16 @@ class AlgoConfig:
                 (0 < a.tau <= 1, "tau", "in (0, 1]", a.tau), (a.batch_size > 0, "batch_size", "> 0", a.batch_size),
                 (a.reward_scale > 0, "reward_scale", "> 0", a.reward_scale),
                 (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size),
-                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema),
-                (a.teacher_weight >= 0, "teacher_weight", ">= 0", a.teacher_weight),
-                (not a.teacher_interventions_only or a.teacher_weight > 0, "teacher_interventions_only",
-                 "false unless teacher_weight > 0 (it selects the imitation term's samples)",
-                 a.teacher_interventions_only),
-                (a.teacher_intervention_weight > 0, "teacher_intervention_weight", "> 0",
-                 a.teacher_intervention_weight),
-                (a.teacher_intervention_weight == 1 or a.teacher_weight > 0, "teacher_intervention_weight",
-                 "1 unless teacher_weight > 0 (it weighs the imitation term's samples)", a.teacher_intervention_weight),
-                (not (a.compile and not a.fused), "compile", "false or null when fused=false (it compiles the fused "
-                 "losses)", a.compile)]
+                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema)]
 
 
-# `AlgoConfig.compile`'s default threshold: the smallest minibatch at which compiling was measured to pay
-COMPILE_BATCH = 512
+def backend_of(cfg: AlgoConfig) -> str:
+    """``cfg.backend`` with ``auto`` resolved: ``fused``, ``compiled`` or ``torchrl``."""
+    b = Backend(cfg.backend)
+    if b is Backend.auto:
+        return "compiled" if cfg.batch_size >= COMPILE_BATCH else "fused"
+    return b.value
+
 
 ALGOS: dict[str, type[Algorithm]] = {}
 
@@ -128,64 +105,85 @@ def pad_slots(current: dict, stored: dict) -> dict:
 
 
 class GroupLearner:
-    """DDPG learner of one group (``"agents"``, ``"adversary"``, ``"speaker"``)."""
+    """DDPG learner of one group (``"agents"``, ``"adversary"``, ``"speaker"``).
+
+    ``centralised``: MADDPG's critic over every agent of every group. ``imitation`` (`flight.Imitation`): the
+    actor also imitates the training teacher's labels."""
 
     def __init__(self, cfg: AlgoConfig, env, group: str, *, reward_key: str = "reward", centralised: bool = False,
-                 device: torch.device, total_steps: int):
+                 device: torch.device, total_steps: int, imitation: Imitation | None = None):
         obs_spec = env.full_observation_spec[group, "observation"]
         act_spec = env.full_action_spec[group, "action"]
         n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
         self.spec = next(g for g in env.groups if g.name == group)
-        # the training teacher labels a flying group's commands (`scripted.Teacher`): its actor imitates the label
-        self.teach = cfg.teacher_weight > 0 and self.spec.mobile
-        # MADDPG (Lowe et al. 2017): the critic reads every agent of every group, both sides
+        self.imitation = imitation if imitation is not None and imitation.teacher_weight > 0 and self.spec.mobile \
+            else None
+        self.teach = self.imitation is not None
         self.joint = list(env.groups) if centralised else [self.spec]
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
                   sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
                   share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
-        # MADDPGConfig.ego_critic (read by name: only a centralised algorithm's config has it)
-        ego = centralised and bool(getattr(cfg, "ego_critic", False))
+        ego = centralised and bool(getattr(cfg, "ego_critic", False))  # MADDPGConfig's, read by name
         self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, ego=ego, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
-        # registered as DDPGLoss's target updater (its rule is what `soft_update` applies each step, in one foreach)
-        self.target = SoftUpdate(self.loss, tau=cfg.tau)
+        self.losses = ddpg_losses(backend_of(cfg), self.loss, self.actor, self.critic, self.spec,
+                                  self.joint if centralised else None, reward_key, cfg.gamma,
+                                  slot_ids=bool(cfg.share_params) and n > 1,
+                                  rotate=ego_groups(self.joint, group) if ego else None)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
-        # the hot path: per-slot MLPs through batched matmuls on the same tensors (DDPGLoss is its reference)
-        self.fused = None
-        if cfg.fused and centralised and not self.spec.sets:
-            self.fused = FusedJointDDPG(self.loss, group, self.joint, reward_key, cfg.gamma,
-                                        slot_ids=bool(cfg.share_params) and n > 1,
-                                        rotate=ego_groups(self.joint, group) if ego else None)
-        elif cfg.fused and not centralised:
-            if self.spec.sets:
-                self.fused = FusedSetDDPG(self.loss, self.actor, self.critic, group, [k for k, _, _ in self.spec.sets],
-                                          reward_key, cfg.gamma)
-            else:
-                self.fused = FusedDDPG(self.loss, group, reward_key, cfg.gamma)
-        if self.fused is not None and (cfg.compile if cfg.compile is not None else cfg.batch_size >= COMPILE_BATCH):
-            self.fused.compile()
-        # (target, source) tensors by key, for SoftUpdate's rule in one foreach call (`soft_update`)
         nets = ("actor_network_params", "value_network_params")
         self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets
                          for k in getattr(self.loss, n).keys(True, True)]
         self._sources = [v for n in nets for v in getattr(self.loss, n).values(True, True)]
-        # the greedy policy's averaged parameters (`AlgoConfig.policy_ema`), the same layout as the actor's
         self.ema = self.loss.actor_network_params.detach().clone() if cfg.policy_ema else None
         self._ema = list(self.ema.values(True, True)) if self.ema is not None else []
-        # fused Adam: one kernel per step over every tensor instead of a Python loop over them
         self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
         self.opt_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr, fused=True)
         self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end,
                                             annealing_num_steps=max(total_steps, 1), action_key=(group, "action"),
                                             device=device)
+        self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the `active` slots
+        self.active: torch.Tensor | None = None
+
+    def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
+        """One DDPG step on a minibatch; returns the detached losses (no host sync). ``peers`` (group ->
+        `GroupLearner`, both sides'): a joint critic's TD target takes the other agents' next actions from their
+        target policies (MADDPG)."""
+        g = self.group
+        if len(self.joint) > 1:
+            if peers is None:
+                raise ValueError(f"the centralised critic of {g!r} needs the other groups' learners (peers)")
+            for h in self.joint:
+                if h.name != g:
+                    peers[h.name].target_act(batch.get("next"))
+        # critic: (Q(o, a) − r − γ Q'(o', μ'(o')))², actor: −Q(o, μ(o)) through a detached critic
+        loss_actor, loss_value = self.losses(batch, self.cfg.reward_scale)
+        extra = {}
+        if self.imitation is not None:  # the flight extension: imitate the teacher's label (TD3+BC's scaling)
+            bc = imitation_loss(self.actor, batch, g, self.imitation)
+            extra[f"{g}/loss_teacher"] = bc.detach()
+            loss_actor = loss_actor + self.imitation.teacher_weight * loss_actor.detach().abs() * bc
+        self.opt_actor.zero_grad(set_to_none=True)
+        self.opt_critic.zero_grad(set_to_none=True)
+        (loss_actor + loss_value).backward()  # the actor loss leaves the critic alone: one backward serves both
+        if self.cfg.max_grad_norm:
+            torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
+        self.opt_actor.step()
+        self.opt_critic.step()
+        soft_update(self._targets, self._sources, self.cfg.tau)  # θ' ← (1 − τ) θ' + τ θ
+        if self._ema:
+            soft_update(self._ema, self.actor_params, self.cfg.policy_ema)
+        for sync in self.central:  # SMADDPG: θ_i ↔ θ_N, eqs. 8-9 (Alg. 1 lines 22-25)
+            sync(self.active)
+        return {f"{g}/loss_actor": loss_actor.detach(), f"{g}/loss_value": loss_value.detach(), **extra}
 
     @property
     def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase] | None:
-        """The stacked per-slot parameters of the actor and the critic (what the losses train); None for a
-        set group, whose one network is shared by its slots."""
+        """The stacked per-slot parameters of the actor and the critic; None for a set group (one shared net)."""
         if self.spec.sets:
             return None
         return self.actor.module[0].params, self.critic[-1].module.params
@@ -197,9 +195,9 @@ class GroupLearner:
             obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
             out += obs + [(h.name, "action"), (h.name, "mask")]
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
-        if self.teach:
+        if self.imitation is not None:
             out.append((self.group, "teacher_action"))
-            if self.cfg.teacher_interventions_only or self.cfg.teacher_intervention_weight != 1:
+            if flagged(self.imitation):
                 out.append((self.group, "teacher_intervened"))
         return out + [("next", self.group, self.reward_key)]
 
@@ -218,75 +216,18 @@ class GroupLearner:
             else:
                 with params.to_module(self.actor):
                     td = self.actor(td)
-        else:  # a flat group: the stacked weights through `fused.mlp` — the module's numbers, bit for bit, without
-            # `MultiAgentMLP`'s vmap and TensorDict calls (measured at B = 64, N = 6: 0.19 against 0.91 ms a step)
-            layers = _layers(params if params is not None else self.loss.actor_network_params)
+        else:  # a flat group: the stacked weights through `fused.mlp`, the module's numbers bit for bit without
+            # `MultiAgentMLP`'s vmap and TensorDict calls
+            w = layers(params if params is not None else self.loss.actor_network_params)
             obs = td.get((self.group, "observation"))  # [*, n, d]
-            if layers[0][0].dim() == 2:  # one network shared by the slots: on the module's own layout (the
-                a = torch.tanh(mlp(layers, obs))  # same rows in the same order, so the same matmul blocking)
+            if w[0][0].dim() == 2:  # one network shared by the slots, on the module's own layout
+                a = torch.tanh(mlp(w, obs))
             else:  # per-slot weights [n, out, in]: the agent dim leads, one baddbmm per layer
                 x = obs.movedim(-2, 0)
-                a = torch.tanh(mlp(layers, x.reshape(x.shape[0], -1, x.shape[-1])))
+                a = torch.tanh(mlp(w, x.reshape(x.shape[0], -1, x.shape[-1])))
                 a = a.reshape(*x.shape[:-1], a.shape[-1]).movedim(0, -2)
             td.set((self.group, "action"), a)
         return self.noise(td) if explore else td
-
-    def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
-        """One gradient step of actor and critic on a minibatch; returns detached losses (no host sync).
-
-        ``peers`` (group -> `GroupLearner`, every side's): a joint critic's TD target takes the other
-        agents' next actions from their own target policies, as in MADDPG (Lowe et al. 2017)."""
-        if len(self.joint) > 1:
-            if peers is None:
-                raise ValueError(f"the centralised critic of {self.group!r} needs the other groups' learners (peers)")
-            nxt = batch.get("next")
-            for h in self.joint:
-                if h.name != self.group:
-                    peers[h.name].target_act(nxt)
-        if self.fused is not None:
-            loss_actor, loss_value = self.fused(batch, self.cfg.reward_scale)
-        else:
-            if self.cfg.reward_scale != 1.0:
-                key = ("next", self.group, self.reward_key)
-                batch.set(key, batch.get(key) * self.cfg.reward_scale)
-            out = self.loss(batch)
-            loss_actor, loss_value = out["loss_actor"], out["loss_value"]
-        losses = {}
-        if self.teach:
-            bc = self.imitation(batch)
-            losses[f"{self.group}/loss_teacher"] = bc.detach()
-            loss_actor = loss_actor + self.cfg.teacher_weight * loss_actor.detach().abs() * bc
-        self.opt_actor.zero_grad(set_to_none=True)
-        self.opt_critic.zero_grad(set_to_none=True)
-        # both losses evaluate the actor's through detached critic parameters: one backward serves both
-        (loss_actor + loss_value).backward()
-        if self.cfg.max_grad_norm:
-            torch.nn.utils.clip_grad_norm_(self.actor_params, self.cfg.max_grad_norm)
-            torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
-        self.opt_actor.step()
-        self.opt_critic.step()
-        # `self.target.step()`'s rule (θ' ← θ' + τ (θ − θ')), one foreach call instead of a TensorDict walk
-        soft_update(self._targets, self._sources, self.cfg.tau)
-        if self._ema:
-            soft_update(self._ema, self.actor_params, self.cfg.policy_ema)
-        return {f"{self.group}/loss_actor": loss_actor.detach(), f"{self.group}/loss_value": loss_value.detach(),
-                **losses}
-
-    def imitation(self, batch: TensorDictBase) -> torch.Tensor:
-        """Mean over active slots (``teacher_interventions_only``: those whose command the filter changed) of
-        |μ(o) − a_teacher|² (the label `scripted.Teacher` stored), weighted ``teacher_intervention_weight`` where
-        the filter changed the command; 0 for a minibatch without such a slot."""
-        g = self.group
-        pi = self.actor(batch.select(*self.actor.in_keys)).get((g, "action"))  # a new TensorDict: batch untouched
-        err = (pi - batch.get((g, "teacher_action"))).pow(2).sum(-1)
-        mask = batch.get((g, "mask"))
-        if self.cfg.teacher_interventions_only:
-            mask = mask & batch.get((g, "teacher_intervened"))
-        c = self.cfg.teacher_intervention_weight
-        if c != 1:  # `masked_mean` weighted: select, not multiply (a padded slot may hold non-finite values)
-            w = torch.where(mask, torch.where(batch.get((g, "teacher_intervened")), c, 1.0), 0.0)
-            return torch.where(mask, err * w, 0.0).sum() / w.sum().clamp_min(1e-12)
-        return masked_mean(err, mask)
 
     def step_exploration(self, frames: int = 1) -> None:
         self.noise.step(frames)
@@ -303,8 +244,7 @@ class GroupLearner:
         self.opt_actor.load_state_dict(state["opt_actor"])
         self.opt_critic.load_state_dict(state["opt_critic"])
         self.noise.load_state_dict(state["noise"])
-        if self.ema is not None:
-            # a checkpoint written without the average starts it from the loaded actor
+        if self.ema is not None:  # a checkpoint written without the average starts it from the loaded actor
             src = state.get("policy_ema") or self.actor_params
             torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src, self._ema)])
 
@@ -348,10 +288,12 @@ class Algorithm:
                     f"personality action")
         return None
 
-    def __init__(self, cfg: AlgoConfig, env, groups: list[str], device: torch.device, total_steps: int):
+    def __init__(self, cfg: AlgoConfig, env, groups: list[str], device: torch.device, total_steps: int,
+                 imitation: Imitation | None = None):
         self.cfg, self.groups, self.device = cfg, groups, device
         self.learners = {g: GroupLearner(cfg, env, g, reward_key=self.reward_key(g), centralised=self.centralised,
-                                         device=device, total_steps=total_steps) for g in groups}
+                                         device=device, total_steps=total_steps, imitation=imitation)
+                         for g in groups}
         self.peers: dict[str, GroupLearner] = dict(self.learners)
 
     def connect(self, learners: dict[str, GroupLearner]) -> None:
@@ -368,7 +310,7 @@ class Algorithm:
                 for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
 
     def taught(self) -> bool:
-        """Some learner of this side imitates the training teacher's labels (`GroupLearner.teach`)."""
+        """Some learner of this side imitates the training teacher's labels."""
         return any(lr.teach for lr in self.learners.values())
 
     def diag_keys(self) -> list[str]:
@@ -393,6 +335,7 @@ class Algorithm:
         return td
 
     def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """One `GroupLearner.update` of every group of this side on one minibatch."""
         out = {}
         for lr in self.learners.values():
             out.update(lr.update(batch, self.peers))
@@ -423,9 +366,9 @@ class Algorithm:
             lr.load_state_dict(state["learners"][g])
 
     def load_policy(self, state: dict) -> None:
-        """Load what acting needs (evaluate, render) into learners built for more agent slots than the run
-        had. The base class has no central parameters to start the new slots from: it loads only when no
-        group's slot count changed, and otherwise refuses (SMADDPG starts them from θ_N)."""
+        """Load what acting needs (evaluate, render) into learners built for more agent slots than the run had.
+        Without central parameters to start new slots from this loads only when no group's slot count changed
+        (SMADDPG starts them from θ_N)."""
         for g, lr in self.learners.items():
             stored = state["learners"][g]["loss"]
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):

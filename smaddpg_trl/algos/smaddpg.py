@@ -1,22 +1,17 @@
-"""SMADDPG (paper §4, Alg. 1): a goal-conditioned local DDPG network with a central parameter
-network, and a Seq2Seq global network that assigns the targets. It can learn either side: the
-cooperators (``"agents"``) or, in deception, the adversary (a one-UAV side whose personality action
-is the landmark it flies to).
+"""SMADDPG (paper §4, Alg. 1): goal-conditioned local DDPG networks with a central parameter network, and a
+Seq2Seq global network that assigns the targets. It learns either side: the cooperators, or deception's adversary
+(a one-UAV side whose personality action is the landmark it flies to).
 
-* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained
-  every step on the *flight* reward — eq. 20 with respect to the UAV's assigned target (SPEC §3,
-  division of labour) — and soft-synced both ways with the central parameters after every update
-  (eqs. 8–9, `CentralSync`). Slots that become active when the scale grows start from the central
-  parameters. Other groups of the same side (the speaker) are plain DDPG learners on their task reward.
-* Global network (`PointerSeq2Seq`): at the side's assign step it maps the UAVs' observation sequence
-  (and the landmarks, with the flags the side may see and, pooled per landmark, what the other side's
-  UAVs show about it) to one target per UAV — sampled while training, greedy in evaluation — held for
-  the episode. After every round the episodes enter the elite memory M (`EliteEpisodeBuffer`) with
-  per-slot credit (``credit=slot``, the paper's R^seq): each slot's return against the same slot's in
-  the other rollouts of its start state, the positive part weighting that pick in eq. 10; the memory
-  keeps the latest credited episodes (``memory=recent``) so that it refreshes. The network then takes
-  ``global_updates`` weighted maximum-likelihood steps (eq. 10) on memory minibatches. The local
-  network trains during the rollout, the global one after it: never at the same time.
+* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained every step
+  on the flight reward (eq. 20 to the UAV's assigned target) and soft-synced both ways with the central
+  parameters after every update (eqs. 8-9, `CentralSync`); slots that appear when the scale grows start from the
+  central parameters. The side's other groups (the speaker) are plain DDPG learners on their task reward.
+* Global network (`PointerSeq2Seq`): at the side's assign step it maps the UAVs' observations and the landmarks
+  (with the flags the side may see and what the other side's UAVs show about each) to one target per UAV, sampled
+  while training and greedy in evaluation, held for the episode. After every round the episodes enter the elite
+  memory M (`EliteEpisodeBuffer`) with per-slot credit (the paper's R^seq: each slot's return against the same
+  slot's in the other rollouts of its start state), and the network takes ``global_updates`` weighted
+  maximum-likelihood steps (eq. 10) on it. The local networks train during the rollout, the global one after it.
 """
 
 from __future__ import annotations
@@ -115,11 +110,11 @@ class SMADDPG(Algorithm):
     needs_personality = True
     CLIP = 0.2  # the ablation's ratio clip (PPO's default)
 
-    def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps):
+    def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps, imitation=None):
         specs = {g.name: g for g in env.groups}
         # the group this side assigns: its UAV group with a personality action (agents, or the adversary)
         self.target_group = next(g for g in groups if specs[g].personality)
-        super().__init__(cfg, env, groups, device, total_steps)
+        super().__init__(cfg, env, groups, device, total_steps, imitation)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
         if cfg.rank not in ("raw", "relative"):
@@ -147,6 +142,7 @@ class SMADDPG(Algorithm):
         # a set group's network is shared by its slots already (θ_i = θ_N): nothing to sync
         params = self.local.mlp_params
         self.syncs = [CentralSync(p, tau) for p in params] if params is not None else []
+        self.local.central = self.syncs  # eqs. 8-9 after every local update (`GroupLearner.update`)
         self.M = specs[tg].size
         self.scenario = env.scenario
         w = env.world
@@ -166,7 +162,7 @@ class SMADDPG(Algorithm):
                                          unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
         self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device, mode=cfg.memory)
-        self.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of this round uses
+        self.local.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of the round uses
         self.seen = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots that were ever active
 
     def reward_key(self, group: str) -> str:
@@ -190,18 +186,12 @@ class SMADDPG(Algorithm):
         return "global/" if self.target_group == "agents" else f"global_{self.target_group}/"
 
     def begin_round(self, td: TensorDictBase) -> None:
-        self.active = td.get((self.target_group, "mask")).any(0)
-        new = self.active & ~self.seen
+        active = self.local.active = td.get((self.target_group, "mask")).any(0)
+        new = active & ~self.seen
         if self.syncs and bool(new.any()) and bool(self.seen.any()):  # once per round; scale-up: start from θ_N
             for sync in self.syncs:
                 sync.spawn(new)
-        self.seen |= self.active
-
-    def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        out = super().update(batch)
-        for sync in self.syncs:  # eqs. 8–9 after every local update (Alg. 1 lines 22–25)
-            sync(self.active)
-        return out
+        self.seen |= active
 
     def _inputs(self, td: TensorDictBase):
         tg = self.target_group

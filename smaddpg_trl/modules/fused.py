@@ -1,16 +1,11 @@
-"""DDPG's losses for a group of per-slot MLPs in batched matmuls: the training hot path.
+"""DDPG's losses for a group's networks as batched matmuls: the `fused` and `compiled` backends.
 
-`DDPGLoss` (TorchRL) is the reference and stays the definition: `make_ddpg_loss` builds it and
-`tests/modules/test_fused.py` pins these losses and their gradients to its own on a fixed batch.
-What it costs on a group of small per-slot MLPs is not arithmetic: every forward swaps a parameter
-TensorDict into the module (`to_module`), `MultiAgentMLP` runs through `vmap`, and the batch is copied
-and re-keyed several times (profiled: ~2x the matmul time at N = 6, minibatch 1024). Here the four
-networks (actor, critic and their targets) are read as lists of stacked ``[n_slots, out, in]`` weights —
-the *same* tensors `DDPGLoss` holds, so the optimisers, `SoftUpdate`-style targets, `CentralSync` and the
-checkpoints see no difference — and each layer of every slot is one ``baddbmm`` over the agent dim.
-
-No library does this for TorchRL's `MultiAgentMLP` parameter layout (`torch.func.functional_call` +
-`vmap` is what `MultiAgentMLP` already does, and is the overhead measured above), hence this module.
+TorchRL's `DDPGLoss` (`make_ddpg_loss`) is the definition and the `torchrl` backend; the tests pin these losses and
+their gradients to it. On small per-slot MLPs its cost is not arithmetic: every forward swaps a parameter TensorDict
+into the module, `MultiAgentMLP` runs through `vmap`, and the batch is copied and re-keyed. Here the four networks
+(actor, critic and their targets) are read as lists of stacked ``[n_slots, out, in]`` weights, the very tensors
+`DDPGLoss` holds (so optimisers, targets, `CentralSync` and checkpoints see no difference), and each layer of every
+slot is one ``baddbmm`` over the agent dim. `ddpg_losses` picks the implementation once, when a learner is built.
 """
 
 from __future__ import annotations
@@ -24,7 +19,7 @@ from torch import Tensor
 from torchrl.objectives import DDPGLoss
 
 
-def _layers(params) -> list[tuple[Tensor, Tensor]]:
+def layers(params) -> list[tuple[Tensor, Tensor]]:
     """The (weight, bias) pairs of a stacked MLP's parameter TensorDict, input layer first."""
     leaves = list(params.items(True, True))
     w = [v for k, v in leaves if k[-1] == "weight"]
@@ -69,29 +64,26 @@ def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
 
 def _networks(obj, loss: DDPGLoss) -> None:
     """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``: the very tensors DDPGLoss trains."""
-    obj.actor = _layers(loss.actor_network_params)
-    obj.critic = _layers(loss.value_network_params)
-    obj.target_actor = _layers(loss.target_actor_network_params)
-    obj.target_critic = _layers(loss.target_value_network_params)
+    obj.actor = layers(loss.actor_network_params)
+    obj.critic = layers(loss.value_network_params)
+    obj.target_actor = layers(loss.target_actor_network_params)
+    obj.target_critic = layers(loss.target_value_network_params)
 
 
 def compile_losses(fn):
     """``torch.compile`` (Inductor) of a fused loss function of tensors, forward and backward.
 
-    The backward reads what eager autograd saves (each ReLU's output: AOTAutograd's ``default_partition``, through
-    Inductor's `custom_partitioner_fn` hook, `modules.compiled`) instead of what Inductor's min-cut partition picks:
-    min-cut saves every ReLU's mask as a bool tensor, and this torch build's CPU kernels write bool tensors ~20x
-    slower than float ones (measured 1.23 ms against 66 µs eager for a [1024, 6, 32] relu + mask), which made the
-    compiled adversary update slower than eager (33 vs 25 ms a forward + backward). ``dynamic=False``: the
-    minibatch size is fixed."""
+    The backward saves what eager autograd saves (each ReLU's output, `compiled.EagerSaves`) rather than what the
+    min-cut partition picks, a bool mask per ReLU, which the CPU kernels write far slower than floats.
+    ``dynamic=False``: the minibatch size is fixed."""
     from .compiled import EagerSaves
 
     return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
 
 class _Fused:
-    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``: the batch's tensors are read
-    out first so that ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
+    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``: ``losses`` is a function of
+    tensors alone, which `compile` can hand to ``torch.compile``."""
 
     _compiled = None
 
@@ -102,8 +94,8 @@ class _Fused:
         raise NotImplementedError
 
     def compile(self) -> None:
-        """Run ``losses`` (and its backward) compiled from the next call on; if compiling fails (no C++ compiler, an
-        op Inductor lacks) the eager losses — the same numbers — take over, with one warning."""
+        """Run ``losses`` (and its backward) compiled from the next call on; if compiling fails (no C++ compiler)
+        the eager losses, the same numbers, take over with one warning."""
         self._compiled = compile_losses(self.losses)
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
@@ -113,26 +105,19 @@ class _Fused:
                 return self._compiled(*args)
             except Exception as e:  # noqa: BLE001 — a genuine error in the losses raises again from the eager call
                 warnings.warn(f"torch.compile of the fused losses failed ({type(e).__name__}: {str(e)[:200]}); "
-                              "running them eagerly (algo.compile=false skips the attempt)", stacklevel=2)
+                              "running them eagerly (algo.backend=fused skips the attempt)", stacklevel=2)
                 self._compiled = None
         return self.losses(*args)
 
 
 class FusedDDPG(_Fused):
-    """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask,
-    for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, one network per slot or
-    one shared by the slots (``share_params``).
+    """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask for
+    an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, per slot or shared.
 
-    ``__call__(batch, reward_scale)`` returns ``(loss_actor, loss_value)``: the same numbers as
-    ``DDPGLoss(batch)`` (after the reward is scaled), the actor loss evaluated through detached critic
-    parameters, so one backward of their sum trains both networks.
-
-    Two exact savings over running the networks as DDPGLoss does: the critic's first layer is split,
-    ``W [o, a] = W_o o + W_a a``, so ``W_o o`` is computed once and serves both the value loss and (detached)
-    the actor loss's Q(o, μ(o)); and the mask does not multiply the current inputs — a padded slot's Q only
-    ever meets ``torch.where(mask, ...)``, which drops it and its gradient, so zeroing its input first
-    changes no number (the next state's inputs are still masked: the TD target reads them as DDPGLoss does).
-    """
+    ``__call__(batch, reward_scale)`` returns ``(loss_actor, loss_value)``, DDPGLoss's numbers, the actor loss
+    through detached critic parameters (one backward of their sum trains both). Two exact savings: the critic's
+    first layer is split, ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; and the current inputs are
+    not masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
 
     def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
         _networks(self, loss)
@@ -175,11 +160,9 @@ def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
 
 
 class FusedSetDDPG(_Fused):
-    """The same losses for a group whose actor and critic are `SetNet`s (the deception adversary): DDPGLoss's
-    numbers, without its per-forward parameter swaps and batch copies, and with the critic's set embedding
-    computed once for the value loss and (detached, as DDPGLoss detaches the critic) the actor loss — it is the
-    same function of the same inputs in both. The target networks are copies of the modules that hold the
-    loss's target tensors themselves (updated in place by the soft update and by checkpoint loads)."""
+    """The same losses for a group whose actor and critic are `SetNet`s (the deception adversary), the critic's set
+    embedding computed once for both losses. The target networks are copies of the modules that read the loss's
+    own target tensors (updated in place by the soft update and by checkpoint loads)."""
 
     def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
                  gamma: float):
@@ -214,21 +197,15 @@ class FusedSetDDPG(_Fused):
 
 
 class FusedJointDDPG(_Fused):
-    """The same losses for MADDPG's centralised critic (`JointInput` + a `MultiAgentMLP`, see `make_critic`):
-    every group's masked ``[observation, sets, action]`` in one joint vector x [B, F], the same for every slot
-    of the critic's group, which appends its one-hot slot index when the slots share one critic.
+    """The same losses for MADDPG's centralised critic (`JointInput` + a `MultiAgentMLP`) of a flat group: every
+    group's masked ``[observation, sets, action]`` in one joint vector x [B, F].
 
-    DDPGLoss runs the critic on n materialised copies of x [B, n, F]; here the first layer reads x once:
-    ``W_x x + b`` (one matmul for a shared critic, one per slot otherwise) plus the slot's index column. In the
-    actor loss the copies differ only in their gradients (slot c's carries a_c's alone, Lowe et al.'s eq. 5, as
-    `JointInput` does): their common value comes from the detached x, and each slot's own action adds
-    ``W_c a_c − (W_c a_c).detach()`` — zero in value, a_c's gradient through Q_c. The next actions of the other
-    groups are in the batch already (`GroupLearner.update` writes their target policies' actions there); this
-    group's come from its own target actor here. The group itself must be a flat-observation group (no sets).
-
-    ``rotate`` (`JointInput`'s agent-centric layout): slot c's copy is x with the rotated groups' slots listed
-    from c on, a permutation P_c of x; instead of materialising n permuted copies, layer 0 reads x through the
-    column-permuted weights W P_c (one batched matmul over the slots)."""
+    DDPGLoss runs the critic on n copies of x [B, n, F]; here layer 0 reads x once (``W_x x + b``, plus the slot's
+    one-hot column for a shared critic). In the actor loss the copies differ only in their gradients (slot c's
+    carries a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
+    ``W_c a_c − (W_c a_c).detach()``, zero in value. The other groups' next actions are in the batch
+    (`GroupLearner.update` writes them); this group's come from its own target actor. ``rotate`` (the
+    agent-centric layout): slot c's copy is a permutation P_c of x, read through the column-permuted W P_c."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):
@@ -327,3 +304,34 @@ class FusedJointDDPG(_Fused):
 def soft_update(targets: list[Tensor], sources: list[Tensor], tau: float) -> None:
     """θ' ← (1 − τ) θ' + τ θ for every pair at once (`SoftUpdate`'s rule, one ``_foreach_lerp_``)."""
     torch._foreach_lerp_(targets, sources, tau)
+
+
+class TorchRLLosses:
+    """The `torchrl` backend: TorchRL's `DDPGLoss` itself (the reference), the reward scaled in the batch first."""
+
+    def __init__(self, loss: DDPGLoss, group: str, reward_key: str):
+        self.loss, self.key = loss, ("next", group, reward_key)
+
+    def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
+        if reward_scale != 1.0:
+            batch.set(self.key, batch.get(self.key) * reward_scale)
+        out = self.loss(batch)
+        return out["loss_actor"], out["loss_value"]
+
+
+def ddpg_losses(backend: str, loss: DDPGLoss, actor, critic, spec, joint: list | None, reward_key: str,
+                gamma: float, slot_ids: bool = False, rotate: tuple[bool, ...] | None = None):
+    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)`` for ``backend`` (``fused``, ``compiled`` or
+    ``torchrl``); ``joint``: a centralised critic's groups. A set group's joint critic has no fused form: DDPGLoss."""
+    g = spec.name
+    if backend == "torchrl" or (joint is not None and spec.sets):
+        return TorchRLLosses(loss, g, reward_key)
+    if joint is not None:
+        fused = FusedJointDDPG(loss, g, joint, reward_key, gamma, slot_ids=slot_ids, rotate=rotate)
+    elif spec.sets:
+        fused = FusedSetDDPG(loss, actor, critic, g, [k for k, _, _ in spec.sets], reward_key, gamma)
+    else:
+        fused = FusedDDPG(loss, g, reward_key, gamma)
+    if backend == "compiled":
+        fused.compile()
+    return fused

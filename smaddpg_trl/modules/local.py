@@ -1,14 +1,9 @@
-"""SMADDPG's local network (paper §4.1): per-agent DDPG actors and critics on TorchRL.
+"""The local DDPG networks on TorchRL (paper §4.1): per-slot actors μ(o_i; θ_i^μ) and critics Q(o_i, a_i; θ_i^Q).
 
-Each agent slot i has its own actor μ(o_i; θ_i^μ) and critic Q(o_i, a_i; θ_i^Q). They are
-TorchRL `MultiAgentMLP`s — per-agent parameters stacked along a leading agent dim
-(`TensorDict.from_modules`) and run with `vmap` — wrapped in `TensorDictModule`s that read and
-write the env's group keys. `CentralSync(mlp.params, tau)` is the eqs. 8–9 hook on those stacks.
-
-`make_ddpg_loss` is TorchRL's `DDPGLoss` (TD(0) target, γ) with ``loss_mask_key`` set to the
-group's mask, so padded agent slots never enter a loss or its mean. With ``centralised=True`` the
-critic sees every slot's observation and action (MADDPG); its inputs are multiplied by the mask
-first, so junk in padded slots cannot reach an active agent's Q either.
+Flat groups use `MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim, run with `vmap`), set groups
+a permutation-invariant `SetNet`, all in `TensorDictModule`s on the env's group keys. `make_ddpg_loss` is TorchRL's
+`DDPGLoss` (TD(0), γ) masked by the group's mask, so padded slots never enter a loss; a centralised critic's inputs
+are multiplied by the mask first, so junk in padded slots cannot reach an active agent's Q either.
 """
 
 from __future__ import annotations
@@ -121,6 +116,9 @@ def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gam
                   done=(group, "done"), terminated=(group, "terminated"))
     loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
     loss.loss_mask_key = (group, "mask")
+    # the targets follow `fused.soft_update` (SoftUpdate's rule in one foreach call), not a TorchRL updater object
+    for k in loss._has_update_associated:
+        loss._has_update_associated[k] = True
     return loss
 
 

@@ -1,4 +1,5 @@
-"""The fused update is TorchRL's DDPGLoss in batched matmuls: same losses, same gradients, same targets."""
+"""The fused losses are TorchRL's DDPGLoss in batched matmuls: same losses, same gradients, same targets. DDPGLoss is
+the reference; the compiled cases (the speed machinery) are marked ``speed``."""
 
 from __future__ import annotations
 
@@ -23,8 +24,10 @@ def _loss(seed=0, d=7, M=5, depth=2, share=False):
     return loss
 
 
+SPEED = pytest.mark.speed
 # every eager combination, and the compiled losses (`FusedDDPG.compile`, Inductor) once: the same numbers
-CASES = [(d, sc, sh, False) for d in (1, 2) for sc in (1.0, 0.1) for sh in (False, True)] + [(2, 0.1, False, True)]
+CASES = [(d, sc, sh, False) for d in (1, 2) for sc in (1.0, 0.1) for sh in (False, True)] + [
+    pytest.param(2, 0.1, False, True, marks=SPEED)]
 
 
 @pytest.mark.parametrize("depth,scale,share,compiled", CASES)
@@ -67,7 +70,7 @@ def test_fused_losses_and_gradients_match_ddpg_loss(depth, scale, share, compile
 def test_foreach_soft_update_is_soft_update():
     a, b = _loss(seed=1), _loss(seed=1)
     up = SoftUpdate(a, tau=0.01)
-    SoftUpdate(b, tau=0.01)  # what GroupLearner builds (its construction syncs the targets)
+    SoftUpdate(b, tau=0.01)  # (its construction copies the sources into the targets, as DDPGLoss made them)
     nets = ("actor_network_params", "value_network_params")
     targets = [getattr(b, f"target_{n}").get(k) for n in nets for k in getattr(b, n).keys(True, True)]
     sources = [v for n in nets for v in getattr(b, n).values(True, True)]
@@ -87,7 +90,7 @@ def test_foreach_soft_update_is_soft_update():
 
 
 def _naive_setnet(net, obs, *rest):
-    """`SetNet.forward` as first written: the full pair tensor, masked by multiplication, mean- and max-pooled."""
+    """`SetNet.forward` by its definition: the full pair tensor, masked by multiplication, mean- and max-pooled."""
     from smaddpg_trl.modules.sets import _pool
 
     sets, extra = rest[: net.n_sets], list(rest[net.n_sets :])
@@ -180,7 +183,7 @@ def test_fused_losses_ignore_junk_in_padded_slots():
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("attend,compiled", [(False, False), (True, False), (False, True)])
+@pytest.mark.parametrize("attend,compiled", [(False, False), (True, False), pytest.param(False, True, marks=SPEED)])
 def test_fused_set_losses_and_gradients_match_ddpg_loss(attend, compiled):
     from tensordict import TensorDict
 
@@ -236,7 +239,7 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss(attend, compiled):
 
 
 @pytest.mark.parametrize("share,ego,compiled", [(True, False, False), (True, True, False), (False, False, False),
-                                                (False, True, False), (True, True, True)])
+                                                (False, True, False), pytest.param(True, True, True, marks=SPEED)])
 def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego, compiled):
     """MADDPG's joint critic (listeners + a speaker with sets + a per-listener channel group, as a scenario's
     groups): the fused first layer and the own-action gradient trick give DDPGLoss's numbers on JointInput's
@@ -300,6 +303,7 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego, compiled):
         assert y.abs().sum() > 0
 
 
+@SPEED
 def test_a_failed_compile_falls_back_to_the_eager_losses(monkeypatch):
     import smaddpg_trl.modules.fused as fused_mod
 
@@ -318,3 +322,20 @@ def test_a_failed_compile_falls_back_to_the_eager_losses(monkeypatch):
     ref_a, ref_v = FusedDDPG(loss, "agents", "reward", 0.95)(td.clone())
     assert torch.equal(a, ref_a) and torch.equal(v, ref_v)
     assert fused._compiled is None  # tried once, not at every update
+
+
+def test_the_torchrl_backend_is_ddpg_loss_and_a_set_groups_joint_critic_falls_back_to_it():
+    """`ddpg_losses`: ``torchrl`` is DDPGLoss itself, on the reward scaled in the batch; ``fused`` a group's fused
+    form; a centralised critic of a set group has none and runs DDPGLoss whatever the backend."""
+    from smaddpg_trl.envs.scenarios.base import Group
+    from smaddpg_trl.modules.fused import TorchRLLosses, ddpg_losses
+
+    loss = _loss()
+    td, _ = batch(n=64)
+    flat = Group("agents", 5, 7)
+    ref = loss(td.clone().set(("next", "agents", "reward"), td.get(("next", "agents", "reward")) * 0.1))
+    a, v = ddpg_losses("torchrl", loss, None, None, flat, None, "reward", 0.95)(td.clone(), 0.1)
+    assert torch.equal(a, ref["loss_actor"]) and torch.equal(v, ref["loss_value"]) and v > 0
+    assert type(ddpg_losses("fused", loss, None, None, flat, None, "reward", 0.95)) is FusedDDPG
+    sets = Group("adversary", 1, 5, sets=(("uav_set", 6, 7),))
+    assert type(ddpg_losses("compiled", loss, None, None, sets, [flat, sets], "reward", 0.95)) is TorchRLLosses

@@ -33,7 +33,7 @@ CASES = [
     (["algo.tau=0"], "algo.tau must be in (0, 1]"),
     (["adversary_algo.tau=2"], "adversary_algo.tau must be in (0, 1]"),
     (["algo.batch_size=0"], "algo.batch_size must be > 0"),
-    (["algo.fused=false", "algo.compile=true"], "algo.compile must be false or null when fused=false"),
+    (["algo.backend=fast"], "algo.backend"),
     (["trainer.episodes=0"], "trainer.episodes must be > 0"),
     (["trainer.nope=1"], "nope"),
     (["device=cuda:7" if CPU_ONLY else "device=cuda:99"], "device"),
@@ -45,20 +45,22 @@ CASES = [
     (["algo.memory=newest"], "algo.memory must be one of ['best', 'recent']"),
     (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
     (["trainer.num_envs=1"], "trainer.num_envs must have a divisor in [2, algo.start_group=8] for algo=smaddpg"),
-    (["algo.teacher_weight=1"], "algo.teacher_weight must be 0 unless trainer.teacher is set"),
-    (["algo.teacher_interventions_only=true"], "algo.teacher_interventions_only must be false unless teacher_weight"),
-    (["algo.teacher_intervention_weight=5"], "algo.teacher_intervention_weight must be 1 unless teacher_weight > 0"),
-    (["trainer.teacher=rvo", "algo.teacher_weight=1", "algo.teacher_intervention_weight=0"],
-     "algo.teacher_intervention_weight must be > 0, got 0"),
-    (["trainer.teacher=orca"], "trainer.teacher must be 'none' or 'rvo', got 'orca'"),
-    (["trainer.teacher=rvo", "trainer.teacher_envs=1.5"], "trainer.teacher_envs must be in [0, 1], got 1.5"),
-    (["trainer.teacher=rvo", "trainer.teacher_label=noisy"],
-     "trainer.teacher_label must be 'greedy', 'executed', 'goal' or 'return'"),
-    (["adversary_algo.teacher_weight=1"], "adversary_algo.teacher_weight must be 0 unless trainer.teacher is set"),
-    (["trainer.teacher=rvo", "trainer.teacher_margin=-2"], "trainer.teacher_margin must be >= 0 (metres), got -2"),
-    (["trainer.teacher=rvo", "trainer.teacher_horizon=0"], "trainer.teacher_horizon must be > 0 (seconds), got 0"),
-    (["trainer.intervention_cost=5"], "trainer.intervention_cost must be 0 unless trainer.teacher is set"),
-    (["trainer.teacher=rvo", "trainer.intervention_cost=-1"], "trainer.intervention_cost must be >= 0, got -1"),
+    (["flight.algo.teacher_weight=1"], "flight.algo.teacher_weight must be 0 unless flight.teacher is set"),
+    (["flight.algo.teacher_interventions_only=true"],
+     "flight.algo.teacher_interventions_only must be false unless teacher_weight"),
+    (["flight.algo.teacher_intervention_weight=5"],
+     "flight.algo.teacher_intervention_weight must be 1 unless teacher_weight > 0"),
+    (["flight.teacher=rvo", "flight.algo.teacher_weight=1", "flight.algo.teacher_intervention_weight=0"],
+     "flight.algo.teacher_intervention_weight must be > 0, got 0"),
+    (["flight.teacher=orca"], "flight.teacher"),
+    (["flight.teacher=rvo", "flight.teacher_envs=1.5"], "flight.teacher_envs must be in [0, 1], got 1.5"),
+    (["flight.teacher=rvo", "flight.teacher_label=noisy"], "flight.teacher_label"),
+    (["flight.adversary_algo.teacher_weight=1"],
+     "flight.adversary_algo.teacher_weight must be 0 unless flight.teacher is set"),
+    (["flight.teacher=rvo", "flight.teacher_margin=-2"], "flight.teacher_margin must be >= 0 (metres), got -2"),
+    (["flight.teacher=rvo", "flight.teacher_horizon=0"], "flight.teacher_horizon must be > 0 (seconds), got 0"),
+    (["flight.intervention_cost=5"], "flight.intervention_cost must be 0 unless flight.teacher is set"),
+    (["flight.teacher=rvo", "flight.intervention_cost=-1"], "flight.intervention_cost must be >= 0, got -1"),
     (["trainer.num_envs=4", "algo.start_group=8"], "algo.start_group must be >= 2 and a divisor of trainer.num_envs"),
 ]
 
@@ -93,7 +95,7 @@ def test_bad_input_names_the_parameter_and_leaves_the_run_untouched(finished_run
     refuse(run, *resume, *args, needle=needle)
 
 
-@pytest.mark.parametrize("args", [["scenario=nope"], ["algo.lr=0"], ["algo=ddpg"], ["trainer.teacher=orca"]])
+@pytest.mark.parametrize("args", [["scenario=nope"], ["algo.lr=0"], ["algo=ddpg"], ["flight.teacher_envs=1.5"]])
 def test_the_cli_server_answers_as_a_fresh_interpreter_does(finished_run, tmp_path, args):
     """``run_cli`` (a child forked off a process with the imports done, tests/cli_server.py) gives the bad-input
     table the exit code, stdout and stderr of ``python -m smaddpg_trl.train`` in a new interpreter, byte for byte:

@@ -16,7 +16,7 @@ def test_one_update_is_the_ddpg_matmuls_counted_by_hand(tmp_path, share):
     # planning has one group (the UAVs): a per-slot or shared actor d -> h -> h -> a (tanh) and a local critic
     # [o, a] -> h -> h -> 1, the critic's first layer split (W_o o computed once for the value and actor losses)
     c = cfg("scenario=planning", "algo=ddpg", f"algo.share_params={str(share).lower()}", "algo.hidden=16",
-            "algo.batch_size=32", "algo.compile=false")
+            "algo.batch_size=32", "algo.backend=fused")
     tr = Trainer(c, str(tmp_path))
     tr.run_round()
     (g,) = [g for g in tr.env.groups if g.name == "agents"]

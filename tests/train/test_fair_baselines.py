@@ -1,4 +1,4 @@
-"""Fair baselines (issue 9): MADDPG's critics read every agent of both sides, the adversary may be learned
+"""Fair baselines: MADDPG's critics read every agent of both sides, the adversary may be learned
 by any algorithm (SMADDPG included), each side gets its own targets and returns, and what an algorithm
 cannot learn is refused in one line."""
 
@@ -274,7 +274,7 @@ def test_maddpg_default_critic_is_agent_centric_and_each_slot_sees_its_own_agent
     tr = Trainer(c, tmp_path)
     tr.run_round()
     lst = tr.main.learners["agents"]
-    assert lst.fused.inv is not None  # the fused path reads the rotated layout too
+    assert lst.losses.inv is not None  # the fused losses read the rotated layout too
     b = tr.sides["algo"].rb.sample()[:64].clone()
     x = lst.critic[0](b.clone()).get(("agents", "_critic_in"))  # [64, 3 slots, F (+ ids)]
     own = torch.cat([b.get(("agents", "observation")), b.get(("agents", "action"))], -1)

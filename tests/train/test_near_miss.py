@@ -1,19 +1,20 @@
-"""Issue 11's near-miss replay (``trainer.near_miss_priority=k``): a transition after which some UAV is in contact or
-inside a critical zone is stored with priority k, every other with 1, and the cooperators' minibatches draw them in
-that proportion (`StoredPrioritySampler`, alpha 1); a buffer refilled from its saved state draws alike."""
+"""The flight extension's near-miss replay (``flight.near_miss_priority=k``): a transition after which some UAV is in
+contact or inside a critical zone is stored with priority k, every other with 1, and the cooperators' minibatches draw
+them in that proportion (`StoredPrioritySampler`, alpha 1); a buffer refilled from its saved state draws alike."""
 
 from __future__ import annotations
 
 import torch
 from tensordict import TensorDict
 
-from smaddpg_trl.trainer import NEAR_MISS, Trainer
+from smaddpg_trl.flight import NEAR_MISS
+from smaddpg_trl.trainer import Trainer
 
 from .helpers import cfg
 
 K = 5.0
 PLAN = ["scenario=planning", "algo=smaddpg", "scenario.n_agents=3", "scenario.world.n_obstacles=4",
-        "scenario.world.max_steps=25", "trainer.warmup_frames=100000000", f"trainer.near_miss_priority={K}"]
+        "scenario.world.max_steps=25", "trainer.warmup_frames=100000000", f"flight.near_miss_priority={K}"]
 
 
 def test_near_misses_are_stored_with_their_priority_and_drawn_that_much_more_often(tmp_path):

@@ -1,5 +1,5 @@
-"""Issue 11's training teacher (``trainer.teacher=rvo``, ``algo.teacher_weight``): the RVO filter labels every
-cooperator's exploring command, flies it in whole start-state groups, and the actor loss imitates the label."""
+"""The flight extension's training teacher (``flight.teacher=rvo``, ``flight.algo.teacher_weight``): the RVO filter
+labels every cooperator's command, flies it in whole start-state groups, and the actor loss imitates the label."""
 
 from __future__ import annotations
 
@@ -8,17 +8,23 @@ import torch
 from tensordict import TensorDict
 
 from smaddpg_trl.algos.base import GroupLearner
+from smaddpg_trl.flight import imitation_loss
 from smaddpg_trl.trainer import Trainer
 
 from .helpers import cfg
 
-TEACH = ["scenario=planning", "algo=smaddpg", "scenario.n_agents=3", "algo.start_group=4", "trainer.teacher=rvo",
-         "algo.teacher_weight=1.0", "trainer.teacher_envs=0.5", "trainer.warmup_frames=100000000"]
+
+def imitation(lr: GroupLearner, batch):
+    return imitation_loss(lr.actor, batch, lr.group, lr.imitation)
+
+
+TEACH = ["scenario=planning", "algo=smaddpg", "scenario.n_agents=3", "algo.start_group=4", "flight.teacher=rvo",
+         "flight.algo.teacher_weight=1.0", "flight.teacher_envs=0.5", "trainer.warmup_frames=100000000"]
 
 
 @pytest.mark.parametrize("label", ["greedy", "executed"])
 def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp_path, label):
-    tr = Trainer(cfg(*TEACH, f"trainer.teacher_label={label}"), tmp_path)
+    tr = Trainer(cfg(*TEACH, f"flight.teacher_label={label}"), tmp_path)
     assert tr.teacher.teach.view(-1).tolist() == [True] * 4 + [False] * 4  # 8 envs, groups of 4: the first group
     tr.run_round()
     data = tr.sides["algo"].rb.storage[: len(tr.sides["algo"].rb)]  # steps in order, each the 8 envs in order
@@ -44,12 +50,12 @@ def test_the_teacher_labels_every_command_and_flies_it_in_whole_start_groups(tmp
 
 
 def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tmp_path):
-    """``trainer.teacher_label=goal``: the label is the filter on `straight_at` the landmark the UAV observes as its
+    """``flight.teacher_label=goal``: the label is the filter on `straight_at` the landmark the UAV observes as its
     goal (``("agents", "assigned")``), whatever the actor commands — so a UAV pushed off its landmark is labelled
     back towards it — and a slot is flagged where the filter changed that straight flight."""
     from smaddpg_trl.scripted import straight_at
 
-    tr = Trainer(cfg(*TEACH, "trainer.teacher_label=goal", "algo.teacher_interventions_only=true"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.teacher_label=goal", "flight.algo.teacher_interventions_only=true"), tmp_path)
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     # the actor commands away from everything (+x at full speed): the label must not follow it
     tr.teacher.policy.act = lambda td, t, targets, explore: (
@@ -73,12 +79,12 @@ def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tm
 
 
 def test_the_return_label_is_greedy_inside_the_goal_sphere_and_straight_at_the_goal_outside(tmp_path):
-    """``trainer.teacher_label=return``: a UAV inside its goal's arrival radius (``("agents", "arrived")``) is
+    """``flight.teacher_label=return``: a UAV inside its goal's arrival radius (``("agents", "arrived")``) is
     labelled with the filter on the actor's greedy command, one outside with the filter on straight flight at the
     goal."""
     from smaddpg_trl.scripted import straight_at
 
-    tr = Trainer(cfg(*TEACH, "trainer.teacher_label=return"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.teacher_label=return"), tmp_path)
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     lm, idx = td["landmarks", "position"], td["agents", "assigned"]
     goal = torch.stack([lm[b, idx[b]] for b in range(8)])
@@ -101,7 +107,7 @@ def test_the_return_label_is_greedy_inside_the_goal_sphere_and_straight_at_the_g
 
 
 def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_the_label(tmp_path):
-    tr = Trainer(cfg(*TEACH, "algo.teacher_weight=50.0"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_weight=50.0"), tmp_path)
     tr.run_round()
     side = tr.sides["algo"]
     lr: GroupLearner = side.algo.learners["agents"]
@@ -113,7 +119,7 @@ def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_t
         pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
         err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
         want = err[mask].sum() / mask.sum()
-        got = lr.imitation(batch)
+        got = imitation(lr, batch)
     torch.testing.assert_close(got, want)
     before = batch["agents", "action"].clone()
     for _ in range(80):
@@ -121,15 +127,15 @@ def test_the_imitation_term_is_the_masked_squared_error_and_pulls_the_actor_to_t
     assert torch.equal(batch["agents", "action"], before)
     assert "agents/loss_teacher" in out
     with torch.no_grad():
-        assert lr.imitation(batch) < 0.7 * got  # imitating: the actor moved towards the labels
+        assert imitation(lr, batch) < 0.7 * got  # imitating: the actor moved towards the labels
 
 
 def test_the_intervention_cost_charges_the_filters_correction_to_the_stored_reward_only(tmp_path):
-    """``trainer.intervention_cost=c``: what the cooperators' learner stores is its reward minus c |f(a) − a| (a the
+    """``flight.intervention_cost=c``: what the cooperators' learner stores is its reward minus c |f(a) − a| (a the
     flown command clipped to the unit ball, f the filter), 0 in the envs that fly the filtered command; the env's
     reward, which the logged returns sum, is untouched. The teacher computes no label when nothing imitates one."""
     c = 5.0
-    tr = Trainer(cfg(*TEACH, "algo.teacher_weight=0.0", f"trainer.intervention_cost={c}"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_weight=0.0", f"flight.intervention_cost={c}"), tmp_path)
     assert tr.teacher.label is None
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     # the UAVs start with obstacles around them: fly every UAV straight at the first obstacle so the filter steps in
@@ -156,11 +162,11 @@ def test_the_intervention_cost_charges_the_filters_correction_to_the_stored_rewa
 
 
 def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_changed(tmp_path):
-    """``algo.teacher_interventions_only``: the teacher flags the slots whose label differs from the command it
+    """``flight.algo.teacher_interventions_only``: the teacher flags the slots whose label differs from the command it
     filtered (clipped to the unit ball) — a UAV flown straight at an obstacle is flagged, one with nothing in the
     filter's horizon is not — the flag is stored, and the imitation term is the squared error's mean over the
     flagged active slots only."""
-    tr = Trainer(cfg(*TEACH, "algo.teacher_interventions_only=true", "trainer.teacher_label=executed"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_interventions_only=true", "flight.teacher_label=executed"), tmp_path)
     lr: GroupLearner = tr.main.learners["agents"]
     assert ("agents", "teacher_intervened") in lr.keys()
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
@@ -184,19 +190,19 @@ def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_
         pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
         err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
         keep = batch["agents", "mask"] & batch["agents", "teacher_intervened"]
-        torch.testing.assert_close(lr.imitation(batch), err[keep].sum() / keep.sum())
-        assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())
+        torch.testing.assert_close(imitation(lr, batch), err[keep].sum() / keep.sum())
+        assert not torch.allclose(imitation(lr, batch), err[batch["agents", "mask"]].mean())
 
 
 def test_the_teachers_filter_takes_its_margin_and_horizon_from_the_trainer_config(tmp_path):
-    tr = Trainer(cfg(*TEACH, "trainer.teacher_margin=4.0", "trainer.teacher_horizon=12.0"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.teacher_margin=4.0", "flight.teacher_horizon=12.0"), tmp_path)
     assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (4.0, 12.0)
 
 
 def test_the_intervention_weight_weighs_the_imitation_mean_towards_the_changed_commands(tmp_path):
-    """``algo.teacher_intervention_weight=c``: the flag is stored and the imitation term is the squared error's mean
-    over active slots with weight c on the flagged ones, 1 on the others (by hand on a made batch)."""
-    tr = Trainer(cfg(*TEACH, "algo.teacher_intervention_weight=10.0"), tmp_path)
+    """``flight.algo.teacher_intervention_weight=c``: the flag is stored and the imitation term is the squared error's
+    mean over active slots with weight c on the flagged ones, 1 on the others (by hand on a made batch)."""
+    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_intervention_weight=10.0"), tmp_path)
     lr: GroupLearner = tr.main.learners["agents"]
     assert ("agents", "teacher_intervened") in lr.keys()
     tr.run_round()
@@ -208,51 +214,52 @@ def test_the_intervention_weight_weighs_the_imitation_mean_towards_the_changed_c
         pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
         err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
         w = batch["agents", "mask"].float() * torch.tensor([10.0, 1.0, 1.0])
-        torch.testing.assert_close(lr.imitation(batch), (err * w).sum() / w.sum())
-        assert not torch.allclose(lr.imitation(batch), err[batch["agents", "mask"]].mean())
+        torch.testing.assert_close(imitation(lr, batch), (err * w).sum() / w.sum())
+        assert not torch.allclose(imitation(lr, batch), err[batch["agents", "mask"]].mean())
 
 
 def test_the_collision_free_preset_sets_the_measured_recipe_and_trains(tmp_path):
-    """``flight=collision_free`` (conf/flight/): the README's recipe in one word, under any command-line key."""
+    """``flight=collision_free`` (conf/flight/): the recipe in one word, under any command-line key."""
     c = cfg("scenario=planning", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
             "algo.hidden=32")
     assert c.scenario.world.arrival_needs_clearance is True and c.algo.hidden == 32  # the user's key wins
-    assert (c.algo.teacher_weight, c.algo.teacher_intervention_weight) == (1.0, 10.0)
-    assert (c.trainer.teacher, c.trainer.teacher_label, c.trainer.near_miss_priority) == ("rvo", "greedy", 5.0)
+    assert (c.flight.algo.teacher_weight, c.flight.algo.teacher_intervention_weight) == (1.0, 10.0)
+    assert (c.flight.teacher, c.flight.teacher_label, c.flight.near_miss_priority) == ("rvo", "greedy", 5.0)
     tr = Trainer(c, tmp_path)
     assert (tr.teacher.rvo.margin, tr.teacher.rvo.horizon) == (8.0, 15.0)
     assert tr.env.world.cfg.arrival_needs_clearance
     row = tr.train()
     assert row["episode"] > 0 and "agents/loss_teacher" in tr.columns()
     plain = cfg("scenario=planning")  # off by default: the paper's reward and training
-    assert plain.trainer.teacher == "none" and "arrival_needs_clearance" not in plain.scenario.world
+    assert plain.flight.teacher == "none" and "arrival_needs_clearance" not in plain.scenario.world
 
 
 def test_communication_gets_its_own_collision_free_recipe_on_top_of_the_preset():
     """conf/flight_scenario/collision_free_communication.yaml: under ``flight=collision_free`` communication's
-    listeners learn the return label with a 1 m filter and no near-miss replay (the README's measured row); the other
+    listeners learn the return label with a 1 m filter and no near-miss replay; the other
     scenarios keep the preset's, and a key on the command line still wins."""
     comm = cfg("scenario=communication", "flight=collision_free")
-    tr = comm.trainer
+    tr = comm.flight
     assert (tr.teacher, tr.teacher_label, tr.teacher_margin, tr.teacher_horizon, tr.near_miss_priority) == (
         "rvo", "return", 1.0, 10.0, 1.0)
     assert comm.algo.hidden == 128 and comm.scenario.world.arrival_needs_clearance is True  # the preset underneath
     for other in ("planning", "deception"):
-        tr = cfg(f"scenario={other}", "flight=collision_free").trainer
+        tr = cfg(f"scenario={other}", "flight=collision_free").flight
         assert (tr.teacher_label, tr.teacher_margin, tr.near_miss_priority) == ("greedy", 8.0, 5.0)
-    mine = cfg("scenario=communication", "flight=collision_free", "trainer.teacher_label=goal")
-    assert mine.trainer.teacher_label == "goal"
-    assert cfg("scenario=communication").trainer.teacher == "none"  # flight=paper, the default: nothing added
+    mine = cfg("scenario=communication", "flight=collision_free", "flight.teacher_label=goal")
+    assert mine.flight.teacher_label == "goal"
+    assert cfg("scenario=communication").flight.teacher == "none"  # flight=paper, the default: nothing added
     assert cfg("scenario=communication", "flight=paper") == cfg("scenario=communication")
 
 
 def test_a_taught_adversary_gets_its_own_labels_flies_them_and_imitates_them(tmp_path):
-    """``adversary_algo.teacher_weight`` > 0 (deception): the adversary's greedy command through the same filter — its
-    reciprocal set is its own group, the cooperators are movers that do not avoid — is its label, stored in its
-    side's buffer (drawn k times as often after a near miss there too) and imitated; the teacher's group flies it."""
+    """``flight.adversary_algo.teacher_weight`` > 0 (deception): the adversary's greedy command through the same
+    filter — its reciprocal set is its own group, the cooperators are movers that do not avoid — is its label, stored
+    in its side's buffer (drawn k times as often after a near miss there too) and imitated; the teacher's group flies
+    it."""
     c = cfg("scenario=deception", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
             "trainer.warmup_frames=100000000")
-    assert c.adversary_algo.teacher_weight == 1.0 and c.scenario.world.adversary_contacts is True
+    assert c.flight.adversary_algo.teacher_weight == 1.0 and c.scenario.world.adversary_contacts is True
     tr = Trainer(c, tmp_path)
     assert set(tr.teacher.actors) == {"agents", "adversary"}
     assert tr.sides["adversary_algo"].near_miss == 5.0
@@ -275,12 +282,12 @@ def test_a_taught_adversary_gets_its_own_labels_flies_them_and_imitates_them(tmp
 
 
 def test_with_a_taught_adversary_only_the_cooperators_pay_the_intervention_cost(tmp_path):
-    """``trainer.intervention_cost`` with deception's adversary taught too: the cooperators' stored reward is charged
+    """``flight.intervention_cost`` with deception's adversary taught too: the cooperators' stored reward is charged
     c |f(a) − a| as before, the adversary's stored reward is the env's own (its filter's corrections cost it
     nothing), and no ``(adversary, intervention)`` is written."""
     c = 5.0
     tr = Trainer(cfg("scenario=deception", "scenario.n_agents=3", "algo.start_group=4", "flight=collision_free",
-                     f"trainer.intervention_cost={c}", "trainer.warmup_frames=100000000"), tmp_path)
+                     f"flight.intervention_cost={c}", "trainer.warmup_frames=100000000"), tmp_path)
     assert set(tr.teacher.actors) == {"agents", "adversary"}
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     # every UAV, the adversary too, flies straight at the first obstacle so that the filter steps in for both groups

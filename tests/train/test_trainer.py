@@ -47,8 +47,10 @@ def test_every_algorithm_trains_on_every_scenario(tmp_path, scenario, algo):
 @pytest.mark.parametrize("scenario", sorted(SCENARIOS))
 @pytest.mark.parametrize("algo", sorted(ALGOS))
 def test_each_learners_fused_losses_are_its_ddpg_loss_on_a_sampled_batch(tmp_path, scenario, algo):
-    """The wiring in the real stack: every learner's fused path (its reward key, reward scale, masks, MADDPG's
-    peers' next actions) gives its own `DDPGLoss`'s numbers on a batch from its replay buffer."""
+    """The wiring in the real stack: every learner's backend (its reward key, reward scale, masks, MADDPG's peers'
+    next actions) gives its own `DDPGLoss`'s numbers on a batch from its replay buffer."""
+    from smaddpg_trl.modules.fused import TorchRLLosses
+
     c = cfg(f"scenario={scenario}", f"algo={algo}", "scenario.n_agents=3", "trainer.warmup_frames=100000000")
     tr = Trainer(c, tmp_path)
     tr.run_round()
@@ -56,7 +58,7 @@ def test_each_learners_fused_losses_are_its_ddpg_loss_on_a_sampled_batch(tmp_pat
     for side in tr.sides.values():
         batch = side.rb.sample()
         for lr in side.algo.learners.values():
-            if lr.fused is None:
+            if isinstance(lr.losses, TorchRLLosses):
                 continue
             b = batch.clone()
             for h in lr.joint:  # what GroupLearner.update writes before either loss
@@ -66,7 +68,7 @@ def test_each_learners_fused_losses_are_its_ddpg_loss_on_a_sampled_batch(tmp_pat
             key = ("next", lr.group, lr.reward_key)
             ref_b.set(key, ref_b.get(key) * lr.cfg.reward_scale)
             ref = lr.loss(ref_b)
-            a, v = lr.fused(b.clone(), lr.cfg.reward_scale)
+            a, v = lr.losses(b.clone(), lr.cfg.reward_scale)
             torch.testing.assert_close(a, ref["loss_actor"], atol=1e-5, rtol=1e-5)
             torch.testing.assert_close(v, ref["loss_value"], atol=1e-5, rtol=1e-5)
             checked += 1
@@ -274,3 +276,18 @@ def test_the_training_env_compiles_for_long_runs_only_and_evaluation_steps_eager
     assert len(a) == 2 and a == b
     pol, _, _ = Policy.load(tmp_path / "forced", num_envs=4, seed=0)
     assert not pol.env._compiled
+
+
+def test_the_losses_backend_is_chosen_once_from_algo_backend(tmp_path):
+    """``algo.backend=auto`` (the default) is the fused losses, compiled from a minibatch of COMPILE_BATCH on; a named
+    backend is taken as it is, ``torchrl`` being DDPGLoss itself."""
+    from smaddpg_trl.algos.base import COMPILE_BATCH, backend_of
+    from smaddpg_trl.modules.fused import FusedDDPG, TorchRLLosses
+
+    assert backend_of(cfg("algo=ddpg").algo) == "fused"  # the tiny runs' minibatch of 64
+    assert backend_of(cfg("algo=ddpg", f"algo.batch_size={COMPILE_BATCH}").algo) == "compiled"
+    assert backend_of(cfg("algo=ddpg", f"algo.batch_size={COMPILE_BATCH - 1}").algo) == "fused"
+    assert backend_of(cfg("algo=ddpg", "algo.backend=fused", "algo.batch_size=1024").algo) == "fused"
+    assert type(Trainer(cfg("scenario=planning"), tmp_path / "a").main.learners["agents"].losses) is FusedDDPG
+    tr = Trainer(cfg("scenario=planning", "algo.backend=torchrl"), tmp_path / "b")
+    assert type(tr.main.learners["agents"].losses) is TorchRLLosses

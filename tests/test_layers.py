@@ -16,7 +16,7 @@ import smaddpg_trl
 ROOT = Path(smaddpg_trl.__file__).parent
 
 LAYERS = [
-    ("utilities", {"cli", "stats", "metrics", "assignment", "schedule"}),
+    ("utilities", {"cli", "stats", "metrics", "assignment", "schedule", "flight"}),
     ("world", {"envs"}),
     ("modules", {"modules", "buffers"}),
     ("algos", {"algos"}),

@@ -1,12 +1,10 @@
-"""A replay sampler that draws each stored transition in proportion to a priority stored with it (issue 11's
-near-miss replay, `TrainerConfig.near_miss_priority`).
+"""A replay sampler that draws each stored transition in proportion to a priority stored with it (the flight
+extension's near-miss replay, `FlightConfig.near_miss_priority`).
 
-Written here because TorchRL's `PrioritizedSampler` needs its C++ sum tree, and the `torchrl._torchrl` extension of
-the torchrl 0.14 wheel does not load against torch 2.13 (an undefined symbol), so `TensorDictPrioritizedReplayBuffer`
-raises "SumSegmentTreeFp32 is not available". Our priorities are fixed when a transition is stored (no TD-error
-updates), so no tree is needed: one `torch.multinomial` over the stored priority column draws a minibatch exactly
-(alpha = 1, no importance weights), and since the priority is a key of the stored data, a buffer refilled from a
-checkpoint samples as before.
+TorchRL's `PrioritizedSampler` needs its C++ sum tree, which the torchrl 0.14 wheel's extension does not provide
+against torch 2.13. These priorities are fixed when a transition is stored (no TD-error updates), so no tree is
+needed: one `torch.multinomial` over the stored priority column draws a minibatch exactly (alpha 1, no importance
+weights), and a buffer refilled from a checkpoint samples as before.
 """
 
 from __future__ import annotations

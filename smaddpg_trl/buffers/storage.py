@@ -1,9 +1,7 @@
 """The replay buffers' storage: TorchRL's `LazyTensorStorage` with a faster minibatch read.
 
 The parent reads a minibatch with TensorDict's advanced indexing (``storage[index]``), which costs several times the
-copy itself: measured on the cooperators' buffer of deception N = 6 (9 stored tensors, 4 KB a transition, 1024
-transitions, 1 thread) 5.1 ms against 1.3 ms for one ``index_select`` per stored tensor — for both sides' buffers
-~7 ms of every training env step. `GatherStorage.get` does the latter for a 1-D index tensor (what a sampler
+copy itself. `GatherStorage.get` reads one ``index_select`` per stored tensor for a 1-D index tensor (what a sampler
 returns) and leaves every other read (slices, the checkpoint's ``storage[:n]``) to the parent.
 """
 

@@ -71,12 +71,10 @@ class SetNet(nn.Module):
                  depth: int = 2, set_hidden: int = 32, relate: tuple = (), attend: bool = False):
         super().__init__()
         self.n_sets, self.relate, self.attend = len(set_dims), tuple(relate), bool(attend)
-        # φ runs once per element (B x set size rows): a narrower φ keeps the set group's update as cheap as
-        # a 2x64 MLP's (measured: 2x64 φ made the 1-slot adversary's update 75 ms, twice the 6-slot cooperators')
+        # φ runs once per element (B x set size rows): a narrow φ keeps the set group's update cheap
         self.phi = nn.ModuleList(_phi(f, set_hidden) for f in set_dims)
         # one linear layer + ReLU per pair, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
-        # so the B x S_i x S_j pair tensor is only a broadcast difference (a cat + matmul over it, and a second
-        # layer, made the 1-slot adversary's update 3x the cooperators')
+        # so the B x S_i x S_j pair tensor is only a broadcast difference, never a matmul input
         pair_hidden = set_hidden // 2
         self.pair = nn.ModuleList(nn.Linear(set_dims[j] - 1, pair_hidden) for _, j in self.relate)
         self.mix = nn.ModuleList(nn.Sequential(nn.Linear(set_hidden + 2 * pair_hidden, set_hidden), nn.ReLU())

@@ -29,8 +29,15 @@ from .stats import bounds, mean_ci
 
 SPEC = {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)}
 HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # overrides that do not make a configuration
-METRICS = ("success", "adv_success", "reward")
-RATES = {"success", "adv_success"}  # their intervals are printed as bounds clipped to [0, 1]
+
+
+def tabled() -> dict[str, str | None]:
+    """The table's metrics: ``success``, every scenario's declared rates (`InfoKey`) with their labels, ``reward``
+    (None: not a rate). A rate is printed in % and its interval as bounds clipped to [0, 1]."""
+    from .envs.scenarios import SCENARIOS
+
+    rates = {k.name: k.label or k.name for sc in SCENARIOS.values() for k in sc.info_keys if k.rate}
+    return {"success": "success", **rates, "reward": None}
 
 
 @dataclass
@@ -101,7 +108,8 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
 
 
 def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
-    keys = [k for k in METRICS if any(r.final(k, tail) is not None for g in groups for r in g.runs)]
+    rates = tabled()
+    keys = [k for k in rates if any(r.final(k, tail) is not None for g in groups for r in g.runs)]
     rows = []
     for g in groups:
         row = {"configuration": g.label, "seeds": " ".join(str(r.seed) for r in sorted(g.runs, key=lambda r: r.seed)),
@@ -111,21 +119,22 @@ def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
             xs = [x for x in xs if x is not None]
             m, h = mean_ci(xs) if xs else (float("nan"), float("nan"))
             row[k], row[f"{k}_ci95"] = m, h
-            row[f"{k}_lo"], row[f"{k}_hi"] = bounds(m, h, rate=k in RATES)
+            row[f"{k}_lo"], row[f"{k}_hi"] = bounds(m, h, rate=rates[k] is not None)
         rows.append(row)
     return keys, rows
 
 
 def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
+    rates = tabled()
+
     def cell(row, k):
         m, h = row[k], row[f"{k}_ci95"]
-        if k in RATES:
+        if rates[k] is not None:
             bounds = f" [{100 * row[k + '_lo']:.1f}, {100 * row[k + '_hi']:.1f}]"
             return f"{100 * m:.1f}" + ("" if math.isnan(h) else bounds)
         return f"{m:.2f}" + ("" if math.isnan(h) else f" ± {h:.2f}")
 
-    names = {"success": "success %", "adv_success": "adv. success %", "reward": "reward"}
-    head = ["configuration", "seeds"] + [names[k] for k in keys] + ["from"]
+    head = ["configuration", "seeds"] + [k if rates[k] is None else f"{rates[k]} %" for k in keys] + ["from"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * 2 + "---:|" * len(keys) + "---|"]
     for r in rows:
         src = "eval.json" if r["source"] == "eval" else f"last {100 * tail:.0f}% of training"

@@ -70,7 +70,7 @@ def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = No
     return total_distance(uav, uav_mask, lm, targets).cpu() / opt.clamp_min(1e-9)
 
 
-def decision_layout(td, group: str = "agents"):
-    """(uav positions, uav mask, landmark positions, landmark mask) of an env output."""
+def decision_layout(td, group: str):
+    """(positions, mask of ``group``'s UAVs, landmark positions, landmark mask) of an env output."""
     return (td.get((group, "position")), td.get((group, "mask")), td.get(("landmarks", "position")),
             td.get(("landmarks", "mask")))

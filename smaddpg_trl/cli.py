@@ -1,10 +1,20 @@
-"""Small helpers for key=value command lines: typed parsing and user-error exits without tracebacks."""
+"""Small helpers for command lines: config choices, typed key=value parsing, user-error exits without tracebacks."""
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from enum import StrEnum
 from typing import Any, NoReturn
+
+
+class Choice(StrEnum):
+    """A string choice of a structured config: Hydra refuses any other value when it composes the config. Each
+    member's name is its value (yaml files and checkpoints hold the plain string), and it compares and prints as
+    that string."""
+
+    def __repr__(self) -> str:
+        return repr(self.value)
 
 
 class UserError(Exception):

@@ -1,10 +1,10 @@
 """Structured-config schemas of the training stack (Hydra ConfigStore), and their value checks.
 
-The yaml files under ``conf/`` fill these dataclasses; Hydra rejects a wrong type or an unknown key
-when it composes the config, before anything runs. `validate` then checks the ranges and names the
-parameter and what is allowed.  Each algorithm registers its own schema (``base_<name>``, in the
-groups ``algo`` and ``adversary_algo``) from its own file in `smaddpg_trl.algos`, with its range checks
-(`AlgoConfig.checks`); the adversary side's choices are conf/algo's yamls.
+The yaml files under ``conf/`` fill these dataclasses; Hydra rejects a wrong type, an unknown key or a
+value outside a `Choice` when it composes the config, before anything runs. `validate` then checks the
+ranges and names the parameter and what is allowed. Each algorithm registers its own schema
+(``base_<name>``, in the groups ``algo`` and ``adversary_algo``) from its own file in `smaddpg_trl.algos`,
+with its range checks (`AlgoConfig.checks`); the adversary side's choices are conf/algo's yamls.
 """
 
 from __future__ import annotations
@@ -17,7 +17,11 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from .algos import ALGOS
+from .cli import Choice
 from .envs.config import WorldConfig
+
+LoggerName = Choice("LoggerName", "csv wandb")
+WandbMode = Choice("WandbMode", "auto online offline disabled")
 
 
 @dataclass
@@ -44,9 +48,9 @@ class ScheduleConfig:
 
 @dataclass
 class LoggerConfig:
-    name: str = "csv"
+    name: LoggerName = LoggerName.csv
     project: str = "smaddpg_trl"
-    mode: str = "auto"
+    mode: WandbMode = WandbMode.auto
     """wandb: ``auto`` (online when an API key is configured, else offline), ``online``, ``offline``, ``disabled``."""
     entity: str | None = None
 
@@ -70,15 +74,13 @@ class TrainerConfig:
     progress: bool = True
     compile_env: bool | None = None
     """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs ~2 against ~6 ms
-    a step, README "Training speed"). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache
-    in the system's temp dir holds this layout), one graph per layout of actions the env receives (with and without
-    each side's targets). null: compile when the run has at least `COMPILE_ENV_STEPS` env steps (``episodes /
-    num_envs x max_steps``, ``make train``'s run), where the saving repays a cold compile; true / false force it.
-    Its floats differ from the eager step's in the last bits, so a run trained with it is another sample of its seed
-    (README "Training speed", session 15: a trained policy evaluates alike on both envs; 3 of 140,000 UAV-steps
-    differ by more than 1e-3 m/s from the same state). A failed compile (no C++ compiler) warns once and steps
-    eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``) always steps eagerly: its batch
-    differs from training's, and a compile would cost more than its few steps."""
+    a step). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache holds this layout), one
+    graph per layout of actions the env receives (with and without each side's targets). null: compile when the run
+    has at least `COMPILE_ENV_STEPS` env steps (``episodes / num_envs x max_steps``), where the saving repays a cold
+    compile; true / false force it. Its floats differ from the eager step's in the last bits, so a run trained with
+    it is another sample of its seed (a trained policy evaluates alike on both envs). A failed compile (no C++
+    compiler) warns once and steps eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``) always
+    steps eagerly: its batch differs from training's, and a compile would cost more than its few steps."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
     teacher: str = "none"
@@ -134,9 +136,9 @@ class Config:
 
 
 COMPILE_ENV_STEPS = 10_000
-"""`TrainerConfig.compile_env`'s null rule: the env steps of a run from which compiling its env pays (measured on 2
-cores, README "Training speed": a cold compile costs ~40 s more than the eager warm-up, and saves ~4 ms of each of
-the default 64 envs' steps; ``make train``'s defaults are 10,000 steps)."""
+"""`TrainerConfig.compile_env`'s null rule: the env steps of a run from which compiling its env pays (on 2 cores a
+cold compile costs ~40 s more than the eager warm-up and saves ~4 ms of each of the default 64 envs' steps;
+``make train``'s defaults are 10,000 steps)."""
 
 
 def env_compiles(cfg) -> bool:

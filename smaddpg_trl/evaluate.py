@@ -1,28 +1,24 @@
 """``python -m smaddpg_trl.evaluate run_dir=<dir> [episodes=1000] [n_agents=K] [adversary=<run_dir>] [seed=S]``
 
 Runs a trained run's deterministic policies (no exploration noise, greedy pointer decoding) on fresh
-episodes and prints one JSON object as its last line — ``success``, ``adv_success`` (deception),
-``reward``, ``collisions``, the final distance to the goal in metres (``goal_dist``: deception's closest
-cooperator, communication's mean listener, planning's mean target-to-closest-UAV; ``adv_goal_dist``), the
-assignment's total distance over the Hungarian optimum where targets are one-to-one (``assign_ratio``, beside
-``nearest_ratio`` and ``random_ratio`` on the same layouts) and the right-pick rate where the task defines
-one (``assign_acc``, ``adv_assign_acc``), in communication the fraction of listeners that end nearer their own goal
-than any other landmark (``goal_nearest``: the code learned, whatever the flight's precision), ``n_agents``,
-each with a 95% confidence interval — and writes it to
-``<run_dir>/eval.json`` (``out=<name>.json`` for another name). ``adversary=`` pits this run's
-cooperators against another run's adversary (Table 3's cross-play; of any algorithm: that side is built from the
-other run's config). Every result also carries issue 11's
-safety record: ``collision_free`` (success with no real contact in the episode), ``collisions_uav`` /
-``collisions_obstacle`` (contacts by kind), ``pseudo_collisions`` and ``min_separation`` (the closest surface gap
-of the episode, metres). ``safety_filter=rvo out=<name>.json`` passes the cooperators' commands through the
-classical baseline's RVO (`SafetyFilter`: the policy's command is the preferred velocity), reported apart from the
-policy alone, with its cost (``filter_ms_per_step``). ``world=n_obstacles=8,moving_targets=true out=<name>.json``
-evaluates the run's policies in a harder world than the one they trained in (observations must keep their sizes).
+episodes and prints one JSON object as its last line, also written to ``<run_dir>/eval.json``
+(``out=<name>.json`` for another name). Each per-episode metric comes with a 95% confidence interval:
+``success``, ``reward``, ``arrived``, ``collisions``, the safety record (`metrics.SAFETY_COLUMNS`) and the
+scenario's declared info keys (`InfoKey`: deception's ``adv_success``, the final ``goal_dist`` in metres...);
+where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
+beside ``nearest_ratio`` and ``random_ratio`` on the same layouts); where the task defines the right pick, its
+rate (``assign_acc``, ``adv_assign_acc``).
+
+``adversary=<run_dir>`` pits this run's cooperators against another run's adversary (Table 3's cross-play, of
+any algorithm). ``safety_filter=rvo out=<name>.json`` passes the cooperators' commands through the classical
+baseline's RVO (`SafetyFilter`), reported apart with its cost (``filter_ms_per_step``).
+``world=n_obstacles=8,moving_targets=true out=<name>.json`` evaluates in a harder world than the training one
+(observations must keep their sizes).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse]
-[world=n_obstacles=8,moving_targets=true] out=<path>.json``
-runs the classical baseline (Hungarian assignment + reciprocal velocity obstacles, `ScriptedPolicy`) through the
-same loop and metrics, with its decision time per env step (``ms_per_step``).
+[world=...] out=<path>.json`` runs the classical baseline (Hungarian assignment + reciprocal velocity
+obstacles, `ScriptedPolicy`) through the same loop and metrics, with its decision time per env step
+(``ms_per_step``).
 """
 
 from __future__ import annotations
@@ -33,7 +29,7 @@ import sys
 from pathlib import Path
 
 from .cli import UserError, parse_kv, parse_world, run_cli
-from .metrics import SAFETY_COLUMNS
+from .metrics import eval_columns
 from .stats import ci95
 
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
@@ -41,8 +37,6 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, ""), "safety_filter": (str, "none"),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
-METRICS = ("success", "adv_success", "reward", "arrived", "collisions", *SAFETY_COLUMNS, "goal_dist", "adv_goal_dist",
-           "goal_nearest")
 
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
@@ -73,7 +67,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     with torch.no_grad():
         for _ in range(rounds):
             r = ev.rollout(torch.full((B,), n, dtype=torch.long))
-            _collect(cols, r)
+            _collect(cols, r, ev.env.scenario)
             for k, v in assignment_columns(ev, r, gen).items():
                 cols.setdefault(k, []).append(v)
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
@@ -89,8 +83,8 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     return _summarise(out, cols)
 
 
-def _collect(cols: dict, r: dict) -> None:
-    for k in METRICS:
+def _collect(cols: dict, r: dict, scenario) -> None:
+    for k in eval_columns(scenario.info_keys):
         if k in r:
             cols.setdefault(k, []).append(r[k].cpu())
 
@@ -149,7 +143,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     with torch.no_grad():
         for _ in range(rounds):
             r = run_round(env, runner, torch.full((B,), n_agents, dtype=torch.long), explore=False)
-            _collect(cols, r)
+            _collect(cols, r, env.scenario)
             for k, v in assignment_columns(runner, r, gen).items():  # the layouts' nearest-free / random ratios
                 cols.setdefault(k, []).append(v)
     out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
@@ -171,10 +165,10 @@ def assignment_columns(ev, r: dict, gen) -> dict:
     first = r["decisions"].get("algo")
     if sc.unique_targets:
         td = first if first is not None else r["start"]
-        layout = asg.decision_layout(td)
+        layout = asg.decision_layout(td, sc.lead)
         opt = asg.optimal_distance(*layout)
-        if first is not None and ("agents", "target") in first.keys(True):
-            out["assign_ratio"] = asg.ratio(*layout, first.get(("agents", "target")), optimum=opt)
+        if first is not None and (sc.lead, "target") in first.keys(True):
+            out["assign_ratio"] = asg.ratio(*layout, first.get((sc.lead, "target")), optimum=opt)
         out["nearest_ratio"] = asg.ratio(*layout, asg.greedy_nearest(*layout), optimum=opt)
         out["random_ratio"] = asg.ratio(*layout, asg.random_assignment(layout[1], layout[3], gen), optimum=opt)
     for side, key in (("algo", "assign_acc"), ("adversary_algo", "adv_assign_acc")):

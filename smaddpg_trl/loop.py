@@ -36,9 +36,10 @@ class RoundStats:
     """Bookkeeping of one round beside Alg. 1: the team's return and collisions per env, every target group's
     per-slot task and flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses."""
 
-    def __init__(self, td: TensorDictBase, target_groups: set[str]):
+    def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str = "agents", info: tuple = ()):
         dev = td.device
-        self.mask = td.get(("agents", "mask")).float()
+        self.lead, self.info = lead, info  # the scenario's lead group and declared info keys
+        self.mask = td.get((lead, "mask")).float()
         self.n_active = self.mask.sum(-1).clamp_min(1.0)
         B = self.mask.shape[0]
         self.ret = torch.zeros(B, device=dev)
@@ -60,7 +61,7 @@ class RoundStats:
         self._t = now
 
     def step(self, nxt: TensorDictBase) -> None:
-        self.ret += (nxt.get(("agents", "reward")).squeeze(-1) * self.mask).sum(-1) / self.n_active
+        self.ret += (nxt.get((self.lead, "reward")).squeeze(-1) * self.mask).sum(-1) / self.n_active
         self.collisions += nxt.get("collisions").squeeze(-1)
         for k, v in self.safety.items():
             v += nxt.get(k).squeeze(-1)
@@ -81,7 +82,7 @@ class RoundStats:
                          slot_task=self.slot_task[g], slot_flight=self.slot_flight[g])
 
     def result(self, td: TensorDictBase, n_agents, start, decisions) -> dict:
-        arrived = (td.get(("agents", "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
+        arrived = (td.get((self.lead, "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
         success = td.get("success").squeeze(-1)
         out = {"n_agents": n_agents.float(), "reward": self.ret, "success": success,
                "arrived": arrived, "collisions": self.collisions,
@@ -90,9 +91,8 @@ class RoundStats:
                "collision_free_agents": success * (self.safety["collisions_agents"] == 0).float(), **self.safety,
                "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
-        for k in ("adv_success", "goal_dist", "adv_goal_dist", "goal_nearest"):  # final values (distances in metres)
-            if k in td.keys():
-                out[k] = td.get(k).squeeze(-1)
+        for k in self.info:  # the scenario's declared diagnostics, their final values
+            out[k.name] = td.get(k.name).squeeze(-1)
         out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)
         return out
 
@@ -106,11 +106,11 @@ def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner=Non
     K = learner.start_group if learner is not None else 1
     if K > 1:  # K rollouts of each start state: the elite ranking compares slots within a group
         td = env.copy_start((torch.arange(B, device=dev) // K) * K)
-        n_agents = td.get(("agents", "mask")).sum(-1)
+        n_agents = td.get((env.scenario.lead, "mask")).sum(-1)
     start = td
     for a in policy.algos.values():
         a.begin_round(td)  # UAVs that appear start from the central parameters θ_N (SPEC §3)
-    stats = RoundStats(td, policy.target_groups)
+    stats = RoundStats(td, policy.target_groups, env.scenario.lead, env.scenario.info_keys)
     targets: dict = {}
     decisions: dict[str, TensorDictBase] = {}
     stats.lap("env")  # the reset and the start-state copies

@@ -18,10 +18,25 @@ SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions", "co
 """Per-step counts an episode sums (UAVs in contact with another UAV / an obstacle, UAVs in a critical zone, the
 cooperators' own contacts)."""
 SAFETY_COLUMNS = ("collision_free", "collision_free_agents", *SAFETY_SUMS, "min_separation")
-"""Issue 11's per-episode safety record beside ``collisions`` (metrics.csv, evaluate's JSON): ``collision_free``
-= success and zero real contacts of any UAV; ``collision_free_agents`` = success and zero contacts of the
-cooperators (the side that is scored: in deception the adversary's own contacts do not count; elsewhere the same
-number); ``min_separation`` = the closest surface gap of the episode in metres."""
+"""The per-episode safety record beside ``collisions`` (metrics.csv, eval.json): ``collision_free`` = success and
+zero real contacts of any UAV; ``collision_free_agents`` = success and zero contacts of the cooperators (the side
+that is scored: in deception the adversary's own contacts do not count); ``min_separation`` = the closest surface
+gap of the episode in metres."""
+
+
+def csv_columns(info_keys) -> list[str]:
+    """metrics.csv's per-episode columns for a scenario's declared `InfoKey`s (losses and timings follow)."""
+    logged = [k for k in info_keys if k.log]
+    return (["episode", "frames", "n_agents", "reward", "success", *(k.name for k in logged if k.rate), "arrived",
+             *(k.name for k in logged if not k.rate), "collisions", *SAFETY_COLUMNS])
+
+
+def eval_columns(info_keys) -> list[str]:
+    """eval.json's per-episode metrics for a scenario's declared `InfoKey`s, in their order."""
+    return ["success", *(k.name for k in info_keys if k.rate), "reward", "arrived", "collisions", *SAFETY_COLUMNS,
+            *(k.name for k in info_keys if not k.rate)]
+
+
 TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
 """Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
 
@@ -113,8 +128,10 @@ class WandbSink:
         self.run.finish()
 
 
-def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | None = None) -> Path | None:
-    """Reward and success against episodes (AG and ADV for deception); scale phases shaded."""
+def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | None = None,
+                rates: tuple = ()) -> Path | None:
+    """Reward, success and the scenario's declared rates (`InfoKey`, e.g. deception's adversary success) against
+    episodes; scale phases shaded."""
     import matplotlib
     import matplotlib.patches
 
@@ -128,10 +145,11 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
     fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 3.8))
     ax_r.plot(ep, m["reward"], lw=1.2)
     ax_r.set_ylabel("episode reward (per agent)")
-    ax_s.plot(ep, m["success"], lw=1.2, label="success (AG)" if "adv_success" in m else "success")
-    if "adv_success" in m:
-        ax_s.plot(ep, m["adv_success"], lw=1.2, label="adversary success (ADV)")
-    if "collision_free" in m:  # issue 11: success with no real contact in the episode
+    ax_s.plot(ep, m["success"], lw=1.2, label="success")
+    for k in rates:
+        if k.name in m:
+            ax_s.plot(ep, m[k.name], lw=1.2, label=k.label or k.name)
+    if "collision_free" in m:  # success with no real contact in the episode
         ax_s.plot(ep, m["collision_free"], lw=1.2, ls="--", label="collision-free success")
     ax_s.set_ylim(-0.02, 1.02)
     ax_s.set_ylabel("success at episode end")

@@ -1,19 +1,21 @@
 """The run log: one `metrics.csv` row per round (and the same scalars to W&B), the progress bar, and the
-learning-curve figure at the end."""
+learning-curve figure at the end. The scenario's `InfoKey` declaration says which diagnostics it logs."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .metrics import SAFETY_COLUMNS, MetricsWriter, plot_curves
+from .metrics import MetricsWriter, csv_columns, plot_curves
 
 
 class RunLog:
     def __init__(self, run_dir: Path, columns: list[str], episodes: int, done: int, logger=None,
-                 has_adv: bool = False, desc: str = "", progress: bool = True):
+                 info_keys: tuple = (), desc: str = "", progress: bool = True):
         from tqdm import tqdm
 
-        self.run_dir, self.logger, self.has_adv = Path(run_dir), logger, has_adv
+        self.run_dir, self.logger = Path(run_dir), logger
+        self.episode_keys = csv_columns(info_keys)[2:]  # after episode, frames
+        self.rates = tuple(k for k in info_keys if k.rate and k.log)
         self.writer = MetricsWriter(self.run_dir / "metrics.csv", columns)
         self.writer.truncate_after(done)  # a resumed run drops the rows past its checkpoint
         self.episodes = episodes
@@ -22,17 +24,8 @@ class RunLog:
 
     def record(self, r: dict, **counters) -> dict:
         """A round's result (`loop.run_round`) as a metrics.csv row, written (and sent to W&B)."""
-        row = {"episode": counters.pop("episode"), "frames": counters.pop("frames"),
-               "n_agents": r["n_agents"].mean().item(), "reward": r["reward"].mean().item(),
-               "success": r["success"].mean().item()}
-        if self.has_adv:
-            row["adv_success"] = r["adv_success"].mean().item()
-        row["arrived"] = r["arrived"].mean().item()
-        for k in ("goal_dist", "adv_goal_dist"):
-            if k in r:
-                row[k] = r[k].mean().item()
-        row["collisions"] = r["collisions"].mean().item()
-        row.update({k: r[k].mean().item() for k in SAFETY_COLUMNS})
+        row = {"episode": counters.pop("episode"), "frames": counters.pop("frames")}
+        row.update({k: r[k].mean().item() for k in self.episode_keys if k in r})
         row.update({k: v.item() for k, v in r["losses"].items()})
         row.update(counters)  # updates, fps, wall_s
         row.update({f"time_{k}": v for k, v in r["time"].items()})  # the round's named timing sections (s)
@@ -44,8 +37,7 @@ class RunLog:
     def progress(self, episodes: int, row: dict) -> None:
         self.bar.update(min(episodes, self.episodes - self.bar.n))
         post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
-        if self.has_adv:
-            post["adv"] = f"{row['adv_success']:.2f}"
+        post.update({k.name: f"{row[k.name]:.2f}" for k in self.rates})
         self.bar.set_postfix(post, refresh=False)
 
     def close(self) -> None:
@@ -53,7 +45,8 @@ class RunLog:
 
     def curves(self, title: str, phases, step: int) -> Path | None:
         """``curves.png`` from metrics.csv (also to W&B)."""
-        path = plot_curves(self.run_dir / "metrics.csv", self.run_dir / "curves.png", title=title, phases=phases)
+        path = plot_curves(self.run_dir / "metrics.csv", self.run_dir / "curves.png", title=title, phases=phases,
+                           rates=self.rates)
         if self.logger is not None and path is not None:
             self.logger.log_figure(path, step=step)
         return path

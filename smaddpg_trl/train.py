@@ -96,7 +96,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     if ckpt is not None:
         state = load_checkpoint(ckpt, trainer.device)
         trainer.load_state_dict(state)
-        changed = config_changes(state["config"], OmegaConf.to_container(cfg, resolve=True))
+        changed = config_changes(state["config"], OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
         if changed:
             print("resume: this run's config differs from the checkpoint's: " + ", ".join(changed), file=sys.stderr)
         if not trainer.load_replay(ckpt, state):
@@ -110,10 +110,10 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     finally:
         if logger is not None:
             logger.close()
+    rates = [k.name for k in trainer.env.scenario.info_keys if k.rate]  # the scenario's declared rates
     print(f"run directory: {run_dir}\n  curves: {run_dir / 'curves.png'}\n  checkpoint: "
           f"{run_dir / 'checkpoints' / 'last.pt'}\n  last row: " +
-          ", ".join(f"{k}={row[k]:.3g}" for k in ("episode", "n_agents", "reward", "success", "adv_success")
-                    if k in row))
+          ", ".join(f"{k}={row[k]:.3g}" for k in ("episode", "n_agents", "reward", "success", *rates) if k in row))
     if cfg.trainer.eval_episodes:
         from .evaluate import evaluate, save
 
@@ -121,7 +121,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
         save(ev, run_dir / "eval.json")
         print(f"  evaluation ({ev['episodes']} greedy episodes, N={ev['n_agents']}): " +
               ", ".join(f"{k}={ev[k]:.3g} [{ev[k + '_ci95'][0]:.3g}, {ev[k + '_ci95'][1]:.3g}]"
-                        for k in ("success", "adv_success") if k in ev) + f" -> {run_dir / 'eval.json'}")
+                        for k in ("success", *rates) if k in ev) + f" -> {run_dir / 'eval.json'}")
     return row
 
 
@@ -144,22 +144,51 @@ GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-def check_group_choices(argv: list[str]) -> None:
-    """``algo=nope`` fails here with one line naming the allowed choices. (Hydra's own message for an unknown
-    option is 15 lines with its search path, and lists the ``base_*`` schemas as if they were choices.)"""
+def check_choices(argv: list[str]) -> None:
+    """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra refuses both
+    too, in several lines with its search path, and lists the ``base_*`` schemas as if they were choices)."""
+    choice = {}
     for arg in argv:
         key, sep, value = arg.lstrip("+").partition("=")
-        if not sep or key not in GROUPS or not value.replace("_", "").replace("-", "").replace(",", "").isalnum():
-            continue  # not a plain group choice (sweep functions, interpolations...): Hydra decides
-        allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))
+        if not sep or not value.replace("_", "").replace("-", "").replace(",", "").isalnum():
+            continue  # not a plain value (sweep functions, interpolations...): Hydra decides
+        if key in GROUPS:
+            allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))
+            choice[key] = value
+        else:
+            field = choice_field(key, choice)
+            if field is None:
+                continue
+            allowed = list(field)
         for v in value.split(","):  # a multirun sweep lists several
             if v not in allowed:
                 raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")
 
 
+def choice_field(key: str, choice: dict[str, str]):
+    """The `Choice` type of the schema field ``key`` (``algo.rank``, ``logger.mode``), None if it is not one. The
+    algorithm is the group choice given before it on the command line, else conf/config.yaml's default."""
+    from typing import get_type_hints
+
+    from .algos import ALGOS
+    from .cli import Choice
+    from .config import LoggerConfig, ScenarioConfig, ScheduleConfig, TrainerConfig
+
+    group, _, name = key.partition(".")
+    schema = {"scenario": ScenarioConfig, "schedule": ScheduleConfig, "logger": LoggerConfig,
+              "trainer": TrainerConfig}.get(group)
+    if group in ("algo", "adversary_algo"):
+        listed = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)
+        defaults = {k: v for d in listed if isinstance(d, dict) for k, v in d.items()}
+        algo = ALGOS.get(choice.get(group, defaults.get(group)))
+        schema = algo.config_class if algo is not None else None
+    t = get_type_hints(schema).get(name) if schema is not None else None
+    return t if isinstance(t, type) and issubclass(t, Choice) else None
+
+
 def cli() -> None:
     try:
-        check_group_choices(sys.argv[1:])
+        check_choices(sys.argv[1:])
     except ConfigError as e:
         fail(e)
     main()

@@ -24,7 +24,7 @@ from .buffers.storage import GatherStorage
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .loop import run_round
-from .metrics import SAFETY_COLUMNS, SECTIONS, WandbSink
+from .metrics import SECTIONS, WandbSink, csv_columns
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
 from .runlog import RunLog
@@ -124,7 +124,6 @@ class Trainer:
             self.teacher = Teacher(self.policy, teach, label=label, cost=tr.intervention_cost,
                                    margin=tr.teacher_margin, horizon=tr.teacher_horizon)
         self.main = self.sides["algo"].algo
-        self.has_adv = "adv_success" in self.env.full_observation_spec.keys()
         self.episode = self.frames = self.updates = 0
         self.best = -math.inf
         self.wall = 0.0
@@ -176,7 +175,7 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
         """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
-        return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
+        return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
                 "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}
@@ -225,7 +224,7 @@ class Trainer:
     # ------------------------------------------------------------------ the run
     def train(self, logger=None) -> dict:
         tr = self.cfg.trainer
-        log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.has_adv,
+        log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.env.scenario.info_keys,
                      desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}", progress=tr.progress)
         next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
         row = {}
@@ -260,8 +259,7 @@ class Trainer:
         return row
 
     def columns(self) -> list[str]:
-        cols = ["episode", "frames", "n_agents", "reward", "success"] + (["adv_success"] if self.has_adv else [])
-        cols += ["arrived", "goal_dist"] + (["adv_goal_dist"] if self.has_adv else []) + ["collisions", *SAFETY_COLUMNS]
+        cols = csv_columns(self.env.scenario.info_keys)
         for s in self.sides.values():
             cols += s.algo.loss_keys() + s.algo.diag_keys()
         return cols + ["updates", "fps", "wall_s"] + [f"time_{k}" for k in SECTIONS]

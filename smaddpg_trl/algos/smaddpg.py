@@ -28,9 +28,15 @@ from tensordict import TensorDict, TensorDictBase
 
 from ..buffers import EliteEpisodeBuffer
 from ..buffers.elite import rank_values, slot_advantages, slot_weights
+from ..cli import Choice
 from ..modules import CentralSync
 from ..modules.seq2seq import PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
+
+Rank = Choice("Rank", "raw relative")
+Credit = Choice("Credit", "slot episode")
+Memory = Choice("Memory", "best recent")
+GlobalLoss = Choice("GlobalLoss", "mle reinforce")
 
 
 @dataclass
@@ -48,19 +54,19 @@ class SMADDPGConfig(AlgoConfig):
     assign_epsilon: float = 0.2
     """Exploration of the assignment while training: each pick is uniform over the allowed targets with
     this probability (the pointer's own distribution collapses once it fits the elite memory)."""
-    rank: str = "relative"
+    rank: Rank = Rank.relative
     """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: the return minus the mean of the
     ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
     start_group: int = 8
     """K rollouts per start state when ``rank=relative``."""
-    credit: str = "slot"
+    credit: Credit = Credit.slot
     """``slot``: per-agent credit (the paper's R^seq): each slot's return against the same slot's in its start
     group weights that slot's pick in eq. 10 (with ``rank=relative``; ``rank=raw`` is Alg. 1's episode return);
     ``episode``: one number per episode, every pick imitated alike (the earlier default)."""
-    memory: str = "recent"
+    memory: Memory = Memory.recent
     """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
     ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
-    global_loss: str = "mle"
+    global_loss: GlobalLoss = GlobalLoss.mle
     """``mle``: eq. 10, weighted maximum likelihood on the elite memory (the paper). ``reinforce`` (ablation):
     a policy gradient on each round's own episodes, each pick's log-probability times its slot's credit against
     the same slot in the other rollouts of its start state, both signs (POMO's shared per-start-state baseline);

@@ -5,7 +5,7 @@
 import importlib
 import pkgutil
 
-from .base import Group, Scenario
+from .base import Group, InfoKey, Scenario
 
 for _m in pkgutil.iter_modules(__path__):
     if _m.name != "base":
@@ -13,4 +13,4 @@ for _m in pkgutil.iter_modules(__path__):
 
 SCENARIOS: dict[str, type[Scenario]] = Scenario.registry  # the registry itself: a user's subclass joins it
 
-__all__ = ["SCENARIOS", "Group", "Scenario"]
+__all__ = ["SCENARIOS", "Group", "InfoKey", "Scenario"]

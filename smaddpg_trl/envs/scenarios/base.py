@@ -1,9 +1,10 @@
 """The scenario interface: a scenario places bodies, observes, rewards and judges success.
 
 A scenario never integrates motion (that is `World.step`). It declares its groups (one entry per
-TensorDict group, e.g. ``"agents"``, ``"adversary"``, ``"speaker"``) and works on batched tensors.
-The first group is always ``"agents"``: the variable-size UAV group, ``max_agents`` slots with an
-active mask, a continuous common action and a discrete personality action (the landmark to fly to).
+TensorDict group, e.g. ``"agents"``, ``"adversary"``, ``"speaker"``), its lead group and its info keys,
+and works on batched tensors. The first group is the lead group ``"agents"``: the variable-size UAV
+group, ``max_agents`` slots with an active mask, a continuous common action and a discrete personality
+action (the landmark to fly to).
 World tensors are feature-first with the env batch last (``[3, n, B]``, ``[n, B]``), and so is
 everything a scenario returns: observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``.
 The env transposes once at the end.
@@ -55,12 +56,33 @@ class Group:
     the largest tensor of a step, and the pass is a full read and write of it)."""
 
 
+@dataclass(frozen=True)
+class InfoKey:
+    """A per-episode diagnostic of `Scenario.info` beyond ``success`` and `Scenario.safety_counts`: its value at
+    the episode's last step, averaged over episodes in metrics.csv, eval.json and the sweep table."""
+
+    name: str
+    rate: bool = False
+    """A fraction in [0, 1] judged beside ``success``: its column follows ``success``, it is drawn in the curves,
+    shown on the progress bar and tabled by `smaddpg_trl.aggregate` (bounds clipped to [0, 1]). Otherwise a
+    value (e.g. metres), logged after ``arrived`` and reported after the safety record."""
+    log: bool = True
+    """A metrics.csv column; false: eval.json only."""
+    label: str = ""
+    """A rate's name in the sweep table and the curves."""
+
+
 class Scenario:
     """A scenario plug-in: one file in this package defining a subclass with a ``name`` (registered on
     definition; `SCENARIOS` imports every module here) and one ``conf/scenario/<name>.yaml``. Its
     Gymnasium id is ``smaddpg_trl/<Name>-v0``, from the file name."""
 
     name: str = ""
+    lead: str = "agents"
+    """The cooperating group the team is judged on: its rewards make the logged return, its arrivals ``arrived``,
+    its slots the scale (``n_agents``)."""
+    info_keys: tuple[InfoKey, ...] = ()
+    """What `info` returns beyond ``success`` and `safety_counts`: logging, evaluation and aggregation read this."""
     defaults: dict = {}
     """WorldConfig overrides this scenario applies before the user's."""
     global_context: str | None = None
@@ -129,7 +151,7 @@ class Scenario:
         raise NotImplementedError
 
     def info(self, world: World, state: dict) -> dict[str, torch.Tensor]:
-        """Root diagnostics, each [1, B] float: at least ``success``."""
+        """Root diagnostics, each [1, B] float: ``success``, `safety_counts` and the declared `info_keys`."""
         raise NotImplementedError
 
     def extra_commands(self, world: World, state: dict, actions: dict[str, torch.Tensor]) -> None:
@@ -150,7 +172,7 @@ class Scenario:
         """The scripted actions of the scenario's other groups (an adversary, a speaker), set into ``td``;
         ``fly(group, goal)`` is a mobile group's command toward ``goal`` [B, n, 3] with the scripted avoidance."""
 
-    def true_targets(self, td, group: str = "agents") -> torch.Tensor | None:
+    def true_targets(self, td, group: str) -> torch.Tensor | None:
         """The right landmark of every slot of ``group`` [B, n] where the task defines one (communication's
         listeners: each one's goal; deception's adversary: the goal), read from an env output; None where the
         right answer is an optimisation (planning, deception's cooperators: see `smaddpg_trl.assignment`).

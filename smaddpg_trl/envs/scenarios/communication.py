@@ -24,7 +24,7 @@ from __future__ import annotations
 import torch
 
 from ..world import World
-from .base import Group, Scenario
+from .base import Group, InfoKey, Scenario
 
 
 class Communication(Scenario):
@@ -33,6 +33,9 @@ class Communication(Scenario):
     # sharing 3 landmarks are fined for being right (pseudo-collisions inside the arrival radius)
     defaults = {"n_obstacles": 2, "safety_terms": False}
     unique_targets = False  # several listeners may have the same goal landmark
+    info_keys = (InfoKey("goal_dist"),  # m: the listeners' mean distance to their own goals
+                 # the code learned, whatever the precision: the listener is nearer its own goal than any other landmark
+                 InfoKey("goal_nearest", log=False))
     global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
     extra_defaults = {"n_landmarks": 3, "message_dim": 3, "arrival_reward": False, "speaker_per_listener": False}
 
@@ -115,12 +118,11 @@ class Communication(Scenario):
         act = world.act[self.agents]
         nearest = world.nearest_landmark()[self.agents]  # [M, B]: each listener's nearest landmark
         return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
-                "goal_dist": self.masked_mean(d, act),  # m: the listeners' mean distance to their own goals
-                # the code learned, whatever the precision: the listener is nearer its own goal than any other landmark
+                "goal_dist": self.masked_mean(d, act),
                 "goal_nearest": self.masked_mean((nearest == state["goal"]).float(), act),
                 **self.safety_counts(world)}
 
-    def true_targets(self, td, group="agents"):
+    def true_targets(self, td, group):
         """Each listener's goal landmark [B, M], read from the speaker's per-listener goal colours."""
         if group != "agents":
             return None

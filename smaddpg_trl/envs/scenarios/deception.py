@@ -23,7 +23,7 @@ r_uav + r_aim of the goal; ADV — the adversary within it.
 inside the arrival radius), which the paper's reward (eq. 20) gives every algorithm, to both sides' task
 rewards in MPE's zero-sum form: the adversary gets +r_a at the goal, the cooperators +r_a when one of them
 is at it and −r_a when the adversary is. Under −d alone an adversary unsure of the goal does best hovering
-at the weighted geometric median of its belief, between landmarks (README); with r_a, committing to its
+at the weighted geometric median of its belief, between landmarks; with r_a, committing to its
 likeliest landmark pays. Off by default (MPE has no arrival term).
 """
 
@@ -32,12 +32,15 @@ from __future__ import annotations
 import torch
 
 from ..world import BIG, World
-from .base import Group, Scenario
+from .base import Group, InfoKey, Scenario
 
 
 class Deception(Scenario):
     name = "deception"
     defaults = {"safety_terms": False}  # MPE's simple_adversary (see the module docstring)
+    info_keys = (InfoKey("adv_success", rate=True, label="adv. success"),  # the adversary within reach of the goal
+                 InfoKey("goal_dist"),  # m: the closest cooperator's distance to the goal
+                 InfoKey("adv_goal_dist"))  # m: the adversary's
     shared_reward = ("agents",)  # the cooperators' task reward is one team number
     hidden_flags = {"adversary": ("is_goal",)}
     extra_defaults = {"arrival_reward": False}
@@ -126,12 +129,12 @@ class Deception(Scenario):
         return {
             "success": (d_coop <= c.d_aim).float(),
             "adv_success": (d[M : M + 1] <= c.d_aim).float(),
-            "goal_dist": d_coop.clamp(max=BIG),  # m: the closest cooperator's distance to the goal
+            "goal_dist": d_coop.clamp(max=BIG),
             "adv_goal_dist": d[M : M + 1],
             **self.safety_counts(world),
         }
 
-    def true_targets(self, td, group="agents"):
+    def true_targets(self, td, group):
         """The adversary's right pick is the goal [B, 1]; the cooperators' is an optimisation (None)."""
         if group != "adversary":
             return None

@@ -11,11 +11,12 @@ from __future__ import annotations
 import torch
 
 from ..world import BIG, World
-from .base import Group, Scenario
+from .base import Group, InfoKey, Scenario
 
 
 class Planning(Scenario):
     name = "planning"
+    info_keys = (InfoKey("goal_dist"),)  # m: the mean distance of a target to its closest UAV
 
     def groups(self) -> list[Group]:
         return [Group("agents", self.M, self.flight_obs_dim(), personality=True, obs_masked=True)]
@@ -33,5 +34,5 @@ class Planning(Scenario):
         d = self.cover_dist(world)
         act = world.act[world.landmarks]
         return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
-                "goal_dist": self.masked_mean(d.clamp(max=BIG), act),  # m: mean distance of a target to its closest UAV
+                "goal_dist": self.masked_mean(d.clamp(max=BIG), act),
                 **self.safety_counts(world)}

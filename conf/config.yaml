@@ -6,7 +6,7 @@ defaults:
   - adversary_algo: ddpg      # the other side's learner (deception only)
   - schedule: fixed
   - logger: csv
-  - flight: paper             # flight=collision_free: issue 11's measured recipe (conf/flight/)
+  - flight: paper             # flight=collision_free: the collision-free training recipe (conf/flight/)
   - optional flight_scenario: ${flight}_${scenario}   # a scenario's own recipe on top, where one exists
   - _self_
 
@@ -15,8 +15,8 @@ device: cpu
 resume: false
 
 trainer:
-  # Table 1's E_max is 30000 episodes; 16000 (250 rounds of 64 envs, 10000 local updates) is what fits
-  # the 20-minute budget on 2 CPU cores, and the local flight controller has converged by then (README).
+  # Table 1's E_max is 30000 episodes; 16000 (250 rounds of 64 envs, 10000 local updates) fits a
+  # 20-minute budget on 2 CPU cores, and the local flight controller has converged by then.
   episodes: 16000
   num_envs: 64
   checkpoint_every: 2000

@@ -24,6 +24,7 @@ import os
 import pickle
 import shutil
 import sys
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,8 @@ def to_plain(obj):
         return type(obj)((k, to_plain(v)) for k, v in obj.items())
     if isinstance(obj, (list, tuple)):
         return type(obj)(to_plain(v) for v in obj)
+    if isinstance(obj, Enum):  # a config `Choice` (a StrEnum): its plain string
+        return obj.value
     return obj
 
 

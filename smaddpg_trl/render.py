@@ -23,17 +23,19 @@ AGENT_COLOURS = ["#1f77b4", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2
 LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
 
 
-def snapshot(td) -> dict:
+def snapshot(td, scenario) -> dict:
+    """What `draw` reads of an env output: the lead group's UAVs (``"lead"``), the other bodies, the success and
+    the scenario's declared rates."""
+    lead = scenario.lead
     g = {k: td[k].detach().cpu().numpy()[0] for k in [
-        ("agents", "position"), ("agents", "mask"), ("agents", "assigned"), ("landmarks", "position"),
-        ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
+        ("landmarks", "position"), ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
+    g.update({("lead", k): td[lead, k].detach().cpu().numpy()[0] for k in ("position", "mask")})
     for k in [("adversary", "position"), ("landmarks", "is_goal"), ("landmarks", "color")]:
         if k in td.keys(True):
             g[k] = td[k].detach().cpu().numpy()[0]
-    g["success"] = float(td["success"][0, 0])
     g["step"] = int(td["step_count"][0, 0])
-    if "adv_success" in td.keys():
-        g["adv_success"] = float(td["adv_success"][0, 0])
+    g["rates"] = {"success": float(td["success"][0, 0])}
+    g["rates"].update({k.label or k.name: float(td[k.name][0, 0]) for k in scenario.info_keys if k.rate})
     return g
 
 
@@ -68,11 +70,11 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
 
         def policy(td, t):
             return scripted(td)
-    frames = [snapshot(td)]
+    frames = [snapshot(td, env.scenario)]
     with torch.no_grad():
         for t in range(env.cfg.max_steps):
             td = env.step(policy(td, t))["next"]
-            frames.append(snapshot(td))
+            frames.append(snapshot(td, env.scenario))
     return frames, env, pilot
 
 
@@ -112,8 +114,8 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
         else:
             col, size, edge = "#f4a261", 110, "black"
         ax.scatter(*p, marker="s", s=size, c=col, edgecolors=edge, depthshade=False, alpha=0.55)
-    traj = np.stack([fr["agents", "position"] for fr in frames])  # [T, n, 3]
-    for i, on in enumerate(f["agents", "mask"]):
+    traj = np.stack([fr["lead", "position"] for fr in frames])  # [T, n, 3]
+    for i, on in enumerate(f["lead", "mask"]):
         if not on:
             continue
         col = AGENT_COLOURS[i % len(AGENT_COLOURS)]
@@ -123,8 +125,8 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
         adv = np.stack([fr["adversary", "position"] for fr in frames])[:, 0]
         ax.plot(adv[:, 0], adv[:, 1], adv[:, 2], color="#d62728", linewidth=1.5, linestyle="--")
         ax.scatter(*adv[-1], s=80, c="#d62728", edgecolors="black", depthshade=False)
-    extra = f"  ADV succ {f['adv_success']:.0%}" if "adv_success" in f else ""
-    ax.set_title(f"{title} — step {f['step']}/{cfg.max_steps}  success {f['success']:.0%}{extra}", fontsize=9)
+    rates = "".join(f"  {k} {v:.0%}" for k, v in f["rates"].items())
+    ax.set_title(f"{title} — step {f['step']}/{cfg.max_steps}{rates}", fontsize=9)
 
 
 def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: str = "docs/img",
@@ -141,7 +143,7 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     frames, env, pilot = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
     scenario = env.scenario.name
     name = f"{scenario}_{pilot}" if run_dir else scenario
-    n_agents = int(frames[0][("agents", "mask")].sum())
+    n_agents = int(frames[0][("lead", "mask")].sum())
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     title = f"{scenario}, N={n_agents}, {pilot}"

@@ -175,7 +175,7 @@ class Trainer:
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
         """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
-        return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
+        return {"config": OmegaConf.to_container(self.cfg, resolve=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
                 "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}

@@ -23,6 +23,7 @@ class SingleWorld:
         self.env = make_env(scenario, num_envs=1, n_agents=n_agents, max_agents=n_agents,
                             seed=0 if seed is None else seed, device=device, **overrides)
         self.scenario, self.n_agents = scenario, n_agents
+        self.lead = self.env.scenario.lead  # the cooperating UAVs: ``targets`` and the team reward are theirs
         self.groups = self.env.groups
         self.n_landmarks = self.env.world.L
         self.max_steps = self.env.cfg.max_steps
@@ -48,13 +49,13 @@ class SingleWorld:
             td.set((g.name, "action"), torch.from_numpy(a).to(self.env.device))
         if targets is not None:
             t = np.asarray(targets, dtype=np.int64).reshape(1, self.n_agents)
-            td.set(("agents", "target"), torch.from_numpy(t).to(self.env.device))
+            td.set((self.lead, "target"), torch.from_numpy(t).to(self.env.device))
         nxt = self.env.step(td).get("next")
-        self.td = nxt.exclude(*[(g.name, "action") for g in self.groups], ("agents", "target"))
+        self.td = nxt.exclude(*[(g.name, "action") for g in self.groups], (self.lead, "target"))
         self._record(nxt)
         rewards = {g.name: nxt.get((g.name, "reward"))[0, :, 0].cpu().numpy() for g in self.groups}
-        info = {k: float(nxt.get(k)[0, 0]) for k in ("success", "adv_success", "collisions")
-                if k in nxt.keys()}
+        rates = [k.name for k in self.env.scenario.info_keys if k.rate]  # declared beside success (adv_success)
+        info = {k: float(nxt.get(k)[0, 0]) for k in ("success", *rates, "collisions")}
         return self.observations(nxt), rewards, bool(nxt.get("done")[0, 0]), info
 
     def obs_size(self, group) -> int:
@@ -72,7 +73,7 @@ class SingleWorld:
         if self.record:
             from ..render import snapshot
 
-            self.frames = (self.frames if td.get("step_count")[0, 0] > 0 else []) + [snapshot(td)]
+            self.frames = (self.frames if td.get("step_count")[0, 0] > 0 else []) + [snapshot(td, self.env.scenario)]
 
     def render_rgb(self) -> np.ndarray:
         """The episode so far as a 3D picture (trajectories, landmarks, obstacles), H x W x 3 uint8."""

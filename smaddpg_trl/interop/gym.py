@@ -47,7 +47,7 @@ class UAVGymEnv(gym.Env):
         targets = action.get("target") if self.targets else None
         obs, rewards, done, info = self.world.step({k: v for k, v in action.items() if k != "target"}, targets)
         info["rewards"] = rewards
-        return obs, float(rewards["agents"].mean()), False, done, info
+        return obs, float(rewards[self.world.lead].mean()), False, done, info
 
     def render(self):
         return None if self.render_mode is None else self.world.render_rgb()

@@ -24,8 +24,6 @@ from pettingzoo import ParallelEnv
 
 from .core import SingleWorld
 
-PREFIX = {"agents": "uav", "adversary": "adversary", "speaker": "speaker"}
-
 
 class UAVParallelEnv(ParallelEnv):
     metadata = {"name": "smaddpg_trl_uav_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
@@ -40,7 +38,7 @@ class UAVParallelEnv(ParallelEnv):
         self._slot: dict[str, tuple[str, int]] = {}  # agent name -> (group, index in the group)
         for g in self.world.groups:
             for i in range(g.size):
-                self._slot[f"{PREFIX.get(g.name, g.name)}_{i}"] = (g.name, i)
+                self._slot[f"{'uav' if g.name == self.world.lead else g.name}_{i}"] = (g.name, i)
         self.possible_agents = list(self._slot)
         self.agents: list[str] = []
         self._obs_spaces, self._act_spaces = {}, {}
@@ -49,7 +47,7 @@ class UAVParallelEnv(ParallelEnv):
             self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (self.world.obs_size(g),), np.float32)
             box = spaces.Box(-1.0, 1.0, (g.action_dim,), np.float32)
             self._act_spaces[a] = (spaces.Dict({"action": box, "target": spaces.Discrete(self.world.n_landmarks)})
-                                   if targets and group == "agents" else box)
+                                   if targets and group == self.world.lead else box)
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_spaces[agent]  # the same object on every call (PettingZoo seeds spaces through it)
@@ -70,7 +68,7 @@ class UAVParallelEnv(ParallelEnv):
             raise RuntimeError("the episode has ended: call reset()")
         per_group = {g.name: np.zeros((g.size, g.action_dim), np.float32) for g in self.world.groups}
         # with targets=True a UAV that sends no action this step keeps the landmark it flies to
-        targets = self.world.td.get(("agents", "assigned"))[0].cpu().numpy().copy() if self.targets else None
+        targets = self.world.td.get((self.world.lead, "assigned"))[0].cpu().numpy().copy() if self.targets else None
         for a, act in actions.items():
             if a not in self._slot:
                 raise ValueError(f"unknown agent {a!r}; agents are {self.possible_agents}")

@@ -313,3 +313,16 @@ def test_communication_per_listener_speaker_gets_each_listeners_goal_term_and_ro
     fd = env.scenario.flight_obs_dim()
     torch.testing.assert_close(lis[0, fd:fd + 3], msg[0, 0])
     torch.testing.assert_close(lis[1, fd:fd + 3], msg[0, 1])
+
+
+@pytest.mark.parametrize("name", ["planning", "deception", "communication"])
+def test_a_scenario_declares_what_its_info_returns_and_its_lead_group(name):
+    """`Scenario.info` returns ``success``, the safety counts and exactly the declared `InfoKey`s (logging and
+    evaluation read the declaration); the lead group is the env's first group."""
+    env = make_env(name, num_envs=2, n_agents=2, max_agents=2, seed=0)
+    env.reset()
+    sc = env.scenario
+    common = {"success", *sc.safety_counts(env.world)}
+    assert set(sc.info(env.world, env.state)) == common | {k.name for k in sc.info_keys}
+    assert not common & {k.name for k in sc.info_keys}
+    assert env.groups[0].name == sc.lead == "agents"

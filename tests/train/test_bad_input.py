@@ -40,9 +40,13 @@ CASES = [
     (["resume=/nowhere/at/all"], "resume must be true, false, auto or an existing run directory"),
     (["scenario.max_agents=8"], "incompatible configuration: observation sizes"),
     (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
-    (["algo.credit=agent"], "algo.credit must be 'slot' or 'episode'"),
-    (["algo.global_loss=ppo"], "algo.global_loss must be 'mle' or 'reinforce'"),
-    (["algo.memory=newest"], "algo.memory must be one of ['best', 'recent']"),
+    (["algo.credit=agent"], "algo.credit must be one of slot, episode; got 'agent'"),
+    (["algo.global_loss=ppo"], "algo.global_loss must be one of mle, reinforce; got 'ppo'"),
+    (["algo.memory=newest"], "algo.memory must be one of best, recent; got 'newest'"),
+    (["algo.rank=nope"], "algo.rank must be one of raw, relative; got 'nope'"),
+    (["algo.rank=raw,nope"], "algo.rank must be one of raw, relative; got 'nope'"),
+    (["algo=smaddpg", "algo.rank=no.pe"], "Invalid value 'no.pe', expected one of [raw, relative]"),  # the schema's own
+    (["logger.mode=sometimes"], "logger.mode must be one of auto, online, offline, disabled; got 'sometimes'"),
     (["adversary_algo=smaddpg"], "adversary_algo.assign_step must be in [0, S_max=6), got 10"),
     (["trainer.num_envs=1"], "trainer.num_envs must have a divisor in [2, algo.start_group=8] for algo=smaddpg"),
     (["algo.teacher_weight=1"], "algo.teacher_weight must be 0 unless trainer.teacher is set"),
@@ -93,7 +97,8 @@ def test_bad_input_names_the_parameter_and_leaves_the_run_untouched(finished_run
     refuse(run, *resume, *args, needle=needle)
 
 
-@pytest.mark.parametrize("args", [["scenario=nope"], ["algo.lr=0"], ["algo=ddpg"], ["trainer.teacher=orca"]])
+@pytest.mark.parametrize("args", [["scenario=nope"], ["algo.rank=nope"], ["algo.lr=0"], ["algo=ddpg"],
+                                  ["trainer.teacher=orca"]])
 def test_the_cli_server_answers_as_a_fresh_interpreter_does(finished_run, tmp_path, args):
     """``run_cli`` (a child forked off a process with the imports done, tests/cli_server.py) gives the bad-input
     table the exit code, stdout and stderr of ``python -m smaddpg_trl.train`` in a new interpreter, byte for byte:

@@ -65,8 +65,29 @@ def test_trains_on_cuda(tmp_path):
     assert next(iter(tr.main.learners["agents"].actor_params)).device.type == "cuda"
 
 
+SAFETY = ["collision_free", "collision_free_agents", "collisions_uav", "collisions_obstacle", "pseudo_collisions",
+          "collisions_agents", "min_separation"]
+
+
+def test_the_scenarios_declarations_give_todays_metrics_csv_and_eval_json_columns():
+    """The contract: metrics.csv's per-episode columns and eval.json's metrics, in their order, per scenario."""
+    from smaddpg_trl.envs.scenarios import SCENARIOS
+    from smaddpg_trl.metrics import csv_columns, eval_columns
+
+    head = ["episode", "frames", "n_agents", "reward", "success"]
+    assert csv_columns(SCENARIOS["deception"].info_keys) == [*head, "adv_success", "arrived", "goal_dist",
+                                                             "adv_goal_dist", "collisions", *SAFETY]
+    for name in ("planning", "communication"):  # communication's goal_nearest is eval.json's only
+        assert csv_columns(SCENARIOS[name].info_keys) == [*head, "arrived", "goal_dist", "collisions", *SAFETY]
+    tail = ["reward", "arrived", "collisions", *SAFETY]
+    assert eval_columns(SCENARIOS["deception"].info_keys) == ["success", "adv_success", *tail, "goal_dist",
+                                                              "adv_goal_dist"]
+    assert eval_columns(SCENARIOS["communication"].info_keys) == ["success", *tail, "goal_dist", "goal_nearest"]
+    assert eval_columns(SCENARIOS["planning"].info_keys) == ["success", *tail, "goal_dist"]
+
+
 def test_one_contact_step_makes_an_episode_not_collision_free():
-    """Issue 11's metric on hand-made episodes: collision_free = success and no real contact at any step; the
+    """The safety record on hand-made episodes: collision_free = success and no real contact at any step; the
     contacts split by kind, pseudo-collisions summed, min_separation the episode's closest gap."""
     import torch
     from tensordict import TensorDict

@@ -116,6 +116,18 @@ def test_aggregate_falls_back_to_the_last_training_rows(tmp_path):
     assert "common to every job: `trainer.episodes=24`" in res["markdown"]
 
 
+def test_the_sweep_table_reads_the_scenarios_declared_rates():
+    from smaddpg_trl.aggregate import markdown, tabled
+
+    assert tabled() == {"success": "success", "adv_success": "adv. success", "reward": None}
+    row = {"configuration": "algo=ddpg", "seeds": "0 1", "source": "eval"}
+    for k, m in (("success", 0.5), ("adv_success", 0.25), ("reward", -1.0)):
+        row.update({k: m, f"{k}_ci95": 0.1, f"{k}_lo": m - 0.1, f"{k}_hi": m + 0.1})
+    lines = markdown(["success", "adv_success", "reward"], [row], 0.1).splitlines()
+    assert lines[0] == "| configuration | seeds | success % | adv. success % | reward | from |"
+    assert lines[2] == "| `algo=ddpg` | 0 1 | 50.0 [40.0, 60.0] | 25.0 [15.0, 35.0] | -1.00 ± 0.10 | eval.json |"
+
+
 def test_mean_ci_is_students_t():
     m, h = mean_ci([0.8, 0.9, 1.0])
     assert math.isclose(m, 0.9) and math.isclose(h, 4.302652729911275 * 0.1 / math.sqrt(3))

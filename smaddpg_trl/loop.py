@@ -36,7 +36,7 @@ class RoundStats:
     """Bookkeeping of one round beside Alg. 1: the team's return and collisions per env, every target group's
     per-slot task and flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses."""
 
-    def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str = "agents", info: tuple = ()):
+    def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str, info: tuple = ()):
         dev = td.device
         self.lead, self.info = lead, info  # the scenario's lead group and declared info keys
         self.mask = td.get((lead, "mask")).float()

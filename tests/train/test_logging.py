@@ -97,7 +97,7 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
     B, n = 3, 2
     mask = torch.ones(B, n, dtype=torch.bool)
     td = TensorDict({"agents": {"mask": mask}}, batch_size=[B])
-    stats = RoundStats(td, set())
+    stats = RoundStats(td, set(), "agents")
     zero = torch.zeros(B, 1)
     for t in range(4):
         hit = torch.zeros(B, 1)

@@ -147,27 +147,23 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 def check_choices(argv: list[str]) -> None:
     """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra refuses both
     too, in several lines with its search path, and lists the ``base_*`` schemas as if they were choices)."""
-    choice = {}
-    for arg in argv:
-        key, sep, value = arg.lstrip("+").partition("=")
-        if not sep or not value.replace("_", "").replace("-", "").replace(",", "").isalnum():
-            continue  # not a plain value (sweep functions, interpolations...): Hydra decides
+    plain = [(k, v) for k, sep, v in (a.lstrip("+").partition("=") for a in argv)
+             if sep and v.replace("_", "").replace("-", "").replace(",", "").isalnum()]  # else Hydra decides
+    picked = {k: v for k, v in plain if k in GROUPS}
+    for key, value in plain:
         if key in GROUPS:
             allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))
-            choice[key] = value
         else:
-            field = choice_field(key, choice)
-            if field is None:
-                continue
-            allowed = list(field)
-        for v in value.split(","):  # a multirun sweep lists several
+            field = choice_field(key, picked)
+            allowed = list(field) if field is not None else None
+        for v in value.split(",") if allowed is not None else ():  # a multirun sweep lists several
             if v not in allowed:
                 raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")
 
 
 def choice_field(key: str, choice: dict[str, str]):
     """The `Choice` type of the schema field ``key`` (``algo.rank``, ``logger.mode``), None if it is not one. The
-    algorithm is the group choice given before it on the command line, else conf/config.yaml's default."""
+    algorithm is the command line's group choice, else conf/config.yaml's default."""
     from typing import get_type_hints
 
     from .algos import ALGOS

@@ -10,12 +10,13 @@ trainer, the replay store and `algos.base.GroupLearner` read only it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
 
 import torch
 
-TeacherKind = Enum("TeacherKind", {"none": "none", "rvo": "rvo"}, type=str)
-Label = Enum("Label", {k: k for k in ("greedy", "executed", "goal", "return")}, type=str)
+from .cli import Choice
+
+TeacherKind = Choice("TeacherKind", {"none": "none", "rvo": "rvo"})
+Label = Choice("Label", {k: k for k in ("greedy", "executed", "goal", "return")})
 
 NEAR_MISS = "near_miss_priority"
 """The stored key of a transition's sampling priority."""

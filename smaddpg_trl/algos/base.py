@@ -11,20 +11,20 @@ and one yaml in ``conf/algo/``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
 
 import torch
 from omegaconf import MISSING
 from tensordict import TensorDictBase
 from torchrl.modules import AdditiveGaussianModule
 
+from ..cli import Choice
 from ..flight import Imitation, flagged, imitation_loss
 from ..modules.fused import ddpg_losses, layers, mlp, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss
 from ..modules.sets import ego_groups
 
 
-class Backend(str, Enum):
+class Backend(Choice):
     """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to float rounding)."""
 
     auto = "auto"  # fused, and compiled at a minibatch of >= COMPILE_BATCH

@@ -4,12 +4,10 @@
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12] [--compile on|off|both]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
 
-``env``: agent-steps/s of `UAVEnv.step` for every scenario at the trainer's batch (64) and a large one (1024), each
-configuration in its own process; then deception's step at a large N against N = 6 (`env_ratio`). ``train``: training
-frames/s of each algorithm on deception (64 envs x 40 steps a round, one update of minibatch 1024 per env step), with
-the time of each section of a round; the work is pinned (`pinned`). ``checkpoint``: writing ``last.pt`` with the
-replay buffers full, the file sizes, and reading them back. Comparisons with VMAS, BenchMARL or an earlier checkout
-are in the repository's ``benchmarks/``.
+``env``: agent-steps/s of `UAVEnv.step` for every scenario at B = 64 and 1024, each in its own process, then
+deception's step at a large N against N = 6. ``train``: training frames/s of each algorithm on deception, with the
+time of each section of a round (the work `pinned`). ``checkpoint``: writing and reading ``last.pt`` with the replay
+buffers full. Comparisons with VMAS, BenchMARL or another checkout are in the repository's ``benchmarks/``.
 """
 
 from __future__ import annotations
@@ -24,8 +22,7 @@ import time
 
 
 def pinned(algo: str) -> list[str]:
-    """The pinned work of ``bench train``: 2x64 MLPs for every learner whatever a yaml's default width, no
-    greedy-policy average (BenchMARL keeps none); MADDPG with one joint critic input for every slot."""
+    """The pinned work of ``bench train``: 2x64 MLPs, no policy average, MADDPG's plain joint critic input."""
     work = [f"{s}.{k}" for s in ("algo", "adversary_algo") for k in ("hidden=64", "policy_ema=null")]
     return work + (["algo.ego_critic=false"] if algo == "maddpg" else [])
 
@@ -35,9 +32,8 @@ def threads() -> int:
 
 
 def train_config(overrides: list[str]):
-    """The composed training config (the checkout's ``conf/``) with ``overrides``, as ``smaddpg_trl.train`` builds it.
-    This module imports only the standard library at its top and smaddpg_trl inside its functions, so that
-    ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
+    """The composed training config with ``overrides``. This module imports smaddpg_trl only inside its functions,
+    so that ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
     from pathlib import Path
 
     from hydra import compose, initialize_config_dir
@@ -52,15 +48,14 @@ def train_config(overrides: list[str]):
 
 
 def _sync(device: str):
-    """What to call before reading the clock: a CUDA step is queued, not done, when ``env.step`` returns."""
+    """What to call before reading the clock (a CUDA step is queued when ``env.step`` returns)."""
     import torch
 
     return (lambda: torch.cuda.synchronize(device)) if torch.device(device).type == "cuda" else (lambda: None)
 
 
 def clustered_points(world, gen):
-    """Positions [3, E, B] of every body of every env in one of three tight balls (centres uniform in the arena, 4 m
-    spread): the crowded layout of the N table and of ``tests/envs/test_spatial.py``."""
+    """Positions [3, E, B] of every body in one of three tight balls per env (4 m spread): a crowded layout."""
     import torch
 
     lo, span = (world.center - world.half).view(3, 1, 1), (2 * world.half).view(3, 1, 1)
@@ -70,8 +65,8 @@ def clustered_points(world, gen):
 
 
 def clustered_restorer(env):
-    """Put ``env``'s world in the clustered layout (seed 0, random velocities) and return a function that restores
-    that state: the contacts spread a cluster within a few steps, so every timed step starts from it (untimed)."""
+    """Put ``env``'s world in the clustered layout and return a function that restores it (contacts spread a
+    cluster within a few steps, so every timed step starts from it)."""
     import torch
 
     w = env.world
@@ -90,7 +85,7 @@ def clustered_restorer(env):
 
 def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, device: str = "cpu") -> dict:
     """Agent-steps/s of env.step (median of 5 timed blocks after 3 warm-up steps); ``peak_mb``: the growth of the
-    process's peak RSS, or on CUDA the device's peak allocation (the clock read after a synchronize)."""
+    process's peak RSS, or on CUDA the device's peak allocation."""
     import resource
 
     import torch
@@ -142,9 +137,8 @@ def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
 
 def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024, device: str = "cpu",
               layouts: tuple[str, ...] = ("reset", "clustered")) -> list[dict]:
-    """Deception's step at each N of ``ns`` against N = 6 in one process (reset and clustered layouts): the envs
-    stepped in alternating blocks (the order flipped every block; each block's first step untimed, so no env is
-    timed on the caches the other left), each block's median over the N = 6 block beside it."""
+    """Deception's step at each N of ``ns`` against N = 6 in one process: the envs stepped in alternating blocks
+    (each block's first step untimed), each block's median over the N = 6 block beside it."""
     import torch
 
     from smaddpg_trl.envs import make_env
@@ -191,7 +185,7 @@ def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: 
 
 
 def device_unavailable(device: str) -> str | None:
-    """Why ``device`` cannot run the world here (None where it can), naming the allowed values (`make_env`'s check)."""
+    """Why ``device`` cannot run the world here (None where it can), naming the allowed values."""
     import torch
 
     from smaddpg_trl.envs import available_devices, device_problem
@@ -238,7 +232,7 @@ def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None
 
 def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tuple[bool, ...] = (True,),
                 scenario: str = "deception") -> dict:
-    """Frames/s of every (algo, N, env compiled or eager), each timed once per alternation; returns the medians."""
+    """Frames/s of every (algo, N, env compiled or eager), timed once per alternation; the medians."""
     import tempfile
 
     import torch

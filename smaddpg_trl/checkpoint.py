@@ -1,21 +1,12 @@
 """Checkpoint files that cannot run code when they are read.
 
-A checkpoint holds only what ``torch.load(weights_only=True)`` reads with PyTorch's own allow-list:
-tensors, dicts, lists, tuples, strings and numbers. The few richer objects a run's state has are
-written as tagged plain dicts and rebuilt on load (`to_plain` / `from_plain`):
+A checkpoint holds only what ``torch.load(weights_only=True)`` reads: tensors, dicts, lists, tuples, strings and
+numbers. A TensorDict is written as ``{"__tensordict__": {...}, "batch_size": [...]}`` and a NumPy array (its RNG
+state) as ``{"__ndarray__": tensor}``, rebuilt on load (`to_plain` / `from_plain`).
 
-- a TensorDict (replay-buffer contents, elite episodes, central parameters) →
-  ``{"__tensordict__": {key: tensor or nested dict}, "batch_size": [...]}``;
-- a NumPy array (NumPy's RNG state) → ``{"__ndarray__": tensor}``.
-
-Checkpoints written before 2026-12-15 pickled TensorDicts and NumPy arrays themselves. A safe load
-refuses them in one line that names the one-time conversion, run on files the user trusts::
-
-    python -m smaddpg_trl.checkpoint migrate <run_dir or file.pt> [...]
-
-which reads each file the unsafe way, keeps the original as ``<file>.unsafe-orig`` and writes the
-converted file in its place. Any other object in a file (a crafted ``__reduce__``) is refused without
-being executed, and the file is left as it is.
+Older checkpoints pickled those objects; a safe load refuses them and names the one-time conversion for trusted
+files, ``python -m smaddpg_trl.checkpoint migrate <run_dir or file.pt> [...]``, which keeps each original as
+``<file>.unsafe-orig``. Any other object in a file is refused without being executed.
 """
 
 from __future__ import annotations
@@ -33,7 +24,7 @@ from tensordict import TensorDict, TensorDictBase
 from .config import ConfigError
 
 TD, ND = "__tensordict__", "__ndarray__"
-# what pre-2026-12-15 checkpoints pickled: tensordict and NumPy reconstructors (nothing else)
+# what older checkpoints pickled: tensordict and NumPy reconstructors (nothing else)
 LEGACY = ("tensordict.", "numpy.")
 MIGRATE = "python -m smaddpg_trl.checkpoint migrate"
 
@@ -66,8 +57,7 @@ def from_plain(obj):
 
 
 def save_atomic(obj, path: Path) -> None:
-    """`torch.save` (in the safe form) to a temp file in the same directory, fsync, then rename: a crash
-    leaves the old file."""
+    """`torch.save` (in the safe form) to a temp file, fsync, then rename: a crash leaves the old file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
     try:
@@ -76,21 +66,20 @@ def save_atomic(obj, path: Path) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    finally:  # a failed write (disk full, an exception) leaves no temp file behind; a kill -9 may (harmless)
+    finally:  # a failed write leaves no temp file behind (a kill -9 may)
         tmp.unlink(missing_ok=True)
 
 
 def write_checkpoint(ckpt_dir: Path, name: str, state: dict, buffers: dict | None = None, episode: int = 0) -> Path:
-    """Write ``ckpt_dir/name`` atomically. With ``buffers`` (the replay buffers) they go first to their own
-    ``replay-<episode>.pt`` (atomic too), which the checkpoint then names; older buffer files are removed only
-    after that, so a crash at any moment leaves a ``last.pt`` whose buffer file exists."""
+    """Write ``ckpt_dir/name`` atomically; ``buffers`` (the replay buffers) go first to ``replay-<episode>.pt``,
+    which the checkpoint names, and older buffer files go only after: a crash leaves a consistent ``last.pt``."""
     path = ckpt_dir / name
     if buffers is not None:
         state = {**state, "replay": f"replay-{episode}.pt"}
         save_atomic(buffers, ckpt_dir / state["replay"])
     save_atomic(state, path)
-    if name == "last.pt":  # buffer files last.pt does not name (older ones, orphans of a crash) go, and so
-        for old in ckpt_dir.glob("replay-*.pt"):  # do half-written temp files of a killed process
+    if name == "last.pt":  # buffer files last.pt does not name go, and so do a killed process's temp files
+        for old in ckpt_dir.glob("replay-*.pt"):
             if old.name != state.get("replay"):
                 old.unlink(missing_ok=True)
         for tmp in ckpt_dir.glob("*.pt.tmp*"):
@@ -109,12 +98,12 @@ def _unsafe_globals(path: Path) -> list[str]:
 FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_margin", "teacher_horizon",
                              "intervention_cost", "near_miss_priority"),
                "algo": ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}
-"""Keys a stored config may hold outside ``flight``, where the flight extension's schema now keeps them."""
+"""Keys an older stored config holds outside ``flight``."""
 
 
 def upgrade_config(stored: dict) -> dict:
-    """A stored run config on today's layout, in place: the flight keys of ``trainer`` / ``algo`` /
-    ``adversary_algo`` move to ``flight``, and an algorithm's ``fused`` / ``compile`` become ``backend``."""
+    """A stored run config on the current layout, in place: the flight keys move to ``flight``, and an algorithm's
+    ``fused`` / ``compile`` become ``backend``."""
     for k in FLIGHT_KEYS["trainer"]:
         if k in stored.get("trainer", {}):
             stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
@@ -132,15 +121,14 @@ def upgrade_config(stored: dict) -> dict:
 
 
 def load_checkpoint(path: Path, device) -> dict:
-    """Read a checkpoint with ``weights_only=True`` (its run config on today's layout, `upgrade_config`). An
-    unreadable file (truncated, corrupt), an old-format one (named conversion command) or one holding any other
-    object is a `ConfigError`; the file is left as it is and nothing in it runs."""
+    """Read a checkpoint with ``weights_only=True`` (its config upgraded). An unreadable, old-format or unsafe file
+    is a `ConfigError`, left as it is."""
     path = Path(path)
     try:
         state = from_plain(torch.load(path, map_location=device, weights_only=True))
     except Exception as e:
         names = _unsafe_globals(path) if isinstance(e, pickle.UnpicklingError) else []
-        if not names:  # truncated, corrupt, not a torch zip file at all
+        if not names:  # truncated, corrupt, not a torch file
             raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
                               ) from None
         if all(n.startswith(LEGACY) for n in names):

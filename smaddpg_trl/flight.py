@@ -1,10 +1,8 @@
 """The collision-free training recipe, an optional extension of DDPG training (``flight=collision_free``).
 
 An RVO safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the
-local actors imitate the labels (DDPG from demonstrations with TD3+BC's scaling); transitions that end in contact
-or in a critical zone are replayed more often; the filter's corrections may cost the stored reward. ``flight=paper``
-(the default) turns all of it off: the paper's training. The schema is `FlightConfig` (the ``flight`` key); the
-trainer, the replay store and `algos.base.GroupLearner` read only it.
+actors imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed
+more often; the filter's corrections may cost the stored reward. ``flight=paper`` (the default) turns it all off.
 """
 
 from __future__ import annotations
@@ -17,8 +15,7 @@ import torch
 TeacherKind = Enum("TeacherKind", {"none": "none", "rvo": "rvo"}, type=str)
 Label = Enum("Label", {k: k for k in ("greedy", "executed", "goal", "return")}, type=str)
 
-NEAR_MISS = "near_miss_priority"
-"""The stored key of a transition's sampling priority."""
+NEAR_MISS = "near_miss_priority"  # the stored key of a transition's sampling priority
 
 
 @dataclass
@@ -26,8 +23,7 @@ class Imitation:
     """One side's imitation of the teacher's labels."""
 
     teacher_weight: float = 0.0
-    """Weight of ``|mean Q| · |μ(o) − a_teacher|²`` in the actor loss (TD3+BC's scaling, independent of the
-    reward's scale); 0: plain DDPG. Only a mobile group's learner gets the term."""
+    """Weight of ``|mean Q| · |μ(o) − a_teacher|²`` in a mobile group's actor loss; 0: plain DDPG."""
     teacher_interventions_only: bool = False
     """Average the term over the samples whose command the filter changed only."""
     teacher_intervention_weight: float = 1.0
@@ -42,22 +38,19 @@ class FlightConfig:
     """What the actors imitate: the filter on the actor's ``greedy`` command, on the ``executed`` (noisy) one, on
     straight flight at the observed ``goal``, or ``return`` (greedy inside the goal's arrival radius, goal outside)."""
     teacher_envs: float = 0.5
-    """Share of a round's envs (whole start-state groups) that fly the filtered command (DAgger: the rest fly the
-    policy's own and are labelled)."""
+    """Share of a round's envs that fly the filtered command (the rest fly the policy's own and are labelled)."""
     teacher_margin: float = 1.0
     """Clearance (m) the teacher's filter keeps beyond contact."""
     teacher_horizon: float = 10.0
     """How far ahead (s) the teacher's filter looks for collisions."""
     intervention_cost: float = 0.0
-    """The cooperators learn from their reward minus ``c · |f(a) − a|``, the filter's correction of the flown command
-    (a cost that precedes the contact, as a shield's penalty); logged returns stay the env's. 0: off."""
+    """The cooperators learn from their reward minus ``c · |f(a) − a|``, the filter's correction (a shield's
+    penalty, before any contact); logged returns stay the env's. 0: off."""
     near_miss_priority: float = 1.0
-    """A transition after which some UAV is in contact or in a critical zone is drawn this many times as often
-    (`buffers.priority.StoredPrioritySampler`); 1: uniform replay."""
-    algo: Imitation = field(default_factory=Imitation)
-    """The cooperators' side."""
+    """A transition after which some UAV is in contact or in a critical zone is drawn this many times as often;
+    1: uniform replay."""
+    algo: Imitation = field(default_factory=Imitation)  # the cooperators' side
     adversary_algo: Imitation = field(default_factory=Imitation)
-    """The adversary's side (deception)."""
 
 
 def checks(f) -> list[tuple[bool, str, str, object]]:
@@ -92,8 +85,8 @@ def flagged(im: Imitation) -> bool:
 
 
 def imitation_loss(actor, batch, group: str, im: Imitation) -> torch.Tensor:
-    """|μ(o) − a_teacher|² averaged over the active slots (only the flagged ones with ``teacher_interventions_only``),
-    flagged samples weighted ``teacher_intervention_weight``; 0 for a minibatch without such a slot."""
+    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted
+    ``teacher_intervention_weight``."""
     pi = actor(batch.select(*actor.in_keys)).get((group, "action"))  # a new TensorDict: the batch is untouched
     err = (pi - batch.get((group, "teacher_action"))).pow(2).sum(-1)
     mask = batch.get((group, "mask"))

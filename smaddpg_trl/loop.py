@@ -1,8 +1,7 @@
 """Alg. 1 of the paper as code: one round of B parallel episodes (lines 6-31 for B values of e at once).
 
-The comments give Alg. 1's line numbers. What is not Alg. 1 — returns, collisions, per-slot returns,
-losses — is kept by `RoundStats` beside it. With ``learner=None`` the same function runs a trained
-`Policy` (evaluate, render): no storing, no updates.
+The comments give Alg. 1's line numbers; the bookkeeping is `RoundStats`'. With ``learner=None`` it runs a trained
+`Policy` (evaluate, render).
 
     line 7      for t in 0 … S_max − 1
     lines 8-10    observations → the local actors' A^ddpg; at the side's assign step the global
@@ -14,9 +13,8 @@ losses — is kept by `RoundStats` beside it. With ``learner=None`` the same fun
     lines 22-25   target nets; SMADDPG's two-way central sync θ_i ↔ θ_N (eqs. 8-9)   (the same function)
     lines 27-30   elite memory by R^seq, then eq. 10 on the global network             `Algorithm.end_round`
 
-Collection is a lean loop rather than TorchRL's `Collector`: every episode has the same length (S_max steps,
-truncation only), so a round is B synchronous episodes from one batched reset that carries each env's scale, and
-a collector would add a per-step policy/transform pass and split rounds at frame counts, not episode boundaries.
+Not TorchRL's `Collector`: every episode lasts S_max steps, so a round is B synchronous episodes from one batched
+reset, and a collector would add a per-step pass and split rounds at frame counts, not episode boundaries.
 """
 
 from __future__ import annotations
@@ -34,8 +32,7 @@ from .metrics import SAFETY_SUMS, SECTIONS
 class Learner(Protocol):
     """What `run_round` drives while training (the `Trainer`)."""
 
-    start_group: int
-    """K > 1: each start state is run K times (the rollouts the elite ranking compares)."""
+    start_group: int  # K > 1: each start state is run K times (the rollouts the elite ranking compares)
 
     @property
     def updates_per_step(self) -> int: ...
@@ -51,8 +48,8 @@ class Learner(Protocol):
 
 
 class RoundStats:
-    """Bookkeeping of one round beside Alg. 1: the team's return and collisions per env, every target group's
-    per-slot task and flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses."""
+    """One round's bookkeeping: the team's return and safety record per env, every target group's per-slot task and
+    flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses, the time per section."""
 
     def __init__(self, td: TensorDictBase, target_groups: set[str]):
         dev = td.device
@@ -61,7 +58,6 @@ class RoundStats:
         B = self.mask.shape[0]
         self.ret = torch.zeros(B, device=dev)
         self.collisions = torch.zeros(B, device=dev)
-        # the safety record: contacts by kind, pseudo-collisions, the closest gap of the episode
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
@@ -116,8 +112,7 @@ class RoundStats:
 
 
 def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner: Learner | None = None) -> dict:
-    """One round of Alg. 1 over ``env``'s B envs at the scales ``n_agents`` [B]. ``learner`` stores, updates and
-    trains the global networks; without one the policy only acts."""
+    """One round of Alg. 1 over ``env``'s B envs at the scales ``n_agents`` [B]; without ``learner`` it only acts."""
     B, dev = env.batch_size[0], env.device
     n_agents = n_agents.to(dev)
     td = env.reset(TensorDict({"n_agents": n_agents}, batch_size=[B], device=dev))

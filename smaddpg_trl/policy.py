@@ -1,7 +1,5 @@
-"""A `Policy`: every side's trained networks on an env — the local actors and, for SMADDPG, the global
-network that picks each UAV's target at the side's assign step. The trainer acts through one; `evaluate`
-and `render` load one from a run directory (`Policy.load`) without building a trainer, replay buffers or
-run files.
+"""A `Policy`: every side's trained networks on an env (the local actors and SMADDPG's global network). The trainer
+acts through one; `evaluate` and `render` load one from a run directory (`Policy.load`) without a trainer.
 """
 
 from __future__ import annotations
@@ -26,22 +24,19 @@ def seed_everything(seed: int) -> None:
 
 
 def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
-    """The run's env: its scenario and world overrides at ``capacity`` agent slots, starting at the schedule's
-    first scale (the trainer and a loaded `Policy` build it alike, so their envs make the same random draws);
-    ``compile``: its step through `torch.compile` (the trainer's choice, `config.env_compiles`)."""
+    """The run's env at ``capacity`` agent slots, starting at the schedule's first scale (the trainer and a loaded
+    `Policy` build it alike, so their envs make the same random draws)."""
     from .envs import make_env
 
     sc = cfg.scenario
     schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
     first = int(schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-    # make_env checks the device (a clear error naming the available ones) and owns it
     return make_env(sc.name, num_envs=num_envs, n_agents=first, max_agents=capacity, device=cfg.device,
                     seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
 
 
 def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:
-    """Each side's algorithm over its groups (after the algorithm's own declaration of what it can learn), the
-    groups, and the step of the episode at which the side picks its targets."""
+    """Each side's algorithm, its groups, and the step at which it picks its targets."""
     sc, S = cfg.scenario, env.cfg.max_steps
     if sc.assign_step >= S:
         raise ConfigError(f"scenario.assign_step must be in [0, S_max={S}), got {sc.assign_step}")
@@ -54,11 +49,11 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
         why = ALGOS[acfg.name].supports([specs[g] for g in groups])
         if why:
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
-        imitation = cfg.flight[side] if "flight" in cfg else None  # the flight extension's imitation term
+        imitation = cfg.flight[side] if "flight" in cfg else None
         algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=imitation)
         groups_of[side] = groups
         step, why = acfg.get("assign_step"), ""
-        if step is None:  # the side's group's own default (deception's adversary: 10), else the scenario's
+        if step is None:  # the side's group's own default, else the scenario's
             own = [specs[g].assign_step for g in groups if specs[g].personality and specs[g].assign_step is not None
                    and ALGOS[acfg.name].needs_personality]
             step = own[0] if own else sc.assign_step
@@ -81,13 +76,12 @@ class Policy:
 
     @property
     def target_groups(self) -> set[str]:
-        """The groups whose targets a side's global network picks (SMADDPG's personality action)."""
+        """The groups whose targets a side's global network picks."""
         return {a.target_group for a in self.algos.values() if a.target_group}
 
     def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
-        """Every side's actions at step ``t``; each side's targets are chosen at its assign step and held.
-
-        Returns (td, targets {side: [B, n]}, the sides that chose their targets at this step)."""
+        """Every side's actions at step ``t``: (td, targets {side: [B, n]} chosen at the side's assign step and held,
+        the sides that chose at this step)."""
         targets = dict(targets or {})
         decided = []
         for name, a in self.algos.items():
@@ -103,7 +97,7 @@ class Policy:
         return td, targets, decided
 
     def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
-        """One round of ``env.batch_size`` episodes at these scales, nothing learned (`loop.run_round`)."""
+        """One round of episodes at these scales, nothing learned."""
         from .loop import run_round
 
         return run_round(self.env, self, n_agents, explore=explore)
@@ -112,11 +106,9 @@ class Policy:
     def load(cls, run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
              checkpoint: str = "last", device: str = "cpu",
              world: dict | None = None) -> tuple[Policy, int, str | None]:
-        """A run's trained policies (and optionally another run's adversary) on ``num_envs`` fresh envs seeded
-        ``seed``: (policy, n_agents to run at, adversary description or None). ``n_agents`` beyond the run's
-        agent slots: the env is built at that capacity and each algorithm's `load_policy` fills the new slots
-        (SMADDPG from its central parameters θ_N) or refuses. ``world``: overrides of the run's world (a harder one:
-        ``{"n_obstacles": 8, "moving_targets": True}``); the observations must keep their sizes."""
+        """A run's policies (and optionally another run's adversary) on ``num_envs`` fresh envs: (policy, n_agents
+        to run at, adversary description or None). ``n_agents`` beyond the run's slots: each algorithm's
+        `load_policy` fills the new slots or refuses. ``world``: overrides of the run's world (same obs sizes)."""
         from .checkpoint import load_checkpoint
         from .cli import UserError
         from .config import restore_config
@@ -167,15 +159,14 @@ class Policy:
             if "adversary_algo" not in algos:
                 raise UserError(f"adversary= needs a scenario with an adversary; {cfg.scenario.name!r} has none")
             other = read(Path(adversary))
-            ocfg = restore_config(other["config"])  # today's schema: keys added since it was written take defaults
+            ocfg = restore_config(other["config"])
             opp = [g.name for g in env.groups if g.side == "adversary_algo"]
             same_obs = all(other["obs_dims"].get(g) == state["obs_dims"][g] for g in opp)
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:
                 raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
                                 f"adversary observation {[other['obs_dims'].get(g) for g in opp]})")
             if dict(ocfg.adversary_algo) != dict(cfg.adversary_algo):
-                # an adversary of another algorithm or shape (Table 3's cross-play: SMADDPG cooperators against the
-                # DDPG adversary of a DDPG-vs-DDPG run): that side is built from the other run's own config
+                # an adversary of another algorithm (Table 3's cross-play): built from the other run's config
                 mixed = cfg.copy()
                 mixed.adversary_algo = ocfg.adversary_algo
                 other_algos, _, other_step = build_sides(mixed, env, total_steps=1)

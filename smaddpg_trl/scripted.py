@@ -1,20 +1,12 @@
-"""Scripted controllers: a classical baseline and a policy for renders and smoke tests.
+"""Scripted controllers: a classical baseline, renders and smoke tests, and the RVO safety filter and teacher.
 
-`ScriptedPolicy` assigns targets with the Hungarian algorithm (`scipy.optimize.linear_sum_assignment`
-on UAV–landmark distances; per env on the CPU, so it is for evaluation and renders, not for the
-training hot loop) and flies each UAV straight at its target, avoiding obstacles and other UAVs with
-``avoid="repulse"`` (a short-range repulsion) or ``avoid="rvo"``: reciprocal velocity obstacles (van den Berg
-et al. 2008) by sampling, batched over envs and UAVs — every UAV scores candidate velocities within one
-step's acceleration of its own by ``|v − v_pref| + w / time-to-collision`` against each neighbour (the other
-cooperators reciprocally, taking half the avoidance; obstacles and the other groups as movers that do not
-avoid, at their current velocity) and takes the best. Written here rather than bound: the maintained
-binding (`jt-pyrvo23d` 0.1.6, RVO2-3D's ORCA, has a wheel for this Python) runs one C++ simulator per scene,
-so B envs would be B simulators stepped from a Python loop every step; sampling, the original RVO's method,
-vectorises over envs x UAVs x candidates x neighbours (not compared against the binding yet).
-
-In ``deception`` the cooperators cover one landmark each and the
-adversary heads for the nearest landmark (avoiding as they do); in ``communication`` listeners fly to the goal the
-speaker would name (the policy reads the scenario state — a privileged oracle, for pictures).
+`ScriptedPolicy` assigns targets with the Hungarian algorithm (per env on the CPU: for evaluation, not the training
+loop) and flies each UAV straight at its target, avoiding obstacles and other UAVs with ``avoid="repulse"`` (a
+short-range repulsion) or ``avoid="rvo"``: reciprocal velocity obstacles (van den Berg et al. 2008) by sampling.
+Every UAV scores candidate velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision``
+against each neighbour (the other cooperators reciprocally, taking half the avoidance; obstacles and other groups as
+movers that do not avoid) and takes the best. Sampling vectorises over envs x UAVs x candidates x neighbours, where
+RVO2-3D's binding runs one C++ simulator per scene. The scenario chooses the targets of its other groups.
 """
 
 from __future__ import annotations
@@ -36,8 +28,7 @@ def unit_ball(a: torch.Tensor) -> torch.Tensor:
 
 
 def straight_at(pos: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-    """The command [..., 3] that flies straight from ``pos`` at ``goal``, at full speed until the last 20 m, then in
-    proportion to the distance left: the scripted flight before any avoidance."""
+    """The command [..., 3] that flies straight from ``pos`` at ``goal``, at full speed until the last 20 m."""
     to_goal = goal - pos
     d = to_goal.norm(dim=-1, keepdim=True)
     return to_goal / d.clamp_min(1e-6) * torch.clamp(d / 20.0, max=1.0)
@@ -64,8 +55,8 @@ def time_to_collision(d: torch.Tensor, w: torch.Tensor, radius: torch.Tensor) ->
 
 
 def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """`time_to_collision` from ``a = |w|²``, ``b = d·w`` (> 0 while closing) and ``c = |d|² − radius²``: the
-    smaller root of ``a t² − 2 b t + c = 0``."""
+    """`time_to_collision` from ``a = |w|²``, ``b = d·w`` and ``c = |d|² − radius²``: the smaller root of
+    ``a t² − 2 b t + c = 0``."""
     disc = b * b - a * c
     t = (b - disc.clamp_min(0).sqrt()) / a.clamp_min(1e-9)
     inf = torch.full_like(t, float("inf"))
@@ -82,14 +73,14 @@ class ScriptedPolicy:
             raise ValueError(f"avoid must be one of {list(self.AVOID)}, got {avoid!r}")
         self.env, self.repulse, self.avoid = env, repulse, avoid
         self.assignment: torch.Tensor | None = None
-        # candidate velocity changes (m/s): one step's acceleration in every direction, at full and half length
-        c = env.cfg
+        c = env.cfg  # candidate velocity changes (m/s): one step's acceleration in every direction, full and half
         dirs = _sphere(candidates).to(env.device)
         self._dv = torch.cat([torch.zeros(1, 3, device=env.device), dirs, 0.5 * dirs]) * c.a_max * c.dt
         self.margin, self.weight, self.horizon = margin, weight, horizon
 
     def assign(self, td: TensorDictBase) -> torch.Tensor:
-        """Hungarian assignment of active agents to active landmarks [B, M] (min total distance)."""
+        """Hungarian assignment of active agents to active landmarks [B, M] (min total distance; extra agents:
+        the nearest)."""
         env = self.env
         p = td["agents", "position"].cpu().numpy()
         lm = td["landmarks", "position"].cpu().numpy()
@@ -100,7 +91,7 @@ class ScriptedPolicy:
             cost = np.linalg.norm(p[b][ia][:, None] - lm[b][il][None], axis=-1)  # [agents, landmarks]
             rows, cols = linear_sum_assignment(cost)
             out[b, ia[rows]] = il[cols]
-            rest = np.setdiff1d(np.arange(len(ia)), rows)  # more agents than landmarks: nearest
+            rest = np.setdiff1d(np.arange(len(ia)), rows)
             out[b, ia[rest]] = il[cost[rest].argmin(-1)] if len(rest) else out[b, ia[rest]]
         return torch.as_tensor(out, device=env.device)
 
@@ -129,8 +120,7 @@ class ScriptedPolicy:
         others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
 
         def fly(group: str, goal: torch.Tensor) -> torch.Tensor:
-            """A mobile group's command toward ``goal`` [B, n, 3] with this policy's avoidance (every scripted UAV,
-            the scenario's other groups included, avoids the same way)."""
+            """A mobile group's command toward ``goal`` [B, n, 3] with this policy's avoidance."""
             if self.avoid == "rvo":
                 return self.rvo_command(td, straight_at(td[group, "position"], goal) * env.cfg.v_max, group)
             return self._fly(td[group, "position"], goal, others, omask)
@@ -141,41 +131,28 @@ class ScriptedPolicy:
         return td
 
     def rvo_command(self, td: TensorDictBase, v_pref: torch.Tensor, group: str = "agents") -> torch.Tensor:
-        """The velocity command in [-1, 1]^3 [B, n, 3] of the mobile ``group``'s UAVs (default the cooperators): among
-        v_pref [B, n, 3] (m/s) and the candidates within one step's acceleration of their velocity, the one that
-        scores best by ``|v − v_pref| + w / ttc``."""
+        """The command in [-1, 1]^3 [B, n, 3] of ``group``'s UAVs: among v_pref [B, n, 3] (m/s) and the candidates
+        within one step's acceleration of their velocity, the best by ``|v − v_pref| + w / ttc``."""
         env, cfg = self.env, self.env.cfg
         pos, vel, mask = td[group, "position"], td[group, "velocity"], td[group, "mask"]
         B, n, _ = pos.shape
         # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
-        # neighbours: the group's other UAVs (reciprocal), obstacles and every other mobile group (as movers that do
-        # not avoid: the classical baseline's view of the other side, and the one a taught opponent takes of it)
-        bodies, vels, masks, radii, recip = [pos], [vel], [mask], [cfg.r_uav], [1.0]
-        bodies.append(td["obstacles", "position"])
-        vels.append(td["obstacles", "velocity"])
-        masks.append(td["obstacles", "mask"])
-        radii.append(cfg.r_adv)
-        recip.append(0.0)
-        for g in env.groups:
-            if g.mobile and g.name != group:
-                bodies.append(td[g.name, "position"])
-                vels.append(td[g.name, "velocity"])
-                masks.append(td[g.name, "mask"])
-                radii.append(cfg.r_uav)
-                recip.append(0.0)
-        sizes = [b.shape[1] for b in bodies]
-        p_o, v_o = torch.cat(bodies, 1), torch.cat(vels, 1)  # [B, m, 3]
-        m_o = torch.cat(masks, 1).clone()
+        # neighbours: the group's other UAVs (reciprocal), obstacles and every other mobile group (movers that do
+        # not avoid)
+        kinds = [group, "obstacles"] + [g.name for g in env.groups if g.mobile and g.name != group]
+        radii, recip = [cfg.r_uav, cfg.r_adv] + [cfg.r_uav] * (len(kinds) - 2), [1.0] + [0.0] * (len(kinds) - 1)
+        sizes = [td[k, "position"].shape[1] for k in kinds]
+        p_o, v_o = (torch.cat([td[k, key] for k in kinds], 1) for key in ("position", "velocity"))  # [B, m, 3]
+        m_o = torch.cat([td[k, "mask"] for k in kinds], 1)
         rad = torch.cat([torch.full((k,), r) for k, r in zip(sizes, radii)]).to(pos)
         rec = torch.cat([torch.full((k,), r) for k, r in zip(sizes, recip)]).to(pos)
         rel = p_o.unsqueeze(1) - pos.unsqueeze(2)  # [B, n, m, 3]: neighbour j seen from UAV i
         live = m_o.unsqueeze(1) & mask.unsqueeze(-1)
         live[:, :, :n] &= ~torch.eye(n, dtype=torch.bool, device=pos.device)  # not itself
         # the relative velocity a candidate u implies, w = (1 + r) u − (r v_i + v_j): a reciprocal neighbour (r = 1)
-        # takes half the change (RVO's apex). |w|² and d·w from [B, n, K, m] products (two batched matmuls), not
-        # from the [B, n, K, m, 3] tensor of every w
+        # takes half the change. |w|² and d·w from [B, n, K, m] products, not the [B, n, K, m, 3] tensor of every w
         sr = (1.0 + rec).view(1, 1, 1, -1)
         q = rec.view(1, 1, -1, 1) * vel.unsqueeze(2) + v_o.unsqueeze(1)  # [B, n, m, 3]
         uq, ud = cand @ q.transpose(-1, -2), cand @ rel.transpose(-1, -2)  # [B, n, K, m]
@@ -191,10 +168,8 @@ class ScriptedPolicy:
 
 
 class SafetyFilter:
-    """A policy's cooperators' commanded velocities through `ScriptedPolicy.rvo_command` (the same sampled RVO as the
-    classical baseline, with the policy's command as the preferred velocity): a safety filter on the learned
-    controller, reported apart from the policy alone. Wraps anything `loop.run_round` drives (``act``, ``algos``,
-    ``target_groups``, ``env``); every other attribute is the wrapped policy's."""
+    """A safety filter on a learned policy: its cooperators' commands through `ScriptedPolicy.rvo_command` as the
+    preferred velocity. Wraps anything `loop.run_round` drives; every other attribute is the wrapped policy's."""
 
     def __init__(self, policy, **rvo_kw):
         self.policy = policy
@@ -211,7 +186,7 @@ class SafetyFilter:
         return run_round(self.env, self, n_agents, explore=explore)
 
     def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None, group: str = "agents") -> torch.Tensor:
-        """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter [B, n, 3]."""
+        """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter."""
         a = td[group, "action"] if a is None else a
         v_pref = unit_ball(a) * self.policy.env.cfg.v_max  # what the env would fly
         return self.rvo.rvo_command(td, v_pref, group)
@@ -226,31 +201,25 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``flight.teacher=rvo``, `smaddpg_trl.flight`). Each step every UAV of a
-    taught group (the cooperators, and the adversary where ``flight.adversary_algo.teacher_weight`` > 0) gets a label
-    ``(group, "teacher_action")`` that its actor imitates: the filter applied to the actor's greedy command
-    (``label="greedy"``: it only corrects what the filter corrects), to the exploring command (``"executed"``), to
-    straight flight at the observed goal (``"goal"``), or ``"return"`` (greedy inside the goal's arrival radius, goal
-    outside; `_preferred`). In the envs of ``teach`` [B] (whole start-state groups, so that SMADDPG's elite memory
-    compares rollouts flown alike) the filtered exploring command flies, in the others the policy's own, so the
-    labels also cover the states the policy alone reaches (DAgger). ``label=None`` (nothing imitates): the
-    cooperators still fly filtered there, and pay ``cost`` (``flight.intervention_cost``)."""
+    """The filter as a training teacher (``flight.teacher=rvo``). Each step every UAV of a taught group gets a label
+    ``(group, "teacher_action")`` its actor imitates: the filter on the command `_preferred` gives (``label``, as
+    `flight.Label`). In the envs of ``teach`` [B] (whole start-state groups, so that the elite memory compares
+    rollouts flown alike) the filtered command flies, elsewhere the policy's own, so the labels also cover the states
+    the policy alone reaches (DAgger). ``label=None``: nothing imitates; the cooperators still fly filtered there,
+    and pay ``cost``."""
 
     def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
         self.teach, self.label, self.cost = teach.view(-1, 1, 1), label, float(cost)
         learners = {g: lr for a in policy.algos.values() for g, lr in a.learners.items()}
-        # the cooperators always (the filter flies / costs their command); any other mobile group its learner imitates
+        # the cooperators always (the filter flies / costs their command), any other group that imitates
         self.actors = {g: lr.actor for g, lr in learners.items() if g == "agents" or getattr(lr, "teach", False)}
         self.actor = self.actors["agents"]
 
     def _preferred(self, td: TensorDictBase, g: str, actor) -> torch.Tensor:
-        """The command [B, n, 3] the ``greedy`` / ``goal`` / ``return`` label filters: the actor's greedy command,
-        straight flight (`straight_at`) at the goal landmark the UAV observes (``(g, "assigned")``), or the greedy
-        command inside that landmark's arrival radius and straight flight outside it. The goal label points back
-        after a dodge (the greedy label only corrects what the filter corrects: a policy that drifts once the threat
-        has passed is never told to return); ``return`` leaves the policy's own way of sharing a landmark alone. A
-        group with no goal landmark gets the greedy label."""
+        """The command [B, n, 3] a label filters: the actor's greedy one, straight flight at the observed goal
+        landmark (``goal``: it points back after a dodge, which ``greedy`` never asks), or greedy inside the goal's
+        arrival radius and straight outside (``return``). A group with no goal landmark gets the greedy label."""
         def greedy() -> torch.Tensor:
             with torch.no_grad():
                 return actor(td.select(*actor.in_keys)).get((g, "action"))
@@ -266,7 +235,6 @@ class Teacher(SafetyFilter):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         for g, actor in self.actors.items():
             flown = self.filtered(td, group=g)
-            # label None: nothing imitates one, the filter only flies / costs
             own = td[g, "action"]
             if self.label is not None:
                 if self.label == "executed":
@@ -275,11 +243,9 @@ class Teacher(SafetyFilter):
                     cmd = self._preferred(td, g, actor)
                     label = self.filtered(td, cmd, group=g)
                 td[g, "teacher_action"] = label
-                # where the filter changed the command (else the label is the command, clipped to the unit ball as
-                # the env flies it), for `flight.Imitation.teacher_interventions_only`
+                # where the filter changed the (clipped) command, for `Imitation.teacher_interventions_only`
                 td[g, "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
-            if self.cost and g == "agents":  # how far the filter moves the policy's own command (clipped as
-                # the env flies it; `FlightConfig.intervention_cost`), 0 where the filtered command flies
+            if self.cost and g == "agents":  # how far the filter moves the policy's own command, 0 where it flies
                 moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
                 td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
             td[g, "action"] = torch.where(self.teach, flown, own)

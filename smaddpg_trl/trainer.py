@@ -1,6 +1,5 @@
 """The trainer: a run's rounds of Alg. 1 (`loop.run_round`) with the replay buffers, RNG state, checkpoints and
-the run log (metrics.csv, W&B, progress bar, curves) around them. The trained networks are a `Policy`, which
-`evaluate` and `render` load without a trainer.
+the run log around them. The trained networks are a `Policy`, which `evaluate` and `render` load without it.
 """
 
 from __future__ import annotations
@@ -44,15 +43,14 @@ class Side:
                  near_miss: float = 1.0):
         self.algo, self.groups = algo, groups
         self.keys = list(dict.fromkeys(algo.keys()))
-        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`
-        # near-miss replay: priorities fixed when stored, a key of the stored data (a refilled buffer keeps them)
+        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`: priorities stored with the data
         sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
         self.rb = TensorDictReplayBuffer(storage=GatherStorage(buffer_size, device=device), batch_size=batch_size,
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
-        minus ``cost`` times the filter's intervention on their command (the env's reward in ``td`` is untouched)."""
+        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward less ``cost`` times the filter's
+        intervention on their command (``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
@@ -63,13 +61,12 @@ class Side:
             data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
-        # contiguous rows: the env emits batch-last views and the lazy storage copies the layout of the first batch
-        # it gets; without this a sampled transition would be gathered from scattered floats
+        # contiguous rows: the env emits batch-last views, and the lazy storage keeps the layout of its first batch
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
-        """The filled part of the replay buffer and its write cursor. (`ReplayBuffer.state_dict` would save
-        the whole preallocated capacity — ~1 GB at the defaults — however little of it is filled.)"""
+        """The filled part of the replay buffer and its write cursor (`ReplayBuffer.state_dict` saves the whole
+        preallocated capacity)."""
         n = len(self.rb)
         full = n == self.rb.storage.max_size
         data = self.rb.storage[:n] if n else None
@@ -109,7 +106,7 @@ class Trainer:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
                               f"round's rollout groups), got {sorted(groups)}")
         self.start_group = groups.pop() if groups else 1
-        self.teacher = None  # the flight extension: the RVO filter labels (and in whole start groups flies) commands
+        self.teacher = None  # the flight extension: the RVO filter labels commands (and flies some start groups)
         if fl.teacher == TeacherKind.rvo:
             from .scripted import Teacher
 
@@ -125,7 +122,6 @@ class Trainer:
         self.wall = 0.0
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
-    # ------------------------------------------------------------------ rng
     def rng_state(self) -> dict:
         return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
                 "numpy": np.random.get_state()}
@@ -136,7 +132,6 @@ class Trainer:
         random.setstate(s["random"])
         np.random.set_state(s["numpy"])
 
-    # ------------------------------------------------------------------ one round (loop.run_round is Alg. 1)
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
         if n_agents is None:
@@ -144,7 +139,6 @@ class Trainer:
         policy = self.teacher if learn and self.teacher is not None else self.policy
         return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
 
-    # ------------------------------------------------------------------ the `loop.Learner` protocol
     @property
     def updates_per_step(self) -> int:
         return self.cfg.trainer.updates_per_step
@@ -160,15 +154,14 @@ class Trainer:
         return len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames
 
     def update(self) -> dict[str, torch.Tensor]:
-        """Alg. 1 lines 16-25: one local update of every side (`GroupLearner.update`), each from its own buffer."""
+        """Alg. 1 lines 16-25: one local update of every side, each from its own buffer."""
         out: dict[str, torch.Tensor] = {}
-        for s in self.sides.values():  # every loss key names its group, so the sides' keys never meet
+        for s in self.sides.values():  # every loss key names its group
             out.update(s.algo.update(s.rb.sample()))
         return out
 
-    # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
-        """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
+        """Everything but the replay buffers (they have their own file)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
@@ -189,7 +182,7 @@ class Trainer:
             self.set_rng_state(state["rng"])
 
     def load_replay(self, ckpt: Path, state: dict) -> bool:
-        """Refill the replay buffers from the file ``last.pt`` names; False (buffers left empty) if there is none."""
+        """Refill the replay buffers from the file ``last.pt`` names; False if there is none."""
         name = state.get("replay")
         path = ckpt.parent / name if name else None
         if path is None or not path.exists():
@@ -200,7 +193,7 @@ class Trainer:
         return True
 
     def checkpoint(self, name: str = "last.pt", replay: bool = False) -> Path:
-        """``checkpoints/<name>``, with the replay buffers in their own file if ``replay`` (`write_checkpoint`)."""
+        """``checkpoints/<name>``, with the replay buffers in their own file if ``replay``."""
         buffers = {k: s.buffer_state() for k, s in self.sides.items()} if replay else None
         return write_checkpoint(self.run_dir / "checkpoints", name, self.state_dict(), buffers, self.episode)
 
@@ -215,7 +208,6 @@ class Trainer:
             raise TrainingDiverged(f"non-finite values {where} ({', '.join(bad)}): training "
                                    f"stopped; {kept}. Lower algo.lr or algo.reward_scale, or set algo.max_grad_norm")
 
-    # ------------------------------------------------------------------ the run
     def train(self, logger=None) -> dict:
         tr = self.cfg.trainer
         log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.has_adv,

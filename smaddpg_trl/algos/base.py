@@ -1,11 +1,9 @@
 """The DDPG family: one `GroupLearner` per TensorDict group, and the `Algorithm` plug-in interface.
 
-A `GroupLearner` is a DDPG learner of one group: per-slot (or shared) actor and critic networks, TorchRL's
-`DDPGLoss` masked by the group's mask, soft-updated targets, Adam and `AdditiveGaussianModule` exploration; its
-`update` is the whole DDPG step. An `Algorithm` owns the learners of the groups it controls and decides which
-reward a group learns from, whether its critic is centralised, and what happens around the updates (SMADDPG's
-central sync and global network). Adding an algorithm is one file in this package (a subclass with `@register`)
-and one yaml in ``conf/algo/``.
+A `GroupLearner` is the DDPG learner of one group; its `update` is the whole DDPG step. An `Algorithm` owns the
+learners of its side's groups and decides which reward a group learns from, whether its critic is centralised, and
+what happens around the updates. Adding an algorithm is one file here (a subclass with `@register`) and one yaml in
+``conf/algo/``.
 """
 
 from __future__ import annotations
@@ -25,16 +23,15 @@ from ..modules.sets import ego_groups
 
 
 class Backend(str, Enum):
-    """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to float rounding)."""
+    """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to rounding)."""
 
     auto = "auto"  # fused, and compiled at a minibatch of >= COMPILE_BATCH
-    fused = "fused"  # `modules.fused`: the networks as batched matmuls on DDPGLoss's own tensors
+    fused = "fused"  # `modules.fused`: batched matmuls on DDPGLoss's own tensors
     compiled = "compiled"  # the fused losses and their backward through torch.compile
-    torchrl = "torchrl"  # DDPGLoss itself (the reference; also where no fused form exists)
+    torchrl = "torchrl"  # DDPGLoss itself (the reference)
 
 
-COMPILE_BATCH = 512
-"""`Backend.auto` compiles from this minibatch size on (where the compile's warm-up pays)."""
+COMPILE_BATCH = 512  # `Backend.auto` compiles from this minibatch size on (where the warm-up pays)
 
 
 @dataclass
@@ -54,16 +51,14 @@ class AlgoConfig:
     buffer_size: int = 200_000
     max_grad_norm: float | None = None
     share_params: bool = False
-    """One actor and one critic shared by a group's slots instead of one per slot (a shared centralised critic
-    also reads the slot's one-hot index)."""
+    """One actor and one critic shared by a group's slots (a shared joint critic also reads the slot's index)."""
     backend: Backend = Backend.auto
-    """The losses' implementation (`Backend`), chosen once when the learner is built."""
+    """The losses' implementation, chosen once when the learner is built."""
     set_attention: bool = False
-    """A set group's networks (`SetNet`) also read each set through an attention readout beside mean/max pooling."""
+    """A set group's networks (`SetNet`) also read each set through attention beside mean/max pooling."""
     policy_ema: float | None = None
-    """Rate of an average of the actor's parameters (SoftUpdate's rule after every step) that greedy acting uses
-    instead of the latest actor; null: the latest. Averaging smooths the actor where the critic's gradient is
-    mostly noise (near a goal). Training acts with the latest actor plus noise either way."""
+    """Rate of an average of the actor's parameters (SoftUpdate's rule) that greedy acting uses; null: the latest
+    actor. It smooths the actor where the critic's gradient is mostly noise (near a goal)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -92,8 +87,8 @@ def register(cls):
 
 
 def pad_slots(current: dict, stored: dict) -> dict:
-    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s: the first rows
-    are the stored ones, the rest keep ``current``'s values (for the caller to fill, e.g. from θ_N)."""
+    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, the rest of the rows
+    kept from ``current`` (for the caller to fill, e.g. from θ_N)."""
     out = {}
     for k, v in stored.items():
         cur = current.get(k)
@@ -105,10 +100,9 @@ def pad_slots(current: dict, stored: dict) -> dict:
 
 
 class GroupLearner:
-    """DDPG learner of one group (``"agents"``, ``"adversary"``, ``"speaker"``).
-
-    ``centralised``: MADDPG's critic over every agent of every group. ``imitation`` (`flight.Imitation`): the
-    actor also imitates the training teacher's labels."""
+    """DDPG learner of one group: actor and critic (per slot or shared), `DDPGLoss` masked by the group's mask,
+    soft-updated targets, Adam and Gaussian exploration. ``centralised``: MADDPG's critic over every agent of every
+    group. ``imitation`` (`flight.Imitation`): the actor also imitates the training teacher's labels."""
 
     def __init__(self, cfg: AlgoConfig, env, group: str, *, reward_key: str = "reward", centralised: bool = False,
                  device: torch.device, total_steps: int, imitation: Imitation | None = None):
@@ -145,13 +139,12 @@ class GroupLearner:
         self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end,
                                             annealing_num_steps=max(total_steps, 1), action_key=(group, "action"),
                                             device=device)
-        self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the `active` slots
+        self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the ``active`` slots
         self.active: torch.Tensor | None = None
 
     def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
-        """One DDPG step on a minibatch; returns the detached losses (no host sync). ``peers`` (group ->
-        `GroupLearner`, both sides'): a joint critic's TD target takes the other agents' next actions from their
-        target policies (MADDPG)."""
+        """One DDPG step on a minibatch; the detached losses. ``peers`` (group -> `GroupLearner`, both sides'): a
+        joint critic's TD target takes the other agents' next actions from their target policies."""
         g = self.group
         if len(self.joint) > 1:
             if peers is None:
@@ -183,13 +176,13 @@ class GroupLearner:
 
     @property
     def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase] | None:
-        """The stacked per-slot parameters of the actor and the critic; None for a set group (one shared net)."""
+        """The stacked per-slot parameters of the actor and the critic; None for a set group."""
         if self.spec.sets:
             return None
         return self.actor.module[0].params, self.critic[-1].module.params
 
     def keys(self) -> list:
-        """What the replay buffer keeps for this learner: every group its critic reads, now and next."""
+        """What the replay buffer keeps for this learner."""
         out = []
         for h in self.joint:
             obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
@@ -203,26 +196,25 @@ class GroupLearner:
 
     @torch.no_grad()
     def target_act(self, td: TensorDictBase) -> TensorDictBase:
-        """The target policy's action, written into ``td`` (MADDPG's critics take every agent's next action)."""
+        """The target policy's action, written into ``td``."""
         with self.loss.target_actor_network_params.to_module(self.actor):
             return self.actor(td)
 
     @torch.no_grad()
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
         params = self.ema if (self.ema is not None and not explore) else None
-        if self.spec.sets:  # a `SetNet` actor: its module
+        if self.spec.sets:
             if params is None:
                 td = self.actor(td)
             else:
                 with params.to_module(self.actor):
                     td = self.actor(td)
-        else:  # a flat group: the stacked weights through `fused.mlp`, the module's numbers bit for bit without
-            # `MultiAgentMLP`'s vmap and TensorDict calls
+        else:  # the stacked weights through `fused.mlp`: the module's numbers bit for bit, without its overhead
             w = layers(params if params is not None else self.loss.actor_network_params)
             obs = td.get((self.group, "observation"))  # [*, n, d]
-            if w[0][0].dim() == 2:  # one network shared by the slots, on the module's own layout
+            if w[0][0].dim() == 2:  # one network shared by the slots
                 a = torch.tanh(mlp(w, obs))
-            else:  # per-slot weights [n, out, in]: the agent dim leads, one baddbmm per layer
+            else:  # per-slot weights [n, out, in]: the agent dim leads
                 x = obs.movedim(-2, 0)
                 a = torch.tanh(mlp(w, x.reshape(x.shape[0], -1, x.shape[-1])))
                 a = a.reshape(*x.shape[:-1], a.shape[-1]).movedim(0, -2)
@@ -244,45 +236,40 @@ class GroupLearner:
         self.opt_actor.load_state_dict(state["opt_actor"])
         self.opt_critic.load_state_dict(state["opt_critic"])
         self.noise.load_state_dict(state["noise"])
-        if self.ema is not None:  # a checkpoint written without the average starts it from the loaded actor
+        if self.ema is not None:  # a checkpoint without the average starts it from the loaded actor
             src = state.get("policy_ema") or self.actor_params
             torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src, self._ema)])
 
 
 @dataclass
 class RoundInfo:
-    """What the trainer hands a side's algorithm at the end of a round of ``num_envs`` episodes."""
+    """What a side's algorithm gets at the end of a round: the env output at its assign step and the targets it
+    chose then [B, n], each episode's task return of its target group [B] and scale [B], and each slot's task
+    return (the paper's per-agent R^seq) and flight return (eq. 20 to its landmark) [B, n]."""
 
     decision: TensorDictBase | None
-    """The env output at the step this side chose its targets (its ``assign_step``), or None."""
     targets: torch.Tensor | None
-    """The targets chosen then [B, n] (n: the slots of the side's target group)."""
     returns: torch.Tensor
-    """Each episode's task return of the side's target group (mean over its active slots) [B]."""
     n_agents: torch.Tensor
-    """Each episode's scale [B]."""
     slot_task: torch.Tensor | None = None
-    """Each slot's own task return [B, n] (the per-agent R^seq of the paper's elite memory)."""
     slot_flight: torch.Tensor | None = None
-    """Each slot's flight return (eq. 20 to the landmark it was given) [B, n]."""
 
 
 class Algorithm:
-    """Plug-in interface. Subclasses set ``name``, ``config_class`` and override the hooks they need."""
+    """Plug-in interface. Subclasses set ``name``, ``config_class`` and override the hooks they need.
+    ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``: the algorithm
+    assigns the personality action of its ``target_group``."""
 
     name: str = ""
     config_class: type = AlgoConfig
     centralised: bool = False
     start_group: int = 1
-    """>1: the trainer runs each start state this many times in a training round (rollout groups)."""
     needs_personality: bool = False
-    """The algorithm assigns targets: the side must hold a group with a personality action."""
     target_group: str | None = None
-    """The group whose personality action `choose_targets` sets (None: it sets none)."""
 
     @classmethod
     def supports(cls, groups: list) -> str | None:
-        """Why this algorithm cannot learn these groups (`Group`s of one side), or None if it can."""
+        """Why this algorithm cannot learn these `Group`s of one side, or None if it can."""
         if cls.needs_personality and not any(g.personality for g in groups):
             return (f"{cls.name} assigns targets, but none of the groups {[g.name for g in groups]} takes a "
                     f"personality action")
@@ -297,20 +284,19 @@ class Algorithm:
         self.peers: dict[str, GroupLearner] = dict(self.learners)
 
     def connect(self, learners: dict[str, GroupLearner]) -> None:
-        """Every side's learners, by group (the trainer calls this once both sides exist)."""
+        """Every side's learners, by group."""
         self.peers = dict(learners)
 
     def reward_key(self, group: str) -> str:
-        """The reward a group's critic learns from (the scenario's task reward by default)."""
+        """The reward a group's critic learns from."""
         return "reward"
 
     def loss_keys(self) -> list[str]:
-        """Names of the losses `update` and `end_round` report (metrics.csv columns, checked for NaN/Inf)."""
+        """Names of the losses `update` and `end_round` report (metrics.csv columns)."""
         return [f"{g}/{k}" for g, lr in self.learners.items()
                 for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
 
     def taught(self) -> bool:
-        """Some learner of this side imitates the training teacher's labels."""
         return any(lr.teach for lr in self.learners.values())
 
     def diag_keys(self) -> list[str]:
@@ -321,12 +307,11 @@ class Algorithm:
         """Replay-buffer keys the updates read."""
         return [k for lr in self.learners.values() for k in lr.keys()]
 
-    # ------------------------------------------------------------------ hooks the trainer calls
     def begin_round(self, td: TensorDictBase) -> None:
-        """After the reset of a round (e.g. agents that appear start from the central parameters)."""
+        """After the reset of a round."""
 
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor | None:
-        """Personality actions of `target_group` [B, n] at the assign step; None: the env's default (nearest)."""
+        """Personality actions of ``target_group`` [B, n] at the assign step; None: the env's default."""
         return None
 
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
@@ -335,14 +320,13 @@ class Algorithm:
         return td
 
     def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """One `GroupLearner.update` of every group of this side on one minibatch."""
         out = {}
         for lr in self.learners.values():
             out.update(lr.update(batch, self.peers))
         return out
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
-        """After the episodes of a round end (SMADDPG trains its global network here)."""
+        """After the episodes of a round end."""
         return {}
 
     def step_exploration(self, frames: int = 1) -> None:
@@ -350,7 +334,7 @@ class Algorithm:
             lr.step_exploration(frames)
 
     def parameters(self) -> list[torch.Tensor]:
-        """Every trained tensor (the NaN/Inf guard checks these once a round)."""
+        """Every trained tensor (the NaN/Inf guard checks them)."""
         return [p for lr in self.learners.values() for p in lr.actor_params + lr.critic_params]
 
     def finite(self) -> torch.Tensor:
@@ -366,9 +350,8 @@ class Algorithm:
             lr.load_state_dict(state["learners"][g])
 
     def load_policy(self, state: dict) -> None:
-        """Load what acting needs (evaluate, render) into learners built for more agent slots than the run had.
-        Without central parameters to start new slots from this loads only when no group's slot count changed
-        (SMADDPG starts them from θ_N)."""
+        """Load what acting needs into learners built for more agent slots than the run had; without central
+        parameters to start new slots from, only where no group's slot count changed."""
         for g, lr in self.learners.items():
             stored = state["learners"][g]["loss"]
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):

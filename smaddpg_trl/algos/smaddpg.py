@@ -1,17 +1,13 @@
-"""SMADDPG (paper §4, Alg. 1): goal-conditioned local DDPG networks with a central parameter network, and a
-Seq2Seq global network that assigns the targets. It learns either side: the cooperators, or deception's adversary
-(a one-UAV side whose personality action is the landmark it flies to).
+"""SMADDPG (paper §4, Alg. 1): goal-conditioned local DDPG networks with central parameters, and a Seq2Seq
+global network that assigns the targets. It learns either side: the cooperators, or deception's adversary.
 
-* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained every step
-  on the flight reward (eq. 20 to the UAV's assigned target) and soft-synced both ways with the central
-  parameters after every update (eqs. 8-9, `CentralSync`); slots that appear when the scale grows start from the
-  central parameters. The side's other groups (the speaker) are plain DDPG learners on their task reward.
+* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained every step on
+  the flight reward (eq. 20 to the assigned target) and soft-synced both ways with the central parameters after
+  every update (eqs. 8-9, `CentralSync`); new slots start from them. The side's other groups are plain DDPG.
 * Global network (`PointerSeq2Seq`): at the side's assign step it maps the UAVs' observations and the landmarks
-  (with the flags the side may see and what the other side's UAVs show about each) to one target per UAV, sampled
-  while training and greedy in evaluation, held for the episode. After every round the episodes enter the elite
-  memory M (`EliteEpisodeBuffer`) with per-slot credit (the paper's R^seq: each slot's return against the same
-  slot's in the other rollouts of its start state), and the network takes ``global_updates`` weighted
-  maximum-likelihood steps (eq. 10) on it. The local networks train during the rollout, the global one after it.
+  to one target per UAV, held for the episode. After every round the episodes enter the elite memory M with
+  per-slot credit (each slot's return against the same slot's in the other rollouts of its start state), and the
+  network takes ``global_updates`` weighted maximum-likelihood steps (eq. 10) on it.
 """
 
 from __future__ import annotations
@@ -61,22 +57,19 @@ class SMADDPGConfig(AlgoConfig):
     the same slot in the other rollouts of its start state, both signs (POMO's shared per-start-state baseline);
     no memory."""
     assign_step: int | None = None
-    """Step at which this side's global network assigns (null: the group's own default, `Group.assign_step`, else
-    ``scenario.assign_step``). Deception's adversary, which must read the goal off the cooperators' flight,
-    defaults to step 10."""
+    """Step at which this side's global network assigns (null: `Group.assign_step`, else ``scenario.assign_step``)."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
-        # the local actors are synced with θ_N after every update and new slots start from θ_N: an average of
-        # one slot's iterates would not be the actor that the central sync and the scale schedule maintain
+        # the local actors follow θ_N (the sync, new slots): an average of one slot's iterates would not
         return AlgoConfig.checks(a) + [(a.policy_ema is None, "policy_ema", "null for smaddpg (its local actors "
                                         "follow the central parameters θ_N)", a.policy_ema)]
 
 
 def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tensor, v_max: float,
                       hidden: tuple[str, ...] = ()) -> torch.Tensor:
-    """What the pointer decoder scores: each landmark's position (arena-normalised), velocity and the
-    scenario's flags (goal, colour) that the deciding group may see (``hidden`` ones left out) [B, L, f]."""
+    """What the pointer decoder scores: each landmark's position (arena-normalised), velocity and the flags the
+    deciding group may see (not ``hidden``) [B, L, f]."""
     lm = td.get("landmarks")
     feats = [(lm.get("position") - center) / half, lm.get("velocity") / v_max]
     for k in sorted(lm.keys()):
@@ -87,9 +80,8 @@ def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tens
 
 
 def other_uav_features(td: TensorDictBase, groups: list[str], scale: float, v_max: float) -> torch.Tensor:
-    """Per landmark, what the UAVs of ``groups`` (the other side) show about it [B, L, 3]: the closest one's
-    distance / scale, how many are within 20 m, and the fastest closing speed / v_max (someone flying at it).
-    A pooling over those UAVs, so its size does not depend on how many there are."""
+    """Per landmark, what the other side's UAVs show about it [B, L, 3]: the closest one's distance / scale, how many
+    are within 20 m, the fastest closing speed / v_max (a pooling: the size does not depend on their number)."""
     lm = td.get(("landmarks", "position"))  # [B, L, 3]
     pos = torch.cat([td.get((g, "position")) for g in groups], 1)  # [B, U, 3]
     vel = torch.cat([td.get((g, "velocity")) for g in groups], 1)
@@ -112,7 +104,6 @@ class SMADDPG(Algorithm):
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps, imitation=None):
         specs = {g.name: g for g in env.groups}
-        # the group this side assigns: its UAV group with a personality action (agents, or the adversary)
         self.target_group = next(g for g in groups if specs[g].personality)
         super().__init__(cfg, env, groups, device, total_steps, imitation)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
@@ -134,26 +125,23 @@ class SMADDPG(Algorithm):
         if cfg.memory not in EliteEpisodeBuffer.MODES:
             raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
-        # per-slot credit compares each slot with its start group: rank=raw is Alg. 1's episode return
         self.slot_credit = cfg.credit == "slot" and cfg.rank == "relative"
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         tg = self.target_group
         self.local = self.learners[tg]
-        # a set group's network is shared by its slots already (θ_i = θ_N): nothing to sync
-        params = self.local.mlp_params
+        params = self.local.mlp_params  # None for a set group: one network shared by its slots, nothing to sync
         self.syncs = [CentralSync(p, tau) for p in params] if params is not None else []
-        self.local.central = self.syncs  # eqs. 8-9 after every local update (`GroupLearner.update`)
+        self.local.central = self.syncs  # eqs. 8-9 after every local update
         self.M = specs[tg].size
         self.scenario = env.scenario
         w = env.world
         self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
         self._scale = float(env.cfg.distance_scale)
         self.hidden = tuple(env.scenario.hidden_flags.get(tg, ()))
-        # the other side's UAVs, pooled per landmark (what an adversary reads the goal from)
         self.others = [g.name for g in env.groups if g.mobile and g.name not in groups]
         self.context = env.scenario.global_context if env.scenario.global_context in groups else None
         self.shared = tg in env.scenario.shared_reward
-        # one UAV per target on this side (the cooperators of planning/deception): the Hungarian gap is defined
+        # one UAV per target: the Hungarian gap is defined
         self.one_to_one = env.scenario.unique_targets and specs[tg].size > 1
         self._fake = env.fake_tensordict()
         obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
@@ -172,7 +160,7 @@ class SMADDPG(Algorithm):
         return super().loss_keys() + [f"{self._prefix}loss_{'pg' if self.cfg.global_loss == 'reinforce' else 'nll'}"]
 
     def diag_keys(self) -> list[str]:
-        mle = self.cfg.global_loss == "mle"  # the ablation keeps no memory
+        mle = self.cfg.global_loss == "mle"
         keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")] if mle else []
         if self.one_to_one:
             keys.append(f"{self._prefix}assign_ratio")
@@ -182,7 +170,7 @@ class SMADDPG(Algorithm):
 
     @property
     def _prefix(self) -> str:
-        """Column prefix of the global network's numbers: ``global/`` (``global_<group>/`` on the adversary side)."""
+        """Column prefix of the global network's numbers: ``global/``, ``global_<group>/`` on the adversary side."""
         return "global/" if self.target_group == "agents" else f"global_{self.target_group}/"
 
     def begin_round(self, td: TensorDictBase) -> None:
@@ -196,7 +184,7 @@ class SMADDPG(Algorithm):
     def _inputs(self, td: TensorDictBase):
         tg = self.target_group
         obs = td.get((tg, "observation"))
-        if self.context:  # the same side's per-slot knowledge (the speaker's goal colours) joins each token
+        if self.context:  # the same side's per-slot knowledge (the speaker's goal colours)
             ctx = td.get((self.context, "observation"))
             obs = torch.cat([obs, ctx.reshape(*obs.shape[:2], -1)], -1)
         lm = landmark_features(td, *self._lm_norm, hidden=self.hidden)
@@ -248,17 +236,15 @@ class SMADDPG(Algorithm):
         return {**out, **self.diagnostics(info.decision, truth)}
 
     def _reinforce(self, info: RoundInfo, obs, mask, lm, lm_mask) -> dict[str, torch.Tensor]:
-        """The ablation ``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the round's
-        active picks, A_i the slot's credit (as ``credit=slot``, both signs, in units of its mean |A|), taken as PPO's
-        clipped importance-weighted surrogate for ``global_updates`` steps."""
+        """``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the active picks, A_i the
+        slot's credit (both signs), as PPO's clipped surrogate for ``global_updates`` steps: the steps stay near the
+        sampler, and an ε-pick of tiny probability with a negative credit cannot drive its log-probability to −∞."""
         signal, group = self._slot_signal(info)
         adv = slot_advantages(signal, mask, group, causal=self.scenario.unique_targets)
-        with torch.no_grad():  # what the picks were sampled from (the ε-mixture of the network before this update)
+        with torch.no_grad():  # what the picks were sampled from (the ε-mixture)
             behaviour = self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets, epsilon=self.cfg.assign_epsilon)
         losses = []
         for _ in range(self.cfg.global_updates):
-            # importance-weighted and clipped (PPO's surrogate): several steps on one round stay near the sampler, and
-            # an ε-pick of tiny probability with a negative credit cannot drive its log-probability to −∞
             r = (self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets) - behaviour).exp()
             surr = torch.minimum(r * adv, r.clamp(1 - self.CLIP, 1 + self.CLIP) * adv)
             loss = -(surr * mask).sum() / mask.sum().clamp_min(1)
@@ -271,8 +257,8 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:
-        """How good this round's *greedy* assignment is: over the Hungarian optimum where targets are
-        one-to-one, the fraction of right picks where the scenario knows them (and the memory's label accuracy)."""
+        """This round's greedy assignment against the Hungarian optimum (one-to-one targets) and the true targets
+        (where the scenario knows them)."""
         p, out = self._prefix, {}
         greedy = self.choose_targets(decision, explore=False)
         mask = decision.get((self.target_group, "mask"))
@@ -288,7 +274,7 @@ class SMADDPG(Algorithm):
         return out
 
     def memory_accuracy(self) -> torch.Tensor:
-        """Weighted fraction of the memory's labels that are the right landmark (where the scenario knows it)."""
+        """Weighted fraction of the memory's labels that are the right landmark."""
         num = den = torch.tensor(0.0, device=self.device)
         for scale in self.elite.scales:
             m = self.elite.entries(scale)
@@ -300,15 +286,9 @@ class SMADDPG(Algorithm):
         return num / den.clamp_min(1e-8)
 
     def _credit(self, info: RoundInfo, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(episode rank [B], per-slot weights [B, M]) of a round.
-
-        ``credit=slot``: slot i's signal is its own task return, or — where the team shares one task reward
-        (deception's cooperators: every slot's task return is the same number) — its own flight return to the
-        landmark it was given, which carries the distance part of the assignment; it is compared with slot i
-        of the other rollouts of the same start state, and where targets are one-to-one pick i is also
-        credited with the later slots' outcomes, which it constrains (`slot_weights`, ``causal``).
-        ``credit=episode``: the episode's
-        (raw or relative) return ranks it and every pick has weight 1."""
+        """(episode rank [B], per-slot weights [B, M]): per-slot credit (`slot_weights`; with one-to-one targets pick
+        i is also credited with the later slots' outcomes, which it constrains), else the episode's return ranks it
+        and every pick weighs 1."""
         signal, group = self._slot_signal(info)
         if self.slot_credit:
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
@@ -317,8 +297,8 @@ class SMADDPG(Algorithm):
         return rank, mask.float()
 
     def _slot_signal(self, info: RoundInfo) -> tuple[torch.Tensor, torch.Tensor]:
-        """(each slot's credit signal [B, M], each episode's start-state group [B]): the slot's own task return, or
-        its flight return where the side shares one task reward."""
+        """(each slot's credit signal [B, M], each episode's start-state group [B]): the slot's task return, or its
+        flight return where the side shares one task reward (every slot's task return is then the same number)."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
         return (info.slot_flight if self.shared else info.slot_task), group
 
@@ -342,9 +322,8 @@ class SMADDPG(Algorithm):
         self.seen = state["seen"].to(self.device)
 
     def load_policy(self, state: dict) -> None:
-        """A policy at any scale: the trained slots keep their parameters, the slots beyond them start from the
-        central parameters θ_N (SPEC §3's scale-up), the global network is scale-free. Only the acting part is
-        loaded (no optimisers, replay or elite memory): for evaluate and render, not for training on."""
+        """The acting part at any scale (evaluate, render): slots beyond the trained ones start from θ_N, the global
+        network is scale-free."""
         trained = state["seen"].numel()
         for g, lr in self.learners.items():
             lr.loss.load_state_dict(pad_slots(lr.loss.state_dict(), state["learners"][g]["loss"]))

@@ -1,13 +1,8 @@
-"""The elite-episode memory M of SMADDPG's global network (Alg. 1 lines 15, 27–28).
+"""The elite-episode memory M of SMADDPG's global network (Alg. 1 lines 15, 27–28), and the credit it ranks by.
 
-Each entry is one episode's (global observation sequence, personality action sequence, value),
-padded to ``max_agents`` with a mask. The memory keeps the top-K entries *per scale* (an episode
-at N = 6 never competes with one at N = 12), each scale in a TorchRL `TensorDictReplayBuffer`
-whose `TensorDictMaxValueWriter` keeps the best entries by ``rank_key``.
-
-What the rank compares is the caller's choice (SPEC §3): `rank_values` gives the paper's raw
-episode return (``mode="raw"``), or the return relative to the mean of the K rollouts that share a
-start state (``mode="relative"``, as POMO does for routing), which compares like with like.
+Each entry is one episode's (observation sequence, personality actions, value), padded to ``max_agents`` with a
+mask. The memory keeps K entries per scale (an episode at N = 6 never competes with one at N = 12), each scale in a
+TorchRL `TensorDictReplayBuffer`.
 """
 
 from __future__ import annotations
@@ -19,12 +14,8 @@ from torchrl.data.replay_buffers.samplers import RandomSampler
 
 
 def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | None = None) -> torch.Tensor:
-    """Values to rank episodes by.
-
-    returns: [E] episode returns. mode ``"raw"``: the returns themselves (Alg. 1). ``"relative"``:
-    the return minus the mean return of the episodes with the same ``group`` id [E] (same start
-    state); a group of one gets 0.
-    """
+    """Values to rank episodes [E] by: ``"raw"``, the returns (Alg. 1), or ``"relative"``, the return minus the
+    mean of the episodes with the same start state (``group`` [E], as POMO); trailing dims are kept apart."""
     if mode == "raw":
         return returns
     if mode != "relative":
@@ -32,7 +23,7 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
     if group is None:
         raise ValueError("mode='relative' needs the start-state group id of every episode")
     ids, inv = torch.unique(group, return_inverse=True)
-    shape = (len(ids), *returns.shape[1:])  # trailing dims (per-slot returns [E, n]) are kept apart
+    shape = (len(ids), *returns.shape[1:])
     sums = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(0, inv, returns)
     counts = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(
         0, inv, torch.ones_like(returns))
@@ -41,15 +32,10 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
 
 def slot_advantages(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor,
                     causal: bool = False) -> torch.Tensor:
-    """Per-agent credit (the paper's R^seq = (r_0 … r_{N−1}), compared like with like), both signs [E, n].
-
-    values: [E, n] each slot's return; mask: [E, n] bool (active slots); group: [E] start-state ids.
-    Slot i's advantage A_i is its return minus the mean return of slot i over the episodes of its start
-    state. With ``causal`` (one-to-one targets, where pick i also decides what is left for the slots after
-    it) pick i is credited with A_i + A_{i+1} + … + A_{n−1}, the outcomes it can influence (reward-to-go
-    along the decoding order); otherwise with A_i alone. In units of the mean |credit| over the active slots
-    of all the episodes given (scale-free across rewards).
-    """
+    """Per-agent credit (the paper's R^seq), both signs [E, n]: slot i's return ``values`` minus slot i's mean over
+    the episodes of its start state (``group`` [E]). With ``causal`` (one-to-one targets: pick i decides what is
+    left for the later slots) pick i gets A_i + … + A_{n−1}, the reward-to-go along the decoding order. In units of
+    the mean |credit| over the active slots (``mask``)."""
     adv = rank_values(values.float(), "relative", group) * mask
     if causal:
         adv = (adv.flip(-1).cumsum(-1).flip(-1)) * mask
@@ -58,20 +44,14 @@ def slot_advantages(values: torch.Tensor, mask: torch.Tensor, group: torch.Tenso
 
 
 def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, causal: bool = False) -> torch.Tensor:
-    """The elite memory's per-pick weights in eq. 10: the positive part of `slot_advantages` (a pick no better
-    than its group's mean gets 0)."""
+    """The elite memory's per-pick weights in eq. 10: the positive part of `slot_advantages`."""
     return slot_advantages(values, mask, group, causal).clamp_min(0.0)
 
 
 class EliteEpisodeBuffer:
-    """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1's all-time
-    elite) or the most recent ones offered (``mode="recent"``: the memory refreshes, so labels the policy
-    has since improved on age out instead of being imitated forever).
-
-    Entries are TensorDicts of batch ``[E]`` with at least ``"n_agents"`` (int64 [E]) and
-    ``rank_key`` ([E] float); everything else (e.g. ``"observation"`` [E, M, d], ``"mask"``
-    [E, M], ``"target"`` [E, M], per-slot ``"weight"`` [E, M]) is stored as given.
-    """
+    """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1) or the latest
+    offered (``"recent"``: labels the policy has since improved on age out). Entries are TensorDicts [E] with at
+    least ``"n_agents"`` and ``rank_key``; everything else is stored as given."""
 
     MODES = ("best", "recent")
 
@@ -99,9 +79,9 @@ class EliteEpisodeBuffer:
         return sum(len(b) for b in self._buffers.values())
 
     def extend(self, episodes: TensorDictBase) -> None:
-        """Offer episodes; per scale, only those that beat the current K-th best are kept."""
+        """Offer episodes, split by scale."""
         n = episodes.get("n_agents")
-        for scale in torch.unique(n).tolist():  # a handful of scales, not a loop over episodes
+        for scale in torch.unique(n).tolist():
             self._buffer(int(scale)).extend(episodes[n == scale].to(self.device))
 
     def entries(self, n_agents: int) -> TensorDictBase | None:
@@ -127,7 +107,7 @@ class EliteEpisodeBuffer:
     def state_dict(self) -> dict:
         return {"capacity": self.capacity, "rank_key": self.rank_key, "mode": self.mode,
                 "scales": {n: self.entries(n).cpu() for n, b in self._buffers.items() if len(b)},
-                # the FIFO cursor (TensorDictMaxValueWriter has no state_dict: "best" rebuilds its heap on extend)
+                # the FIFO cursor ("best"'s writer has no state: it rebuilds its heap on extend)
                 "writers": {n: b.writer.state_dict() for n, b in self._buffers.items()
                             if len(b) and self.mode == "recent"}}
 
@@ -138,5 +118,5 @@ class EliteEpisodeBuffer:
         for n, data in state["scales"].items():
             b = self._buffer(int(n))
             b.extend(TensorDict(data).to(self.device) if isinstance(data, dict) else data)
-            if self.mode == "recent" and n in state.get("writers", {}):  # the FIFO cursor: which entry ages next
+            if self.mode == "recent" and n in state.get("writers", {}):
                 b.writer.load_state_dict(state["writers"][n])

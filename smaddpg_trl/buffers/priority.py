@@ -1,10 +1,6 @@
-"""A replay sampler that draws each stored transition in proportion to a priority stored with it (the flight
-extension's near-miss replay, `FlightConfig.near_miss_priority`).
-
-TorchRL's `PrioritizedSampler` needs its C++ sum tree, which the torchrl 0.14 wheel's extension does not provide
-against torch 2.13. These priorities are fixed when a transition is stored (no TD-error updates), so no tree is
-needed: one `torch.multinomial` over the stored priority column draws a minibatch exactly (alpha 1, no importance
-weights), and a buffer refilled from a checkpoint samples as before.
+"""A replay sampler that draws each transition in proportion to a priority stored with it (the flight extension's
+near-miss replay). TorchRL's `PrioritizedSampler` needs a C++ sum tree the torchrl 0.14 wheel lacks against torch
+2.13; fixed priorities need none: one `torch.multinomial` over the stored column, and a refilled buffer keeps them.
 """
 
 from __future__ import annotations

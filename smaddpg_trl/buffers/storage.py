@@ -1,8 +1,5 @@
-"""The replay buffers' storage: TorchRL's `LazyTensorStorage` with a faster minibatch read.
-
-The parent reads a minibatch with TensorDict's advanced indexing (``storage[index]``), which costs several times the
-copy itself. `GatherStorage.get` reads one ``index_select`` per stored tensor for a 1-D index tensor (what a sampler
-returns) and leaves every other read (slices, the checkpoint's ``storage[:n]``) to the parent.
+"""The replay buffers' storage: `LazyTensorStorage` whose minibatch read (a sampler's 1-D index) is one
+``index_select`` per tensor, not TensorDict's advanced indexing (several times the copy); other reads as the parent's.
 """
 
 from __future__ import annotations

@@ -1,22 +1,17 @@
-"""The central parameter network of SMADDPG's local network and its two-way soft sync (eqs. 8–9).
+"""The central parameters θ_N of SMADDPG's local network and their two-way soft sync (eqs. 8–9).
 
-After each local update, Alg. 1 (lines 22–25) visits the agents i = 0 … N−1 in order and does
+After each local update Alg. 1 (lines 22–25) visits the agents i = 0 … N−1 in order:
 
-    θ_N ← τ θ_i + (1 − τ) θ_N          (eq. 8: the central parameters absorb agent i)
+    θ_N ← τ θ_i + (1 − τ) θ_N          (eq. 8: the centre absorbs agent i)
     θ_i ← τ θ_N + (1 − τ) θ_i          (eq. 9: agent i is pulled toward the updated centre)
 
-for the actor and the critic parameters. The visit is sequential, so agent i sees a centre that
-has already absorbed agents 0 … i. `CentralSync` computes exactly that sequential result in closed
-form, with no Python loop over agents: with c_i the number of active agents up to i,
+Agent i thus sees a centre that has absorbed agents 0 … i. With c_i the number of active agents up to i,
 
-    θ_N^(i) = (1−τ)^{c_i} θ_N + τ Σ_{j<=i active} (1−τ)^{c_i − c_j} θ_j
+    θ_N^(i) = (1−τ)^{c_i} θ_N + τ Σ_{j<=i active} (1−τ)^{c_i − c_j} θ_j,
 
-is one small lower-triangular matrix product over the agent dim. Inactive agent slots (beyond the current scale) take no
-part and keep their parameters. `spawn` starts the parameters of newly appearing agents from θ_N,
-as SPEC §3 asks for a scale-up.
-
-Why not TorchRL's `SoftUpdate`: it lerps a target towards its source network one-to-one; here
-one central network exchanges with N stacked agents in a prescribed order.
+one lower-triangular matrix product over the agent dim, so `CentralSync` computes the sequential result with no
+loop over agents. Inactive slots take no part. TorchRL's `SoftUpdate` does not fit: it lerps one target towards one
+source, where here one centre exchanges with N stacked agents in a prescribed order.
 """
 
 from __future__ import annotations
@@ -26,14 +21,8 @@ from tensordict import TensorDictBase
 
 
 class CentralSync:
-    """Two-way soft sync between stacked per-agent parameters and one central copy.
-
-    Args:
-        local: parameters with a leading agent dim ``[n_slots, ...]`` (e.g. from
-            ``TensorDict.from_modules(*nets, as_module=True)`` or `MultiAgentMLP.params`).
-        tau: the soft-update rate τ of eqs. 8–9, in (0, 1].
-        central: the central parameters (no agent dim); defaults to the mean of `local`.
-    """
+    """Two-way soft sync between ``local`` parameters with a leading agent dim ``[n_slots, ...]`` and one central
+    copy (default: their mean), at rate ``tau`` in (0, 1]."""
 
     def __init__(self, local: TensorDictBase, tau: float, central: TensorDictBase | None = None):
         if not 0.0 < tau <= 1.0:
@@ -52,16 +41,12 @@ class CentralSync:
         dev = next(iter(self.central.values(True, True))).device
         a = torch.ones(self.n_slots, device=dev) if active is None else active.to(dev).float()
         c = torch.cumsum(a, 0)  # active agents visited up to and including i
-        # no "any agent active?" check: it would be a host sync per update, and with none active
-        # W = 0 and keep = 1, so the update below leaves every parameter as it is
-        # θ_N^(i) = keep_i θ_N + Σ_j W_ij θ_j with W_ij = τ (1−τ)^{c_i − c_j} a_j for j <= i:
-        # a lower-triangular [n, n] matrix, stable for every τ in (0, 1] (0^0 = 1 at τ = 1)
+        # no "any agent active?" check (a host sync): with none active W = 0 and keep = 1, nothing changes.
+        # W_ij = τ (1−τ)^{c_i − c_j} a_j for j <= i, stable for every τ in (0, 1] (0^0 = 1 at τ = 1)
         keep = (1.0 - tau) ** c
         expo = (c.view(-1, 1) - c.view(1, -1)).clamp_min(0.0)
         W = torch.tril(tau * (1.0 - tau) ** expo) * a.view(1, -1)
-
-        # every parameter tensor at once: the slots' flattened tensors side by side [n, P] (the columns do not mix,
-        # so this is eqs. 8-9 tensor by tensor, in a handful of ops instead of six per tensor)
+        # every parameter tensor at once, flattened side by side [n, P] (the columns do not mix)
         keys = list(self.central.keys(True, True))
         local = [self.local.get(k).data.view(self.n_slots, -1) for k in keys]  # views: copying in writes θ_i
         centre = [self.central.get(k).view(1, -1) for k in keys]
@@ -74,7 +59,7 @@ class CentralSync:
 
     @torch.no_grad()
     def spawn(self, slots: torch.Tensor) -> None:
-        """Start the agents in `slots` (bool [n_slots] or indices) from the central parameters."""
+        """Start the agents in ``slots`` (bool [n_slots] or indices) from the central parameters (a scale-up)."""
         idx = slots.nonzero().squeeze(-1) if slots.dtype == torch.bool else slots
         for key, th_n in self.central.items(True, True):
             self.local.get(key).data[idx] = th_n

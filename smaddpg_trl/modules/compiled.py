@@ -1,5 +1,5 @@
-"""Inductor's partition hook for the compiled losses (`fused.compile_losses`), in its own module: importing
-Inductor costs ~1 s, paid only by a run that compiles, and Inductor's cache pickles this class by its import path."""
+"""Inductor's partition hook for the compiled losses, in its own module: importing Inductor costs ~1 s, paid only
+by a run that compiles, and Inductor's cache pickles this class by its import path."""
 
 from __future__ import annotations
 

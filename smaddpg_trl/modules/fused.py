@@ -1,11 +1,9 @@
 """DDPG's losses for a group's networks as batched matmuls: the `fused` and `compiled` backends.
 
 TorchRL's `DDPGLoss` (`make_ddpg_loss`) is the definition and the `torchrl` backend; the tests pin these losses and
-their gradients to it. On small per-slot MLPs its cost is not arithmetic: every forward swaps a parameter TensorDict
-into the module, `MultiAgentMLP` runs through `vmap`, and the batch is copied and re-keyed. Here the four networks
-(actor, critic and their targets) are read as lists of stacked ``[n_slots, out, in]`` weights, the very tensors
-`DDPGLoss` holds (so optimisers, targets, `CentralSync` and checkpoints see no difference), and each layer of every
-slot is one ``baddbmm`` over the agent dim. `ddpg_losses` picks the implementation once, when a learner is built.
+their gradients to it. On small per-slot MLPs its cost is overhead (a parameter swap per forward, `vmap`, batch
+copies). Here the four networks are read as stacked ``[n_slots, out, in]`` weights, the very tensors `DDPGLoss` holds
+(optimisers, targets, `CentralSync` and checkpoints see no difference), each layer one ``baddbmm`` over the slots.
 """
 
 from __future__ import annotations
@@ -30,16 +28,14 @@ def layers(params) -> list[tuple[Tensor, Tensor]]:
 
 
 def linear(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
-    """``x`` [n, B, in] through per-slot weights [n, out, in] (one ``baddbmm``) or one shared [out, in] (one
-    matmul over all n B rows): [n, B, out]."""
+    """``x`` [n, B, in] through per-slot weights [n, out, in] or one shared [out, in]: [n, B, out]."""
     if w.dim() == 3:
         return torch.baddbmm(b.unsqueeze(-2), x, w.transpose(-1, -2))
     return F.linear(x, w, b)
 
 
 def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = None) -> Tensor:
-    """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out], all n slots in one matmul per layer.
-    ``first``: the first layer's pre-activation, if the caller has it (then ``x`` is not read)."""
+    """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out]; ``first``: layer 0's pre-activation, if known."""
     last = len(layers) - 1
     for i, (w, b) in enumerate(layers):
         x = first if i == 0 and first is not None else linear(x, w, b)
@@ -49,21 +45,19 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
 
 
 def td0_target(r: Tensor, terminated: Tensor, gamma: float, reward_scale: float, q2: Tensor) -> Tensor:
-    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), the group's reward and terminated flags already
-    in ``q2``'s layout."""
+    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), all in ``q2``'s layout."""
     if reward_scale != 1.0:
         r = r * reward_scale
     return r + gamma * (1.0 - terminated.to(q2.dtype)) * q2
 
 
 def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
-    """DDPGLoss's masked mean: select, not multiply (a padded slot may hold non-finite values), over the active
-    entries."""
+    """DDPGLoss's masked mean: select, not multiply (a padded slot may hold non-finite values)."""
     return torch.where(mask, x, torch.zeros((), dtype=x.dtype, device=x.device)).sum() / mask.sum().clamp_min(1)
 
 
 def _networks(obj, loss: DDPGLoss) -> None:
-    """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``: the very tensors DDPGLoss trains."""
+    """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``."""
     obj.actor = layers(loss.actor_network_params)
     obj.critic = layers(loss.value_network_params)
     obj.target_actor = layers(loss.target_actor_network_params)
@@ -71,31 +65,21 @@ def _networks(obj, loss: DDPGLoss) -> None:
 
 
 def compile_losses(fn):
-    """``torch.compile`` (Inductor) of a fused loss function of tensors, forward and backward.
-
-    The backward saves what eager autograd saves (each ReLU's output, `compiled.EagerSaves`) rather than what the
-    min-cut partition picks, a bool mask per ReLU, which the CPU kernels write far slower than floats.
-    ``dynamic=False``: the minibatch size is fixed."""
+    """``torch.compile`` of a fused loss function, forward and backward. The backward saves each ReLU's output, as
+    eager autograd does (`compiled.EagerSaves`), not the min-cut's bool masks, which CPU kernels write far slower."""
     from .compiled import EagerSaves
 
     return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
 
 class _Fused:
-    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``: ``losses`` is a function of
-    tensors alone, which `compile` can hand to ``torch.compile``."""
+    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``, which a subclass defines:
+    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
 
     _compiled = None
 
-    def inputs(self, batch) -> tuple:
-        raise NotImplementedError
-
-    def losses(self, *args) -> tuple[Tensor, Tensor]:
-        raise NotImplementedError
-
     def compile(self) -> None:
-        """Run ``losses`` (and its backward) compiled from the next call on; if compiling fails (no C++ compiler)
-        the eager losses, the same numbers, take over with one warning."""
+        """Compile ``losses`` from the next call on; if that fails (no C++ compiler) the eager ones take over."""
         self._compiled = compile_losses(self.losses)
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
@@ -111,13 +95,10 @@ class _Fused:
 
 
 class FusedDDPG(_Fused):
-    """`DDPGLoss(delay_actor=True, delay_value=True, loss_function="l2")` with a TD(0) target and a loss mask for
-    an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``, per slot or shared.
-
-    ``__call__(batch, reward_scale)`` returns ``(loss_actor, loss_value)``, DDPGLoss's numbers, the actor loss
-    through detached critic parameters (one backward of their sum trains both). Two exact savings: the critic's
-    first layer is split, ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; and the current inputs are
-    not masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
+    """`make_ddpg_loss`'s DDPGLoss for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``:
+    ``(loss_actor, loss_value)``, the actor loss through detached critic parameters (one backward of the sum trains
+    both). Exact savings: ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; the current inputs are not
+    masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
 
     def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
         _networks(self, loss)
@@ -153,16 +134,15 @@ class FusedDDPG(_Fused):
 
 
 def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
-    """A `SetNet` head (Linear/ReLU layers) through detached parameters (DDPGLoss's actor loss reads the critic so)."""
+    """A `SetNet` head through detached parameters (as DDPGLoss's actor loss reads the critic)."""
     for layer in seq:
         x = F.linear(x, layer.weight.detach(), layer.bias.detach()) if isinstance(layer, torch.nn.Linear) else layer(x)
     return x
 
 
 class FusedSetDDPG(_Fused):
-    """The same losses for a group whose actor and critic are `SetNet`s (the deception adversary), the critic's set
-    embedding computed once for both losses. The target networks are copies of the modules that read the loss's
-    own target tensors (updated in place by the soft update and by checkpoint loads)."""
+    """The same losses for `SetNet` actor and critic (the deception adversary), the critic's set embedding computed
+    once for both. The target networks are module copies that read the loss's own target tensors."""
 
     def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
                  gamma: float):
@@ -197,15 +177,14 @@ class FusedSetDDPG(_Fused):
 
 
 class FusedJointDDPG(_Fused):
-    """The same losses for MADDPG's centralised critic (`JointInput` + a `MultiAgentMLP`) of a flat group: every
-    group's masked ``[observation, sets, action]`` in one joint vector x [B, F].
+    """The same losses for MADDPG's centralised critic (`JointInput` + `MultiAgentMLP`) of a flat group, on the
+    joint vector x [B, F] of every group's masked ``[observation, sets, action]``.
 
-    DDPGLoss runs the critic on n copies of x [B, n, F]; here layer 0 reads x once (``W_x x + b``, plus the slot's
-    one-hot column for a shared critic). In the actor loss the copies differ only in their gradients (slot c's
-    carries a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
-    ``W_c a_c − (W_c a_c).detach()``, zero in value. The other groups' next actions are in the batch
-    (`GroupLearner.update` writes them); this group's come from its own target actor. ``rotate`` (the
-    agent-centric layout): slot c's copy is a permutation P_c of x, read through the column-permuted W P_c."""
+    DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus the slot's one-hot
+    column for a shared critic). In the actor loss the copies differ only in their gradients (slot c's carries
+    a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
+    ``W_c a_c − (W_c a_c).detach()``, zero in value. The other groups' next actions are in the batch; this group's
+    come from its target actor. ``rotate``: slot c's copy is a permutation P_c of x, read through W P_c."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):
@@ -219,12 +198,11 @@ class FusedJointDDPG(_Fused):
         self.F = sum(width)
         off = sum(w for g, w in zip(joint, width) if joint.index(g) < joint.index(own))
         per = own.obs_dim + own.action_dim
-        # where slot c's action sits in x: [n, a]
         dev = self.critic[0][0].device
         self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
                         + torch.arange(own.action_dim)).to(dev)
         self.n = own.size
-        self.own = joint.index(own)  # the critic's own group's place in ``self.joint`` (and in `inputs`' parts)
+        self.own = joint.index(own)
         # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
         self.inv = None
         if rotate is not None and any(rotate):
@@ -240,8 +218,7 @@ class FusedJointDDPG(_Fused):
         self.own_cols = self.act_idx if self.inv is None else torch.gather(self.inv, 1, self.act_idx)
 
     def _parts(self, td, own: bool = True) -> tuple:
-        """Every joint group's (observation, sets, action, mask) in ``td``; the critic's own group's action left
-        out (None) when ``own`` is false (the next state's: its own target actor computes it)."""
+        """Every joint group's (observation, sets, action, mask); without ``own`` this group's action is None."""
         return tuple((td.get((name, "observation")), tuple(td.get((name, k)) for k in sets),
                       td.get((name, "action")) if own or name != self.group else None, td.get((name, "mask")))
                      for name, sets in self.joint)
@@ -255,7 +232,7 @@ class FusedJointDDPG(_Fused):
         return torch.cat(out, -1)
 
     def _first(self, layers, x: Tensor) -> Tensor:
-        """Layer 0's pre-activation for every slot [n, B, h] (or [1, B, h] for one shared critic without ids)."""
+        """Layer 0's pre-activation for every slot [n, B, h] ([1, B, h] for one shared critic without ids)."""
         w, b = layers[0]
         wx = w[..., : self.F]
         if self.inv is not None:  # slot c's copy through W P_c: [n, F, h]
@@ -307,7 +284,7 @@ def soft_update(targets: list[Tensor], sources: list[Tensor], tau: float) -> Non
 
 
 class TorchRLLosses:
-    """The `torchrl` backend: TorchRL's `DDPGLoss` itself (the reference), the reward scaled in the batch first."""
+    """The `torchrl` backend: `DDPGLoss` itself, the reward scaled in the batch first."""
 
     def __init__(self, loss: DDPGLoss, group: str, reward_key: str):
         self.loss, self.key = loss, ("next", group, reward_key)
@@ -321,8 +298,8 @@ class TorchRLLosses:
 
 def ddpg_losses(backend: str, loss: DDPGLoss, actor, critic, spec, joint: list | None, reward_key: str,
                 gamma: float, slot_ids: bool = False, rotate: tuple[bool, ...] | None = None):
-    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)`` for ``backend`` (``fused``, ``compiled`` or
-    ``torchrl``); ``joint``: a centralised critic's groups. A set group's joint critic has no fused form: DDPGLoss."""
+    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)`` for ``backend``; ``joint``: a centralised
+    critic's groups. A set group's joint critic has no fused form: DDPGLoss."""
     g = spec.name
     if backend == "torchrl" or (joint is not None and spec.sets):
         return TorchRLLosses(loss, g, reward_key)

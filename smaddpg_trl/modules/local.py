@@ -1,9 +1,8 @@
 """The local DDPG networks on TorchRL (paper §4.1): per-slot actors μ(o_i; θ_i^μ) and critics Q(o_i, a_i; θ_i^Q).
 
-Flat groups use `MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim, run with `vmap`), set groups
-a permutation-invariant `SetNet`, all in `TensorDictModule`s on the env's group keys. `make_ddpg_loss` is TorchRL's
-`DDPGLoss` (TD(0), γ) masked by the group's mask, so padded slots never enter a loss; a centralised critic's inputs
-are multiplied by the mask first, so junk in padded slots cannot reach an active agent's Q either.
+Flat groups use `MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim), set groups a `SetNet`, all
+in `TensorDictModule`s on the env's group keys. `make_ddpg_loss` is TorchRL's `DDPGLoss` (TD(0)) masked by the
+group's mask; critic inputs are multiplied by the mask, so junk in padded slots cannot reach an active agent's Q.
 """
 
 from __future__ import annotations
@@ -44,10 +43,8 @@ class _MaskedInput(nn.Module):
 def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                share_params: bool = False, group: str = "agents", sets: tuple = (), relate: tuple = (),
                attend: bool = False, device="cpu") -> TensorDictModule:
-    """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot.
-
-    ``sets``: the group's set observations ``(key, size, features)`` (`Group.sets`): the actor is then a
-    permutation-invariant `SetNet` shared by the group's slots (the deception adversary: one slot)."""
+    """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot; with ``sets``
+    (`Group.sets`) a `SetNet` shared by the group's slots."""
     if sets:
         net = SetNet(obs_dim, [f for _, _, f in sets], action_dim, hidden=hidden, depth=depth,
                      relate=_pairs(sets, relate), attend=attend).to(device)
@@ -65,14 +62,8 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
                 share_params: bool = False, centralised: bool = False, group: str = "agents", sets: tuple = (),
                 relate: tuple = (), attend: bool = False, joint: list | None = None, ego: bool = False,
                 device="cpu") -> TensorDictSequential:
-    """Q: (observation, action) -> ``(group, "state_action_value")``; ``centralised`` for MADDPG.
-
-    ``joint`` (MADDPG as in Lowe et al.): the env's groups (`Group`s) whose every slot's observation, sets
-    and action the critic reads (`JointInput`), both sides included; each slot of this group keeps its
-    own critic parameters; ``ego``: slot c's copy lists its own group (and its paired group) from slot c on
-    (`JointInput`'s ``rotate``, the agent-centric layout).
-    ``sets`` (local critic of a set group): a `SetNet` over observation, sets, action.
-    """
+    """Q: (observation, action) -> ``(group, "state_action_value")``. ``joint`` (MADDPG): the `Group`s whose every
+    slot the critic reads (`JointInput`; ``ego``: its agent-centric ``rotate``); ``sets``: a `SetNet` critic."""
     out = [(group, "state_action_value")]
     if joint:
         keys = []
@@ -105,18 +96,15 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
 
 def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gamma: float,
                    group: str = "agents", reward_key: str = "reward") -> DDPGLoss:
-    """TorchRL's DDPGLoss on a group, masked by ``(group, "mask")``.
-
-    The data must carry ``("next", group, "done")`` / ``"terminated"`` at the reward's shape
-    ``[*, n_slots, 1]`` (see `expand_done`), as TorchRL's multi-agent examples do.
-    """
+    """TorchRL's DDPGLoss on a group, masked by ``(group, "mask")``; the data carries ``("next", group, "done")`` /
+    ``"terminated"`` at the reward's shape (`expand_done`)."""
     loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True,
                     loss_function="l2")
     loss.set_keys(state_action_value=(group, "state_action_value"), reward=(group, reward_key),
                   done=(group, "done"), terminated=(group, "terminated"))
     loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
     loss.loss_mask_key = (group, "mask")
-    # the targets follow `fused.soft_update` (SoftUpdate's rule in one foreach call), not a TorchRL updater object
+    # the targets follow `fused.soft_update` (SoftUpdate's rule in one foreach call)
     for k in loss._has_update_associated:
         loss._has_update_associated[k] = True
     return loss

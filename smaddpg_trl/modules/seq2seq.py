@@ -1,20 +1,14 @@
-"""SMADDPG's global network (paper §4.2, eq. 10): a Seq2Seq pointer network.
+"""SMADDPG's global network (paper §4.2, eq. 10): a Seq2Seq pointer network from the N active agents'
+observations (and the landmarks) to one landmark per agent.
 
-It maps the sequence of the N active agents' observations (plus the landmarks it may point at) to
-the sequence of personality actions — one landmark per agent:
+* encoder: an MLP embedding per agent, then self-attention over the agents (padded slots masked);
+* landmark keys: an MLP embedding per landmark, cross-attending to the encoded agents;
+* pointer decoder: agents choose in index order; agent i's query is its code plus the mean embedding of the
+  landmarks already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked
+  while an untaken one remains: a target is picked at most once when targets suffice.
 
-* encoder: an MLP embedding of each agent's observation, then self-attention over the agents
-  (padded slots masked), so each agent's code sees the whole formation;
-* landmark keys: an MLP embedding of each landmark, cross-attending to the encoded agents;
-* pointer decoder: agents choose in index order; agent i's query is its code plus the mean
-  embedding of the landmarks already chosen, scored against the landmark keys
-  (``C · tanh(q·k/√H)``, as in Bello et al.'s pointer networks). A landmark that is taken is
-  masked while an untaken active landmark remains, so *a target is picked at most once when
-  targets suffice*, and no landmark is left unassigned while a UAV is free.
-
-Teacher-forced scoring (`log_prob`, the eq. 10 likelihood) runs all positions in parallel — the
-"already chosen" masks and context are prefix sums of the given actions; sampling runs the
-N-step loop (once per assignment, not per env step).
+Teacher-forced scoring (`log_prob`) runs all positions in parallel from prefix sums of the given actions; sampling
+runs the N-step loop (once per assignment).
 """
 
 from __future__ import annotations
@@ -35,7 +29,6 @@ class PointerSeq2Seq(nn.Module):
     def __init__(self, obs_dim: int, landmark_dim: int, hidden: int = 64, heads: int = 4, layers: int = 2,
                  clip: float = 10.0, unique: bool = True):
         super().__init__()
-        # unique: the at-most-once mask (one-to-one tasks); off where agents may share a target
         self.hidden, self.clip, self.unique = hidden, clip, unique
         self.agent_embed = _mlp(obs_dim, hidden)
         layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
@@ -46,7 +39,6 @@ class PointerSeq2Seq(nn.Module):
         self.k = nn.Linear(hidden, hidden)
         self.ctx = nn.Linear(hidden, hidden, bias=False)
 
-    # ------------------------------------------------------------------ encoding
     def encode(self, obs, mask, lm, lm_mask):
         """obs [B,N,d], mask [B,N] bool, lm [B,L,dl], lm_mask [B,L] bool -> codes [B,N,H], keys, lm codes."""
         h = self.encoder(self.agent_embed(obs), src_key_padding_mask=~mask)
@@ -61,17 +53,13 @@ class PointerSeq2Seq(nn.Module):
         return s.masked_fill(~allowed, NEG)
 
     def allowed_given(self, prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
-        """Landmarks agent i may pick given the choices of agents before it.
-
-        prev: [B, N, L] float, 1 where landmark l was taken by an active agent before i.
-        """
+        """Landmarks agent i may pick, ``prev`` [B, N, L] marking those taken by active agents before i."""
         if not self.unique:
             return lm_mask.unsqueeze(1).expand_as(prev)
         taken = prev > 0
         free_left = (lm_mask.unsqueeze(1) & ~taken).any(-1, keepdim=True)
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
-    # ------------------------------------------------------------------ scoring (eq. 10)
     def log_prob(self, obs, mask, lm, lm_mask, actions, epsilon: float = 0.0):
         """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel; with
         ``epsilon`` under `act`'s sampling distribution (1 − ε)·p + ε·uniform over the allowed landmarks."""
@@ -94,15 +82,11 @@ class PointerSeq2Seq(nn.Module):
         w = mask.to(lp.dtype) if weight is None else weight * mask
         return -((lp * w).sum() / w.sum().clamp_min(1e-8))
 
-    # ------------------------------------------------------------------ decoding
     @torch.no_grad()
     def act(self, obs, mask, lm, lm_mask, greedy: bool = False, generator: torch.Generator | None = None,
             epsilon: float = 0.0):
-        """Choose a landmark for every agent: (actions [B, N] int64, log-probs [B, N]).
-
-        Sampling draws from (1 − ε)·p + ε·uniform over the allowed landmarks: after maximum likelihood
-        on the elite memory p becomes nearly deterministic, and without ε no new assignment would ever
-        be tried (the mask still holds, so the at-most-once rule is kept)."""
+        """A landmark for every agent: (actions [B, N] int64, log-probs [B, N]). Sampling draws from
+        (1 − ε)·p + ε·uniform over the allowed landmarks: once p fits the elite memory it is nearly deterministic."""
         B, N = mask.shape
         L = lm.shape[1]
         h, keys, e = self.encode(obs, mask, lm, lm_mask)

@@ -1,17 +1,11 @@
 """Set-based and joint networks for the DDPG family's actors and critics.
 
-* `SetNet` — a DeepSets network (Zaheer et al. 2017) for a group whose observation includes sets
-  (the deception adversary sees *every* cooperator and every landmark, as MPE's adversary does).
-  Each element passes a shared MLP φ; the elements are pooled by a masked mean and a masked max
-  (presence = the element's last feature), and the pooled codes join the flat observation (and, in a
-  critic, the action) in an MLP head. The output does not depend on the order of the elements nor
-  on how many there are, so a policy trained at N = 6 runs at N = 12. No well-kept library ships a
-  masked DeepSets block for TensorDict inputs (TorchRL's `MultiAgentMLP` pools nothing; BenchMARL's
-  `Deepsets` model needs its own model config stack), hence this small module.
-* `JointInput` — the input of a MADDPG critic as in Lowe et al. (2017): every agent's observation
-  (and sets) and action, of every group in the env (both sides: speaker *and* listeners, cooperators
-  *and* adversary), masked where a slot is inactive, flattened into one vector and given to each of
-  the critic's slots.
+* `SetNet`: DeepSets (Zaheer et al. 2017) for a group that observes sets (the deception adversary sees every
+  cooperator and landmark). Each element passes a shared MLP φ, the codes are pooled by masked mean and max, and
+  join the flat observation (and a critic's action) in an MLP head: independent of the elements' order and number,
+  so a policy trained at N = 6 runs at N = 12. TorchRL's `MultiAgentMLP` pools nothing, hence this module.
+* `JointInput`: a MADDPG critic's input (Lowe et al. 2017): every agent's masked observation, sets and action, of
+  every group of both sides, flattened into one vector given to each of the critic's slots.
 """
 
 from __future__ import annotations
@@ -43,7 +37,7 @@ def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
 
 def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     """Masked softmax over the element dim (-2) of logit [*, S, 1], the weighted sum of x [*, S, f]: [*, f]
-    (an empty set reads 0: a finite fill keeps the softmax and its gradient free of NaN)."""
+    (an empty set reads 0; a finite fill keeps the softmax free of NaN)."""
     w = torch.softmax(logit.masked_fill(present <= 0, -1e9), -2) * present
     return (w * x).sum(-2)
 
@@ -51,30 +45,21 @@ def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torc
 class SetNet(nn.Module):
     """``forward(obs [*, d], *sets [*, S_k, f_k], *extra [*, e_j]) -> [*, out]``.
 
-    Args:
-        obs_dim: size of the flat observation.
-        set_dims: feature size of each set (the first 3 features are the element's position relative to the
-            observer, the last one its presence flag, 0 or 1).
-        out_dim: output size.
-        extra_dim: total size of the flat inputs after the sets (a critic's action).
-        relate: pairs ``(i, j)`` of set indices: every element of set i also pools, through its own MLP, over
-            the elements of set j *as seen from it* (their position relative to it and their other
-            features), before set i is pooled — so the network can tell which landmark the cooperators
-            are gathering at, which independent pooling of the two sets cannot express.
-        attend: each set also gets an attention readout (one learned score per element, a masked softmax over
-            the set, the weighted sum of the elements' raw features and codes): a soft pick of one element
-            whose position the head reads directly — "fly to the landmark the cooperators gather at" is a
-            selection, which mean and max pooling of the codes express only indirectly.
+    ``set_dims``: each set's feature size (features 0-2: the element's position relative to the observer; the
+    last: its presence flag). ``extra_dim``: the flat inputs after the sets (a critic's action). ``relate``: pairs
+    ``(i, j)`` of sets: each element of set i also pools over set j's elements as seen from it, before set i is
+    pooled (which landmark the cooperators gather at, which independent pooling cannot express). ``attend``: an
+    attention readout per set (a masked softmax of one score per element, the weighted sum of features and codes):
+    a soft pick of one element, whose position the head reads directly.
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
                  depth: int = 2, set_hidden: int = 32, relate: tuple = (), attend: bool = False):
         super().__init__()
         self.n_sets, self.relate, self.attend = len(set_dims), tuple(relate), bool(attend)
-        # φ runs once per element (B x set size rows): a narrow φ keeps the set group's update cheap
         self.phi = nn.ModuleList(_phi(f, set_hidden) for f in set_dims)
-        # one linear layer + ReLU per pair, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
-        # so the B x S_i x S_j pair tensor is only a broadcast difference, never a matmul input
+        # per pair one linear layer + ReLU, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
+        # so the B x S_i x S_j pair tensor is a broadcast difference, never a matmul input
         pair_hidden = set_hidden // 2
         self.pair = nn.ModuleList(nn.Linear(set_dims[j] - 1, pair_hidden) for _, j in self.relate)
         self.mix = nn.ModuleList(nn.Sequential(nn.Linear(set_hidden + 2 * pair_hidden, set_hidden), nn.ReLU())
@@ -87,8 +72,7 @@ class SetNet(nn.Module):
         return self.head(torch.cat([self.embed(obs, *rest[: self.n_sets]), *rest[self.n_sets :]], -1))
 
     def embed(self, obs: torch.Tensor, *sets: torch.Tensor) -> torch.Tensor:
-        """The flat observation and every set's pooled code, before the head: [*, obs_dim + 2 c n_sets] (a
-        critic's value and actor losses share it, `FusedSetDDPG`)."""
+        """The flat observation and every set's pooled code, before the head (`FusedSetDDPG` shares it)."""
         codes = [phi(s) for phi, s in zip(self.phi, sets)]  # [*, S_k, c] per element
         for (i, j), pair, mix in zip(self.relate, self.pair, self.mix):
             a, b = sets[i], sets[j]  # [*, S_i, f_i], [*, S_j, f_j]
@@ -97,9 +81,8 @@ class SetNet(nn.Module):
             # [*, S_j, h] = W_p p_j + W_x x_j + b; absent elements at −inf, so that relu(· − v) is 0 for them
             u = pair(b[..., :-1]).masked_fill(present <= 0, float("-inf"))
             v = a[..., :3] @ w_p.T  # [*, S_i, h] = W_p p_i
-            # j's elements seen from each i, relu(u_j − v_i), pooled over j by their mean and their max (as `_pool`).
-            # The max needs no pair tensor: max_j relu(u_j − v_i) = relu(max_j u_j − v_i) (both maps are monotone);
-            # only the mean builds the [*, S_i, S_j, h] tensor (it was most of the adversary's update)
+            # j's elements seen from each i, relu(u_j − v_i), pooled over j by mean and max (as `_pool`). The max
+            # needs no pair tensor: max_j relu(u_j − v_i) = relu(max_j u_j − v_i) (both maps are monotone)
             mean = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2)).sum(-2) / present.sum(-2, keepdim=True).clamp_min(1.0)
             seen = torch.cat([mean, torch.relu(u.amax(-2, keepdim=True) - v)], -1)  # [*, S_i, 2h]
             codes[i] = mix(torch.cat([codes[i], seen], -1))
@@ -111,29 +94,20 @@ class SetNet(nn.Module):
 
 
 class JointInput(nn.Module):
-    """Concatenate every group's masked ``[observation, *sets flattened, action]`` into one vector
-    [*, F] and repeat it for the ``n_slots`` slots of the critic's own group: [*, n_slots, F].
+    """Every group's masked ``[observation, *sets flattened, action]`` in one vector [*, F], repeated for the
+    ``n_slots`` slots of the critic's own group (index ``own`` in ``layout``): [*, n_slots, F].
 
-    ``layout``: for each group, in the order of the inputs, how many set tensors follow its
-    observation; each group's inputs are ``observation, *sets, action, mask``. ``own``: the index in
-    ``layout`` of the critic's own group. Slot i's copy carries the gradient of slot i's action only (the
-    other slots' actions enter it detached, with the same values): in the actor loss, where DDPGLoss puts
-    the current policy's action in every slot of the group, each agent is then moved by ∇_{a_i} Q_i alone,
-    as in Lowe et al.'s eq. 5 — not also by the other agents' Q_j, whose dependence on a_i is whatever the
-    critics fitted (listeners with rewards of their own: none).
-
-    ``rotate`` (`ego_groups`): for each group, whether slot c's copy lists that group's slots from c on
-    (c, c + 1, …, c − 1) instead of from 0 — the agent-centric ("ego") layout: a critic shared by the slots finds
-    its own agent's observation and action, and its paired slot's (the per-listener speaker's), at the same
-    inputs whichever slot it evaluates, instead of having to route them by the one-hot index. Every agent's
-    observation and action is still in every copy; only their order differs.
+    ``layout``: per group, how many set tensors follow its observation (its inputs: ``observation, *sets, action,
+    mask``). Slot i's copy carries the gradient of slot i's action only: in the actor loss each agent is moved by
+    ∇_{a_i} Q_i alone, as in Lowe et al.'s eq. 5, not by the other agents' Q_j. ``slot_ids``: each slot's one-hot
+    index appended (one critic shared by the slots still gives each agent its own Q). ``rotate`` (`ego_groups`): per
+    group, whether slot c's copy lists its slots from c on (c, c + 1, …, c − 1), the agent-centric layout, so that a
+    shared critic finds its own agent (and its paired slot) at the same inputs whichever slot it evaluates.
     """
 
     def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False, own: int | None = None,
                  rotate: tuple[bool, ...] | None = None):
         super().__init__()
-        # slot_ids: append each slot's one-hot index, so that one critic shared by the slots still gives each
-        # agent its own Q (listeners have rewards of their own)
         self.layout, self.n_slots, self.slot_ids, self.own = layout, n_slots, slot_ids, own
         self.rotate = tuple(rotate) if rotate is not None else (False,) * len(layout)
 
@@ -173,8 +147,7 @@ class JointInput(nn.Module):
 
 def ego_groups(joint, group: str) -> tuple[bool, ...]:
     """`JointInput`'s ``rotate`` for the critic of ``group``: its own group and the group paired with it slot by
-    slot (`Group.mask_like`: communication's per-listener speaker and its listeners), when they have several
-    slots; a group of another size (deception's one adversary) keeps its order."""
+    slot (`Group.mask_like`: communication's speaker and listeners), when they have several slots."""
     own = next(g for g in joint if g.name == group)
     return tuple(g.size == own.size > 1 and (g.name == group or g.mask_like == group or own.mask_like == g.name)
                  for g in joint)

@@ -15,10 +15,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
+
+import torch
 
 
 def pinned(algo: str) -> list[str]:
@@ -34,8 +40,6 @@ def threads() -> int:
 def train_config(overrides: list[str]):
     """The composed training config with ``overrides``. This module imports smaddpg_trl only inside its functions,
     so that ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
-    from pathlib import Path
-
     from hydra import compose, initialize_config_dir
 
     import smaddpg_trl
@@ -49,15 +53,11 @@ def train_config(overrides: list[str]):
 
 def _sync(device: str):
     """What to call before reading the clock (a CUDA step is queued when ``env.step`` returns)."""
-    import torch
-
     return (lambda: torch.cuda.synchronize(device)) if torch.device(device).type == "cuda" else (lambda: None)
 
 
 def clustered_points(world, gen):
     """Positions [3, E, B] of every body in one of three tight balls per env (4 m spread): a crowded layout."""
-    import torch
-
     lo, span = (world.center - world.half).view(3, 1, 1), (2 * world.half).view(3, 1, 1)
     c = lo + span * torch.rand(3, 3, world.B, generator=gen)  # three centres per env
     pick = torch.randint(0, 3, (world.E, world.B), generator=gen)
@@ -67,8 +67,6 @@ def clustered_points(world, gen):
 def clustered_restorer(env):
     """Put ``env``'s world in the clustered layout and return a function that restores it (contacts spread a
     cluster within a few steps, so every timed step starts from it)."""
-    import torch
-
     w = env.world
     gen = torch.Generator(device="cpu").manual_seed(0)
     w.p = clustered_points(w, gen).to(w.p)
@@ -86,10 +84,6 @@ def clustered_restorer(env):
 def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, device: str = "cpu") -> dict:
     """Agent-steps/s of env.step (median of 5 timed blocks after 3 warm-up steps); ``peak_mb``: the growth of the
     process's peak RSS, or on CUDA the device's peak allocation."""
-    import resource
-
-    import torch
-
     from smaddpg_trl.envs import make_env
 
     torch.set_num_threads(threads())
@@ -118,10 +112,8 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
         sync()
         times.append((time.perf_counter() - t0) / n)
     dt = statistics.median(times)
-    if cuda:
-        peak_mb = (torch.cuda.max_memory_allocated(device) - mem0) / 2**20
-    else:
-        peak_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
+    peak_mb = ((torch.cuda.max_memory_allocated(device) - mem0) / 2**20 if cuda
+               else (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024)
     return {"scenario": scenario, "B": B, "N": N, "agents": n_agents, "compile": compile, "step_ms": dt * 1e3,
             "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "device": device}
 
@@ -139,8 +131,6 @@ def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: 
               layouts: tuple[str, ...] = ("reset", "clustered")) -> list[dict]:
     """Deception's step at each N of ``ns`` against N = 6 in one process: the envs stepped in alternating blocks
     (each block's first step untimed), each block's median over the N = 6 block beside it."""
-    import torch
-
     from smaddpg_trl.envs import make_env
 
     torch.set_num_threads(threads())
@@ -186,8 +176,6 @@ def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: 
 
 def device_unavailable(device: str) -> str | None:
     """Why ``device`` cannot run the world here (None where it can), naming the allowed values."""
-    import torch
-
     from smaddpg_trl.envs import available_devices, device_problem
 
     try:
@@ -201,16 +189,12 @@ def device_unavailable(device: str) -> str | None:
 
 def device_label(device: str) -> str:
     """The machine a table was measured on: threads and CPU, or the GPU's name."""
-    import torch
-
     if torch.device(device).type == "cuda":
         return f"{torch.cuda.get_device_name(device)} (CUDA {torch.version.cuda}), {threads()} CPU threads"
     return f"CPU ({os.uname().machine}), {threads()} threads"
 
 
 def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None:
-    import torch
-
     mem = "peak GPU MB" if torch.device(device).type == "cuda" else "peak MB"
     print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {device_label(device)}, torch {torch.__version__}")
     print(f"\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | {mem} | first 3 steps, s |")
@@ -233,10 +217,6 @@ def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None
 def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tuple[bool, ...] = (True,),
                 scenario: str = "deception") -> dict:
     """Frames/s of every (algo, N, env compiled or eager), timed once per alternation; the medians."""
-    import tempfile
-
-    import torch
-
     from smaddpg_trl.metrics import SECTIONS
     from smaddpg_trl.trainer import Trainer
 
@@ -256,9 +236,7 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tup
                 tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
                 tr.run_round()  # the adversary's first targets: the env's last graph
                 warm[algo, n, comp] = time.perf_counter() - t
-    fps: dict = {k: [] for k in trainers}
-    ups: dict = {k: [] for k in trainers}
-    sections: dict = {k: [] for k in trainers}
+    fps, ups, sections = ({k: [] for k in trainers} for _ in range(3))
     for _ in range(rounds):
         for k, tr in trainers.items():
             t = time.perf_counter()
@@ -283,12 +261,6 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tup
 
 
 def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
-    import shutil
-    import tempfile
-    from pathlib import Path
-
-    import torch
-
     from smaddpg_trl.checkpoint import load_checkpoint
     from smaddpg_trl.trainer import Trainer
 

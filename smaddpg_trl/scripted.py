@@ -111,13 +111,9 @@ class ScriptedPolicy:
             self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
         target = self.assignment
         goal = landmark_positions(td, target)
-        bodies = [td["agents", "position"], td["obstacles", "position"]]
-        masks = [td["agents", "mask"], td["obstacles", "mask"]]
-        for g in env.groups[1:]:
-            if g.mobile:
-                bodies.append(td[g.name, "position"])
-                masks.append(td[g.name, "mask"])
-        others, omask = torch.cat(bodies, 1), torch.cat(masks, 1).float()
+        kinds = ["agents", "obstacles"] + [g.name for g in env.groups[1:] if g.mobile]
+        others = torch.cat([td[k, "position"] for k in kinds], 1)
+        omask = torch.cat([td[k, "mask"] for k in kinds], 1).float()
 
         def fly(group: str, goal: torch.Tensor) -> torch.Tensor:
             """A mobile group's command toward ``goal`` [B, n, 3] with this policy's avoidance."""

@@ -17,8 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.data import TensorDictReplayBuffer
 
 from .algos import Algorithm
-from .buffers.priority import StoredPrioritySampler
-from .buffers.storage import GatherStorage
+from .buffers.storage import GatherStorage, StoredPrioritySampler
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .flight import NEAR_MISS, Label, TeacherKind
@@ -92,8 +91,7 @@ class Trainer:
         self.env = make_run_env(cfg, self.B, capacity=self.M, compile=env_compiles(cfg))
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
-        self.rounds = math.ceil(tr.episodes / self.B)
-        total_steps = self.rounds * self.S
+        total_steps = math.ceil(tr.episodes / self.B) * self.S
         algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
         fl = cfg.flight
         self.sides: dict[str, Side] = {

@@ -8,6 +8,7 @@ what happens around the updates. Adding an algorithm is one file here (a subclas
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 from enum import Enum
 
@@ -204,11 +205,8 @@ class GroupLearner:
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
         params = self.ema if (self.ema is not None and not explore) else None
         if self.spec.sets:
-            if params is None:
+            with params.to_module(self.actor) if params is not None else nullcontext():
                 td = self.actor(td)
-            else:
-                with params.to_module(self.actor):
-                    td = self.actor(td)
         else:  # the stacked weights through `fused.mlp`: the module's numbers bit for bit, without its overhead
             w = layers(params if params is not None else self.loss.actor_network_params)
             obs = td.get((self.group, "observation"))  # [*, n, d]

@@ -222,12 +222,9 @@ class SMADDPG(Algorithm):
         for scale in self.elite.scales:  # a handful of scales
             for _ in range(self.cfg.global_updates):
                 b = self.elite.sample(self.cfg.global_batch, scale)
-                loss = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
-                                           b["target"], weight=b.get("weight", None))
-                self.opt_global.zero_grad(set_to_none=True)
-                loss.backward()
-                self.opt_global.step()
-                losses.append(loss.detach())
+                nll = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
+                                          b["target"], weight=b.get("weight", None))
+                losses.append(self._step(nll))
         p = self._prefix
         out = {f"{p}memory": torch.tensor(float(len(self.elite))),
                f"{p}memory_weight": weight[keep].sum(-1).mean() if bool(keep.any()) else torch.tensor(0.0)}
@@ -247,13 +244,16 @@ class SMADDPG(Algorithm):
         for _ in range(self.cfg.global_updates):
             r = (self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets) - behaviour).exp()
             surr = torch.minimum(r * adv, r.clamp(1 - self.CLIP, 1 + self.CLIP) * adv)
-            loss = -(surr * mask).sum() / mask.sum().clamp_min(1)
-            self.opt_global.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt_global.step()
-            losses.append(loss.detach())
+            losses.append(self._step(-(surr * mask).sum() / mask.sum().clamp_min(1)))
         truth = self.scenario.true_targets(info.decision, self.target_group)
         return {f"{self._prefix}loss_pg": torch.stack(losses).mean(), **self.diagnostics(info.decision, truth)}
+
+    def _step(self, loss: torch.Tensor) -> torch.Tensor:
+        """One Adam step of the global network on ``loss``; the detached loss."""
+        self.opt_global.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt_global.step()
+        return loss.detach()
 
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:

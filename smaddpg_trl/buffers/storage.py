@@ -1,5 +1,9 @@
-"""The replay buffers' storage: `LazyTensorStorage` whose minibatch read (a sampler's 1-D index) is one
-``index_select`` per tensor, not TensorDict's advanced indexing (several times the copy); other reads as the parent's.
+"""The replay buffers' storage and priority sampler.
+
+`GatherStorage` is a `LazyTensorStorage` whose minibatch read (a sampler's 1-D index) is one ``index_select`` per
+tensor, not TensorDict's advanced indexing (several times the copy). `StoredPrioritySampler` is the flight extension's
+near-miss replay: TorchRL's `PrioritizedSampler` needs a C++ sum tree the torchrl 0.14 wheel lacks against torch
+2.13, and fixed priorities need none (one `torch.multinomial` over the stored column; a refilled buffer keeps them).
 """
 
 from __future__ import annotations
@@ -7,6 +11,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict, TensorDictBase, is_tensor_collection
 from torchrl.data import LazyTensorStorage
+from torchrl.data.replay_buffers.samplers import RandomSampler
 
 
 def take(td: TensorDictBase, index: torch.Tensor) -> TensorDictBase:
@@ -21,3 +26,18 @@ class GatherStorage(LazyTensorStorage):
                 and is_tensor_collection(self._storage)):
             return take(self._storage, index)  # sampled indices are < len(self): no slice to the filled part
         return super().get(index)
+
+
+class StoredPrioritySampler(RandomSampler):
+    """P(i) = p_i / Σ_j p_j over the filled part of the storage, p the stored ``key`` (a float per item, > 0)."""
+
+    def __init__(self, key: str):
+        super().__init__()
+        self.key = key
+
+    def sample(self, storage, batch_size: int) -> tuple[torch.Tensor, dict]:
+        n = len(storage)
+        if n == 0:
+            raise RuntimeError("cannot sample from an empty replay buffer")
+        p = storage[:n].get(self.key)  # views of the storage's tensors, not a copy
+        return torch.multinomial(p.reshape(n), batch_size, replacement=True), {}

@@ -8,7 +8,7 @@ import torch
 from smaddpg_trl.envs import make_env
 from smaddpg_trl.scripted import ScriptedPolicy, straight_at, time_to_collision
 
-from .helpers import place
+from .envs.helpers import place
 
 T = torch.tensor
 

@@ -24,7 +24,7 @@ from ..modules.sets import ego_groups
 
 
 class Backend(str, Enum):
-    """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to rounding)."""
+    """How a group's losses are computed; every backend gives `DDPGLoss`'s numbers (to float rounding)."""
 
     auto = "auto"  # fused, and compiled at a minibatch of >= COMPILE_BATCH
     fused = "fused"  # `modules.fused`: batched matmuls on DDPGLoss's own tensors

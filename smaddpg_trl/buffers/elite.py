@@ -94,12 +94,8 @@ class EliteEpisodeBuffer:
         b = self._buffers.get(n_agents)
         return torch.empty(0) if b is None or len(b) == 0 else b[:][self.rank_key]
 
-    def sample(self, batch_size: int, n_agents: int | None = None) -> TensorDictBase:
-        """A random minibatch of elite episodes of one scale (default: the scale with most entries)."""
-        if not self._buffers:
-            raise ValueError("the elite buffer is empty")
-        if n_agents is None:
-            n_agents = max(self._buffers, key=lambda k: len(self._buffers[k]))
+    def sample(self, batch_size: int, n_agents: int) -> TensorDictBase:
+        """A random minibatch of elite episodes of one scale."""
         if n_agents not in self._buffers:
             raise ValueError(f"no elite episodes at n_agents={n_agents}; stored scales: {self.scales}")
         return self._buffers[n_agents].sample(batch_size)

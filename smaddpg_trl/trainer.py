@@ -1,6 +1,5 @@
 """The trainer: a run's rounds of Alg. 1 (`loop.run_round`) with the replay buffers, RNG state, checkpoints and
-the run log (metrics.csv, W&B, progress bar, curves) around them. The trained networks are a `Policy`, which
-`evaluate` and `render` load without a trainer.
+the run log around them. The trained networks are a `Policy`, which `evaluate` and `render` load without it.
 """
 
 from __future__ import annotations
@@ -18,8 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.data import TensorDictReplayBuffer
 
 from .algos import Algorithm
-from .buffers.priority import StoredPrioritySampler
-from .buffers.storage import GatherStorage
+from .buffers.storage import GatherStorage, StoredPrioritySampler
 from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .flight import NEAR_MISS, Label, TeacherKind
@@ -44,15 +42,14 @@ class Side:
                  near_miss: float = 1.0):
         self.algo, self.groups = algo, groups
         self.keys = list(dict.fromkeys(algo.keys()))
-        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`
-        # near-miss replay: priorities fixed when stored, a key of the stored data (a refilled buffer keeps them)
+        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`: priorities stored with the data
         sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
         self.rb = TensorDictReplayBuffer(storage=GatherStorage(buffer_size, device=device), batch_size=batch_size,
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward is their learner's reward
-        minus ``cost`` times the filter's intervention on their command (the env's reward in ``td`` is untouched)."""
+        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward less ``cost`` times the filter's
+        intervention on their command (``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
@@ -63,13 +60,12 @@ class Side:
             data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
-        # contiguous rows: the env emits batch-last views and the lazy storage copies the layout of the first batch
-        # it gets; without this a sampled transition would be gathered from scattered floats
+        # contiguous rows: the env emits batch-last views, and the lazy storage keeps the layout of its first batch
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
-        """The filled part of the replay buffer and its write cursor. (`ReplayBuffer.state_dict` would save
-        the whole preallocated capacity — ~1 GB at the defaults — however little of it is filled.)"""
+        """The filled part of the replay buffer and its write cursor (`ReplayBuffer.state_dict` saves the whole
+        preallocated capacity)."""
         n = len(self.rb)
         full = n == self.rb.storage.max_size
         data = self.rb.storage[:n] if n else None
@@ -95,8 +91,7 @@ class Trainer:
         self.env = make_run_env(cfg, self.B, capacity=self.M, compile=env_compiles(cfg))
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
-        self.rounds = math.ceil(tr.episodes / self.B)
-        total_steps = self.rounds * self.S
+        total_steps = math.ceil(tr.episodes / self.B) * self.S
         algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
         fl = cfg.flight
         self.sides: dict[str, Side] = {
@@ -109,7 +104,7 @@ class Trainer:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
                               f"round's rollout groups), got {sorted(groups)}")
         self.start_group = groups.pop() if groups else 1
-        self.teacher = None  # the flight extension: the RVO filter labels (and in whole start groups flies) commands
+        self.teacher = None  # the flight extension: the RVO filter labels commands (and flies some start groups)
         if fl.teacher == TeacherKind.rvo:
             from .scripted import Teacher
 
@@ -124,7 +119,6 @@ class Trainer:
         self.wall = 0.0
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
-    # ------------------------------------------------------------------ rng
     def rng_state(self) -> dict:
         return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
                 "numpy": np.random.get_state()}
@@ -135,7 +129,6 @@ class Trainer:
         random.setstate(s["random"])
         np.random.set_state(s["numpy"])
 
-    # ------------------------------------------------------------------ one round (loop.run_round is Alg. 1)
     def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
         if n_agents is None:
@@ -143,7 +136,6 @@ class Trainer:
         policy = self.teacher if learn and self.teacher is not None else self.policy
         return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
 
-    # ------------------------------------------------------------------ the `loop.Learner` protocol
     @property
     def updates_per_step(self) -> int:
         return self.cfg.trainer.updates_per_step
@@ -159,15 +151,14 @@ class Trainer:
         return len(self.sides["algo"].rb) >= self.cfg.trainer.warmup_frames
 
     def update(self) -> dict[str, torch.Tensor]:
-        """Alg. 1 lines 16-25: one local update of every side (`GroupLearner.update`), each from its own buffer."""
+        """Alg. 1 lines 16-25: one local update of every side, each from its own buffer."""
         out: dict[str, torch.Tensor] = {}
-        for s in self.sides.values():  # every loss key names its group, so the sides' keys never meet
+        for s in self.sides.values():  # every loss key names its group
             out.update(s.algo.update(s.rb.sample()))
         return out
 
-    # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
-        """Everything but the replay buffers (those go to their own file, see `checkpoint`)."""
+        """Everything but the replay buffers (they have their own file)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
                 "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
@@ -188,7 +179,7 @@ class Trainer:
             self.set_rng_state(state["rng"])
 
     def load_replay(self, ckpt: Path, state: dict) -> bool:
-        """Refill the replay buffers from the file ``last.pt`` names; False (buffers left empty) if there is none."""
+        """Refill the replay buffers from the file ``last.pt`` names; False if there is none."""
         name = state.get("replay")
         path = ckpt.parent / name if name else None
         if path is None or not path.exists():
@@ -199,7 +190,7 @@ class Trainer:
         return True
 
     def checkpoint(self, name: str = "last.pt", replay: bool = False) -> Path:
-        """``checkpoints/<name>``, with the replay buffers in their own file if ``replay`` (`write_checkpoint`)."""
+        """``checkpoints/<name>``, with the replay buffers in their own file if ``replay``."""
         buffers = {k: s.buffer_state() for k, s in self.sides.items()} if replay else None
         return write_checkpoint(self.run_dir / "checkpoints", name, self.state_dict(), buffers, self.episode)
 
@@ -214,7 +205,6 @@ class Trainer:
             raise TrainingDiverged(f"non-finite values {where} ({', '.join(bad)}): training "
                                    f"stopped; {kept}. Lower algo.lr or algo.reward_scale, or set algo.max_grad_norm")
 
-    # ------------------------------------------------------------------ the run
     def train(self, logger=None) -> dict:
         tr = self.cfg.trainer
         log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.env.scenario.info_keys,

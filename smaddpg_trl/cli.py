@@ -20,6 +20,12 @@ class Choice(str, Enum):
     def __str__(self) -> str:
         return self.value
 
+    @classmethod
+    def check(cls, key: str, value) -> None:
+        """Refuse ``value`` unless it is one of the choices, naming ``key`` and the choices."""
+        if value not in set(cls):
+            raise ValueError(f"{key} must be one of {', '.join(cls)}; got {value!r}")
+
     def __repr__(self) -> str:
         return repr(self.value)
 

@@ -114,22 +114,16 @@ class SMADDPG(Algorithm):
         super().__init__(cfg, env, groups, device, total_steps, imitation)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
-        if cfg.rank not in ("raw", "relative"):
-            raise ValueError(f"algo.rank must be 'raw' or 'relative', got {cfg.rank!r}")
+        for key, choice in (("rank", Rank), ("credit", Credit), ("global_loss", GlobalLoss), ("memory", Memory)):
+            choice.check(f"algo.{key}", getattr(cfg, key))  # a config built in Python, not composed by Hydra
         if cfg.rank == "relative" and cfg.start_group < 2:
             raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
         if cfg.share_params:
             raise ValueError("algo.share_params must be false for smaddpg: its central parameters soft-sync one "
                              "network per UAV (eqs. 8-9)")
-        if cfg.credit not in ("slot", "episode"):
-            raise ValueError(f"algo.credit must be 'slot' or 'episode', got {cfg.credit!r}")
-        if cfg.global_loss not in ("mle", "reinforce"):
-            raise ValueError(f"algo.global_loss must be 'mle' or 'reinforce', got {cfg.global_loss!r}")
         if cfg.global_loss == "reinforce" and cfg.rank != "relative":
             raise ValueError("algo.global_loss=reinforce needs algo.rank=relative (its baseline is the start group's "
                              f"mean), got rank={cfg.rank!r}")
-        if cfg.memory not in EliteEpisodeBuffer.MODES:
-            raise ValueError(f"algo.memory must be one of {list(EliteEpisodeBuffer.MODES)}, got {cfg.memory!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         self.slot_credit = cfg.credit == "slot" and cfg.rank == "relative"
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau

@@ -1,17 +1,11 @@
 """``python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>]``
 
-Turns a Hydra sweep into one table and one figure. Every job directory under ``multirun_dir`` that has a
-``metrics.csv`` is a run; runs are grouped by their overrides without ``seed`` (a *configuration*). Per
-configuration it reports the mean over seeds and its 95% confidence interval (Student's t with n−1
-degrees of freedom, `smaddpg_trl.stats`; a rate's printed as bounds clipped to [0, 1]) of each run's
-
-- greedy evaluation (``eval.json``, written at the end of training by ``trainer.eval_episodes``, or by
-  ``python -m smaddpg_trl.evaluate``) when every run of the configuration has one, otherwise
-- the mean of its last 10% of ``metrics.csv`` rows (exploring policy; the table says which).
-
-Writes ``aggregate.md`` (the table, also printed), ``aggregate.csv`` (one row per configuration) and
-``aggregate.png`` (success against episodes, the mean over seeds with the seeds' range shaded) into
-``out`` (default: ``multirun_dir``).
+Turns a Hydra sweep into one table and one figure. Every job directory with a ``metrics.csv`` is a run; runs are
+grouped by their overrides without ``seed`` (a configuration). Per configuration: the mean over seeds and its 95%
+interval (Student's t; a rate's bounds clipped to [0, 1]) of each run's greedy evaluation (``eval.json``) when
+every run has one, else of the mean of its last ``tail`` of ``metrics.csv`` rows (the table says which).
+Writes ``aggregate.md`` (also printed), ``aggregate.csv`` and ``aggregate.png`` (success against episodes, the
+seeds' range shaded) into ``out`` (default: ``multirun_dir``).
 """
 
 from __future__ import annotations
@@ -32,8 +26,7 @@ HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # override
 
 
 def tabled() -> dict[str, str | None]:
-    """The table's metrics: ``success``, every scenario's declared rates (`InfoKey`) with their labels, ``reward``
-    (None: not a rate). A rate is printed in % and its interval as bounds clipped to [0, 1]."""
+    """The table's metrics and a rate's label: ``success``, every scenario's declared rates, ``reward`` (None)."""
     from .envs.scenarios import SCENARIOS
 
     rates = {k.name: k.label or k.name for sc in SCENARIOS.values() for k in sc.info_keys if k.rate}
@@ -43,8 +36,7 @@ def tabled() -> dict[str, str | None]:
 @dataclass
 class Run:
     path: Path
-    overrides: list[str]
-    """The job's Hydra overrides that define a configuration (no seed, no hydra.* ...)."""
+    overrides: list[str]  # those that define a configuration
     seed: int
     metrics: dict[str, list[float]]
     eval: dict | None

@@ -1,9 +1,5 @@
-"""How good an assignment is, where targets are one-to-one (planning, deception): its total UAV–target
-distance over the optimum of the same layout (the Hungarian algorithm,
-`scipy.optimize.linear_sum_assignment`), plus the reference assignments a learned one is read against.
-
-Diagnostics only, off the hot path (once per round of episodes, on the CPU): no learner reads them,
-and `SMADDPG.choose_targets` never calls a solver.
+"""How good a one-to-one assignment is: its total UAV–target distance over the Hungarian optimum of the same layout
+(`scipy.optimize.linear_sum_assignment`), and reference assignments. Diagnostics only: no learner reads them.
 """
 
 from __future__ import annotations
@@ -18,9 +14,7 @@ def _cost(uav: torch.Tensor, lm: torch.Tensor) -> np.ndarray:
 
 
 def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64).
-
-    uav [B, M, 3], uav_mask [B, M] bool, lm [B, L, 3], targets [B, M] int64."""
+    """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64); uav [B, M, 3], lm [B, L, 3]."""
     goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
     d = (uav.double() - goal).norm(dim=-1)
     return (d * uav_mask.double()).sum(-1)
@@ -55,8 +49,7 @@ def greedy_nearest(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, 
 
 def random_assignment(uav_mask: torch.Tensor, lm_mask: torch.Tensor, generator: torch.Generator | None = None
                       ) -> torch.Tensor:
-    """Reference: a uniformly random one-to-one assignment of the active UAVs to active targets [B, M]
-    (requires as many active targets as active UAVs, as in planning and deception)."""
+    """Reference: a uniformly random one-to-one assignment of the active UAVs to as many active targets [B, M]."""
     B, L = lm_mask.shape
     keys = torch.rand(B, L, generator=generator, device=lm_mask.device).masked_fill(~lm_mask, 2.0)
     perm = keys.argsort(-1)  # active targets first, in random order

@@ -1,10 +1,8 @@
-"""Structured-config schemas of the training stack (Hydra ConfigStore), and their value checks.
+"""Structured-config schemas (Hydra ConfigStore) and their range checks.
 
-The yaml files under ``conf/`` fill these dataclasses; Hydra rejects a wrong type, an unknown key or a
-value outside a `Choice` when it composes the config, before anything runs. `validate` then checks the
-ranges and names the parameter and what is allowed. Each algorithm registers its own schema
-(``base_<name>``, in the groups ``algo`` and ``adversary_algo``) from its own file in `smaddpg_trl.algos`,
-with its range checks (`AlgoConfig.checks`); the adversary side's choices are conf/algo's yamls.
+Hydra rejects a wrong type, an unknown key or a value outside a `Choice` when it composes the config; `validate`
+then checks ranges, naming the parameter and what is allowed. Each algorithm brings its own schema
+(``base_<name>``) and range checks (`AlgoConfig.checks`).
 """
 
 from __future__ import annotations
@@ -71,18 +69,14 @@ class TrainerConfig:
     eval_episodes: int = 1000
     """Greedy evaluation episodes after training, written to ``eval.json`` (0: none)."""
     checkpoint_buffer: bool = True
-    """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB at the defaults) so that a
-    resumed run continues exactly; false: a resumed run starts with empty buffers and re-warms them."""
+    """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB) so that a resume is exact; false:
+    a resumed run re-warms empty buffers."""
     progress: bool = True
     compile_env: bool | None = None
-    """The training env's step through `torch.compile` (one fused kernel: at the default 64 envs ~2 against ~6 ms
-    a step). It first compiles, for 35-50 s on a cold Inductor cache (~1 s once the cache holds this layout), one
-    graph per layout of actions the env receives (with and without each side's targets). null: compile when the run
-    has at least `COMPILE_ENV_STEPS` env steps (``episodes / num_envs x max_steps``), where the saving repays a cold
-    compile; true / false force it. Its floats differ from the eager step's in the last bits, so a run trained with
-    it is another sample of its seed (a trained policy evaluates alike on both envs). A failed compile (no C++
-    compiler) warns once and steps eagerly. Evaluation (``evaluate``, ``render``, the run's own ``eval.json``) always
-    steps eagerly: its batch differs from training's, and a compile would cost more than its few steps."""
+    """The training env's step through `torch.compile` (~3x faster at 64 envs after a 35-50 s cold compile). null:
+    compile when the run has at least `COMPILE_ENV_STEPS` env steps; true / false force it. Its floats differ from
+    the eager step's in the last bits (another sample of the seed). A failed compile warns and steps eagerly;
+    evaluation always steps eagerly."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
 
@@ -92,8 +86,7 @@ class Config:
     seed: int = 0
     device: str = "cpu"
     resume: Any = False
-    """false, true (this run directory), auto (resume if this directory has a checkpoint, else start: what a
-    requeued cluster job wants) or the path of a run directory."""
+    """false, true (this run directory), auto (resume if it has a checkpoint, else start) or a run directory."""
     scenario: Any = MISSING
     algo: Any = MISSING
     adversary_algo: Any = MISSING
@@ -107,9 +100,8 @@ class Config:
 
 
 COMPILE_ENV_STEPS = 10_000
-"""`TrainerConfig.compile_env`'s null rule: the env steps of a run from which compiling its env pays (on 2 cores a
-cold compile costs ~40 s more than the eager warm-up and saves ~4 ms of each of the default 64 envs' steps;
-``make train``'s defaults are 10,000 steps)."""
+"""`TrainerConfig.compile_env`'s null rule: the env steps (``episodes / num_envs x max_steps``) from which a cold
+compile pays."""
 
 
 def env_compiles(cfg) -> bool:
@@ -130,14 +122,13 @@ def register_configs() -> None:
     for name, cls in ALGOS.items():
         for group in ("algo", "adversary_algo"):
             cs.store(group=group, name=f"base_{name}", node=cls.config_class)
-    # the adversary side's choices are conf/algo's yamls themselves (no copies under conf/adversary_algo/)
     from omegaconf import OmegaConf
 
-    for path in sorted(ALGO_CONF.glob("*.yaml")):
+    for path in sorted((CONF / "algo").glob("*.yaml")):  # the adversary side's choices are conf/algo's yamls
         cs.store(group="adversary_algo", name=path.stem, node=OmegaConf.load(path))
 
 
-ALGO_CONF = Path(__file__).resolve().parents[1] / "conf" / "algo"
+CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 class ConfigError(ValueError):
@@ -163,11 +154,9 @@ def validate(cfg) -> None:
         k = cfg.algo.start_group
         need(k >= 2 and tr.num_envs % k == 0, "algo.start_group", f">= 2 and a divisor of trainer.num_envs "
              f"({tr.num_envs})", k)
-    need(tr.episodes > 0, "trainer.episodes", "> 0", tr.episodes)
-    need(tr.num_envs > 0, "trainer.num_envs", "> 0", tr.num_envs)
-    need(tr.checkpoint_every > 0, "trainer.checkpoint_every", "> 0", tr.checkpoint_every)
-    need(tr.eval_episodes >= 0, "trainer.eval_episodes", ">= 0", tr.eval_episodes)
-    need(tr.updates_per_step >= 0, "trainer.updates_per_step", ">= 0", tr.updates_per_step)
+    for key, low in (("episodes", 1), ("num_envs", 1), ("checkpoint_every", 1), ("eval_episodes", 0),
+                     ("updates_per_step", 0)):
+        need(tr[key] >= low, f"trainer.{key}", "> 0" if low else ">= 0", tr[key])
     need(sc.n_agents >= 1, "scenario.n_agents", ">= 1", sc.n_agents)
     for i, p in enumerate(cfg.schedule.phases):
         need(len(p) == 2 and p[0] >= 1 and p[1] >= 1, f"schedule.phases[{i}]", "[scale >= 1, episodes >= 1]",
@@ -185,10 +174,8 @@ def validate(cfg) -> None:
         need(ok, f"flight.{key}", allowed, value)
 
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:
-    """A default that clashes with a key the user set adapts to it; returns what changed, to be shown. SMADDPG's
-    ``start_group`` (rollouts per start state, default 8) must divide ``trainer.num_envs``: with
-    ``trainer.num_envs=4`` it becomes 4 instead of refusing the run over a key the user never touched. A clash
-    that no default can resolve names the user's key."""
+    """A default that clashes with a key the user set adapts to it (SMADDPG's ``start_group`` must divide
+    ``trainer.num_envs``); returns what changed, to be shown. A clash no default resolves names the user's key."""
     notes = []
     n = cfg.trainer.num_envs
     for side in ("algo", "adversary_algo"):
@@ -215,7 +202,7 @@ def max_agents(cfg) -> int:
 
 
 def restore_config(stored: dict):
-    """A checkpoint's config on today's schemas: keys added since it was written take their defaults."""
+    """A checkpoint's config on the current schemas: keys it lacks take their defaults."""
     from omegaconf import OmegaConf
 
     base = OmegaConf.structured(Config)

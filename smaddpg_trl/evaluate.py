@@ -1,31 +1,23 @@
 """``python -m smaddpg_trl.evaluate run_dir=<dir> [episodes=1000] [n_agents=K] [adversary=<run_dir>] [seed=S]``
 
-Runs a trained run's deterministic policies (no exploration noise, greedy pointer decoding) on fresh
-episodes and prints one JSON object as its last line, also written to ``<run_dir>/eval.json``
-(``out=<name>.json`` for another name). Each per-episode metric comes with a 95% confidence interval:
-``success``, ``reward``, ``arrived``, ``collisions``, the safety record (`metrics.SAFETY_COLUMNS`) and the
-scenario's declared info keys (`InfoKey`: deception's ``adv_success``, the final ``goal_dist`` in metres...);
-where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
-beside ``nearest_ratio`` and ``random_ratio`` on the same layouts); where the task defines the right pick, its
-rate (``assign_acc``, ``adv_assign_acc``).
+Runs a trained run's greedy policies on fresh episodes and prints one JSON object, also written to
+``<run_dir>/eval.json`` (``out=<name>.json`` for another name): each per-episode metric (`metrics.eval_columns`)
+with its 95% interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum
+(``assign_ratio``, beside ``nearest_ratio`` and ``random_ratio``); where the task defines the right pick, its
+rate (``assign_acc``, ``adv_assign_acc``). ``adversary=<run_dir>`` pits the cooperators against another run's
+adversary (cross-play). ``safety_filter=rvo`` passes their commands through `SafetyFilter` (its cost:
+``filter_ms_per_step``); ``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. Both need
+``out=<name>.json``.
 
-``adversary=<run_dir>`` pits this run's cooperators against another run's adversary (Table 3's cross-play, of
-any algorithm). ``safety_filter=rvo out=<name>.json`` passes the cooperators' commands through the classical
-baseline's RVO (`SafetyFilter`), reported apart with its cost (``filter_ms_per_step``).
-``world=n_obstacles=8,moving_targets=true out=<name>.json`` evaluates in a harder world than the training one
-(observations must keep their sizes).
-
-``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse]
-[world=...] out=<path>.json`` runs the classical baseline (Hungarian assignment + reciprocal velocity
-obstacles, `ScriptedPolicy`) through the same loop and metrics, with its decision time per env step
-(``ms_per_step``).
+``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
+out=<path>.json`` runs the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its
+decision time per env step (``ms_per_step``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 from .cli import UserError, parse_kv, parse_world, run_cli
@@ -41,37 +33,45 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
 
 def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
                  checkpoint: str = "last", device: str = "cpu", world: dict | None = None):
-    """A run's trained `Policy` on fresh envs: (policy, n_agents to evaluate at, adversary description or None)."""
+    """`Policy.load`: (policy, n_agents to evaluate at, adversary description or None)."""
     from .policy import Policy
 
     return Policy.load(run_dir, num_envs, seed, n_agents, adversary, checkpoint, device, world)
 
 
+def measure(ev, n: int, episodes: int, B: int, seed: int) -> dict:
+    """Mean and 95% interval of every per-episode metric over ``ceil(episodes / B)`` rounds of ``ev.rollout``."""
+    import torch
+
+    cols: dict[str, list] = {}
+    gen = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for _ in range(math.ceil(episodes / B)):
+            r = ev.rollout(torch.full((B,), n, dtype=torch.long))
+            got = {k: r[k].cpu() for k in eval_columns(ev.env.scenario.info_keys) if k in r}
+            for k, v in {**got, **assignment_columns(ev, r, gen)}.items():
+                cols.setdefault(k, []).append(v)
+    out = {}
+    for k, v in cols.items():
+        x = torch.cat(v)
+        out[k], out[f"{k}_ci95"] = x.double().mean().item(), ci95(x)
+    return out
+
+
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
              world: dict | None = None, rvo: dict | None = None) -> dict:
-    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (reported apart; ``rvo``: its
-    ``margin`` / ``horizon``); ``world``: overrides of the run's world (`Policy.load`)."""
-    import torch
-
+    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (``rvo``: its ``margin`` /
+    ``horizon``); ``world``: overrides of the run's world."""
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     if safety_filter == "rvo":
         from .scripted import SafetyFilter
 
         ev = SafetyFilter(ev, **(rvo or {}))
-    cfg = ev.cfg
-    cols: dict[str, list] = {}
-    rounds = math.ceil(episodes / B)
-    gen = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        for _ in range(rounds):
-            r = ev.rollout(torch.full((B,), n, dtype=torch.long))
-            _collect(cols, r, ev.env.scenario)
-            for k, v in assignment_columns(ev, r, gen).items():
-                cols.setdefault(k, []).append(v)
+    metrics, cfg = measure(ev, n, episodes, B, seed), ev.cfg
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
-           "episodes": rounds * B, "seed": seed}
+           "episodes": math.ceil(episodes / B) * B, "seed": seed}
     if world:
         out["world"] = dict(world)
     if "adversary_algo" in ev.algos:
@@ -80,28 +80,11 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
         out["safety_filter"] = safety_filter
         out.update({f"rvo_{k}": v for k, v in (rvo or {}).items()})
         out["filter_ms_per_step"] = 1000 * ev.seconds / max(ev.calls, 1)
-    return _summarise(out, cols)
-
-
-def _collect(cols: dict, r: dict, scenario) -> None:
-    for k in eval_columns(scenario.info_keys):
-        if k in r:
-            cols.setdefault(k, []).append(r[k].cpu())
-
-
-def _summarise(out: dict, cols: dict) -> dict:
-    import torch
-
-    for k, v in cols.items():
-        x = torch.cat(v)
-        out[k] = x.double().mean().item()
-        out[f"{k}_ci95"] = ci95(x)
-    return out
+    return {**out, **metrics}
 
 
 class _Scripted:
-    """`ScriptedPolicy` behind the interface `loop.run_round` and `assignment_columns` read (its env; no learners,
-    no global network), timed."""
+    """`ScriptedPolicy` as `loop.run_round` drives a policy (no learners), timed."""
 
     algos: dict = {}
     target_groups: set = set()
@@ -118,17 +101,18 @@ class _Scripted:
         self.calls += 1
         return td, targets or {}, []
 
+    def rollout(self, n_agents):
+        from .loop import run_round
+
+        return run_round(self.env, self, n_agents, explore=False)
+
 
 def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
                       num_envs: int = 250, device: str = "cpu", world: dict | None = None,
                       rvo: dict | None = None) -> dict:
-    """The classical baseline (Hungarian assignment + ``avoid`` flight, `ScriptedPolicy`) through the same loop
-    and metrics as a trained run, on the scenario's world with ``world`` overrides (`make_env`); ``ms_per_step``:
-    its decision time per env step of the batch (host wall clock, the assignment at step 0 included)."""
-    import torch
-
+    """The classical baseline (`ScriptedPolicy` with ``avoid`` flight) through the same loop and metrics, in the
+    scenario's world with ``world`` overrides; ``ms_per_step``: its host decision time per env step of the batch."""
     from .envs import make_env
-    from .loop import run_round
     from .policy import seed_everything
     from .scripted import ScriptedPolicy
 
@@ -137,27 +121,17 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device,
                    **(world or {}))
     runner = _Scripted(ScriptedPolicy(env, avoid=avoid, **(rvo or {})))
-    cols: dict[str, list] = {}
-    rounds = math.ceil(episodes / B)
-    gen = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        for _ in range(rounds):
-            r = run_round(env, runner, torch.full((B,), n_agents, dtype=torch.long), explore=False)
-            _collect(cols, r, env.scenario)
-            for k, v in assignment_columns(runner, r, gen).items():  # the layouts' nearest-free / random ratios
-                cols.setdefault(k, []).append(v)
-    out = {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
-           **{f"rvo_{k}": v for k, v in (rvo or {}).items()},
-           "world": dict(world or {}), "episodes": rounds * B, "seed": seed, "num_envs": B,
-           "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1)}
-    return _summarise(out, cols)
+    metrics = measure(runner, n_agents, episodes, B, seed)
+    return {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
+            **{f"rvo_{k}": v for k, v in (rvo or {}).items()},
+            "world": dict(world or {}), "episodes": math.ceil(episodes / B) * B, "seed": seed, "num_envs": B,
+            "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1), **metrics}
 
 
 def assignment_columns(ev, r: dict, gen) -> dict:
-    """Per-episode assignment numbers of a round: where targets are one-to-one, the total UAV–target distance
-    at the assign step over the Hungarian optimum for the policy's greedy assignment (``assign_ratio``, SMADDPG
-    only) and, on the same layouts, for greedy-nearest-free-target and a random permutation; where the scenario
-    knows the right landmark, the fraction of right picks (``assign_acc``; ``adv_assign_acc`` for the adversary)."""
+    """A round's per-episode assignment numbers: where targets are one-to-one, the total UAV–target distance at
+    the assign step over the Hungarian optimum of the policy's assignment (``assign_ratio``), greedy-nearest and a
+    random one; where the scenario knows the right landmark, the rate of right picks (``assign_acc``, ``adv_*``)."""
     from . import assignment as asg
 
     out = {}
@@ -184,25 +158,31 @@ def assignment_columns(ev, r: dict, gen) -> dict:
 
 
 def save(out: dict, path: Path) -> Path:
-    """Write an `evaluate` result as ``eval.json`` is read (by `smaddpg_trl.aggregate`, experiments/table.py)."""
+    """Write an `evaluate` result as ``eval.json``."""
     path.write_text(json.dumps(out, indent=2) + "\n")
     return path
 
 
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
-    if a["policy"] == "scripted":
-        return main_scripted(a)
-    if a["policy"] != "trained":
+    if a["policy"] not in ("trained", "scripted"):
         raise UserError(f"policy must be 'trained' (a run_dir's networks) or 'scripted' (the classical baseline), "
                         f"got {a['policy']!r}")
+    if a["episodes"] < 1:
+        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
+    out, path = (main_scripted if a["policy"] == "scripted" else main_trained)(a)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save(out, path)
+    print(json.dumps(out))
+    return 0
+
+
+def main_trained(a: dict) -> tuple[dict, Path]:
     if not a["run_dir"]:
         raise UserError("run_dir=<a training run directory> is required")
     run_dir = Path(a["run_dir"])
     if not run_dir.is_dir():
         raise UserError(f"run_dir {a['run_dir']!r} is not a directory")
-    if a["episodes"] < 1:
-        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
     if a["checkpoint"] not in ("last", "best"):
         raise UserError(f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
     if "/" in a["out"] or not a["out"].endswith(".json"):
@@ -220,14 +200,11 @@ def main(argv: list[str]) -> int:
         raise UserError("world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"], a["safety_filter"], world, rvo)
-    save(out, run_dir / a["out"])
-    print(json.dumps(out))
-    return 0
+    return out, run_dir / a["out"]
 
 
 def rvo_options(a: dict) -> dict:
-    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) the user set (``rvo_margin=``, ``rvo_horizon=``); the
-    others stay `ScriptedPolicy`'s (1 m, 10 s)."""
+    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) the user set; the others stay `ScriptedPolicy`'s."""
     out = {k: a[f"rvo_{k}"] for k in ("margin", "horizon") if a[f"rvo_{k}"] is not None}
     if out.get("margin", 0.0) < 0:
         raise UserError(f"rvo_margin must be >= 0 (metres), got {out['margin']}")
@@ -236,7 +213,7 @@ def rvo_options(a: dict) -> dict:
     return out
 
 
-def main_scripted(a: dict) -> int:
+def main_scripted(a: dict) -> tuple[dict, Path]:
     from .envs.scenarios import SCENARIOS
     from .scripted import ScriptedPolicy
 
@@ -244,8 +221,6 @@ def main_scripted(a: dict) -> int:
         raise UserError(f"policy=scripted needs scenario= one of {sorted(SCENARIOS)}, got {a['scenario']!r}")
     if a["avoid"] not in ScriptedPolicy.AVOID:
         raise UserError(f"avoid must be one of {list(ScriptedPolicy.AVOID)}, got {a['avoid']!r}")
-    if a["episodes"] < 1:
-        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
     n = a["n_agents"] or 6
     if n < 1:
         raise UserError(f"n_agents must be >= 1, got {a['n_agents']}")
@@ -265,12 +240,8 @@ def main_scripted(a: dict) -> int:
                                 world, rvo)
     except (ValueError, TypeError) as e:  # make_env names the bad world key or value
         raise UserError(f"world: {e}") from None
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save(out, path)
-    print(json.dumps(out))
-    return 0
+    return out, path
 
 
 if __name__ == "__main__":
     run_cli(main)
-    sys.exit(0)

@@ -1,7 +1,6 @@
 """What a run leaves behind: ``metrics.csv`` (always), W&B scalars (``logger=wandb``), ``curves.png``.
 
-The CSV is written by hand rather than with TorchRL's `CSVLogger`: that logger writes one file per
-scalar under ``scalars/``, while users (and SPEC §5) read one table with a row per episode batch.
+The CSV is one table with a row per round, written by hand: TorchRL's `CSVLogger` writes one file per scalar.
 """
 
 from __future__ import annotations
@@ -12,16 +11,13 @@ import warnings
 from pathlib import Path
 
 SECTIONS = ("act", "env", "store", "update", "global")
-"""Named timing sections of a training round (seconds, metrics.csv ``time_<section>``, `loop.run_round`): host
-wall-clock, no device sync (on CUDA they show where the host waits, not kernel time)."""
+"""Timing sections of a round (metrics.csv ``time_<section>``, s): host wall-clock, no device sync."""
 SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions", "collisions_agents")
-"""Per-step counts an episode sums (UAVs in contact with another UAV / an obstacle, UAVs in a critical zone, the
-cooperators' own contacts)."""
+"""Per-step counts an episode sums."""
 SAFETY_COLUMNS = ("collision_free", "collision_free_agents", *SAFETY_SUMS, "min_separation")
-"""The per-episode safety record beside ``collisions`` (metrics.csv, eval.json): ``collision_free`` = success and
-zero real contacts of any UAV; ``collision_free_agents`` = success and zero contacts of the cooperators (the side
-that is scored: in deception the adversary's own contacts do not count); ``min_separation`` = the closest surface
-gap of the episode in metres."""
+"""The per-episode safety record beside ``collisions``: ``collision_free`` = success and no real contact of any
+UAV; ``collision_free_agents`` = success and none of the cooperators (the scored side); ``min_separation`` = the
+episode's closest surface gap, metres."""
 
 
 def csv_columns(info_keys) -> list[str]:
@@ -38,7 +34,7 @@ def eval_columns(info_keys) -> list[str]:
 
 
 TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
-"""Columns that measure the machine, not the run (a resumed or repeated run matches the others exactly)."""
+"""Columns that measure the machine, not the run."""
 
 
 class MetricsWriter:
@@ -94,12 +90,11 @@ def read_metrics(path: Path) -> dict[str, list[float]]:
 
 
 class WandbSink:
-    """W&B scalars and the curves figure. ``mode=auto`` goes online only when an API key is configured;
-    a failing online start falls back to offline — it never blocks a run."""
+    """W&B scalars and the curves figure. ``mode=auto`` goes online only when an API key is configured; a failing
+    online start falls back to offline. ``run_id``: a resumed run continues its W&B run (W&B drops the replayed
+    rows' steps, which hold the same values)."""
 
     def __init__(self, cfg_logger, run_dir: Path, run_name: str, config: dict, run_id: str | None = None):
-        """``run_id``: a resumed run continues its W&B run. Rows it replays after the checkpoint carry steps
-        W&B has already seen, and W&B drops them — they are the same values (resume is exact)."""
         import wandb
 
         mode = cfg_logger.mode
@@ -130,8 +125,7 @@ class WandbSink:
 
 def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | None = None,
                 rates: tuple = ()) -> Path | None:
-    """Reward, success and the scenario's declared rates (`InfoKey`, e.g. deception's adversary success) against
-    episodes; scale phases shaded."""
+    """Reward, success and the scenario's declared rates against episodes; scale phases shaded."""
     import matplotlib
     import matplotlib.patches
 

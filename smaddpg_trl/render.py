@@ -3,11 +3,9 @@
     python -m smaddpg_trl.render scenario=deception [n_agents=6] [seed=0] [out=docs/img] [fps=8]
     python -m smaddpg_trl.render run_dir=<training run> [n_agents=K] [seed=0]    # a trained run's policies
 
-UAVs are spheres with trails (the adversary red, the speaker a ground station), landmarks cubes
-(the goal gold), air obstacles translucent spheres inside the wireframe of their critical zone
-(radius r_adv + r_critic). The episode is flown by `ScriptedPolicy` (Hungarian assignment +
-straight-line flight) so that the picture shows the world, not an untrained network — or, with
-``run_dir=``, by that run's greedy policies.
+UAVs fly with trails (the adversary red), landmarks are cubes (the goal gold), air obstacles translucent spheres
+inside the wireframe of their critical zone. The episode is flown by `ScriptedPolicy`, or by ``run_dir``'s greedy
+policies.
 """
 
 from __future__ import annotations
@@ -24,8 +22,7 @@ LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
 
 
 def snapshot(td, scenario) -> dict:
-    """What `draw` reads of an env output: the lead group's UAVs (``"lead"``), the other bodies, the success and
-    the scenario's declared rates."""
+    """What `draw` reads of an env output (the lead group's UAVs as ``"lead"``), and its rates."""
     lead = scenario.lead
     g = {k: td[k].detach().cpu().numpy()[0] for k in [
         ("landmarks", "position"), ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
@@ -41,9 +38,7 @@ def snapshot(td, scenario) -> dict:
 
 def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", **overrides
                    ) -> tuple[list[dict], object, str]:
-    """One episode: flown by the scripted baseline, or by a trained run's greedy policies (``run_dir``).
-
-    Returns the frames, the env and who flew it (``"scripted"`` or the run's algorithm)."""
+    """One episode flown by the scripted baseline or ``run_dir``'s greedy policies: (frames, env, who flew it)."""
     import torch
     from tensordict import TensorDict
 
@@ -91,13 +86,9 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
     cfg, f = env.cfg, frames[-1]
     ax.clear()
     c, h = np.array(cfg.arena_center), np.array(cfg.arena_half_extent)
-    ax.set_xlim(c[0] - h[0], c[0] + h[0])
-    ax.set_ylim(c[1] - h[1], c[1] + h[1])
-    ax.set_zlim(c[2] - h[2], c[2] + h[2])
+    ax.set(xlim=(c[0] - h[0], c[0] + h[0]), ylim=(c[1] - h[1], c[1] + h[1]), zlim=(c[2] - h[2], c[2] + h[2]),
+           xlabel="x (m)", ylabel="y (m)", zlabel="altitude (m)")
     ax.set_box_aspect(tuple(h))
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("altitude (m)")
     for p, on in zip(f["obstacles", "position"], f["obstacles", "mask"]):
         if on:
             _sphere(ax, p, cfg.r_adv, "#555555", 0.35)
@@ -131,8 +122,8 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
 
 def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: str = "docs/img",
            fps: int = 8, run_dir: str = "", **overrides) -> tuple[Path, Path]:
-    """Fly one episode and write ``<out>/<name>.png`` and ``<out>/<name>.gif`` (name: the scenario, or
-    ``<scenario>_<algo>`` for a trained run)."""
+    """Fly one episode and write ``<out>/<name>.png`` and ``.gif`` (name: the scenario, ``<scenario>_<algo>`` for a
+    trained run)."""
     import matplotlib
 
     matplotlib.use("Agg")

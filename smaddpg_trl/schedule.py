@@ -1,8 +1,5 @@
-"""The scale schedule: how many cooperating agents each training episode has.
-
-A schedule is a list of ``(scale, episodes)`` phases, cycled (or holding the last phase). The
-paper's alternation N = 6·⌊(E mod 600)/300⌋ + 6 is ``[(6, 300), (12, 300)]`` cycled. It is applied
-per episode: in a round of B parallel envs, env j runs episode E + j at that episode's scale.
+"""The scale schedule: ``(scale, episodes)`` phases, cycled or holding the last, applied per episode (env j of a
+round runs episode E + j). The paper's N = 6·⌊(E mod 600)/300⌋ + 6 is ``[(6, 300), (12, 300)]`` cycled.
 """
 
 from __future__ import annotations

@@ -1,13 +1,6 @@
-"""Confidence intervals, in one place, from `scipy.stats`.
+"""95% confidence intervals: over the episodes of one evaluation (`ci95`) and over seeds (`mean_ci`, `interval`).
 
-- `ci95(x)`: over the episodes of one evaluation (``evaluate``'s ``*_ci95``): Wilson's score interval
-  when every value is 0 or 1 (a success rate: inside [0, 1] even at 0% and 100%), the normal
-  approximation of the mean otherwise — clipped to [0, 1] when every value lies in it (a per-episode
-  fraction, such as the share of N listeners that arrived).
-- `mean_ci(xs)`: over seeds (``aggregate``, ``experiments/table.py``): the mean and Student's t 95%
-  half-width (n − 1 degrees of freedom).
-- `interval(xs, rate)`: the same as bounds, clipped to [0, 1] for a rate — with 2 seeds t's factor is
-  12.7, and "18.8 ± 238.2 %" success is not an interval anyone can read.
+A rate's bounds are clipped to [0, 1]: with 2 seeds Student's t factor is 12.7, and "18.8 ± 238.2 %" is no interval.
 """
 
 from __future__ import annotations
@@ -18,7 +11,8 @@ LEVEL = 0.95
 
 
 def ci95(x) -> list[float]:
-    """95% interval of the mean of per-episode values (a tensor or a sequence)."""
+    """95% interval of the mean of per-episode values (a tensor or a sequence): Wilson's score interval when every
+    value is 0 or 1, else the normal approximation, clipped to [0, 1] when every value lies in it."""
     from scipy.stats import binomtest, norm
 
     xs = [float(v) for v in (x.double().tolist() if hasattr(x, "double") else x)]

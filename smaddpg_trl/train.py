@@ -1,13 +1,9 @@
 """``python -m smaddpg_trl.train scenario=deception algo=smaddpg [key=value ...]`` (Hydra).
 
-Writes into the Hydra run directory: ``metrics.csv``, ``curves.png``, ``checkpoints/{last,best}.pt``
-(+ ``replay-<episode>.pt``, the replay buffers ``last.pt`` names) and Hydra's ``.hydra/config.yaml``.
-``resume=true`` continues the run in ``hydra.run.dir`` from its last checkpoint; ``resume=<run_dir>``
-continues that run (in that directory). A later invocation in the same directory keeps the first
-``.hydra/`` files and writes its own under ``.hydra/<date_time>/``.
-
-Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training diverged (NaN/Inf; the
-last good checkpoint is kept).
+Writes into the Hydra run directory: ``metrics.csv``, ``curves.png``, ``eval.json``, ``checkpoints/{last,best}.pt``
+(+ the replay buffers ``replay-<episode>.pt``) and ``.hydra/`` (a later invocation's under ``.hydra/<date_time>/``).
+``resume=true`` continues the run in ``hydra.run.dir`` from its last checkpoint, ``resume=<run_dir>`` that run.
+Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training diverged (NaN/Inf).
 """
 
 from __future__ import annotations
@@ -21,12 +17,12 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from .cli import fail
-from .config import ConfigError, adapt_defaults, register_configs, validate
+from .config import CONF, ConfigError, adapt_defaults, register_configs, validate
 
 
 def hydra_subdir(output_dir: str) -> str:
-    """``hydra.output_subdir``: ``.hydra``, or ``.hydra/<date_time>`` when the directory already holds one
-    (a resume, or a refused second run): Hydra would otherwise overwrite the run's own config files."""
+    """``hydra.output_subdir``: ``.hydra``, or ``.hydra/<date_time>`` when the directory holds one already (Hydra
+    would overwrite the run's own config files)."""
     first = Path(output_dir) / ".hydra"
     if not (first / "config.yaml").exists():
         return ".hydra"
@@ -38,8 +34,8 @@ def hydra_subdir(output_dir: str) -> str:
 
 
 def job_dirname(override_dirname: str) -> str:
-    """``hydra.sweep.subdir``: the job's overrides (``algo=ddpg,seed=1``), shortened with a hash when they
-    would pass the file-system's 255-byte name limit (the full list is in ``.hydra/overrides.yaml``)."""
+    """``hydra.sweep.subdir``: the job's overrides (``algo=ddpg,seed=1``), shortened with a hash under the
+    file-system's 255-byte name limit."""
     name = override_dirname or "defaults"
     if len(name.encode()) <= 200:
         return name
@@ -141,12 +137,11 @@ def main(cfg: DictConfig) -> None:
 
 
 GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")
-CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 def check_choices(argv: list[str]) -> None:
-    """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra refuses both
-    too, in several lines with its search path, and lists the ``base_*`` schemas as if they were choices)."""
+    """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra's refusal is
+    several lines and lists the ``base_*`` schemas as choices)."""
     plain = [(k, v) for k, sep, v in (a.lstrip("+").partition("=") for a in argv)
              if sep and v.replace("_", "").replace("-", "").replace(",", "").isalnum()]  # else Hydra decides
     picked = {k: v for k, v in plain if k in GROUPS}
@@ -162,8 +157,8 @@ def check_choices(argv: list[str]) -> None:
 
 
 def choice_field(key: str, choice: dict[str, str]):
-    """The `Choice` type of the schema field ``key`` (``algo.rank``, ``logger.mode``), None if it is not one. The
-    algorithm is the command line's group choice, else conf/config.yaml's default."""
+    """The `Choice` type of the schema field ``key`` (``algo.rank``), None if it is not one; the algorithm is the
+    command line's choice, else conf/config.yaml's default."""
     from typing import get_type_hints
 
     from .algos import ALGOS

@@ -1,8 +1,5 @@
-"""One env of the batched world, stepped with NumPy arrays: what the PettingZoo and Gymnasium adapters share.
-
-The adapters are thin on purpose: all physics, rewards and validation stay in `UAVEnv` (B = 1, no padded
-slots: ``max_agents = n_agents``), so a policy trained through them sees the same world as the trainer.
-"""
+"""One env of the batched world stepped with NumPy arrays, shared by the PettingZoo and Gymnasium adapters: all
+physics, rewards and validation stay in `UAVEnv` (B = 1, ``max_agents = n_agents``), the trainer's world."""
 
 from __future__ import annotations
 
@@ -39,7 +36,6 @@ class SingleWorld:
 
     def step(self, actions: dict[str, np.ndarray], targets: np.ndarray | None = None):
         """``actions[group]``: [group size, action_dim] in [-1, 1]; ``targets``: a landmark per UAV (optional).
-
         Returns (observations, rewards, done, info) with per-group arrays."""
         if self.td is None:
             raise RuntimeError("call reset() before step()")

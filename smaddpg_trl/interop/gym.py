@@ -5,12 +5,10 @@
     env = gym.make("smaddpg_trl/Deception-v0", n_agents=6)
     # or, without the import: gym.make("smaddpg_trl:smaddpg_trl/Deception-v0")
 
-One Gymnasium env controls every agent of one world (joint control, for single-agent libraries and
-centralised baselines): the observation and the action are dicts of per-group arrays, ``{"agents":
-[N, obs_dim], "adversary": [1, obs_dim]}`` and ``{"agents": [N, 3], ...}`` in [-1, 1] (with ``targets=True``
-also ``"target"``: a landmark per UAV, the personality action). The reward is the cooperating UAVs' mean
-reward; ``info["rewards"]`` holds every agent's, ``info["success"]`` (``adv_success``) the episode outcome
-so far. Episodes are truncated after ``max_steps``. For per-agent control use the PettingZoo adapter.
+One env controls every agent of one world (joint control): observations and actions are dicts of per-group
+arrays (``{"agents": [N, obs_dim], ...}``, actions in [-1, 1]; with ``targets=True`` also ``"target"``, a landmark
+per UAV). The reward is the cooperators' mean; ``info`` holds every agent's ``rewards`` and the outcome so far.
+Episodes are truncated after ``max_steps``. For per-agent control use the PettingZoo adapter.
 """
 
 from __future__ import annotations

@@ -7,13 +7,10 @@
         obs, rewards, terminations, truncations, infos = env.step(
             {a: env.action_space(a).sample() for a in env.agents})
 
-Agents are ``uav_0 … uav_{N-1}`` (the cooperating UAVs), plus ``adversary_0`` (deception) or ``speaker_0``
-(communication). Every agent acts with its common action — a 3D acceleration command in [-1, 1]^3
-(the speaker: its message) — and observes its row of the TensorDict env's observation. With
-``targets=True`` a UAV's action is a dict ``{"action": Box, "target": Discrete(n_landmarks)}``: the paper's
-personality action (which landmark it flies to); otherwise each UAV flies to its nearest landmark. Episodes
-end by truncation after ``max_steps`` for every agent at once; ``infos`` then carry ``success``
-(and ``adv_success``) for the episode.
+Agents are ``uav_0 … uav_{N-1}`` plus ``adversary_0`` or ``speaker_0``; each acts in [-1, 1] (a UAV's command,
+the speaker's message) and observes its row of the env's observation. With ``targets=True`` a UAV's action is
+``{"action": Box, "target": Discrete(n_landmarks)}`` (the landmark it flies to; else its nearest). Episodes end by
+truncation after ``max_steps``; ``infos`` then carry the episode's ``success`` and rates.
 """
 
 from __future__ import annotations
@@ -95,9 +92,7 @@ class UAVParallelEnv(ParallelEnv):
         return np.concatenate([o.reshape(-1) for o in self.world.observations(td).values()])
 
     def render(self):
-        if self.render_mode is None:
-            return None
-        return self.world.render_rgb()
+        return None if self.render_mode is None else self.world.render_rgb()
 
     def close(self) -> None:
         pass

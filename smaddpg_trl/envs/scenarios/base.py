@@ -1,13 +1,9 @@
-"""The scenario interface: a scenario places bodies, observes, rewards and judges success.
+"""The scenario interface: a scenario places bodies, observes, rewards and judges success; `World.step` moves them.
 
-A scenario never integrates motion (that is `World.step`). It declares its groups (one entry per
-TensorDict group, e.g. ``"agents"``, ``"adversary"``, ``"speaker"``), its lead group and its info keys,
-and works on batched tensors. The first group is the lead group ``"agents"``: the variable-size UAV
-group, ``max_agents`` slots with an active mask, a continuous common action and a discrete personality
-action (the landmark to fly to).
-World tensors are feature-first with the env batch last (``[3, n, B]``, ``[n, B]``), and so is
-everything a scenario returns: observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``.
-The env transposes once at the end.
+It declares its groups (one per TensorDict group; the first is the lead group ``"agents"``: ``max_agents`` UAV
+slots with an active mask, a continuous action and a personality action, the landmark to fly to), its lead group
+and its info keys. World tensors are feature-first with the env batch last (``[3, n, B]``), and so is everything
+a scenario returns (observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``); the env transposes once.
 """
 
 from __future__ import annotations
@@ -32,28 +28,22 @@ class Group:
     mobile: bool = True
     """Mobile groups own UAV bodies in the world (in declaration order)."""
     mask_like: str | None = None
-    """A body-less group whose slot i is active with slot i of this mobile group (communication's per-listener
-    speaker); null: a body-less group's slots are always active."""
+    """A body-less group whose slot i is active with slot i of this mobile group; null: always active."""
     personality: bool = False
-    """The group takes a personality action ``(name, "target")`` (a landmark per slot) and gets
-    ``assigned`` / ``arrived`` / ``flight_reward`` outputs and the vector to its landmark in its observation."""
+    """The group takes a personality action ``(name, "target")`` and gets ``assigned`` / ``arrived`` /
+    ``flight_reward`` outputs and the vector to its landmark in its observation."""
     sets: tuple[tuple[str, int, int], ...] = ()
-    """Set-valued observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features]
-    whose first 3 features are the element's position relative to the UAV and whose last one is its
-    presence flag; a set-based network pools over it, so the group's policy does not depend on the set
-    size (the adversary's view of every cooperator)."""
+    """Set-valued observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features],
+    relative position first and presence flag last, pooled by a set network (so the policy runs at any N)."""
     relate: tuple[tuple[str, str], ...] = ()
-    """Pairs of set keys ``(a, b)``: the set network lets every element of ``a`` look at the elements of ``b``
-    relative to itself (which landmark the cooperators are gathering at)."""
+    """Pairs of set keys ``(a, b)``: every element of ``a`` attends to the elements of ``b`` relative to itself."""
     side: str = "algo"
-    """Which learner trains the group: ``algo`` (the cooperating side) or ``adversary_algo`` (the opponents)."""
+    """Which learner trains the group: ``algo`` (the cooperating side) or ``adversary_algo``."""
     assign_step: int | None = None
-    """The step at which a global network picks this group's targets unless the side's config sets one
-    (null: ``scenario.assign_step``)."""
+    """The step at which a global network picks this group's targets (null: ``scenario.assign_step``)."""
     obs_masked: bool = False
-    """The scenario's observation of this group is already zero on inactive slots (`Scenario.to_obs` with its
-    ``mask``): the env then skips its own masking pass over it (the same numbers; a mobile group's observation is
-    the largest tensor of a step, and the pass is a full read and write of it)."""
+    """The scenario's observation is already zero on inactive slots (`Scenario.to_obs` with ``mask``): the env
+    skips its own masking pass, a full read and write of the step's largest tensor."""
 
 
 @dataclass(frozen=True)
@@ -63,9 +53,8 @@ class InfoKey:
 
     name: str
     rate: bool = False
-    """A fraction in [0, 1] judged beside ``success``: its column follows ``success``, it is drawn in the curves,
-    shown on the progress bar and tabled by `smaddpg_trl.aggregate` (bounds clipped to [0, 1]). Otherwise a
-    value (e.g. metres), logged after ``arrived`` and reported after the safety record."""
+    """A fraction in [0, 1] judged beside ``success`` (column after it, drawn, on the progress bar, tabled by
+    `smaddpg_trl.aggregate`); otherwise a value (e.g. metres), logged after ``arrived``."""
     log: bool = True
     """A metrics.csv column; false: eval.json only."""
     label: str = ""
@@ -74,29 +63,25 @@ class InfoKey:
 
 class Scenario:
     """A scenario plug-in: one file in this package defining a subclass with a ``name`` (registered on
-    definition; `SCENARIOS` imports every module here) and one ``conf/scenario/<name>.yaml``. Its
-    Gymnasium id is ``smaddpg_trl/<Name>-v0``, from the file name."""
+    definition) and one ``conf/scenario/<name>.yaml``; its Gymnasium id is ``smaddpg_trl/<Name>-v0``."""
 
     name: str = ""
     lead: str = "agents"
-    """The cooperating group the team is judged on: its rewards make the logged return, its arrivals ``arrived``,
-    its slots the scale (``n_agents``)."""
+    """The group the team is judged on: its rewards make the logged return, its slots the scale (``n_agents``)."""
     info_keys: tuple[InfoKey, ...] = ()
-    """What `info` returns beyond ``success`` and `safety_counts`: logging, evaluation and aggregation read this."""
+    """What `info` returns beyond ``success`` and `safety_counts`."""
     defaults: dict = {}
-    """WorldConfig overrides this scenario applies before the user's."""
+    """WorldConfig overrides applied before the user's."""
     global_context: str | None = None
-    """A group whose observation is laid out per agent slot ([B, 1, max_agents * f]) and is appended to
-    each agent's token in the global network's input (the same side's knowledge, e.g. the speaker's)."""
+    """A group whose per-agent-slot observation ([B, 1, max_agents * f]) joins each agent's global-network token."""
     unique_targets: bool = True
-    """One UAV per target (the assignment is one-to-one while targets suffice); False where UAVs share goals."""
+    """One UAV per target (a one-to-one assignment); False where UAVs share goals."""
     extra_defaults: dict = {}
-    """Scenario-only parameters (validated in `__init__`), e.g. the number of landmarks."""
+    """Scenario-only parameters; a bool default takes true or false, an int one an integer >= 1."""
     shared_reward: tuple[str, ...] = ()
-    """Groups whose task reward is one team number (every slot gets the same): per-slot credit for an
-    assignment then comes from each slot's flight return instead (SMADDPG's elite memory)."""
+    """Groups whose task reward is one team number: per-slot assignment credit then comes from the flight return."""
     hidden_flags: dict[str, tuple[str, ...]] = {}
-    """Landmark flags a group may not see (its global network's landmark features leave them out)."""
+    """Landmark flags a group may not see (left out of its global network's landmark features)."""
 
     registry: dict[str, type[Scenario]] = {}
 
@@ -109,8 +94,13 @@ class Scenario:
         self.cfg, self.M = cfg, max_agents
         self.params = {**self.extra_defaults, **cfg.extra}
         self.agents = slice(0, max_agents)
+        for k, default in self.extra_defaults.items():
+            v = self.params[k]
+            if isinstance(default, bool) and not isinstance(v, bool):
+                raise ValueError(f"{k} must be true or false, got {v!r}")
+            if type(default) is int and not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"{k} must be an integer >= 1, got {v!r}")
 
-    # ----------------------------------------------------------- declaration
     def groups(self) -> list[Group]:
         raise NotImplementedError
 
@@ -119,27 +109,23 @@ class Scenario:
         return self.M
 
     def landmark_count(self, n_agents: torch.Tensor) -> torch.Tensor:
-        """Default active landmarks per env given the active agents [B] (a reset key may override)."""
+        """Active landmarks per env [B] given the active agents [B]."""
         return n_agents
 
-    def flight_obs_dim(self, with_goal: bool = True) -> int:
-        """Size of the shared UAV observation built by `flight_obs`."""
+    def flight_obs_dim(self) -> int:
+        """Size of the shared UAV observation built by `flight_feats`."""
         c = self.cfg
         mover = 7 + (3 if c.contact_features else 0)
-        return 6 + (3 if with_goal else 0) + mover * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
+        return 9 + mover * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
 
-    # ----------------------------------------------------------- per-episode / per-step hooks
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
-        """Fresh layout for *all* envs (the env merges it under the reset mask); n_agents and
-        n_landmarks [B] are the active counts of the new episode.
-
-        Returns body positions [B, E, 3] and a dict of scenario state tensors with batch dim B.
-        """
+        """A fresh layout for all envs (the env merges it under the reset mask) for the active counts [B]: body
+        positions [B, E, 3] and the scenario's state tensors (batch dim B)."""
         raise NotImplementedError
 
     def observe(self, world: World, state: dict, goal_vec: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Observations per group [obs_dim, n, B]; goal_vec [3, U, B] points from every UAV to its landmark
-        (assigned, or the nearest one), UAVs in world order (the ``agents`` rows first)."""
+        """Observations per group [obs_dim, n, B]; goal_vec [3, U, B] points from every UAV (world order) to its
+        landmark (assigned, or the nearest one)."""
         raise NotImplementedError
 
     def observe_sets(self, world: World, state: dict) -> dict[tuple[str, str], torch.Tensor]:
@@ -158,46 +144,35 @@ class Scenario:
         """Consume non-flight actions (e.g. the speaker's message) into `state`."""
 
     def landmark_flags(self, world: World, state: dict) -> dict[str, torch.Tensor]:
-        """Extra per-landmark outputs [B, L, ...] (e.g. which is the goal, colours), fixed for an episode: a compiled
-        step repeats what the last reset (or start copy) computed instead of calling this again."""
+        """Extra per-landmark outputs [B, L, ...], fixed for an episode (a compiled step reuses the last reset's)."""
         return {}
 
-    # ------------------------------------------------------------------ the scripted baseline (scripted.py)
     def scripted_targets(self, env, td, assign) -> torch.Tensor:
-        """The landmark each cooperator flies to [B, M]: ``assign(td)``, the Hungarian assignment (min total
-        distance) held for the episode, unless the scenario knows better (communication's oracle goal)."""
+        """The scripted baseline's landmark per cooperator [B, M]: ``assign(td)``, the Hungarian assignment."""
         return assign(td)
 
     def scripted_others(self, env, td, fly) -> None:
-        """The scripted actions of the scenario's other groups (an adversary, a speaker), set into ``td``;
-        ``fly(group, goal)`` is a mobile group's command toward ``goal`` [B, n, 3] with the scripted avoidance."""
+        """Set the scripted actions of the other groups into ``td``; ``fly(group, goal)`` is a mobile group's
+        command toward ``goal`` [B, n, 3] with the scripted avoidance."""
 
     def true_targets(self, td, group: str) -> torch.Tensor | None:
-        """The right landmark of every slot of ``group`` [B, n] where the task defines one (communication's
-        listeners: each one's goal; deception's adversary: the goal), read from an env output; None where the
-        right answer is an optimisation (planning, deception's cooperators: see `smaddpg_trl.assignment`).
-        Diagnostics only: no learner reads it."""
+        """The right landmark of every slot of ``group`` [B, n], where the task defines one (diagnostics only);
+        None where the right answer is an optimisation (see `smaddpg_trl.assignment`)."""
         return None
 
-    # ----------------------------------------------------------- shared helpers
     @staticmethod
     def to_obs(*feats: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """Concatenate feature-first pieces [f_i, n, B] into an observation [sum f_i, n, B], each piece times ``mask``
-        [n, B] when one is given (the group's active slots: declare the group ``obs_masked``). Masking the pieces
-        rather than the joined tensor lets the compiled step write each one once (under inductor a CPU `cat` is
-        always materialised, so a mask after it is one more pass over the whole observation)."""
+        """Concatenate pieces [f_i, n, B] into [sum f_i, n, B], each times ``mask`` [n, B] when given (declare the
+        group ``obs_masked``). Masking the pieces lets a compiled step write each once: a CPU `cat` is always
+        materialised, so a mask after it is one more pass."""
         if mask is not None:
             feats = [f * mask.unsqueeze(0) for f in feats]
         return torch.cat(feats, 0)
 
     def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor | None) -> list[torch.Tensor]:
-        """Local observation pieces of the UAVs in `rows`, with the UAV as origin, fixed size whatever N:
-
-        own velocity / v_max (3), own position in the task region scaled to [-1, 1] (3),
-        [vector to its goal / distance_scale (3)], k nearest UAVs (rel pos, rel vel, present),
-        k nearest obstacles (rel pos, rel vel, present), k nearest landmarks (rel pos, present); with
-        ``contact_features`` each UAV / obstacle also gap now, smallest gap ahead, time to it (before present).
-        """
+        """The local observation pieces of the UAVs in `rows`, fixed size whatever N: own velocity / v_max,
+        position in the task region in [-1, 1], [vector to its goal / distance_scale], then the k nearest UAVs,
+        obstacles and landmarks (`World.neighbour_parts`)."""
         c = self.cfg
         feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]
         if goal_vec is not None:
@@ -205,30 +180,27 @@ class Scenario:
         return feats + [part[:, rows] for part in world.neighbour_parts]
 
     def separated_layout(self, world: World) -> torch.Tensor:
-        """Positions [B, E, 3]: UAVs and obstacles out of each other's critical zones, landmarks
-        at least two arrival radii apart (so distinct landmarks are distinct arrivals)."""
+        """Positions [B, E, 3]: UAVs and obstacles out of each other's critical zones, landmarks two arrival radii
+        apart (distinct landmarks are distinct arrivals)."""
         c = self.cfg
         movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
         return torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)
 
     def cover_dist(self, world: World) -> torch.Tensor:
-        """Distance from each landmark to its closest active agent: [L, B] (BIG if none)."""
+        """Distance from each landmark to its closest active agent [L, B] (BIG if none)."""
         return world.closest_uav(self.agents, world.landmarks)
 
     def safety_counts(self, world: World) -> dict[str, torch.Tensor]:
-        """Per-env counts over *all* active UAVs this step (``collisions_agents``: the cooperators only): [1, B]
-        float each."""
+        """Per-env counts over all active UAVs this step, [1, B] float each."""
         return {
             "collisions": world.real_collision.sum(0, keepdim=True),
-            # the cooperators' own contacts (with a UAV, the adversary included, or an obstacle): an adversary that
-            # flies into an obstacle by itself counts in ``collisions`` but not here
+            # the cooperators' own contacts: an adversary alone in an obstacle counts in ``collisions`` only
             "collisions_agents": world.real_collision[self.agents].sum(0, keepdim=True),
             "collisions_uav": world.collision_uav.sum(0, keepdim=True),
             "collisions_obstacle": world.collision_obstacle.sum(0, keepdim=True),
             "pseudo_collisions": world.pseudo_collision.sum(0, keepdim=True),
             "out_of_range": world.out_of_range.sum(0, keepdim=True),
-            # the closest any two active UAVs' (or a UAV's and an obstacle's) surfaces came this step, metres
-            # (capped at MIN_SEPARATION_CAP when a UAV has nothing to meet)
+            # the closest surface gap of any two active bodies this step, metres
             "min_separation": world.min_gap.amin(0, keepdim=True).clamp(max=MIN_SEPARATION_CAP),
         }
 

@@ -1,22 +1,11 @@
 """`communication` — cooperative communication (MPE ``simple_speaker_listener``) in 3D, N listeners.
 
-An immobile speaker (group ``speaker``, no body) sees the goal colour of every listener and sends
-each one a ``message_dim``-dim message (its action, ``[B, 1, max_agents · message_dim]``). The N
-listeners (group ``agents``) see every landmark's position and colour and their own message, but
-not their goal. Landmark j has colour j. A listener's reward is −d(listener, its goal) /
-distance_scale (linear, like eq. 16, instead of MPE's squared distance) — no safety terms by default,
-as in MPE (``collide=False``; ``safety_terms=True`` adds them; SMADDPG's flight reward keeps them); the
-speaker gets the listeners' mean task term. ``arrival_reward=True`` (``+scenario.world.arrival_reward=true``)
-adds eq. 18's arrival term r_a (+30 inside the arrival radius) to the listener's task term, as the paper's
-reward (eq. 20) has it for every algorithm; off by default (MPE has no arrival term). Success (read at
-episode end): the fraction of listeners within r_uav + r_aim of their goal.
-
-``speaker_per_listener=True`` (``+scenario.world.speaker_per_listener=true``) splits the speaker into one
-body-less slot per listener (group ``speaker`` of size ``max_agents``, active with its listener): slot i sees
-listener i's goal colour, sends listener i's message (``[B, M, message_dim]``) and is rewarded by listener i's
-task term — MPE's one speaker / one listener pair, N times, instead of one speaker whose reward is the listeners'
-mean (its message to listener i then moves 1/N of its return). The information is the same (message i depends
-only on goal i); the credit is per channel. Its observation no longer grows with ``max_agents``. Off by default.
+A body-less speaker sees every listener's goal colour and sends each a ``message_dim`` message; the listeners
+(``agents``) see every landmark's position and colour and their message, not their goal. A listener's reward is
+−d(listener, goal) / distance_scale (linear, not MPE's square), without safety terms as in MPE (``safety_terms``
+adds them); the speaker gets the listeners' mean. ``arrival_reward=true`` adds eq. 18's r_a inside the arrival
+radius. ``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the
+same information, credit per channel. Success: the fraction of listeners within r_uav + r_aim of their goal.
 """
 
 from __future__ import annotations
@@ -29,25 +18,16 @@ from .base import Group, InfoKey, Scenario
 
 class Communication(Scenario):
     name = "communication"
-    # MPE's speaker-listener has no collisions, and with the safety terms in the task reward 6 listeners
-    # sharing 3 landmarks are fined for being right (pseudo-collisions inside the arrival radius)
+    # with safety terms, listeners sharing a landmark would be fined for being right (pseudo-collisions)
     defaults = {"n_obstacles": 2, "safety_terms": False}
     unique_targets = False  # several listeners may have the same goal landmark
     info_keys = (InfoKey("goal_dist"),  # m: the listeners' mean distance to their own goals
-                 # the code learned, whatever the precision: the listener is nearer its own goal than any other landmark
-                 InfoKey("goal_nearest", log=False))
+                 InfoKey("goal_nearest", log=False))  # the listener is nearest its own goal
     global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
     extra_defaults = {"n_landmarks": 3, "message_dim": 3, "arrival_reward": False, "speaker_per_listener": False}
 
     def __init__(self, cfg, max_agents):
         super().__init__(cfg, max_agents)
-        for k in ("n_landmarks", "message_dim"):
-            v = self.params[k]
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"{k} must be an integer >= 1, got {v!r}")
-        for k in ("arrival_reward", "speaker_per_listener"):
-            if not isinstance(self.params[k], bool):
-                raise ValueError(f"{k} must be true or false, got {self.params[k]!r}")
         self.Lc, self.dc = self.params["n_landmarks"], self.params["message_dim"]
         self.per_listener = self.params["speaker_per_listener"]
 

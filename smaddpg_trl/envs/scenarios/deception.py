@@ -1,30 +1,13 @@
 """`deception` — physical deception (MPE ``simple_adversary``) in 3D, scaled to N cooperators.
 
-N cooperating UAVs (group ``agents``), N landmarks, one of them the goal (uniform), and one
-adversary UAV (group ``adversary``) that does not know which landmark is the goal. As in MPE:
-
-* cooperators share  −min_i d(i, goal) + d(adv, goal)   (distances / distance_scale),
-* the adversary gets −d(adv, goal) (linear, like eq. 16, rather than MPE's squared distance),
-
-and, as in MPE (which has no collisions in this task), no safety terms by default: with them a UAV on a
-landmark that another UAV also covers is fined −10 a step (the 16 m pseudo-collision zone is wider than
-the 10 m arrival radius), which makes "stay away from the goal" the reward-optimal answer for both
-sides (``safety_terms=True`` brings them back; SMADDPG's flight reward always keeps them).
-
-Cooperators observe the goal vector. The adversary does not know the goal; as in MPE it observes every
-cooperator and every landmark: the sets ``("adversary", "uav_set")`` [B, 1, max_agents, 7] (relative
-position, relative velocity, presence) and ``("adversary", "landmark_set")`` [B, 1, L, 4] (relative
-position, presence), read by a permutation-invariant set network, so its policy runs at any N; its flat
-observation is the fixed-size flight part (with the vector to its landmark: its personality action when
-a learner assigns one, else the nearest). Success (read at episode end): AG — some cooperator within
-r_uav + r_aim of the goal; ADV — the adversary within it.
-
-``arrival_reward=True`` (``+scenario.world.arrival_reward=true``) adds eq. 18's arrival term r_a (+30 a step
-inside the arrival radius), which the paper's reward (eq. 20) gives every algorithm, to both sides' task
-rewards in MPE's zero-sum form: the adversary gets +r_a at the goal, the cooperators +r_a when one of them
-is at it and −r_a when the adversary is. Under −d alone an adversary unsure of the goal does best hovering
-at the weighted geometric median of its belief, between landmarks; with r_a, committing to its
-likeliest landmark pays. Off by default (MPE has no arrival term).
+N cooperators (``agents``) and N landmarks, one the goal; one ``adversary`` that does not know which. As in MPE
+the cooperators share −min_i d(i, goal) + d(adv, goal) and the adversary gets −d(adv, goal) (distances /
+distance_scale, linear), with no safety terms by default: the 16 m pseudo-collision zone is wider than the 10 m
+arrival radius, so they would make staying away from the goal reward-optimal. The adversary sees every
+cooperator and landmark as sets (``uav_set``, ``landmark_set``) through a set network, so it runs at any N.
+``arrival_reward=true`` adds eq. 18's r_a in zero-sum form (committing to a landmark then pays; under −d alone
+the adversary hovers between landmarks). Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the
+adversary within it.
 """
 
 from __future__ import annotations
@@ -45,17 +28,11 @@ class Deception(Scenario):
     hidden_flags = {"adversary": ("is_goal",)}
     extra_defaults = {"arrival_reward": False}
 
-    def __init__(self, cfg, max_agents):
-        super().__init__(cfg, max_agents)
-        if not isinstance(self.params["arrival_reward"], bool):
-            raise ValueError(f"arrival_reward must be true or false, got {self.params['arrival_reward']!r}")
-
     def groups(self) -> list[Group]:
         M = self.M
         return [
             Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True, obs_masked=True),
-            # the adversary does not know the goal: a global network picks its landmark once the cooperators have
-            # flown for a while (their headings are what it reads the goal from), not at the reset
+            # its landmark is picked once the cooperators' headings give the goal away, not at the reset
             Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo", assign_step=10,
                   obs_masked=True,
                   sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
@@ -97,7 +74,6 @@ class Deception(Scenario):
         M, c = self.M, self.cfg
         coop = world.act[:M].unsqueeze(0)  # [1, M, B]
         rel_v = (world.v[:, :M] - world.v[:, M : M + 1]) / c.v_max
-        # (each part times the flag, and the flag itself: cat([.., 1]) · flag without writing the ones, as `nearest`)
         uav = torch.cat([world.rel_to(M, slice(0, M)) / c.distance_scale * coop, rel_v * coop, coop], 0)
         present = world.act[world.landmarks].unsqueeze(0)  # [1, L, B]
         lm = torch.cat([world.rel_to(M, world.landmarks) / c.distance_scale * present, present], 0)

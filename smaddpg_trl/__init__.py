@@ -2,13 +2,12 @@
 
 
 def _register_gymnasium() -> None:
-    # lazy entry points: registering costs no import of torch/torchrl; `gymnasium.make("smaddpg_trl/...")` then works
-    from .interop.registration import register_envs
+    from .interop import register_envs  # lazy entry points: no import of torch or torchrl
 
     try:
         register_envs()
     except ImportError:  # gymnasium missing: the TorchRL stack works without it
-        return
+        pass
 
 
 _register_gymnasium()

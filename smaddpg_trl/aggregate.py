@@ -17,7 +17,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cli import UserError, parse_kv, run_cli
+from .cli import parse_kv, require, run_cli
 from .metrics import read_metrics
 from .stats import bounds, mean_ci
 
@@ -62,25 +62,16 @@ class Group:
         return "eval" if all(r.eval is not None for r in self.runs) else "train"
 
 
-def _overrides(job: Path) -> list[str]:
-    f = job / ".hydra" / "overrides.yaml"
-    if not f.exists():
-        return []
+def _job(job: Path) -> tuple[list[str], int]:
+    """A job's Hydra overrides and its seed (the override's, else its config's, else 0)."""
     from omegaconf import OmegaConf
 
-    return [str(o) for o in OmegaConf.load(f)]
-
-
-def _seed(job: Path, overrides: list[str]) -> int:
-    for o in overrides:
+    hydra = job / ".hydra"
+    ov = [str(o) for o in OmegaConf.load(hydra / "overrides.yaml")] if (hydra / "overrides.yaml").exists() else []
+    for o in ov:
         if o.startswith("seed="):
-            return int(o.split("=", 1)[1])
-    f = job / ".hydra" / "config.yaml"
-    if f.exists():
-        from omegaconf import OmegaConf
-
-        return int(OmegaConf.load(f).get("seed", 0))
-    return 0
+            return ov, int(o.split("=", 1)[1])
+    return ov, int(OmegaConf.load(hydra / "config.yaml").get("seed", 0)) if (hydra / "config.yaml").exists() else 0
 
 
 def find_runs(root: Path) -> tuple[list[Run], list[str]]:
@@ -92,10 +83,10 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
         if not metrics.get("episode"):
             skipped.append(f"{job.relative_to(root)} (no rows yet)")
             continue
-        ov = _overrides(job)
+        ov, seed = _job(job)
         keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
         ev = job / "eval.json"
-        runs.append(Run(job, keep, _seed(job, ov), metrics, json.loads(ev.read_text()) if ev.exists() else None))
+        runs.append(Run(job, keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None))
     return runs, skipped
 
 
@@ -174,16 +165,15 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
 
 def aggregate(root: Path, metric: str = "success", out: Path | None = None, tail: float = 0.1) -> dict:
     runs, skipped = find_runs(root)
-    if not runs:
-        raise UserError(f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
+    require(bool(runs), f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
     common = set.intersection(*(set(r.overrides) for r in runs))  # shared by every job: shown once, below
     by_label: dict[str, Group] = {}
     for r in runs:
         label = " ".join(o for o in r.overrides if o not in common) or "(one configuration)"
         by_label.setdefault(label, Group(label)).runs.append(r)
     groups = sorted(by_label.values(), key=lambda g: g.label)
-    if not any(metric in r.metrics for r in runs):
-        raise UserError(f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
+    require(any(metric in r.metrics for r in runs),
+            f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
     keys, rows = table(groups, tail)
     out = out or root
     out.mkdir(parents=True, exist_ok=True)
@@ -201,15 +191,12 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
-    if not argv or "=" in argv[0]:
-        raise UserError("usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] "
-                        "[tail=0.1]")
+    require(bool(argv) and "=" not in argv[0],
+            "usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] [tail=0.1]")
     root = Path(argv[0])
     a = parse_kv(argv[1:], SPEC)
-    if not root.is_dir():
-        raise UserError(f"multirun_dir {str(root)!r} is not a directory")
-    if not 0 < a["tail"] <= 1:
-        raise UserError(f"tail must be in (0, 1], got {a['tail']}")
+    require(root.is_dir(), f"multirun_dir {str(root)!r} is not a directory")
+    require(0 < a["tail"] <= 1, f"tail must be in (0, 1], got {a['tail']}")
     res = aggregate(root, a["metric"], Path(a["out"]) if a["out"] else None, a["tail"])
     print(res["markdown"])
     for s in res["skipped"]:

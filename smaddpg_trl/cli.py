@@ -28,6 +28,12 @@ class UserError(Exception):
     """A mistake in the user's input: printed as one line, exit code 2, no traceback."""
 
 
+def require(ok: bool, message: str) -> None:
+    """Raise `UserError` with ``message`` unless ``ok``."""
+    if not ok:
+        raise UserError(message)
+
+
 def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]]) -> dict[str, Any]:
     """Parse ``key=value`` arguments against ``spec = {key: (type, default)}``."""
     out = {k: d for k, (_, d) in spec.items()}

@@ -69,14 +69,11 @@ class TrainerConfig:
     eval_episodes: int = 1000
     """Greedy evaluation episodes after training, written to ``eval.json`` (0: none)."""
     checkpoint_buffer: bool = True
-    """Save the replay buffers with ``last.pt`` (``replay-<episode>.pt``, ~1 GB) so that a resume is exact; false:
-    a resumed run re-warms empty buffers."""
+    """Save the replay buffers with ``last.pt`` (~1 GB) so that a resume is exact; false: a resume re-warms them."""
     progress: bool = True
     compile_env: bool | None = None
-    """The training env's step through `torch.compile` (~3x faster at 64 envs after a 35-50 s cold compile). null:
-    compile when the run has at least `COMPILE_ENV_STEPS` env steps; true / false force it. Its floats differ from
-    the eager step's in the last bits (another sample of the seed). A failed compile warns and steps eagerly;
-    evaluation always steps eagerly."""
+    """Step the training env through `torch.compile` (~3x faster after a 35-50 s cold compile; floats differ in the
+    last bits). null: when the run has `COMPILE_ENV_STEPS` env steps. Evaluation always steps eagerly."""
     threads: int | None = None
     """torch intra-op threads (null: torch's default)."""
 
@@ -99,9 +96,7 @@ class Config:
     """Where outputs go; null: Hydra's run directory."""
 
 
-COMPILE_ENV_STEPS = 10_000
-"""`TrainerConfig.compile_env`'s null rule: the env steps (``episodes / num_envs x max_steps``) from which a cold
-compile pays."""
+COMPILE_ENV_STEPS = 10_000  # env steps (episodes / num_envs x max_steps) from which a cold compile pays
 
 
 def env_compiles(cfg) -> bool:

@@ -20,7 +20,7 @@ import json
 import math
 from pathlib import Path
 
-from .cli import UserError, parse_kv, parse_world, run_cli
+from .cli import UserError, parse_kv, parse_world, require, run_cli
 from .metrics import eval_columns
 from .stats import ci95
 
@@ -83,7 +83,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     return {**out, **metrics}
 
 
-class _Scripted:
+class ScriptedRunner:
     """`ScriptedPolicy` as `loop.run_round` drives a policy (no learners), timed."""
 
     algos: dict = {}
@@ -120,7 +120,7 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     seed_everything(seed)
     env = make_env(scenario, num_envs=B, n_agents=n_agents, max_agents=n_agents, seed=seed, device=device,
                    **(world or {}))
-    runner = _Scripted(ScriptedPolicy(env, avoid=avoid, **(rvo or {})))
+    runner = ScriptedRunner(ScriptedPolicy(env, avoid=avoid, **(rvo or {})))
     metrics = measure(runner, n_agents, episodes, B, seed)
     return {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
             **{f"rvo_{k}": v for k, v in (rvo or {}).items()},
@@ -165,11 +165,9 @@ def save(out: dict, path: Path) -> Path:
 
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
-    if a["policy"] not in ("trained", "scripted"):
-        raise UserError(f"policy must be 'trained' (a run_dir's networks) or 'scripted' (the classical baseline), "
-                        f"got {a['policy']!r}")
-    if a["episodes"] < 1:
-        raise UserError(f"episodes must be >= 1, got {a['episodes']}")
+    require(a["policy"] in ("trained", "scripted"), "policy must be 'trained' (a run_dir's networks) or 'scripted' "
+            f"(the classical baseline), got {a['policy']!r}")
+    require(a["episodes"] >= 1, f"episodes must be >= 1, got {a['episodes']}")
     out, path = (main_scripted if a["policy"] == "scripted" else main_trained)(a)
     path.parent.mkdir(parents=True, exist_ok=True)
     save(out, path)
@@ -178,26 +176,21 @@ def main(argv: list[str]) -> int:
 
 
 def main_trained(a: dict) -> tuple[dict, Path]:
-    if not a["run_dir"]:
-        raise UserError("run_dir=<a training run directory> is required")
+    require(bool(a["run_dir"]), "run_dir=<a training run directory> is required")
     run_dir = Path(a["run_dir"])
-    if not run_dir.is_dir():
-        raise UserError(f"run_dir {a['run_dir']!r} is not a directory")
-    if a["checkpoint"] not in ("last", "best"):
-        raise UserError(f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
-    if "/" in a["out"] or not a["out"].endswith(".json"):
-        raise UserError(f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
-    if a["safety_filter"] not in ("none", "rvo"):
-        raise UserError(f"safety_filter must be 'none' or 'rvo', got {a['safety_filter']!r}")
-    if a["safety_filter"] != "none" and a["out"] == "eval.json":
-        raise UserError("safety_filter=rvo needs out=<name>.json other than eval.json (the policy alone's result "
-                        "stays there; the filtered one is reported apart)")
+    require(run_dir.is_dir(), f"run_dir {a['run_dir']!r} is not a directory")
+    require(a["checkpoint"] in ("last", "best"), f"checkpoint must be 'last' or 'best', got {a['checkpoint']!r}")
+    require("/" not in a["out"] and a["out"].endswith(".json"),
+            f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
+    require(a["safety_filter"] in ("none", "rvo"), f"safety_filter must be 'none' or 'rvo', got {a['safety_filter']!r}")
+    require(a["safety_filter"] == "none" or a["out"] != "eval.json", "safety_filter=rvo needs out=<name>.json other "
+            "than eval.json (the policy alone's result stays there; the filtered one is reported apart)")
     rvo = rvo_options(a)
-    if rvo and a["safety_filter"] == "none":
-        raise UserError("rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
+    require(not rvo or a["safety_filter"] != "none",
+            "rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
     world = parse_world(a["world"])
-    if world and a["out"] == "eval.json":
-        raise UserError("world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
+    require(not world or a["out"] != "eval.json",
+            "world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"], a["safety_filter"], world, rvo)
     return out, run_dir / a["out"]
@@ -206,10 +199,8 @@ def main_trained(a: dict) -> tuple[dict, Path]:
 def rvo_options(a: dict) -> dict:
     """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) the user set; the others stay `ScriptedPolicy`'s."""
     out = {k: a[f"rvo_{k}"] for k in ("margin", "horizon") if a[f"rvo_{k}"] is not None}
-    if out.get("margin", 0.0) < 0:
-        raise UserError(f"rvo_margin must be >= 0 (metres), got {out['margin']}")
-    if out.get("horizon", 1.0) <= 0:
-        raise UserError(f"rvo_horizon must be > 0 (seconds), got {out['horizon']}")
+    require(not out.get("margin", 0.0) < 0, f"rvo_margin must be >= 0 (metres), got {out.get('margin')}")
+    require(not out.get("horizon", 1.0) <= 0, f"rvo_horizon must be > 0 (seconds), got {out.get('horizon')}")
     return out
 
 
@@ -217,23 +208,20 @@ def main_scripted(a: dict) -> tuple[dict, Path]:
     from .envs.scenarios import SCENARIOS
     from .scripted import ScriptedPolicy
 
-    if a["scenario"] not in SCENARIOS:
-        raise UserError(f"policy=scripted needs scenario= one of {sorted(SCENARIOS)}, got {a['scenario']!r}")
-    if a["avoid"] not in ScriptedPolicy.AVOID:
-        raise UserError(f"avoid must be one of {list(ScriptedPolicy.AVOID)}, got {a['avoid']!r}")
+    require(a["scenario"] in SCENARIOS,
+            f"policy=scripted needs scenario= one of {sorted(SCENARIOS)}, got {a['scenario']!r}")
+    avoid = list(ScriptedPolicy.AVOID)
+    require(a["avoid"] in avoid, f"avoid must be one of {avoid}, got {a['avoid']!r}")
     n = a["n_agents"] or 6
-    if n < 1:
-        raise UserError(f"n_agents must be >= 1, got {a['n_agents']}")
-    if a["run_dir"] or a["adversary"]:
-        raise UserError("policy=scripted takes no run_dir= or adversary= (it has no trained networks)")
-    if a["out"] == "eval.json" or not a["out"].endswith(".json"):
-        raise UserError(f"policy=scripted needs out=<path>.json (where to write the result), got {a['out']!r}")
+    require(n >= 1, f"n_agents must be >= 1, got {a['n_agents']}")
+    require(not (a["run_dir"] or a["adversary"]),
+            "policy=scripted takes no run_dir= or adversary= (it has no trained networks)")
+    require(a["out"] != "eval.json" and a["out"].endswith(".json"),
+            f"policy=scripted needs out=<path>.json (where to write the result), got {a['out']!r}")
     path = Path(a["out"])
-    if path.exists():
-        raise UserError(f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
+    require(not path.exists(), f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
     rvo = rvo_options(a)
-    if rvo and a["avoid"] != "rvo":
-        raise UserError("rvo_margin= / rvo_horizon= tune avoid=rvo, not avoid=" + a["avoid"])
+    require(not rvo or a["avoid"] == "rvo", "rvo_margin= / rvo_horizon= tune avoid=rvo, not avoid=" + a["avoid"])
     world = parse_world(a["world"])
     try:
         out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],

@@ -43,32 +43,22 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
     from tensordict import TensorDict
 
     from .envs import make_env
+    from .evaluate import ScriptedRunner, load_trained
     from .scripted import ScriptedPolicy
 
     if run_dir:
-        from .evaluate import load_trained
-
-        ev, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)
-        env, pilot = ev.env, ev.cfg.algo.name  # a `Policy`: the run's networks, no trainer
+        flyer, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)  # a `Policy`: the run's networks
+        env, pilot = flyer.env, flyer.cfg.algo.name
         td = env.reset(TensorDict({"n_agents": torch.tensor([n])}, batch_size=[1]))
-        targets = None
-
-        def policy(td, t):
-            nonlocal targets
-            td, targets, _ = ev.act(td, t, targets, explore=False)
-            return td
     else:
         n, pilot = n_agents or 6, "scripted"
         env = make_env(scenario, num_envs=1, n_agents=n, max_agents=n, seed=seed, **overrides)
-        scripted = ScriptedPolicy(env)
-        td = env.reset()
-
-        def policy(td, t):
-            return scripted(td)
-    frames = [snapshot(td, env.scenario)]
+        flyer, td = ScriptedRunner(ScriptedPolicy(env)), env.reset()
+    frames, targets = [snapshot(td, env.scenario)], None
     with torch.no_grad():
         for t in range(env.cfg.max_steps):
-            td = env.step(policy(td, t))["next"]
+            td, targets, _ = flyer.act(td, t, targets, explore=False)
+            td = env.step(td)["next"]
             frames.append(snapshot(td, env.scenario))
     return frames, env, pilot
 

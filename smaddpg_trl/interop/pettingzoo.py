@@ -7,10 +7,9 @@
         obs, rewards, terminations, truncations, infos = env.step(
             {a: env.action_space(a).sample() for a in env.agents})
 
-Agents are ``uav_0 … uav_{N-1}`` plus ``adversary_0`` or ``speaker_0``; each acts in [-1, 1] (a UAV's command,
-the speaker's message) and observes its row of the env's observation. With ``targets=True`` a UAV's action is
-``{"action": Box, "target": Discrete(n_landmarks)}`` (the landmark it flies to; else its nearest). Episodes end by
-truncation after ``max_steps``; ``infos`` then carry the episode's ``success`` and rates.
+Agents are ``uav_0 … uav_{N-1}`` plus ``adversary_0`` or ``speaker_0``, acting in [-1, 1]. With ``targets=True``
+a UAV's action is ``{"action": Box, "target": Discrete(n_landmarks)}`` (the landmark it flies to; else its
+nearest). Episodes end by truncation after ``max_steps``; ``infos`` then carry ``success`` and the rates.
 """
 
 from __future__ import annotations
@@ -33,21 +32,21 @@ class UAVParallelEnv(ParallelEnv):
         self.render_mode, self.targets = render_mode, targets
         self.metadata = {**self.metadata, "name": f"smaddpg_trl_{scenario}_v0"}
         self._slot: dict[str, tuple[str, int]] = {}  # agent name -> (group, index in the group)
+        self._obs_spaces, self._act_spaces = {}, {}  # one space object per agent (PettingZoo seeds each)
         for g in self.world.groups:
+            lead = g.name == self.world.lead
             for i in range(g.size):
-                self._slot[f"{'uav' if g.name == self.world.lead else g.name}_{i}"] = (g.name, i)
+                a = f"{'uav' if lead else g.name}_{i}"
+                self._slot[a] = (g.name, i)
+                self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (self.world.obs_size(g),), np.float32)
+                box = spaces.Box(-1.0, 1.0, (g.action_dim,), np.float32)
+                self._act_spaces[a] = (spaces.Dict({"action": box, "target": spaces.Discrete(self.world.n_landmarks)})
+                                       if targets and lead else box)
         self.possible_agents = list(self._slot)
         self.agents: list[str] = []
-        self._obs_spaces, self._act_spaces = {}, {}
-        for a, (group, _) in self._slot.items():
-            g = next(x for x in self.world.groups if x.name == group)
-            self._obs_spaces[a] = spaces.Box(-np.inf, np.inf, (self.world.obs_size(g),), np.float32)
-            box = spaces.Box(-1.0, 1.0, (g.action_dim,), np.float32)
-            self._act_spaces[a] = (spaces.Dict({"action": box, "target": spaces.Discrete(self.world.n_landmarks)})
-                                   if targets and group == self.world.lead else box)
 
     def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_spaces[agent]  # the same object on every call (PettingZoo seeds spaces through it)
+        return self._obs_spaces[agent]
 
     def action_space(self, agent: str) -> spaces.Space:
         return self._act_spaces[agent]
@@ -77,19 +76,16 @@ class UAVParallelEnv(ParallelEnv):
                 per_group[g][i] = act
         obs, rewards, done, info = self.world.step(per_group, targets)
         names = list(self.agents)
-        out_obs, out_rew = self._split(obs), self._split(rewards)
-        rew = {a: float(out_rew[a]) for a in names}
-        terminations = dict.fromkeys(names, False)
-        truncations = dict.fromkeys(names, done)
+        obs, rewards = self._split(obs), self._split(rewards)
         infos = {a: (dict(info) if done else {}) for a in names}
         if done:
             self.agents = []
-        return {a: out_obs[a] for a in names}, rew, terminations, truncations, infos
+        return ({a: obs[a] for a in names}, {a: float(rewards[a]) for a in names}, dict.fromkeys(names, False),
+                dict.fromkeys(names, done), infos)
 
     def state(self) -> np.ndarray:
         """Every agent's observation, concatenated (a centralised critic's input)."""
-        td = self.world.td
-        return np.concatenate([o.reshape(-1) for o in self.world.observations(td).values()])
+        return np.concatenate([o.reshape(-1) for o in self.world.observations(self.world.td).values()])
 
     def render(self):
         return None if self.render_mode is None else self.world.render_rgb()

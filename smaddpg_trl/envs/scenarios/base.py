@@ -25,25 +25,19 @@ class Group:
     size: int
     obs_dim: int
     action_dim: int = 3
-    mobile: bool = True
-    """Mobile groups own UAV bodies in the world (in declaration order)."""
-    mask_like: str | None = None
-    """A body-less group whose slot i is active with slot i of this mobile group; null: always active."""
+    mobile: bool = True  # owns UAV bodies in the world (in declaration order)
+    mask_like: str | None = None  # body-less: slot i is active with slot i of this group (null: always active)
     personality: bool = False
-    """The group takes a personality action ``(name, "target")`` and gets ``assigned`` / ``arrived`` /
-    ``flight_reward`` outputs and the vector to its landmark in its observation."""
+    """Takes a personality action ``(name, "target")``; gets ``assigned`` / ``arrived`` / ``flight_reward`` and
+    the vector to its landmark in its observation."""
     sets: tuple[tuple[str, int, int], ...] = ()
-    """Set-valued observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features],
-    relative position first and presence flag last, pooled by a set network (so the policy runs at any N)."""
-    relate: tuple[tuple[str, str], ...] = ()
-    """Pairs of set keys ``(a, b)``: every element of ``a`` attends to the elements of ``b`` relative to itself."""
-    side: str = "algo"
-    """Which learner trains the group: ``algo`` (the cooperating side) or ``adversary_algo``."""
-    assign_step: int | None = None
-    """The step at which a global network picks this group's targets (null: ``scenario.assign_step``)."""
+    """Set observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features], relative
+    position first and presence flag last, pooled by a set network (the policy runs at any N)."""
+    relate: tuple[tuple[str, str], ...] = ()  # set keys (a, b): each element of a attends to b relative to itself
+    side: str = "algo"  # the learner that trains the group: algo (the cooperating side) or adversary_algo
+    assign_step: int | None = None  # when a global network picks its targets (null: scenario.assign_step)
     obs_masked: bool = False
-    """The scenario's observation is already zero on inactive slots (`Scenario.to_obs` with ``mask``): the env
-    skips its own masking pass, a full read and write of the step's largest tensor."""
+    """The observation is already zero on inactive slots (`to_obs` with ``mask``): the env skips its own pass."""
 
 
 @dataclass(frozen=True)
@@ -53,12 +47,10 @@ class InfoKey:
 
     name: str
     rate: bool = False
-    """A fraction in [0, 1] judged beside ``success`` (column after it, drawn, on the progress bar, tabled by
-    `smaddpg_trl.aggregate`); otherwise a value (e.g. metres), logged after ``arrived``."""
-    log: bool = True
-    """A metrics.csv column; false: eval.json only."""
-    label: str = ""
-    """A rate's name in the sweep table and the curves."""
+    """A fraction in [0, 1] judged beside ``success`` (logged, drawn and tabled after it); otherwise a value
+    (e.g. metres), logged after ``arrived``."""
+    log: bool = True  # a metrics.csv column; false: eval.json only
+    label: str = ""  # a rate's name in the sweep table and the curves
 
 
 class Scenario:
@@ -66,22 +58,16 @@ class Scenario:
     definition) and one ``conf/scenario/<name>.yaml``; its Gymnasium id is ``smaddpg_trl/<Name>-v0``."""
 
     name: str = ""
-    lead: str = "agents"
-    """The group the team is judged on: its rewards make the logged return, its slots the scale (``n_agents``)."""
-    info_keys: tuple[InfoKey, ...] = ()
-    """What `info` returns beyond ``success`` and `safety_counts`."""
-    defaults: dict = {}
-    """WorldConfig overrides applied before the user's."""
+    lead: str = "agents"  # the group judged: its rewards are the logged return, its slots the scale (n_agents)
+    info_keys: tuple[InfoKey, ...] = ()  # what `info` returns beyond success and `safety_counts`
+    defaults: dict = {}  # WorldConfig overrides applied before the user's
     global_context: str | None = None
     """A group whose per-agent-slot observation ([B, 1, max_agents * f]) joins each agent's global-network token."""
-    unique_targets: bool = True
-    """One UAV per target (a one-to-one assignment); False where UAVs share goals."""
-    extra_defaults: dict = {}
-    """Scenario-only parameters; a bool default takes true or false, an int one an integer >= 1."""
+    unique_targets: bool = True  # one UAV per target (a one-to-one assignment); False where UAVs share goals
+    extra_defaults: dict = {}  # scenario-only parameters: a bool default takes true / false, an int one ints >= 1
     shared_reward: tuple[str, ...] = ()
     """Groups whose task reward is one team number: per-slot assignment credit then comes from the flight return."""
-    hidden_flags: dict[str, tuple[str, ...]] = {}
-    """Landmark flags a group may not see (left out of its global network's landmark features)."""
+    hidden_flags: dict[str, tuple[str, ...]] = {}  # landmark flags a group's global network may not see
 
     registry: dict[str, type[Scenario]] = {}
 

@@ -135,7 +135,6 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    drawn = False
     for i, g in enumerate(groups):
         curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in g.runs
                   if metric in r.metrics]
@@ -147,12 +146,10 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
         ax.plot(grid, ys.mean(0), color=colour, lw=1.6, label=f"{g.label} ({len(curves)} seeds)")
         if len(curves) > 1:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
-        drawn = True
-    if not drawn:
+    if not ax.lines:
         plt.close(fig)
         return None
-    ax.set_xlabel("episode")
-    ax.set_ylabel(metric + " (training, exploring)")
+    ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     ax.set_title("mean over seeds; shaded: the seeds' range")

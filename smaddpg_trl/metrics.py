@@ -145,8 +145,7 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
             ax_s.plot(ep, m[k.name], lw=1.2, label=k.label or k.name)
     if "collision_free" in m:  # success with no real contact in the episode
         ax_s.plot(ep, m["collision_free"], lw=1.2, ls="--", label="collision-free success")
-    ax_s.set_ylim(-0.02, 1.02)
-    ax_s.set_ylabel("success at episode end")
+    ax_s.set(ylim=(-0.02, 1.02), ylabel="success at episode end")
     scales = sorted({s for _, _, s in phases or []})
     colours = dict(zip(scales, ["#dbe9f6", "#fbe3d6", "#e2f0d9", "#eee1f3"]))
     for ax in (ax_r, ax_s):

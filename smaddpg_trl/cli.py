@@ -9,9 +9,8 @@ from typing import Any, NoReturn
 
 
 class Choice(str, Enum):
-    """A string choice of a structured config: Hydra refuses any other value when it composes the config. Each
-    member's name is its value (yaml files and checkpoints hold the plain string), and it compares and prints as
-    that string."""
+    """A string choice of a structured config, refused by Hydra when it is not a member; a member's value is its
+    name (yaml files and checkpoints hold the plain string) and it compares and prints as that string."""
 
     @staticmethod
     def _generate_next_value_(name, start, count, last_values):  # as StrEnum (3.11+): a member's value is its name
@@ -55,8 +54,7 @@ def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]])
 
 
 def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
-    """``"n_obstacles=8,moving_targets=true"`` -> env overrides (numbers, true / false); `make_env` checks names
-    and ranges."""
+    """``"n_obstacles=8,moving_targets=true"`` -> env overrides (numbers, true / false) for `make_env` to check."""
     out: dict[str, Any] = {}
     for kv in filter(None, spec.split(",")):
         k, eq, v = kv.partition("=")
@@ -74,8 +72,8 @@ def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
 
 
 def fail(e: Exception, code: int = 2) -> NoReturn:
-    """One line ``error: ...`` on stderr and exit ``code``; ``HYDRA_FULL_ERROR=1`` re-raises for the traceback.
-    Call it from the ``except`` block that caught ``e``."""
+    """One line ``error: ...`` on stderr and exit ``code`` (from the ``except`` block that caught ``e``);
+    ``HYDRA_FULL_ERROR=1`` re-raises for the traceback."""
     import os
 
     if os.environ.get("HYDRA_FULL_ERROR") == "1":

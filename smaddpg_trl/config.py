@@ -168,6 +168,7 @@ def validate(cfg) -> None:
     for ok, key, allowed, value in flight_checks(cfg.flight):
         need(ok, f"flight.{key}", allowed, value)
 
+
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:
     """A default that clashes with a key the user set adapts to it (SMADDPG's ``start_group`` must divide
     ``trainer.num_envs``); returns what changed, to be shown. A clash no default resolves names the user's key."""

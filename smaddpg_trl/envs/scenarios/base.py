@@ -155,14 +155,13 @@ class Scenario:
             feats = [f * mask.unsqueeze(0) for f in feats]
         return torch.cat(feats, 0)
 
-    def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor | None) -> list[torch.Tensor]:
+    def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor) -> list[torch.Tensor]:
         """The local observation pieces of the UAVs in `rows`, fixed size whatever N: own velocity / v_max,
-        position in the task region in [-1, 1], [vector to its goal / distance_scale], then the k nearest UAVs,
+        position in the task region in [-1, 1], vector to its goal / distance_scale, then the k nearest UAVs,
         obstacles and landmarks (`World.neighbour_parts`)."""
         c = self.cfg
-        feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half]
-        if goal_vec is not None:
-            feats.append(goal_vec[:, rows] / c.distance_scale)
+        feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half,
+                 goal_vec[:, rows] / c.distance_scale]
         return feats + [part[:, rows] for part in world.neighbour_parts]
 
     def separated_layout(self, world: World) -> torch.Tensor:

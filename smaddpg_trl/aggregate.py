@@ -1,17 +1,11 @@
 """``python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>]``
 
-Turns a Hydra sweep into one table and one figure. Every job directory under ``multirun_dir`` that has a
-``metrics.csv`` is a run; runs are grouped by their overrides without ``seed`` (a *configuration*). Per
-configuration it reports the mean over seeds and its 95% confidence interval (Student's t with n−1
-degrees of freedom, `smaddpg_trl.stats`; a rate's printed as bounds clipped to [0, 1]) of each run's
-
-- greedy evaluation (``eval.json``, written at the end of training by ``trainer.eval_episodes``, or by
-  ``python -m smaddpg_trl.evaluate``) when every run of the configuration has one, otherwise
-- the mean of its last 10% of ``metrics.csv`` rows (exploring policy; the table says which).
-
-Writes ``aggregate.md`` (the table, also printed), ``aggregate.csv`` (one row per configuration) and
-``aggregate.png`` (success against episodes, the mean over seeds with the seeds' range shaded) into
-``out`` (default: ``multirun_dir``).
+Turns a Hydra sweep into one table and one figure. Every job directory with a ``metrics.csv`` is a run; runs are
+grouped by their overrides without ``seed`` (a configuration). Per configuration: the mean over seeds and its 95%
+interval (Student's t; a rate's bounds clipped to [0, 1]) of each run's greedy evaluation (``eval.json``) when
+every run has one, else of the mean of its last ``tail`` of ``metrics.csv`` rows (the table says which).
+Writes ``aggregate.md`` (also printed), ``aggregate.csv`` and ``aggregate.png`` (success against episodes, the
+seeds' range shaded) into ``out`` (default: ``multirun_dir``).
 """
 
 from __future__ import annotations
@@ -23,7 +17,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cli import UserError, parse_kv, run_cli
+from .cli import parse_kv, require, run_cli
 from .metrics import read_metrics
 from .stats import bounds, mean_ci
 
@@ -32,8 +26,7 @@ HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # override
 
 
 def tabled() -> dict[str, str | None]:
-    """The table's metrics: ``success``, every scenario's declared rates (`InfoKey`) with their labels, ``reward``
-    (None: not a rate). A rate is printed in % and its interval as bounds clipped to [0, 1]."""
+    """The table's metrics and a rate's label: ``success``, every scenario's declared rates, ``reward`` (None)."""
     from .envs.scenarios import SCENARIOS
 
     rates = {k.name: k.label or k.name for sc in SCENARIOS.values() for k in sc.info_keys if k.rate}
@@ -43,8 +36,7 @@ def tabled() -> dict[str, str | None]:
 @dataclass
 class Run:
     path: Path
-    overrides: list[str]
-    """The job's Hydra overrides that define a configuration (no seed, no hydra.* ...)."""
+    overrides: list[str]  # those that define a configuration
     seed: int
     metrics: dict[str, list[float]]
     eval: dict | None
@@ -70,25 +62,16 @@ class Group:
         return "eval" if all(r.eval is not None for r in self.runs) else "train"
 
 
-def _overrides(job: Path) -> list[str]:
-    f = job / ".hydra" / "overrides.yaml"
-    if not f.exists():
-        return []
+def _job(job: Path) -> tuple[list[str], int]:
+    """A job's Hydra overrides and its seed (the override's, else its config's, else 0)."""
     from omegaconf import OmegaConf
 
-    return [str(o) for o in OmegaConf.load(f)]
-
-
-def _seed(job: Path, overrides: list[str]) -> int:
-    for o in overrides:
+    hydra = job / ".hydra"
+    ov = [str(o) for o in OmegaConf.load(hydra / "overrides.yaml")] if (hydra / "overrides.yaml").exists() else []
+    for o in ov:
         if o.startswith("seed="):
-            return int(o.split("=", 1)[1])
-    f = job / ".hydra" / "config.yaml"
-    if f.exists():
-        from omegaconf import OmegaConf
-
-        return int(OmegaConf.load(f).get("seed", 0))
-    return 0
+            return ov, int(o.split("=", 1)[1])
+    return ov, int(OmegaConf.load(hydra / "config.yaml").get("seed", 0)) if (hydra / "config.yaml").exists() else 0
 
 
 def find_runs(root: Path) -> tuple[list[Run], list[str]]:
@@ -100,10 +83,10 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
         if not metrics.get("episode"):
             skipped.append(f"{job.relative_to(root)} (no rows yet)")
             continue
-        ov = _overrides(job)
+        ov, seed = _job(job)
         keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
         ev = job / "eval.json"
-        runs.append(Run(job, keep, _seed(job, ov), metrics, json.loads(ev.read_text()) if ev.exists() else None))
+        runs.append(Run(job, keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None))
     return runs, skipped
 
 
@@ -152,7 +135,6 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    drawn = False
     for i, g in enumerate(groups):
         curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in g.runs
                   if metric in r.metrics]
@@ -164,12 +146,10 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
         ax.plot(grid, ys.mean(0), color=colour, lw=1.6, label=f"{g.label} ({len(curves)} seeds)")
         if len(curves) > 1:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
-        drawn = True
-    if not drawn:
+    if not ax.lines:
         plt.close(fig)
         return None
-    ax.set_xlabel("episode")
-    ax.set_ylabel(metric + " (training, exploring)")
+    ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     ax.set_title("mean over seeds; shaded: the seeds' range")
@@ -182,16 +162,15 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
 
 def aggregate(root: Path, metric: str = "success", out: Path | None = None, tail: float = 0.1) -> dict:
     runs, skipped = find_runs(root)
-    if not runs:
-        raise UserError(f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
+    require(bool(runs), f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
     common = set.intersection(*(set(r.overrides) for r in runs))  # shared by every job: shown once, below
     by_label: dict[str, Group] = {}
     for r in runs:
         label = " ".join(o for o in r.overrides if o not in common) or "(one configuration)"
         by_label.setdefault(label, Group(label)).runs.append(r)
     groups = sorted(by_label.values(), key=lambda g: g.label)
-    if not any(metric in r.metrics for r in runs):
-        raise UserError(f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
+    require(any(metric in r.metrics for r in runs),
+            f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
     keys, rows = table(groups, tail)
     out = out or root
     out.mkdir(parents=True, exist_ok=True)
@@ -209,15 +188,12 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
-    if not argv or "=" in argv[0]:
-        raise UserError("usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] "
-                        "[tail=0.1]")
+    require(bool(argv) and "=" not in argv[0],
+            "usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] [tail=0.1]")
     root = Path(argv[0])
     a = parse_kv(argv[1:], SPEC)
-    if not root.is_dir():
-        raise UserError(f"multirun_dir {str(root)!r} is not a directory")
-    if not 0 < a["tail"] <= 1:
-        raise UserError(f"tail must be in (0, 1], got {a['tail']}")
+    require(root.is_dir(), f"multirun_dir {str(root)!r} is not a directory")
+    require(0 < a["tail"] <= 1, f"tail must be in (0, 1], got {a['tail']}")
     res = aggregate(root, a["metric"], Path(a["out"]) if a["out"] else None, a["tail"])
     print(res["markdown"])
     for s in res["skipped"]:

@@ -9,6 +9,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field, fields
+from typing import Literal, get_args
+
+NeighbourSearch = Literal["auto", "tables", "chunked", "streamed", "spatial"]
 
 
 @dataclass
@@ -92,20 +95,20 @@ class WorldConfig:
     arrival_needs_clearance: bool = False
     """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum of terms):
     inside the target a step in contact still pays r_arr + r_col = +30 − 20 = +10, so holding the target through
-    a contact beats leaving it (issue 11: most trained contacts happen at the target)."""
+    a contact beats leaving it (most trained contacts happen at the target)."""
     arrival_needs_margin: bool = False
     """Pay eq. 18's arrival term only to a UAV outside every critical zone this step (no real and no pseudo-collision,
     eq. 17's D_critic = D_col + 2 r_critic). With clearance alone, inside the target a step with an obstacle within
     2 r_critic of contact still pays r_arr + r_pseudo = +30 − 10 = +20: holding the target until the very step
     before a contact is what the reward makes optimal, a dodge with no margin; with this, the margin is the
-    critical zone's (issue 11). Implies ``arrival_needs_clearance``."""
+    critical zone's. Implies ``arrival_needs_clearance``."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
     adversary_contacts: bool = False
     """`deception` without ``safety_terms``: the adversary still pays eq. 17's real-contact term r_col (−20 a step in
     contact) — not the pseudo-collision term, whose 16 m zone would fine it for sharing the goal with a cooperator
     (see `deception`). Off: MPE's reward, which has no collisions (the fair-baselines setting), under which the
-    adversary crashes into obstacles on its own (issue 11: 0.5–0.7 contacts an episode)."""
+    adversary crashes into obstacles on its own (0.5–0.7 contacts an episode)."""
 
     # --- observation ------------------------------------------------------------------------------
     k_agents: int = 3
@@ -114,15 +117,17 @@ class WorldConfig:
     """Nearest obstacles in a local observation."""
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
-    neighbour_search: str = "all_pairs"
-    """How the eager step finds each UAV's nearest UAVs and landmarks: ``all_pairs`` (every UAV–body distance, the
-    default; past `world.ONE_PASS` entries in compiled kernels that keep no tables, `envs.streamed`) or ``blocks``
-    (`envs.spatial.knn`: Morton-sorted blocks pruned by their bounding boxes, the same neighbours, order and
-    distances; issue 12, not yet faster — README "World speed", session 17)."""
+    neighbour_search: NeighbourSearch = "auto"
+    """How the world finds each UAV's nearest bodies, contacts and closest gaps, chosen once when it is built
+    (`envs.search`): ``tables`` (every UAV–body distance in [U, E, B] tables), ``chunked`` (the same tables, a few UAV
+    rows at a time), ``streamed`` (no tables: fused compiled kernels, `envs.streamed`) or ``spatial`` (no tables:
+    Morton-sorted blocks, `envs.spatial`; eager steps only). ``auto``: tables up to 2M pair entries U·E·B (a compiled
+    step: also while U³·B <= 4M), else streamed. All give the same neighbours; the contact force of ``streamed`` and
+    ``spatial`` differs from the tables' by float rounding and terms below 1e-8 N."""
     contact_features: bool = False
-    """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next (issue 11): the
+    """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next: the
     surface gap now, the smallest gap over the next ``contact_horizon`` s if both keep their velocities, and the
-    time to it / horizon (gaps in units of 2 r_critic, clipped to [−1, 2]). Off: 7 numbers per body, as before
+    time to it / horizon (gaps in units of 2 r_critic, clipped to [−1, 2]). Off: 7 numbers per body
     (relative position and velocity, presence), from which a network must compute the closest approach itself."""
     contact_horizon: float = 5.0
     """Look-ahead of ``contact_features``, seconds."""
@@ -199,8 +204,9 @@ class WorldConfig:
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
             if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
                 raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
-        if self.neighbour_search not in ("all_pairs", "blocks"):
-            raise ValueError(f"neighbour_search must be 'all_pairs' or 'blocks', got {self.neighbour_search!r}")
+        if self.neighbour_search not in get_args(NeighbourSearch):
+            raise ValueError(f"neighbour_search must be one of {list(get_args(NeighbourSearch))}, "
+                             f"got {self.neighbour_search!r}")
         for name in ["k_agents", "k_obstacles", "k_landmarks"]:
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")

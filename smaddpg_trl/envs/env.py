@@ -9,6 +9,7 @@ observation and zero reward and take no part in the physics.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -46,7 +47,7 @@ class UAVEnv(EnvBase):
         B, dev = num_envs, self.device
         uav_groups = [g for g in self.groups if g.mobile]
         self.world = World(cfg, B, sum(g.size for g in uav_groups), cfg.obstacle_capacity,
-                           scenario.n_landmarks(), dev, self.gen)
+                           scenario.n_landmarks(), dev, self.gen, compiled=bool(compile_physics))
         start, self.group_slice = 0, {}
         for g in uav_groups:
             self.group_slice[g.name] = slice(start, start + g.size)
@@ -59,16 +60,16 @@ class UAVEnv(EnvBase):
         self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
+        self.world.warm()
         self._make_specs(self._observe())
-        # torch.compile fuses the ~300 small tensor ops of a step into one kernel (see bench.py);
-        # the C++ wrapper trims the Python side of calling it (measured ~5% at B=1024 on CPU)
+        # torch.compile fuses the ~300 small tensor ops of a step into one kernel; the C++ wrapper trims the Python
+        # side of calling it (~5% at B=1024 on CPU)
         self._compiled, self._warm = bool(compile_physics), {}
-        self.world.compiled = self._compiled  # (a large compiled world streams sooner: `world.RANK_STREAM`)
         self._step_fn = self._core_step
         if compile_physics:
             options = dict(compile_physics) if isinstance(compile_physics, dict) else (
                 {"cpp_wrapper": True} if self.device.type == "cpu" else {})
-            self._step_fn = torch.compile(self._core_step, dynamic=False, options=options)
+            self._step_fn = torch.compile(self._fused_step, dynamic=False, options=options)
 
     @property
     def assigned(self) -> torch.Tensor:
@@ -161,8 +162,9 @@ class UAVEnv(EnvBase):
         valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
         return torch.where(valid, assigned, nearest)
 
-    def _outputs(self, rewards: bool = False) -> dict:
-        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code)."""
+    def _outputs(self, rewards: bool = False, fused: bool = False) -> dict:
+        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code); ``fused``: the
+        compiled step's, which leaves out what only a reset changes."""
         w, sc, B = self.world, self.scenario, self.batch_size[0]
         goal_idx = self._goal_idx()
         goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
@@ -177,10 +179,9 @@ class UAVEnv(EnvBase):
             flight = torch.zeros(w.U, B, device=self.device)
         out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
         episode: dict = {}  # what only a reset (or a start copy) changes (see below)
-        compiled = torch.compiler.is_compiling()
         # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (which each step replaces,
-        # never writes into); no learner stores them, and a transposing copy of each cost ~70 us of the compiled
-        # B = 1024 step (experiments/kernel_loops.py)
+        # never writes into); no learner stores them, and a transposing copy of each costs ~70 us of the compiled
+        # B = 1024 step
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
@@ -193,7 +194,7 @@ class UAVEnv(EnvBase):
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
             # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
             out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
-            if not compiled:
+            if not fused:
                 episode[g.name, "mask"] = (mask > 0.5).T
             if rewards:
                 out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)
@@ -204,12 +205,12 @@ class UAVEnv(EnvBase):
         lm_sl, ob_sl = w.landmarks, w.obstacles
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
             out[name, "position"], out[name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
-            if not compiled:
+            if not fused:
                 episode[name, "mask"] = w.active_of(sl)
-        if not compiled:
+        if not fused:
             # which slots are active and the landmarks' flags change only at a reset (or a start copy): kept from there,
             # the compiled step leaves them out and `_step` copies them in — inside it these bool tables cost ~0.3 ms
-            # of the B = 1024 kernel (a bool store runs ~13 ns an element there; experiments/kernel_loops.py)
+            # of the B = 1024 kernel (a bool store runs ~13 ns an element there)
             episode.update({("landmarks", k): v for k, v in sc.landmark_flags(w, self.state).items()})
             if not rewards:
                 self._episode_outputs = {k: v.clone() for k, v in episode.items()}
@@ -402,12 +403,18 @@ class UAVEnv(EnvBase):
             warnings.warn(f"torch.compile of the env step failed ({type(e).__name__}: {str(e)[:200]}); stepping "
                           "eagerly (trainer.compile_env=false skips the attempt)", stacklevel=3)
             self._compiled, self._step_fn = False, self._core_step
+            self.world.search = dataclasses.replace(self.world.search, fused=False)
             return self._step_fn(actions, targets, screen)
 
+    def _fused_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
+                    screen: bool = False) -> dict:
+        """`_core_step` as `torch.compile` traces it (``make_env(..., compile=True)``)."""
+        return self._core_step(actions, targets, screen, fused=True)
+
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
-                   screen: bool = False) -> dict:
-        """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`); ``screen``:
-        the inputs' check inside the step (`_screen`: its flag is the output ``_invalid``)."""
+                   screen: bool = False, fused: bool = False) -> dict:
+        """Physics + observation + reward for one step, pure tensor code; ``screen``: the inputs' check inside the step
+        (`_screen`: its flag is the output ``_invalid``); ``fused``: traced by `torch.compile` (`_fused_step`)."""
         bad = None
         if screen:
             bad, actions, targets = self._screen(actions, targets)
@@ -419,8 +426,8 @@ class UAVEnv(EnvBase):
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max
         self.world.step(cmd)
-        out = self._outputs(rewards=True)
-        if torch.compiler.is_compiling():
+        out = self._outputs(rewards=True, fused=fused)
+        if fused:
             self.world.drop_pair_tables()
         if bad is not None:
             out["_invalid"] = bad

@@ -31,7 +31,7 @@ braking-distance altitude band. The construction:
 
 Vectors are stored component-first, ``[3, *batch]`` (structure of arrays): on CPU, reductions
 over a trailing dim of size 3 and `torch.where` are 5–25x slower than plain arithmetic, so
-masks here are float and blends are `torch.lerp` (measured in `smaddpg_trl.bench`).
+masks here are float and blends are `torch.lerp`.
 """
 
 from __future__ import annotations

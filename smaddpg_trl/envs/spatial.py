@@ -5,15 +5,15 @@ are sorted along a Morton (Z-order) curve of the arena and cut into blocks of `B
 compact groups that adapt to the layout, clustered or not — and every query reads only the `PROBE` blocks whose
 bounding boxes are nearest to it: U x (M / BLOCK) box bounds and U x PROBE x BLOCK distances instead of U x M.
 
-Exact, not approximate: the selected bodies, their order (distance, then index, as `World._topk_select`) and their
+Exact, not approximate: the selected bodies, their order (distance, then index, as `tables.topk_select`) and their
 distances are the all-pairs result bit for bit. The candidates' distances are the all-pairs entries themselves (the same
 subtraction and `norm` on the same floats); a box's bound is computed with the same float operations on coordinates
 that are, axis by axis, never further from the query than any body inside it, so (IEEE rounding being monotone) it
 never exceeds the float distance of a body in the box. A query whose k-th candidate is not strictly closer than the
 next unread box's bound is recomputed against every body (the fallback: rare on spread layouts, every query when a
 cluster is denser than `PROBE` blocks can hold). `tests/envs/test_spatial.py` pins all of it to the all-pairs tables.
-The fallback's size is data-dependent: one host sync per call (a `nonzero`), which is why this is an opt-in path for
-large worlds and not the trainer's (``WorldConfig.neighbour_search``).
+The fallback's size is data-dependent: one host sync per call (a `nonzero`), which is why this is an opt-in search
+for eager steps of large worlds (``WorldConfig.neighbour_search="spatial"``), never chosen by ``auto``.
 
 Hand-written: no library in this stack does batched, per-env, exact kNN on CPU and CUDA with index tie-breaking
 (`torch.cdist` + `topk` is the all-pairs form; FAISS / torch_cluster are neither exact with these ties nor installed).
@@ -28,12 +28,13 @@ import torch
 from .kinematics import norm
 
 BIG = 1e9
-"""Distance of an invisible pair (`world.BIG` is this one)."""
+"""Distance of an invisible pair (finite, so that float masks never meet inf · 0); every module of the world uses this
+one."""
 CHUNK = 1 << 20
-"""Elements of a temporary pair table, here and in `World`'s chunked tables (`world.PAIR_CHUNK` is this one)."""
+"""Elements of a temporary pair table, here and in the world's chunked tables (`search.CHUNK`)."""
 BLOCK, PROBE = 4, 16
-"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest. Measured at N = 256 (B = 64,
-uniform layouts, k = 3 and 4): 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
+"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest. At N = 256 (B = 64, uniform
+layouts, k = 3 and 4) 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
 _BITS = 7  # Morton levels per axis: 128^3 cells over the arena
 
 
@@ -56,7 +57,7 @@ def morton(p: torch.Tensor, lo: torch.Tensor, span: torch.Tensor) -> torch.Tenso
 
 
 def _keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
-    """`World._topk_select`'s int64 sort keys: the distance's float bits, then the body's index (ties by index)."""
+    """`tables.topk_select`'s int64 sort keys: the distance's float bits, then the body's index (ties by index)."""
     shift = max(m - 1, 1).bit_length()
     return d.view(torch.int32).to(torch.int64) * (1 << shift) + idx
 
@@ -84,7 +85,7 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
     inf = torch.tensor(float("inf"), device=dev)
     box_lo = torch.where(vs, ps, inf).amin(2)  # [3, nb, B]; an empty block: +inf (its bound is +inf)
     box_hi = torch.where(vs, ps, -inf).amax(2)
-    # the queries in chunks whose [3, rows, blocks, B] temporaries stay ~4 MB (`world.PAIR_CHUNK`: reused, not
+    # the queries in chunks whose [3, rows, blocks, B] temporaries stay ~4 MB (`CHUNK`: reused, not
     # page-faulted in afresh; one chunk at the trainer's sizes)
     rows = max(1, CHUNK // (3 * max(nb, T * block) * B))
     idx, d, ok = [], [], []

@@ -1,36 +1,31 @@
 """Large worlds without pair tables: the all-pairs selections and closest distances in fused, compiled kernels.
 
-Past `world.ONE_PASS` entries the world's [U, E, B] pair tables (136M entries a step at N = 256, B = 1024) cost more
-to build, store and re-read than the arithmetic on them: eager, each entry is written and read by ~30 separate ops.
-Here the results a step needs from the pairs are computed straight from the positions and masks, a few UAV rows at a
-time, by kernels `torch.compile` (Inductor) fuses — each call's distances built once into a cache-sized block and
-reduced there:
+The ``streamed`` neighbour search (`envs.search`). A large world's [U, E, B] pair tables (136M entries a step at
+N = 256, B = 1024) cost more to build, store and re-read than the arithmetic on them: eager, each entry is written and
+read by ~30 separate ops. Here the results a step needs from the pairs are computed straight from the positions and
+masks, a few UAV rows at a time, by kernels `torch.compile` (Inductor) fuses — each call's distances built once into
+a cache-sized block and reduced there:
 
-- `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (`World._topk_select`'s
-  order), as k passes of a masked minimum (the value, then the first index holding it);
+- `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (the tables' order), as k
+  passes of a masked minimum (the value, then the first index holding it);
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
 - `contact`: the soft contact force of every pair of UAVs within reach of contact, for a crowded world, from
-  Morton-sorted tiles of UAVs (a spatial structure: the tile pairs out of reach are never computed);
+  Morton-sorted tiles of UAVs (the tile pairs out of reach are never computed);
 - `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env;
-- ``parts`` (`world.selected_parts`, registered by `world`): the selected bodies' neighbour features, one compiled
-  pass instead of ~30 eager ops over [c, U, k, B] blocks (N = 256, B = 1024 clustered: the step 0.912x, paired).
+- ``contact_terms`` and ``parts`` (registered by `envs.selected`): the selected UAVs' contact terms and neighbour
+  features, one compiled pass each instead of ~12 and ~30 eager ops over [c, U, k, B] blocks.
 
-The world takes its contact force from the selected UAVs (`world.CONTACT_K`); a UAV whose last selected UAV is within
-reach of contact (`world.CONTACT_REACH`) sums every UAV instead, in `contact_rows`, or — when more than
-`world.CROWDED` of them are — every UAV takes `contact`'s force. Each distance is the table's entry
-``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's correctly rounded one, while this
-torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs (measured: `torch.sqrt` against NumPy on 1M floats), so
-a distance here can be 1 ulp from the table's and two bodies within one ulp of each other may swap
-(``tests/envs/test_streamed.py`` pins the rest to the tables, and everything bit for bit with the kernels eager).
+Each distance is the table's entry ``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's
+correctly rounded one, while torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs, so a distance here can be
+1 ulp from the table's and two bodies within one ulp of each other may swap (``tests/envs/test_streamed.py`` pins the
+rest to the tables, and everything bit for bit with the kernels run eagerly).
 
-`select`, `closest` and `contact` are custom ops (``torch.library``): the env's compiled step
-(`make_env(..., compile=True)`, the trainer's long runs) traces each as one node and calls it at run time, so a
-compiled large world keeps no tables either and fuses everything around them (N = 256, B = 1024: ~6 s to the first
-steps with a warm Inductor cache, ~45-55 s cold, where tracing the chunked tables had not finished in 12 minutes).
+`select`, `closest` and `contact` are custom ops (``torch.library``): the env's compiled step traces each as one node
+and calls it at run time, so a compiled large world keeps no tables either and fuses everything around them.
 
-Hand-written: TorchRL and VMAS build all-pairs tensors (VMAS's collisions too); `torch.cdist` + `topk` is that form.
-Without a C++ compiler (or where Inductor fails) the same functions run eagerly, with one warning: the same results,
-more slowly. Compiling costs seconds once per shape a process sees (Inductor's disk cache makes it ~1 s after).
+Compiling costs seconds once per kernel and shape a process sees (Inductor's disk cache makes it ~1 s after): the
+world compiles its kernels when it is built (`warm`), so no step recompiles. Without a C++ compiler (or where Inductor
+fails) the same functions run eagerly, with one warning: the same results, more slowly.
 """
 
 from __future__ import annotations
@@ -42,17 +37,12 @@ import torch
 from . import spatial
 from .kinematics import norm
 
-BIG = 1e9
-"""Distance of an invisible pair (`world.BIG`)."""
+BIG = spatial.BIG
 CHUNK = 1 << 22
-"""Pair entries of one call's distance block (16 MB). Measured at N = 256, B = 1024: 1, 4, 8 and 16 UAV rows a call
-(2^18 ... 2^22 entries) took 413, 318, 281 and 263 ms for the 3-pass selection — each call has a fixed cost."""
+"""Pair entries of one call's distance block (16 MB): each call has a fixed cost, so the blocks are large."""
 LANES = 16
 """Envs a kernel's vector runs over (`_dist`'s layout): with the envs innermost and a group's bodies contiguous, the
-k passes over one group's m distances stay in L1 (batch-last [rows, m, B] blocks read them 4 KB apart: at N = 256,
-B = 1024 the 8-pass selection took 480-630 ms against 345-350 with lanes of 16; lanes of 8 or 32 were slower)."""
-COMPILE = True
-"""Run the kernels compiled (tests of the logic set it False: the same functions, eagerly)."""
+k passes over one group's m distances stay in L1 (batch-last [rows, m, B] blocks read them 4 KB apart)."""
 
 _compiled: dict = {}
 _failed: list = []
@@ -69,6 +59,8 @@ def _dist(q, qa, p, pa, me):
 
 
 def _select(q, qa, p, pa, me, k: int):
+    """The k nearest [R, nb, k, L] (indices as floats, distances). ``k`` unrolls into the graph: one graph per k, each
+    compiled when the world is built."""
     d = _dist(q, qa, p, pa, me)
     m = d.shape[2]
     at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, 1, m, 1)  # (float indices: exact below 2^24)
@@ -85,7 +77,7 @@ def _select(q, qa, p, pa, me, k: int):
 
 def _pushes(r, a, contact_d: float, scale: float, margin: float):
     """Each pair's push [P, 3, ...] from its separation r [P, 3, ...] (the coordinates in dim 1) and visibility a [P,
-    ...]: `world._push`'s terms before its sum, on the all-pairs entry ``norm(r) + (1 − a) · BIG``."""
+    ...]: `tables.push`'s terms before its sum, on the all-pairs entry ``norm(r) + (1 − a) · BIG``."""
     d = norm(r.transpose(0, 1)) + (1.0 - a) * BIG
     return r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
 
@@ -93,7 +85,7 @@ def _pushes(r, a, contact_d: float, scale: float, margin: float):
 def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
     """The soft contact force of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z, active of t UAVs) against column
     tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself (a UAV does not push itself). The rows'
-    forces [P, 3, t] and the columns' (equal and opposite) [P, 3, t]; a pair's terms are `_push`'s."""
+    forces [P, 3, t] and the columns' (equal and opposite) [P, 3, t]; a pair's terms are `tables.push`'s."""
     t = q.shape[2]
     a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
     r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
@@ -103,7 +95,7 @@ def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
 
 def _contact_rows(pt, qi, bi, contact_d: float, scale: float, margin: float):
     """The soft contact force [F, 3] on UAV ``qi`` [F] of env ``bi`` [F] from every other UAV of its env (pt
-    [B, 4, U]: x, y, z, active; the UAVs innermost, so the loads over them are contiguous); `_push`'s terms."""
+    [B, 4, U]: x, y, z, active; the UAVs innermost, so the loads over them are contiguous); `tables.push`'s terms."""
     e = pt[bi]  # [F, 4, U]
     q = pt[bi, :, qi].unsqueeze(2)  # [F, 4, 1]
     U = pt.shape[2]
@@ -122,35 +114,30 @@ _DYNAMIC = {"contact": (0, 1, 2), "contact_rows": (1, 2)}
 dynamic — one graph for every count (padding counts to a few static sizes cost up to 4x the work at N = 48)."""
 
 
-def _kernel(name: str):
-    if not COMPILE or _failed:
-        return _KERNELS[name]
-    if name not in _compiled:
-        _compiled[name] = torch.compile(_KERNELS[name], dynamic=None if name in _DYNAMIC else False)
-    return _compiled[name]
-
-
 def register(name: str, fn) -> None:
-    """Make ``fn`` a kernel `_call` runs by ``name`` (compiled once; eagerly where `COMPILE` is off or compiling
-    failed): the world's feature pass of a large step (`world.selected_parts`)."""
+    """Make ``fn`` a kernel `call` runs by ``name``: the selected UAVs' contact terms and features (`envs.selected`)."""
     _KERNELS.setdefault(name, fn)
 
 
-def _call(name: str, *args, **kw):
+def call(name: str, *args, compiled: bool = True):
+    """Kernel ``name`` on ``args``: compiled (once per shape), or eagerly where ``compiled`` is off or compiling
+    failed in this process."""
+    if not compiled or _failed:
+        return _KERNELS[name](*args)
+    if name not in _compiled:
+        _compiled[name] = torch.compile(_KERNELS[name], dynamic=None if name in _DYNAMIC else False)
     try:
         # (the env's compiled step may run with guard evaluation skipped, `UAVEnv._step`; these kernels see several
         # shapes — a world's last row chunk — so their guards always run)
         for i in _DYNAMIC.get(name, ()):
             torch._dynamo.mark_dynamic(args[i], 0)
         with torch.compiler.set_stance("default"):
-            return _kernel(name)(*args, **kw)
+            return _compiled[name](*args)
     except Exception as e:  # no C++ compiler, an op Inductor lacks: the same function eagerly, one warning
-        if not COMPILE or _failed:
-            raise
         _failed.append(e)
         warnings.warn(f"torch.compile of the world's streamed kernels failed ({type(e).__name__}: {str(e)[:200]}); "
                       "running them eagerly (the same results, slower)", stacklevel=3)
-        return _KERNELS[name](*args, **kw)
+        return _KERNELS[name](*args)
 
 
 def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
@@ -161,7 +148,7 @@ def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
     return x.unflatten(-1, (-1, L)).transpose(-2, -3).contiguous()
 
 
-def _run(name: str, q, qa, p, pa, per_row: tuple = (), *const) -> list:
+def _run(name: str, compiled: bool, q, qa, p, pa, per_row: tuple = (), *const) -> list:
     """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
     (`_dist`): the results, in row order. ``per_row``: [R, m, 1] tensors (or None) cut by rows."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
@@ -176,7 +163,7 @@ def _run(name: str, q, qa, p, pa, per_row: tuple = (), *const) -> list:
         for i in range(0, R, per):
             r = slice(i, min(i + per, R))
             rows = (None if x is None else x[r].view(-1, 1, m, 1) for x in per_row)
-            out.append(_call(name, ql[:, r], qal[r], pl, pal, *rows, *const))
+            out.append(call(name, ql[:, r], qal[r], pl, pal, *rows, *const, compiled=compiled))
     return out
 
 
@@ -201,37 +188,37 @@ def _batches(n: int, per: int, *idx: torch.Tensor, fill: int = 0):
 
 @torch.library.custom_op("smaddpg_trl::streamed_select", mutates_args=())
 def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
-           k: int) -> tuple[torch.Tensor, torch.Tensor]:
+           k: int, compiled: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
-    the query is the body itself. Needs k <= m."""
-    out = _run("select", q, qa, p, pa, (me,), k)
+    the query is the body itself. Needs k <= m. ``compiled``: the kernel through `torch.compile` (else eagerly)."""
+    out = _run("select", compiled, q, qa, p, pa, (me,), k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
     return _plain(_unlanes(idx, B).long()), _plain(_unlanes(d, B).contiguous())
 
 
 @torch.library.custom_op("smaddpg_trl::streamed_closest", mutates_args=())
-def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor) -> torch.Tensor:
+def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
+            compiled: bool = True) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
     the all-pairs table's ``amin(0)``, BIG or more if none."""
     out = None
-    for d in _run("closest", q, qa, p, pa):
+    for d in _run("closest", compiled, q, qa, p, pa):
         out = d if out is None else torch.minimum(out, d)
     return _plain(_unlanes(out, q.shape[2]).contiguous())
 
 
 TILE = 8
-"""UAVs of a contact tile (`contact`): one AVX2 vector of columns. Measured on `bench.clustered_layout` at N = 256,
-B = 1024 (three tight balls per env), the share of the all-pairs work the tile pairs within reach of contact keep:
-45% with tiles of 8 (58% with 16, 84% with 32; pairs within reach: 32%); the kernel costs ~8-11 ns a pair at 8 and 16
-alike. On a spread layout (the reset's) Morton tiles of 8 span tens of metres: 44% of the tile pairs are within reach
-where 0.8% of the pairs are, which is why a spread world selects its nearest UAVs instead (`world.CROWDED`)."""
+"""UAVs of a contact tile (`contact`): one AVX2 vector of columns. In three tight balls per env (N = 256), the tile
+pairs within reach of contact keep 45% of the all-pairs work with tiles of 8 (58% with 16, 84% with 32). On a spread
+layout Morton tiles of 8 span tens of metres: 44% of the tile pairs are within reach where 0.8% of the pairs are,
+which is why a spread world selects its nearest UAVs instead (`selected.CROWDED`)."""
 
 
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
-def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float,
-            reach: float) -> torch.Tensor:
+def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float, reach: float,
+            compiled: bool = True) -> torch.Tensor:
     """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV within ``reach``
     contact margins of contact, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d −
     contact_d): `World.contact_force`'s all-pairs sum over the UAVs, for a world too crowded for its selection.
@@ -239,7 +226,7 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
     From a spatial structure, not all pairs: each env's UAVs are sorted along a Morton curve of their bounding box
     and cut into tiles of `TILE` (spatially compact, whatever the layout), and only the tile pairs whose bounding
     boxes come within ``reach`` margins of contact are computed. A pair left out is further than that from contact:
-    its term is below scale · softplus(−reach), 2.1e-9 · scale at `world.CONTACT_REACH` = 20 (the selected UAVs'
+    its term is below scale · softplus(−reach), 2.1e-9 · scale at `selected.CONTACT_REACH` = 20 (the selected UAVs'
     rule), and exactly 0 in float32 past ~104 (exp underflows) — the all-pairs sum then changes only by the order its
     terms are added in. A pair's push is equal and opposite, so each pair of tiles is computed once (its columns'
     forces scattered back too); the kept pairs, [P, 4, t, t] at most `CHUNK` entries a call, are gathered from every
@@ -253,8 +240,8 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         lo = torch.where(on, p, inf).amin(1, keepdim=True)  # [3, 1, B]: the env's UAVs' box
         span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)  # (no active UAVs: 1e-3)
         lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
-        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting along a strided dim took ~3x
-        # as long; `where` keeps its inputs' transposed strides, so the copy: 4.3 against 17 ms at N = 256, B = 1024)
+        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting along a strided dim takes ~3x
+        # as long, and `where` keeps its inputs' transposed strides, hence the copy)
         code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30).contiguous()
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
@@ -276,8 +263,8 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         force = p.new_zeros(T * B + 1, 3, t)
         for _, _, (a_i, b_i) in _batches(len(ra), max(1, CHUNK // (t * t)), ra, rb, fill=T * B):
             diag = a_i == b_i  # (the padding: the empty tile against itself)
-            f_rows, f_cols = _call("contact", tiles[a_i].unsqueeze(3), tiles[b_i].unsqueeze(2),
-                                   diag.to(p.dtype).view(-1, 1, 1), contact_d, scale, margin)
+            f_rows, f_cols = call("contact", tiles[a_i].unsqueeze(3), tiles[b_i].unsqueeze(2),
+                                  diag.to(p.dtype).view(-1, 1, 1), contact_d, scale, margin, compiled=compiled)
             force.index_add_(0, a_i, f_rows)
             force.index_add_(0, torch.where(diag, T * B, b_i), f_cols)  # (a tile with itself: its rows hold all)
         fs = force[: T * B].view(T, B, 3, t).permute(2, 0, 3, 1).reshape(3, T * t, B)
@@ -286,16 +273,18 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
 
 
 def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.Tensor, contact_d: float,
-                 scale: float, margin: float) -> torch.Tensor:
+                 scale: float, margin: float, compiled: bool = True) -> torch.Tensor:
     """The soft contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV
-    of its env: `contact`'s sum for a few crowded UAVs (`world.selected_contact`), compiled, F x U pairs at most
-    `CHUNK` entries a call."""
+    of its env: `contact`'s sum for a few crowded UAVs (`selected.selected_contact`), F x U pairs at most `CHUNK`
+    entries a call."""
     U, F = p.shape[1], len(qi)
     with torch.inference_mode():  # (as `_run`)
         pt = torch.cat([p, pa.unsqueeze(0)], 0).permute(2, 0, 1).contiguous()  # [B, 4, U]
+        # (inference tensors, as the padding `_batches` adds: one dispatch key set, so one compiled graph)
+        qi, bi = qi.clone(), bi.clone()
         out = p.new_empty(F, 3)
         for i, m, (q_i, b_i) in _batches(F, max(1, CHUNK // max(U, 1)), qi, bi):
-            out[i : i + m] = _call("contact_rows", pt, q_i, b_i, contact_d, scale, margin)[:m]
+            out[i : i + m] = call("contact_rows", pt, q_i, b_i, contact_d, scale, margin, compiled=compiled)[:m]
     return _plain(out.T.contiguous())
 
 
@@ -303,16 +292,16 @@ def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.
 # ops as one node each (their shapes below) and calls them at run time, so a compiled step of a large world keeps no
 # pair tables either, and fuses everything around them.
 @select.register_fake
-def _(q, qa, p, pa, me, k):
+def _(q, qa, p, pa, me, k, compiled=True):
     R, B = q.shape[1], q.shape[2]
     return q.new_empty((R, k, B), dtype=torch.long), q.new_empty((R, k, B))
 
 
 @closest.register_fake
-def _(q, qa, p, pa):
+def _(q, qa, p, pa, compiled=True):
     return p.new_empty(p.shape[1:])
 
 
 @contact.register_fake
-def _(p, pa, contact_d, scale, margin, reach):
+def _(p, pa, contact_d, scale, margin, reach, compiled=True):
     return p.new_empty(p.shape)

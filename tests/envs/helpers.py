@@ -64,3 +64,55 @@ def far_obstacles(env):
     B, O = env.batch_size[0], env.world.O
     return torch.tensor([95.0, 95.0, 195.0]).expand(B, O, 3) - torch.arange(O).view(1, O, 1) * 0.0 + \
         torch.tensor([0.0, -30.0, 0.0]) * torch.arange(O).view(1, O, 1)
+
+
+GEOMETRY = ("real_collision", "collision_uav", "collision_obstacle", "pseudo_collision", "out_of_range", "neighbours")
+"""The world's geometry outputs two neighbour searches are compared on (with `outputs`' extra entries)."""
+
+
+def clustered_points(w, gen: torch.Generator) -> torch.Tensor:
+    """Positions [3, E, B] of every body of every env in one of three tight balls (centres uniform in the arena, 4 m
+    spread): a crowded layout."""
+    lo, span = (w.center - w.half).view(3, 1, 1), (2 * w.half).view(3, 1, 1)
+    c = lo + span * torch.rand(3, 3, w.B, generator=gen)  # three centres per env
+    pick = torch.randint(0, 3, (w.E, w.B), generator=gen)
+    return torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1)) + 4.0 * torch.randn(w.p.shape, generator=gen)
+
+
+def layout(w, kind: str, gen: torch.Generator) -> None:
+    """Move every body: ``random`` (uniform in the arena), ``clustered`` (tight balls, denser than the spatial search's
+    probed blocks hold), ``ties`` (UAVs and landmarks on a coarse lattice: many equal distances), ``outside`` (a third
+    of the UAVs beyond the arena's faces)."""
+    lo, span = (w.center - w.half).view(3, 1, 1), (2 * w.half).view(3, 1, 1)
+    p = lo + span * torch.rand(w.p.shape, generator=gen)
+    if kind == "clustered":
+        p = clustered_points(w, gen)
+    elif kind == "ties":
+        p = lo + 20.0 * torch.randint(0, 4, w.p.shape, generator=gen).float()
+    elif kind == "outside":
+        p[:, : w.U // 3] += span * (1.0 + torch.rand(3, w.U // 3, w.B, generator=gen))
+    w.p = p.contiguous()
+    w.v = torch.randn(w.v.shape, generator=gen)
+
+
+def outputs(w) -> dict:
+    """Every geometry output of the world's last `geometry` (the flags, gaps, features, nearest target, closest UAV and
+    contact force)."""
+    from smaddpg_trl.envs.spatial import BIG
+
+    o = {k: getattr(w, k).clone() for k in GEOMETRY}
+    o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
+    o["nearest_landmark"] = w.nearest_landmark()
+    o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
+    o["force"] = w.contact_force()
+    return o
+
+
+def compare(w, *searches) -> list[dict]:
+    """`outputs` of one state under each of ``searches`` (`World.use`)."""
+    out = []
+    for s in searches:
+        w.use(s)
+        assert (w.dist is None) == (not s.tables)
+        out.append(outputs(w))
+    return out

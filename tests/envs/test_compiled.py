@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import contextlib
 
+import pytest
 import torch
 
 from smaddpg_trl.envs import make_env
+
+pytestmark = pytest.mark.speed
 
 
 def _eager_and_compiled(scenario: str, **kw):
@@ -75,8 +78,6 @@ def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was(
     """The compiled step checks its inputs inside its graph (`UAVEnv._screen`): a NaN action or a target outside the
     landmarks, before and after warm-up, raises the eager check's error naming the group, and undoes the step —
     positions, step counters, assignments and the next step's numbers are the eager env's."""
-    import pytest
-
     eager, comp, te, tc = _eager_and_compiled("deception", num_envs=4, n_agents=3, max_agents=3, seed=5)
     g = torch.Generator().manual_seed(1)
     for t in range(6):
@@ -105,8 +106,6 @@ def test_a_failed_compile_steps_eagerly_with_one_warning():
     same world as an env built eagerly."""
     import warnings
 
-    import pytest
-
     eager, comp, te, tc = _eager_and_compiled("planning", num_envs=4, n_agents=3, max_agents=3, seed=2)
 
     def broken(*_):
@@ -117,7 +116,7 @@ def test_a_failed_compile_steps_eagerly_with_one_warning():
     with pytest.warns(UserWarning, match="torch.compile of the env step failed.*compile_env=false"):
         tc = comp.step(tc.update(act.clone()))["next"]
     te = eager.step(te.update(act.clone()))["next"]
-    assert not comp._compiled
+    assert not comp._compiled and not comp.world.search.fused
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # warned once: later steps are plain eager ones
         for _ in range(3):
@@ -127,58 +126,42 @@ def test_a_failed_compile_steps_eagerly_with_one_warning():
         assert torch.equal(tc[key], te[key])
 
 
-def test_a_compiled_large_world_streams_in_one_graph(monkeypatch):
-    """Past `world.ONE_PASS` the compiled step keeps no pair tables either: `streamed`'s selections and the contact
-    force are ops Dynamo calls as one node each (no graph break), and it steps the eager step's world — on a spread
-    layout and on a crowded one (every pair's force, `world.CROWDED`)."""
+def test_a_compiled_streamed_world_steps_the_eager_one_in_one_graph(monkeypatch):
+    """``streamed``, compiled: `streamed`'s selections and the contact force are ops Dynamo calls as one node each (no
+    graph break), and it steps the eager streamed step's world — on a spread layout and on a crowded one (every pair's
+    force, `selected.CROWDED`); and the eager tables step's world (the selected UAVs' contact force: float rounding
+    and the terms past `selected.CONTACT_REACH`)."""
     from torch._dynamo.utils import counters
 
-    import smaddpg_trl.envs.world as world_mod
     from smaddpg_trl.envs import streamed
 
-    from .test_spatial import _layout
+    from .helpers import layout
 
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)  # every size streams
     calls, contact = [], streamed.contact
     monkeypatch.setattr(streamed, "contact", lambda *a: calls.append(1) or contact(*a))
-    eager, comp, te, tc = _eager_and_compiled("deception", num_envs=16, n_agents=12, max_agents=12, seed=3,
-                                              contact_features=True)
+    kw = dict(num_envs=16, n_agents=12, max_agents=12, seed=3, contact_features=True)
+    tables, eager, comp = (make_env("deception", **kw), make_env("deception", neighbour_search="streamed", **kw),
+                           make_env("deception", compile=True, neighbour_search="streamed", **kw))
+    assert comp.world.search.fused and not eager.world.search.fused and tables.world.search.name == "tables"
+    tt, te, tc = tables.reset(), eager.reset(), comp.reset()
     counters.clear()
     torch.manual_seed(3)
     for t in range(8):
         if t >= 4:  # three tight clusters per env (again each step, before the contacts spread them): a crowded world
             for env in (eager, comp):
-                _layout(env.world, "clustered", torch.Generator().manual_seed(t))
+                layout(env.world, "clustered", torch.Generator().manual_seed(t))
                 env.world.geometry()
+        calls.clear()
         act = eager.full_action_spec.rand()
         te = eager.step(te.update(act.clone()))["next"]
         tc = comp.step(tc.update(act.clone()))["next"]
-        assert comp._compiled and comp.world.mode == eager.world.mode == "streamed"
-        assert bool(calls) == (t >= 4), t  # the crowded world's all-pairs force, eager and compiled
-        calls.clear()
-        for key in [("agents", "position"), ("agents", "velocity"), ("agents", "observation"), ("agents", "reward"),
-                    ("adversary", "observation"), ("adversary", "uav_set")]:
+        assert comp._compiled and bool(calls) == (t >= 4), t  # the crowded world's all-pairs force, both steps
+        keys = [("agents", "position"), ("agents", "velocity"), ("agents", "observation"), ("agents", "reward"),
+                ("adversary", "observation"), ("adversary", "uav_set")]
+        for key in keys:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)
+        if t < 4:
+            tt = tables.step(tt.update(act.clone()))["next"]
+            for key in keys:
+                torch.testing.assert_close(tc[key], tt[key], rtol=1e-4, atol=1e-4)
     assert not counters["graph_break"], dict(counters["graph_break"])
-
-
-def test_a_compiled_world_past_rank_stream_streams_and_steps_the_eager_tables_world(monkeypatch):
-    """`world.RANK_STREAM`: a compiled step streams from U³·B past it, below `ONE_PASS` (its tables' rank selection is
-    U·m² a env), and reaches the eager tables step's world (the selected UAVs' contact force: float rounding and the
-    terms past `CONTACT_REACH`); an eager env of the same size keeps its tables, and so does a compiled one below."""
-    import smaddpg_trl.envs.world as world_mod
-
-    kw = dict(num_envs=8, n_agents=7, max_agents=7, seed=5)
-    U = 8  # 7 cooperators + the adversary
-    assert world_mod.ONE_PASS > U * (U + 4 + 7) * 8  # (below ONE_PASS: only the rank rule can stream it)
-    for limit, mode in ((U**3 * 8 - 1, "streamed"), (U**3 * 8, "tables")):
-        monkeypatch.setattr(world_mod, "RANK_STREAM", limit)
-        eager, comp, te, tc = _eager_and_compiled("deception", **kw)
-        for _ in range(5):
-            act = eager.full_action_spec.rand()
-            te = eager.step(te.update(act.clone()))["next"]
-            tc = comp.step(tc.update(act.clone()))["next"]
-            assert eager.world.mode == "tables" and comp.world.mode == mode
-            for key in [("agents", "position"), ("agents", "observation"), ("agents", "reward"),
-                        ("adversary", "uav_set")]:
-                torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)

@@ -1,9 +1,9 @@
-"""Issue 12: a world past `ONE_PASS` pair entries keeps no pair tables (`envs.streamed`) — against the chunked tables:
-the same neighbours in the same order, the same contact flags, gaps, nearest targets and closest distances, and the
-contact force to float rounding, on random, clustered and degenerate layouts; and whole rollouts bit for bit.
+"""The ``streamed`` neighbour search (`envs.streamed`) against the tables: the same neighbours in the same order, the
+same contact flags, gaps, nearest targets and closest distances, and the contact force to float rounding, on random,
+clustered and degenerate layouts; and whole rollouts bit for bit.
 
-The kernels' logic is checked eagerly (``streamed.COMPILE = False``: the same functions, the tables' own eager `sqrt`,
-so equality is exact); one test runs them compiled, where the correctly rounded `sqrt` may move a distance by 1 ulp."""
+The kernels' logic is checked eagerly (``Search.compile_kernels=False``: the same functions, the tables' own eager
+`sqrt`, so equality is exact); the compiled tests allow the correctly rounded `sqrt`'s 1 ulp."""
 
 from __future__ import annotations
 
@@ -12,27 +12,15 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import smaddpg_trl.envs.world as world_mod
-from smaddpg_trl.envs import make_env, streamed
-from smaddpg_trl.envs.world import BIG
+from smaddpg_trl.envs import make_env, selected, streamed
+from smaddpg_trl.envs.search import Search
+from smaddpg_trl.envs.spatial import BIG
 
-from .test_spatial import OUT, _layout, outputs
+from .helpers import GEOMETRY, compare, layout
 
+pytestmark = pytest.mark.speed
 
-@pytest.fixture
-def eager_kernels(monkeypatch):
-    monkeypatch.setattr(streamed, "COMPILE", False)
-
-
-def _both(w, monkeypatch):
-    """Every geometry output of the streamed step and of the chunked tables, from one state."""
-    out = {}
-    for stream in (False, True):
-        monkeypatch.setattr(world_mod, "STREAM", stream)
-        w.geometry()
-        assert w.mode == ("streamed" if stream else "tables") and (w.dist is None) == stream
-        out[stream] = outputs(w)
-    return out[False], out[True]
+TABLES, EAGER, COMPILED = Search("tables"), Search("streamed", compile_kernels=False), Search("streamed")
 
 
 @settings(max_examples=12, deadline=None)
@@ -40,24 +28,22 @@ def _both(w, monkeypatch):
        scenario=st.sampled_from(["planning", "deception", "communication"]), n=st.integers(3, 40),
        inactive=st.booleans(), chunk=st.sampled_from([streamed.CHUNK, 500]), obstacles=st.sampled_from([0, 4]))
 def test_the_streamed_step_gives_the_tables_geometry(seed, kind, scenario, n, inactive, chunk, obstacles):
+    env = make_env(scenario, num_envs=5, n_agents=n if not inactive else max(1, n // 2), max_agents=n,
+                   seed=seed, n_obstacles=obstacles, contact_features=seed % 2 == 0)
+    env.reset()
+    w = env.world
+    layout(w, kind, torch.Generator().manual_seed(seed))
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(streamed, "COMPILE", False)
-        mp.setattr(world_mod, "ONE_PASS", 0)  # every size streams
         mp.setattr(streamed, "CHUNK", chunk)  # 500: kernels over one row, or a few, at a time
-        env = make_env(scenario, num_envs=5, n_agents=n if not inactive else max(1, n // 2), max_agents=n,
-                       seed=seed, n_obstacles=obstacles, contact_features=seed % 2 == 0)
-        env.reset()
-        w = env.world
-        _layout(w, kind, torch.Generator().manual_seed(seed))
-        ref, got = _both(w, mp)
+        ref, got = compare(w, TABLES, EAGER)
     act_u = w.act[: w.U] > 0.5
-    for k in OUT + ("min_gap", "closest_uav"):
+    for k in GEOMETRY + ("min_gap", "closest_uav"):
         assert torch.equal(got[k], ref[k]), k
     assert torch.equal(got["nearest_landmark"][act_u], ref["nearest_landmark"][act_u])
     torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)  # every pair, another sum order
 
 
-def test_select_by_hand_ties_by_index_self_and_missing(eager_kernels):
+def test_select_by_hand_ties_by_index_self_and_missing():
     """Five bodies on a line, the queries are bodies 0 and 2: ties by index, a body never its own neighbour, an
     invisible body last (>= BIG), k = every body."""
     x = torch.tensor([0.0, 1.0, -1.0, 1.0, 3.0])
@@ -65,7 +51,7 @@ def test_select_by_hand_ties_by_index_self_and_missing(eager_kernels):
     pa = torch.tensor([1.0, 1.0, 1.0, 1.0, 0.0]).view(5, 1)  # body 4 hidden
     me = torch.ones(2, 5, 1)
     me[0, 0] = me[1, 2] = 0.0
-    idx, d = streamed.select(p[:, [0, 2]], torch.ones(2, 1), p, pa, me, 5)
+    idx, d = streamed.select(p[:, [0, 2]], torch.ones(2, 1), p, pa, me, 5, False)
     assert idx[0, :, 0].tolist()[:3] == [1, 2, 3]  # 1, 2, 3 all at 1 m: index order
     assert idx[1, :, 0].tolist()[:3] == [0, 1, 3]  # from -1: body 0 at 1 m, then 1 and 3 tie at 2 m
     assert d[0, :3, 0].tolist() == [1.0, 1.0, 1.0] and d[1, :3, 0].tolist() == [1.0, 2.0, 2.0]
@@ -73,29 +59,26 @@ def test_select_by_hand_ties_by_index_self_and_missing(eager_kernels):
 
 
 @pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
-def test_a_streamed_rollout_is_the_tables_rollout(scenario, monkeypatch, eager_kernels):
-    """25 steps past `ONE_PASS` with contact forces and features on, inactive slots: every output the chunked
-    tables give, bit for bit (the eager kernels: the same floats)."""
+def test_a_streamed_rollout_is_the_tables_rollout(scenario):
+    """25 steps with contact forces and features on, inactive slots: every output the tables give, bit for bit (the
+    eager kernels: the same floats)."""
     from .test_world_ops import _rollout
 
     kw = dict(contact_features=True, n_obstacles=3)
-    ref = _rollout(scenario, 5, 25, 150, monkeypatch, **kw)  # the chunked tables (it undoes its patches)
-    monkeypatch.setattr(streamed, "COMPILE", False)
-    got = _rollout(scenario, 5, 25, 150, monkeypatch, stream=True, **kw)
+    ref, got = _rollout(scenario, 5, 25, None, **kw), _rollout(scenario, 5, 25, EAGER, **kw)
     for step, (a, b) in enumerate(zip(ref, got)):
         bad = [k for k in a.keys(True, True) if not (a[k] == b[k]).all()]
         assert not bad, f"step {step}: {bad}"
 
 
-def test_streamed_kernels_compiled_match_the_tables(monkeypatch):
+def test_streamed_kernels_compiled_match_the_tables():
     """The kernels as `torch.compile` runs them (the default): the same neighbours and flags as the tables; the
     distances, gaps and force to the rounding of the two `sqrt`s (compiled: IEEE's; eager: within 1 ulp of it)."""
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
     env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=1, contact_features=True)
     env.reset()
     w = env.world
-    _layout(w, "random", torch.Generator().manual_seed(1))
-    ref, got = _both(w, monkeypatch)
+    layout(w, "random", torch.Generator().manual_seed(1))
+    ref, got = compare(w, TABLES, COMPILED)
     assert not streamed._failed, streamed._failed  # it compiled
     for k in ("real_collision", "collision_uav", "collision_obstacle", "pseudo_collision", "out_of_range"):
         assert torch.equal(got[k], ref[k]), k
@@ -104,10 +87,9 @@ def test_streamed_kernels_compiled_match_the_tables(monkeypatch):
         torch.testing.assert_close(got[k], ref[k], rtol=1e-6, atol=1e-5)
 
 
-def test_a_crowded_world_sums_every_pair(monkeypatch, eager_kernels):
-    """Three tight clusters per env crowd every UAV (`world.CROWDED`): the force is then every pair's sum
+def test_a_crowded_world_sums_every_pair(monkeypatch):
+    """Three tight clusters per env crowd every UAV (`selected.CROWDED`): the force is then every pair's sum
     (`streamed.contact`), the tables' to float rounding; a spread world takes the selected UAVs instead."""
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
     calls = []
     contact = streamed.contact
     monkeypatch.setattr(streamed, "contact", lambda *a, **kw: calls.append(1) or contact(*a, **kw))
@@ -115,20 +97,18 @@ def test_a_crowded_world_sums_every_pair(monkeypatch, eager_kernels):
     env.reset()
     w = env.world
     for kind, crowded in (("clustered", True), ("random", False)):
-        _layout(w, kind, torch.Generator().manual_seed(2))
+        layout(w, kind, torch.Generator().manual_seed(2))
         calls.clear()
-        ref, got = _both(w, monkeypatch)
+        ref, got = compare(w, TABLES, EAGER)
         assert bool(calls) == crowded, kind
         torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("compiled", [False, True])
 def test_a_few_crowded_uavs_sum_every_uav_in_the_row_kernel(monkeypatch, compiled):
-    """A spread world with one tight group of 4 UAVs in env 0 (under `world.CROWDED` of the (UAV, env) pairs
+    """A spread world with one tight group of 4 UAVs in env 0 (under `selected.CROWDED` of the (UAV, env) pairs
     crowded): those UAVs' force sums every UAV of their env (`streamed.contact_rows`, compiled or not), the others'
     their selected UAVs — the tables' force to float rounding; the all-pairs tile kernel is not called."""
-    monkeypatch.setattr(streamed, "COMPILE", compiled)
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
     calls = {"rows": [], "tiles": []}
     rows, tiles = streamed.contact_rows, streamed.contact
     monkeypatch.setattr(streamed, "contact_rows", lambda *a: calls["rows"].append(len(a[2])) or rows(*a))
@@ -136,10 +116,10 @@ def test_a_few_crowded_uavs_sum_every_uav_in_the_row_kernel(monkeypatch, compile
     env = make_env("planning", num_envs=4, n_agents=20, max_agents=20, seed=2)
     env.reset()
     w = env.world
-    _layout(w, "random", torch.Generator().manual_seed(2))
+    layout(w, "random", torch.Generator().manual_seed(2))
     w.p[:, 1:4, 0] = w.p[:, :1, 0] + 4.0 * torch.eye(3)  # UAVs 1-3 of env 0 4 m from UAV 0: overlapping spheres
-    ref, got = _both(w, monkeypatch)
-    assert calls["rows"] and 4 <= calls["rows"][-1] < world_mod.CROWDED * 20 * 4 and not calls["tiles"], calls
+    ref, got = compare(w, TABLES, COMPILED if compiled else EAGER)
+    assert calls["rows"] and 4 <= calls["rows"][-1] < selected.CROWDED * 20 * 4 and not calls["tiles"], calls
     assert ref["force"][:, :4, 0].abs().amax() > 0.1  # (the group pushes itself apart)
     torch.testing.assert_close(got["force"], ref["force"], rtol=1e-6, atol=1e-6)
 
@@ -148,7 +128,7 @@ def test_contact_rows_and_tiles_against_a_float64_sum(monkeypatch):
     """Both kernels (compiled) against every pair summed in float64, with inactive UAVs, a far group (its tile pairs
     with the near one pruned) and calls of a few items (`CHUNK`, a call of one item padded)."""
     from smaddpg_trl.envs.kinematics import norm
-    from smaddpg_trl.envs.world import _push
+    from smaddpg_trl.envs.tables import push
 
     g = torch.Generator().manual_seed(5)
     U, B = 37, 6
@@ -161,7 +141,7 @@ def test_contact_rows_and_tiles_against_a_float64_sum(monkeypatch):
         rel = p.double() - p[:, i : i + 1].double()  # [3, U, B]
         a = pa.double() * pa[i].double() * (torch.arange(U) != i).double().view(U, 1)
         d = norm(rel) + (1 - a) * BIG
-        ref[:, i] = _push(rel.unsqueeze(1), d.unsqueeze(0), (d - cd).unsqueeze(0), scale, margin)[:, 0]
+        ref[:, i] = push(rel.unsqueeze(1), d.unsqueeze(0), (d - cd).unsqueeze(0), scale, margin)[:, 0]
     qi, bi = torch.meshgrid(torch.arange(U), torch.arange(B), indexing="ij")
     pick = torch.rand(U, B, generator=g) < 0.6
     qi, bi = qi[pick], bi[pick]
@@ -169,7 +149,7 @@ def test_contact_rows_and_tiles_against_a_float64_sum(monkeypatch):
         monkeypatch.setattr(streamed, "CHUNK", chunk)
         rows = streamed.contact_rows(p, pa, qi, bi, cd, scale, margin)  # [3, F]
         torch.testing.assert_close(rows.double(), ref[:, qi, bi], rtol=1e-5, atol=1e-5)
-        for reach in (world_mod.CONTACT_REACH, 110.0):  # (past 104 margins a term is 0 in float32: nothing dropped)
+        for reach in (selected.CONTACT_REACH, 110.0):  # (past 104 margins a term is 0 in float32: nothing dropped)
             got = streamed.contact(p, pa, cd, scale, margin, reach).double()
             torch.testing.assert_close(got, ref, rtol=1e-5, atol=1e-5)
     assert not streamed._failed, streamed._failed
@@ -187,16 +167,15 @@ def test_batches_cover_every_item_once():
 
 
 @pytest.mark.parametrize("obstacles", [0, 4])
-def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(monkeypatch, obstacles):
-    """`world.contact_terms` (the selected UAVs' and the obstacles' contact terms, one compiled kernel in the streamed
-    and spatial steps) gives the eager ops' floats exactly: the same subtractions, softplus, divisions and sums; and
-    without the selected UAVs (a crowded world's tiles hold them) the obstacles' part alone."""
-    monkeypatch.setattr(world_mod, "ONE_PASS", 0)
+def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(obstacles):
+    """`selected.contact_terms` (the selected UAVs' and the obstacles' contact terms, one compiled kernel in the
+    streamed and spatial steps) gives the eager ops' floats exactly: the same subtractions, softplus, divisions and
+    sums; and without the selected UAVs (a crowded world's tiles hold them) the obstacles' part alone."""
     env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=3, n_obstacles=obstacles)
     env.reset()
     w = env.world
-    _layout(w, "clustered", torch.Generator().manual_seed(3))
-    w.geometry()
+    layout(w, "clustered", torch.Generator().manual_seed(3))
+    w.use(COMPILED)
     U, O = w.U, w.O
     idx, d = w._sel["uav"]
     gap = d - w.contact_d[:, :1]
@@ -205,9 +184,9 @@ def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(monkeypatch, obs
     scale, margin = w.cfg.contact_force * w.cfg.contact_margin, w.cfg.contact_margin
     assert (gap < 5 * margin).any()  # (the clustered layout: terms far from 0)
     for sel in ((idx, d, gap), (None, None, None)):
-        eager = world_mod.contact_terms(w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
+        eager = selected.contact_terms(w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
         with torch.no_grad():
-            got = streamed._call("contact_terms", w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
+            got = streamed.call("contact_terms", w.p[:, :U], *sel, p_o, d_o, gap_o, scale, margin)
         assert not streamed._failed, streamed._failed
         for a, b in zip(eager, got):
             assert (a is None) == (b is None) and (a is None or torch.equal(a, b))

@@ -1,4 +1,5 @@
-"""The world's faster forms of library ops give the library's results (issue 12: same observations and rewards)."""
+"""The world's faster forms of library ops give the library's results (the same observations and rewards), and the
+neighbour search it resolves when built."""
 
 from __future__ import annotations
 
@@ -7,9 +8,28 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from smaddpg_trl.envs import make_env
+from smaddpg_trl.envs import make_env, tables
+from smaddpg_trl.envs.search import RANK_MAX, TABLES_MAX, Search, resolve
 
 
+def test_the_neighbour_search_is_resolved_once_from_the_worlds_size():
+    """``auto``: tables up to `TABLES_MAX` pair entries U·E·B, streamed past them; a compiled step also streams past
+    U³·B = `RANK_MAX`; an explicit choice is kept; ``spatial`` is refused for a compiled step."""
+    assert make_env("deception", num_envs=64, n_agents=6, max_agents=6).world.search == Search("tables")
+    assert resolve("auto", 49, 101, 1024).name == "streamed"  # deception, N = 48, B = 1024
+    assert resolve("auto", 7, 17, 1024).name == "tables"  # N = 6
+    assert TABLES_MAX // (7 * 17) > 1024 * 8  # (8x that batch still keeps tables)
+    assert resolve("auto", 17, 40, 1024, compiled=False).name == "tables"  # 17 * 40 * 1024 = 0.7M entries
+    assert resolve("auto", 17, 40, 1024, compiled=True) == Search("streamed", fused=True)  # 17³ · 1024 = 5.0M
+    assert resolve("auto", 15, 40, 1024, compiled=True).name == "tables" and 15**3 * 1024 <= RANK_MAX
+    assert resolve("chunked", 7, 17, 64).name == "chunked" and resolve("tables", 300, 600, 1024).name == "tables"
+    with pytest.raises(ValueError, match="neighbour_search='spatial' steps eagerly only"):
+        resolve("spatial", 7, 17, 64, compiled=True)
+    env = make_env("planning", num_envs=2, n_agents=3, max_agents=3, neighbour_search="streamed")
+    assert env.world.search.name == "streamed" and env.world.dist is None and env.world.table_bytes() == 0
+
+
+@pytest.mark.speed
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 6), tie=st.booleans())
 def test_nearest_landmark_is_argmin_with_its_tie_order(seed, n, tie):
@@ -50,6 +70,7 @@ def test_contact_features_of_a_head_on_pair_by_hand():
     check_env_specs(env, seed=0)
 
 
+@pytest.mark.speed
 def test_the_contact_force_without_the_last_steps_tables_is_the_same_bit_for_bit():
     """A compiled step keeps no pair tables (`World.drop_pair_tables`); the next step's contact force builds the entries
     it reads from the positions again: the same force, bit for bit, on a world where bodies touch."""
@@ -77,7 +98,7 @@ def _nearest_from_all_pairs(w, block, k, with_vel):
         vel = w.v[:, block].unsqueeze(1) - w.v[:, :U].unsqueeze(2)
         parts.append(vel / cfg.v_max)
         if cfg.contact_features:
-            parts.append(w._contact_features(w.rel[:, :, block], vel, w.gap[:, block], w.contact_d[:, block]))
+            parts.append(tables.contact_features(cfg, w.rel[:, :, block], vel, w.gap[:, block], w.contact_d[:, block]))
     x = torch.cat(parts, 0)
     order = torch.sort(d, dim=1, stable=True).indices[:, :k]  # ties by index
     x = torch.gather(x, 2, order.unsqueeze(0).expand(x.shape[0], -1, -1, -1))
@@ -88,6 +109,7 @@ def _nearest_from_all_pairs(w, block, k, with_vel):
     return feat.permute(1, 2, 0, 3).reshape(U, -1, w.B).transpose(0, 1)
 
 
+@pytest.mark.speed
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 12), scenario=st.sampled_from(["planning", "deception"]),
        cf=st.booleans(), tie=st.booleans(), n_obstacles=st.sampled_from([0, 1, 4]), big=st.booleans())
@@ -115,17 +137,12 @@ def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, cf, tie, 
                                    atol=0)
 
 
-def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, stream: bool = False,
-             **world) -> list:
-    """Every output of `steps` steps under fixed random actions, with pair tables in chunks of ``chunk`` elements (or,
-    ``stream``, past `ONE_PASS` without tables: `world.STREAM`)."""
-    import smaddpg_trl.envs.world as world_mod
-
-    if chunk is not None:
-        monkeypatch.setattr(world_mod, "PAIR_CHUNK", chunk)
-        monkeypatch.setattr(world_mod, "ONE_PASS", 0)
-        monkeypatch.setattr(world_mod, "STREAM", stream)  # False: the chunked tables (`test_streamed.py`: True)
+def _rollout(scenario: str, n: int, steps: int, search: Search | None, **world) -> list:
+    """Every output of `steps` steps under fixed random actions, with the neighbour search ``search`` (None: the
+    default, tables)."""
     env = make_env(scenario, num_envs=5, n_agents=n, max_agents=n + 2, seed=3, **world)
+    if search is not None:
+        env.world.use(search)
     gen = torch.Generator().manual_seed(0)
     td, outs = env.reset(), []
     for _ in range(steps):
@@ -136,46 +153,45 @@ def _rollout(scenario: str, n: int, steps: int, chunk: int | None, monkeypatch, 
         td = env.step(td.update(act))
         outs.append(td.get("next").clone())
         td = td.get("next").exclude("reward", "done", "terminated", "truncated")
-    assert (env.world.rel is None) == (chunk is not None)  # the chunked (or streamed) path was the one taken
-    assert env.world.mode == ("streamed" if stream else "tables")
-    monkeypatch.undo()
+    assert (env.world.rel is None) == (search is not None)  # the chunked (or streamed) path was the one taken
     return outs
 
 
+@pytest.mark.speed
 @pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
-def test_pair_tables_built_in_row_chunks_give_the_one_pass_step_bit_for_bit(scenario, monkeypatch):
-    """Above `ONE_PASS` the world builds its pair tables a few UAV rows at a time and keeps no vector table (what
-    lets hundreds of UAVs fit): observations, rewards, contacts and kinematics must not change by one bit. Chunks of
-    one row (``PAIR_CHUNK=1``) and of a few, with contact forces and features on, inactive slots (n < capacity)."""
+def test_pair_tables_built_in_row_chunks_give_the_one_pass_step_bit_for_bit(scenario):
+    """``chunked`` builds the pair tables a few UAV rows at a time and keeps no vector table (what lets hundreds of
+    UAVs fit): observations, rewards, contacts and kinematics must not change by one bit. Chunks of one row and of a
+    few, with contact forces and features on, inactive slots (n < capacity)."""
     kw = dict(contact_features=True, n_obstacles=3)
-    ref = _rollout(scenario, 5, 25, None, monkeypatch, **kw)
+    ref = _rollout(scenario, 5, 25, None, **kw)
     for chunk in (1, 150):  # one row a chunk; two or three
-        got = _rollout(scenario, 5, 25, chunk, monkeypatch, **kw)
+        got = _rollout(scenario, 5, 25, Search("chunked", chunk=chunk), **kw)
         for a, b in zip(ref, got):
             assert (a == b).all(), f"chunk={chunk}: {[k for k in a.keys(True, True) if not (a[k] == b[k]).all()]}"
 
 
+@pytest.mark.speed
 def test_pick_by_one_hot_weights_compiled_is_the_gather_bit_for_bit():
-    """`World.pick` under torch.compile (one-hot weights over a block of at most `RANK_PAD` bodies) gives the eager
-    gather's numbers exactly (a -0 comes out +0: equal as numbers), the block's last body included."""
-    from smaddpg_trl.envs.world import World
-
+    """`tables.pick` by one-hot weights (a compiled step's, over a block of at most `RANK_PAD` bodies), compiled,
+    gives the gather's numbers exactly (a -0 comes out +0: equal as numbers), the block's last body included."""
     g = torch.Generator().manual_seed(0)
     x = torch.randn(3, 6, 32, generator=g)
     x[1, 2, :4] = -0.0
     idx = torch.randint(0, 6, (5, 32), generator=g)
     idx[0] = 5
-    compiled = torch.compile(World.pick, dynamic=False)
-    got, ref = compiled(x, idx), World.pick(x, idx)
+    compiled = torch.compile(tables.pick, dynamic=False)
+    got, ref = compiled(x, idx, True), tables.pick(x, idx)
     assert torch.equal(got, ref) and torch.equal(got.view(torch.int32)[ref.ne(0)],
                                                  ref.view(torch.int32)[ref.ne(0)])  # every non-zero bit for bit
     assert torch.equal(ref, torch.stack([x[:, idx[i], torch.arange(32)] for i in range(5)], 1))
 
 
+@pytest.mark.speed
 @pytest.mark.parametrize("scenario,n,m", [("planning", 4, 4), ("planning", 3, 4), ("deception", 4, 4),
                                           ("deception", 5, 6)])
 def test_the_compiled_steps_pairs_once_contact_force_is_the_rows_force(scenario, n, m):
-    """`World._contact_force_pairs_once` (the compiled tables step's form: each UAV pair's term once, the partner's the
+    """`tables.pairs_once` (the compiled tables step's form: each UAV pair's term once, the partner's the
     exact negation) against the rows' sum on a world where UAVs touch, U even and odd, an inactive slot included: the
     same force up to the summation order."""
     env = make_env(scenario, num_envs=16, n_agents=n, max_agents=m, seed=3)
@@ -189,6 +205,6 @@ def test_the_compiled_steps_pairs_once_contact_force_is_the_rows_force(scenario,
     w.geometry()
     ref = w.contact_force()
     assert ref.abs().amax() > 1.0  # (in contact)
-    got = w._contact_force_pairs_once()
+    got = tables.pairs_once(w)
     torch.testing.assert_close(got, ref, rtol=1e-5, atol=1e-4)
     assert torch.equal(got[:, w.act[: w.U] < 0.5], ref[:, w.act[: w.U] < 0.5])  # inactive slots feel nothing

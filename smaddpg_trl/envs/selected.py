@@ -1,0 +1,216 @@
+"""The ``streamed`` and ``spatial`` neighbour search: no all-pairs tables, only each UAV's selected neighbours.
+
+The k nearest UAVs and landmarks come from `streamed.select` or `spatial.knn` (exact: the tables' bodies, order and
+distances), blocks of at most `SMALL_BLOCK` bodies (obstacles; a few landmarks) from their own small pair tables,
+and the contact force from the selected UAVs and every obstacle (`selected_contact`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+
+from . import spatial, streamed
+from .kinematics import norm
+from .search import CHUNK
+from .spatial import BIG
+from .tables import push
+
+if TYPE_CHECKING:
+    from .world import World
+
+SMALL_BLOCK = 64
+"""Bodies of a block read from its own small pair table [U, m, B] rather than selected."""
+
+CONTACT_K = 3
+"""UAVs the streamed step selects for each UAV: the ``k_agents`` (default 3) it observes, and at least this many for
+its contact force. A UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env
+(`streamed.contact_rows`). In deception at N = 256 (steps 0-39 of an episode) 3-11% of the (UAV, env) pairs are then
+crowded, 0-0.2% with 6 selected; selecting 6 costs three passes more over every pair, more than the crowded rows."""
+
+CROWDED = 0.25
+"""The share of crowded (UAV, env) pairs past which the streamed step takes every UAV's contact force from
+`streamed.contact`'s tiles (each pair once, the tile pairs out of reach skipped) instead of each crowded UAV's row
+against every UAV (`streamed.contact_rows`: F x U pairs, a pair twice when both are crowded): in a tight cluster the
+tiles keep ~45% of the U² / 2 pairs (`streamed.TILE`), so past ~25% of the rows they are the cheaper."""
+
+CONTACT_REACH = 20.0
+"""UAVs whose contact force a UAV feels: its selected nearest UAVs, or every UAV when the last of them is within 20
+contact margins of contact (a crowd). A pair left out is then more than 20 margins from contact: its force
+k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9 (the tables' step sums every pair, most of them 0 or
+subnormal). A crowded world's tiles (`streamed.contact`) leave out only pairs beyond this reach too."""
+
+
+def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,
+                  p_o: torch.Tensor | None, d_o: torch.Tensor, gap_o: torch.Tensor, scale: float,
+                  margin: float) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """`selected_contact`'s dense terms, one compiled kernel (``streamed.call("contact_terms", ...)``): the force
+    [3, U, B] on the UAVs p_u [3, U, B] from their selected UAVs (idx, d, gap [U, k, B]; None: a crowded world's tiles
+    hold them) plus from every obstacle (p_o [3, O, B], d_o, gap_o [U, O, B]; None: no obstacles), and the obstacles'
+    part alone (None without obstacles), which a crowded UAV's row, recomputed against every UAV, adds to its own."""
+    q = p_u.unsqueeze(2)
+    f_o = None if p_o is None else push(p_o.unsqueeze(1) - q, d_o, gap_o, scale, margin)
+    if idx is None:
+        return f_o, f_o
+    U = p_u.shape[1]
+    rel = torch.gather(p_u.unsqueeze(1).expand(-1, U, -1, -1), 2, idx.unsqueeze(0).expand(3, -1, -1, -1)) - q
+    force = push(rel, d, gap, scale, margin)  # [3, U, B]
+    return (force if f_o is None else force + f_o), f_o
+
+
+streamed.register("contact_terms", contact_terms)
+
+
+@torch.library.custom_op("smaddpg_trl::selected_contact", mutates_args=())
+def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
+                     gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
+                     all_pairs: bool, compiled: bool) -> torch.Tensor:
+    """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
+    UAV for a crowded one (`CONTACT_REACH`) and every obstacle (d_o, gap_o [U, O, B]); with ``all_pairs`` (the
+    streamed step) the crowded UAVs' rows come from `streamed.contact_rows`, and a crowded world (`CROWDED`) takes
+    every UAV's force from `streamed.contact`'s tiles. p [3, E, B], act [E, B] and contact_d [U, E, 1] as `World`
+    keeps them; ``compiled``: the streamed kernels through `torch.compile`.
+    An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
+    calls it as one node instead of breaking its graph there."""
+    U, O = idx.shape[0], d_o.shape[1]
+    gap = d - contact_d[:, :1]
+    crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
+    tiles = None
+    cd = float(contact_d[0, 0, 0])
+    if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
+        crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
+        crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
+        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs within reach
+            tiles = streamed.contact(p[:, :U], act[:U], cd, scale, margin, CONTACT_REACH, compiled)
+            crowd_q = crowd_b = idx.new_empty(0)
+    p_o = p[:, U : U + O] if O else None
+    if tiles is None:  # the selected UAVs' and the obstacles' terms
+        force, f_o = streamed.call("contact_terms", p[:, :U], idx, d, gap, p_o, d_o, gap_o, scale, margin,
+                                   compiled=compiled)
+    else:
+        f_o = (streamed.call("contact_terms", p[:, :U], None, None, None, p_o, d_o, gap_o, scale, margin,
+                             compiled=compiled)[1] if O else None)
+        force = tiles if f_o is None else tiles + f_o
+    if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV
+        rows = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, cd, scale, margin, compiled)
+        force[:, crowd_q, crowd_b] = rows if f_o is None else rows + f_o[:, crowd_q, crowd_b]
+    elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in pieces of ~4 MB
+        per = max(1, CHUNK // U)
+        for f0 in range(0, len(crowd_q), per):
+            qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
+            rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
+            others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
+            d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
+            f_f = push(rel_f, d_f, d_f - cd, scale, margin, dim=1)
+            force[:, qi, bi] = f_f if f_o is None else f_f + f_o[:, qi, bi]
+    return force
+
+
+@selected_contact.register_fake
+def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs, compiled):
+    return p.new_empty((3, idx.shape[0], p.shape[2]))
+
+
+def parts(w: World, sel: dict, fused: bool) -> list[torch.Tensor]:
+    """The three `World.neighbour_parts` from the selection ``sel``: `World.nearest` of the UAVs, the obstacles and
+    the landmarks (``fused``: traced by Inductor, the streamed step's one compiled feature pass)."""
+    cfg, lm = w.cfg, w.landmarks
+    lm_feat = (w.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"], fused=fused) if "landmarks" in sel
+               else w.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"], fused=fused))
+    return [w.nearest(w.uav, cfg.k_agents, True, selected=sel["uav"], fused=fused),
+            w.nearest(w.obstacles, cfg.k_obstacles, True, table=sel["obstacles"], fused=fused), lm_feat]
+
+
+streamed.register("parts", parts)
+
+
+def geometry(w: World) -> None:
+    """`World.geometry` without all-pairs tables: the same flags, gaps and neighbour features, from the k nearest UAVs
+    and landmarks `knn` selects and small tables of the obstacles (and of at most `SMALL_BLOCK` landmarks)."""
+    cfg, U, s = w.cfg, w.U, w.search
+    stream = s.name == "streamed"
+    w.rel = w.dist = w.gap = w.hidden = None
+    sel = w._sel = {"uav": knn(w, w.uav, min(max(cfg.k_agents, CONTACT_K) if stream else cfg.k_agents, U))}
+    gap_u = sel["uav"][1][:, 0] - w.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
+    sel["obstacles"] = small_table(w, w.obstacles)  # (an empty [U, 0, B] table without obstacles)
+    gap_o = sel["obstacles"][1].amin(1) if w.O else None
+    lm = w.landmarks
+    if w.L > SMALL_BLOCK or (w.L and stream):  # (a streamed selection costs less than a table)
+        sel["landmarks"] = knn(w, lm, min(cfg.k_landmarks, w.L))
+        gap_l = sel["landmarks"][1][:, 0] - w.contact_d[:, lm][:, 0]
+    else:
+        sel["landmark_table"] = small_table(w, lm)
+        gap_l = sel["landmark_table"][1].amin(1) if w.L else None
+    min_gap = gap_u
+    for g in (gap_o, gap_l):
+        if g is not None:
+            min_gap = torch.minimum(min_gap, g)
+    w.contact_flags(min_gap, gap_u, gap_o)
+    if stream and not s.fused:
+        # one compiled pass over the selected bodies' features (gathers, arithmetic, concatenations), where eagerly
+        # each op re-reads and writes [c, U, k, B] blocks
+        with torch.no_grad():
+            w.neighbour_parts = streamed.call("parts", w, sel, s.compile_kernels, compiled=s.compile_kernels)
+    else:
+        w.neighbour_parts = parts(w, sel, s.fused)
+
+
+def small_table(w: World, block: slice, rows: slice | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The all-pairs ``dist`` and ``gap`` entries of the UAVs ``rows`` (default: all) against a small block [n, m, B]
+    (the obstacles, a few landmarks), the same float operations as the full tables'."""
+    rows = slice(0, w.U) if rows is None else rows
+    a = w.act[block].unsqueeze(0) * w.act[rows].unsqueeze(1)
+    d = norm(w.p[:, block].unsqueeze(1) - w.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
+    return d, d - w.contact_d[rows, block]
+
+
+def knn(w: World, block: slice, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The k nearest bodies of ``block`` for every UAV, indices and distances [U, k, B] (the order and distances of the
+    tables' selection): `streamed.select` or `spatial.knn`."""
+    U, same, s = w.U, block == w.uav, w.search
+    if s.name == "streamed":
+        me = w.not_self[:, block] if same else None
+        return streamed.select(w.p[:, :U], w.act[:U], w.p[:, block], w.act[block], me, k, s.compile_kernels)
+    act = w.act > 0.5
+    return spatial.knn(w.p[:, :U], w.p[:, block], act[block], act[:U], k, same=same, lo=w.center - w.half,
+                       span=2 * w.half, probe=s.probe)
+
+
+def contact_force(w: World) -> torch.Tensor:
+    """`World.contact_force` from the selected nearest UAVs and every obstacle: `selected_contact`."""
+    cfg, s = w.cfg, w.search
+    d_o, gap_o = w._sel["obstacles"]
+    return selected_contact(w.p, w.act, *w._sel["uav"], d_o, gap_o, w.contact_d, cfg.contact_force * cfg.contact_margin,
+                            cfg.contact_margin, s.name == "streamed", s.compile_kernels)
+
+
+def closest(w: World, rows: slice, block: slice) -> torch.Tensor:
+    """`World.closest_uav` without tables: the same float distances."""
+    if w.search.name == "streamed":
+        return streamed.closest(w.p[:, rows], w.act[rows], w.p[:, block], w.act[block], w.search.compile_kernels)
+    if rows.stop - rows.start <= SMALL_BLOCK:  # few UAVs: their table [n, m, B]
+        return small_table(w, block, rows)[0].amin(0)
+    # (p_uav − p_body: the all-pairs entry's negation, bit for bit, so the same norm)
+    act = w.act > 0.5
+    return spatial.knn(w.p[:, block], w.p[:, rows], act[rows], act[block], 1, lo=w.center - w.half,
+                       span=2 * w.half, probe=w.search.probe)[1][:, 0]
+
+
+def warm(w: World) -> None:
+    """Compile now, on this world's shapes, the streamed kernels a later step may need first (the contact terms, a
+    crowded UAV's row, a crowded world's tiles), so that no step after the first compiles."""
+    cfg, U, O = w.cfg, w.U, w.O
+    if not w.search.compile_kernels or cfg.contact_force == 0:
+        return
+    scale, margin, cd = cfg.contact_force * cfg.contact_margin, cfg.contact_margin, float(w.contact_d[0, 0, 0])
+    with torch.no_grad():  # (as the step runs)
+        contact_force(w)
+        if w._sel["uav"][1].shape[1] < U:  # some UAVs left out: a step may find crowded ones
+            two = torch.zeros(2, dtype=torch.long, device=w.device)
+            streamed.contact_rows(w.p[:, :U], w.act[:U], two, two, cd, scale, margin)
+            streamed.contact(w.p[:, :U], w.act[:U], cd, scale, margin, CONTACT_REACH)
+            if O:
+                d_o, gap_o = w._sel["obstacles"]
+                streamed.call("contact_terms", w.p[:, :U], None, None, None, w.p[:, U : U + O], d_o, gap_o, scale,
+                              margin)

@@ -1,0 +1,220 @@
+"""The ``tables`` and ``chunked`` neighbour search: every UAV–body distance in [U, E, B] tables.
+
+Also what every strategy shares: the soft contact term (`push`), the k-nearest selections from a distance table and
+the neighbour features built from them (`nearest`). A compiled step (`Search.fused`) selects by rank and picks by
+one-hot weights, pointwise code Inductor fuses into the loops around it; eager steps use `torch.topk` and gathers.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+
+from .kinematics import norm
+from .spatial import BIG
+
+if TYPE_CHECKING:
+    from .world import World
+
+PAIRS_ONCE_MAX = 16
+"""The compiled tables step takes each UAV pair's contact term once (`pairs_once`) up to this many UAVs (a loop of
+U // 2 shifts, unrolled into the graph); a larger world sums its [U, U + O] rows."""
+
+RANK_PAD = 8
+"""`rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold` (a sum of fewer
+terms is inlined into every use, not kept in a buffer)."""
+
+
+def push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, margin: float,
+         dim: int = 2) -> torch.Tensor:
+    """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``; ``scale`` =
+    contact_force · contact_margin. (`F.softplus`, not its log form: on the real gaps, most of them far or masked to
+    1e9, the log form's exp() lands in subnormals and is 2-4x slower.)"""
+    mag = scale * torch.nn.functional.softplus(-gap / margin)
+    return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
+
+
+def geometry(w: World, visibility: bool) -> None:
+    """Vectors (others − self) and masked distances from every UAV to every body [(3,) U, E, B]: `BIG` on hidden
+    pairs, whose mask is recomputed when ``visibility`` (`act` changed) and reused by a step, which moves bodies only.
+    The vector table is kept only when built in one pass (else `World.rel_to` builds the vectors asked for: each
+    element the same subtraction)."""
+    cfg, U, O = w.cfg, w.U, w.O
+    w._sel = {}
+    if visibility or w.hidden is None:
+        w.hidden = pair_table(w, lambda r: (1.0 - w.act.unsqueeze(0) * w.act[r].unsqueeze(1) * w.not_self[r]) * BIG)
+    w.rel = w.dist = w.gap = None  # (the last step's tables go first)
+    if len(w.row_chunks(w.E)) == 1:
+        w.rel = w.p.unsqueeze(1) - w.p[:, :U].unsqueeze(2)
+    w.dist = pair_table(w, lambda r: norm(w.rel_to(r, slice(None))) + w.hidden[r])  # [U, E, B]
+    w.gap = w.dist - w.contact_d
+    w.contact_flags(w.gap.amin(1), w.gap[:, :U].amin(1), w.gap[:, U : U + O].amin(1) if O else None)
+    w.neighbour_parts = [w.nearest(w.uav, cfg.k_agents, True), w.nearest(w.obstacles, cfg.k_obstacles, True),
+                         w.nearest(w.landmarks, cfg.k_landmarks, False)]
+
+
+def pair_table(w: World, fn) -> torch.Tensor:
+    """A [U, E, B] table from ``fn(rows)`` over the `World.row_chunks`, chunk by chunk into one buffer (no joined
+    copy: these are the largest tensors of a step)."""
+    chunks = w.row_chunks(w.E)
+    if len(chunks) == 1:
+        return fn(chunks[0])
+    out = w.p.new_empty(w.U, w.E, w.B)
+    for r in chunks:
+        out[r] = fn(r)
+    return out
+
+
+def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``rel``, ``dist`` and ``gap`` of the UAVs ``rows`` against the bodies ``cols`` [(3,) n, m, B]: the tables'
+    entries, or — after a compiled step, which keeps none (`World.drop_pair_tables`) — the same float operations on
+    the positions again."""
+    rel = w.rel_to(rows, cols)
+    if w.dist is not None:
+        return rel, w.dist[rows, cols], w.gap[rows, cols]
+    dist = norm(rel) + w.hidden[rows, cols]
+    return rel, dist, dist - w.contact_d[rows, cols]
+
+
+def contact_force(w: World) -> torch.Tensor:
+    """Every UAV's soft contact force [3, U, B] from every UAV and obstacle (a landmark's gap is ~BIG, its softplus
+    exactly 0)."""
+    cfg, c = w.cfg, slice(0, w.U + w.O)
+    if w.search.fused and 1 < w.U <= PAIRS_ONCE_MAX and len(w.row_chunks(w.U + w.O)) == 1:
+        return pairs_once(w)
+
+    def force(r: slice) -> torch.Tensor:  # [3, rows, B]
+        return push(*pair_entries(w, r, c), cfg.contact_force * cfg.contact_margin, cfg.contact_margin)
+
+    return w.by_rows(w.U + w.O, force, dim=1)
+
+
+def pairs_once(w: World) -> torch.Tensor:
+    """`contact_force` (compiled, a small world) with each UAV pair's softplus once: UAV i and UAV (i + s) mod U for
+    s = 1 .. U // 2 cover every pair once (twice for s = U / 2, U even, which is then summed without its partner
+    term), and the partner's force is the exact negation (p_i − p_j = −(p_j − p_i) in floats; the same norm and
+    magnitude), rolled back to its row. At N = 6 the [U, U + O] block's 77 softplus terms become 49 (exp and log1p are
+    the compiled step's costliest loop). The same terms as the rows' form, summed in another order."""
+    cfg, U, O = w.cfg, w.U, w.O
+    k, margin = cfg.contact_force * cfg.contact_margin, cfg.contact_margin
+    p, act = w.p[:, :U], w.act[:U]
+    r_uav = w.contact_d[0, 0, 0]  # a UAV–UAV pair's contact distance
+    softplus = torch.nn.functional.softplus
+    force = torch.zeros_like(p)
+    for s in range(1, U // 2 + 1):
+        rel = torch.roll(p, -s, 1) - p  # [3, U, B]: to UAV (i + s) mod U
+        d = norm(rel) + (1.0 - torch.roll(act, -s, 0) * act) * BIG
+        g = -(rel * (k * softplus(-(d - r_uav) / margin) / d.clamp_min(1e-6)))
+        force = force + (g if 2 * s == U else g - torch.roll(g, s, 1))
+    if O:
+        force = force + push(*pair_entries(w, w.uav, slice(U, U + O)), k, margin)
+    return force
+
+
+def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
+            fused: bool | None = None) -> torch.Tensor:
+    """`World.nearest`; ``fused`` (default: the world's `Search.fused`): the forms Inductor fuses."""
+    cfg, U = w.cfg, w.U
+    fused = w.search.fused if fused is None else fused
+    m = block.stop - block.start
+    kk = min(k, m)
+    if selected is not None:
+        idx, d = selected[0][:, :kk], selected[1][:, :kk]
+        gap = d - w.contact_d[:, block][:, :1]  # (a block holds one kind of body: one contact distance)
+    else:
+        d, gap = table if table is not None else (w.dist[:, block], w.gap[:, block])  # [U, m, B]
+    # many bodies (or a selection made): gather the k selected bodies first, then build their features only
+    first = selected is not None or (m > 1 and m > 2 * kk)
+    # fused, few bodies, one pass: the features are picked by the rank selection's one-hot weights (a sum over the m
+    # bodies, fused into the loops around it) instead of an index gather (scalar loads inside the kernel)
+    onehot = None
+    if selected is None and m > 1:
+        if fused and not first and len(w.row_chunks(2 * m)) == 1:
+            onehot = rank_onehot(w, d, kk)  # [U, k, m, B]
+        else:
+            select = (lambda x, n: rank_select(w, x, n)) if fused else topk_select
+            idx = w.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
+    if first and selected is None:
+        d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
+    if first:
+        i3 = idx.unsqueeze(0).expand(3, -1, -1, -1)
+        rel = torch.gather(w.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - w.p[:, :U].unsqueeze(2)
+        vel = torch.gather(w.v[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3)
+    else:  # few (at most 2k): every pair's features, then one gather (fewer, larger ops)
+        rel, vel = w.rel_to(w.uav, block), w.v[:, block].unsqueeze(1)
+    parts = [rel / cfg.distance_scale]  # rel: the same numbers as the tables' entries either way
+    if with_vel:
+        wv = vel - w.v[:, :U].unsqueeze(2)  # [3, U, m or k, B], m/s
+        parts.append(wv / cfg.v_max)
+        if cfg.contact_features:  # (a block holds one kind of body: one contact distance)
+            parts.append(contact_features(cfg, rel, wv, gap, w.contact_d[:, block][:, : d.shape[1]]))
+    x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m or k, B]; last channel = distance
+    if onehot is not None:  # one weight is 1, the others 0 and every feature finite: the gathered numbers
+        x = (x.unsqueeze(2) * onehot.unsqueeze(0)).sum(3)  # [c, U, k, B]
+    elif m > 1 and not first:
+        x = torch.gather(x, 2, idx.unsqueeze(0).expand(x.shape[0], -1, -1, -1))  # [c, U, k, B]
+    present = (x[-1] < 0.5 * BIG).float()
+    # (x · present and present itself: the numbers of cat([x, 1]) · present, without a ones tensor and a pass more)
+    feat = torch.cat([x[:-1] * present, present.unsqueeze(0)], 0)  # [c, U, m', B]
+    if feat.shape[2] < k:
+        feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], w.B)], dim=2)
+    return feat.permute(2, 0, 1, 3).reshape(-1, U, w.B)  # [(k c), U, B], body-major
+
+
+def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, contact_d: torch.Tensor) -> torch.Tensor:
+    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the surface gap now, the smallest gap over
+    the next ``contact_horizon`` seconds if both keep their velocities (closest approach of r + w t, t in [0, H]), and
+    that time / H; gaps in units of the critical zone's width 2 r_critic, clipped to [−1, 2] (beyond it the pair is
+    outside every safety term)."""
+    H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
+    ww = (w * w).sum(0)
+    t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
+    ahead = norm(r + w * t) - contact_d  # the gap at closest approach (hidden bodies: zeroed by `nearest`)
+    return torch.stack([(gap / scale).clamp(-1.0, 2.0), (ahead / scale).clamp(-1.0, 2.0), t / H], 0)
+
+
+def topk_select(d: torch.Tensor, k: int) -> torch.Tensor:
+    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on int64 keys (the
+    distance's float32 bits, monotone for non-negative floats, then the index). `torch.topk` on the distances
+    themselves does not order ties by index."""
+    m = d.shape[1]
+    shift = max(m - 1, 1).bit_length()
+    # (x · 2^shift + index: the shift and the or themselves, bit for bit; torch's CPU `<<` on int64 is ~5x slower
+    # than its multiply)
+    key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
+    return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
+
+
+def rank_onehot(w: World, d: torch.Tensor, k: int) -> torch.Tensor:
+    """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, by rank:
+    rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
+    m = d.shape[1]
+    # the i side padded to RANK_PAD bodies at +inf (never below nor equal to a body j that is there, so the ranks are
+    # unchanged): Inductor unrolls a sum of fewer than 8 terms into pointwise code and inlines it into each of its
+    # uses — the rank of every body recomputed for every feature of every pick; a sum of 8 is kept in a buffer
+    P = max(m, RANK_PAD)
+    di = d if P == m else torch.cat([d, d.new_full((d.shape[0], P - m, d.shape[2]), float("inf"))], 1)
+    di, dj = di.unsqueeze(2), d.unsqueeze(1)  # [U, P(i), 1, B], [U, 1, m(j), B]
+    rank = ((di < dj).float() + (di == dj).float() * w._tie[:P, :m]).sum(1)  # [U, m, B]
+    return (rank.unsqueeze(1) == w._ranks[:k].view(k, 1, 1)).float()
+
+
+def rank_select(w: World, d: torch.Tensor, k: int) -> torch.Tensor:
+    """Indices [U, k, B] of the k smallest of d [U, m, B] (`rank_onehot`'s picks)."""
+    m = d.shape[1]
+    return (rank_onehot(w, d, k) * w._ranks[:m].view(1, 1, m, 1)).sum(2).long()
+
+
+def pick(x: torch.Tensor, idx: torch.Tensor, onehot: bool = False) -> torch.Tensor:
+    """``x[..., idx[i, b], b]`` for x [..., m, B] and idx [n, B] in [0, m): [..., n, B]. ``onehot`` (for a block of at
+    most `RANK_PAD` bodies in a compiled step): by one-hot weights, a sum of m products, one of them by 1 and the rest
+    by 0 — the gathered numbers for finite x, every non-zero bit for bit, a -0 as +0 — which Inductor fuses into the
+    loops around it, where its bounds-checked scalar gathers cost ~9 ns an element; else a gather."""
+    m = x.shape[-2]
+    if onehot:
+        weights = (idx.unsqueeze(1) == torch.arange(m, device=idx.device).view(m, 1)).to(x.dtype)  # [n, m, B]
+        return (x.unsqueeze(-3) * weights).sum(-2)
+    lead = x.shape[:-2]
+    index = idx.view((1,) * len(lead) + idx.shape).expand(*lead, *idx.shape)
+    return torch.gather(x, len(lead), index)

@@ -45,7 +45,7 @@ subnormal). A crowded world's tiles (`streamed.contact`) leave out only pairs be
 def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,
                   p_o: torch.Tensor | None, d_o: torch.Tensor, gap_o: torch.Tensor, scale: float,
                   margin: float) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """`selected_contact`'s dense terms, one compiled kernel (``streamed.call("contact_terms", ...)``): the force
+    """`selected_contact`'s dense terms (one compiled kernel, ``streamed.call("contact_terms", ...)``): the force
     [3, U, B] on the UAVs p_u [3, U, B] from their selected UAVs (idx, d, gap [U, k, B]; None: a crowded world's tiles
     hold them) plus from every obstacle (p_o [3, O, B], d_o, gap_o [U, O, B]; None: no obstacles), and the obstacles'
     part alone (None without obstacles), which a crowded UAV's row, recomputed against every UAV, adds to its own."""
@@ -88,9 +88,8 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     if tiles is None:  # the selected UAVs' and the obstacles' terms
         force, f_o = streamed.call("contact_terms", p[:, :U], idx, d, gap, p_o, d_o, gap_o, scale, margin,
                                    compiled=compiled)
-    else:
-        f_o = (streamed.call("contact_terms", p[:, :U], None, None, None, p_o, d_o, gap_o, scale, margin,
-                             compiled=compiled)[1] if O else None)
+    else:  # (the obstacles' terms eagerly: a crowded world's tiles cost far more)
+        f_o = contact_terms(p[:, :U], None, None, None, p_o, d_o, gap_o, scale, margin)[1]
         force = tiles if f_o is None else tiles + f_o
     if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV
         rows = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, cd, scale, margin, compiled)
@@ -199,8 +198,8 @@ def closest(w: World, rows: slice, block: slice) -> torch.Tensor:
 
 def warm(w: World) -> None:
     """Compile now, on this world's shapes, the streamed kernels a later step may need first (the contact terms, a
-    crowded UAV's row, a crowded world's tiles), so that no step after the first compiles."""
-    cfg, U, O = w.cfg, w.U, w.O
+    crowded UAV's row, a crowded world's tiles), so that no step compiles."""
+    cfg, U = w.cfg, w.U
     if not w.search.compile_kernels or cfg.contact_force == 0:
         return
     scale, margin, cd = cfg.contact_force * cfg.contact_margin, cfg.contact_margin, float(w.contact_d[0, 0, 0])
@@ -210,7 +209,3 @@ def warm(w: World) -> None:
             two = torch.zeros(2, dtype=torch.long, device=w.device)
             streamed.contact_rows(w.p[:, :U], w.act[:U], two, two, cd, scale, margin)
             streamed.contact(w.p[:, :U], w.act[:U], cd, scale, margin, CONTACT_REACH)
-            if O:
-                d_o, gap_o = w._sel["obstacles"]
-                streamed.call("contact_terms", w.p[:, :U], None, None, None, w.p[:, U : U + O], d_o, gap_o, scale,
-                              margin)

@@ -31,11 +31,15 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
              **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
-    ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ...) or the
-    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs
-    the step through `torch.compile` (2-4x faster at B >= 1024; 30-60 s to warm up; a dict is
-    passed as inductor options instead of the default ``{"cpp_wrapper": True}``). Bad values
-    raise a `ValueError` that names the parameter and the allowed values.
+    ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ``neighbour_search``, ...) or the
+    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs the step through
+    `torch.compile` (2-4x faster at B >= 1024; its first steps compile, 30-60 s; a dict is passed as Inductor options
+    instead of the default ``{"cpp_wrapper": True}``). Bad values raise a `ValueError` that names the parameter and the
+    allowed values.
+
+    Eager steps take the same time from the first one on. A large world (``neighbour_search="auto"`` past 2M pair
+    entries U·E·B, e.g. N = 48 at B = 1024) uses the ``streamed`` search, whose kernels are compiled here, while the
+    env is built (seconds each, ~1 s with a warm Inductor cache); `UAVEnv.world.search` names the strategy.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")

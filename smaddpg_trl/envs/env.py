@@ -10,7 +10,6 @@ observation and zero reward and take no part in the physics.
 from __future__ import annotations
 
 import dataclasses
-import math
 import warnings
 
 import torch
@@ -18,6 +17,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from . import inputs
 from .config import WorldConfig
 from .scenarios import Scenario
 from .world import World
@@ -240,76 +240,6 @@ class UAVEnv(EnvBase):
     def _observe(self) -> TensorDictBase:
         return self._pack(self._outputs())
 
-    # ------------------------------------------------------------------ validation
-    def _check_actions(self, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
-        """The step's actions and targets, one dtype, device and layout; a missing entry or a wrong shape or dtype
-        raises. ``values``: also check that no action is NaN or Inf and every target is a landmark (one host sync;
-        the compiled step checks them inside its graph instead, `_screen`)."""
-        B = self.batch_size[0]
-        actions = {}
-        for g in self.groups:
-            a = td.get((g.name, "action"), None)
-            if a is None:
-                raise ValueError(f"missing action ({g.name!r}, 'action'): expected a float tensor of shape "
-                                 f"[{B}, {g.size}, {g.action_dim}] in [-1, 1]")
-            if tuple(a.shape) != (B, g.size, g.action_dim):
-                raise ValueError(f"({g.name!r}, 'action') has shape {list(a.shape)}, expected "
-                                 f"[{B}, {g.size}, {g.action_dim}]")
-            # one dtype, device and memory layout: the compiled step is specialised on them and,
-            # after warm-up, runs without re-checking its guards
-            actions[g.name] = a.to(self.device, torch.float32).contiguous()
-        targets = {}
-        for g in self.groups:
-            if not g.personality:
-                continue
-            target = td.get((g.name, "target"), None)
-            if target is None:
-                continue
-            if tuple(target.shape) != (B, g.size):
-                raise ValueError(f"({g.name!r}, 'target') has shape {list(target.shape)}, expected [{B}, {g.size}]")
-            if target.dtype.is_floating_point or target.dtype == torch.bool:
-                raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
-            targets[g.name] = target.to(self.device, torch.long).contiguous()
-        if values and self.cfg.validate_actions and bool(self._invalid(actions, targets)):  # validate_actions=False: no
-            self._raise_invalid(actions, targets)
-        return actions, targets
-
-    def _raise_invalid(self, actions: dict, targets: dict) -> None:
-        """Name the groups whose actions or targets are invalid (the per-group checks run only once a check found
-        one)."""
-        checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
-        for t in targets.values():
-            lo, hi = torch.aminmax(t)
-            checks.append((lo < 0) | (hi >= self.world.L))
-        bad = torch.stack(checks).tolist()
-        names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
-        names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
-                  for name, b in zip(targets, bad[len(actions):]) if b]
-        raise ValueError("invalid action: " + "; ".join(names))
-
-    def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Whether some action is NaN or inf or some target outside [0, L), a bool tensor []: one min / max over every
-        action and one over every target (NaN propagates through both; each op costs ~10 µs at the trainer's batch,
-        where the per-group checks took ~0.2 ms a step, and ~155 µs for all of them at B = 1024 against ~260 for
-        isfinite / any). Pure tensor code: the eager check reads it before the step, the compiled step inside its
-        graph (`_screen`)."""
-        lo, hi = torch.aminmax(torch.cat([a.reshape(-1) for a in actions.values()]))
-        bad = ~((lo > -math.inf) & (hi < math.inf))
-        if targets:
-            tlo, thi = torch.aminmax(torch.cat([t.reshape(-1) for t in targets.values()]))
-            bad = bad | (tlo < 0) | (thi >= self.world.L)
-        return bad
-
-    def _screen(self, actions: dict, targets: dict) -> tuple[torch.Tensor, dict, dict]:
-        """`_invalid` inside the compiled step (a host sync less and ~0.3 ms of eager ops a step at B = 1024): the flag
-        [] and the inputs the step then runs on — zero actions and in-range targets where the flag is set, so that no
-        NaN and no out-of-range index reaches the world's ops; `_step` undoes such a step and raises as the eager check
-        does."""
-        bad = self._invalid(actions, targets)
-        actions = {k: torch.where(bad, 0.0, a) for k, a in actions.items()}
-        targets = {k: t.clamp(0, self.world.L - 1) for k, t in targets.items()}
-        return bad, actions, targets
-
     # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B, dev = self.batch_size[0], self.device
@@ -353,8 +283,8 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself (`_screen`)
-        actions, targets = self._check_actions(tensordict, values=not screen)
+        screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself
+        actions, targets = inputs.check(self, tensordict, values=not screen)
         kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
         # the step takes no gradient; one grad mode also means one graph for a trainer's loop and for a TorchRL
         # Collector (which steps under no_grad: Dynamo guards the grad mode)
@@ -384,7 +314,7 @@ class UAVEnv(EnvBase):
             self.world.__dict__.update(world)
             self.state.clear()
             self.state.update(state)
-            self._raise_invalid(actions, targets)
+            inputs.raise_invalid(self.groups, actions, targets, self.world.L)
         for k, v in self._episode_outputs.items():  # what the compiled step leaves out (`_outputs`); a copy each step,
             if k not in flat:  # since a caller may write into its outputs
                 flat[k] = v.clone()
@@ -392,14 +322,14 @@ class UAVEnv(EnvBase):
 
     def _first_steps(self, actions: dict, targets: dict, screen: bool) -> dict:
         """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
-        lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph (no
-        breaks, `torch._dynamo.explain`), which runs only once it is compiled, so a failed compile has changed no
-        state; a genuine error raises again from the eager call."""
-        if not self._compiled:
-            return self._step_fn(actions, targets, screen)
+        lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph, which
+        runs only once it is compiled, so a failed compile has changed no state; a genuine error raises again from the
+        eager call."""
         try:
             return self._step_fn(actions, targets, screen)
         except Exception as e:  # noqa: BLE001
+            if not self._compiled:
+                raise
             warnings.warn(f"torch.compile of the env step failed ({type(e).__name__}: {str(e)[:200]}); stepping "
                           "eagerly (trainer.compile_env=false skips the attempt)", stacklevel=3)
             self._compiled, self._step_fn = False, self._core_step
@@ -414,11 +344,11 @@ class UAVEnv(EnvBase):
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
                    screen: bool = False, fused: bool = False) -> dict:
         """Physics + observation + reward for one step, pure tensor code; ``screen``: the inputs' check inside the step
-        (`_screen`: its flag is the output ``_invalid``); ``fused``: traced by `torch.compile` (`_fused_step`)."""
+        (`inputs.screen`: its flag is the output ``_invalid``); ``fused``: traced by `torch.compile`."""
         bad = None
         if screen:
-            bad, actions, targets = self._screen(actions, targets)
-        if targets:  # already int64, contiguous, on the env's device (`_check_actions`)
+            bad, actions, targets = inputs.screen(actions, targets, self.world.L)
+        if targets:  # already int64, contiguous, on the env's device (`inputs.check`)
             self._assigned = torch.cat([targets[g.name].T if g.name in targets else
                                         self._assigned[self.group_slice[g.name]]
                                         for g in self.groups if g.mobile], 0)

@@ -24,22 +24,18 @@ SMALL_BLOCK = 64
 """Bodies of a block read from its own small pair table [U, m, B] rather than selected."""
 
 CONTACT_K = 3
-"""UAVs the streamed step selects for each UAV: the ``k_agents`` (default 3) it observes, and at least this many for
-its contact force. A UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env
-(`streamed.contact_rows`). In deception at N = 256 (steps 0-39 of an episode) 3-11% of the (UAV, env) pairs are then
-crowded, 0-0.2% with 6 selected; selecting 6 costs three passes more over every pair, more than the crowded rows."""
+"""UAVs the streamed step selects for each UAV: the ``k_agents`` it observes, and at least this many for its contact
+force (a UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env instead)."""
 
 CROWDED = 0.25
 """The share of crowded (UAV, env) pairs past which the streamed step takes every UAV's contact force from
-`streamed.contact`'s tiles (each pair once, the tile pairs out of reach skipped) instead of each crowded UAV's row
-against every UAV (`streamed.contact_rows`: F x U pairs, a pair twice when both are crowded): in a tight cluster the
-tiles keep ~45% of the U² / 2 pairs (`streamed.TILE`), so past ~25% of the rows they are the cheaper."""
+`streamed.contact`'s tiles (each pair once) instead of each crowded UAV's row against every UAV
+(`streamed.contact_rows`): in a tight cluster the tiles keep ~45% of the U² / 2 pairs, so past ~25% of the rows they
+are the cheaper."""
 
 CONTACT_REACH = 20.0
-"""UAVs whose contact force a UAV feels: its selected nearest UAVs, or every UAV when the last of them is within 20
-contact margins of contact (a crowd). A pair left out is then more than 20 margins from contact: its force
-k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9 (the tables' step sums every pair, most of them 0 or
-subnormal). A crowded world's tiles (`streamed.contact`) leave out only pairs beyond this reach too."""
+"""Contact margins within which a UAV's last selected UAV makes it crowded (it then sums every UAV). A pair left out
+is further from contact: its force k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9."""
 
 
 def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,

@@ -1,31 +1,21 @@
-"""Large worlds without pair tables: the all-pairs selections and closest distances in fused, compiled kernels.
+"""The ``streamed`` neighbour search's kernels: all-pairs results without pair tables, fused and compiled.
 
-The ``streamed`` neighbour search (`envs.search`). A large world's [U, E, B] pair tables (136M entries a step at
-N = 256, B = 1024) cost more to build, store and re-read than the arithmetic on them: eager, each entry is written and
-read by ~30 separate ops. Here the results a step needs from the pairs are computed straight from the positions and
-masks, a few UAV rows at a time, by kernels `torch.compile` (Inductor) fuses — each call's distances built once into
-a cache-sized block and reduced there:
+A large world's [U, E, B] pair tables cost more to build, store and re-read than the arithmetic on them (eager, each
+entry is written and read by ~30 ops). These kernels compute what a step needs from the pairs straight from the
+positions and masks, a few UAV rows at a time, each call's distances built once into a cache-sized block:
 
-- `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index (the tables' order), as k
-  passes of a masked minimum (the value, then the first index holding it);
+- `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index, as k passes of a masked
+  minimum (the value, then the first index holding it);
 - `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
-- `contact`: the soft contact force of every pair of UAVs within reach of contact, for a crowded world, from
-  Morton-sorted tiles of UAVs (the tile pairs out of reach are never computed);
+- `contact`: the soft contact force of every pair of UAVs within reach of contact, from Morton-sorted tiles;
 - `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env;
-- ``contact_terms`` and ``parts`` (registered by `envs.selected`): the selected UAVs' contact terms and neighbour
-  features, one compiled pass each instead of ~12 and ~30 eager ops over [c, U, k, B] blocks.
+- ``contact_terms`` and ``parts`` (`register`ed by `envs.selected`): the selected UAVs' contact terms and features.
 
-Each distance is the table's entry ``norm(p_j − p_i) + hidden`` with one difference: the compiled `sqrt` is IEEE's
-correctly rounded one, while torch's eager CPU `sqrt` is off by one ulp on ~15% of inputs, so a distance here can be
-1 ulp from the table's and two bodies within one ulp of each other may swap (``tests/envs/test_streamed.py`` pins the
-rest to the tables, and everything bit for bit with the kernels run eagerly).
-
-`select`, `closest` and `contact` are custom ops (``torch.library``): the env's compiled step traces each as one node
-and calls it at run time, so a compiled large world keeps no tables either and fuses everything around them.
-
-Compiling costs seconds once per kernel and shape a process sees (Inductor's disk cache makes it ~1 s after): the
-world compiles its kernels when it is built (`warm`), so no step recompiles. Without a C++ compiler (or where Inductor
-fails) the same functions run eagerly, with one warning: the same results, more slowly.
+A distance is the table's ``norm(p_j − p_i) + hidden`` but for the compiled `sqrt`, which is correctly rounded where
+torch's eager CPU one is off by one ulp on ~15% of inputs: a distance may be 1 ulp from the table's and two bodies
+within one ulp may swap. `select`, `closest` and `contact` are custom ops, so the env's compiled step calls each as one
+node. The world compiles its kernels when it is built (`selected.warm`); without a C++ compiler (or where Inductor
+fails) they run eagerly, with one warning: the same results, more slowly.
 """
 
 from __future__ import annotations

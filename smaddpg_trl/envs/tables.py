@@ -114,7 +114,16 @@ def pairs_once(w: World) -> torch.Tensor:
 
 def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
             fused: bool | None = None) -> torch.Tensor:
-    """`World.nearest`; ``fused`` (default: the world's `Search.fused`): the forms Inductor fuses."""
+    """`World.nearest`: features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
+    (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
+
+    Per body: position relative to the UAV / distance_scale, [relative velocity / v_max, [the 3 `contact_features`]],
+    present flag; sorted by distance (invisible bodies last), zero-padded to k. Eager steps select with `topk_select`;
+    ``fused`` ones (default: the world's `Search.fused`) with `rank_select`, which Inductor fuses; both order ties by
+    index. A block of more than 2k bodies builds the k selected bodies' features only; a smaller one every pair's,
+    then gathers once (fewer ops) — fused, by the rank selection's one-hot weights rather than by index. Without
+    tables the caller passes a block's small pair tables (``table``: dist, gap [U, m, B]) or a selection
+    (``selected``: indices, distances [U, >= k, B], `selected.knn`); the features are the same."""
     cfg, U = w.cfg, w.U
     fused = w.search.fused if fused is None else fused
     m = block.stop - block.start

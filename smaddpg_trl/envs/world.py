@@ -123,11 +123,6 @@ class World:
     def vel(self) -> torch.Tensor:
         return self.v.permute(2, 1, 0)
 
-    @property
-    def active(self) -> torch.Tensor:
-        """[B, E] bool."""
-        return self.active_of(slice(None))
-
     def active_of(self, block: slice) -> torch.Tensor:
         """[B, n] bool of the bodies in ``block``, from their rows only (compiled, a bool store costs ~25 ns an
         element)."""
@@ -265,23 +260,7 @@ class World:
         off = ((self.p[:, : self.U] - self.center).abs() - self.half).amax(0) > 0
         self.out_of_range = off.float() * act_u
 
-    def nearest(self, block: slice, k: int, with_vel: bool, table=None, selected=None,
-                fused: bool | None = None) -> torch.Tensor:
-        """Features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
-        (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
-
-        Per body: position relative to the UAV / distance_scale, [relative velocity / v_max, [the 3
-        `tables.contact_features`]], present flag; sorted by distance (invisible bodies last), zero-padded to k.
-
-        Eager steps select with `torch.topk` (`tables.topk_select`); a compiled one (`Search.fused`) with
-        `tables.rank_select`, which Inductor fuses. Both order ties by index. A block of more than 2k bodies builds
-        the k selected bodies' features only; a smaller one every pair's, then gathers once (fewer ops) — fused, by the
-        rank selection's one-hot weights rather than by index.
-
-        Without tables the caller passes a block's small pair tables (``table``: dist, gap [U, m, B]) or the selection
-        `selected.knn` made (``selected``: indices, distances [U, >= k, B]); the features are the same.
-        """
-        return tables.nearest(self, block, k, with_vel, table, selected, fused)
+    nearest = tables.nearest  # the features of each UAV's k nearest bodies of a block
 
     def nearest_landmark(self) -> torch.Tensor:
         """Index of the nearest visible landmark of every UAV [U, B] (the first on ties, as ``argmin``).

@@ -75,7 +75,7 @@ def test_a_global_state_the_graphs_were_not_warmed_in_compiles_one_instead_of_ra
 
 
 def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was():
-    """The compiled step checks its inputs inside its graph (`UAVEnv._screen`): a NaN action or a target outside the
+    """The compiled step checks its inputs inside its graph (`envs.inputs.screen`): a NaN action or a target outside the
     landmarks, before and after warm-up, raises the eager check's error naming the group, and undoes the step —
     positions, step counters, assignments and the next step's numbers are the eager env's."""
     eager, comp, te, tc = _eager_and_compiled("deception", num_envs=4, n_agents=3, max_agents=3, seed=5)

@@ -35,8 +35,8 @@ def test_compiled_step_matches_eager():
         if t == 11:  # a policy's action that still carries its graph: the env takes no gradient
             act["agents", "action"] = act["agents", "action"].clone().requires_grad_()
         te = eager.step(act.clone())["next"]
-        # after warm-up, under no_grad as a TorchRL Collector steps (Dynamo guards the grad mode: this once raised
-        # "Recompilation triggered with skip_guard_eval_unsafe stance")
+        # after warm-up, under no_grad as a TorchRL Collector steps (Dynamo guards the grad mode: a graph warmed in
+        # another mode must not raise "Recompilation triggered with skip_guard_eval_unsafe stance")
         with torch.no_grad() if t in (9, 10) else contextlib.nullcontext():
             tc = comp.step(act.clone())["next"]
         assert not tc["agents", "observation"].requires_grad

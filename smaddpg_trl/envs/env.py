@@ -55,8 +55,8 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): read
-        # batch-last by every step, it cost the compiled step three int64 transposes when kept batch-first
+        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): every step
+        # reads it batch-last, where a batch-first buffer costs the compiled step three int64 transposes
         self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
@@ -192,7 +192,7 @@ class UAVEnv(EnvBase):
             else:
                 mask = torch.ones(g.size, B, device=self.device)
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
-            # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
+            # transpose inside the compiled step makes it ~10x slower (strided, unvectorised writes)
             out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
             if not fused:
                 episode[g.name, "mask"] = (mask > 0.5).T

@@ -9,7 +9,7 @@ observation and zero reward and take no part in the physics.
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import warnings
 
 import torch
@@ -17,6 +17,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from . import inputs
 from .config import WorldConfig
 from .scenarios import Scenario
 from .world import World
@@ -46,7 +47,7 @@ class UAVEnv(EnvBase):
         B, dev = num_envs, self.device
         uav_groups = [g for g in self.groups if g.mobile]
         self.world = World(cfg, B, sum(g.size for g in uav_groups), cfg.obstacle_capacity,
-                           scenario.n_landmarks(), dev, self.gen)
+                           scenario.n_landmarks(), dev, self.gen, compiled=bool(compile_physics))
         start, self.group_slice = 0, {}
         for g in uav_groups:
             self.group_slice[g.name] = slice(start, start + g.size)
@@ -54,21 +55,21 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): read
-        # batch-last by every step, it cost the compiled step three int64 transposes when kept batch-first
+        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): every step
+        # reads it batch-last, where a batch-first buffer costs the compiled step three int64 transposes
         self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
+        self.world.warm()
         self._make_specs(self._observe())
-        # torch.compile fuses the ~300 small tensor ops of a step into one kernel (see bench.py);
-        # the C++ wrapper trims the Python side of calling it (measured ~5% at B=1024 on CPU)
+        # torch.compile fuses the ~300 small tensor ops of a step into one kernel; the C++ wrapper trims the Python
+        # side of calling it (~5% at B=1024 on CPU)
         self._compiled, self._warm = bool(compile_physics), {}
-        self.world.compiled = self._compiled  # (a large compiled world streams sooner: `world.RANK_STREAM`)
         self._step_fn = self._core_step
         if compile_physics:
             options = dict(compile_physics) if isinstance(compile_physics, dict) else (
                 {"cpp_wrapper": True} if self.device.type == "cpu" else {})
-            self._step_fn = torch.compile(self._core_step, dynamic=False, options=options)
+            self._step_fn = torch.compile(self._fused_step, dynamic=False, options=options)
 
     @property
     def assigned(self) -> torch.Tensor:
@@ -161,8 +162,9 @@ class UAVEnv(EnvBase):
         valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
         return torch.where(valid, assigned, nearest)
 
-    def _outputs(self, rewards: bool = False) -> dict:
-        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code)."""
+    def _outputs(self, rewards: bool = False, fused: bool = False) -> dict:
+        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code); ``fused``: the
+        compiled step's, which leaves out what only a reset changes."""
         w, sc, B = self.world, self.scenario, self.batch_size[0]
         goal_idx = self._goal_idx()
         goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
@@ -177,10 +179,9 @@ class UAVEnv(EnvBase):
             flight = torch.zeros(w.U, B, device=self.device)
         out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
         episode: dict = {}  # what only a reset (or a start copy) changes (see below)
-        compiled = torch.compiler.is_compiling()
         # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (which each step replaces,
-        # never writes into); no learner stores them, and a transposing copy of each cost ~70 us of the compiled
-        # B = 1024 step (experiments/kernel_loops.py)
+        # never writes into); no learner stores them, and a transposing copy of each costs ~70 us of the compiled
+        # B = 1024 step
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
@@ -191,9 +192,9 @@ class UAVEnv(EnvBase):
             else:
                 mask = torch.ones(g.size, B, device=self.device)
             # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
-            # transpose inside the compiled step made it ~10x slower (strided, unvectorised writes)
+            # transpose inside the compiled step makes it ~10x slower (strided, unvectorised writes)
             out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
-            if not compiled:
+            if not fused:
                 episode[g.name, "mask"] = (mask > 0.5).T
             if rewards:
                 out[g.name, "reward"] = (rewards[g.name] * mask).T.unsqueeze(-1)
@@ -204,12 +205,12 @@ class UAVEnv(EnvBase):
         lm_sl, ob_sl = w.landmarks, w.obstacles
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
             out[name, "position"], out[name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
-            if not compiled:
+            if not fused:
                 episode[name, "mask"] = w.active_of(sl)
-        if not compiled:
+        if not fused:
             # which slots are active and the landmarks' flags change only at a reset (or a start copy): kept from there,
             # the compiled step leaves them out and `_step` copies them in — inside it these bool tables cost ~0.3 ms
-            # of the B = 1024 kernel (a bool store runs ~13 ns an element there; experiments/kernel_loops.py)
+            # of the B = 1024 kernel (a bool store runs ~13 ns an element there)
             episode.update({("landmarks", k): v for k, v in sc.landmark_flags(w, self.state).items()})
             if not rewards:
                 self._episode_outputs = {k: v.clone() for k, v in episode.items()}
@@ -238,76 +239,6 @@ class UAVEnv(EnvBase):
 
     def _observe(self) -> TensorDictBase:
         return self._pack(self._outputs())
-
-    # ------------------------------------------------------------------ validation
-    def _check_actions(self, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
-        """The step's actions and targets, one dtype, device and layout; a missing entry or a wrong shape or dtype
-        raises. ``values``: also check that no action is NaN or Inf and every target is a landmark (one host sync;
-        the compiled step checks them inside its graph instead, `_screen`)."""
-        B = self.batch_size[0]
-        actions = {}
-        for g in self.groups:
-            a = td.get((g.name, "action"), None)
-            if a is None:
-                raise ValueError(f"missing action ({g.name!r}, 'action'): expected a float tensor of shape "
-                                 f"[{B}, {g.size}, {g.action_dim}] in [-1, 1]")
-            if tuple(a.shape) != (B, g.size, g.action_dim):
-                raise ValueError(f"({g.name!r}, 'action') has shape {list(a.shape)}, expected "
-                                 f"[{B}, {g.size}, {g.action_dim}]")
-            # one dtype, device and memory layout: the compiled step is specialised on them and,
-            # after warm-up, runs without re-checking its guards
-            actions[g.name] = a.to(self.device, torch.float32).contiguous()
-        targets = {}
-        for g in self.groups:
-            if not g.personality:
-                continue
-            target = td.get((g.name, "target"), None)
-            if target is None:
-                continue
-            if tuple(target.shape) != (B, g.size):
-                raise ValueError(f"({g.name!r}, 'target') has shape {list(target.shape)}, expected [{B}, {g.size}]")
-            if target.dtype.is_floating_point or target.dtype == torch.bool:
-                raise ValueError(f"({g.name!r}, 'target') must be an integer tensor, got {target.dtype}")
-            targets[g.name] = target.to(self.device, torch.long).contiguous()
-        if values and self.cfg.validate_actions and bool(self._invalid(actions, targets)):  # validate_actions=False: no
-            self._raise_invalid(actions, targets)
-        return actions, targets
-
-    def _raise_invalid(self, actions: dict, targets: dict) -> None:
-        """Name the groups whose actions or targets are invalid (the per-group checks run only once a check found
-        one)."""
-        checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
-        for t in targets.values():
-            lo, hi = torch.aminmax(t)
-            checks.append((lo < 0) | (hi >= self.world.L))
-        bad = torch.stack(checks).tolist()
-        names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(self.groups, bad) if b]
-        names += [f"({name!r}, 'target') must be in [0, {self.world.L - 1}]"
-                  for name, b in zip(targets, bad[len(actions):]) if b]
-        raise ValueError("invalid action: " + "; ".join(names))
-
-    def _invalid(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> torch.Tensor:
-        """Whether some action is NaN or inf or some target outside [0, L), a bool tensor []: one min / max over every
-        action and one over every target (NaN propagates through both; each op costs ~10 µs at the trainer's batch,
-        where the per-group checks took ~0.2 ms a step, and ~155 µs for all of them at B = 1024 against ~260 for
-        isfinite / any). Pure tensor code: the eager check reads it before the step, the compiled step inside its
-        graph (`_screen`)."""
-        lo, hi = torch.aminmax(torch.cat([a.reshape(-1) for a in actions.values()]))
-        bad = ~((lo > -math.inf) & (hi < math.inf))
-        if targets:
-            tlo, thi = torch.aminmax(torch.cat([t.reshape(-1) for t in targets.values()]))
-            bad = bad | (tlo < 0) | (thi >= self.world.L)
-        return bad
-
-    def _screen(self, actions: dict, targets: dict) -> tuple[torch.Tensor, dict, dict]:
-        """`_invalid` inside the compiled step (a host sync less and ~0.3 ms of eager ops a step at B = 1024): the flag
-        [] and the inputs the step then runs on — zero actions and in-range targets where the flag is set, so that no
-        NaN and no out-of-range index reaches the world's ops; `_step` undoes such a step and raises as the eager check
-        does."""
-        bad = self._invalid(actions, targets)
-        actions = {k: torch.where(bad, 0.0, a) for k, a in actions.items()}
-        targets = {k: t.clamp(0, self.world.L - 1) for k, t in targets.items()}
-        return bad, actions, targets
 
     # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -352,8 +283,8 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself (`_screen`)
-        actions, targets = self._check_actions(tensordict, values=not screen)
+        screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself
+        actions, targets = inputs.check(self, tensordict, values=not screen)
         kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
         # the step takes no gradient; one grad mode also means one graph for a trainer's loop and for a TorchRL
         # Collector (which steps under no_grad: Dynamo guards the grad mode)
@@ -383,7 +314,7 @@ class UAVEnv(EnvBase):
             self.world.__dict__.update(world)
             self.state.clear()
             self.state.update(state)
-            self._raise_invalid(actions, targets)
+            inputs.raise_invalid(self.groups, actions, targets, self.world.L)
         for k, v in self._episode_outputs.items():  # what the compiled step leaves out (`_outputs`); a copy each step,
             if k not in flat:  # since a caller may write into its outputs
                 flat[k] = v.clone()
@@ -391,27 +322,33 @@ class UAVEnv(EnvBase):
 
     def _first_steps(self, actions: dict, targets: dict, screen: bool) -> dict:
         """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
-        lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph (no
-        breaks, `torch._dynamo.explain`), which runs only once it is compiled, so a failed compile has changed no
-        state; a genuine error raises again from the eager call."""
-        if not self._compiled:
-            return self._step_fn(actions, targets, screen)
+        lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph, which
+        runs only once it is compiled, so a failed compile has changed no state; a genuine error raises again from the
+        eager call."""
         try:
             return self._step_fn(actions, targets, screen)
         except Exception as e:  # noqa: BLE001
+            if not self._compiled:
+                raise
             warnings.warn(f"torch.compile of the env step failed ({type(e).__name__}: {str(e)[:200]}); stepping "
                           "eagerly (trainer.compile_env=false skips the attempt)", stacklevel=3)
             self._compiled, self._step_fn = False, self._core_step
+            self.world.search = dataclasses.replace(self.world.search, fused=False)
             return self._step_fn(actions, targets, screen)
 
+    def _fused_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
+                    screen: bool = False) -> dict:
+        """`_core_step` as `torch.compile` traces it (``make_env(..., compile=True)``)."""
+        return self._core_step(actions, targets, screen, fused=True)
+
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
-                   screen: bool = False) -> dict:
-        """Physics + observation + reward for one step, pure tensor code (compiled when `compile=True`); ``screen``:
-        the inputs' check inside the step (`_screen`: its flag is the output ``_invalid``)."""
+                   screen: bool = False, fused: bool = False) -> dict:
+        """Physics + observation + reward for one step, pure tensor code; ``screen``: the inputs' check inside the step
+        (`inputs.screen`: its flag is the output ``_invalid``); ``fused``: traced by `torch.compile`."""
         bad = None
         if screen:
-            bad, actions, targets = self._screen(actions, targets)
-        if targets:  # already int64, contiguous, on the env's device (`_check_actions`)
+            bad, actions, targets = inputs.screen(actions, targets, self.world.L)
+        if targets:  # already int64, contiguous, on the env's device (`inputs.check`)
             self._assigned = torch.cat([targets[g.name].T if g.name in targets else
                                         self._assigned[self.group_slice[g.name]]
                                         for g in self.groups if g.mobile], 0)
@@ -419,8 +356,8 @@ class UAVEnv(EnvBase):
         cmd = torch.cat([actions[g.name] for g in self.groups if g.mobile], dim=1).permute(2, 1, 0)  # [3, U, B]
         cmd = cmd * (self.cfg.v_max / (cmd * cmd).sum(0).sqrt().clamp_min(1.0))  # unit ball -> v_max
         self.world.step(cmd)
-        out = self._outputs(rewards=True)
-        if torch.compiler.is_compiling():
+        out = self._outputs(rewards=True, fused=fused)
+        if fused:
             self.world.drop_pair_tables()
         if bad is not None:
             out["_invalid"] = bad

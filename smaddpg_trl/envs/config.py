@@ -204,6 +204,9 @@ class WorldConfig:
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
             if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
                 raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
+        # the names earlier releases took (a stored run's world overrides may carry them)
+        self.neighbour_search = {"all_pairs": "auto", "blocks": "spatial"}.get(self.neighbour_search,
+                                                                             self.neighbour_search)
         if self.neighbour_search not in get_args(NeighbourSearch):
             raise ValueError(f"neighbour_search must be one of {list(get_args(NeighbourSearch))}, "
                              f"got {self.neighbour_search!r}")

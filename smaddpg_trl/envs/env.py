@@ -39,8 +39,8 @@ class UAVEnv(EnvBase):
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg, self.scenario, self.M = cfg, scenario, scenario.M
         self.groups = scenario.groups()
-        if self.groups[0].name != "agents":
-            raise ValueError("the first group of a scenario must be 'agents'")
+        if self.groups[0].name != scenario.lead:  # the lead group's slots are the scale (n_agents, the mask)
+            raise ValueError(f"the first group of a scenario must be its lead group {scenario.lead!r}")
         self.dt = cfg.dt
         self.gen = torch.Generator(device=self.device)
         self.gen.manual_seed(seed)
@@ -133,7 +133,7 @@ class UAVEnv(EnvBase):
         for g in self.groups:
             if not g.mobile:
                 continue
-            if g.name == "agents":
+            if g.name == self.scenario.lead:
                 parts.append(torch.arange(g.size, device=dev) < self.n_agents.unsqueeze(-1))
             else:
                 parts.append(torch.ones(w.B, g.size, dtype=torch.bool, device=dev))

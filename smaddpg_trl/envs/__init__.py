@@ -17,8 +17,7 @@ def available_devices() -> str:
 
 
 def device_problem(device: str | torch.device) -> str | None:
-    """None where ``device`` can hold the world's tensors here, else the name of the error that said it cannot (an
-    unparsable name, no CUDA, an index past the last GPU)."""
+    """None where ``device`` can hold the world's tensors here, else the name of the error that says it cannot."""
     try:
         torch.empty(0, device=torch.device(device))
     except (RuntimeError, AssertionError, ValueError) as e:
@@ -31,15 +30,13 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
              **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
-    ``overrides`` are `WorldConfig` fields (``dt``, ``v_max``, ``n_obstacles``, ``neighbour_search``, ...) or the
-    scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs the step through
-    `torch.compile` (2-4x faster at B >= 1024; its first steps compile, 30-60 s; a dict is passed as Inductor options
-    instead of the default ``{"cpp_wrapper": True}``). Bad values raise a `ValueError` that names the parameter and the
-    allowed values.
-
-    Eager steps take the same time from the first one on. A large world (``neighbour_search="auto"`` past 2M pair
-    entries U·E·B, e.g. N = 48 at B = 1024) uses the ``streamed`` search, whose kernels are compiled here, while the
-    env is built (seconds each, ~1 s with a warm Inductor cache); `UAVEnv.world.search` names the strategy.
+    ``num_envs``: envs stepped together (B); ``n_agents``: active agents per env, of ``max_agents`` slots; ``device``:
+    where the tensors live; ``seed``: the env's generator. ``overrides``: `WorldConfig` fields (``dt``, ``v_max``,
+    ``n_obstacles``, ``neighbour_search``, ...) or the scenario's own parameters (e.g. ``n_landmarks`` for
+    ``communication``). ``compile=True`` runs the step through `torch.compile` (faster at large B; the first steps
+    compile; a dict gives Inductor options instead of ``{"cpp_wrapper": True}``). A large world's ``streamed`` search
+    compiles its kernels while the env is built; `UAVEnv.world.search` names the strategy. Bad values raise a
+    `ValueError` naming the parameter and the allowed values.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")

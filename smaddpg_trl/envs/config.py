@@ -1,7 +1,5 @@
-"""World configuration: every physical constant and reward constant of the paper in one place.
-
-Units are SI (metres, seconds). Defaults follow the paper's Table 2 (kinematic limits) and §5.2
-(reward constants). Where the paper is silent, the choice is documented on the field.
+"""World configuration: the paper's physical and reward constants, in SI units (metres, seconds). Defaults follow
+its Table 2 (kinematic limits) and §5.2 (rewards); where it is silent, the field says why.
 """
 
 from __future__ import annotations
@@ -36,15 +34,13 @@ class WorldConfig:
     psi_max_deg: float = 45.0
     """Climb / descent angle limit, degrees (eq. 14)."""
     heading_eps: float = 1e-3
-    """Horizontal speed (m/s) below which a UAV has no heading: eq. 13 is undefined for a zero
-    displacement, so a UAV that (nearly) stops may turn freely, as a real multirotor can."""
+    """Horizontal speed (m/s) below which a UAV has no heading (eq. 13 is undefined) and may turn freely."""
 
     # --- task region ------------------------------------------------------------------------------
     arena_center: tuple[float, float, float] = (0.0, 0.0, 150.0)
     """Centre of the task region, m. Its floor (z = 100 m) coincides with h_min."""
     arena_half_extent: tuple[float, float, float] = (100.0, 100.0, 50.0)
-    """Half sizes of the task region, m. The longest start-to-target distance is 300 m, which a UAV
-    covers in about 32 steps under the limits above, so every target is reachable in S_max = 40."""
+    """Half sizes of the task region, m: the longest start-to-target distance, 300 m, takes ~32 steps (< S_max)."""
     spawn_margin: float = 10.0
     """Entities spawn at least this far inside the task region, m."""
 
@@ -80,8 +76,7 @@ class WorldConfig:
 
     # --- rewards (eqs. 16–20) ---------------------------------------------------------------------
     distance_scale: float = 100.0
-    """Distances enter rewards and observations in units of this many metres, so that the paper's
-    constants (−10, −20, +30, −2) keep the weight they have against r_g in an MPE-sized arena."""
+    """Distance unit of rewards and observations, m: the paper's constants keep their weight against r_g."""
     r_step: float = -0.1
     """r_s: reward per step (eq. 16's companion term)."""
     r_pseudo: float = -10.0
@@ -93,22 +88,16 @@ class WorldConfig:
     r_out: float = -2.0
     """Out of the task region, eq. 19."""
     arrival_needs_clearance: bool = False
-    """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum of terms):
-    inside the target a step in contact still pays r_arr + r_col = +30 − 20 = +10, so holding the target through
-    a contact beats leaving it (most trained contacts happen at the target)."""
+    """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum): a contact inside
+    the target still pays r_arr + r_col = +10, so holding the target through a contact beats leaving it."""
     arrival_needs_margin: bool = False
-    """Pay eq. 18's arrival term only to a UAV outside every critical zone this step (no real and no pseudo-collision,
-    eq. 17's D_critic = D_col + 2 r_critic). With clearance alone, inside the target a step with an obstacle within
-    2 r_critic of contact still pays r_arr + r_pseudo = +30 − 10 = +20: holding the target until the very step
-    before a contact is what the reward makes optimal, a dodge with no margin; with this, the margin is the
-    critical zone's. Implies ``arrival_needs_clearance``."""
+    """Pay eq. 18's arrival term only to a UAV outside every critical zone (no real or pseudo-collision), so a dodge at
+    the target keeps the critical zone's margin (else r_arr + r_pseudo = +20). Implies ``arrival_needs_clearance``."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
     adversary_contacts: bool = False
-    """`deception` without ``safety_terms``: the adversary still pays eq. 17's real-contact term r_col (−20 a step in
-    contact) — not the pseudo-collision term, whose 16 m zone would fine it for sharing the goal with a cooperator
-    (see `deception`). Off: MPE's reward, which has no collisions (the fair-baselines setting), under which the
-    adversary crashes into obstacles on its own (0.5–0.7 contacts an episode)."""
+    """`deception` without ``safety_terms``: the adversary still pays eq. 17's real-contact term r_col (not the
+    pseudo-collision term, which would fine it for sharing the goal). Off: MPE's collision-free reward."""
 
     # --- observation ------------------------------------------------------------------------------
     k_agents: int = 3
@@ -118,17 +107,12 @@ class WorldConfig:
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
     neighbour_search: NeighbourSearch = "auto"
-    """How the world finds each UAV's nearest bodies, contacts and closest gaps, chosen once when it is built
-    (`envs.search`): ``tables`` (every UAV–body distance in [U, E, B] tables), ``chunked`` (the same tables, a few UAV
-    rows at a time), ``streamed`` (no tables: fused compiled kernels, `envs.streamed`) or ``spatial`` (no tables:
-    Morton-sorted blocks, `envs.spatial`; eager steps only). ``auto``: tables up to 2M pair entries U·E·B (a compiled
-    step: also while U³·B <= 4M), else streamed. All give the same neighbours; the contact force of ``streamed`` and
-    ``spatial`` differs from the tables' by float rounding and terms below 1e-8 N."""
+    """How the world finds neighbours, contacts and gaps (`envs.search`): ``tables``, ``chunked``, ``streamed``,
+    ``spatial`` (eager only) or ``auto`` (tables up to 2M pair entries U·E·B, else streamed). All give the same
+    neighbours; ``streamed`` / ``spatial`` contact forces differ by float rounding and terms below 1e-8 N."""
     contact_features: bool = False
-    """Each of the k nearest UAVs and obstacles also carries 3 numbers of what it will do next: the
-    surface gap now, the smallest gap over the next ``contact_horizon`` s if both keep their velocities, and the
-    time to it / horizon (gaps in units of 2 r_critic, clipped to [−1, 2]). Off: 7 numbers per body
-    (relative position and velocity, presence), from which a network must compute the closest approach itself."""
+    """Each of the k nearest UAVs and obstacles also carries the gap now, the smallest gap over ``contact_horizon`` at
+    constant velocities and the time to it / horizon (gaps / 2 r_critic, in [−1, 2]). Off: 7 numbers per body."""
     contact_horizon: float = 5.0
     """Look-ahead of ``contact_features``, seconds."""
 
@@ -204,7 +188,7 @@ class WorldConfig:
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
             if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
                 raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
-        # the names earlier releases took (a stored run's world overrides may carry them)
+        # aliases that a stored run's world overrides may carry
         self.neighbour_search = {"all_pairs": "auto", "blocks": "spatial"}.get(self.neighbour_search,
                                                                              self.neighbour_search)
         if self.neighbour_search not in get_args(NeighbourSearch):

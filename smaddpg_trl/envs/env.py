@@ -1,10 +1,9 @@
 """`UAVEnv`: the batched 3D world as a TorchRL `EnvBase` (SPEC §2, contracts in SPEC §5).
 
-One instance simulates ``num_envs`` independent envs on one device. Per-agent entries live under
-their group (``"agents"``, ``"adversary"``, ``"speaker"``) with batch ``[B, group_size]``; the
-``"agents"`` group has ``max_agents`` slots of which ``n_agents`` (per env, set at reset through the
-``"n_agents"`` reset key) are active, flagged by ``("agents", "mask")``. Inactive slots carry zero
-observation and zero reward and take no part in the physics.
+One instance simulates ``num_envs`` envs on one device. Per-agent entries live under their group (``"agents"``,
+``"adversary"``, ``"speaker"``), batch ``[B, group_size]``; ``"agents"`` has ``max_agents`` slots of which ``n_agents``
+(per env, the ``"n_agents"`` reset key) are active, flagged by ``("agents", "mask")``. Inactive slots carry zero
+observation and reward and take no part in the physics.
 """
 
 from __future__ import annotations
@@ -55,15 +54,13 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        # every UAV's landmark, batch-last [U, B] as the world's tensors (`assigned` is its [B, U] view): every step
-        # reads it batch-last, where a batch-first buffer costs the compiled step three int64 transposes
+        # every UAV's landmark, batch-last [U, B] as the step reads it (`assigned` is its [B, U] view)
         self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
         self.world.warm()
         self._make_specs(self._observe())
-        # torch.compile fuses the ~300 small tensor ops of a step into one kernel; the C++ wrapper trims the Python
-        # side of calling it (~5% at B=1024 on CPU)
+        # torch.compile fuses a step's small ops into one kernel; the C++ wrapper trims the Python side of calling it
         self._compiled, self._warm = bool(compile_physics), {}
         self._step_fn = self._core_step
         if compile_physics:
@@ -80,7 +77,6 @@ class UAVEnv(EnvBase):
     def assigned(self, value: torch.Tensor) -> None:
         self._assigned = torch.as_tensor(value, device=self.device).long().T.contiguous()
 
-    # ------------------------------------------------------------------ specs
     def _make_specs(self, sample: TensorDictBase) -> None:
         B, L, O = self.batch_size[0], self.world.L, self.world.O
         dev = self.device
@@ -126,7 +122,6 @@ class UAVEnv(EnvBase):
         done = {k: Categorical(2, (B, 1), dtype=torch.bool, device=dev) for k in ("done", "terminated", "truncated")}
         self.full_done_spec = Composite(done, shape=(B,), device=dev)
 
-    # ------------------------------------------------------------------ internals
     def _counts_to_active(self) -> torch.Tensor:
         w, dev = self.world, self.device
         parts = []
@@ -163,8 +158,7 @@ class UAVEnv(EnvBase):
         return torch.where(valid, assigned, nearest)
 
     def _outputs(self, rewards: bool = False, fused: bool = False) -> dict:
-        """Every output tensor of a reset/step as a flat dict keyed by nested keys (pure tensor code); ``fused``: the
-        compiled step's, which leaves out what only a reset changes."""
+        """Every output of a reset/step as a flat dict keyed by nested keys; ``fused``: without the reset-only ones."""
         w, sc, B = self.world, self.scenario, self.batch_size[0]
         goal_idx = self._goal_idx()
         goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
@@ -179,9 +173,7 @@ class UAVEnv(EnvBase):
             flight = torch.zeros(w.U, B, device=self.device)
         out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
         episode: dict = {}  # what only a reset (or a start copy) changes (see below)
-        # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (which each step replaces,
-        # never writes into); no learner stores them, and a transposing copy of each costs ~70 us of the compiled
-        # B = 1024 step
+        # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (each step replaces them)
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
@@ -191,8 +183,7 @@ class UAVEnv(EnvBase):
                 mask = w.act[self.group_slice[g.mask_like]]
             else:
                 mask = torch.ones(g.size, B, device=self.device)
-            # mask in the feature-first layout, then a transposed *view* [B, n, f]: materialising the
-            # transpose inside the compiled step makes it ~10x slower (strided, unvectorised writes)
+            # mask in the feature-first layout, then a transposed *view* [B, n, f] (a copy is slow in the compiled step)
             out[g.name, "observation"] = (obs[g.name] if g.obs_masked else obs[g.name] * mask).permute(2, 1, 0)
             if not fused:
                 episode[g.name, "mask"] = (mask > 0.5).T
@@ -208,9 +199,7 @@ class UAVEnv(EnvBase):
             if not fused:
                 episode[name, "mask"] = w.active_of(sl)
         if not fused:
-            # which slots are active and the landmarks' flags change only at a reset (or a start copy): kept from there,
-            # the compiled step leaves them out and `_step` copies them in — inside it these bool tables cost ~0.3 ms
-            # of the B = 1024 kernel (a bool store runs ~13 ns an element there)
+            # active slots and landmark flags change only at a reset: the compiled step leaves them to `_step`
             episode.update({("landmarks", k): v for k, v in sc.landmark_flags(w, self.state).items()})
             if not rewards:
                 self._episode_outputs = {k: v.clone() for k, v in episode.items()}
@@ -240,7 +229,6 @@ class UAVEnv(EnvBase):
     def _observe(self) -> TensorDictBase:
         return self._pack(self._outputs())
 
-    # ------------------------------------------------------------------ EnvBase API
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B, dev = self.batch_size[0], self.device
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -262,12 +250,9 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def copy_start(self, src: torch.Tensor) -> TensorDictBase:
-        """Give env j the current state of env ``src[j]`` (int64 [B]) and return the new observation.
-
-        Called right after a reset, it makes K rollouts of one start state (several sampled
-        assignments of the same layout, whose returns are comparable — POMO-style baselines for
-        the elite ranking, SPEC §3). Obstacles then also move identically (same noise seed).
-        """
+        """Give env j the current state of env ``src[j]`` (int64 [B]) and return the new observation. Right after a
+        reset it makes K rollouts of one start state (comparable returns: POMO-style baselines for the elite ranking,
+        SPEC §3); obstacles then also move identically (same noise seed)."""
         src = torch.as_tensor(src, device=self.device).long()
         if src.shape != self.batch_size or ((src < 0) | (src >= self.batch_size[0])).any():
             raise ValueError(f"src must hold {self.batch_size[0]} env indices in [0, {self.batch_size[0] - 1}]")
@@ -286,24 +271,20 @@ class UAVEnv(EnvBase):
         screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself
         actions, targets = inputs.check(self, tensordict, values=not screen)
         kind = tuple(targets)  # the input layouts the compiled step sees (which groups sent targets): a graph each
-        # the step takes no gradient; one grad mode also means one graph for a trainer's loop and for a TorchRL
-        # Collector (which steps under no_grad: Dynamo guards the grad mode)
+        # no gradient; one grad mode also means one graph for a trainer's loop and a Collector (Dynamo guards it)
         with torch.no_grad():
             flat = None
-            # (what the step replaces, to undo a step whose inputs its screen found invalid: the step rebinds the
-            # world's and the env's tensors, writing into none of them)
+            # (to undo a step its screen found invalid: the step rebinds the world's and env's tensors, writes none)
             before = (dict(self.world.__dict__), self._assigned, dict(self.state)) if screen else None
             if self._compiled and self._warm.get(kind, 0) >= 2:
-                # every graph exists once its layout has been seen: their guards would only re-check what
-                # never changes on this env (~5% of a step), so only the differentiating ones run
+                # every graph exists once its layout has been seen: skip guards that re-check what never changes
                 try:
                     with torch.compiler.set_stance(skip_guard_eval_unsafe=True):
                         flat = self._step_fn(actions, targets, screen)
                 except RuntimeError as e:  # raised before the graph runs: no state has changed
                     if "skip_guard_eval_unsafe" not in str(e):
                         raise
-                    # no graph of this layout fits the global state Dynamo guards (thread count, autocast,
-                    # inference mode, ... changed by the caller): the guarded call compiles one, then it warms again
+                    # the caller changed global state Dynamo guards (threads, autocast, ...): compile and warm again
                     self._warm[kind] = 0
             if flat is None:
                 flat = self._first_steps(actions, targets, screen)
@@ -321,10 +302,8 @@ class UAVEnv(EnvBase):
         return self._pack(flat)
 
     def _first_steps(self, actions: dict, targets: dict, screen: bool) -> dict:
-        """A step while a layout's graph may still be compiling: if compiling fails (no C++ compiler, an op Inductor
-        lacks) the eager step — the same function — takes over, with one warning. The step is one Dynamo graph, which
-        runs only once it is compiled, so a failed compile has changed no state; a genuine error raises again from the
-        eager call."""
+        """A step while a layout's graph may still be compiling: if compiling fails, the eager step (the same function)
+        takes over with one warning; a failed compile changed no state, and a genuine error raises again eagerly."""
         try:
             return self._step_fn(actions, targets, screen)
         except Exception as e:  # noqa: BLE001
@@ -343,8 +322,7 @@ class UAVEnv(EnvBase):
 
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
                    screen: bool = False, fused: bool = False) -> dict:
-        """Physics + observation + reward for one step, pure tensor code; ``screen``: the inputs' check inside the step
-        (`inputs.screen`: its flag is the output ``_invalid``); ``fused``: traced by `torch.compile`."""
+        """One step's physics, observation, reward; ``screen``: `inputs.screen` inside (output ``_invalid``)."""
         bad = None
         if screen:
             bad, actions, targets = inputs.screen(actions, targets, self.world.L)
@@ -364,9 +342,7 @@ class UAVEnv(EnvBase):
         return out
 
     def _step_proc_data(self, next_tensordict_out: TensorDictBase) -> TensorDictBase:
-        # `_outputs` already emits every reward and done entry with its spec shape and dtype, so the
-        # base class's per-key reshape / completion pass (~0.2 ms a step at B=1024) is skipped;
-        # `check_env_specs` in the tests guards the claim.
+        # `_outputs` emits every reward and done entry in its spec shape and dtype (`check_env_specs` tests it)
         return next_tensordict_out
 
     def _set_seed(self, seed: int | None) -> None:

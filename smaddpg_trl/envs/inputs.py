@@ -1,8 +1,7 @@
 """The env's inputs: one step's actions and targets, checked and normalised (`UAVEnv.step`).
 
-A missing entry, a wrong shape or a wrong dtype raises a `ValueError` naming the entry and what it expects; so does
-a NaN or Inf action or a target outside the landmarks. The eager step checks the values before it runs (one host
-sync); the compiled step checks them inside its graph (`screen`) and undoes itself on a bad value.
+A missing entry, wrong shape or dtype, NaN / Inf action or target outside the landmarks raises a `ValueError` naming
+the entry. The eager step checks values first (one host sync); the compiled one inside its graph (`screen`).
 """
 
 from __future__ import annotations
@@ -14,9 +13,8 @@ from tensordict import TensorDictBase
 
 
 def check(env, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
-    """The step's actions and targets of ``env``, one dtype, device and layout (the compiled step is specialised on
-    them and, after warm-up, runs without re-checking its guards). ``values``: also check that no action is NaN or Inf
-    and every target is a landmark."""
+    """The step's actions and targets of ``env`` in one dtype, device and layout (the compiled step is specialised on
+    them). ``values``: also check that no action is NaN or Inf and every target is a landmark."""
     B, L = env.batch_size[0], env.world.L
     actions = {}
     for g in env.groups:
@@ -56,8 +54,7 @@ def raise_invalid(groups, actions: dict, targets: dict, L: int) -> None:
 
 
 def invalid(actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], L: int) -> torch.Tensor:
-    """Whether some action is NaN or inf or some target outside [0, L), a bool tensor []: one min / max over every
-    action and one over every target (NaN propagates through both), cheaper than per-group isfinite / any."""
+    """Whether some action is NaN or inf or some target outside [0, L), bool []: one min / max (NaN propagates)."""
     lo, hi = torch.aminmax(torch.cat([a.reshape(-1) for a in actions.values()]))
     bad = ~((lo > -math.inf) & (hi < math.inf))
     if targets:
@@ -67,9 +64,7 @@ def invalid(actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], 
 
 
 def screen(actions: dict, targets: dict, L: int) -> tuple[torch.Tensor, dict, dict]:
-    """`invalid` inside the compiled step (a host sync less): the flag [] and the inputs the step then runs on — zero
-    actions and in-range targets where the flag is set, so that no NaN and no out-of-range index reaches the world's
-    ops; `UAVEnv._step` undoes such a step and raises as the eager check does."""
+    """`invalid` inside the compiled step: the flag [] and safe inputs to run on (`UAVEnv._step` undoes and raises)."""
     bad = invalid(actions, targets, L)
     actions = {k: torch.where(bad, 0.0, a) for k, a in actions.items()}
     targets = {k: t.clamp(0, L - 1) for k, t in targets.items()}

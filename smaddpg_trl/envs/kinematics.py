@@ -1,37 +1,22 @@
 """The UAV flight model (paper eqs. 11–15) as a feasibility projection.
 
-Every mover in the world (UAVs, air obstacles, moving targets) is advanced this way (`advance`;
-`World.step` calls `project` and integrates after masking inactive bodies):
+Every mover (UAVs, air obstacles, moving targets) steps as v_t = project(v_{t-1}, a_cmd), p_t = p_{t-1} + v_t · dt
+(eqs. 11–12 exactly). `project`'s velocity satisfies all limits of eq. 15 at once: |a| <= a_max with
+a = (v_t − v_{t-1}) / dt; |v_t| <= v_max; a turn <= θ_max between the horizontal parts of v_{t-1} and v_t whenever
+both have a heading (|v_h| > heading_eps, eq. 13); |v_z| <= tan ψ_max · |v_h| (eq. 14); h_min <= z_t <= h_max with
+the *braking invariant* z_t ± v_z²/(2 a_max) inside [h_min, h_max], so the next step is feasible too (u²/(2a) bounds
+the discrete braking distance Σ_k (u − k a dt)⁺ dt). No library enforces this mix of cones and altitude band:
 
-    v_t = project(v_{t-1}, a_cmd),   p_t = p_{t-1} + v_t · dt          (eqs. 11–12, exactly)
+1. clip the command to a_max, integrate, clip the speed, project into the heading cone, the climb cone, the
+   altitude interval, then back into the acceleration ball;
+2. *safe fallback* v_safe: keep the horizontal velocity, brake the vertical one by a_max·dt. Given the invariant
+   at t−1 it meets every limit: |Δv| <= a_max dt, |v_safe| <= |v|, same heading, |v_z| shrinks, and
+   z' + (u − a dt)²/2a = z + u²/2a − a dt²/2 <= h_max (or v_z' = 0, z' = z);
+3. keep the largest λ ∈ {1, ½} whose v_safe + λ (v_1 − v_safe) passes an exact check of all limits, else λ = 0:
+   feasible by construction, with no Python branch and no host sync.
 
-`project` returns a velocity that satisfies all five limits of eq. 15 *simultaneously*:
-
-* |a| <= a_max with a = (v_t − v_{t-1}) / dt,
-* |v_t| <= v_max,
-* the turning angle between the horizontal parts of v_{t-1} and v_t (= between consecutive
-  horizontal displacements, eq. 13) <= θ_max whenever both have a heading (|v_h| > heading_eps),
-* |climb / descent angle| <= ψ_max (eq. 14), i.e. |v_z| <= tan ψ_max · |v_h|,
-* h_min <= z_t <= h_max — and, so that the next step is always feasible too, the *braking
-  invariant*  z_t + v_z²/(2 a_max) <= h_max  (climbing) and  z_t − v_z²/(2 a_max) >= h_min
-  (descending). u²/(2a) bounds the discrete braking distance Σ_k (u − k a dt)⁺ dt from above.
-
-Why hand-written: no library enforces this mix of a non-convex climb cone, a heading cone and a
-braking-distance altitude band. The construction:
-
-1. clip the command to a_max, integrate, clip the speed, project into the heading cone, then
-   into the climb cone, then into the altitude interval, then back into the acceleration ball;
-2. *safe fallback* v_safe: keep the horizontal velocity, brake the vertical one by a_max·dt.
-   Given the invariant at t−1 it satisfies every limit: |Δv| <= a_max dt; |v_safe| <= |v|;
-   the heading is unchanged; |v_z| only shrinks; and braking from z with z + u²/2a <= h_max
-   gives z' + (u − a dt)²/2a = z + u²/2a − a dt²/2 <= h_max (or v_z' = 0 and z' = z);
-3. try v_safe + λ (v_1 − v_safe) for λ ∈ {1, ½} with an exact check of all limits and keep the
-   largest λ that passes, else λ = 0. Feasibility holds by construction, with no Python branch
-   and no host sync.
-
-Vectors are stored component-first, ``[3, *batch]`` (structure of arrays): on CPU, reductions
-over a trailing dim of size 3 and `torch.where` are 5–25x slower than plain arithmetic, so
-masks here are float and blends are `torch.lerp`.
+Vectors are component-first ``[3, *batch]``, masks float and blends `torch.lerp`: on CPU, reductions over a
+trailing dim of 3 and `torch.where` are far slower than plain arithmetic.
 """
 
 from __future__ import annotations
@@ -41,8 +26,7 @@ from dataclasses import dataclass
 import torch
 
 _LAMBDAS = (1.0, 0.5)  # λ = 0 (the safe fallback) needs no check
-# The constructive steps aim slightly inside the limits so that float32 rounding never pushes a
-# candidate out of the exact check in step 3.
+# the constructive steps aim slightly inside the limits, so float32 rounding never fails step 3's exact check
 _SHRINK = 1.0 - 1e-4
 
 
@@ -70,11 +54,8 @@ def _scale_to(n: torch.Tensor, max_norm) -> torch.Tensor:
 
 
 def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_max, a_max) -> torch.Tensor:
-    """Exact check of all limits for candidate velocities.
-
-    z: [...] altitude before the step; v: [3, ...] previous velocity; w: [3, ...] candidates
-    (may carry extra leading batch dims that broadcast against z and v). Returns bool [...].
-    """
+    """Exact check of all limits for candidate velocities w [3, ...] (extra leading batch dims broadcast against z and
+    v): z [...] altitude before the step, v [3, ...] previous velocity. Returns bool [...]."""
     dt = lim.dt
     acc_ok = norm(w - v) <= a_max * dt
     spd_ok = norm(w) <= v_max
@@ -91,11 +72,7 @@ def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_m
 
 
 def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) -> torch.Tensor:
-    """Feasible next velocity close to v + a_cmd·dt.
-
-    z: [...] altitude; v, a_cmd: [3, ...]. Requires the invariant at the input (true at reset:
-    v = 0 inside [h_min, h_max]).
-    """
+    """Feasible next velocity near v + a_cmd·dt (z [...], v, a_cmd [3, ...]); needs the invariant (true at reset)."""
     dt = lim.dt
     v_max, a_max = lim.v_max, lim.a_max
     am_in = a_max * _SHRINK
@@ -122,8 +99,7 @@ def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) 
     nwh = norm(wh)
     steep = (wz.abs() > t * nwh).float()
     c = (nwh + t * wz.abs()) / (1.0 + t * t)
-    # with no horizontal part left (e.g. a reversal projected onto the cone's apex) the UAV may not
-    # climb at all: w -> 0, a hover, after which it has no heading and may turn freely
+    # no horizontal part left (a reversal projected onto the apex): w -> 0, a hover, then free to turn
     dir_h = wh / nwh.clamp_min(1e-12) * (nwh > 1e-9).float()
     wh = torch.lerp(wh, c * dir_h, steep)
     wz = torch.lerp(wz, torch.sign(wz) * t * c * norm(dir_h), steep)
@@ -152,9 +128,6 @@ def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) 
 
 
 def advance(p: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits):
-    """One step of eqs. 11–12 under eq. 15: (p_t, v_t) with p_t = p_{t-1} + v_t·dt exactly.
-
-    p, v, a_cmd: [3, ...] component-first.
-    """
+    """One step of eqs. 11–12 under eq. 15: (p_t, v_t), p_t = p_{t-1} + v_t·dt exactly; p, v, a_cmd [3, ...]."""
     v_new = project(p[2], v, a_cmd, lim)
     return p + v_new * lim.dt, v_new

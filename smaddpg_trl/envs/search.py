@@ -1,20 +1,14 @@
 """The world's neighbour search: one strategy, chosen when the world is built.
 
-Each step needs, for every UAV, its k nearest UAVs, obstacles and landmarks, its contact force and its closest gaps.
-Four strategies compute them (``tests/envs`` pins each to the tables):
+Each step needs every UAV's k nearest UAVs, obstacles and landmarks, contact force and closest gaps:
 
 - ``tables``: every UAV–body distance in [U, E, B] tables, built in one pass;
-- ``chunked``: the same tables built a few UAV rows at a time (at most `CHUNK` entries a chunk), so that a large
-  world's temporaries stay small; the same floats as ``tables``, bit for bit;
-- ``streamed``: no tables; `envs.streamed`'s fused, compiled kernels compute the selections, the contact force and
-  the closest distances straight from the positions;
-- ``spatial``: no tables; `envs.spatial.knn` reads Morton-sorted blocks pruned by their bounding boxes (eager steps
-  only: its fallback's size is data, one host sync a call).
+- ``chunked``: the same tables, bit for bit, a few UAV rows (`CHUNK` entries) at a time;
+- ``streamed``: no tables; `envs.streamed`'s compiled kernels work straight from the positions;
+- ``spatial``: no tables; `envs.spatial.knn` reads Morton-sorted blocks (eager steps only: one host sync a call).
 
-``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B and ``streamed`` past it. Past that size the tables
-cost more to build, store and re-read than the arithmetic on them. A compiled step also streams from U³·B past
-`RANK_MAX`: its tables' rank selection compares every pair of a UAV's bodies (U·m² a env), where the eager
-`torch.topk` is ~U·m.
+``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B (past it tables cost more than the arithmetic on
+them), else ``streamed``; a compiled step also streams past `RANK_MAX` U³·B, as its rank selection is U·m² a env.
 """
 
 from __future__ import annotations
@@ -27,12 +21,11 @@ from .config import NeighbourSearch
 
 CHOICES = get_args(NeighbourSearch)
 TABLES_MAX = 1 << 21
-"""Pair entries U·E·B up to which ``auto`` keeps tables (the trainer's sizes, N <= 24 at B = 1024, N <= 96 at
-B = 64)."""
+"""Pair entries U·E·B up to which ``auto`` keeps tables (the trainer's sizes)."""
 RANK_MAX = 1 << 22
 """U³·B up to which a compiled step keeps tables (``auto``)."""
 CHUNK = spatial.CHUNK
-"""Pair entries of one chunk of UAV rows: a chunk's temporaries stay a few MB whatever the world's size."""
+"""Pair entries of one chunk of UAV rows: temporaries stay small whatever the world's size."""
 
 
 @dataclass(frozen=True)
@@ -42,8 +35,7 @@ class Search:
     name: str
     """``tables``, ``chunked``, ``streamed`` or ``spatial``."""
     fused: bool = False
-    """The env's step runs under `torch.compile`: selections by rank and picks by one-hot weights, pointwise code that
-    Inductor fuses into the loops around it (`torch.topk` and gathers stay library calls or scalar loads there)."""
+    """The env's step runs under `torch.compile`: selections by rank, picks by one-hot weights (Inductor fuses them)."""
     chunk: int = CHUNK
     """Pair entries of one chunk of UAV rows (``chunked``; the small tables of ``streamed`` and ``spatial``)."""
     compile_kernels: bool = True
@@ -58,8 +50,7 @@ class Search:
 
 
 def resolve(choice: str, U: int, E: int, B: int, compiled: bool = False) -> Search:
-    """The strategy for ``choice`` (`WorldConfig.neighbour_search`) in a world of U UAVs, E bodies and B envs whose
-    step is ``compiled`` or not."""
+    """The strategy for ``choice`` in a world of U UAVs, E bodies and B envs, its step ``compiled`` or not."""
     if choice not in CHOICES:
         raise ValueError(f"neighbour_search must be one of {list(CHOICES)}, got {choice!r}")
     name = choice

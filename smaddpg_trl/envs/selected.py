@@ -1,8 +1,7 @@
 """The ``streamed`` and ``spatial`` neighbour search: no all-pairs tables, only each UAV's selected neighbours.
 
-The k nearest UAVs and landmarks come from `streamed.select` or `spatial.knn` (exact: the tables' bodies, order and
-distances), blocks of at most `SMALL_BLOCK` bodies (obstacles; a few landmarks) from their own small pair tables,
-and the contact force from the selected UAVs and every obstacle (`selected_contact`).
+The k nearest UAVs and landmarks come from `streamed.select` or `spatial.knn` (the tables' bodies, order and
+distances), small blocks (obstacles, a few landmarks) from small pair tables, the contact force from `selected_contact`.
 """
 
 from __future__ import annotations
@@ -28,23 +27,19 @@ CONTACT_K = 3
 force (a UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env instead)."""
 
 CROWDED = 0.25
-"""The share of crowded (UAV, env) pairs past which the streamed step takes every UAV's contact force from
-`streamed.contact`'s tiles (each pair once) instead of each crowded UAV's row against every UAV
-(`streamed.contact_rows`): in a tight cluster the tiles keep ~45% of the U² / 2 pairs, so past ~25% of the rows they
-are the cheaper."""
+"""Share of crowded (UAV, env) pairs past which the streamed step takes every contact force from `streamed.contact`'s
+tiles rather than each crowded UAV's row (`streamed.contact_rows`): past it the tiles are cheaper."""
 
 CONTACT_REACH = 20.0
-"""Contact margins within which a UAV's last selected UAV makes it crowded (it then sums every UAV). A pair left out
-is further from contact: its force k · margin · softplus(−gap / margin) is below k · margin · 2.1e-9."""
+"""Contact margins within which a UAV's last selected UAV makes it crowded (it then sums every UAV)."""
 
 
 def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,
                   p_o: torch.Tensor | None, d_o: torch.Tensor, gap_o: torch.Tensor, scale: float,
                   margin: float) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """`selected_contact`'s dense terms (one compiled kernel, ``streamed.call("contact_terms", ...)``): the force
-    [3, U, B] on the UAVs p_u [3, U, B] from their selected UAVs (idx, d, gap [U, k, B]; None: a crowded world's tiles
-    hold them) plus from every obstacle (p_o [3, O, B], d_o, gap_o [U, O, B]; None: no obstacles), and the obstacles'
-    part alone (None without obstacles), which a crowded UAV's row, recomputed against every UAV, adds to its own."""
+    """`selected_contact`'s dense terms (one compiled kernel): the force [3, U, B] on the UAVs p_u from their selected
+    UAVs (idx, d, gap [U, k, B]; None: the tiles hold them) plus every obstacle (p_o [3, O, B], d_o, gap_o; None: no
+    obstacles), and the obstacles' part alone (None without obstacles), which a crowded UAV's row adds to its own."""
     q = p_u.unsqueeze(2)
     f_o = None if p_o is None else push(p_o.unsqueeze(1) - q, d_o, gap_o, scale, margin)
     if idx is None:
@@ -62,13 +57,10 @@ streamed.register("contact_terms", contact_terms)
 def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
                      gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
                      all_pairs: bool, compiled: bool) -> torch.Tensor:
-    """The contact force [3, U, B] on the U UAVs from their selected UAVs (idx, d [U, k, B], nearest first), every
-    UAV for a crowded one (`CONTACT_REACH`) and every obstacle (d_o, gap_o [U, O, B]); with ``all_pairs`` (the
-    streamed step) the crowded UAVs' rows come from `streamed.contact_rows`, and a crowded world (`CROWDED`) takes
-    every UAV's force from `streamed.contact`'s tiles. p [3, E, B], act [E, B] and contact_d [U, E, 1] as `World`
-    keeps them; ``compiled``: the streamed kernels through `torch.compile`.
-    An op of its own: which UAVs are crowded is data (`nonzero`), so an enclosing `torch.compile` (the env's step)
-    calls it as one node instead of breaking its graph there."""
+    """The contact force [3, U, B] on the UAVs from their selected UAVs (idx, d [U, k, B]), every UAV for a crowded
+    one (`CONTACT_REACH`) and every obstacle (d_o, gap_o [U, O, B]); ``all_pairs`` (streamed): crowded rows from
+    `streamed.contact_rows`, a crowded world (`CROWDED`) from `streamed.contact`'s tiles. A custom op, one node in a
+    compiled step: which UAVs are crowded is data (`nonzero`)."""
     U, O = idx.shape[0], d_o.shape[1]
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
@@ -90,7 +82,7 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV
         rows = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, cd, scale, margin, compiled)
         force[:, crowd_q, crowd_b] = rows if f_o is None else rows + f_o[:, crowd_q, crowd_b]
-    elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in pieces of ~4 MB
+    elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in `CHUNK` pieces
         per = max(1, CHUNK // U)
         for f0 in range(0, len(crowd_q), per):
             qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
@@ -108,8 +100,7 @@ def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs, compiled)
 
 
 def parts(w: World, sel: dict, fused: bool) -> list[torch.Tensor]:
-    """The three `World.neighbour_parts` from the selection ``sel``: `World.nearest` of the UAVs, the obstacles and
-    the landmarks (``fused``: traced by Inductor, the streamed step's one compiled feature pass)."""
+    """The three `World.neighbour_parts` (UAVs, obstacles, landmarks) from the selection ``sel``."""
     cfg, lm = w.cfg, w.landmarks
     lm_feat = (w.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"], fused=fused) if "landmarks" in sel
                else w.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"], fused=fused))
@@ -143,8 +134,7 @@ def geometry(w: World) -> None:
             min_gap = torch.minimum(min_gap, g)
     w.contact_flags(min_gap, gap_u, gap_o)
     if stream and not s.fused:
-        # one compiled pass over the selected bodies' features (gathers, arithmetic, concatenations), where eagerly
-        # each op re-reads and writes [c, U, k, B] blocks
+        # one compiled pass over the selected bodies' features
         with torch.no_grad():
             w.neighbour_parts = streamed.call("parts", w, sel, s.compile_kernels, compiled=s.compile_kernels)
     else:
@@ -152,8 +142,7 @@ def geometry(w: World) -> None:
 
 
 def small_table(w: World, block: slice, rows: slice | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """The all-pairs ``dist`` and ``gap`` entries of the UAVs ``rows`` (default: all) against a small block [n, m, B]
-    (the obstacles, a few landmarks), the same float operations as the full tables'."""
+    """The all-pairs ``dist`` and ``gap`` entries [n, m, B] of the UAVs ``rows`` (default all) against a small block."""
     rows = slice(0, w.U) if rows is None else rows
     a = w.act[block].unsqueeze(0) * w.act[rows].unsqueeze(1)
     d = norm(w.p[:, block].unsqueeze(1) - w.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
@@ -161,8 +150,7 @@ def small_table(w: World, block: slice, rows: slice | None = None) -> tuple[torc
 
 
 def knn(w: World, block: slice, k: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """The k nearest bodies of ``block`` for every UAV, indices and distances [U, k, B] (the order and distances of the
-    tables' selection): `streamed.select` or `spatial.knn`."""
+    """The k nearest bodies of ``block`` for every UAV, indices and distances [U, k, B], as the tables select them."""
     U, same, s = w.U, block == w.uav, w.search
     if s.name == "streamed":
         me = w.not_self[:, block] if same else None
@@ -193,8 +181,7 @@ def closest(w: World, rows: slice, block: slice) -> torch.Tensor:
 
 
 def warm(w: World) -> None:
-    """Compile now, on this world's shapes, the streamed kernels a later step may need first (the contact terms, a
-    crowded UAV's row, a crowded world's tiles), so that no step compiles."""
+    """Compile the streamed contact kernels on this world's shapes now, so that no step compiles."""
     cfg, U = w.cfg, w.U
     if not w.search.compile_kernels or cfg.contact_force == 0:
         return

@@ -1,22 +1,15 @@
 """Exact k-nearest-neighbour search for large worlds: Morton-sorted blocks with bounding boxes, pruned by a lower bound.
 
-The all-pairs tables of `World` cost U x E entries per env (136M a step at N = 256, B = 1024). Here each env's bodies
-are sorted along a Morton (Z-order) curve of the arena and cut into blocks of `BLOCK` consecutive bodies — spatially
-compact groups that adapt to the layout, clustered or not — and every query reads only the `PROBE` blocks whose
-bounding boxes are nearest to it: U x (M / BLOCK) box bounds and U x PROBE x BLOCK distances instead of U x M.
+Each env's bodies are sorted along a Morton (Z-order) curve of the arena and cut into blocks of `BLOCK`; a query
+reads only the `PROBE` blocks whose bounding boxes are nearest: U x (M / BLOCK) bounds and U x PROBE x BLOCK
+distances instead of U x M.
 
-Exact, not approximate: the selected bodies, their order (distance, then index, as `tables.topk_select`) and their
-distances are the all-pairs result bit for bit. The candidates' distances are the all-pairs entries themselves (the same
-subtraction and `norm` on the same floats); a box's bound is computed with the same float operations on coordinates
-that are, axis by axis, never further from the query than any body inside it, so (IEEE rounding being monotone) it
-never exceeds the float distance of a body in the box. A query whose k-th candidate is not strictly closer than the
-next unread box's bound is recomputed against every body (the fallback: rare on spread layouts, every query when a
-cluster is denser than `PROBE` blocks can hold). `tests/envs/test_spatial.py` pins all of it to the all-pairs tables.
-The fallback's size is data-dependent: one host sync per call (a `nonzero`), which is why this is an opt-in search
-for eager steps of large worlds (``WorldConfig.neighbour_search="spatial"``), never chosen by ``auto``.
-
-Hand-written: no library in this stack does batched, per-env, exact kNN on CPU and CUDA with index tie-breaking
-(`torch.cdist` + `topk` is the all-pairs form; FAISS / torch_cluster are neither exact with these ties nor installed).
+Exact: the bodies, their order (distance, then index, as `tables.topk_select`) and distances are the all-pairs
+result bit for bit — the same float operations, and a box's bound (IEEE rounding being monotone) never exceeds the
+float distance of a body in it. A query whose k-th candidate is not strictly closer than the next unread box's
+bound is recomputed against every body; that fallback's size is data (one host sync a call), so this search is
+opt-in for eager steps (``neighbour_search="spatial"``), never ``auto``'s. No library here does batched per-env
+exact kNN with index tie-breaking on CPU and CUDA.
 """
 
 from __future__ import annotations
@@ -28,13 +21,11 @@ import torch
 from .kinematics import norm
 
 BIG = 1e9
-"""Distance of an invisible pair (finite, so that float masks never meet inf · 0); every module of the world uses this
-one."""
+"""Distance of an invisible pair, in every world module (finite, so float masks never meet inf · 0)."""
 CHUNK = 1 << 20
 """Elements of a temporary pair table, here and in the world's chunked tables (`search.CHUNK`)."""
 BLOCK, PROBE = 4, 16
-"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest. At N = 256 (B = 64, uniform
-layouts, k = 3 and 4) 0.0-0.5% of the queries fall back; 8 blocks of 4 or 4 of 8 leave 10-90% to it."""
+"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest (few queries fall back)."""
 _BITS = 7  # Morton levels per axis: 128^3 cells over the arena
 
 
@@ -67,9 +58,8 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
         probe: int = PROBE) -> tuple[torch.Tensor, torch.Tensor]:
     """The k nearest visible bodies of p [3, M, B] (``visible`` [M, B] bool) for every query q [3, Q, B]: their indices
     into p and distances, [Q, k, B] each, nearest first, ties by index — `World.nearest`'s selection on the all-pairs
-    distances ``norm(p_j − q_i) + hidden``. Missing ones (fewer than k visible, or an inactive query, ``q_active``
-    [Q, B] bool) have a distance >= BIG. ``same``: q is p[:, :Q] (a body does not see itself). ``lo``/``span``
-    [3, 1, 1]: the box the Morton codes cover. Needs k <= M."""
+    distances. Missing ones (fewer visible, or an inactive query, ``q_active`` [Q, B]) are >= BIG. ``same``: q is
+    p[:, :Q] (a body does not see itself). ``lo``/``span`` [3, 1, 1]: the Morton codes' box. Needs k <= M."""
     M, B = p.shape[1], p.shape[2]
     Q, dev = q.shape[1], p.device
     nb = -(-M // block)
@@ -85,8 +75,7 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
     inf = torch.tensor(float("inf"), device=dev)
     box_lo = torch.where(vs, ps, inf).amin(2)  # [3, nb, B]; an empty block: +inf (its bound is +inf)
     box_hi = torch.where(vs, ps, -inf).amax(2)
-    # the queries in chunks whose [3, rows, blocks, B] temporaries stay ~4 MB (`CHUNK`: reused, not
-    # page-faulted in afresh; one chunk at the trainer's sizes)
+    # the queries in chunks whose [3, rows, blocks, B] temporaries stay within `CHUNK`
     rows = max(1, CHUNK // (3 * max(nb, T * block) * B))
     idx, d, ok = [], [], []
     for r0 in range(0, Q, rows):
@@ -110,15 +99,14 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
 
 
 def _probe(q, q_active, p_ext, vis_ext, order, box_lo, box_hi, k, M, T, block, same, r0):
-    """`knn` for the queries q [3, Q, B] (rows r0 ... of the caller's): the k nearest among the T blocks of smallest
-    bound, and whether that is exact (the k-th strictly closer than the next block's bound)."""
+    """`knn` for queries q [3, Q, B] (rows r0 ...): the k nearest in the T nearest blocks, and whether that is exact."""
     Q, B, dev = q.shape[1], q.shape[2], q.device
     nb = box_lo.shape[1]
     qe = q.unsqueeze(2)  # [3, Q, 1, B]
     # per axis the distance to the box (one of the two differences is positive, or neither): [3, Q, nb, B]
     gap = torch.maximum(box_lo.unsqueeze(1) - qe, qe - box_hi.unsqueeze(1)).clamp_min(0)
     bound = norm(gap)  # [Q, nb, B]: <= the float distance of every body in the block
-    if T < nb:  # (topk along the last, contiguous dim: ~10x faster than along the middle of a batch-last table)
+    if T < nb:  # (topk along the last, contiguous dim: far faster than along a middle dim)
         near = bound.transpose(1, 2).contiguous().topk(T + 1, dim=-1, largest=False, sorted=True)
         blocks, next_bound = near.indices[..., :T].transpose(1, 2), near.values[..., T]
     else:

@@ -1,8 +1,6 @@
 """The ``streamed`` neighbour search's kernels: all-pairs results without pair tables, fused and compiled.
 
-A large world's [U, E, B] pair tables cost more to build, store and re-read than the arithmetic on them (eager, each
-entry is written and read by ~30 ops). These kernels compute what a step needs from the pairs straight from the
-positions and masks, a few UAV rows at a time, each call's distances built once into a cache-sized block:
+They compute what a step needs straight from the positions and masks, a few UAV rows at a time:
 
 - `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index, as k passes of a masked
   minimum (the value, then the first index holding it);
@@ -11,11 +9,10 @@ positions and masks, a few UAV rows at a time, each call's distances built once 
 - `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env;
 - ``contact_terms`` and ``parts`` (`register`ed by `envs.selected`): the selected UAVs' contact terms and features.
 
-A distance is the table's ``norm(p_j − p_i) + hidden`` but for the compiled `sqrt`, which is correctly rounded where
-torch's eager CPU one is off by one ulp on ~15% of inputs: a distance may be 1 ulp from the table's and two bodies
-within one ulp may swap. `select`, `closest` and `contact` are custom ops, so the env's compiled step calls each as one
-node. The world compiles its kernels when it is built (`selected.warm`); without a C++ compiler (or where Inductor
-fails) they run eagerly, with one warning: the same results, more slowly.
+A distance is the table's ``norm(p_j − p_i) + hidden`` but for the compiled `sqrt` (correctly rounded; torch's eager
+CPU one is not): it may be 1 ulp off, and bodies within one ulp may swap. `select`, `closest` and `contact` are custom
+ops, one node each in the env's compiled step. The kernels compile when the world is built (`selected.warm`); where
+Inductor fails they run eagerly, with one warning: the same results.
 """
 
 from __future__ import annotations
@@ -29,19 +26,17 @@ from .kinematics import norm
 
 BIG = spatial.BIG
 CHUNK = 1 << 22
-"""Pair entries of one call's distance block (16 MB): each call has a fixed cost, so the blocks are large."""
+"""Pair entries of one call's distance block (large: each call has a fixed cost)."""
 LANES = 16
-"""Envs a kernel's vector runs over (`_dist`'s layout): with the envs innermost and a group's bodies contiguous, the
-k passes over one group's m distances stay in L1 (batch-last [rows, m, B] blocks read them 4 KB apart)."""
+"""Envs a kernel's vector runs over (`_dist`'s layout): a group's bodies contiguous, so k passes stay in cache."""
 
 _compiled: dict = {}
 _failed: list = []
 
 
 def _dist(q, qa, p, pa, me):
-    """The all-pairs entries from queries q [3, R, nb, 1, L] (active qa [R, nb, 1, L]) to bodies p [3, 1, nb, m, L] (pa
-    [1, nb, m, L]): ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, nb, m, L] (``me`` [R, 1, m, 1]: 0 on a body
-    itself, or None) — the envs cut into nb groups of `LANES`, the bodies of a group contiguous."""
+    """The all-pairs entries ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, nb, m, L] from queries q
+    [3, R, nb, 1, L] (qa [R, nb, 1, L]) to bodies p [3, 1, nb, m, L] (pa [1, nb, m, L]); ``me`` [R, 1, m, 1] or None."""
     a = pa * qa
     if me is not None:
         a = a * me
@@ -49,8 +44,7 @@ def _dist(q, qa, p, pa, me):
 
 
 def _select(q, qa, p, pa, me, k: int):
-    """The k nearest [R, nb, k, L] (indices as floats, distances). ``k`` unrolls into the graph: one graph per k, each
-    compiled when the world is built."""
+    """The k nearest [R, nb, k, L] (indices as floats, distances); ``k`` unrolls: one graph per k."""
     d = _dist(q, qa, p, pa, me)
     m = d.shape[2]
     at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, 1, m, 1)  # (float indices: exact below 2^24)
@@ -66,16 +60,14 @@ def _select(q, qa, p, pa, me, k: int):
 
 
 def _pushes(r, a, contact_d: float, scale: float, margin: float):
-    """Each pair's push [P, 3, ...] from its separation r [P, 3, ...] (the coordinates in dim 1) and visibility a [P,
-    ...]: `tables.push`'s terms before its sum, on the all-pairs entry ``norm(r) + (1 − a) · BIG``."""
+    """Each pair's push [P, 3, ...] from its separation r [P, 3, ...] and visibility a [P, ...] (`tables.push`)."""
     d = norm(r.transpose(0, 1)) + (1.0 - a) * BIG
     return r * (scale * torch.nn.functional.softplus(-(d - contact_d) / margin) / d.clamp_min(1e-6)).unsqueeze(1)
 
 
 def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
-    """The soft contact force of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z, active of t UAVs) against column
-    tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself (a UAV does not push itself). The rows'
-    forces [P, 3, t] and the columns' (equal and opposite) [P, 3, t]; a pair's terms are `tables.push`'s."""
+    """The rows' and the columns' (opposite) forces [P, 3, t] of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z,
+    active) against column tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself."""
     t = q.shape[2]
     a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
     r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
@@ -100,8 +92,7 @@ def _closest(q, qa, p, pa):
 
 _KERNELS = {"select": _select, "contact": _contact, "contact_rows": _contact_rows, "closest": _closest}
 _DYNAMIC = {"contact": (0, 1, 2), "contact_rows": (1, 2)}
-"""Kernels whose item count is data (tile pairs, crowded UAVs): these arguments' first dimension is compiled
-dynamic — one graph for every count (padding counts to a few static sizes cost up to 4x the work at N = 48)."""
+"""Kernels whose item count is data (tile pairs, crowded UAVs): these arguments' first dim compiles dynamic."""
 
 
 def register(name: str, fn) -> None:
@@ -110,15 +101,13 @@ def register(name: str, fn) -> None:
 
 
 def call(name: str, *args, compiled: bool = True):
-    """Kernel ``name`` on ``args``: compiled (once per shape), or eagerly where ``compiled`` is off or compiling
-    failed in this process."""
+    """Kernel ``name`` on ``args``: compiled, or eagerly where ``compiled`` is off or compiling failed before."""
     if not compiled or _failed:
         return _KERNELS[name](*args)
     if name not in _compiled:
         _compiled[name] = torch.compile(_KERNELS[name], dynamic=None if name in _DYNAMIC else False)
     try:
-        # (the env's compiled step may run with guard evaluation skipped, `UAVEnv._step`; these kernels see several
-        # shapes — a world's last row chunk — so their guards always run)
+        # (the env's compiled step may skip guards, `UAVEnv._step`; these kernels see several shapes: guards run)
         for i in _DYNAMIC.get(name, ()):
             torch._dynamo.mark_dynamic(args[i], 0)
         with torch.compiler.set_stance("default"):
@@ -139,11 +128,9 @@ def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
 
 
 def _run(name: str, compiled: bool, q, qa, p, pa, per_row: tuple = (), *const) -> list:
-    """``name``'s kernel on chunks of the queries' rows (at most `CHUNK` pair entries each), in the lane layout
-    (`_dist`): the results, in row order. ``per_row``: [R, m, 1] tensors (or None) cut by rows."""
+    """``name``'s kernel on `CHUNK`-entry chunks of query rows, in `_dist`'s layout; ``per_row``: [R, m, 1] or None."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
-    # (inference mode whatever the caller's: the env's compiled step calls these ops in it, its reset does not, and the
-    # kernels' guards tell the two apart — each kernel would be compiled twice, and Dynamo keeps 8 graphs a function)
+    # (inference mode whatever the caller's: else each kernel compiles once for the step and once for the reset)
     with torch.inference_mode():
         pl, pal = _lanes(p, LANES).unsqueeze(1), _lanes(pa, LANES).unsqueeze(0)  # [3, 1, nb, m, L], [1, nb, m, L]
         ql, qal = _lanes(q, LANES).transpose(1, 2).unsqueeze(3), _lanes(qa, LANES).transpose(0, 1).unsqueeze(2)
@@ -168,9 +155,8 @@ def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
 
 
 def _batches(n: int, per: int, *idx: torch.Tensor, fill: int = 0):
-    """``idx`` (index tensors of n items) in calls of at most ``per`` items (a call of one item padded with ``fill`` to
-    two: the kernels' item dimension is dynamic, one compiled graph for every size, and Dynamo specialises a size of
-    1). Yields (start, real items, the index tensors of the call)."""
+    """``idx`` (index tensors of n items) in calls of at most ``per`` items, one item padded with ``fill`` to two
+    (Dynamo specialises a dynamic size of 1). Yields (start, real items, the call's index tensors)."""
     for i in range(0, n, per):
         m = min(per, n - i)
         yield i, m, [torch.cat([x[i : i + m], x.new_full((1,), fill)]) if m == 1 else x[i : i + m] for x in idx]
@@ -181,7 +167,7 @@ def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
            k: int, compiled: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
     [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
-    the query is the body itself. Needs k <= m. ``compiled``: the kernel through `torch.compile` (else eagerly)."""
+    the query is the body itself. Needs k <= m. ``compiled``: through `torch.compile`."""
     out = _run("select", compiled, q, qa, p, pa, (me,), k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
@@ -191,8 +177,7 @@ def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
 @torch.library.custom_op("smaddpg_trl::streamed_closest", mutates_args=())
 def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
             compiled: bool = True) -> torch.Tensor:
-    """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B]):
-    the all-pairs table's ``amin(0)``, BIG or more if none."""
+    """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B])."""
     out = None
     for d in _run("closest", compiled, q, qa, p, pa):
         out = d if out is None else torch.minimum(out, d)
@@ -200,10 +185,7 @@ def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor
 
 
 TILE = 8
-"""UAVs of a contact tile (`contact`): one AVX2 vector of columns. In three tight balls per env (N = 256), the tile
-pairs within reach of contact keep 45% of the all-pairs work with tiles of 8 (58% with 16, 84% with 32). On a spread
-layout Morton tiles of 8 span tens of metres: 44% of the tile pairs are within reach where 0.8% of the pairs are,
-which is why a spread world selects its nearest UAVs instead (`selected.CROWDED`)."""
+"""UAVs of a contact tile (`contact`): one AVX2 vector of columns."""
 
 
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
@@ -211,16 +193,9 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
             compiled: bool = True) -> torch.Tensor:
     """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV within ``reach``
     contact margins of contact, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d −
-    contact_d): `World.contact_force`'s all-pairs sum over the UAVs, for a world too crowded for its selection.
-
-    From a spatial structure, not all pairs: each env's UAVs are sorted along a Morton curve of their bounding box
-    and cut into tiles of `TILE` (spatially compact, whatever the layout), and only the tile pairs whose bounding
-    boxes come within ``reach`` margins of contact are computed. A pair left out is further than that from contact:
-    its term is below scale · softplus(−reach), 2.1e-9 · scale at `selected.CONTACT_REACH` = 20 (the selected UAVs'
-    rule), and exactly 0 in float32 past ~104 (exp underflows) — the all-pairs sum then changes only by the order its
-    terms are added in. A pair's push is equal and opposite, so each pair of tiles is computed once (its columns'
-    forces scattered back too); the kept pairs, [P, 4, t, t] at most `CHUNK` entries a call, are gathered from every
-    env into one batch (P is data: one host sync, as the crowded UAVs' `nonzero` before it)."""
+    contact_d), for a world too crowded for its selection. Each env's UAVs are Morton-sorted into tiles of `TILE`;
+    only tile pairs whose boxes come within ``reach`` margins of contact are computed (a pair left out pushes below
+    scale · softplus(−reach)), each once, batched over every env (P is data: one host sync)."""
     U, B, dev = p.shape[1], p.shape[2], p.device
     t = TILE
     T = -(-U // t)
@@ -230,16 +205,14 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         lo = torch.where(on, p, inf).amin(1, keepdim=True)  # [3, 1, B]: the env's UAVs' box
         span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)  # (no active UAVs: 1e-3)
         lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
-        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous — sorting along a strided dim takes ~3x
-        # as long, and `where` keeps its inputs' transposed strides, hence the copy)
+        # (21-bit codes, inactive UAVs last: int32, each env's row contiguous for the sort, hence the copy)
         code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30).contiguous()
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
         a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)
         ps = torch.gather(p_ext, 1, order.unsqueeze(0).expand(3, -1, -1)).view(3, T, t, B)
         pas = torch.gather(a_ext, 0, order).view(T, t, B)
-        # tile boxes over their active UAVs (an empty tile: +inf / -inf, never near), the smallest distance between
-        # two tiles' boxes: <= the float distance of every pair across them (IEEE rounding is monotone)
+        # tile boxes over active UAVs (empty: never near); a box gap <= every pair's float distance across them
         member = pas.unsqueeze(0) > 0.5
         box_lo, box_hi = torch.where(member, ps, inf).amin(2), torch.where(member, ps, -inf).amax(2)  # [3, T, B]
         gap = torch.maximum(box_lo.unsqueeze(2) - box_hi.unsqueeze(1), box_lo.unsqueeze(1) - box_hi.unsqueeze(2))
@@ -265,8 +238,7 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
 def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.Tensor, contact_d: float,
                  scale: float, margin: float, compiled: bool = True) -> torch.Tensor:
     """The soft contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV
-    of its env: `contact`'s sum for a few crowded UAVs (`selected.selected_contact`), F x U pairs at most `CHUNK`
-    entries a call."""
+    of its env: `contact`'s sum for a few crowded UAVs, at most `CHUNK` pair entries a call."""
     U, F = p.shape[1], len(qi)
     with torch.inference_mode():  # (as `_run`)
         pt = torch.cat([p, pa.unsqueeze(0)], 0).permute(2, 0, 1).contiguous()  # [B, 4, U]
@@ -278,9 +250,7 @@ def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.
     return _plain(out.T.contiguous())
 
 
-# Opaque to an enclosing `torch.compile` (the env's whole step, `make_env(..., compile=True)`): Dynamo traces these
-# ops as one node each (their shapes below) and calls them at run time, so a compiled step of a large world keeps no
-# pair tables either, and fuses everything around them.
+# Opaque to an enclosing `torch.compile` (the env's step): one node each, of these shapes, called at run time.
 @select.register_fake
 def _(q, qa, p, pa, me, k, compiled=True):
     R, B = q.shape[1], q.shape[2]

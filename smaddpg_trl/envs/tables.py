@@ -1,8 +1,7 @@
 """The ``tables`` and ``chunked`` neighbour search: every UAV–body distance in [U, E, B] tables.
 
-Also what every strategy shares: the soft contact term (`push`), the k-nearest selections from a distance table and
-the neighbour features built from them (`nearest`). A compiled step (`Search.fused`) selects by rank and picks by
-one-hot weights, pointwise code Inductor fuses into the loops around it; eager steps use `torch.topk` and gathers.
+Also what every strategy shares: the soft contact term (`push`) and the k-nearest features (`nearest`). A compiled
+step (`Search.fused`) selects by rank and picks by one-hot weights, which Inductor fuses; eager steps use `torch.topk`.
 """
 
 from __future__ import annotations
@@ -18,28 +17,23 @@ if TYPE_CHECKING:
     from .world import World
 
 PAIRS_ONCE_MAX = 16
-"""The compiled tables step takes each UAV pair's contact term once (`pairs_once`) up to this many UAVs (a loop of
-U // 2 shifts, unrolled into the graph); a larger world sums its [U, U + O] rows."""
+"""UAVs up to which the compiled tables step takes each UAV pair's contact term once (`pairs_once`, unrolled)."""
 
 RANK_PAD = 8
-"""`rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold` (a sum of fewer
-terms is inlined into every use, not kept in a buffer)."""
+"""`rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold`."""
 
 
 def push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, margin: float,
          dim: int = 2) -> torch.Tensor:
     """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``; ``scale`` =
-    contact_force · contact_margin. (`F.softplus`, not its log form: on the real gaps, most of them far or masked to
-    1e9, the log form's exp() lands in subnormals and is 2-4x slower.)"""
+    contact_force · contact_margin (`F.softplus`: its log form's exp() of far gaps lands in slow subnormals)."""
     mag = scale * torch.nn.functional.softplus(-gap / margin)
     return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
 
 
 def geometry(w: World, visibility: bool) -> None:
-    """Vectors (others − self) and masked distances from every UAV to every body [(3,) U, E, B]: `BIG` on hidden
-    pairs, whose mask is recomputed when ``visibility`` (`act` changed) and reused by a step, which moves bodies only.
-    The vector table is kept only when built in one pass (else `World.rel_to` builds the vectors asked for: each
-    element the same subtraction)."""
+    """Vectors (others − self) and masked distances (`BIG` on hidden pairs, remasked when ``visibility``) from every UAV
+    to every body [(3,) U, E, B]; the vector table only when built in one pass (else `World.rel_to` builds them)."""
     cfg, U, O = w.cfg, w.U, w.O
     w._sel = {}
     if visibility or w.hidden is None:
@@ -55,8 +49,7 @@ def geometry(w: World, visibility: bool) -> None:
 
 
 def pair_table(w: World, fn) -> torch.Tensor:
-    """A [U, E, B] table from ``fn(rows)`` over the `World.row_chunks`, chunk by chunk into one buffer (no joined
-    copy: these are the largest tensors of a step)."""
+    """A [U, E, B] table from ``fn(rows)`` over the `World.row_chunks`, written into one buffer (no joined copy)."""
     chunks = w.row_chunks(w.E)
     if len(chunks) == 1:
         return fn(chunks[0])
@@ -68,8 +61,7 @@ def pair_table(w: World, fn) -> torch.Tensor:
 
 def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """``rel``, ``dist`` and ``gap`` of the UAVs ``rows`` against the bodies ``cols`` [(3,) n, m, B]: the tables'
-    entries, or — after a compiled step, which keeps none (`World.drop_pair_tables`) — the same float operations on
-    the positions again."""
+    entries, or (no tables kept, `World.drop_pair_tables`) the same float operations again."""
     rel = w.rel_to(rows, cols)
     if w.dist is not None:
         return rel, w.dist[rows, cols], w.gap[rows, cols]
@@ -78,8 +70,7 @@ def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torc
 
 
 def contact_force(w: World) -> torch.Tensor:
-    """Every UAV's soft contact force [3, U, B] from every UAV and obstacle (a landmark's gap is ~BIG, its softplus
-    exactly 0)."""
+    """Every UAV's soft contact force [3, U, B] from every UAV and obstacle (a landmark's softplus is exactly 0)."""
     cfg, c = w.cfg, slice(0, w.U + w.O)
     if w.search.fused and 1 < w.U <= PAIRS_ONCE_MAX and len(w.row_chunks(w.U + w.O)) == 1:
         return pairs_once(w)
@@ -91,11 +82,9 @@ def contact_force(w: World) -> torch.Tensor:
 
 
 def pairs_once(w: World) -> torch.Tensor:
-    """`contact_force` (compiled, a small world) with each UAV pair's softplus once: UAV i and UAV (i + s) mod U for
-    s = 1 .. U // 2 cover every pair once (twice for s = U / 2, U even, which is then summed without its partner
-    term), and the partner's force is the exact negation (p_i − p_j = −(p_j − p_i) in floats; the same norm and
-    magnitude), rolled back to its row. At N = 6 the [U, U + O] block's 77 softplus terms become 49 (exp and log1p are
-    the compiled step's costliest loop). The same terms as the rows' form, summed in another order."""
+    """`contact_force` (compiled, a small world) with each UAV pair's softplus once: UAV i and (i + s) mod U for
+    s = 1 .. U // 2 cover every pair (s = U / 2, U even, twice: summed without its partner term); the partner's force
+    is the exact negation, rolled back to its row. The same terms as the rows' form, summed in another order."""
     cfg, U, O = w.cfg, w.U, w.O
     k, margin = cfg.contact_force * cfg.contact_margin, cfg.contact_margin
     p, act = w.p[:, :U], w.act[:U]
@@ -114,16 +103,10 @@ def pairs_once(w: World) -> torch.Tensor:
 
 def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
             fused: bool | None = None) -> torch.Tensor:
-    """`World.nearest`: features of the k nearest visible bodies in `block`, for every UAV: [k·(3 [+3] + 1), U, B]
-    (body-major: the 7 (or 4) numbers of the nearest body, then of the next one, ...).
-
-    Per body: position relative to the UAV / distance_scale, [relative velocity / v_max, [the 3 `contact_features`]],
-    present flag; sorted by distance (invisible bodies last), zero-padded to k. Eager steps select with `topk_select`;
-    ``fused`` ones (default: the world's `Search.fused`) with `rank_select`, which Inductor fuses; both order ties by
-    index. A block of more than 2k bodies builds the k selected bodies' features only; a smaller one every pair's,
-    then gathers once (fewer ops) — fused, by the rank selection's one-hot weights rather than by index. Without
-    tables the caller passes a block's small pair tables (``table``: dist, gap [U, m, B]) or a selection
-    (``selected``: indices, distances [U, >= k, B], `selected.knn`); the features are the same."""
+    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV, [k·(3 [+3] + 1), U, B],
+    body-major: relative position / distance_scale, [relative velocity / v_max, [`contact_features`]], present flag,
+    by distance (ties by index; `rank_select` when ``fused``, else `topk_select`), zero-padded to k. Without tables
+    the caller passes small pair tables (``table``: dist, gap [U, m, B]) or a selection (``selected``)."""
     cfg, U = w.cfg, w.U
     fused = w.search.fused if fused is None else fused
     m = block.stop - block.start
@@ -135,8 +118,7 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
         d, gap = table if table is not None else (w.dist[:, block], w.gap[:, block])  # [U, m, B]
     # many bodies (or a selection made): gather the k selected bodies first, then build their features only
     first = selected is not None or (m > 1 and m > 2 * kk)
-    # fused, few bodies, one pass: the features are picked by the rank selection's one-hot weights (a sum over the m
-    # bodies, fused into the loops around it) instead of an index gather (scalar loads inside the kernel)
+    # fused, few bodies: pick the features by the rank selection's one-hot weights, not an index gather
     onehot = None
     if selected is None and m > 1:
         if fused and not first and len(w.row_chunks(2 * m)) == 1:
@@ -172,10 +154,8 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
 
 
 def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, contact_d: torch.Tensor) -> torch.Tensor:
-    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the surface gap now, the smallest gap over
-    the next ``contact_horizon`` seconds if both keep their velocities (closest approach of r + w t, t in [0, H]), and
-    that time / H; gaps in units of the critical zone's width 2 r_critic, clipped to [−1, 2] (beyond it the pair is
-    outside every safety term)."""
+    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the gap now, the smallest gap of r + w t
+    for t in [0, H = contact_horizon], and that t / H; gaps in units of 2 r_critic, clipped to [−1, 2]."""
     H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
     ww = (w * w).sum(0)
     t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
@@ -184,13 +164,10 @@ def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, c
 
 
 def topk_select(d: torch.Tensor, k: int) -> torch.Tensor:
-    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on int64 keys (the
-    distance's float32 bits, monotone for non-negative floats, then the index). `torch.topk` on the distances
-    themselves does not order ties by index."""
+    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on (float bits, index)."""
     m = d.shape[1]
     shift = max(m - 1, 1).bit_length()
-    # (x · 2^shift + index: the shift and the or themselves, bit for bit; torch's CPU `<<` on int64 is ~5x slower
-    # than its multiply)
+    # (x · 2^shift + index: a shift and an or, bit for bit; torch's CPU int64 multiply beats `<<`)
     key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
     return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
 
@@ -199,9 +176,8 @@ def rank_onehot(w: World, d: torch.Tensor, k: int) -> torch.Tensor:
     """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, by rank:
     rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
     m = d.shape[1]
-    # the i side padded to RANK_PAD bodies at +inf (never below nor equal to a body j that is there, so the ranks are
-    # unchanged): Inductor unrolls a sum of fewer than 8 terms into pointwise code and inlines it into each of its
-    # uses — the rank of every body recomputed for every feature of every pick; a sum of 8 is kept in a buffer
+    # the i side padded to RANK_PAD bodies at +inf (ranks unchanged): Inductor inlines a shorter sum into every use,
+    # recomputing each rank per feature; a sum of RANK_PAD is kept in a buffer
     P = max(m, RANK_PAD)
     di = d if P == m else torch.cat([d, d.new_full((d.shape[0], P - m, d.shape[2]), float("inf"))], 1)
     di, dj = di.unsqueeze(2), d.unsqueeze(1)  # [U, P(i), 1, B], [U, 1, m(j), B]
@@ -216,10 +192,8 @@ def rank_select(w: World, d: torch.Tensor, k: int) -> torch.Tensor:
 
 
 def pick(x: torch.Tensor, idx: torch.Tensor, onehot: bool = False) -> torch.Tensor:
-    """``x[..., idx[i, b], b]`` for x [..., m, B] and idx [n, B] in [0, m): [..., n, B]. ``onehot`` (for a block of at
-    most `RANK_PAD` bodies in a compiled step): by one-hot weights, a sum of m products, one of them by 1 and the rest
-    by 0 — the gathered numbers for finite x, every non-zero bit for bit, a -0 as +0 — which Inductor fuses into the
-    loops around it, where its bounds-checked scalar gathers cost ~9 ns an element; else a gather."""
+    """``x[..., idx[i, b], b]`` for x [..., m, B], idx [n, B] in [0, m): [..., n, B]; ``onehot``: by one-hot weights
+    (a compiled step, at most `RANK_PAD` bodies: Inductor fuses it; the gathered numbers for finite x, -0 as +0)."""
     m = x.shape[-2]
     if onehot:
         weights = (idx.unsqueeze(1) == torch.arange(m, device=idx.device).view(m, 1)).to(x.dtype)  # [n, m, B]

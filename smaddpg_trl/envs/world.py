@@ -1,20 +1,12 @@
 """The batched 3D world: bodies, scripted movers, contact forces, geometry and shared reward terms.
 
-Physics lives here once; scenarios (``smaddpg_trl/envs/scenarios``) only place bodies, read
-geometry and combine reward terms. How the geometry finds each UAV's neighbours is the world's
-neighbour search (`envs.search`), resolved once when the world is built: `World.search`.
+Scenarios (``envs/scenarios``) only place bodies, read geometry and combine reward terms; how the geometry finds
+neighbours is `World.search` (`envs.search`). Layout: component-first, env batch *last* — positions and velocities
+``[3, E, B]``, float masks ``[E, B]``, pair tables ``[U, E, B]`` — so every op loops over the envs, contiguously;
+blends are `torch.lerp` (`torch.where` is slow on CPU). `pos` / `vel` are ``[B, E, 3]`` views.
 
-Layout: component-first, env batch *last* — positions / velocities are ``[3, E, B]``, masks are
-float ``[E, B]``, pairwise tables ``[U, E, B]``. With B innermost every op (eager or fused by
-`torch.compile`) runs long contiguous vectorisable loops over the envs; with B first the inner
-loops would run over 3 components or a handful of neighbours. Masks are float and blends use
-`torch.lerp` because `torch.where` / comparisons are 4–25x slower than arithmetic on CPU.
-`pos` / `vel` give ``[B, E, 3]`` views for consumers.
-
-Body layout along the entity dim E = U + O + L:
-  ``[0, U)`` UAVs (all mobile groups of the scenario, in group order),
-  ``[U, U+O)`` air obstacles (spheres, scripted waypoint followers),
-  ``[U+O, E)`` landmarks / targets (cubes; scripted like obstacles when ``moving_targets``).
+Bodies along E = U + O + L: ``[0, U)`` UAVs (the scenario's mobile groups, in order), ``[U, U+O)`` air obstacles
+(spheres, scripted waypoint followers), ``[U+O, E)`` landmarks / targets (cubes; scripted when ``moving_targets``).
 Inactive slots have zero velocity, take no force, are invisible to geometry and never move.
 """
 
@@ -34,12 +26,8 @@ _M32 = 0xFFFFFFFF
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
-    """Counter-based uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B].
-
-    Why hand-written: a `torch.Generator` cannot live inside a compiled graph, and at B=1024
-    `torch.rand` alone costs ~5% of a step. This integer hash (a murmur-style finaliser, all
-    products below 2^63) fuses into the step's kernel. It only picks obstacle waypoints.
-    """
+    """Counter-based uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B] (obstacle waypoints):
+    a murmur-style integer hash (products below 2^63) fuses into a compiled step, where a `torch.Generator` cannot."""
     idx = torch.arange(3 * n, device=seed.device).view(3, n, 1)
     x = ((seed * 0x27D4EB2D) & _M32) + ((step * 0x165667B1) & _M32) + ((idx * 0x61C88647) & _M32)
     x = x & _M32
@@ -72,9 +60,7 @@ class World:
             dt=cfg.dt, v_max=v_max, a_max=a_max, h_min=cfg.h_min, h_max=cfg.h_max,
             cos_theta=math.cos(cfg.theta_max), tan_psi=math.tan(cfg.psi_max), heading_eps=cfg.heading_eps,
         )
-        # bodies [0, movers) can move: UAVs, obstacles and moving targets; static landmarks keep v = 0 and their
-        # place exactly (the physics of a body with no command, no force and v = 0 gives v = 0, p + 0 · dt = p), so
-        # the step leaves them out (6 of deception's 17 bodies at N = 6)
+        # bodies [0, movers) move; the step leaves static landmarks out (with v = 0 they stay exactly in place)
         self.movers = E if cfg.moving_targets else n_uav + n_obstacles
         self._move_limits = dataclasses.replace(self.limits, v_max=v_max[: self.movers], a_max=a_max[: self.movers])
         # contact distance of each (UAV, body) pair; landmarks never collide (-BIG -> huge gap)
@@ -98,14 +84,12 @@ class World:
         self.geometry()
 
     def warm(self) -> None:
-        """Compile the kernels of the ``streamed`` search on this world's shapes (after its first layout): its later
-        steps then compile nothing. The env calls it once it is built."""
+        """Compile the ``streamed`` search's kernels on this world's shapes, so that no step compiles."""
         if self.search.name == "streamed":
             selected.warm(self)
 
     def use(self, strategy: search.Search) -> None:
-        """Search neighbours with ``strategy`` from now on (tests compare strategies on one state); the geometry is
-        recomputed."""
+        """Search neighbours with ``strategy`` from now on, recomputing the geometry (tests compare strategies)."""
         self.search = strategy
         self.geometry()
 
@@ -113,7 +97,6 @@ class World:
         """Bytes of the all-pairs tables this world keeps (`search.table_bytes`)."""
         return search.table_bytes(self.search.name, self.U, self.E, self.B)
 
-    # ------------------------------------------------------------------ views and slices
     @property
     def pos(self) -> torch.Tensor:
         """[B, E, 3] view of the positions."""
@@ -124,8 +107,7 @@ class World:
         return self.v.permute(2, 1, 0)
 
     def active_of(self, block: slice) -> torch.Tensor:
-        """[B, n] bool of the bodies in ``block``, from their rows only (compiled, a bool store costs ~25 ns an
-        element)."""
+        """[B, n] bool of the bodies in ``block``, from their rows only."""
         return (self.act[block] > 0.5).T
 
     @property
@@ -140,7 +122,6 @@ class World:
     def landmarks(self) -> slice:
         return slice(self.U + self.O, self.E)
 
-    # ------------------------------------------------------------------ sampling (reset time)
     def sample_points(self, *shape: int) -> torch.Tensor:
         """Uniform points in the spawn box (task region shrunk by spawn_margin): [B, *shape, 3]."""
         return self.to_spawn_box(torch.rand(self.B, *shape, 3, device=self.device, generator=self.gen))
@@ -172,7 +153,6 @@ class World:
         self.noise_seed = torch.where(mask, seed, self.noise_seed)
         self.geometry()
 
-    # ------------------------------------------------------------------ physics
     def step(self, uav_vel_cmd: torch.Tensor) -> None:
         """Advance one dt. uav_vel_cmd: desired UAV velocities [3, U, B] (m/s)."""
         cfg, U, M = self.cfg, self.U, self.movers
@@ -205,8 +185,7 @@ class World:
         return tables.contact_force(self) if self.search.tables else selected.contact_force(self)
 
     def row_chunks(self, m: int) -> list[slice]:
-        """UAV rows of pair tables [U, m, B]: one chunk with ``tables``, else chunks of at most `Search.chunk`
-        entries."""
+        """UAV rows of pair tables [U, m, B]: one chunk with ``tables``, else chunks of <= `Search.chunk` entries."""
         chunk = self.search.chunk
         if self.search.name == "tables" or self.U * m * self.B <= chunk:
             return [slice(0, self.U)]
@@ -219,36 +198,27 @@ class World:
         return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], dim)
 
     def drop_pair_tables(self) -> None:
-        """Forget this step's all-pairs tables (``rel``, ``dist``, ``gap``) and neighbour features once the step's
-        outputs are built. The compiled step calls it last: every tensor a compiled function leaves on an object is
-        one more buffer its kernel must write out (the tables are the largest), and none of them is read after the
-        step — the next step's contact force builds the entries it needs from the positions again, the same float
-        operations, so the same numbers."""
+        """Forget this step's all-pairs tables and neighbour features (the compiled step calls it last: each tensor
+        left on an object is one more buffer its kernel writes; the next contact force rebuilds the same entries)."""
         if self.search.tables:
             self.rel = self.dist = self.gap = None
         self.neighbour_parts = None
 
     @property
     def neighbours(self) -> torch.Tensor | None:
-        """The neighbour part of every UAV's local observation [F, U, B]: the k nearest UAVs', obstacles' and landmarks'
-        features (`nearest`), in that order. Scenarios take the three parts (``neighbour_parts``) into their
-        observations' one concatenation instead, so that a compiled step writes each part once; None after a compiled
-        step (`drop_pair_tables`)."""
+        """Every UAV's neighbour features [F, U, B]: the k nearest UAVs, obstacles, landmarks (`nearest`); scenarios
+        concatenate ``neighbour_parts`` themselves. None after a compiled step (`drop_pair_tables`)."""
         return None if self.neighbour_parts is None else torch.cat(self.neighbour_parts, 0)
 
-    # ------------------------------------------------------------------ geometry
     def geometry(self, visibility: bool = True) -> None:
-        """Contact flags, gaps and neighbour features of the current positions, by the world's `search`.
-        ``visibility``: recompute which pairs see each other (`act` changed: init, reset, start-state copies); a step
-        moves bodies only."""
+        """Contact flags, gaps and neighbour features by `search`; ``visibility``: `act` changed, remask the pairs."""
         if self.search.tables:
             tables.geometry(self, visibility)
         else:
             selected.geometry(self)
 
     def contact_flags(self, min_gap: torch.Tensor, uav_gap: torch.Tensor, obstacle_gap: torch.Tensor | None) -> None:
-        """Contacts, critical zones and range from each UAV's closest gap over every body, over UAVs and over obstacles
-        (None: no obstacles) [U, B] — the same for every strategy."""
+        """Contacts, critical zones and range from each UAV's closest gap [U, B] to any body, UAV, obstacle (None)."""
         act_u = self.act[: self.U]
         self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
         # the same contacts split by what was hit, and the closest surface-to-surface gap (metres) of each UAV
@@ -263,10 +233,8 @@ class World:
     nearest = tables.nearest  # the features of each UAV's k nearest bodies of a block
 
     def nearest_landmark(self) -> torch.Tensor:
-        """Index of the nearest visible landmark of every UAV [U, B] (the first on ties, as ``argmin``).
-
-        amin + a masked index min: ``argmin`` over a middle dim of these batch-last shapes is ~6x slower on CPU.
-        Without tables: the first of its selection (ordered by distance, then index: the same landmark)."""
+        """Index of the nearest visible landmark of every UAV [U, B], the first on ties (amin + masked index min: faster
+        than ``argmin`` over a middle dim); without tables the first of its selection, the same landmark."""
         if self.dist is None:
             if "landmarks" in self._sel:
                 return self._sel["landmarks"][0][:, 0]
@@ -311,11 +279,9 @@ class World:
         return self.pick(self.p[:, block], idx) - self.p[:, rows]
 
     def pick(self, x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-        """``x[..., idx[i, b], b]`` for x [..., m, B] and idx [n, B] in [0, m): [..., n, B] (`tables.pick`: by one-hot
-        weights in a compiled step, for a block of at most `tables.RANK_PAD` bodies)."""
+        """``x[..., idx[i, b], b]`` for x [..., m, B], idx [n, B]: [..., n, B] (`tables.pick`)."""
         return tables.pick(x, idx, self.search.fused and x.shape[-2] <= tables.RANK_PAD)
 
-    # ------------------------------------------------------------------ shared reward terms
     def safety_reward(self, rows: slice) -> torch.Tensor:
         """r_s + r_c + r_o (eqs. 16, 17, 19) for the UAVs in `rows`: [n, B]."""
         cfg = self.cfg
@@ -323,8 +289,7 @@ class World:
                 + cfg.r_pseudo * self.pseudo_collision[rows] + cfg.r_out * self.out_of_range[rows])
 
     def flight_reward(self, rows: slice, goal_dist: torch.Tensor) -> torch.Tensor:
-        """Eq. 20, r = r_g + r_s + r_c + r_a + r_o, with r_g = −d / distance_scale to the UAV's goal;
-        goal_dist [U, B] holds every UAV's distance to its goal (the `rows` are taken from it)."""
+        """Eq. 20, r = r_g + r_s + r_c + r_a + r_o, r_g = −d / distance_scale; goal_dist [U, B] for every UAV."""
         cfg = self.cfg
         d = goal_dist[rows]
         r_a = cfg.r_arr * (d <= cfg.d_aim).float()

@@ -6,7 +6,7 @@
 defaults:
   - submitit_slurm
 
-timeout_min: 120        # a 16000-episode run takes 11-24 min on 2 CPU cores (README)
+timeout_min: 120        # a 16000-episode run takes 11-24 min on 2 CPU cores (docs/benchmarks.md)
 cpus_per_task: 2
 gpus_per_node: null     # e.g. hydra.launcher.gpus_per_node=1 with device=cuda
 mem_gb: 8

@@ -137,6 +137,12 @@ def main(cfg: DictConfig) -> None:
 
 
 GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")
+RENAMED = {**{f"{side}.{k}": f"{side}.backend" for side in ("algo", "adversary_algo") for k in ("fused", "compile")},
+           **{f"trainer.{k}": f"flight.{k}" for k in ("teacher", "teacher_label", "teacher_envs", "teacher_margin",
+                                                      "teacher_horizon", "intervention_cost", "near_miss_priority")},
+           **{f"{side}.{k}": f"flight.{side}.{k}" for side in ("algo", "adversary_algo")
+              for k in ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}}
+"""Keys of earlier releases and where they live now (a stored checkpoint's config is upgraded on load)."""
 
 
 def check_choices(argv: list[str]) -> None:
@@ -145,6 +151,10 @@ def check_choices(argv: list[str]) -> None:
     plain = [(k, v) for k, sep, v in (a.lstrip("+").partition("=") for a in argv)
              if sep and v.replace("_", "").replace("-", "").replace(",", "").isalnum()]  # else Hydra decides
     picked = {k: v for k, v in plain if k in GROUPS}
+    for key in (a.lstrip("+").partition("=")[0] for a in argv):
+        if key in RENAMED:
+            raise ConfigError(f"{key} is now {RENAMED[key]}" + (" (auto, fused, compiled or torchrl)"
+                                                              if key.endswith(("fused", "compile")) else ""))
     for key, value in plain:
         if key in GROUPS:
             allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))

@@ -66,6 +66,9 @@ CASES = [
     (["flight.intervention_cost=5"], "flight.intervention_cost must be 0 unless flight.teacher is set"),
     (["flight.teacher=rvo", "flight.intervention_cost=-1"], "flight.intervention_cost must be >= 0, got -1"),
     (["trainer.num_envs=4", "algo.start_group=8"], "algo.start_group must be >= 2 and a divisor of trainer.num_envs"),
+    (["algo.compile=false"], "algo.compile is now algo.backend (auto, fused, compiled or torchrl)"),  # renamed keys
+    (["trainer.teacher=rvo"], "trainer.teacher is now flight.teacher"),
+    (["adversary_algo.teacher_weight=1"], "adversary_algo.teacher_weight is now flight.adversary_algo.teacher_weight"),
 ]
 
 

@@ -16,6 +16,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from .checkpoint import FLIGHT_KEYS
 from .cli import fail
 from .config import CONF, ConfigError, adapt_defaults, register_configs, validate
 
@@ -137,21 +138,21 @@ def main(cfg: DictConfig) -> None:
 
 
 GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")
-RENAMED = {**{f"{side}.{k}": f"{side}.backend" for side in ("algo", "adversary_algo") for k in ("fused", "compile")},
-           **{f"trainer.{k}": f"flight.{k}" for k in ("teacher", "teacher_label", "teacher_envs", "teacher_margin",
-                                                      "teacher_horizon", "intervention_cost", "near_miss_priority")},
-           **{f"{side}.{k}": f"flight.{side}.{k}" for side in ("algo", "adversary_algo")
-              for k in ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}}
+SIDES = ("algo", "adversary_algo")
+RENAMED = {**{f"{side}.{k}": f"{side}.backend" for side in SIDES for k in ("fused", "compile")},
+           **{f"trainer.{k}": f"flight.{k}" for k in FLIGHT_KEYS["trainer"]},
+           **{f"{side}.{k}": f"flight.{side}.{k}" for side in SIDES for k in FLIGHT_KEYS["algo"]}}
 """Keys of earlier releases and where they live now (a stored checkpoint's config is upgraded on load)."""
 
 
 def check_choices(argv: list[str]) -> None:
     """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra's refusal is
     several lines and lists the ``base_*`` schemas as choices)."""
-    plain = [(k, v) for k, sep, v in (a.lstrip("+").partition("=") for a in argv)
+    parts = [a.lstrip("+").partition("=") for a in argv]
+    plain = [(k, v) for k, sep, v in parts
              if sep and v.replace("_", "").replace("-", "").replace(",", "").isalnum()]  # else Hydra decides
     picked = {k: v for k, v in plain if k in GROUPS}
-    for key in (a.lstrip("+").partition("=")[0] for a in argv):
+    for key, _, _ in parts:
         if key in RENAMED:
             raise ConfigError(f"{key} is now {RENAMED[key]}" + (" (auto, fused, compiled or torchrl)"
                                                               if key.endswith(("fused", "compile")) else ""))

@@ -20,17 +20,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parents[1]
+from common import HERE, bench
 
-
-def ratio_stats(new: list[float], old: list[float]) -> tuple[float, float, float]:
-    """(median, lower quartile, upper quartile) of the per-round ratios new / old (``statistics.quantiles``,
-    inclusive: linear between the sorted ratios)."""
-    r = [n / o for n, o in zip(new, old)]
-    if len(r) < 2:
-        return r[0], r[0], r[0]
-    q1, med, q3 = statistics.quantiles(r, n=4, method="inclusive")
-    return med, q1, q3
+ratio_stats = bench.paired  # the median and quartiles of per-round ratios, as bench env reports its blocks
 
 
 def run(cmd: list[str], env: dict[str, str]) -> dict[str, float]:

@@ -6,6 +6,8 @@ import math
 
 import torch
 
+from smaddpg_trl.bench import clustered_points  # the benchmark's crowded layout
+
 
 def actions_for(env, agent_action: torch.Tensor, target: torch.Tensor | None = None):
     """An input TensorDict with the given ("agents","action") and random actions for other groups."""
@@ -68,15 +70,6 @@ def far_obstacles(env):
 
 GEOMETRY = ("real_collision", "collision_uav", "collision_obstacle", "pseudo_collision", "out_of_range", "neighbours")
 """The world's geometry outputs two neighbour searches are compared on (with `outputs`' extra entries)."""
-
-
-def clustered_points(w, gen: torch.Generator) -> torch.Tensor:
-    """Positions [3, E, B] of every body of every env in one of three tight balls (centres uniform in the arena, 4 m
-    spread): a crowded layout."""
-    lo, span = (w.center - w.half).view(3, 1, 1), (2 * w.half).view(3, 1, 1)
-    c = lo + span * torch.rand(3, 3, w.B, generator=gen)  # three centres per env
-    pick = torch.randint(0, 3, (w.E, w.B), generator=gen)
-    return torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1)) + 4.0 * torch.randn(w.p.shape, generator=gen)
 
 
 def layout(w, kind: str, gen: torch.Generator) -> None:

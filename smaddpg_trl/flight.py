@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import torch
 
 from .cli import Choice
+from .modules.fused import masked_mean
 
 TeacherKind = Choice("TeacherKind", {"none": "none", "rvo": "rvo"})
 Label = Choice("Label", {k: k for k in ("greedy", "executed", "goal", "return")})
@@ -97,5 +98,5 @@ def imitation_loss(actor, batch, group: str, im: Imitation) -> torch.Tensor:
     if c != 1:  # select, not multiply: a padded slot may hold non-finite values
         w = torch.where(mask, torch.where(batch.get((group, "teacher_intervened")), c, 1.0), 0.0)
         return torch.where(mask, err * w, 0.0).sum() / w.sum().clamp_min(1e-12)
-    return torch.where(mask, err, torch.zeros((), dtype=err.dtype, device=err.device)).sum() / mask.sum().clamp_min(1)
+    return masked_mean(err, mask)
 

@@ -16,9 +16,9 @@ import smaddpg_trl
 ROOT = Path(smaddpg_trl.__file__).parent
 
 LAYERS = [
-    ("utilities", {"cli", "stats", "metrics", "assignment", "schedule", "flight"}),
+    ("utilities", {"cli", "stats", "metrics", "assignment", "schedule"}),
     ("world", {"envs"}),
-    ("modules", {"modules", "buffers"}),
+    ("modules", {"modules", "buffers", "flight"}),
     ("algos", {"algos"}),
     ("loop", {"config", "checkpoint", "loop"}),
     ("policies", {"policy", "scripted"}),

@@ -26,7 +26,7 @@ from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
 
 Rank = Choice("Rank", "raw relative")
 Credit = Choice("Credit", "slot episode")
-Memory = Choice("Memory", "best recent")
+Memory = Choice("Memory", " ".join(EliteEpisodeBuffer.MODES))  # the elite memory's own modes
 GlobalLoss = Choice("GlobalLoss", "mle reinforce")
 
 

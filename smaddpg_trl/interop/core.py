@@ -24,6 +24,8 @@ class SingleWorld:
         self.groups = self.env.groups
         self.n_landmarks = self.env.world.L
         self.max_steps = self.env.cfg.max_steps
+        rates = [k.name for k in self.env.scenario.info_keys if k.rate]  # declared beside success (adv_success)
+        self.info_keys = ("success", *rates, "collisions")
         self.td: TensorDict | None = None
         self.record, self.frames = record, []  # record: keep the episode's frames for render_rgb
 
@@ -50,8 +52,7 @@ class SingleWorld:
         self.td = nxt.exclude(*[(g.name, "action") for g in self.groups], (self.lead, "target"))
         self._record(nxt)
         rewards = {g.name: nxt.get((g.name, "reward"))[0, :, 0].cpu().numpy() for g in self.groups}
-        rates = [k.name for k in self.env.scenario.info_keys if k.rate]  # declared beside success (adv_success)
-        info = {k: float(nxt.get(k)[0, 0]) for k in ("success", *rates, "collisions")}
+        info = {k: float(nxt.get(k)[0, 0]) for k in self.info_keys}
         return self.observations(nxt), rewards, bool(nxt.get("done")[0, 0]), info
 
     def obs_size(self, group) -> int:

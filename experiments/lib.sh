@@ -2,11 +2,14 @@
 #
 # A run trains into $OUT/<artefact>/<row>/seed<S> (skipped once it has eval.json) and its record -- config.yaml,
 # metrics.csv, eval*.json, command.txt (commit, then the overrides) -- is copied to $RESULTS/<artefact>/<row>/seed<S>.
+# Every trained run is evaluated twice: eval.json on seed 12345 (training's own evaluation, the seed the recipes
+# were chosen on) and eval_heldout.json on $EVAL_SEED (4242), a seed no recipe was chosen on: the headline figure.
 # Full: SEEDS="0 1 2", the committed budgets, records in experiments/results/.
 # QUICK=1: seed 0, $QUICK_EPISODES episodes (640), 100 evaluation episodes, everything under outputs/quick/
 # (the committed records are left alone). Every run: one thread (two side by side fit 2 cores), no progress bar.
 set -euo pipefail
 PY=${PY:-python}
+EVAL_SEED=${EVAL_SEED:-4242}
 if [ "${QUICK:-0}" = 1 ]; then
   SEEDS=${SEEDS:-0}
   OUT=${OUT:-outputs/quick}
@@ -40,6 +43,8 @@ train() {
   local d=$OUT/$row/seed$s
   [ -f "$d/eval.json" ] || $PY -m smaddpg_trl.train "${args[@]}" seed="$s" $BUDGET trainer.threads=1 \
     trainer.progress=false hydra.run.dir="$d"
+  [ -f "$d/eval_heldout.json" ] || $PY -m smaddpg_trl.evaluate run_dir="$d" episodes=$EPISODES seed="$EVAL_SEED" \
+    out=eval_heldout.json | tail -n 1
   record "$d" "$RESULTS/$row/seed$s" "${args[*]} seed=$s $BUDGET"
 }
 

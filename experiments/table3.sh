@@ -1,29 +1,34 @@
 #!/usr/bin/env bash
-# Paper Table 3, physical deception: SMADDPG and DDPG cooperators, each against a DDPG and a SMADDPG adversary
-# trained in the same run, at N = 6 and 12; the cross-play of SMADDPG's cooperators against the adversary trained
-# against DDPG cooperators (it learned to follow them); the same four pairings with eq. 18's arrival term in the task
-# reward (N = 6); and what the reward makes optimal for scripted policies (rewards.md).
+# Paper Table 3, physical deception, on the default task reward (MPE's distance terms + eq. 18's arrival term, the
+# same for every algorithm and side): SMADDPG and DDPG cooperators, each against a DDPG and a SMADDPG adversary
+# trained in the same run, at N = 6 and 12; SMADDPG's cooperators against the adversary trained in the DDPG-vs-DDPG
+# run (cross-play); the same four pairings on MPE's distance-only reward (scenario=deception_mpe, N = 6, its own
+# table); and what the reward makes optimal for scripted policies (rewards.md).
 #   bash experiments/table3.sh          (QUICK=1: seed 0, a short budget, under outputs/quick/)
+#   ROWS=n6 bash experiments/table3.sh  (only N = 6 of the default-reward table)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
-  for n in 6 12; do
+  for n in ${ROWS:-6 12}; do
+    n=${n#n}
     for a in smaddpg ddpg; do
       for b in ddpg smaddpg; do
         train table3/n${n}_${a}_vs_${b} $s scenario=deception scenario.n_agents=$n algo=$a adversary_algo=$b
       done
     done
-    evaluate table3/n${n}_smaddpg_vs_ddpg $s eval_vs_ddpg_adversary.json \
-      adversary=$OUT/table3/n${n}_ddpg_vs_ddpg/seed$s
-  done
-  for a in smaddpg ddpg; do
-    for b in ddpg smaddpg; do
-      train table3/n6_${a}_vs_${b}_arrival $s scenario=deception algo=$a adversary_algo=$b \
-        +scenario.world.arrival_reward=true
+    for ev in eval_vs_ddpg_adversary.json:12345 eval_vs_ddpg_adversary_heldout.json:$EVAL_SEED; do
+      evaluate table3/n${n}_smaddpg_vs_ddpg $s ${ev%:*} seed=${ev#*:} adversary=$OUT/table3/n${n}_ddpg_vs_ddpg/seed$s
     done
   done
-  evaluate table3/n6_smaddpg_vs_ddpg_arrival $s eval_vs_ddpg_adversary.json \
-    adversary=$OUT/table3/n6_ddpg_vs_ddpg_arrival/seed$s
+done
+[ -n "${ROWS:-}" ] && exit 0
+for s in $SEEDS; do
+  for a in smaddpg ddpg; do
+    for b in ddpg smaddpg; do
+      train table3_mpe/n6_${a}_vs_${b} $s scenario=deception_mpe algo=$a adversary_algo=$b
+    done
+  done
 done
 mkdir -p "$RESULTS/table3"
 $PY experiments/rewards.py --episodes "$([ "${QUICK:-0}" = 1 ] && echo 32 || echo 256)" > "$RESULTS/table3/rewards.md"
 $PY experiments/table.py "$RESULTS/table3"
+$PY experiments/table.py "$RESULTS/table3_mpe"

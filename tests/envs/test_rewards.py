@@ -144,10 +144,13 @@ def test_deception_adversary_contacts_add_eq17s_real_contact_term_to_the_adversa
     assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100, abs=1e-4)
 
 
-def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form():
-    """``arrival_reward=true``: the adversary gets −d/100 + 30 inside r_uav + r_aim of the goal; the cooperators
-    (d_adv − min d_coop)/100 + 30 while one of them is inside, − 30 while the adversary is."""
-    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=True)
+@pytest.mark.parametrize("kw", [{}, {"arrival_reward": True}, {"arrival_reward": False}])
+def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form(kw):
+    """``arrival_reward`` (default true): the adversary gets −d/100 + 30 inside r_uav + r_aim of the goal; the
+    cooperators (d_adv − min d_coop)/100 + 30 while one of them is inside, − 30 while the adversary is. False:
+    MPE's distance terms alone."""
+    env = make_env("deception", num_envs=1, n_agents=2, max_agents=2, seed=0, **kw)
+    r_a = 30.0 if kw.get("arrival_reward", True) else 0.0
     env.reset()
     env.state["goal"] = T([1])
     lms = T([[[-80.0, -80.0, 150.0], [40.0, 70.0, 150.0]]])
@@ -158,7 +161,7 @@ def test_deception_arrival_reward_is_eq18_in_mpe_zero_sum_form():
     for (x1, y1), (xa, ya), d_coop, d_adv in cases:
         out = place(env, agents=T([[[0.0, 0.0, 150.0], [x1, y1, 150.0]]]), adversary=T([[[xa, ya, 150.0]]]),
                     landmarks=lms, obstacles=far_obstacles(env))
-        coop_in, adv_in = 30.0 * (d_coop <= env.cfg.d_aim), 30.0 * (d_adv <= env.cfg.d_aim)
+        coop_in, adv_in = r_a * (d_coop <= env.cfg.d_aim), r_a * (d_adv <= env.cfg.d_aim)
         assert out["agents", "reward"][0, :, 0].tolist() == pytest.approx(
             [(d_adv - d_coop) / 100 + coop_in - adv_in] * 2, abs=1e-4)
         assert out["adversary", "reward"][0, 0, 0].item() == pytest.approx(-d_adv / 100 + adv_in, abs=1e-4)
@@ -223,10 +226,12 @@ def test_communication_rewards_and_speaker_observation():
     assert out["speaker", "observation"][0, 0].tolist() == [0, 0, 1, 1, 1, 0, 0, 1, 0, 0, 0, 0]
 
 
-def test_communication_arrival_reward_adds_eq18_inside_the_radius():
-    """``arrival_reward=true``: the listener's task term is −d/100 + 30 inside r_uav + r_aim, −d/100 outside;
-    the speaker gets the listeners' mean of that."""
-    env = make_env("communication", num_envs=1, n_agents=2, max_agents=2, seed=0, arrival_reward=True)
+@pytest.mark.parametrize("kw", [{}, {"arrival_reward": True}, {"arrival_reward": False}])
+def test_communication_arrival_reward_adds_eq18_inside_the_radius(kw):
+    """``arrival_reward`` (default true): the listener's task term is −d/100 + 30 inside r_uav + r_aim, −d/100
+    outside (false: −d/100 alone); the speaker gets the listeners' mean of that."""
+    env = make_env("communication", num_envs=1, n_agents=2, max_agents=2, seed=0, **kw)
+    r_a = 30.0 if kw.get("arrival_reward", True) else 0.0
     env.reset()
     env.state["goal"] = T([[0], [1]])
     d_in = env.cfg.d_aim - 1.0
@@ -234,7 +239,7 @@ def test_communication_arrival_reward_adds_eq18_inside_the_radius():
                 landmarks=T([[[-60.0, 0.0, 150.0], [0.0, -60.0, 150.0], [60.0, 0.0, 150.0]]]),
                 obstacles=far_obstacles(env))
     r = out["agents", "reward"][0, :, 0].tolist()
-    assert r == pytest.approx([-d_in / 100 + 30.0, -110.0 / 100], abs=1e-4)
+    assert r == pytest.approx([-d_in / 100 + r_a, -110.0 / 100], abs=1e-4)
     assert out["speaker", "reward"].item() == pytest.approx((r[0] + r[1]) / 2, abs=1e-4)
     # listener 0 ends nearest its own goal; listener 1 (goal at 110 m) is 78 m from the two others
     assert out["goal_nearest"].item() == pytest.approx(0.5)

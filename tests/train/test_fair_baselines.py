@@ -287,3 +287,16 @@ def test_maddpg_default_critic_is_agent_centric_and_each_slot_sees_its_own_agent
         torch.testing.assert_close(x[:, i, :start], own[:, order].flatten(1))
         torch.testing.assert_close(x[:, i, start : start + 3 * sp.shape[-1]], sp[:, order].flatten(1))
     assert x[:, 1, :per].equal(own[:, 1])
+
+
+@pytest.mark.parametrize("scenario", ["deception", "communication"])
+@pytest.mark.parametrize("algo", ["smaddpg", "maddpg", "ddpg"])
+def test_every_algorithm_learns_the_task_reward_with_the_arrival_term_by_default(scenario, algo):
+    """One task reward for every algorithm and side: eq. 18's r_a is on by default; ``scenario=<name>_mpe`` is MPE's
+    distance-only form for all of them."""
+    from smaddpg_trl.policy import make_run_env
+
+    for preset, arrival in ((scenario, True), (f"{scenario}_mpe", False)):
+        c = cfg(f"scenario={preset}", f"algo={algo}")
+        assert c.scenario.name == scenario
+        assert make_run_env(c, 1, 6).scenario.params["arrival_reward"] is arrival

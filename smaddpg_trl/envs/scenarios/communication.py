@@ -3,8 +3,8 @@
 A body-less speaker sees every listener's goal colour and sends each a ``message_dim`` message; the listeners
 (``agents``) see every landmark's position and colour and their message, not their goal. A listener's reward is
 −d(listener, goal) / distance_scale (linear, not MPE's square), without safety terms as in MPE (``safety_terms``
-adds them); the speaker gets the listeners' mean. ``arrival_reward=true`` adds eq. 18's r_a inside the arrival
-radius. ``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the
+adds them), plus eq. 18's r_a inside the arrival radius (``arrival_reward``, default true, for every algorithm;
+false: MPE's distance-only form, ``scenario=communication_mpe``); the speaker gets the listeners' mean. ``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the
 same information, credit per channel. Success: the fraction of listeners within r_uav + r_aim of their goal.
 """
 
@@ -24,7 +24,7 @@ class Communication(Scenario):
     info_keys = (InfoKey("goal_dist"),  # m: the listeners' mean distance to their own goals
                  InfoKey("goal_nearest", log=False))  # the listener is nearest its own goal
     global_context = "speaker"  # SMADDPG's global network reads the speaker's per-listener slots too
-    extra_defaults = {"n_landmarks": 3, "message_dim": 3, "arrival_reward": False, "speaker_per_listener": False}
+    extra_defaults = {"n_landmarks": 3, "message_dim": 3, "arrival_reward": True, "speaker_per_listener": False}
 
     def __init__(self, cfg, max_agents):
         super().__init__(cfg, max_agents)

@@ -1,12 +1,13 @@
 """`deception` — physical deception (MPE ``simple_adversary``) in 3D, scaled to N cooperators.
 
-N cooperators (``agents``) and N landmarks, one the goal; one ``adversary`` that does not know which. As in MPE
-the cooperators share −min_i d(i, goal) + d(adv, goal) and the adversary gets −d(adv, goal) (distances /
-distance_scale, linear), with no safety terms by default: the 16 m pseudo-collision zone is wider than the 10 m
-arrival radius, so they would make staying away from the goal reward-optimal. The adversary sees every
-cooperator and landmark as sets (``uav_set``, ``landmark_set``) through a set network, so it runs at any N.
-``arrival_reward=true`` adds eq. 18's r_a in zero-sum form (committing to a landmark then pays; under −d alone
-the adversary hovers between landmarks). Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the
+N cooperators (``agents``) and N landmarks, one the goal; one ``adversary`` that does not know which. The task
+reward, the same for every algorithm and side: MPE's distance terms (the cooperators share −min_i d(i, goal) +
+d(adv, goal), the adversary gets −d(adv, goal); distances / distance_scale, linear) plus eq. 18's arrival term
+r_a in zero-sum form (``arrival_reward``, default true: the paper's eq. 20 has it, and committing to a landmark
+then pays). ``arrival_reward=false`` is MPE's distance-only form (``scenario=deception_mpe``). No safety terms by
+default: the 16 m pseudo-collision zone is wider than the 10 m arrival radius, so they would make staying away
+from the goal reward-optimal. The adversary sees every cooperator and landmark as sets (``uav_set``,
+``landmark_set``) through a set network, so it runs at any N. Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the
 adversary within it.
 """
 
@@ -26,7 +27,7 @@ class Deception(Scenario):
                  InfoKey("adv_goal_dist"))  # m: the adversary's
     shared_reward = ("agents",)  # the cooperators' task reward is one team number
     hidden_flags = {"adversary": ("is_goal",)}
-    extra_defaults = {"arrival_reward": False}
+    extra_defaults = {"arrival_reward": True}
 
     def groups(self) -> list[Group]:
         M = self.M

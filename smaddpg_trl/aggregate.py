@@ -14,7 +14,7 @@ import csv
 import json
 import math
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from .cli import parse_kv, require, run_cli
@@ -35,7 +35,6 @@ def tabled() -> dict[str, str | None]:
 
 @dataclass
 class Run:
-    path: Path
     overrides: list[str]  # those that define a configuration
     seed: int
     metrics: dict[str, list[float]]
@@ -50,16 +49,6 @@ class Run:
             return None
         k = max(1, math.ceil(len(col) * tail))
         return sum(col[-k:]) / k
-
-
-@dataclass
-class Group:
-    label: str
-    runs: list[Run] = field(default_factory=list)
-
-    @property
-    def source(self) -> str:
-        return "eval" if all(r.eval is not None for r in self.runs) else "train"
 
 
 def _job(job: Path) -> tuple[list[str], int]:
@@ -86,20 +75,20 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
         ov, seed = _job(job)
         keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
         ev = job / "eval.json"
-        runs.append(Run(job, keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None))
+        runs.append(Run(keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None))
     return runs, skipped
 
 
-def table(groups: list[Group], tail: float) -> tuple[list[str], list[dict]]:
+def table(groups: dict[str, list[Run]], tail: float) -> tuple[list[str], list[dict]]:
+    """Keys and rows of the table: a row per configuration (label -> its runs)."""
     rates = tabled()
-    keys = [k for k in rates if any(r.final(k, tail) is not None for g in groups for r in g.runs)]
+    keys = [k for k in rates if any(r.final(k, tail) is not None for runs in groups.values() for r in runs)]
     rows = []
-    for g in groups:
-        row = {"configuration": g.label, "seeds": " ".join(str(r.seed) for r in sorted(g.runs, key=lambda r: r.seed)),
-               "n": len(g.runs), "source": g.source}
+    for label, runs in groups.items():
+        row = {"configuration": label, "seeds": " ".join(str(r.seed) for r in sorted(runs, key=lambda r: r.seed)),
+               "n": len(runs), "source": "eval" if all(r.eval is not None for r in runs) else "train"}
         for k in keys:
-            xs = [r.final(k, tail) for r in g.runs]
-            xs = [x for x in xs if x is not None]
+            xs = [x for x in (r.final(k, tail) for r in runs) if x is not None]
             m, h = mean_ci(xs) if xs else (float("nan"), float("nan"))
             row[k], row[f"{k}_ci95"] = m, h
             row[f"{k}_lo"], row[f"{k}_hi"] = bounds(m, h, rate=rates[k] is not None)
@@ -127,7 +116,7 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
                                 "d.o.f.): ± half-width, for rates [low, high] clipped to [0, 100] %\n")
 
 
-def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
+def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,15 +124,15 @@ def plot(groups: list[Group], metric: str, out: Path) -> Path | None:
     import numpy as np
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, g in enumerate(groups):
-        curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in g.runs
+    for i, (label, runs) in enumerate(groups.items()):
+        curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in runs
                   if metric in r.metrics]
         if not curves:
             continue
         grid = min(curves, key=lambda c: c[0][-1])[0]  # the shortest run's episodes (jobs may still run)
         ys = np.stack([np.interp(grid, e, y) for e, y in curves])
         colour = f"C{i % 10}"
-        ax.plot(grid, ys.mean(0), color=colour, lw=1.6, label=f"{g.label} ({len(curves)} seeds)")
+        ax.plot(grid, ys.mean(0), color=colour, lw=1.6, label=f"{label} ({len(curves)} seeds)")
         if len(curves) > 1:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
     if not ax.lines:
@@ -164,11 +153,10 @@ def aggregate(root: Path, metric: str = "success", out: Path | None = None, tail
     runs, skipped = find_runs(root)
     require(bool(runs), f"no runs under {str(root)!r} (no job directory with a metrics.csv that has rows)")
     common = set.intersection(*(set(r.overrides) for r in runs))  # shared by every job: shown once, below
-    by_label: dict[str, Group] = {}
+    groups: dict[str, list[Run]] = {}
     for r in runs:
-        label = " ".join(o for o in r.overrides if o not in common) or "(one configuration)"
-        by_label.setdefault(label, Group(label)).runs.append(r)
-    groups = sorted(by_label.values(), key=lambda g: g.label)
+        groups.setdefault(" ".join(o for o in r.overrides if o not in common) or "(one configuration)", []).append(r)
+    groups = dict(sorted(groups.items()))
     require(any(metric in r.metrics for r in runs),
             f"metric must be a metrics.csv column; {metric!r} is not one of {sorted(runs[0].metrics)}")
     keys, rows = table(groups, tail)

@@ -9,10 +9,6 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 
-def _cost(uav: torch.Tensor, lm: torch.Tensor) -> np.ndarray:
-    return torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
-
-
 def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64); uav [B, M, 3], lm [B, L, 3]."""
     goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
@@ -23,7 +19,8 @@ def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, 
 def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
                      lm_mask: torch.Tensor) -> torch.Tensor:
     """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
-    cost, um, lmm = _cost(uav, lm), uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
+    cost = torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
+    um, lmm = uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
     out = np.zeros(len(cost))
     for b in range(len(cost)):  # a few dozen small matrices, once per round: scipy's C solver per env
         c = cost[b][um[b]][:, lmm[b]]

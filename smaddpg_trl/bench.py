@@ -13,6 +13,7 @@ buffers full. Comparisons with VMAS, BenchMARL or another checkout are in the re
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import resource
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 
@@ -38,8 +40,8 @@ def threads() -> int:
 
 
 def train_config(overrides: list[str]):
-    """The composed training config with ``overrides``. This module imports smaddpg_trl only inside its functions,
-    so that ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
+    """The composed training config. This module imports smaddpg_trl only inside its functions, so that
+    ``benchmarks/`` can load it by path and measure another checkout's package with the same code."""
     from hydra import compose, initialize_config_dir
 
     import smaddpg_trl
@@ -119,11 +121,8 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
 
 
 def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
-    """Median and quartiles (``statistics.quantiles``, inclusive) of the block-by-block ratios new / old."""
-    r = [n / o for n, o in zip(new, old)]
-    if len(r) < 2:
-        return r[0], r[0], r[0]
-    q1, med, q3 = statistics.quantiles(r, n=4, method="inclusive")
+    """Median and quartiles (linear interpolation) of the block-by-block ratios new / old."""
+    q1, med, q3 = np.percentile([n / o for n, o in zip(new, old)], [25, 50, 75]).tolist()
     return med, q1, q3
 
 
@@ -174,19 +173,6 @@ def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: 
     return rows
 
 
-def device_unavailable(device: str) -> str | None:
-    """Why ``device`` cannot run the world here (None where it can), naming the allowed values."""
-    from smaddpg_trl.envs import available_devices, device_problem
-
-    try:
-        torch.device(device)
-    except (RuntimeError, ValueError):
-        return f"{device!r} is not a device name; allowed here: {available_devices()}"
-    if device_problem(device) is None:
-        return None
-    return f"{device!r} is not available; allowed here: {available_devices()}"
-
-
 def device_label(device: str) -> str:
     """The machine a table was measured on: threads and CPU, or the GPU's name."""
     if torch.device(device).type == "cuda":
@@ -199,18 +185,18 @@ def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None
     print(f"# env.step throughput — {time.strftime('%Y-%m-%d')}, {device_label(device)}, torch {torch.__version__}")
     print(f"\n| scenario | B | N | agents | compiled | ms/step | agent-steps/s | {mem} | first 3 steps, s |")
     print("|---|---:|---:|---:|:---:|---:|---:|---:|---:|")
-    for s in ("planning", "deception", "communication"):
-        for b in (64, 1024):
-            for n in (6,) if quick else (6, 12):
-                for c in modes if b >= 1024 else (False,):  # compiling pays at a large batch only
-                    cmd = [sys.executable, "-m", "smaddpg_trl.bench", "_one", s, str(b), str(n), str(int(c)), device]
-                    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
-                    if out.returncode:
-                        raise RuntimeError(f"benchmark subprocess failed: {' '.join(cmd)}\n{out.stderr[-2000:]}")
-                    r = json.loads(out.stdout.strip().splitlines()[-1])
-                    rate = f"{r['rate'] / 1e6:.2f}M" if r["rate"] >= 1e6 else f"{r['rate'] / 1e3:.0f}k"
-                    print(f"| {s} | {b} | {n} | {r['agents']} | {'yes' if c else 'no'} | {r['step_ms']:.2f} | {rate} "
-                          f"| {r['peak_mb']:.0f} | {r['warmup_s']:.1f} |", flush=True)
+    sizes = itertools.product(("planning", "deception", "communication"), (64, 1024), (6,) if quick else (6, 12))
+    for s, b, n in sizes:
+        for c in modes if b >= 1024 else (False,):  # compiling pays at a large batch only
+            call = f"measure_env({s!r}, {b}, {n}, {c}, device={device!r})"  # each in its own process
+            cmd = [sys.executable, "-c", f"import json, smaddpg_trl.bench as m; print(json.dumps(m.{call}))"]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if out.returncode:
+                raise RuntimeError(f"benchmark subprocess failed: {call}\n{out.stderr[-2000:]}")
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            rate = f"{r['rate'] / 1e6:.2f}M" if r["rate"] >= 1e6 else f"{r['rate'] / 1e3:.0f}k"
+            print(f"| {s} | {b} | {n} | {r['agents']} | {'yes' if c else 'no'} | {r['step_ms']:.2f} | {rate} "
+                  f"| {r['peak_mb']:.0f} | {r['warmup_s']:.1f} |", flush=True)
     env_ratio((24,) if quick else (48,), modes, device=device)
 
 
@@ -225,17 +211,15 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tup
           f"every learner, {threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
           f"over {rounds} alternations")
     tmp, trainers, warm = tempfile.mkdtemp(), {}, {}
-    for algo in algos:
-        for n in scales:
-            for comp in env_modes:
-                cfg = train_config([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
-                                    "trainer.progress=false", "trainer.warmup_frames=2048",
-                                    f"trainer.compile_env={str(comp).lower()}"])
-                trainers[algo, n, comp] = tr = Trainer(cfg, tmp)
-                t = time.perf_counter()
-                tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
-                tr.run_round()  # the adversary's first targets: the env's last graph
-                warm[algo, n, comp] = time.perf_counter() - t
+    for algo, n, comp in itertools.product(algos, scales, env_modes):
+        cfg = train_config([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+                            "trainer.progress=false", "trainer.warmup_frames=2048",
+                            f"trainer.compile_env={str(comp).lower()}"])
+        trainers[algo, n, comp] = tr = Trainer(cfg, tmp)
+        t = time.perf_counter()
+        tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
+        tr.run_round()  # the adversary's first targets: the env's last graph
+        warm[algo, n, comp] = time.perf_counter() - t
     fps, ups, sections = ({k: [] for k in trainers} for _ in range(3))
     for _ in range(rounds):
         for k, tr in trainers.items():
@@ -301,11 +285,6 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] == "_one":  # one `measure_env` configuration, in its own process
-        s, b, n, c, dev = argv[1], int(argv[2]), int(argv[3]), bool(int(argv[4])), argv[5]
-        print(json.dumps(measure_env(s, b, n, c, device=dev)))
-        return 0
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("what", choices=["env", "train", "checkpoint"], help="what to measure")
@@ -322,9 +301,10 @@ def main(argv: list[str] | None = None) -> int:
     if not scales or len(scales) != len(a.scales.split(",")):
         p.error(f"--scales takes comma-separated integers, got {a.scales!r}")
     if a.what == "env":
-        why = device_unavailable(a.device)
-        if why:
-            p.error(f"--device: {why}")
+        from smaddpg_trl.envs import available_devices, device_problem
+
+        if device_problem(a.device):
+            p.error(f"--device: {a.device!r} is not a usable device; allowed here: {available_devices()}")
         bench_env(a.quick, modes or (False, True), a.device)
     elif a.what == "train":
         from smaddpg_trl.algos import ALGOS

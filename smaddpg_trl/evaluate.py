@@ -1,23 +1,23 @@
 """``python -m smaddpg_trl.evaluate run_dir=<dir> [episodes=1000] [n_agents=K] [adversary=<run_dir>] [seed=S]``
 
 Runs a trained run's greedy policies on fresh episodes and prints one JSON object, also written to
-``<run_dir>/eval.json`` (``out=<name>.json`` for another name): each per-episode metric (`metrics.eval_columns`)
-with its 95% interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum
-(``assign_ratio``, beside ``nearest_ratio`` and ``random_ratio``); where the task defines the right pick, its
-rate (``assign_acc``, ``adv_assign_acc``). ``adversary=<run_dir>`` pits the cooperators against another run's
-adversary (cross-play). ``safety_filter=rvo`` passes their commands through `SafetyFilter` (its cost:
-``filter_ms_per_step``); ``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. Both need
-``out=<name>.json``.
+``<run_dir>/eval.json`` (or ``out=<name>.json``): each per-episode metric (`metrics.eval_columns`) with its 95%
+interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
+beside ``nearest_ratio`` and ``random_ratio``); where the task defines the right pick, its rate (``assign_acc``,
+``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
+passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
+``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world; both need ``out=<name>.json``.
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
-out=<path>.json`` runs the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its
-decision time per env step (``ms_per_step``).
+out=<path>.json``: the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its decision
+time per env step (``ms_per_step``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 
 from .cli import UserError, parse_kv, parse_world, require, run_cli
@@ -29,14 +29,6 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, ""), "safety_filter": (str, "none"),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
-
-
-def load_trained(run_dir: Path, num_envs: int, seed: int, n_agents: int = 0, adversary: str = "",
-                 checkpoint: str = "last", device: str = "cpu", world: dict | None = None):
-    """`Policy.load`: (policy, n_agents to evaluate at, adversary description or None)."""
-    from .policy import Policy
-
-    return Policy.load(run_dir, num_envs, seed, n_agents, adversary, checkpoint, device, world)
 
 
 def measure(ev, n: int, episodes: int, B: int, seed: int) -> dict:
@@ -63,8 +55,10 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
              world: dict | None = None, rvo: dict | None = None) -> dict:
     """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (``rvo``: its ``margin`` /
     ``horizon``); ``world``: overrides of the run's world."""
+    from .policy import Policy
+
     B = max(1, min(num_envs, episodes))
-    ev, n, adv_from = load_trained(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
+    ev, n, adv_from = Policy.load(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     if safety_filter == "rvo":
         from .scripted import SafetyFilter
 
@@ -93,8 +87,6 @@ class ScriptedRunner:
         self.scripted, self.env, self.seconds, self.calls = scripted, scripted.env, 0.0, 0
 
     def act(self, td, t: int, targets, explore: bool):
-        import time
-
         t0 = time.perf_counter()
         td = self.scripted(td)
         self.seconds += time.perf_counter() - t0
@@ -157,25 +149,20 @@ def assignment_columns(ev, r: dict, gen) -> dict:
     return out
 
 
-def save(out: dict, path: Path) -> Path:
-    """Write an `evaluate` result as ``eval.json``."""
-    path.write_text(json.dumps(out, indent=2) + "\n")
-    return path
-
-
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
     require(a["policy"] in ("trained", "scripted"), "policy must be 'trained' (a run_dir's networks) or 'scripted' "
             f"(the classical baseline), got {a['policy']!r}")
     require(a["episodes"] >= 1, f"episodes must be >= 1, got {a['episodes']}")
-    out, path = (main_scripted if a["policy"] == "scripted" else main_trained)(a)
+    run = main_scripted if a["policy"] == "scripted" else main_trained
+    out, path = run(a, rvo_options(a), parse_world(a["world"]))
     path.parent.mkdir(parents=True, exist_ok=True)
-    save(out, path)
+    path.write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out))
     return 0
 
 
-def main_trained(a: dict) -> tuple[dict, Path]:
+def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
     require(bool(a["run_dir"]), "run_dir=<a training run directory> is required")
     run_dir = Path(a["run_dir"])
     require(run_dir.is_dir(), f"run_dir {a['run_dir']!r} is not a directory")
@@ -185,10 +172,8 @@ def main_trained(a: dict) -> tuple[dict, Path]:
     require(a["safety_filter"] in ("none", "rvo"), f"safety_filter must be 'none' or 'rvo', got {a['safety_filter']!r}")
     require(a["safety_filter"] == "none" or a["out"] != "eval.json", "safety_filter=rvo needs out=<name>.json other "
             "than eval.json (the policy alone's result stays there; the filtered one is reported apart)")
-    rvo = rvo_options(a)
     require(not rvo or a["safety_filter"] != "none",
             "rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
-    world = parse_world(a["world"])
     require(not world or a["out"] != "eval.json",
             "world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
@@ -204,7 +189,7 @@ def rvo_options(a: dict) -> dict:
     return out
 
 
-def main_scripted(a: dict) -> tuple[dict, Path]:
+def main_scripted(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
     from .envs.scenarios import SCENARIOS
     from .scripted import ScriptedPolicy
 
@@ -220,9 +205,7 @@ def main_scripted(a: dict) -> tuple[dict, Path]:
             f"policy=scripted needs out=<path>.json (where to write the result), got {a['out']!r}")
     path = Path(a["out"])
     require(not path.exists(), f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
-    rvo = rvo_options(a)
     require(not rvo or a["avoid"] == "rvo", "rvo_margin= / rvo_horizon= tune avoid=rvo, not avoid=" + a["avoid"])
-    world = parse_world(a["world"])
     try:
         out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],
                                 world, rvo)

@@ -33,10 +33,6 @@ def eval_columns(info_keys) -> list[str]:
             *(k.name for k in info_keys if not k.rate)]
 
 
-TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)
-"""Columns that measure the machine, not the run."""
-
-
 class MetricsWriter:
     """Appends rows to ``metrics.csv``; the columns are fixed by the first row (missing values stay empty)."""
 
@@ -75,11 +71,7 @@ class MetricsWriter:
 
 
 def _fmt(v):
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return v
+    return "" if v is None else f"{v:.6g}" if isinstance(v, float) else v
 
 
 def read_metrics(path: Path) -> dict[str, list[float]]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import parse_kv, run_cli
+from .cli import parse_kv, require, run_cli
 
 AGENT_COLOURS = ["#1f77b4", "#2ca02c", "#9467bd", "#17becf", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22"]
 LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
@@ -23,13 +23,12 @@ LM_COLOURS = ["#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b"]
 
 def snapshot(td, scenario) -> dict:
     """What `draw` reads of an env output (the lead group's UAVs as ``"lead"``), and its rates."""
-    lead = scenario.lead
-    g = {k: td[k].detach().cpu().numpy()[0] for k in [
-        ("landmarks", "position"), ("landmarks", "mask"), ("obstacles", "position"), ("obstacles", "mask")]}
-    g.update({("lead", k): td[lead, k].detach().cpu().numpy()[0] for k in ("position", "mask")})
-    for k in [("adversary", "position"), ("landmarks", "is_goal"), ("landmarks", "color")]:
-        if k in td.keys(True):
-            g[k] = td[k].detach().cpu().numpy()[0]
+    keys = {k: k for k in [("landmarks", "position"), ("landmarks", "mask"), ("obstacles", "position"),
+                           ("obstacles", "mask"), ("adversary", "position"), ("landmarks", "is_goal"),
+                           ("landmarks", "color")]}
+    keys.update({("lead", k): (scenario.lead, k) for k in ("position", "mask")})
+    present = td.keys(True)
+    g = {name: td[k].detach().cpu().numpy()[0] for name, k in keys.items() if k in present}
     g["step"] = int(td["step_count"][0, 0])
     g["rates"] = {"success": float(td["success"][0, 0])}
     g["rates"].update({k.label or k.name: float(td[k.name][0, 0]) for k in scenario.info_keys if k.rate})
@@ -43,11 +42,12 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
     from tensordict import TensorDict
 
     from .envs import make_env
-    from .evaluate import ScriptedRunner, load_trained
+    from .evaluate import ScriptedRunner
+    from .policy import Policy
     from .scripted import ScriptedPolicy
 
     if run_dir:
-        flyer, n, _ = load_trained(Path(run_dir), 1, seed, n_agents)  # a `Policy`: the run's networks
+        flyer, n, _ = Policy.load(Path(run_dir), 1, seed, n_agents)
         env, pilot = flyer.env, flyer.cfg.algo.name
         td = env.reset(TensorDict({"n_agents": torch.tensor([n])}, batch_size=[1]))
     else:
@@ -151,8 +151,7 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, {"scenario": (str, "deception"), "n_agents": (int, 0), "seed": (int, 0),
                         "out": (str, "docs/img"), "fps": (int, 8), "run_dir": (str, "")})
-    if a["fps"] < 1:
-        raise ValueError(f"fps must be >= 1, got {a['fps']}")
+    require(a["fps"] >= 1, f"fps must be >= 1, got {a['fps']}")
     png, gif = render(**a)
     print(f"wrote {png} and {gif}")
     return 0

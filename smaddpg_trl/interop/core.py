@@ -14,7 +14,9 @@ class SingleWorld:
     """``scenario`` with ``n_agents`` cooperating UAVs as one env; arrays in, arrays out."""
 
     def __init__(self, scenario: str, n_agents: int = 6, seed: int | None = None, device: str = "cpu",
-                 record: bool = False, **overrides):
+                 render_mode: str | None = None, **overrides):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if not (isinstance(n_agents, int) and not isinstance(n_agents, bool) and n_agents >= 1):
             raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
         self.env = make_env(scenario, num_envs=1, n_agents=n_agents, max_agents=n_agents,
@@ -27,7 +29,7 @@ class SingleWorld:
         rates = [k.name for k in self.env.scenario.info_keys if k.rate]  # declared beside success (adv_success)
         self.info_keys = ("success", *rates, "collisions")
         self.td: TensorDict | None = None
-        self.record, self.frames = record, []  # record: keep the episode's frames for render_rgb
+        self.record, self.frames = render_mode is not None, []  # keep the episode's frames for render_rgb
 
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
         if seed is not None:

@@ -25,9 +25,7 @@ class UAVGymEnv(gym.Env):
 
     def __init__(self, scenario: str = "deception", n_agents: int = 6, targets: bool = False,
                  render_mode: str | None = None, **overrides):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.world = SingleWorld(scenario, n_agents, record=render_mode is not None, **overrides)
+        self.world = SingleWorld(scenario, n_agents, render_mode=render_mode, **overrides)
         self.render_mode, self.targets = render_mode, targets
         groups = self.world.groups
         self.observation_space = spaces.Dict(

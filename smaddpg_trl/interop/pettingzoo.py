@@ -26,9 +26,7 @@ class UAVParallelEnv(ParallelEnv):
 
     def __init__(self, scenario: str = "deception", n_agents: int = 6, targets: bool = False,
                  render_mode: str | None = None, seed: int | None = None, **overrides):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.world = SingleWorld(scenario, n_agents, seed=seed, record=render_mode is not None, **overrides)
+        self.world = SingleWorld(scenario, n_agents, seed=seed, render_mode=render_mode, **overrides)
         self.render_mode, self.targets = render_mode, targets
         self.metadata = {**self.metadata, "name": f"smaddpg_trl_{scenario}_v0"}
         self._slot: dict[str, tuple[str, int]] = {}  # agent name -> (group, index in the group)
@@ -89,9 +87,6 @@ class UAVParallelEnv(ParallelEnv):
 
     def render(self):
         return None if self.render_mode is None else self.world.render_rgb()
-
-    def close(self) -> None:
-        pass
 
 
 def parallel_env(scenario: str = "deception", **kwargs) -> UAVParallelEnv:

@@ -87,14 +87,6 @@ def test_bench_refuses_a_device_it_cannot_use(device, capsys):
 
 
 @speed
-def test_device_names_the_bench_accepts():
-    assert bench.device_unavailable("cpu") is None
-    cuda = bench.device_unavailable("cuda")
-    assert cuda is None if torch.cuda.is_available() else "not available" in cuda
-    assert "not a device name" in bench.device_unavailable("gpu0")
-
-
-@speed
 @pytest.mark.parametrize("device", ["cpu", *(["cuda"] if torch.cuda.is_available() else [])])
 def test_measure_env_reports_the_device_and_its_memory(device):
     r = bench.measure_env("deception", 16, 3, False, min_time=0.01, device=device)

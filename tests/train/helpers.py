@@ -9,8 +9,9 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 
 from smaddpg_trl.config import register_configs
-from smaddpg_trl.metrics import TIMING_COLUMNS
+from smaddpg_trl.metrics import SECTIONS
 
+TIMING_COLUMNS = ("fps", "wall_s") + tuple(f"time_{s}" for s in SECTIONS)  # they measure the machine, not the run
 CONF = str(Path(__file__).resolve().parents[2] / "conf")
 register_configs()
 

@@ -117,13 +117,11 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
 
 
 def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.figure import Figure
 
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig = Figure(figsize=(8, 4.5))  # not pyplot's: nothing to close
+    ax = fig.subplots()
     for i, (label, runs) in enumerate(groups.items()):
         curves = [(np.asarray(r.metrics["episode"]), np.asarray(r.metrics[metric])) for r in runs
                   if metric in r.metrics]
@@ -136,7 +134,6 @@ def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
         if len(curves) > 1:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
     if not ax.lines:
-        plt.close(fig)
         return None
     ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
@@ -145,7 +142,6 @@ def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
     fig.tight_layout()
     path = out / "aggregate.png"
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

@@ -9,13 +9,6 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 
-def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64); uav [B, M, 3], lm [B, L, 3]."""
-    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
-    d = (uav.double() - goal).norm(dim=-1)
-    return (d * uav_mask.double()).sum(-1)
-
-
 def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
                      lm_mask: torch.Tensor) -> torch.Tensor:
     """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
@@ -55,9 +48,11 @@ def random_assignment(uav_mask: torch.Tensor, lm_mask: torch.Tensor, generator: 
 
 
 def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = None) -> torch.Tensor:
-    """Total distance of ``targets`` over the Hungarian optimum, per env [B] (1 = optimal)."""
+    """Σ over active UAVs of |uav_i − lm[targets_i]| over the Hungarian optimum, per env [B] (1 = optimal)."""
     opt = optimal_distance(uav, uav_mask, lm, lm_mask) if optimum is None else optimum
-    return total_distance(uav, uav_mask, lm, targets).cpu() / opt.clamp_min(1e-9)
+    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
+    total = ((uav.double() - goal).norm(dim=-1) * uav_mask.double()).sum(-1)
+    return total.cpu() / opt.clamp_min(1e-9)
 
 
 def decision_layout(td, group: str):

@@ -200,19 +200,18 @@ def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None
     env_ratio((24,) if quick else (48,), modes, device=device)
 
 
-def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tuple[bool, ...] = (True,),
-                scenario: str = "deception") -> dict:
-    """Frames/s of every (algo, N, env compiled or eager), timed once per alternation; the medians."""
+def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tuple[bool, ...] = (True,)) -> dict:
+    """Frames/s on deception of every (algo, N, env compiled or eager), timed once per alternation; the medians."""
     from smaddpg_trl.metrics import SECTIONS
     from smaddpg_trl.trainer import Trainer
 
     torch.set_num_threads(threads())
-    print(f"# training speed — {scenario}, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step for "
+    print(f"# training speed — deception, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step for "
           f"every learner, {threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
           f"over {rounds} alternations")
     tmp, trainers, warm = tempfile.mkdtemp(), {}, {}
     for algo, n, comp in itertools.product(algos, scales, env_modes):
-        cfg = train_config([*pinned(algo), f"scenario={scenario}", f"algo={algo}", f"scenario.n_agents={n}",
+        cfg = train_config([*pinned(algo), "scenario=deception", f"algo={algo}", f"scenario.n_agents={n}",
                             "trainer.progress=false", "trainer.warmup_frames=2048",
                             f"trainer.compile_env={str(comp).lower()}"])
         trainers[algo, n, comp] = tr = Trainer(cfg, tmp)
@@ -264,22 +263,22 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
                 rb = side.rb
                 while len(rb) < rb.storage.max_size:
                     rb.extend(rb.storage[: min(len(rb), rb.storage.max_size - len(rb))].clone())
-            write, read, best = [], [], []
+            times = []
             for _ in range(repeats):
-                t0 = time.perf_counter()
+                clock = [time.perf_counter()]
                 path = t.checkpoint("last.pt", replay=True)
-                write.append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                clock.append(time.perf_counter())
                 state = load_checkpoint(path, "cpu")
                 t.load_state_dict(state)
                 t.load_replay(path, state)
-                read.append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                clock.append(time.perf_counter())
                 t.checkpoint("best.pt")
-                best.append(time.perf_counter() - t0)
+                clock.append(time.perf_counter())
+                times.append(np.diff(clock))
+            write, read, best = np.median(times, axis=0)
             sizes = {p.name.split("-")[0]: p.stat().st_size / 2**20 for p in (d / "checkpoints").iterdir()}
-            print(f"| {n} | {sizes['last.pt']:.1f} MiB | {sizes['replay']:.0f} MiB | {statistics.median(write):.2f} "
-                  f"| {statistics.median(read):.2f} | {statistics.median(best):.3f} |")
+            print(f"| {n} | {sizes['last.pt']:.1f} MiB | {sizes['replay']:.0f} MiB | {write:.2f} | {read:.2f} "
+                  f"| {best:.3f} |")
         finally:
             shutil.rmtree(d, ignore_errors=True)
 

@@ -149,6 +149,12 @@ def assignment_columns(ev, r: dict, gen) -> dict:
     return out
 
 
+def save(out: dict, path: Path) -> Path:
+    """Write an `evaluate` result as ``eval.json``."""
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    return path
+
+
 def main(argv: list[str]) -> int:
     a = parse_kv(argv, SPEC)
     require(a["policy"] in ("trained", "scripted"), "policy must be 'trained' (a run_dir's networks) or 'scripted' "
@@ -157,7 +163,7 @@ def main(argv: list[str]) -> int:
     run = main_scripted if a["policy"] == "scripted" else main_trained
     out, path = run(a, rvo_options(a), parse_world(a["world"]))
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=2) + "\n")
+    save(out, path)
     print(json.dumps(out))
     return 0
 

@@ -118,25 +118,22 @@ class WandbSink:
 def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | None = None,
                 rates: tuple = ()) -> Path | None:
     """Reward, success and the scenario's declared rates against episodes; scale phases shaded."""
-    import matplotlib
-    import matplotlib.patches
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
     m = read_metrics(metrics_path)
     if not m or not m.get("episode"):
         return None
     ep = m["episode"]
-    fig, (ax_r, ax_s) = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig = Figure(figsize=(11, 3.8))  # not pyplot's: the trainer's process keeps its backend, nothing to close
+    ax_r, ax_s = fig.subplots(1, 2)
     ax_r.plot(ep, m["reward"], lw=1.2)
     ax_r.set_ylabel("episode reward (per agent)")
-    ax_s.plot(ep, m["success"], lw=1.2, label="success")
-    for k in rates:
-        if k.name in m:
-            ax_s.plot(ep, m[k.name], lw=1.2, label=k.label or k.name)
-    if "collision_free" in m:  # success with no real contact in the episode
-        ax_s.plot(ep, m["collision_free"], lw=1.2, ls="--", label="collision-free success")
+    shown = [("success", "success", "-"), *((k.name, k.label or k.name, "-") for k in rates),
+             ("collision_free", "collision-free success", "--")]  # the last: success with no real contact
+    for col, label, ls in shown:
+        if col in m:
+            ax_s.plot(ep, m[col], lw=1.2, ls=ls, label=label)
     ax_s.set(ylim=(-0.02, 1.02), ylabel="success at episode end")
     scales = sorted({s for _, _, s in phases or []})
     colours = dict(zip(scales, ["#dbe9f6", "#fbe3d6", "#e2f0d9", "#eee1f3"]))
@@ -147,12 +144,11 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
             for a, b, s in phases:
                 ax.axvspan(a, b, color=colours.get(s, "#eeeeee"), lw=0, zorder=0)
     if len(scales) > 1:
-        ax_r.legend(handles=[matplotlib.patches.Patch(color=colours[s], label=f"N = {s}") for s in scales],
+        ax_r.legend(handles=[Patch(color=colours[s], label=f"N = {s}") for s in scales],
                     loc="lower right", fontsize=8)
     ax_s.legend(loc="upper left", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
-    plt.close(fig)
     return out

@@ -10,7 +10,6 @@ policies.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -63,13 +62,10 @@ def rollout_frames(scenario: str, n_agents: int, seed: int, run_dir: str = "", *
     return frames, env, pilot
 
 
-def _sphere(ax, c, r, colour, alpha, wire=False):
+def _sphere(ax, c, r, wire: bool = False, **style):
     u, v = np.mgrid[0 : 2 * np.pi : 14j, 0 : np.pi : 8j]
     x, y, z = c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v)
-    if wire:
-        ax.plot_wireframe(x, y, z, color=colour, alpha=alpha, linewidth=0.4)
-    else:
-        ax.plot_surface(x, y, z, color=colour, alpha=alpha, linewidth=0, shade=True)
+    (ax.plot_wireframe if wire else ax.plot_surface)(x, y, z, **style)
 
 
 def draw(ax, frames: list[dict], env, title: str) -> None:
@@ -81,10 +77,9 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
     ax.set_box_aspect(tuple(h))
     for p, on in zip(f["obstacles", "position"], f["obstacles", "mask"]):
         if on:
-            _sphere(ax, p, cfg.r_adv, "#555555", 0.35)
-            _sphere(ax, p, cfg.r_adv + cfg.r_critic, "#999999", 0.25, wire=True)
-    goal = f.get(("landmarks", "is_goal"))
-    colours = f.get(("landmarks", "color"))
+            _sphere(ax, p, cfg.r_adv, color="#555555", alpha=0.35, linewidth=0, shade=True)
+            _sphere(ax, p, cfg.r_adv + cfg.r_critic, wire=True, color="#999999", alpha=0.25, linewidth=0.4)
+    goal, colours = f.get(("landmarks", "is_goal")), f.get(("landmarks", "color"))
     for j, (p, on) in enumerate(zip(f["landmarks", "position"], f["landmarks", "mask"])):
         if not on:
             continue
@@ -114,11 +109,8 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
            fps: int = 8, run_dir: str = "", **overrides) -> tuple[Path, Path]:
     """Fly one episode and write ``<out>/<name>.png`` and ``.gif`` (name: the scenario, ``<scenario>_<algo>`` for a
     trained run)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.figure import Figure
     from tqdm import tqdm
 
     frames, env, pilot = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
@@ -128,7 +120,7 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     title = f"{scenario}, N={n_agents}, {pilot}"
-    fig = plt.figure(figsize=(7, 5.5), dpi=100)
+    fig = Figure(figsize=(7, 5.5), dpi=100)  # not pyplot's: headless, nothing to close
     ax = fig.add_subplot(projection="3d")
     draw(ax, frames, env, title)
     ax.view_init(elev=28, azim=-60)
@@ -144,7 +136,6 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     gif = outdir / f"{name}.gif"
     FuncAnimation(fig, update, frames=len(frames)).save(gif, writer=PillowWriter(fps=fps))
     bar.close()
-    plt.close(fig)
     return png, gif
 
 
@@ -158,5 +149,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    os.environ.setdefault("MPLBACKEND", "Agg")
     run_cli(main)

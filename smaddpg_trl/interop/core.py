@@ -76,17 +76,13 @@ class SingleWorld:
 
     def render_rgb(self) -> np.ndarray:
         """The episode so far as a 3D picture (trajectories, landmarks, obstacles), H x W x 3 uint8."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
         from ..render import draw
 
-        fig = plt.figure(figsize=(6, 5), dpi=80)
-        ax = fig.add_subplot(projection="3d")
-        draw(ax, self.frames, self.env, self.scenario)
-        fig.canvas.draw()
-        img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-        plt.close(fig)
-        return img
+        fig = Figure(figsize=(6, 5), dpi=80)  # not pyplot's: the user's backend and figure list stay as they are
+        draw(fig.add_subplot(projection="3d"), self.frames, self.env, self.scenario)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()

@@ -68,18 +68,15 @@ class UAVParallelEnv(ParallelEnv):
                 raise ValueError(f"unknown agent {a!r}; agents are {self.possible_agents}")
             g, i = self._slot[a]
             if isinstance(act, dict):
-                per_group[g][i] = act["action"]
-                targets[i] = act["target"]
-            else:
-                per_group[g][i] = act
+                act, targets[i] = act["action"], act["target"]
+            per_group[g][i] = act
         obs, rewards, done, info = self.world.step(per_group, targets)
-        names = list(self.agents)
-        obs, rewards = self._split(obs), self._split(rewards)
+        names = list(self.agents)  # every agent acts until the episode ends
         infos = {a: (dict(info) if done else {}) for a in names}
         if done:
             self.agents = []
-        return ({a: obs[a] for a in names}, {a: float(rewards[a]) for a in names}, dict.fromkeys(names, False),
-                dict.fromkeys(names, done), infos)
+        rewards = {a: float(r) for a, r in self._split(rewards).items()}
+        return self._split(obs), rewards, dict.fromkeys(names, False), dict.fromkeys(names, done), infos
 
     def state(self) -> np.ndarray:
         """Every agent's observation, concatenated (a centralised critic's input)."""

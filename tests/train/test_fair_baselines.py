@@ -168,7 +168,8 @@ def test_cross_play_against_an_adversary_of_another_algorithm(tmp_path, ours, th
     """Table 3's cross-play: ``evaluate adversary=<run>`` builds the adversary side from that run's own config
     (its algorithm, its assign step) and loads its weights, whatever this run's adversary was."""
     from smaddpg_trl.checkpoint import load_checkpoint
-    from smaddpg_trl.evaluate import evaluate, load_trained
+    from smaddpg_trl.evaluate import evaluate
+    from smaddpg_trl.policy import Policy
     from smaddpg_trl.train import run
 
     dirs = {}
@@ -184,7 +185,7 @@ def test_cross_play_against_an_adversary_of_another_algorithm(tmp_path, ours, th
     state = load_checkpoint(path, "cpu")
     del state["config"]["adversary_algo"]["set_attention"]
     save_atomic(state, path)
-    pol, n, adv_from = load_trained(dirs["ours"], 8, 0, adversary=str(dirs["theirs"]))
+    pol, n, adv_from = Policy.load(dirs["ours"], 8, 0, adversary=str(dirs["theirs"]))
     adv = pol.algos["adversary_algo"]
     assert adv.name == theirs and adv_from.startswith(theirs)
     assert pol.algos["algo"].name == ours

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from smaddpg_trl.cli import UserError
-from smaddpg_trl.evaluate import evaluate, load_trained
+from smaddpg_trl.evaluate import evaluate
+from smaddpg_trl.policy import Policy
 from smaddpg_trl.train import run
 
 from .helpers import cfg
@@ -34,10 +35,10 @@ def runs(tmp_path_factory):
 def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
     d = runs[scenario]
     state = torch.load(d / "checkpoints" / "last.pt", weights_only=True)
-    ev, n, _ = load_trained(d, num_envs=8, seed=0, n_agents=8)
+    ev, n, _ = Policy.load(d, num_envs=8, seed=0, n_agents=8)
     algo = ev.algos["algo"]
     assert n == 8 and algo.M == 8 and ev.cfg.scenario.max_agents == 8
-    trained = load_trained(d, num_envs=8, seed=0)[0].algos["algo"]
+    trained = Policy.load(d, num_envs=8, seed=0)[0].algos["algo"]
     for sync, small in zip(algo.syncs, trained.syncs):
         for key, central in sync.central.items(True, True):
             local = sync.local.get(key).data
@@ -56,11 +57,11 @@ def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
 def test_runs_without_central_parameters_or_with_a_growing_observation_are_refused(runs):
     with pytest.raises(UserError, match=r"n_agents=8 exceeds the run's max_agents=3: ddpg has no central "
                                         r"parameters to start agent slots beyond the trained ones from"):
-        load_trained(runs["ddpg"], num_envs=8, seed=0, n_agents=8)
+        Policy.load(runs["ddpg"], num_envs=8, seed=0, n_agents=8)
     with pytest.raises(UserError, match=r"n_agents must be in \[1, max_agents=3\] for this run: communication's "
                                         r"speaker observation grows with max_agents \(12 at 3, 32 at 8\)"):
-        load_trained(runs["communication"], num_envs=8, seed=0, n_agents=8)
-    load_trained(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
+        Policy.load(runs["communication"], num_envs=8, seed=0, n_agents=8)
+    Policy.load(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
     # one network shared by every slot (algo.share_params, DDPG's default) is scale-free: nothing to start from
     assert evaluate(runs["ddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8
 
@@ -79,7 +80,7 @@ def test_evaluate_in_a_harder_world_than_the_run_trained_in(runs):
     observations are the k nearest, so their sizes do not change); a bad key is one line naming it."""
     out = evaluate(runs["planning"], episodes=8, num_envs=8, world={"n_obstacles": 8, "moving_targets": True})
     assert out["world"] == {"n_obstacles": 8, "moving_targets": True} and "collision_free" in out
-    ev = load_trained(runs["planning"], num_envs=2, seed=0, world={"n_obstacles": 8})[0]
+    ev = Policy.load(runs["planning"], num_envs=2, seed=0, world={"n_obstacles": 8})[0]
     assert ev.env.world.O == 8
     with pytest.raises(UserError, match="world: .*n_obstaclez"):
-        load_trained(runs["planning"], num_envs=2, seed=0, world={"n_obstaclez": 8})
+        Policy.load(runs["planning"], num_envs=2, seed=0, world={"n_obstaclez": 8})

@@ -9,21 +9,11 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 
-def _cost(uav: torch.Tensor, lm: torch.Tensor) -> np.ndarray:
-    return torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
-
-
-def total_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Σ over active UAVs of |uav_i − lm[targets_i]| per env [B] (float64); uav [B, M, 3], lm [B, L, 3]."""
-    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
-    d = (uav.double() - goal).norm(dim=-1)
-    return (d * uav_mask.double()).sum(-1)
-
-
 def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
                      lm_mask: torch.Tensor) -> torch.Tensor:
     """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
-    cost, um, lmm = _cost(uav, lm), uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
+    cost = torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
+    um, lmm = uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
     out = np.zeros(len(cost))
     for b in range(len(cost)):  # a few dozen small matrices, once per round: scipy's C solver per env
         c = cost[b][um[b]][:, lmm[b]]
@@ -58,9 +48,11 @@ def random_assignment(uav_mask: torch.Tensor, lm_mask: torch.Tensor, generator: 
 
 
 def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = None) -> torch.Tensor:
-    """Total distance of ``targets`` over the Hungarian optimum, per env [B] (1 = optimal)."""
+    """Σ over active UAVs of |uav_i − lm[targets_i]| over the Hungarian optimum, per env [B] (1 = optimal)."""
     opt = optimal_distance(uav, uav_mask, lm, lm_mask) if optimum is None else optimum
-    return total_distance(uav, uav_mask, lm, targets).cpu() / opt.clamp_min(1e-9)
+    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
+    total = ((uav.double() - goal).norm(dim=-1) * uav_mask.double()).sum(-1)
+    return total.cpu() / opt.clamp_min(1e-9)
 
 
 def decision_layout(td, group: str):

@@ -26,9 +26,7 @@ class UAVParallelEnv(ParallelEnv):
 
     def __init__(self, scenario: str = "deception", n_agents: int = 6, targets: bool = False,
                  render_mode: str | None = None, seed: int | None = None, **overrides):
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.world = SingleWorld(scenario, n_agents, seed=seed, record=render_mode is not None, **overrides)
+        self.world = SingleWorld(scenario, n_agents, seed=seed, render_mode=render_mode, **overrides)
         self.render_mode, self.targets = render_mode, targets
         self.metadata = {**self.metadata, "name": f"smaddpg_trl_{scenario}_v0"}
         self._slot: dict[str, tuple[str, int]] = {}  # agent name -> (group, index in the group)
@@ -70,18 +68,15 @@ class UAVParallelEnv(ParallelEnv):
                 raise ValueError(f"unknown agent {a!r}; agents are {self.possible_agents}")
             g, i = self._slot[a]
             if isinstance(act, dict):
-                per_group[g][i] = act["action"]
-                targets[i] = act["target"]
-            else:
-                per_group[g][i] = act
+                act, targets[i] = act["action"], act["target"]
+            per_group[g][i] = act
         obs, rewards, done, info = self.world.step(per_group, targets)
-        names = list(self.agents)
-        obs, rewards = self._split(obs), self._split(rewards)
+        names = list(self.agents)  # every agent acts until the episode ends
         infos = {a: (dict(info) if done else {}) for a in names}
         if done:
             self.agents = []
-        return ({a: obs[a] for a in names}, {a: float(rewards[a]) for a in names}, dict.fromkeys(names, False),
-                dict.fromkeys(names, done), infos)
+        rewards = {a: float(r) for a, r in self._split(rewards).items()}
+        return self._split(obs), rewards, dict.fromkeys(names, False), dict.fromkeys(names, done), infos
 
     def state(self) -> np.ndarray:
         """Every agent's observation, concatenated (a centralised critic's input)."""
@@ -89,9 +84,6 @@ class UAVParallelEnv(ParallelEnv):
 
     def render(self):
         return None if self.render_mode is None else self.world.render_rgb()
-
-    def close(self) -> None:
-        pass
 
 
 def parallel_env(scenario: str = "deception", **kwargs) -> UAVParallelEnv:

@@ -4,8 +4,9 @@ A body-less speaker sees every listener's goal colour and sends each a ``message
 (``agents``) see every landmark's position and colour and their message, not their goal. A listener's reward is
 −d(listener, goal) / distance_scale (linear, not MPE's square), without safety terms as in MPE (``safety_terms``
 adds them), plus eq. 18's r_a inside the arrival radius (``arrival_reward``, default true, for every algorithm;
-false: MPE's distance-only form, ``scenario=communication_mpe``); the speaker gets the listeners' mean. ``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the
-same information, credit per channel. Success: the fraction of listeners within r_uav + r_aim of their goal.
+false: MPE's distance-only form, ``scenario=communication_mpe``); the speaker gets the listeners' mean.
+``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the same
+information, credit per channel. Success: the fraction of listeners within r_uav + r_aim of their goal.
 """
 
 from __future__ import annotations

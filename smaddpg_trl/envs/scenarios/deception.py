@@ -7,8 +7,8 @@ r_a in zero-sum form (``arrival_reward``, default true: the paper's eq. 20 has i
 then pays). ``arrival_reward=false`` is MPE's distance-only form (``scenario=deception_mpe``). No safety terms by
 default: the 16 m pseudo-collision zone is wider than the 10 m arrival radius, so they would make staying away
 from the goal reward-optimal. The adversary sees every cooperator and landmark as sets (``uav_set``,
-``landmark_set``) through a set network, so it runs at any N. Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the
-adversary within it.
+``landmark_set``) through a set network, so it runs at any N. Success: AG, some cooperator within r_uav + r_aim
+of the goal; ADV, the adversary within it.
 """
 
 from __future__ import annotations

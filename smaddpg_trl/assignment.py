@@ -9,17 +9,25 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 
+def hungarian(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
+              lm_mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The Hungarian optimum per env: (assignment [B, M], each active UAV to a distinct active target, inactive
+    slots 0; its total distance [B], float64)."""
+    cost = torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
+    um, lmm = uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
+    total, picks = np.zeros(len(cost)), np.zeros(um.shape, dtype=np.int64)
+    for b in range(len(cost)):  # a few dozen small matrices, once per round: scipy's C solver per env
+        rows, cols = np.flatnonzero(um[b]), np.flatnonzero(lmm[b])
+        r, k = linear_sum_assignment(cost[b][rows][:, cols])
+        total[b] = cost[b][rows[r], cols[k]].sum()
+        picks[b, rows[r]] = cols[k]
+    return torch.from_numpy(picks).to(uav.device), torch.from_numpy(total)
+
+
 def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
                      lm_mask: torch.Tensor) -> torch.Tensor:
     """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
-    cost = torch.cdist(uav.double(), lm.double()).cpu().numpy()  # [B, M, L]
-    um, lmm = uav_mask.cpu().numpy(), lm_mask.cpu().numpy()
-    out = np.zeros(len(cost))
-    for b in range(len(cost)):  # a few dozen small matrices, once per round: scipy's C solver per env
-        c = cost[b][um[b]][:, lmm[b]]
-        r, k = linear_sum_assignment(c)
-        out[b] = c[r, k].sum()
-    return torch.from_numpy(out)
+    return hungarian(uav, uav_mask, lm, lm_mask)[1]
 
 
 def greedy_nearest(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:

@@ -6,7 +6,9 @@ interval; where targets are one-to-one, the assignment's total distance over the
 beside ``nearest_ratio`` and ``random_ratio``); where the task defines the right pick, its rate (``assign_acc``,
 ``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
 passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
-``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world; both need ``out=<name>.json``.
+``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. ``assign=random|nearest|hungarian|oracle``
+flies the trained controllers to another assignment than the global network's (``learned``; `ASSIGN`). All three
+need ``out=<name>.json``.
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
 out=<path>.json``: the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its decision
@@ -27,8 +29,52 @@ from .stats import ci95
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
-        "world": (str, ""), "safety_filter": (str, "none"),
+        "world": (str, ""), "safety_filter": (str, "none"), "assign": (str, "learned"),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
+
+
+ASSIGN = {
+    "learned": "the run's global network (greedy)",
+    "random": "a uniformly random assignment (one-to-one where the task's targets are)",
+    "nearest": "each UAV in index order takes its nearest free target (its nearest target where they may repeat)",
+    "hungarian": "the assignment of least total distance (one-to-one targets)",
+    "oracle": "the task's right targets (communication: each listener's goal, read from the speaker's slots)",
+}
+"""``assign=``: who picks the targets the trained flight controllers fly to (ablations of the global network)."""
+
+
+def set_assignment(policy, method: str, seed: int) -> None:
+    """Replace the ``algo`` side's global network by ``method`` (`ASSIGN`) in ``policy``, its flight unchanged."""
+    import torch
+
+    from . import assignment as asg
+
+    side, sc = policy.algos["algo"], policy.env.scenario
+    if method == "learned":
+        return
+    g = side.target_group
+    require(g is not None, f"assign={method} needs a run whose algo assigns targets (smaddpg), this one is "
+            f"{side.name}")
+    require(method != "hungarian" or sc.unique_targets,
+            f"assign=hungarian needs one-to-one targets; {sc.name}'s may repeat (try assign=oracle)")
+    require(method != "oracle" or sc.true_targets(policy.env.fake_tensordict(), g) is not None,
+            f"assign=oracle needs a task that defines the right targets; {sc.name}'s {g} have none")
+    gen = torch.Generator().manual_seed(seed + 1)  # apart from `measure`'s random_ratio draws
+
+    def choose(td, explore: bool) -> torch.Tensor:
+        uav, mask, lm, lm_mask = asg.decision_layout(td, g)
+        if method == "oracle":
+            return sc.true_targets(td, g)
+        if method == "hungarian":
+            return asg.hungarian(uav, mask, lm, lm_mask)[0]
+        if sc.unique_targets:
+            pick = asg.greedy_nearest if method == "nearest" else None
+            return (pick(uav, mask, lm, lm_mask) if pick else asg.random_assignment(mask, lm_mask, gen)).to(uav.device)
+        if method == "nearest":
+            return torch.cdist(uav, lm).masked_fill(~lm_mask.unsqueeze(1), float("inf")).argmin(-1)
+        return torch.multinomial(lm_mask.cpu().float(), mask.shape[1], replacement=True, generator=gen).to(uav.device)
+
+    side.choose_targets = choose
 
 
 def measure(ev, n: int, episodes: int, B: int, seed: int) -> dict:
@@ -52,13 +98,14 @@ def measure(ev, n: int, episodes: int, B: int, seed: int) -> dict:
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
-             world: dict | None = None, rvo: dict | None = None) -> dict:
+             world: dict | None = None, rvo: dict | None = None, assign: str = "learned") -> dict:
     """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (``rvo``: its ``margin`` /
-    ``horizon``); ``world``: overrides of the run's world."""
+    ``horizon``); ``world``: overrides of the run's world; ``assign``: who picks the targets (`ASSIGN`)."""
     from .policy import Policy
 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = Policy.load(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
+    set_assignment(ev, assign, seed)
     if safety_filter == "rvo":
         from .scripted import SafetyFilter
 
@@ -68,6 +115,8 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
            "episodes": math.ceil(episodes / B) * B, "seed": seed}
     if world:
         out["world"] = dict(world)
+    if assign != "learned":
+        out["assign"] = assign
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     if safety_filter != "none":
@@ -182,8 +231,11 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
             "rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
     require(not world or a["out"] != "eval.json",
             "world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
+    require(a["assign"] in ASSIGN, f"assign must be one of {', '.join(ASSIGN)}, got {a['assign']!r}")
+    require(a["assign"] == "learned" or a["out"] != "eval.json",
+            "assign= needs out=<name>.json other than eval.json (the learned assignment's result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"], a["safety_filter"], world, rvo)
+                   a["device"], a["safety_filter"], world, rvo, a["assign"])
     return out, run_dir / a["out"]
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import torch
 
 from .config import WorldConfig
@@ -60,10 +58,9 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
         else:
             allowed = sorted(fields | set(cls.extra_defaults))
             raise ValueError(f"unknown parameter {k!r} for scenario {scenario!r}; allowed: {allowed}")
-    for k, v in kw.items():
-        if k in ("arena_center", "arena_half_extent"):
-            kw[k] = tuple(float(x) for x in v)
-    cfg = dataclasses.replace(WorldConfig(), **kw, extra=extra)
+    for k in {"arena_center", "arena_half_extent"} & kw.keys():  # (a config file gives lists)
+        kw[k] = tuple(float(x) for x in kw[k])
+    cfg = WorldConfig(**kw, extra=extra)
     cfg.validate()
     return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=dev, seed=seed,
                   compile_physics=compile)

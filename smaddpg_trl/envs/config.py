@@ -4,7 +4,6 @@ its Table 2 (kinematic limits) and §5.2 (rewards); where it is silent, the fiel
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field, fields
 from typing import Literal, get_args
@@ -143,10 +142,8 @@ class WorldConfig:
     def field_names(cls) -> set[str]:
         return {f.name for f in fields(cls)} - {"extra"}
 
-    def replace(self, **kw) -> WorldConfig:
-        return dataclasses.replace(self, **kw)
-
     def validate(self) -> None:
+        """Raise a `ValueError` naming the first field outside its range; resolve ``neighbour_search``'s aliases."""
         positive = ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale",
                     "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin", "contact_horizon"]
         for name in positive:
@@ -155,8 +152,9 @@ class WorldConfig:
         for name in ["r_critic", "contact_force", "spawn_margin", "heading_eps"]:
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
-            raise ValueError(f"max_steps must be an integer >= 1, got {self.max_steps!r}")
+        for name, lo in [("max_steps", 1), ("n_obstacles", 0), ("k_agents", 1), ("k_obstacles", 1), ("k_landmarks", 1)]:
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= lo):
+                raise ValueError(f"{name} must be an integer >= {lo}, got {getattr(self, name)!r}")
         if not 0 < self.theta_max_deg <= 90:
             raise ValueError(f"theta_max_deg must be in (0, 90], got {self.theta_max_deg!r}")
         if not 0 < self.psi_max_deg < 90:
@@ -167,24 +165,16 @@ class WorldConfig:
             if len(getattr(self, name)) != 3:
                 raise ValueError(f"{name} must have 3 components, got {getattr(self, name)!r}")
         if min(self.arena_half_extent) <= self.spawn_margin:
-            raise ValueError(
-                f"arena_half_extent {self.arena_half_extent} must exceed spawn_margin {self.spawn_margin}"
-            )
+            raise ValueError(f"arena_half_extent {self.arena_half_extent} must exceed spawn_margin {self.spawn_margin}")
         z_lo = self.arena_center[2] - self.arena_half_extent[2] + self.spawn_margin
         z_hi = self.arena_center[2] + self.arena_half_extent[2] - self.spawn_margin
         if z_lo < self.h_min or z_hi > self.h_max:
-            raise ValueError(
-                f"the spawn altitudes [{z_lo}, {z_hi}] m must lie inside [h_min, h_max] = "
-                f"[{self.h_min}, {self.h_max}] m; move arena_center or change the limits"
-            )
-        if not (isinstance(self.n_obstacles, int) and self.n_obstacles >= 0):
-            raise ValueError(f"n_obstacles must be an integer >= 0, got {self.n_obstacles!r}")
-        if self.max_obstacles is not None and not (
-                isinstance(self.max_obstacles, int) and self.max_obstacles >= self.n_obstacles):
-            raise ValueError(
-                f"max_obstacles must be an integer >= n_obstacles={self.n_obstacles} (or None), "
-                f"got {self.max_obstacles!r}"
-            )
+            raise ValueError(f"the spawn altitudes [{z_lo}, {z_hi}] m must lie inside [h_min, h_max] = "
+                             f"[{self.h_min}, {self.h_max}] m; move arena_center or change the limits")
+        cap = self.max_obstacles
+        if cap is not None and not (isinstance(cap, int) and cap >= self.n_obstacles):
+            raise ValueError(f"max_obstacles must be an integer >= n_obstacles={self.n_obstacles} (or None), "
+                             f"got {cap!r}")
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"
             if f.type == "bool" and not isinstance(getattr(self, f.name), bool):
                 raise ValueError(f"{f.name} must be true or false, got {getattr(self, f.name)!r}")
@@ -194,6 +184,3 @@ class WorldConfig:
         if self.neighbour_search not in get_args(NeighbourSearch):
             raise ValueError(f"neighbour_search must be one of {list(get_args(NeighbourSearch))}, "
                              f"got {self.neighbour_search!r}")
-        for name in ["k_agents", "k_obstacles", "k_landmarks"]:
-            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
-                raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")

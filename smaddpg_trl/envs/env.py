@@ -197,7 +197,7 @@ class UAVEnv(EnvBase):
         for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
             out[name, "position"], out[name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
             if not fused:
-                episode[name, "mask"] = w.active_of(sl)
+                episode[name, "mask"] = (w.act[sl] > 0.5).T
         if not fused:
             # active slots and landmark flags change only at a reset: the compiled step leaves them to `_step`
             episode.update({("landmarks", k): v for k, v in sc.landmark_flags(w, self.state).items()})

@@ -125,9 +125,3 @@ def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) 
     ok = feasible(z, v.unsqueeze(1), cands, lim, v_max, a_max)
     best = (ok.float() * lam).amax(0)  # 0 when only the fallback is feasible
     return v_safe + best * step.squeeze(1)
-
-
-def advance(p: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits):
-    """One step of eqs. 11–12 under eq. 15: (p_t, v_t), p_t = p_{t-1} + v_t·dt exactly; p, v, a_cmd [3, ...]."""
-    v_new = project(p[2], v, a_cmd, lim)
-    return p + v_new * lim.dt, v_new

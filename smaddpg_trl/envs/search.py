@@ -3,7 +3,7 @@
 Each step needs every UAV's k nearest UAVs, obstacles and landmarks, contact force and closest gaps:
 
 - ``tables``: every UAV–body distance in [U, E, B] tables, built in one pass;
-- ``chunked``: the same tables, bit for bit, a few UAV rows (`CHUNK` entries) at a time;
+- ``chunked``: the same tables, bit for bit, a few UAV rows (`Search.chunk` entries) at a time;
 - ``streamed``: no tables; `envs.streamed`'s compiled kernels work straight from the positions;
 - ``spatial``: no tables; `envs.spatial.knn` reads Morton-sorted blocks (eager steps only: one host sync a call).
 
@@ -21,11 +21,7 @@ from .config import NeighbourSearch
 
 CHOICES = get_args(NeighbourSearch)
 TABLES_MAX = 1 << 21
-"""Pair entries U·E·B up to which ``auto`` keeps tables (the trainer's sizes)."""
 RANK_MAX = 1 << 22
-"""U³·B up to which a compiled step keeps tables (``auto``)."""
-CHUNK = spatial.CHUNK
-"""Pair entries of one chunk of UAV rows: temporaries stay small whatever the world's size."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +32,7 @@ class Search:
     """``tables``, ``chunked``, ``streamed`` or ``spatial``."""
     fused: bool = False
     """The env's step runs under `torch.compile`: selections by rank, picks by one-hot weights (Inductor fuses them)."""
-    chunk: int = CHUNK
+    chunk: int = spatial.CHUNK
     """Pair entries of one chunk of UAV rows (``chunked``; the small tables of ``streamed`` and ``spatial``)."""
     compile_kernels: bool = True
     """``streamed``: its kernels run through `torch.compile` (False: the same functions eagerly, the tables' floats)."""
@@ -60,10 +56,3 @@ def resolve(choice: str, U: int, E: int, B: int, compiled: bool = False) -> Sear
         raise ValueError("neighbour_search='spatial' steps eagerly only; with compile=True choose one of "
                          f"{[c for c in CHOICES if c != 'spatial']}")
     return Search(name, fused=compiled)
-
-
-def table_bytes(name: str, U: int, E: int, B: int) -> int:
-    """Bytes of the all-pairs tables a world of strategy ``name`` keeps: ``hidden``, ``dist`` and ``gap`` [U, E, B]
-    (float32), with ``tables`` also ``rel`` [3, U, E, B]; 0 for ``streamed`` and ``spatial``."""
-    per_pair = {"tables": 6, "chunked": 3}.get(name, 0)
-    return 4 * per_pair * U * E * B

@@ -12,8 +12,7 @@ import torch
 
 from . import spatial, streamed
 from .kinematics import norm
-from .search import CHUNK
-from .spatial import BIG
+from .spatial import BIG, CHUNK
 from .tables import push
 
 if TYPE_CHECKING:

@@ -23,7 +23,7 @@ from .kinematics import norm
 BIG = 1e9
 """Distance of an invisible pair, in every world module (finite, so float masks never meet inf · 0)."""
 CHUNK = 1 << 20
-"""Elements of a temporary pair table, here and in the world's chunked tables (`search.CHUNK`)."""
+"""Elements of a temporary pair table, here and in the world's chunked tables (`Search.chunk`)."""
 BLOCK, PROBE = 4, 16
 """Bodies per block, blocks read per query: 64 candidates for each query's k nearest (few queries fall back)."""
 _BITS = 7  # Morton levels per axis: 128^3 cells over the arena
@@ -47,9 +47,10 @@ def morton(p: torch.Tensor, lo: torch.Tensor, span: torch.Tensor) -> torch.Tenso
     return t[u[0]] + 2 * t[u[1]] + 4 * t[u[2]]
 
 
-def _keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
-    """`tables.topk_select`'s int64 sort keys: the distance's float bits, then the body's index (ties by index)."""
+def sort_keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
+    """int64 keys ordering distances d >= 0 of m bodies, ties by index ``idx``: the float's bits, then the index."""
     shift = max(m - 1, 1).bit_length()
+    # (x · 2^shift + index: a shift and an or, bit for bit; torch's CPU int64 multiply beats `<<`)
     return d.view(torch.int32).to(torch.int64) * (1 << shift) + idx
 
 
@@ -130,6 +131,6 @@ def _select(q, p_ext, vis_ext, q_active, ci, k, M, same, rows=None, first_row=0)
     cp = torch.gather(p_ext.unsqueeze(1).expand(-1, Q, -1, -1), 2, ci.unsqueeze(0).expand(3, -1, -1, -1))
     # the all-pairs entry: norm(p_j − q_i) + hidden (0 for a visible pair, BIG otherwise)
     d = norm(cp - q.unsqueeze(2)) + (~vis).to(q.dtype) * BIG  # [Q, C, B]
-    key = _keys(d, ci, M).transpose(1, 2).contiguous()  # [Q, B, C]: topk along the contiguous dim
+    key = sort_keys(d, ci, M).transpose(1, 2).contiguous()  # [Q, B, C]: topk along the contiguous dim
     pos = key.topk(k, dim=-1, largest=False, sorted=True).indices.transpose(1, 2)
     return torch.gather(ci, 1, pos), torch.gather(d, 1, pos)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from .kinematics import norm
-from .spatial import BIG
+from .spatial import BIG, sort_keys
 
 if TYPE_CHECKING:
     from .world import World
@@ -25,15 +25,15 @@ RANK_PAD = 8
 
 def push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, margin: float,
          dim: int = 2) -> torch.Tensor:
-    """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``; ``scale`` =
-    contact_force · contact_margin (`F.softplus`: its log form's exp() of far gaps lands in slow subnormals)."""
+    """The soft contact force of the pairs (rel [3, U, m, B], d, gap [U, m, B]) summed over ``dim``, ``scale`` =
+    contact_force · contact_margin (`F.softplus`: a log form's exp() of far gaps lands in slow subnormals)."""
     mag = scale * torch.nn.functional.softplus(-gap / margin)
     return -(rel * (mag / d.clamp_min(1e-6))).sum(dim)
 
 
 def geometry(w: World, visibility: bool) -> None:
-    """Vectors (others − self) and masked distances (`BIG` on hidden pairs, remasked when ``visibility``) from every UAV
-    to every body [(3,) U, E, B]; the vector table only when built in one pass (else `World.rel_to` builds them)."""
+    """`World.geometry` from tables of the vectors (others − self; only when built in one pass) and distances (`BIG`
+    on hidden pairs, remasked when ``visibility``) from every UAV to every body [(3,) U, E, B]."""
     cfg, U, O = w.cfg, w.U, w.O
     w._sel = {}
     if visibility or w.hidden is None:
@@ -61,7 +61,7 @@ def pair_table(w: World, fn) -> torch.Tensor:
 
 def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """``rel``, ``dist`` and ``gap`` of the UAVs ``rows`` against the bodies ``cols`` [(3,) n, m, B]: the tables'
-    entries, or (no tables kept, `World.drop_pair_tables`) the same float operations again."""
+    entries, or (tables dropped, `World.drop_pair_tables`) the same float operations again."""
     rel = w.rel_to(rows, cols)
     if w.dist is not None:
         return rel, w.dist[rows, cols], w.gap[rows, cols]
@@ -83,8 +83,8 @@ def contact_force(w: World) -> torch.Tensor:
 
 def pairs_once(w: World) -> torch.Tensor:
     """`contact_force` (compiled, a small world) with each UAV pair's softplus once: UAV i and (i + s) mod U for
-    s = 1 .. U // 2 cover every pair (s = U / 2, U even, twice: summed without its partner term); the partner's force
-    is the exact negation, rolled back to its row. The same terms as the rows' form, summed in another order."""
+    s = 1 .. U // 2 cover every pair (s = U / 2, U even, twice: no partner term); the partner's force is the exact
+    negation, rolled back to its row. The rows' terms, summed in another order."""
     cfg, U, O = w.cfg, w.U, w.O
     k, margin = cfg.contact_force * cfg.contact_margin, cfg.contact_margin
     p, act = w.p[:, :U], w.act[:U]
@@ -103,10 +103,10 @@ def pairs_once(w: World) -> torch.Tensor:
 
 def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
             fused: bool | None = None) -> torch.Tensor:
-    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV, [k·(3 [+3] + 1), U, B],
-    body-major: relative position / distance_scale, [relative velocity / v_max, [`contact_features`]], present flag,
-    by distance (ties by index; `rank_select` when ``fused``, else `topk_select`), zero-padded to k. Without tables
-    the caller passes small pair tables (``table``: dist, gap [U, m, B]) or a selection (``selected``)."""
+    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV, [k·(3 [+3 [+3]] + 1), U, B],
+    body-major: rel. position / distance_scale, [rel. velocity / v_max, [`contact_features`]], present flag, by
+    distance (ties by index), zero-padded to k. Without tables the caller passes small pair tables (``table``: dist,
+    gap [U, m, B]) or a selection (``selected``)."""
     cfg, U = w.cfg, w.U
     fused = w.search.fused if fused is None else fused
     m = block.stop - block.start
@@ -155,7 +155,7 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
 
 def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, contact_d: torch.Tensor) -> torch.Tensor:
     """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the gap now, the smallest gap of r + w t
-    for t in [0, H = contact_horizon], and that t / H; gaps in units of 2 r_critic, clipped to [−1, 2]."""
+    for t in [0, H = contact_horizon] and that t / H; gaps in units of 2 r_critic, clipped to [−1, 2]."""
     H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
     ww = (w * w).sum(0)
     t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
@@ -164,17 +164,15 @@ def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, c
 
 
 def topk_select(d: torch.Tensor, k: int) -> torch.Tensor:
-    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on (float bits, index)."""
+    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on `sort_keys`."""
     m = d.shape[1]
-    shift = max(m - 1, 1).bit_length()
-    # (x · 2^shift + index: a shift and an or, bit for bit; torch's CPU int64 multiply beats `<<`)
-    key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
-    return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
+    key = sort_keys(d, torch.arange(m, device=d.device).view(1, m, 1), m)
+    return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << max(m - 1, 1).bit_length()) - 1)
 
 
 def rank_onehot(w: World, d: torch.Tensor, k: int) -> torch.Tensor:
-    """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, by rank:
-    rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}; pointwise + reductions only."""
+    """[U, k, m, B]: 1 where body j of d [U, m, B] is the (r+1)-th smallest, ties by index, else 0, from
+    rank_j = #{i : d_i < d_j, or d_i = d_j and i < j}: pointwise ops and reductions only."""
     m = d.shape[1]
     # the i side padded to RANK_PAD bodies at +inf (ranks unchanged): Inductor inlines a shorter sum into every use,
     # recomputing each rank per feature; a sum of RANK_PAD is kept in a buffer

@@ -1,18 +1,14 @@
 """The batched 3D world: bodies, scripted movers, contact forces, geometry and shared reward terms.
 
-Scenarios (``envs/scenarios``) only place bodies, read geometry and combine reward terms; how the geometry finds
-neighbours is `World.search` (`envs.search`). Layout: component-first, env batch *last* — positions and velocities
-``[3, E, B]``, float masks ``[E, B]``, pair tables ``[U, E, B]`` — so every op loops over the envs, contiguously;
-blends are `torch.lerp` (`torch.where` is slow on CPU). `pos` / `vel` are ``[B, E, 3]`` views.
-
-Bodies along E = U + O + L: ``[0, U)`` UAVs (the scenario's mobile groups, in order), ``[U, U+O)`` air obstacles
-(spheres, scripted waypoint followers), ``[U+O, E)`` landmarks / targets (cubes; scripted when ``moving_targets``).
-Inactive slots have zero velocity, take no force, are invisible to geometry and never move.
+Scenarios only place bodies, read geometry and combine reward terms; `World.search` (`envs.search`) finds neighbours.
+Layout: component-first, env batch *last* (positions ``[3, E, B]``, float masks ``[E, B]``, pair tables
+``[U, E, B]``) so every op loops over the envs contiguously; blends are `torch.lerp` (`torch.where` is slow on CPU).
+Bodies along E = U + O + L: UAVs (the mobile groups, in order), air obstacles (spheres, scripted waypoint followers),
+landmarks (cubes; scripted when ``moving_targets``). Inactive slots never move, take no force and are invisible.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import torch
@@ -26,8 +22,8 @@ _M32 = 0xFFFFFFFF
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
-    """Counter-based uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B] (obstacle waypoints):
-    a murmur-style integer hash (products below 2^63) fuses into a compiled step, where a `torch.Generator` cannot."""
+    """Uniform [0, 1) samples [3, n, B] from per-env seeds and step counters [B] (obstacle waypoints): a murmur-style
+    integer hash (products below 2^63) fuses into a compiled step, where a `torch.Generator` cannot."""
     idx = torch.arange(3 * n, device=seed.device).view(3, n, 1)
     x = ((seed * 0x27D4EB2D) & _M32) + ((step * 0x165667B1) & _M32) + ((idx * 0x61C88647) & _M32)
     x = x & _M32
@@ -48,21 +44,20 @@ class World:
         self.cfg, self.B, self.device, self.gen = cfg, batch, device, generator
         self.U, self.O, self.L = n_uav, n_obstacles, n_landmarks
         self.E = E = n_uav + n_obstacles + n_landmarks
+        self.uav, self.obstacles = slice(0, n_uav), slice(n_uav, n_uav + n_obstacles)
+        self.landmarks = slice(n_uav + n_obstacles, E)
         f32 = dict(dtype=torch.float32, device=device)
         self.center = torch.tensor(cfg.arena_center, **f32).view(3, 1, 1)
         self.half = torch.tensor(cfg.arena_half_extent, **f32).view(3, 1, 1)
         kind = torch.tensor([0] * n_uav + [1] * n_obstacles + [2] * n_landmarks, device=device)
-        v_max = torch.tensor([cfg.v_max, cfg.obstacle_speed, cfg.target_speed], **f32)[kind].view(E, 1)
+        self.v_max = v_max = torch.tensor([cfg.v_max, cfg.obstacle_speed, cfg.target_speed], **f32)[kind].view(E, 1)
         a_max = torch.tensor([cfg.a_max, cfg.obstacle_accel, cfg.obstacle_accel], **f32)[kind].view(E, 1)
-        self.v_max = v_max
         self.scripted = ((kind == 1) | ((kind == 2) & cfg.moving_targets)).float().view(E, 1)
-        self.limits = Limits(
-            dt=cfg.dt, v_max=v_max, a_max=a_max, h_min=cfg.h_min, h_max=cfg.h_max,
-            cos_theta=math.cos(cfg.theta_max), tan_psi=math.tan(cfg.psi_max), heading_eps=cfg.heading_eps,
-        )
         # bodies [0, movers) move; the step leaves static landmarks out (with v = 0 they stay exactly in place)
-        self.movers = E if cfg.moving_targets else n_uav + n_obstacles
-        self._move_limits = dataclasses.replace(self.limits, v_max=v_max[: self.movers], a_max=a_max[: self.movers])
+        self.movers = M = E if cfg.moving_targets else n_uav + n_obstacles
+        self._move_limits = Limits(dt=cfg.dt, v_max=v_max[:M], a_max=a_max[:M], h_min=cfg.h_min, h_max=cfg.h_max,
+                                   cos_theta=math.cos(cfg.theta_max), tan_psi=math.tan(cfg.psi_max),
+                                   heading_eps=cfg.heading_eps)
         # contact distance of each (UAV, body) pair; landmarks never collide (-BIG -> huge gap)
         radius = torch.tensor([cfg.r_uav, cfg.r_adv, -BIG], **f32)[kind]
         self.contact_d = (cfg.r_uav + radius).expand(n_uav, E).unsqueeze(-1)  # [U, E, 1]
@@ -88,15 +83,6 @@ class World:
         if self.search.name == "streamed":
             selected.warm(self)
 
-    def use(self, strategy: search.Search) -> None:
-        """Search neighbours with ``strategy`` from now on, recomputing the geometry (tests compare strategies)."""
-        self.search = strategy
-        self.geometry()
-
-    def table_bytes(self) -> int:
-        """Bytes of the all-pairs tables this world keeps (`search.table_bytes`)."""
-        return search.table_bytes(self.search.name, self.U, self.E, self.B)
-
     @property
     def pos(self) -> torch.Tensor:
         """[B, E, 3] view of the positions."""
@@ -106,30 +92,10 @@ class World:
     def vel(self) -> torch.Tensor:
         return self.v.permute(2, 1, 0)
 
-    def active_of(self, block: slice) -> torch.Tensor:
-        """[B, n] bool of the bodies in ``block``, from their rows only."""
-        return (self.act[block] > 0.5).T
-
-    @property
-    def uav(self) -> slice:
-        return slice(0, self.U)
-
-    @property
-    def obstacles(self) -> slice:
-        return slice(self.U, self.U + self.O)
-
-    @property
-    def landmarks(self) -> slice:
-        return slice(self.U + self.O, self.E)
-
     def sample_points(self, *shape: int) -> torch.Tensor:
         """Uniform points in the spawn box (task region shrunk by spawn_margin): [B, *shape, 3]."""
-        return self.to_spawn_box(torch.rand(self.B, *shape, 3, device=self.device, generator=self.gen))
-
-    def to_spawn_box(self, u: torch.Tensor) -> torch.Tensor:
-        """Map uniform [0, 1) samples [..., 3] to the spawn box."""
-        span = self.half.view(3) - self.cfg.spawn_margin
-        return self.center.view(3) + (2.0 * u - 1.0) * span
+        u = torch.rand(self.B, *shape, 3, device=self.device, generator=self.gen)
+        return self.center.view(3) + (2.0 * u - 1.0) * (self.half.view(3) - self.cfg.spawn_margin)
 
     def sample_separated(self, n: int, min_dist: float, tries: int = 8) -> torch.Tensor:
         """n points per env [B, n, 3], re-drawing (vectorised, `tries` rounds) those too close."""
@@ -198,17 +164,11 @@ class World:
         return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], dim)
 
     def drop_pair_tables(self) -> None:
-        """Forget this step's all-pairs tables and neighbour features (the compiled step calls it last: each tensor
-        left on an object is one more buffer its kernel writes; the next contact force rebuilds the same entries)."""
+        """Forget this step's pair tables and neighbour features (the compiled step's last call: each tensor left on an
+        object is one more buffer its kernel writes; the next contact force rebuilds the same entries)."""
         if self.search.tables:
             self.rel = self.dist = self.gap = None
         self.neighbour_parts = None
-
-    @property
-    def neighbours(self) -> torch.Tensor | None:
-        """Every UAV's neighbour features [F, U, B]: the k nearest UAVs, obstacles, landmarks (`nearest`); scenarios
-        concatenate ``neighbour_parts`` themselves. None after a compiled step (`drop_pair_tables`)."""
-        return None if self.neighbour_parts is None else torch.cat(self.neighbour_parts, 0)
 
     def geometry(self, visibility: bool = True) -> None:
         """Contact flags, gaps and neighbour features by `search`; ``visibility``: `act` changed, remask the pairs."""
@@ -218,10 +178,10 @@ class World:
             selected.geometry(self)
 
     def contact_flags(self, min_gap: torch.Tensor, uav_gap: torch.Tensor, obstacle_gap: torch.Tensor | None) -> None:
-        """Contacts, critical zones and range from each UAV's closest gap [U, B] to any body, UAV, obstacle (None)."""
+        """Contacts (all, with UAVs, with obstacles), critical zones, range and each UAV's closest surface gap (m), from
+        its closest gap [U, B] to any body, UAV and obstacle (None: none)."""
         act_u = self.act[: self.U]
         self.real_collision = (min_gap <= 0).float() * act_u  # [U, B]
-        # the same contacts split by what was hit, and the closest surface-to-surface gap (metres) of each UAV
         self.collision_uav = (uav_gap <= 0).float() * act_u
         self.collision_obstacle = ((obstacle_gap <= 0).float() * act_u if obstacle_gap is not None
                                    else torch.zeros_like(act_u))
@@ -234,7 +194,7 @@ class World:
 
     def nearest_landmark(self) -> torch.Tensor:
         """Index of the nearest visible landmark of every UAV [U, B], the first on ties (amin + masked index min: faster
-        than ``argmin`` over a middle dim); without tables the first of its selection, the same landmark."""
+        than ``argmin`` over a middle dim); without tables the first of its selection."""
         if self.dist is None:
             if "landmarks" in self._sel:
                 return self._sel["landmarks"][0][:, 0]
@@ -248,7 +208,7 @@ class World:
 
     def rel_to(self, rows, cols) -> torch.Tensor:
         """Vectors (other − self) from each UAV of ``rows`` to each body of ``cols`` (slices or indices):
-        [3, n, m, B] (an index drops its dim). Scenarios read pairs through this and `dist_to`, not the tables."""
+        [3, n, m, B] (an index drops its dim). Scenarios read pairs through this, not the tables."""
         if self.rel is not None:
             return self.rel[:, rows, cols]
         r = rows if isinstance(rows, slice) else slice(rows, rows + 1)
@@ -258,17 +218,9 @@ class World:
             rel = rel.squeeze(2)
         return rel if isinstance(rows, slice) else rel.squeeze(1)
 
-    def dist_to(self, rows, cols) -> torch.Tensor:
-        """Distances from each UAV of ``rows`` to each body of ``cols``, BIG where either is inactive: [n, m, B]."""
-        if self.dist is None:
-            raise RuntimeError(f"World.dist_to: this world keeps no all-pairs tables now (neighbour search "
-                               f"{self.search.name!r}, or the end of a compiled step, which drops them); inside a step "
-                               "read neighbours through nearest / closest_uav, after one call geometry() first")
-        return self.dist[rows, cols]
-
     def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:
-        """Distance from each body of ``block`` to the closest visible UAV of ``rows`` [m, B] (BIG or more if none):
-        ``dist_to(rows, block).amin(0)``, without tables the same float distances (`selected.closest`)."""
+        """Distance from each body of ``block`` to the closest visible UAV of ``rows`` [m, B] (BIG or more if none);
+        without tables the same float distances (`selected.closest`)."""
         if self.dist is not None:
             return self.dist[rows, block].amin(0)
         return selected.closest(self, rows, block)

@@ -93,7 +93,8 @@ def outputs(w) -> dict:
     contact force)."""
     from smaddpg_trl.envs.spatial import BIG
 
-    o = {k: getattr(w, k).clone() for k in GEOMETRY}
+    o = {k: getattr(w, k).clone() for k in GEOMETRY if k != "neighbours"}
+    o["neighbours"] = torch.cat(w.neighbour_parts, 0)
     o["min_gap"] = w.min_gap.clamp(max=0.5 * BIG)
     o["nearest_landmark"] = w.nearest_landmark()
     o["closest_uav"] = w.closest_uav(slice(0, w.U), w.landmarks).clamp(max=BIG)
@@ -101,11 +102,17 @@ def outputs(w) -> dict:
     return o
 
 
+def use(w, search) -> None:
+    """Search neighbours with ``search`` from now on, recomputing the geometry."""
+    w.search = search
+    w.geometry()
+
+
 def compare(w, *searches) -> list[dict]:
-    """`outputs` of one state under each of ``searches`` (`World.use`)."""
+    """`outputs` of one state under each of ``searches`` (`use`)."""
     out = []
     for s in searches:
-        w.use(s)
+        use(w, s)
         assert (w.dist is None) == (not s.tables)
         out.append(outputs(w))
     return out

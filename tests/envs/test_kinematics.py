@@ -10,12 +10,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.envs.kinematics import Limits, advance, feasible
+from smaddpg_trl.envs.kinematics import Limits, feasible, project
 
 from .helpers import actions_for, check_limits
 
 LIM = Limits(dt=1.0, v_max=10.0, a_max=3.0, h_min=100.0, h_max=300.0,
              cos_theta=math.cos(math.radians(60)), tan_psi=math.tan(math.radians(45)), heading_eps=1e-3)
+
+
+def advance(p: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits):
+    """One step of eqs. 11–12 under eq. 15, as `World.step` takes it: (p_t, v_t), p_t = p_{t-1} + v_t·dt."""
+    v_new = project(p[2], v, a_cmd, lim)
+    return p + v_new * lim.dt, v_new
 
 
 def test_from_rest_accelerates_at_a_max_horizontally():

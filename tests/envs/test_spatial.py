@@ -55,11 +55,9 @@ def test_knn_by_hand_ties_by_index_and_missing_neighbours():
     assert d[0, 3, 0] >= BIG
 
 
-def test_neighbour_search_spatial_keeps_no_tables_and_refuses_table_reads():
+def test_neighbour_search_spatial_keeps_no_tables():
     env = make_env("planning", num_envs=4, n_agents=40, max_agents=40, seed=0, neighbour_search="spatial")
     env.reset()
-    assert env.world.search.name == "spatial" and env.world.dist is None and env.world.table_bytes() == 0
+    assert env.world.search.name == "spatial" and env.world.dist is None and env.world.rel is None
     td = env.rand_step(env.reset())
     assert td["next", "agents", "observation"].isfinite().all()
-    with pytest.raises(RuntimeError, match="keeps no all-pairs tables"):
-        env.world.dist_to(slice(0, 1), env.world.landmarks)

@@ -16,7 +16,7 @@ from smaddpg_trl.envs import make_env, selected, streamed
 from smaddpg_trl.envs.search import Search
 from smaddpg_trl.envs.spatial import BIG
 
-from .helpers import GEOMETRY, compare, layout
+from .helpers import GEOMETRY, compare, layout, use
 
 pytestmark = pytest.mark.speed
 
@@ -175,7 +175,7 @@ def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(obstacles):
     env.reset()
     w = env.world
     layout(w, "clustered", torch.Generator().manual_seed(3))
-    w.use(COMPILED)
+    use(w, COMPILED)
     U, O = w.U, w.O
     idx, d = w._sel["uav"]
     gap = d - w.contact_d[:, :1]

@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 from smaddpg_trl.envs import make_env, tables
 from smaddpg_trl.envs.search import RANK_MAX, TABLES_MAX, Search, resolve
 
+from .helpers import use
+
 
 def test_the_neighbour_search_is_resolved_once_from_the_worlds_size():
     """``auto``: tables up to `TABLES_MAX` pair entries U·E·B, streamed past them; a compiled step also streams past
@@ -26,7 +28,7 @@ def test_the_neighbour_search_is_resolved_once_from_the_worlds_size():
     with pytest.raises(ValueError, match="neighbour_search='spatial' steps eagerly only"):
         resolve("spatial", 7, 17, 64, compiled=True)
     env = make_env("planning", num_envs=2, n_agents=3, max_agents=3, neighbour_search="streamed")
-    assert env.world.search.name == "streamed" and env.world.dist is None and env.world.table_bytes() == 0
+    assert env.world.search.name == "streamed" and env.world.dist is None and env.world.rel is None
 
 
 @pytest.mark.speed
@@ -85,7 +87,7 @@ def test_the_contact_force_without_the_last_steps_tables_is_the_same_bit_for_bit
     ref = w.contact_force()
     assert ref[:, :3].abs().amax() > 1.0  # (in contact: not the ~0 force of far bodies)
     w.drop_pair_tables()
-    assert w.rel is None and w.dist is None and w.gap is None and w.neighbours is None
+    assert w.rel is None and w.dist is None and w.gap is None and w.neighbour_parts is None
     assert torch.equal(w.contact_force(), ref)
 
 
@@ -142,7 +144,7 @@ def _rollout(scenario: str, n: int, steps: int, search: Search | None, **world) 
     default, tables)."""
     env = make_env(scenario, num_envs=5, n_agents=n, max_agents=n + 2, seed=3, **world)
     if search is not None:
-        env.world.use(search)
+        use(env.world, search)
     gen = torch.Generator().manual_seed(0)
     td, outs = env.reset(), []
     for _ in range(steps):

@@ -106,12 +106,11 @@ class WorldConfig:
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
     neighbour_search: NeighbourSearch = "auto"
-    """How the world finds neighbours, contacts and gaps (`envs.search`): ``tables``, ``chunked``, ``streamed``,
-    ``spatial`` (eager only) or ``auto`` (tables up to 2M pair entries U·E·B, else streamed). All give the same
-    neighbours; ``streamed`` / ``spatial`` contact forces differ by float rounding and terms below 1e-8 N."""
+    """How the world finds neighbours, contacts and gaps (`envs.search`; ``auto``: tables up to 2M pair entries, else
+    streamed). All give the same neighbours; streamed / spatial forces differ by rounding and terms below 1e-8 N."""
     contact_features: bool = False
-    """Each of the k nearest UAVs and obstacles also carries the gap now, the smallest gap over ``contact_horizon`` at
-    constant velocities and the time to it / horizon (gaps / 2 r_critic, in [−1, 2]). Off: 7 numbers per body."""
+    """The k nearest UAVs and obstacles also carry the gap now, the smallest gap within ``contact_horizon`` at constant
+    velocities and the time to it / horizon (gaps / 2 r_critic, in [−1, 2]). Off: 7 numbers per body."""
     contact_horizon: float = 5.0
     """Look-ahead of ``contact_features``, seconds."""
 
@@ -119,8 +118,7 @@ class WorldConfig:
     validate_actions: bool = True
     """Raise on NaN/Inf actions (one host sync per step; turn off for raw speed on CUDA)."""
 
-    # scenario-specific values (validated by the scenario)
-    extra: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # scenario-specific values (validated by the scenario)
 
     @property
     def theta_max(self) -> float:

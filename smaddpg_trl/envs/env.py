@@ -22,12 +22,6 @@ from .scenarios import Scenario
 from .world import World
 
 
-def _spec_like(x: torch.Tensor):
-    if x.dtype == torch.bool:
-        return Categorical(2, shape=x.shape, dtype=torch.bool, device=x.device)
-    return Unbounded(shape=x.shape, dtype=x.dtype, device=x.device)
-
-
 class UAVEnv(EnvBase):
     """Batched multi-UAV world; build it with `smaddpg_trl.envs.make_env`."""
 
@@ -54,7 +48,7 @@ class UAVEnv(EnvBase):
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
-        # every UAV's landmark, batch-last [U, B] as the step reads it (`assigned` is its [B, U] view)
+        # every UAV's landmark [U, B] (-1: none yet, the nearest is flown to), batch-last as the step reads it
         self._assigned = torch.full((self.world.U, B), -1, dtype=torch.long, device=dev)
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
@@ -68,42 +62,33 @@ class UAVEnv(EnvBase):
                 {"cpp_wrapper": True} if self.device.type == "cpu" else {})
             self._step_fn = torch.compile(self._fused_step, dynamic=False, options=options)
 
-    @property
-    def assigned(self) -> torch.Tensor:
-        """Every UAV's landmark [B, U] (-1: none yet, the nearest is flown to), a view of the batch-last buffer."""
-        return self._assigned.T
-
-    @assigned.setter
-    def assigned(self, value: torch.Tensor) -> None:
-        self._assigned = torch.as_tensor(value, device=self.device).long().T.contiguous()
-
     def _make_specs(self, sample: TensorDictBase) -> None:
-        B, L, O = self.batch_size[0], self.world.L, self.world.O
-        dev = self.device
+        B, L, O, dev = self.batch_size[0], self.world.L, self.world.O, self.device
+
+        def flags(*shape: int, n: int = 2, dtype=torch.bool) -> Categorical:
+            return Categorical(n, (B, *shape), dtype=dtype, device=dev)
+
+        def bodies(n: int) -> dict:
+            return {"position": Unbounded((B, n, 3), device=dev), "velocity": Unbounded((B, n, 3), device=dev)}
 
         def group_obs(g):
-            spec = {"observation": Unbounded((B, g.size, g.obs_dim), device=dev),
-                    "mask": Categorical(2, (B, g.size), dtype=torch.bool, device=dev)}
+            spec = {"observation": Unbounded((B, g.size, g.obs_dim), device=dev), "mask": flags(g.size)}
             if g.mobile:
-                spec["position"] = Unbounded((B, g.size, 3), device=dev)
-                spec["velocity"] = Unbounded((B, g.size, 3), device=dev)
+                spec.update(bodies(g.size))
             if g.personality:
-                spec["assigned"] = Categorical(L, (B, g.size), dtype=torch.long, device=dev)
-                spec["arrived"] = Categorical(2, (B, g.size), dtype=torch.bool, device=dev)
-                spec["flight_reward"] = Unbounded((B, g.size, 1), device=dev)
+                spec.update(assigned=flags(g.size, n=L, dtype=torch.long), arrived=flags(g.size),
+                            flight_reward=Unbounded((B, g.size, 1), device=dev))
             for key, size, f in g.sets:
                 spec[key] = Unbounded((B, g.size, size, f), device=dev)
             return Composite(spec, shape=(B, g.size), device=dev)
 
         obs = {g.name: group_obs(g) for g in self.groups}
-        lm = {"position": Unbounded((B, L, 3), device=dev), "velocity": Unbounded((B, L, 3), device=dev),
-              "mask": Categorical(2, (B, L), dtype=torch.bool, device=dev)}
-        lm.update({k: _spec_like(sample["landmarks", k]) for k in sample["landmarks"].keys()
-                   if k not in lm})
+        lm = {**bodies(L), "mask": flags(L)}
+        for k, x in sample["landmarks"].items():  # and the scenario's landmark flags
+            if k not in lm:
+                lm[k] = flags(*x.shape[1:]) if x.dtype == torch.bool else Unbounded(x.shape, dtype=x.dtype, device=dev)
         obs["landmarks"] = Composite(lm, shape=(B, L), device=dev)
-        obs["obstacles"] = Composite(
-            {"position": Unbounded((B, O, 3), device=dev), "velocity": Unbounded((B, O, 3), device=dev),
-             "mask": Categorical(2, (B, O), dtype=torch.bool, device=dev)}, shape=(B, O), device=dev)
+        obs["obstacles"] = Composite({**bodies(O), "mask": flags(O)}, shape=(B, O), device=dev)
         obs["step_count"] = Bounded(0, self.cfg.max_steps, (B, 1), dtype=torch.long, device=dev)
         for k in self._info_keys:
             obs[k] = Unbounded((B, 1), device=dev)
@@ -113,33 +98,27 @@ class UAVEnv(EnvBase):
         for g in self.groups:
             a = {"action": Bounded(-1.0, 1.0, (B, g.size, g.action_dim), device=dev)}
             if g.personality:
-                a["target"] = Categorical(L, (B, g.size), dtype=torch.long, device=dev)
+                a["target"] = flags(g.size, n=L, dtype=torch.long)
             act[g.name] = Composite(a, shape=(B, g.size), device=dev)
         self.full_action_spec = Composite(act, shape=(B,), device=dev)
         self.full_reward_spec = Composite(
             {g.name: Composite({"reward": Unbounded((B, g.size, 1), device=dev)}, shape=(B, g.size), device=dev)
              for g in self.groups}, shape=(B,), device=dev)
-        done = {k: Categorical(2, (B, 1), dtype=torch.bool, device=dev) for k in ("done", "terminated", "truncated")}
+        done = {k: flags(1) for k in ("done", "terminated", "truncated")}
         self.full_done_spec = Composite(done, shape=(B,), device=dev)
 
     def _counts_to_active(self) -> torch.Tensor:
+        """[B, E] bool: the first ``n_agents`` lead slots, every other UAV, the first n obstacles and landmarks."""
         w, dev = self.world, self.device
-        parts = []
-        for g in self.groups:
-            if not g.mobile:
-                continue
-            if g.name == self.scenario.lead:
-                parts.append(torch.arange(g.size, device=dev) < self.n_agents.unsqueeze(-1))
-            else:
-                parts.append(torch.ones(w.B, g.size, dtype=torch.bool, device=dev))
+        parts = [torch.arange(g.size, device=dev) < self.n_agents.unsqueeze(-1) if g.name == self.scenario.lead
+                 else torch.ones(w.B, g.size, dtype=torch.bool, device=dev) for g in self.groups if g.mobile]
         parts.append(torch.arange(w.O, device=dev) < self.n_obstacles.unsqueeze(-1))
         parts.append(torch.arange(w.L, device=dev) < self._landmark_count().unsqueeze(-1))
         return torch.cat(parts, dim=1)
 
     def _landmark_count(self) -> torch.Tensor:
         """Active landmarks per env: the reset request where one was made, else the scenario's rule."""
-        rule = self.scenario.landmark_count(self.n_agents)
-        return torch.where(self.n_landmarks > 0, self.n_landmarks, rule)
+        return torch.where(self.n_landmarks > 0, self.n_landmarks, self.scenario.landmark_count(self.n_agents))
 
     def _layout(self, mask: torch.Tensor) -> None:
         pos, state = self.scenario.reset(self.world, self.n_agents, self._landmark_count())
@@ -151,9 +130,8 @@ class UAVEnv(EnvBase):
 
     def _goal_idx(self) -> torch.Tensor:
         """Landmark each UAV flies to [U, B]: its assignment if that landmark is active, else the nearest."""
-        w = self.world
+        w, assigned = self.world, self._assigned
         nearest = w.nearest_landmark()  # [U, B]
-        assigned = self._assigned
         valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
         return torch.where(valid, assigned, nearest)
 
@@ -174,11 +152,12 @@ class UAVEnv(EnvBase):
         out = {k: v.contiguous() for k, v in sc.observe_sets(w, self.state).items()}  # replay storage copies the layout
         episode: dict = {}  # what only a reset (or a start copy) changes (see below)
         # positions and velocities: batch-first *views* of the world's [3, n, B] tensors (each step replaces them)
+        pos, vel = w.p.permute(2, 1, 0), w.v.permute(2, 1, 0)
         for g in self.groups:
             if g.mobile:
                 sl = self.group_slice[g.name]
                 mask = w.act[sl]  # [n, B]
-                out[g.name, "position"], out[g.name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
+                out[g.name, "position"], out[g.name, "velocity"] = pos[:, sl], vel[:, sl]
             elif g.mask_like is not None:
                 mask = w.act[self.group_slice[g.mask_like]]
             else:
@@ -193,9 +172,8 @@ class UAVEnv(EnvBase):
                 out[g.name, "assigned"] = goal_idx[sl].T
                 out[g.name, "arrived"] = ((goal_dist[sl] <= self.cfg.d_aim) & (mask > 0.5)).T
                 out[g.name, "flight_reward"] = (flight[sl] * mask).T.unsqueeze(-1)
-        lm_sl, ob_sl = w.landmarks, w.obstacles
-        for name, sl in (("landmarks", lm_sl), ("obstacles", ob_sl)):
-            out[name, "position"], out[name, "velocity"] = w.pos[:, sl], w.vel[:, sl]
+        for name, sl in (("landmarks", w.landmarks), ("obstacles", w.obstacles)):
+            out[name, "position"], out[name, "velocity"] = pos[:, sl], vel[:, sl]
             if not fused:
                 episode[name, "mask"] = (w.act[sl] > 0.5).T
         if not fused:

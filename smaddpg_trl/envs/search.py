@@ -1,12 +1,8 @@
-"""The world's neighbour search: one strategy, chosen when the world is built.
+"""The world's neighbour search (each UAV's k nearest bodies, contact force, closest gaps): one strategy a world.
 
-Each step needs every UAV's k nearest UAVs, obstacles and landmarks, contact force and closest gaps:
-
-- ``tables``: every UAV–body distance in [U, E, B] tables, built in one pass;
-- ``chunked``: the same tables, bit for bit, a few UAV rows (`Search.chunk` entries) at a time;
-- ``streamed``: no tables; `envs.streamed`'s compiled kernels work straight from the positions;
-- ``spatial``: no tables; `envs.spatial.knn` reads Morton-sorted blocks (eager steps only: one host sync a call).
-
+``tables``: every UAV–body distance in [U, E, B] tables, built in one pass; ``chunked``: the same tables, bit for bit,
+a few UAV rows at a time; ``streamed``: no tables, `envs.streamed`'s compiled kernels work from the positions;
+``spatial``: no tables, `envs.spatial.knn` reads Morton-sorted blocks (eager steps only: one host sync a call).
 ``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B (past it tables cost more than the arithmetic on
 them), else ``streamed``; a compiled step also streams past `RANK_MAX` U³·B, as its rank selection is U·m² a env.
 """

@@ -18,27 +18,18 @@ from .tables import push
 if TYPE_CHECKING:
     from .world import World
 
-SMALL_BLOCK = 64
-"""Bodies of a block read from its own small pair table [U, m, B] rather than selected."""
-
-CONTACT_K = 3
-"""UAVs the streamed step selects for each UAV: the ``k_agents`` it observes, and at least this many for its contact
-force (a UAV whose last selected UAV is within `CONTACT_REACH` of contact sums every UAV of its env instead)."""
-
-CROWDED = 0.25
-"""Share of crowded (UAV, env) pairs past which the streamed step takes every contact force from `streamed.contact`'s
-tiles rather than each crowded UAV's row (`streamed.contact_rows`): past it the tiles are cheaper."""
-
-CONTACT_REACH = 20.0
-"""Contact margins within which a UAV's last selected UAV makes it crowded (it then sums every UAV)."""
+SMALL_BLOCK = 64  # bodies of a block read from its own small pair table [U, m, B] rather than selected
+CONTACT_K = 3  # UAVs the streamed step selects for each UAV's contact force at least (k_agents if more)
+CONTACT_REACH = 20.0  # contact margins within which a UAV's last selected UAV makes it crowded: it sums every UAV
+CROWDED = 0.25  # share of crowded (UAV, env) pairs past which `streamed.contact`'s tiles beat each crowded row
 
 
 def contact_terms(p_u: torch.Tensor, idx: torch.Tensor | None, d: torch.Tensor | None, gap: torch.Tensor | None,
                   p_o: torch.Tensor | None, d_o: torch.Tensor, gap_o: torch.Tensor, scale: float,
                   margin: float) -> tuple[torch.Tensor, torch.Tensor | None]:
     """`selected_contact`'s dense terms (one compiled kernel): the force [3, U, B] on the UAVs p_u from their selected
-    UAVs (idx, d, gap [U, k, B]; None: the tiles hold them) plus every obstacle (p_o [3, O, B], d_o, gap_o; None: no
-    obstacles), and the obstacles' part alone (None without obstacles), which a crowded UAV's row adds to its own."""
+    UAVs (idx, d, gap [U, k, B]; None: the tiles hold them) and every obstacle (p_o [3, O, B], d_o, gap_o; None: no
+    obstacles), and the obstacles' part alone, which a crowded UAV's row adds to its own."""
     q = p_u.unsqueeze(2)
     f_o = None if p_o is None else push(p_o.unsqueeze(1) - q, d_o, gap_o, scale, margin)
     if idx is None:
@@ -57,9 +48,8 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
                      gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
                      all_pairs: bool, compiled: bool) -> torch.Tensor:
     """The contact force [3, U, B] on the UAVs from their selected UAVs (idx, d [U, k, B]), every UAV for a crowded
-    one (`CONTACT_REACH`) and every obstacle (d_o, gap_o [U, O, B]); ``all_pairs`` (streamed): crowded rows from
-    `streamed.contact_rows`, a crowded world (`CROWDED`) from `streamed.contact`'s tiles. A custom op, one node in a
-    compiled step: which UAVs are crowded is data (`nonzero`)."""
+    one and every obstacle (d_o, gap_o [U, O, B]); ``all_pairs`` (streamed): crowded rows from `streamed.contact_rows`,
+    a crowded world from `streamed.contact`'s tiles. A custom op (one node in a compiled step): crowding is data."""
     U, O = idx.shape[0], d_o.shape[1]
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
@@ -100,19 +90,19 @@ def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs, compiled)
 
 def parts(w: World, sel: dict, fused: bool) -> list[torch.Tensor]:
     """The three `World.neighbour_parts` (UAVs, obstacles, landmarks) from the selection ``sel``."""
-    cfg, lm = w.cfg, w.landmarks
-    lm_feat = (w.nearest(lm, cfg.k_landmarks, False, selected=sel["landmarks"], fused=fused) if "landmarks" in sel
-               else w.nearest(lm, cfg.k_landmarks, False, table=sel["landmark_table"], fused=fused))
+    cfg = w.cfg
     return [w.nearest(w.uav, cfg.k_agents, True, selected=sel["uav"], fused=fused),
-            w.nearest(w.obstacles, cfg.k_obstacles, True, table=sel["obstacles"], fused=fused), lm_feat]
+            w.nearest(w.obstacles, cfg.k_obstacles, True, table=sel["obstacles"], fused=fused),
+            w.nearest(w.landmarks, cfg.k_landmarks, False, table=sel.get("landmark_table"),
+                      selected=sel.get("landmarks"), fused=fused)]
 
 
 streamed.register("parts", parts)
 
 
 def geometry(w: World) -> None:
-    """`World.geometry` without all-pairs tables: the same flags, gaps and neighbour features, from the k nearest UAVs
-    and landmarks `knn` selects and small tables of the obstacles (and of at most `SMALL_BLOCK` landmarks)."""
+    """`World.geometry` without all-pairs tables: the same flags, gaps and features, from the k nearest UAVs and
+    landmarks `knn` selects and small tables of the obstacles (and of at most `SMALL_BLOCK` landmarks)."""
     cfg, U, s = w.cfg, w.U, w.search
     stream = s.name == "streamed"
     w.rel = w.dist = w.gap = w.hidden = None
@@ -142,7 +132,7 @@ def geometry(w: World) -> None:
 
 def small_table(w: World, block: slice, rows: slice | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """The all-pairs ``dist`` and ``gap`` entries [n, m, B] of the UAVs ``rows`` (default all) against a small block."""
-    rows = slice(0, w.U) if rows is None else rows
+    rows = w.uav if rows is None else rows
     a = w.act[block].unsqueeze(0) * w.act[rows].unsqueeze(1)
     d = norm(w.p[:, block].unsqueeze(1) - w.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
     return d, d - w.contact_d[rows, block]

@@ -1,15 +1,12 @@
 """Exact k-nearest-neighbour search for large worlds: Morton-sorted blocks with bounding boxes, pruned by a lower bound.
 
 Each env's bodies are sorted along a Morton (Z-order) curve of the arena and cut into blocks of `BLOCK`; a query
-reads only the `PROBE` blocks whose bounding boxes are nearest: U x (M / BLOCK) bounds and U x PROBE x BLOCK
-distances instead of U x M.
-
-Exact: the bodies, their order (distance, then index, as `tables.topk_select`) and distances are the all-pairs
-result bit for bit — the same float operations, and a box's bound (IEEE rounding being monotone) never exceeds the
-float distance of a body in it. A query whose k-th candidate is not strictly closer than the next unread box's
-bound is recomputed against every body; that fallback's size is data (one host sync a call), so this search is
-opt-in for eager steps (``neighbour_search="spatial"``), never ``auto``'s. No library here does batched per-env
-exact kNN with index tie-breaking on CPU and CUDA.
+reads only the `PROBE` blocks whose boxes are nearest: U x (M / BLOCK) bounds and U x PROBE x BLOCK distances
+instead of U x M. Exact: the bodies, their order (distance, then index) and distances are the all-pairs result bit
+for bit (the same float operations; IEEE rounding being monotone, a box's bound never exceeds the float distance of
+a body in it). A query whose k-th candidate is not strictly closer than the next unread box's bound is recomputed
+against every body; that fallback's size is data (one host sync a call), so this search is opt-in for eager steps,
+never ``auto``'s. No library here does batched per-env exact kNN with index tie-breaking on CPU and CUDA.
 """
 
 from __future__ import annotations
@@ -20,12 +17,9 @@ import torch
 
 from .kinematics import norm
 
-BIG = 1e9
-"""Distance of an invisible pair, in every world module (finite, so float masks never meet inf · 0)."""
-CHUNK = 1 << 20
-"""Elements of a temporary pair table, here and in the world's chunked tables (`Search.chunk`)."""
-BLOCK, PROBE = 4, 16
-"""Bodies per block, blocks read per query: 64 candidates for each query's k nearest (few queries fall back)."""
+BIG = 1e9  # distance of an invisible pair, in every world module (finite, so float masks never meet inf · 0)
+CHUNK = 1 << 20  # elements of a temporary pair table, here and in the world's chunked tables (`Search.chunk`)
+BLOCK, PROBE = 4, 16  # bodies per block, blocks read per query: 64 candidates for a query's k nearest
 _BITS = 7  # Morton levels per axis: 128^3 cells over the arena
 
 
@@ -57,10 +51,9 @@ def sort_keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
 def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch.Tensor, k: int, *,
         lo: torch.Tensor, span: torch.Tensor, same: bool = False, block: int = BLOCK,
         probe: int = PROBE) -> tuple[torch.Tensor, torch.Tensor]:
-    """The k nearest visible bodies of p [3, M, B] (``visible`` [M, B] bool) for every query q [3, Q, B]: their indices
-    into p and distances, [Q, k, B] each, nearest first, ties by index — `World.nearest`'s selection on the all-pairs
-    distances. Missing ones (fewer visible, or an inactive query, ``q_active`` [Q, B]) are >= BIG. ``same``: q is
-    p[:, :Q] (a body does not see itself). ``lo``/``span`` [3, 1, 1]: the Morton codes' box. Needs k <= M."""
+    """Indices into p and distances [Q, k, B] of the k <= M nearest visible bodies of p [3, M, B] (``visible`` [M, B])
+    of every query q [3, Q, B], ties by index, missing ones (or an inactive query, ``q_active`` [Q, B]) >= BIG.
+    ``same``: q is p[:, :Q] (a body does not see itself). ``lo``/``span`` [3, 1, 1]: the Morton codes' box."""
     M, B = p.shape[1], p.shape[2]
     Q, dev = q.shape[1], p.device
     nb = -(-M // block)
@@ -78,13 +71,11 @@ def knn(q: torch.Tensor, p: torch.Tensor, visible: torch.Tensor, q_active: torch
     box_hi = torch.where(vs, ps, -inf).amax(2)
     # the queries in chunks whose [3, rows, blocks, B] temporaries stay within `CHUNK`
     rows = max(1, CHUNK // (3 * max(nb, T * block) * B))
-    idx, d, ok = [], [], []
+    out = []
     for r0 in range(0, Q, rows):
         r = slice(r0, min(r0 + rows, Q))
-        out = _probe(q[:, r], q_active[r], p_ext, vis_ext, order, box_lo, box_hi, k, M, T, block, same, r0)
-        for acc, x in zip((idx, d, ok), out):
-            acc.append(x)
-    idx, d, ok = (torch.cat(x, 0) if len(x) > 1 else x[0] for x in (idx, d, ok))
+        out.append(_probe(q[:, r], q_active[r], p_ext, vis_ext, order, box_lo, box_hi, k, M, T, block, same, r0))
+    idx, d, ok = (torch.cat(x, 0) if len(x) > 1 else x[0] for x in zip(*out))
     bad = (~ok).nonzero()  # [F, 2] (query, env): the fallback, against every body
     per = max(1, CHUNK // (3 * (M + 1)))
     for f0 in range(0, len(bad), per):
@@ -125,8 +116,7 @@ def _select(q, p_ext, vis_ext, q_active, ci, k, M, same, rows=None, first_row=0)
     Q = q.shape[1]
     vis = torch.gather(vis_ext.unsqueeze(0).expand(Q, -1, -1), 1, ci) & q_active.unsqueeze(1)
     if same:  # a body does not see itself
-        me = (torch.arange(Q, device=q.device).view(Q, 1, 1) + first_row if rows is None
-              else rows.view(1, 1, -1))
+        me = torch.arange(Q, device=q.device).view(Q, 1, 1) + first_row if rows is None else rows.view(1, 1, -1)
         vis = vis & (ci != me)
     cp = torch.gather(p_ext.unsqueeze(1).expand(-1, Q, -1, -1), 2, ci.unsqueeze(0).expand(3, -1, -1, -1))
     # the all-pairs entry: norm(p_j − q_i) + hidden (0 for a visible pair, BIG otherwise)

@@ -1,18 +1,14 @@
 """The ``streamed`` neighbour search's kernels: all-pairs results without pair tables, fused and compiled.
 
-They compute what a step needs straight from the positions and masks, a few UAV rows at a time:
-
-- `select`: the k nearest bodies of a block for each UAV, nearest first, ties by index, as k passes of a masked
-  minimum (the value, then the first index holding it);
-- `closest`: each body's distance to its closest visible UAV (`World.closest_uav`);
-- `contact`: the soft contact force of every pair of UAVs within reach of contact, from Morton-sorted tiles;
-- `contact_rows`: the soft contact force on a few crowded UAVs from every UAV of their env;
-- ``contact_terms`` and ``parts`` (`register`ed by `envs.selected`): the selected UAVs' contact terms and features.
+Straight from the positions and masks, a few UAV rows at a time: `select` (the k nearest bodies of a block, nearest
+first, ties by index: k passes of a masked minimum), `closest` (`World.closest_uav`), `contact` (the soft contact
+force of every UAV pair within reach, from Morton-sorted tiles), `contact_rows` (on a few crowded UAVs from every UAV
+of their env); `envs.selected` `register`s ``contact_terms`` and ``parts``.
 
 A distance is the table's ``norm(p_j − p_i) + hidden`` but for the compiled `sqrt` (correctly rounded; torch's eager
-CPU one is not): it may be 1 ulp off, and bodies within one ulp may swap. `select`, `closest` and `contact` are custom
-ops, one node each in the env's compiled step. The kernels compile when the world is built (`selected.warm`); where
-Inductor fails they run eagerly, with one warning: the same results.
+CPU one is not): it may be 1 ulp off, and bodies within one ulp may swap. The custom ops are one node each in the
+env's compiled step. The kernels compile when the world is built (`selected.warm`); where Inductor fails they run
+eagerly, with one warning: the same results.
 """
 
 from __future__ import annotations
@@ -25,18 +21,15 @@ from . import spatial
 from .kinematics import norm
 
 BIG = spatial.BIG
-CHUNK = 1 << 22
-"""Pair entries of one call's distance block (large: each call has a fixed cost)."""
-LANES = 16
-"""Envs a kernel's vector runs over (`_dist`'s layout): a group's bodies contiguous, so k passes stay in cache."""
+CHUNK = 1 << 22  # pair entries of one call's distance block (large: each call has a fixed cost)
+LANES = 16  # envs a kernel's vector runs over (`_run`'s layout): a group's bodies contiguous, k passes stay in cache
 
 _compiled: dict = {}
 _failed: list = []
 
 
 def _dist(q, qa, p, pa, me):
-    """The all-pairs entries ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, nb, m, L] from queries q
-    [3, R, nb, 1, L] (qa [R, nb, 1, L]) to bodies p [3, 1, nb, m, L] (pa [1, nb, m, L]); ``me`` [R, 1, m, 1] or None."""
+    """The all-pairs entries ``norm(p_j − q_i) + (1 − pa_j qa_i me_ij) · BIG`` [R, nb, m, L] (`_run`'s layout)."""
     a = pa * qa
     if me is not None:
         a = a * me
@@ -66,8 +59,8 @@ def _pushes(r, a, contact_d: float, scale: float, margin: float):
 
 
 def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
-    """The rows' and the columns' (opposite) forces [P, 3, t] of P tile pairs: row tiles q [P, 4, t, 1] (x, y, z,
-    active) against column tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself."""
+    """The rows' and the columns' (opposite) forces [P, 3, t] of row tiles q [P, 4, t, 1] (x, y, z, active) against
+    column tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself."""
     t = q.shape[2]
     a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
     r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
@@ -76,8 +69,8 @@ def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
 
 
 def _contact_rows(pt, qi, bi, contact_d: float, scale: float, margin: float):
-    """The soft contact force [F, 3] on UAV ``qi`` [F] of env ``bi`` [F] from every other UAV of its env (pt
-    [B, 4, U]: x, y, z, active; the UAVs innermost, so the loads over them are contiguous); `tables.push`'s terms."""
+    """The contact force [F, 3] on UAV ``qi`` [F] of env ``bi`` [F] from every other UAV of its env (pt [B, 4, U]:
+    x, y, z, active; the UAVs innermost, so the loads over them are contiguous)."""
     e = pt[bi]  # [F, 4, U]
     q = pt[bi, :, qi].unsqueeze(2)  # [F, 4, 1]
     U = pt.shape[2]
@@ -91,12 +84,11 @@ def _closest(q, qa, p, pa):
 
 
 _KERNELS = {"select": _select, "contact": _contact, "contact_rows": _contact_rows, "closest": _closest}
-_DYNAMIC = {"contact": (0, 1, 2), "contact_rows": (1, 2)}
-"""Kernels whose item count is data (tile pairs, crowded UAVs): these arguments' first dim compiles dynamic."""
+_DYNAMIC = {"contact": (0, 1, 2), "contact_rows": (1, 2)}  # item counts that are data: these first dims are dynamic
 
 
 def register(name: str, fn) -> None:
-    """Make ``fn`` a kernel `call` runs by ``name``: the selected UAVs' contact terms and features (`envs.selected`)."""
+    """Make ``fn`` a kernel `call` runs by ``name`` (`envs.selected`'s contact terms and features)."""
     _KERNELS.setdefault(name, fn)
 
 
@@ -128,7 +120,8 @@ def _lanes(x: torch.Tensor, L: int) -> torch.Tensor:
 
 
 def _run(name: str, compiled: bool, q, qa, p, pa, per_row: tuple = (), *const) -> list:
-    """``name``'s kernel on `CHUNK`-entry chunks of query rows, in `_dist`'s layout; ``per_row``: [R, m, 1] or None."""
+    """``name``'s kernel on `CHUNK`-entry chunks of the query rows q [3, R, B] against bodies p [3, m, B], as queries
+    [3, R, nb, 1, L] and bodies [3, 1, nb, m, L] (masks qa, pa alike; ``per_row``: [R, m, 1] or None)."""
     R, m, B = q.shape[1], p.shape[1], q.shape[2]
     # (inference mode whatever the caller's: else each kernel compiles once for the step and once for the reset)
     with torch.inference_mode():
@@ -145,7 +138,7 @@ def _run(name: str, compiled: bool, q, qa, p, pa, per_row: tuple = (), *const) -
 
 
 def _plain(x: torch.Tensor) -> torch.Tensor:
-    """``x`` as a normal tensor (`_run` computes in inference mode; a caller may write into what it gets)."""
+    """``x`` as a normal tensor (the kernels run in inference mode; a caller may write into what it gets)."""
     return x.clone() if x.is_inference() else x
 
 
@@ -155,8 +148,8 @@ def _unlanes(x: torch.Tensor, B: int) -> torch.Tensor:
 
 
 def _batches(n: int, per: int, *idx: torch.Tensor, fill: int = 0):
-    """``idx`` (index tensors of n items) in calls of at most ``per`` items, one item padded with ``fill`` to two
-    (Dynamo specialises a dynamic size of 1). Yields (start, real items, the call's index tensors)."""
+    """(start, real items, index tensors) of calls of at most ``per`` of the n items of ``idx``, one item padded with
+    ``fill`` to two (Dynamo specialises a dynamic size of 1)."""
     for i in range(0, n, per):
         m = min(per, n - i)
         yield i, m, [torch.cat([x[i : i + m], x.new_full((1,), fill)]) if m == 1 else x[i : i + m] for x in idx]
@@ -165,9 +158,8 @@ def _batches(n: int, per: int, *idx: torch.Tensor, fill: int = 0):
 @torch.library.custom_op("smaddpg_trl::streamed_select", mutates_args=())
 def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor, me: torch.Tensor | None,
            k: int, compiled: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
-    """Indices (int64) and distances [R, k, B] of the k nearest bodies p [3, m, B] (pa [m, B]) of each query q
-    [3, R, B] (qa [R, B]), nearest first, ties by index; hidden ones (>= BIG) last. ``me`` [R, m, 1] or None: 0 where
-    the query is the body itself. Needs k <= m. ``compiled``: through `torch.compile`."""
+    """Indices (int64) and distances [R, k, B] of the k <= m nearest bodies p [3, m, B] (pa [m, B]) of each query q
+    [3, R, B] (qa [R, B]), ties by index, hidden ones (>= BIG) last; ``me`` [R, m, 1] or None: 0 on the query itself."""
     out = _run("select", compiled, q, qa, p, pa, (me,), k)
     idx, d = (torch.cat(x, 0) if len(out) > 1 else x[0] for x in zip(*out))
     B = q.shape[2]
@@ -184,18 +176,16 @@ def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor
     return _plain(_unlanes(out, q.shape[2]).contiguous())
 
 
-TILE = 8
-"""UAVs of a contact tile (`contact`): one AVX2 vector of columns."""
+TILE = 8  # UAVs of a contact tile: one AVX2 vector of columns
 
 
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
 def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float, reach: float,
             compiled: bool = True) -> torch.Tensor:
     """The soft contact force [3, U, B] on U UAVs (p [3, U, B], pa [U, B]) from every other UAV within ``reach``
-    contact margins of contact, ``−Σ_j rel_ij · scale · softplus(−gap_ij / margin) / max(d_ij, 1e-6)`` (gap = d −
-    contact_d), for a world too crowded for its selection. Each env's UAVs are Morton-sorted into tiles of `TILE`;
-    only tile pairs whose boxes come within ``reach`` margins of contact are computed (a pair left out pushes below
-    scale · softplus(−reach)), each once, batched over every env (P is data: one host sync)."""
+    margins of contact (`tables.push`'s terms), for a world too crowded for its selection. Each env's UAVs are
+    Morton-sorted into tiles of `TILE`; only tile pairs whose boxes come that near are computed (a pair left out pushes
+    below scale · softplus(−reach)), each once, batched over every env (their count is data: one host sync)."""
     U, B, dev = p.shape[1], p.shape[2], p.device
     t = TILE
     T = -(-U // t)
@@ -237,8 +227,8 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
 
 def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.Tensor, contact_d: float,
                  scale: float, margin: float, compiled: bool = True) -> torch.Tensor:
-    """The soft contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV
-    of its env: `contact`'s sum for a few crowded UAVs, at most `CHUNK` pair entries a call."""
+    """The contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV of
+    its env: `contact`'s sum for a few crowded UAVs."""
     U, F = p.shape[1], len(qi)
     with torch.inference_mode():  # (as `_run`)
         pt = torch.cat([p, pa.unsqueeze(0)], 0).permute(2, 0, 1).contiguous()  # [B, 4, U]

@@ -16,11 +16,8 @@ from .spatial import BIG, sort_keys
 if TYPE_CHECKING:
     from .world import World
 
-PAIRS_ONCE_MAX = 16
-"""UAVs up to which the compiled tables step takes each UAV pair's contact term once (`pairs_once`, unrolled)."""
-
-RANK_PAD = 8
-"""`rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold`."""
+PAIRS_ONCE_MAX = 16  # UAVs up to which the compiled tables step takes each UAV pair's contact term once (unrolled)
+RANK_PAD = 8  # `rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold`
 
 
 def push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, margin: float,

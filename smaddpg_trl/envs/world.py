@@ -36,7 +36,7 @@ def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor
 
 
 class World:
-    """The bodies of B envs, their physics and geometry (see the module docstring)."""
+    """The bodies of B envs, their physics and geometry."""
 
     def __init__(self, cfg: WorldConfig, batch: int, n_uav: int, n_obstacles: int, n_landmarks: int,
                  device: torch.device, generator: torch.Generator, compiled: bool = False):
@@ -67,9 +67,7 @@ class World:
         n = max(E, tables.RANK_PAD)
         self._tie = torch.ones(n, n, **f32).triu(1).unsqueeze(-1)  # [i, j] = 1 if i < j
         self._ranks = torch.arange(n, **f32)
-        self.p = torch.zeros(3, E, batch, **f32)
-        self.v = torch.zeros(3, E, batch, **f32)
-        self.wp = torch.zeros(3, E, batch, **f32)
+        self.p, self.v, self.wp = (torch.zeros(3, E, batch, **f32) for _ in range(3))  # p, v, waypoints
         self.act = torch.zeros(E, batch, **f32)
         self.steps = torch.zeros(batch, dtype=torch.long, device=device)
         self.noise_seed = torch.zeros(batch, dtype=torch.long, device=device)
@@ -82,15 +80,6 @@ class World:
         """Compile the ``streamed`` search's kernels on this world's shapes, so that no step compiles."""
         if self.search.name == "streamed":
             selected.warm(self)
-
-    @property
-    def pos(self) -> torch.Tensor:
-        """[B, E, 3] view of the positions."""
-        return self.p.permute(2, 1, 0)
-
-    @property
-    def vel(self) -> torch.Tensor:
-        return self.v.permute(2, 1, 0)
 
     def sample_points(self, *shape: int) -> torch.Tensor:
         """Uniform points in the spawn box (task region shrunk by spawn_margin): [B, *shape, 3]."""
@@ -207,8 +196,7 @@ class World:
         return torch.where(d == m, idx, float(L)).amin(1).long()
 
     def rel_to(self, rows, cols) -> torch.Tensor:
-        """Vectors (other − self) from each UAV of ``rows`` to each body of ``cols`` (slices or indices):
-        [3, n, m, B] (an index drops its dim). Scenarios read pairs through this, not the tables."""
+        """Vectors (other − self) [3, n, m, B] from UAVs ``rows`` to bodies ``cols`` (slices; an index drops a dim)."""
         if self.rel is not None:
             return self.rel[:, rows, cols]
         r = rows if isinstance(rows, slice) else slice(rows, rows + 1)
@@ -219,8 +207,7 @@ class World:
         return rel if isinstance(rows, slice) else rel.squeeze(1)
 
     def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:
-        """Distance from each body of ``block`` to the closest visible UAV of ``rows`` [m, B] (BIG or more if none);
-        without tables the same float distances (`selected.closest`)."""
+        """Distance [m, B] from each body of ``block`` to the closest visible UAV of ``rows`` (>= BIG if none)."""
         if self.dist is not None:
             return self.dist[rows, block].amin(0)
         return selected.closest(self, rows, block)

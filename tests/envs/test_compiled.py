@@ -84,7 +84,7 @@ def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was(
         act = eager.full_action_spec.rand()
         act["agents", "action"] = torch.rand(4, 3, 3, generator=g) * 2 - 1
         if t in (1, 4):  # while warming up and after (guards skipped)
-            before = (comp.world.p.clone(), comp.world.steps.clone(), comp.assigned.clone())
+            before = (comp.world.p.clone(), comp.world.steps.clone(), comp._assigned.clone())
             bad = act.clone()
             bad["agents", "action"][2, 1, 0] = float("nan")
             with pytest.raises(ValueError, match=r"\('agents', 'action'\) holds NaN or Inf"):
@@ -94,7 +94,7 @@ def test_invalid_actions_to_a_compiled_step_raise_and_leave_the_world_as_it_was(
             with pytest.raises(ValueError, match=r"\('adversary', 'target'\) must be in \[0, 2\]"):
                 comp.step(bad)
             assert torch.equal(comp.world.p, before[0]) and torch.equal(comp.world.steps, before[1])
-            assert torch.equal(comp.assigned, before[2])
+            assert torch.equal(comp._assigned, before[2])
         te, tc = eager.step(act.clone())["next"], comp.step(act.clone())["next"]
         for key in [("agents", "position"), ("agents", "observation"), ("adversary", "reward")]:
             torch.testing.assert_close(tc[key], te[key], rtol=1e-4, atol=1e-4)

@@ -68,7 +68,7 @@ def test_assignment_overrides_nearest_target():
     env.reset()
     place(env, agents=T([[[0.0, 0.0, 150.0], [60.0, 60.0, 150.0]]]),
           landmarks=T([[[50.0, 0.0, 150.0], [64.0, 60.0, 150.0]]]), obstacles=far_obstacles(env))
-    env.assigned = T([[1, 0]])
+    env._assigned = T([[1], [0]])  # [U, B]
     out = env._pack(env._outputs(rewards=True))
     d0 = (T([64.0, 60.0]) ).norm().item()
     assert out["agents", "assigned"][0].tolist() == [1, 0]

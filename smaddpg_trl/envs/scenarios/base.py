@@ -1,9 +1,8 @@
 """The scenario interface: a scenario places bodies, observes, rewards and judges success; `World.step` moves them.
 
-It declares its groups (one per TensorDict group; the first is the lead group ``"agents"``: ``max_agents`` UAV
-slots with an active mask, a continuous action and a personality action, the landmark to fly to), its lead group
-and its info keys. World tensors are feature-first with the env batch last (``[3, n, B]``), and so is everything
-a scenario returns (observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``); the env transposes once.
+It declares its groups (the first is the lead group ``"agents"``: ``max_agents`` UAV slots with an active mask, a
+continuous and a personality action), its lead group and its info keys. Everything it returns is feature-first with
+the env batch last, as the world's tensors (observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``).
 """
 
 from __future__ import annotations
@@ -15,12 +14,13 @@ import torch
 from ..config import WorldConfig
 from ..world import World
 
-MIN_SEPARATION_CAP = 1000.0
-"""`min_separation` when nothing is there to meet (one UAV alone, no obstacles), metres."""
+MIN_SEPARATION_CAP = 1000.0  # `min_separation` (m) when nothing is there to meet (one UAV alone, no obstacles)
 
 
 @dataclass(frozen=True)
 class Group:
+    """One TensorDict group of a scenario: its slots, observation and action sizes and what it takes part in."""
+
     name: str
     size: int
     obs_dim: int
@@ -28,11 +28,10 @@ class Group:
     mobile: bool = True  # owns UAV bodies in the world (in declaration order)
     mask_like: str | None = None  # body-less: slot i is active with slot i of this group (null: always active)
     personality: bool = False
-    """Takes a personality action ``(name, "target")``; gets ``assigned`` / ``arrived`` / ``flight_reward`` and
-    the vector to its landmark in its observation."""
+    """Takes a personality action ``(name, "target")``; gets ``assigned``, ``arrived``, ``flight_reward``."""
     sets: tuple[tuple[str, int, int], ...] = ()
-    """Set observations ``(key, set size, features)``: ``(name, key)`` is [B, size, set size, features], relative
-    position first and presence flag last, pooled by a set network (the policy runs at any N)."""
+    """Set observations ``(key, set size, features)``: ``(name, key)`` [B, size, set size, features], relative position
+    first and presence flag last, pooled by a set network (the policy runs at any N)."""
     relate: tuple[tuple[str, str], ...] = ()  # set keys (a, b): each element of a attends to b relative to itself
     side: str = "algo"  # the learner that trains the group: algo (the cooperating side) or adversary_algo
     assign_step: int | None = None  # when a global network picks its targets (null: scenario.assign_step)
@@ -42,13 +41,12 @@ class Group:
 
 @dataclass(frozen=True)
 class InfoKey:
-    """A per-episode diagnostic of `Scenario.info` beyond ``success`` and `Scenario.safety_counts`: its value at
-    the episode's last step, averaged over episodes in metrics.csv, eval.json and the sweep table."""
+    """A diagnostic of `Scenario.info` beyond ``success`` and `Scenario.safety_counts`: its value at the episode's
+    last step, averaged over episodes in metrics.csv, eval.json and the sweep table."""
 
     name: str
     rate: bool = False
-    """A fraction in [0, 1] judged beside ``success`` (logged, drawn and tabled after it); otherwise a value
-    (e.g. metres), logged after ``arrived``."""
+    """A fraction in [0, 1] logged, drawn and tabled after ``success``; otherwise a value logged after ``arrived``."""
     log: bool = True  # a metrics.csv column; false: eval.json only
     label: str = ""  # a rate's name in the sweep table and the curves
 

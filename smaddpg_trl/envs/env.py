@@ -1,9 +1,8 @@
 """`UAVEnv`: the batched 3D world as a TorchRL `EnvBase` (SPEC §2, contracts in SPEC §5).
 
-One instance simulates ``num_envs`` envs on one device. Per-agent entries live under their group (``"agents"``,
-``"adversary"``, ``"speaker"``), batch ``[B, group_size]``; ``"agents"`` has ``max_agents`` slots of which ``n_agents``
-(per env, the ``"n_agents"`` reset key) are active, flagged by ``("agents", "mask")``. Inactive slots carry zero
-observation and reward and take no part in the physics.
+Per-agent entries live under their group (``"agents"``, ``"adversary"``, ``"speaker"``), batch ``[B, group_size]``;
+of the ``max_agents`` slots of ``"agents"``, ``n_agents`` per env (the ``"n_agents"`` reset key) are active, flagged by
+``("agents", "mask")``. Inactive slots carry zero observation and reward and take no part in the physics.
 """
 
 from __future__ import annotations
@@ -228,9 +227,8 @@ class UAVEnv(EnvBase):
         return self._observe()
 
     def copy_start(self, src: torch.Tensor) -> TensorDictBase:
-        """Give env j the current state of env ``src[j]`` (int64 [B]) and return the new observation. Right after a
-        reset it makes K rollouts of one start state (comparable returns: POMO-style baselines for the elite ranking,
-        SPEC §3); obstacles then also move identically (same noise seed)."""
+        """Give env j the state of env ``src[j]`` (int64 [B]) and return the new observation: right after a reset, K
+        rollouts of one start state (POMO-style baselines for the elite ranking, SPEC §3; obstacles move alike)."""
         src = torch.as_tensor(src, device=self.device).long()
         if src.shape != self.batch_size or ((src < 0) | (src >= self.batch_size[0])).any():
             raise ValueError(f"src must hold {self.batch_size[0]} env indices in [0, {self.batch_size[0] - 1}]")

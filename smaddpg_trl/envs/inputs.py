@@ -1,7 +1,6 @@
-"""The env's inputs: one step's actions and targets, checked and normalised (`UAVEnv.step`).
-
-A missing entry, wrong shape or dtype, NaN / Inf action or target outside the landmarks raises a `ValueError` naming
-the entry. The eager step checks values first (one host sync); the compiled one inside its graph (`screen`).
+"""One step's actions and targets, checked and normalised: a missing entry, wrong shape or dtype, NaN / Inf action or
+target outside the landmarks raises a `ValueError` naming it. The eager step checks values first (one host sync), the
+compiled one inside its graph (`screen`).
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ def check(env, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
     """The step's actions and targets of ``env`` in one dtype, device and layout (the compiled step is specialised on
     them). ``values``: also check that no action is NaN or Inf and every target is a landmark."""
     B, L = env.batch_size[0], env.world.L
-    actions = {}
+    actions, targets = {}, {}
     for g in env.groups:
         a = td.get((g.name, "action"), None)
         if a is None:
@@ -26,8 +25,6 @@ def check(env, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
             raise ValueError(f"({g.name!r}, 'action') has shape {list(a.shape)}, expected "
                              f"[{B}, {g.size}, {g.action_dim}]")
         actions[g.name] = a.to(env.device, torch.float32).contiguous()
-    targets = {}
-    for g in env.groups:
         target = td.get((g.name, "target"), None) if g.personality else None
         if target is None:
             continue

@@ -54,8 +54,7 @@ def _scale_to(n: torch.Tensor, max_norm) -> torch.Tensor:
 
 
 def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_max, a_max) -> torch.Tensor:
-    """Exact check of all limits for candidate velocities w [3, ...] (extra leading batch dims broadcast against z and
-    v): z [...] altitude before the step, v [3, ...] previous velocity. Returns bool [...]."""
+    """Exact check of all limits, bool [...], for candidate velocities w [3, ...] after z [...], v [3, ...]."""
     dt = lim.dt
     acc_ok = norm(w - v) <= a_max * dt
     spd_ok = norm(w) <= v_max

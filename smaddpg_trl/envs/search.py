@@ -24,16 +24,11 @@ RANK_MAX = 1 << 22
 class Search:
     """A resolved strategy, read by the world's geometry, contact force and selections."""
 
-    name: str
-    """``tables``, ``chunked``, ``streamed`` or ``spatial``."""
-    fused: bool = False
-    """The env's step runs under `torch.compile`: selections by rank, picks by one-hot weights (Inductor fuses them)."""
-    chunk: int = spatial.CHUNK
-    """Pair entries of one chunk of UAV rows (``chunked``; the small tables of ``streamed`` and ``spatial``)."""
-    compile_kernels: bool = True
-    """``streamed``: its kernels run through `torch.compile` (False: the same functions eagerly, the tables' floats)."""
-    probe: int = spatial.PROBE
-    """``spatial``: blocks a query reads before it falls back to every body."""
+    name: str  # tables, chunked, streamed or spatial
+    fused: bool = False  # the step runs under `torch.compile`: select by rank, pick by one-hot weights (Inductor fuses)
+    chunk: int = spatial.CHUNK  # pair entries of a chunk of UAV rows (chunked; the small tables of streamed, spatial)
+    compile_kernels: bool = True  # streamed: its kernels through `torch.compile` (False: eagerly, the tables' floats)
+    probe: int = spatial.PROBE  # spatial: blocks a query reads before it falls back to every body
 
     @property
     def tables(self) -> bool:

@@ -101,8 +101,7 @@ streamed.register("parts", parts)
 
 
 def geometry(w: World) -> None:
-    """`World.geometry` without all-pairs tables: the same flags, gaps and features, from the k nearest UAVs and
-    landmarks `knn` selects and small tables of the obstacles (and of at most `SMALL_BLOCK` landmarks)."""
+    """`World.geometry` from the nearest UAVs and landmarks `knn` selects and small tables of the other blocks."""
     cfg, U, s = w.cfg, w.U, w.search
     stream = s.name == "streamed"
     w.rel = w.dist = w.gap = w.hidden = None

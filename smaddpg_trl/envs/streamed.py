@@ -59,8 +59,7 @@ def _pushes(r, a, contact_d: float, scale: float, margin: float):
 
 
 def _contact(q, p, diag, contact_d: float, scale: float, margin: float):
-    """The rows' and the columns' (opposite) forces [P, 3, t] of row tiles q [P, 4, t, 1] (x, y, z, active) against
-    column tiles p [P, 4, 1, t]; ``diag`` [P, 1, 1]: 1 where a tile meets itself."""
+    """Forces [P, 3, t] on row tiles q [P, 4, t, 1] (x, y, z, active) from column tiles p [P, 4, 1, t], and back."""
     t = q.shape[2]
     a = q[:, 3] * p[:, 3] * (1.0 - diag * torch.eye(t, dtype=q.dtype, device=q.device))
     r = p[:, :3] - q[:, :3]  # [P, 3, t, t]
@@ -227,8 +226,7 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
 
 def contact_rows(p: torch.Tensor, pa: torch.Tensor, qi: torch.Tensor, bi: torch.Tensor, contact_d: float,
                  scale: float, margin: float, compiled: bool = True) -> torch.Tensor:
-    """The contact force [3, F] on UAV ``qi[f]`` of env ``bi[f]`` (p [3, U, B], pa [U, B]) from every other UAV of
-    its env: `contact`'s sum for a few crowded UAVs."""
+    """`contact`'s force [3, F] for a few crowded UAVs ``qi`` of envs ``bi`` [F], from every other UAV of the env."""
     U, F = p.shape[1], len(qi)
     with torch.inference_mode():  # (as `_run`)
         pt = torch.cat([p, pa.unsqueeze(0)], 0).permute(2, 0, 1).contiguous()  # [B, 4, U]

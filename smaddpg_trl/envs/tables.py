@@ -57,8 +57,7 @@ def pair_table(w: World, fn) -> torch.Tensor:
 
 
 def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """``rel``, ``dist`` and ``gap`` of the UAVs ``rows`` against the bodies ``cols`` [(3,) n, m, B]: the tables'
-    entries, or (tables dropped, `World.drop_pair_tables`) the same float operations again."""
+    """``rel``, ``dist`` and ``gap`` [(3,) n, m, B] of UAVs ``rows`` against bodies ``cols``: the tables' entries."""
     rel = w.rel_to(rows, cols)
     if w.dist is not None:
         return rel, w.dist[rows, cols], w.gap[rows, cols]
@@ -100,10 +99,9 @@ def pairs_once(w: World) -> torch.Tensor:
 
 def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
             fused: bool | None = None) -> torch.Tensor:
-    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV, [k·(3 [+3 [+3]] + 1), U, B],
-    body-major: rel. position / distance_scale, [rel. velocity / v_max, [`contact_features`]], present flag, by
-    distance (ties by index), zero-padded to k. Without tables the caller passes small pair tables (``table``: dist,
-    gap [U, m, B]) or a selection (``selected``)."""
+    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV [k·(3 [+3 [+3]] + 1), U, B],
+    body-major, by distance (ties by index), zero-padded to k: rel. position / distance_scale, [rel. velocity / v_max,
+    [`contact_features`]], present flag. Without tables: small pair tables ``table`` (dist, gap) or ``selected``."""
     cfg, U = w.cfg, w.U
     fused = w.search.fused if fused is None else fused
     m = block.stop - block.start
@@ -151,8 +149,7 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
 
 
 def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, contact_d: torch.Tensor) -> torch.Tensor:
-    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B]: the gap now, the smallest gap of r + w t
-    for t in [0, H = contact_horizon] and that t / H; gaps in units of 2 r_critic, clipped to [−1, 2]."""
+    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B] (gap now, smallest of r + w t, t / H)."""
     H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
     ww = (w * w).sum(0)
     t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]

@@ -1,6 +1,5 @@
-"""Scenario plug-ins: every module of this package is imported, and each `Scenario` subclass with a
-``name`` registers itself (`Scenario.registry`); adding a scenario is one file here and one yaml in
-``conf/scenario/``."""
+"""Scenario plug-ins: each `Scenario` subclass with a ``name`` in this package's modules registers itself; adding a
+scenario is one file here and one yaml in ``conf/scenario/``."""
 
 import importlib
 import pkgutil

@@ -27,16 +27,14 @@ class Group:
     action_dim: int = 3
     mobile: bool = True  # owns UAV bodies in the world (in declaration order)
     mask_like: str | None = None  # body-less: slot i is active with slot i of this group (null: always active)
-    personality: bool = False
-    """Takes a personality action ``(name, "target")``; gets ``assigned``, ``arrived``, ``flight_reward``."""
+    personality: bool = False  # takes a personality action (name, "target"); gets assigned, arrived, flight_reward
     sets: tuple[tuple[str, int, int], ...] = ()
     """Set observations ``(key, set size, features)``: ``(name, key)`` [B, size, set size, features], relative position
     first and presence flag last, pooled by a set network (the policy runs at any N)."""
     relate: tuple[tuple[str, str], ...] = ()  # set keys (a, b): each element of a attends to b relative to itself
     side: str = "algo"  # the learner that trains the group: algo (the cooperating side) or adversary_algo
     assign_step: int | None = None  # when a global network picks its targets (null: scenario.assign_step)
-    obs_masked: bool = False
-    """The observation is already zero on inactive slots (`to_obs` with ``mask``): the env skips its own pass."""
+    obs_masked: bool = False  # the observation is zero on inactive slots (`to_obs`'s mask): the env skips its pass
 
 
 @dataclass(frozen=True)
@@ -45,26 +43,23 @@ class InfoKey:
     last step, averaged over episodes in metrics.csv, eval.json and the sweep table."""
 
     name: str
-    rate: bool = False
-    """A fraction in [0, 1] logged, drawn and tabled after ``success``; otherwise a value logged after ``arrived``."""
+    rate: bool = False  # a fraction in [0, 1] logged, drawn, tabled after success; else a value logged after arrived
     log: bool = True  # a metrics.csv column; false: eval.json only
     label: str = ""  # a rate's name in the sweep table and the curves
 
 
 class Scenario:
-    """A scenario plug-in: one file in this package defining a subclass with a ``name`` (registered on
-    definition) and one ``conf/scenario/<name>.yaml``; its Gymnasium id is ``smaddpg_trl/<Name>-v0``."""
+    """A scenario plug-in: a subclass with a ``name`` (registered on definition) in one file of this package and one
+    ``conf/scenario/<name>.yaml``; its Gymnasium id is ``smaddpg_trl/<Name>-v0``."""
 
     name: str = ""
     lead: str = "agents"  # the group judged: its rewards are the logged return, its slots the scale (n_agents)
     info_keys: tuple[InfoKey, ...] = ()  # what `info` returns beyond success and `safety_counts`
     defaults: dict = {}  # WorldConfig overrides applied before the user's
-    global_context: str | None = None
-    """A group whose per-agent-slot observation ([B, 1, max_agents * f]) joins each agent's global-network token."""
+    global_context: str | None = None  # a group whose per-slot observation joins each agent's global-network token
     unique_targets: bool = True  # one UAV per target (a one-to-one assignment); False where UAVs share goals
     extra_defaults: dict = {}  # scenario-only parameters: a bool default takes true / false, an int one ints >= 1
-    shared_reward: tuple[str, ...] = ()
-    """Groups whose task reward is one team number: per-slot assignment credit then comes from the flight return."""
+    shared_reward: tuple[str, ...] = ()  # groups with one team reward: per-slot credit comes from the flight return
     hidden_flags: dict[str, tuple[str, ...]] = {}  # landmark flags a group's global network may not see
 
     registry: dict[str, type[Scenario]] = {}
@@ -103,13 +98,11 @@ class Scenario:
         return 9 + mover * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
-        """A fresh layout for all envs (the env merges it under the reset mask) for the active counts [B]: body
-        positions [B, E, 3] and the scenario's state tensors (batch dim B)."""
+        """A fresh layout of every env for the active counts [B]: positions [B, E, 3] and state tensors (batch last)."""
         raise NotImplementedError
 
     def observe(self, world: World, state: dict, goal_vec: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Observations per group [obs_dim, n, B]; goal_vec [3, U, B] points from every UAV (world order) to its
-        landmark (assigned, or the nearest one)."""
+        """Observations per group [obs_dim, n, B]; goal_vec [3, U, B]: from every UAV to its landmark (`UAVEnv`'s)."""
         raise NotImplementedError
 
     def observe_sets(self, world: World, state: dict) -> dict[tuple[str, str], torch.Tensor]:
@@ -140,8 +133,7 @@ class Scenario:
         command toward ``goal`` [B, n, 3] with the scripted avoidance."""
 
     def true_targets(self, td, group: str) -> torch.Tensor | None:
-        """The right landmark of every slot of ``group`` [B, n], where the task defines one (diagnostics only);
-        None where the right answer is an optimisation (see `smaddpg_trl.assignment`)."""
+        """The right landmark [B, n] of every slot of ``group`` (diagnostics); None where it is an optimisation."""
         return None
 
     @staticmethod
@@ -154,17 +146,15 @@ class Scenario:
         return torch.cat(feats, 0)
 
     def flight_feats(self, world: World, rows: slice, goal_vec: torch.Tensor) -> list[torch.Tensor]:
-        """The local observation pieces of the UAVs in `rows`, fixed size whatever N: own velocity / v_max,
-        position in the task region in [-1, 1], vector to its goal / distance_scale, then the k nearest UAVs,
-        obstacles and landmarks (`World.neighbour_parts`)."""
+        """The local observation pieces of the UAVs in `rows`, fixed size whatever N: own velocity / v_max, position in
+        the task region in [-1, 1], vector to its goal / distance_scale, the k nearest UAVs, obstacles and landmarks."""
         c = self.cfg
         feats = [world.v[:, rows] / c.v_max, (world.p[:, rows] - world.center) / world.half,
                  goal_vec[:, rows] / c.distance_scale]
         return feats + [part[:, rows] for part in world.neighbour_parts]
 
     def separated_layout(self, world: World) -> torch.Tensor:
-        """Positions [B, E, 3]: UAVs and obstacles out of each other's critical zones, landmarks two arrival radii
-        apart (distinct landmarks are distinct arrivals)."""
+        """Positions [B, E, 3]: UAVs and obstacles outside each other's critical zones, landmarks 2 arrivals apart."""
         c = self.cfg
         movers = world.sample_separated(world.U + world.O, c.r_uav + c.r_adv + 2 * c.r_critic)
         return torch.cat([movers, world.sample_separated(world.L, 2 * c.d_aim)], 1)

@@ -2,10 +2,9 @@
 
 A body-less speaker sees every listener's goal colour and sends each a ``message_dim`` message; the listeners
 (``agents``) see every landmark's position and colour and their message, not their goal. A listener's reward is
-−d(listener, goal) / distance_scale (linear, not MPE's square), without safety terms as in MPE (``safety_terms``
-adds them); the speaker gets the listeners' mean. ``arrival_reward=true`` adds eq. 18's r_a inside the arrival
-radius. ``speaker_per_listener=true`` splits the speaker into one slot per listener (MPE's pair, N times): the
-same information, credit per channel. Success: the fraction of listeners within r_uav + r_aim of their goal.
+−d(listener, goal) / distance_scale (linear, not MPE's square; no safety terms, as in MPE), the speaker's the
+listeners' mean. ``arrival_reward=true`` adds eq. 18's r_a; ``speaker_per_listener=true`` gives the speaker one slot
+per listener (credit per channel). Success: the fraction of listeners within r_uav + r_aim of their goal.
 """
 
 from __future__ import annotations

@@ -1,13 +1,11 @@
 """`deception` — physical deception (MPE ``simple_adversary``) in 3D, scaled to N cooperators.
 
-N cooperators (``agents``) and N landmarks, one the goal; one ``adversary`` that does not know which. As in MPE
-the cooperators share −min_i d(i, goal) + d(adv, goal) and the adversary gets −d(adv, goal) (distances /
-distance_scale, linear), with no safety terms by default: the 16 m pseudo-collision zone is wider than the 10 m
-arrival radius, so they would make staying away from the goal reward-optimal. The adversary sees every
-cooperator and landmark as sets (``uav_set``, ``landmark_set``) through a set network, so it runs at any N.
-``arrival_reward=true`` adds eq. 18's r_a in zero-sum form (committing to a landmark then pays; under −d alone
-the adversary hovers between landmarks). Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the
-adversary within it.
+N cooperators (``agents``) and N landmarks, one the goal; one ``adversary`` that does not know which. As in MPE the
+cooperators share −min_i d(i, goal) + d(adv, goal), the adversary gets −d(adv, goal) (linear, / distance_scale), with
+no safety terms by default: the 16 m pseudo-collision zone is wider than the 10 m arrival radius, so they would make
+staying away from the goal reward-optimal. The adversary sees the cooperators and landmarks as sets, so it runs at
+any N. ``arrival_reward=true`` adds eq. 18's r_a in zero-sum form (under −d alone the adversary hovers between
+landmarks). Success: AG, some cooperator within r_uav + r_aim of the goal; ADV, the adversary within it.
 """
 
 from __future__ import annotations

@@ -1,9 +1,8 @@
 """`planning` — the paper's task (§3, §5): N UAVs, N_T = N targets, N_D moving air obstacles.
 
-Each UAV flies to one target; the reward is eq. 20 with respect to the UAV's target — the one it
-was assigned (personality action ``("agents","target")``) or, when nothing is assigned, the
-nearest one (eq. 16 read literally). Success is the fraction of targets with a UAV inside the
-arrival radius (read it at the episode's last step); collisions are counted every step.
+Each UAV flies to one target, the one assigned (personality action ``("agents","target")``) or else the nearest
+(eq. 16 read literally), rewarded by eq. 20. Success: the fraction of targets with a UAV inside the arrival radius
+at the episode's last step; collisions are counted every step.
 """
 
 from __future__ import annotations

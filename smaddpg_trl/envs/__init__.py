@@ -28,13 +28,12 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
              **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
-    ``num_envs``: envs stepped together (B); ``n_agents``: active agents per env, of ``max_agents`` slots; ``device``:
-    where the tensors live; ``seed``: the env's generator. ``overrides``: `WorldConfig` fields (``dt``, ``v_max``,
-    ``n_obstacles``, ``neighbour_search``, ...) or the scenario's own parameters (e.g. ``n_landmarks`` for
-    ``communication``). ``compile=True`` runs the step through `torch.compile` (faster at large B; the first steps
-    compile; a dict gives Inductor options instead of ``{"cpp_wrapper": True}``). A large world's ``streamed`` search
-    compiles its kernels while the env is built; `UAVEnv.world.search` names the strategy. Bad values raise a
-    `ValueError` naming the parameter and the allowed values.
+    ``num_envs``: envs stepped together (B); ``n_agents``: active agents per env, of ``max_agents`` slots; ``seed``:
+    the env's generator. ``overrides``: `WorldConfig` fields (``dt``, ``n_obstacles``, ``neighbour_search``, ...) or
+    the scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs the step through
+    `torch.compile` (faster at large B; the first steps compile; a dict: Inductor options instead of
+    ``{"cpp_wrapper": True}``). A ``streamed`` world (`UAVEnv.world.search`) compiles its kernels while it is built.
+    Bad values raise a `ValueError` naming the parameter and the allowed values.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")

@@ -61,9 +61,7 @@ class World:
         # contact distance of each (UAV, body) pair; landmarks never collide (-BIG -> huge gap)
         radius = torch.tensor([cfg.r_uav, cfg.r_adv, -BIG], **f32)[kind]
         self.contact_d = (cfg.r_uav + radius).expand(n_uav, E).unsqueeze(-1)  # [U, E, 1]
-        not_self = torch.ones(n_uav, E, **f32)
-        not_self[:, :n_uav] -= torch.eye(n_uav, **f32)
-        self.not_self = not_self.unsqueeze(-1)
+        self.not_self = (1.0 - torch.eye(n_uav, E, **f32)).unsqueeze(-1)  # [U, E, 1]: 0 on a UAV's own pair
         n = max(E, tables.RANK_PAD)
         self._tie = torch.ones(n, n, **f32).triu(1).unsqueeze(-1)  # [i, j] = 1 if i < j
         self._ranks = torch.arange(n, **f32)

@@ -1,12 +1,10 @@
 """Checkpoint files that cannot run code when they are read.
 
-A checkpoint holds only what ``torch.load(weights_only=True)`` reads: tensors, dicts, lists, tuples, strings and
-numbers. A TensorDict is written as ``{"__tensordict__": {...}, "batch_size": [...]}`` and a NumPy array (its RNG
-state) as ``{"__ndarray__": tensor}``, rebuilt on load (`to_plain` / `from_plain`).
-
-Older checkpoints pickled those objects; a safe load refuses them and names the one-time conversion for trusted
-files, ``python -m smaddpg_trl.checkpoint migrate <run_dir or file.pt> [...]``, which keeps each original as
-``<file>.unsafe-orig``. Any other object in a file is refused without being executed.
+A checkpoint holds only what ``torch.load(weights_only=True)`` reads: tensors, containers, strings and numbers; a
+TensorDict is written as ``{"__tensordict__": {...}, "batch_size": [...]}`` and a NumPy array (its RNG state) as
+``{"__ndarray__": tensor}`` (`to_plain` / `from_plain`). Older checkpoints pickled those objects: a safe load refuses
+them and names the one-time conversion for trusted files, ``python -m smaddpg_trl.checkpoint migrate <run_dir or
+file.pt> [...]`` (each original kept as ``<file>.unsafe-orig``). Any other object is refused without being executed.
 """
 
 from __future__ import annotations
@@ -14,7 +12,6 @@ from __future__ import annotations
 import os
 import pickle
 import shutil
-import sys
 from enum import Enum
 from pathlib import Path
 
@@ -90,14 +87,6 @@ def write_checkpoint(ckpt_dir: Path, name: str, state: dict, buffers: dict | Non
     return path
 
 
-def _unsafe_globals(path: Path) -> list[str]:
-    """The non-allow-listed globals a file's pickle names (read without unpickling anything)."""
-    try:
-        return torch.serialization.get_unsafe_globals_in_checkpoint(path)
-    except Exception:
-        return []
-
-
 FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_margin", "teacher_horizon",
                              "intervention_cost", "near_miss_priority"),
                "algo": ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}
@@ -130,7 +119,12 @@ def load_checkpoint(path: Path, device) -> dict:
     try:
         state = from_plain(torch.load(path, map_location=device, weights_only=True))
     except Exception as e:
-        names = _unsafe_globals(path) if isinstance(e, pickle.UnpicklingError) else []
+        names = []
+        if isinstance(e, pickle.UnpicklingError):  # the globals its pickle names, read without unpickling them
+            try:
+                names = torch.serialization.get_unsafe_globals_in_checkpoint(path)
+            except Exception:
+                pass
         if not names:  # truncated, corrupt, not a torch file
             raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
                               ) from None
@@ -186,10 +180,6 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import fail
+    from .cli import run_cli
 
-    try:
-        code = main(sys.argv[1:])
-    except ConfigError as e:
-        fail(e)
-    raise SystemExit(code)
+    run_cli(main)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 from enum import Enum
@@ -80,8 +81,6 @@ def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
 def fail(e: Exception, code: int = 2) -> NoReturn:
     """One line ``error: ...`` on stderr and exit ``code`` (from the ``except`` block that caught ``e``);
     ``HYDRA_FULL_ERROR=1`` re-raises for the traceback."""
-    import os
-
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         raise e
     print(f"error: {e}", file=sys.stderr)

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import MISSING, OmegaConf
 
 from .algos import ALGOS
 from .cli import Choice
@@ -108,22 +108,21 @@ def env_compiles(cfg) -> bool:
     return -(-tr.episodes // tr.num_envs) * steps >= COMPILE_ENV_STEPS
 
 
+SCHEMAS = {"scenario": ScenarioConfig, "schedule": ScheduleConfig, "logger": LoggerConfig}
+"""The config groups of one schema each (an algorithm group takes its algorithm's, ``base_<name>``)."""
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
 def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=Config)
-    cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
-    cs.store(group="schedule", name="base_schedule", node=ScheduleConfig)
-    cs.store(group="logger", name="base_logger", node=LoggerConfig)
+    for group, schema in SCHEMAS.items():
+        cs.store(group=group, name=f"base_{group}", node=schema)
     for name, cls in ALGOS.items():
         for group in ("algo", "adversary_algo"):
             cs.store(group=group, name=f"base_{name}", node=cls.config_class)
-    from omegaconf import OmegaConf
-
     for path in sorted((CONF / "algo").glob("*.yaml")):  # the adversary side's choices are conf/algo's yamls
         cs.store(group="adversary_algo", name=path.stem, node=OmegaConf.load(path))
-
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
 class ConfigError(ValueError):
@@ -158,8 +157,7 @@ def validate(cfg) -> None:
              list(p))
     if sc.max_agents is not None:
         need(sc.max_agents >= 1, "scenario.max_agents", ">= 1", sc.max_agents)
-        fixed = not cfg.schedule.phases
-        need(not fixed or sc.n_agents <= sc.max_agents, "scenario.n_agents",
+        need(bool(cfg.schedule.phases) or sc.n_agents <= sc.max_agents, "scenario.n_agents",  # fixed: its scale
              f"<= scenario.max_agents ({sc.max_agents})", sc.n_agents)
         scales = schedule_scales(cfg)
         need(max(scales) <= sc.max_agents, "schedule.phases", f"scales <= scenario.max_agents ({sc.max_agents})",
@@ -199,11 +197,9 @@ def max_agents(cfg) -> int:
 
 def restore_config(stored: dict):
     """A checkpoint's config on the current schemas: keys it lacks take their defaults."""
-    from omegaconf import OmegaConf
-
     base = OmegaConf.structured(Config)
-    for key, cls in (("scenario", ScenarioConfig), ("schedule", ScheduleConfig), ("logger", LoggerConfig)):
-        base[key] = OmegaConf.structured(cls)
+    for key, schema in SCHEMAS.items():
+        base[key] = OmegaConf.structured(schema)
     for key in ("algo", "adversary_algo"):
         name = stored[key]["name"]
         if name not in ALGOS:

@@ -14,7 +14,6 @@ from tensordict import TensorDictBase
 
 from .algos import ALGOS, Algorithm
 from .config import ConfigError, max_agents, schedule_scales
-from .schedule import Schedule
 
 
 def seed_everything(seed: int) -> None:
@@ -29,10 +28,8 @@ def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
     from .envs import make_env
 
     sc = cfg.scenario
-    schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
-    first = int(schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-    return make_env(sc.name, num_envs=num_envs, n_agents=first, max_agents=capacity, device=cfg.device,
-                    seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
+    return make_env(sc.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
+                    device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
 
 
 def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:
@@ -49,8 +46,7 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
         why = ALGOS[acfg.name].supports([specs[g] for g in groups])
         if why:
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
-        imitation = cfg.flight[side] if "flight" in cfg else None
-        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=imitation)
+        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=cfg.flight[side])
         groups_of[side] = groups
         step, why = acfg.get("assign_step"), ""
         if step is None:  # the side's group's own default, else the scenario's
@@ -140,7 +136,7 @@ class Policy:
         algos, _, assign_step = build_sides(cfg, env, total_steps=1)
         dims = {g.name: g.obs_dim for g in env.groups}
         if n <= M:
-            check_compatible(state, dims, M, algos)
+            check_compatible(state, env, algos)
             for k, a in algos.items():
                 a.load_state_dict(state["sides"][k])
         else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
@@ -177,8 +173,9 @@ class Policy:
         return cls(env, algos, assign_step, cfg), n, adv_from
 
 
-def check_compatible(state: dict, dims: dict[str, int], M: int, algos: dict[str, Algorithm]) -> None:
+def check_compatible(state: dict, env, algos: dict[str, Algorithm]) -> None:
     """A checkpoint loads only into the observation sizes, agent slots and algorithms it was trained with."""
+    dims, M = {g.name: g.obs_dim for g in env.groups}, env.M
     if state.get("obs_dims") != dims or state.get("max_agents") != M:
         raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
                           f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / {M}")

@@ -23,11 +23,6 @@ class Schedule:
 
     def switches(self, first: int, last: int) -> list[tuple[int, int, int]]:
         """Phases as (start episode, end episode, scale) covering [first, last) — for shading curves."""
-        out, e = [], torch.arange(first, last)
-        if len(e) == 0:
-            return out
-        n = self.n_agents(e)
-        change = torch.nonzero(n[1:] != n[:-1]).flatten() + 1
-        starts = [0, *change.tolist()]
-        ends = [*change.tolist(), len(e)]
-        return [(first + s, first + t, int(n[s])) for s, t in zip(starts, ends)]
+        scales, counts = torch.unique_consecutive(self.n_agents(torch.arange(first, last)), return_counts=True)
+        ends = (first + counts.cumsum(0)).tolist()
+        return [(e - c, e, n) for n, c, e in zip(scales.tolist(), counts.tolist(), ends)]

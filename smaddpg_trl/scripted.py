@@ -1,12 +1,11 @@
 """Scripted controllers: a classical baseline, renders and smoke tests, and the RVO safety filter and teacher.
 
-`ScriptedPolicy` assigns targets with the Hungarian algorithm (per env on the CPU: for evaluation, not the training
-loop) and flies each UAV straight at its target, avoiding obstacles and other UAVs with ``avoid="repulse"`` (a
-short-range repulsion) or ``avoid="rvo"``: reciprocal velocity obstacles (van den Berg et al. 2008) by sampling.
-Every UAV scores candidate velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision``
-against each neighbour (the other cooperators reciprocally, taking half the avoidance; obstacles and other groups as
-movers that do not avoid) and takes the best. Sampling vectorises over envs x UAVs x candidates x neighbours, where
-RVO2-3D's binding runs one C++ simulator per scene. The scenario chooses the targets of its other groups.
+`ScriptedPolicy` assigns targets with the Hungarian algorithm (per env on the CPU: for evaluation, not training) and
+flies each UAV straight at its target, avoiding others by a short-range repulsion (``avoid="repulse"``) or by
+reciprocal velocity obstacles (``avoid="rvo"``, van den Berg et al. 2008) by sampling: each UAV scores candidate
+velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision`` against each neighbour (its
+group's UAVs reciprocally; obstacles and other groups as movers that do not avoid). Sampling vectorises over envs x
+UAVs x candidates x neighbours, where RVO2-3D's binding runs one C++ simulator per scene.
 """
 
 from __future__ import annotations
@@ -20,6 +19,7 @@ from scipy.optimize import linear_sum_assignment
 from tensordict import TensorDictBase
 
 from .envs.env import UAVEnv
+from .policy import Policy
 
 
 def unit_ball(a: torch.Tensor) -> torch.Tensor:
@@ -48,15 +48,10 @@ def _sphere(n: int) -> torch.Tensor:
     return torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1)
 
 
-def time_to_collision(d: torch.Tensor, w: torch.Tensor, radius: torch.Tensor) -> torch.Tensor:
-    """First t >= 0 at which a body at relative position ``d`` [..., 3], approached at relative velocity ``w``
-    [..., 3], comes within ``radius`` [...]: inf if never; 0 if already within and still closing."""
-    return ttc_from_products((w * w).sum(-1), (d * w).sum(-1), (d * d).sum(-1) - radius * radius)
-
-
 def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """`time_to_collision` from ``a = |w|²``, ``b = d·w`` and ``c = |d|² − radius²``: the smaller root of
-    ``a t² − 2 b t + c = 0``."""
+    """First t >= 0 at which a body at relative position d, approached at relative velocity w, comes within a
+    radius, from ``a = |w|²``, ``b = d·w``, ``c = |d|² − radius²`` (the smaller root of ``a t² − 2 b t + c = 0``):
+    inf if never; 0 if already within and still closing."""
     disc = b * b - a * c
     t = (b - disc.clamp_min(0).sqrt()) / a.clamp_min(1e-9)
     inf = torch.full_like(t, float("inf"))
@@ -175,11 +170,7 @@ class SafetyFilter:
     def __getattr__(self, name):
         return getattr(self.__dict__["policy"], name)
 
-    def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
-        """`Policy.rollout` with this filter acting (the wrapped policy's own would act unfiltered)."""
-        from .loop import run_round
-
-        return run_round(self.env, self, n_agents, explore=explore)
+    rollout = Policy.rollout  # with this filter acting (the wrapped policy's own would act unfiltered)
 
     def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None, group: str = "agents") -> torch.Tensor:
         """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter."""
@@ -197,12 +188,11 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``flight.teacher=rvo``). Each step every UAV of a taught group gets a label
-    ``(group, "teacher_action")`` its actor imitates: the filter on the command `_preferred` gives (``label``, as
-    `flight.Label`). In the envs of ``teach`` [B] (whole start-state groups, so that the elite memory compares
-    rollouts flown alike) the filtered command flies, elsewhere the policy's own, so the labels also cover the states
-    the policy alone reaches (DAgger). ``label=None``: nothing imitates; the cooperators still fly filtered there,
-    and pay ``cost``."""
+    """The filter as a training teacher (``flight.teacher=rvo``): each step every UAV of a taught group gets a label
+    ``(group, "teacher_action")``, the filtered `_preferred` command (``label``: a `flight.Label`), for its actor to
+    imitate. The filtered command flies in the envs of ``teach`` [B] (whole start-state groups, so the elite memory
+    compares rollouts flown alike), the policy's own elsewhere, so labels also cover the states the policy alone
+    reaches (DAgger). ``label=None``: nothing imitates; the cooperators still fly filtered there, and pay ``cost``."""
 
     def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
@@ -213,9 +203,9 @@ class Teacher(SafetyFilter):
         self.actor = self.actors["agents"]
 
     def _preferred(self, td: TensorDictBase, g: str, actor) -> torch.Tensor:
-        """The command [B, n, 3] a label filters: the actor's greedy one, straight flight at the observed goal
-        landmark (``goal``: it points back after a dodge, which ``greedy`` never asks), or greedy inside the goal's
-        arrival radius and straight outside (``return``). A group with no goal landmark gets the greedy label."""
+        """The command [B, n, 3] a label filters: the actor's greedy one, straight at the observed goal landmark
+        (``goal``: it points back after a dodge, which ``greedy`` never asks), or greedy inside the goal's arrival
+        radius and straight outside (``return``). A group with no goal landmark gets the greedy label."""
         def greedy() -> torch.Tensor:
             with torch.no_grad():
                 return actor(td.select(*actor.in_keys)).get((g, "action"))

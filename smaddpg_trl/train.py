@@ -11,14 +11,17 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import get_type_hints
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from .algos import ALGOS
 from .checkpoint import FLIGHT_KEYS
-from .cli import fail
-from .config import CONF, ConfigError, adapt_defaults, register_configs, validate
+from .cli import Choice, fail
+from .config import CONF, SCHEMAS, ConfigError, TrainerConfig, adapt_defaults, register_configs, validate
+from .flight import FlightConfig
 
 
 def hydra_subdir(output_dir: str) -> str:
@@ -70,24 +73,21 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     from .trainer import Trainer, make_logger
 
     validate(cfg)
-    resume = str(cfg.resume).lower() if isinstance(cfg.resume, (bool, str)) else cfg.resume
+    resume = str(cfg.resume).lower()
+    if resume not in ("false", "none", "true", "auto"):
+        run_dir = Path(str(cfg.resume))
+        if not run_dir.is_dir():
+            raise ConfigError(f"resume must be true, false, auto or an existing run directory, got {str(cfg.resume)!r}")
     ckpt = run_dir / "checkpoints" / "last.pt"
-    if resume == "auto":  # continue if there is a checkpoint here, else start (rows without one are redone)
-        ckpt = ckpt if ckpt.exists() else None
-    elif resume not in ("false", "none", None):
-        if resume != "true":
-            run_dir = Path(str(cfg.resume))
-            if not run_dir.is_dir():
-                raise ConfigError(f"resume must be true, false, auto or an existing run directory, got "
-                                  f"{str(cfg.resume)!r}")
-            ckpt = run_dir / "checkpoints" / "last.pt"
-        if not ckpt.exists():  # checked before a Trainer is built
-            raise ConfigError(f"resume: no checkpoint at {ckpt}")
-    else:
+    if resume in ("false", "none"):
         ckpt = None
         if (run_dir / "metrics.csv").exists():
             raise ConfigError(f"{run_dir} already holds a run (metrics.csv); pass resume=true to continue it "
                               "or choose another hydra.run.dir")
+    elif not ckpt.exists():  # checked before a Trainer is built; auto: start (rows without a checkpoint are redone)
+        if resume != "auto":
+            raise ConfigError(f"resume: no checkpoint at {ckpt}")
+        ckpt = None
     run_dir.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     if ckpt is not None:
@@ -133,7 +133,7 @@ def main(cfg: DictConfig) -> None:
         for note in adapt_defaults(cfg, user):
             print(f"note: {note}", file=sys.stderr)
         run(cfg, run_dir)
-    except (ConfigError, ValueError, TrainingDiverged) as e:
+    except (ValueError, TrainingDiverged) as e:  # ConfigError is a ValueError
         fail(e, 3 if isinstance(e, TrainingDiverged) else 2)
 
 
@@ -167,23 +167,15 @@ def check_choices(argv: list[str]) -> None:
                 raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")
 
 
-def choice_field(key: str, choice: dict[str, str]):
+def choice_field(key: str, picked: dict[str, str]):
     """The `Choice` type of the schema field ``key`` (``algo.rank``), None if it is not one; the algorithm is the
     command line's choice, else conf/config.yaml's default."""
-    from typing import get_type_hints
-
-    from .algos import ALGOS
-    from .cli import Choice
-    from .config import LoggerConfig, ScenarioConfig, ScheduleConfig, TrainerConfig
-    from .flight import FlightConfig
-
     group, _, name = key.partition(".")
-    schema = {"scenario": ScenarioConfig, "schedule": ScheduleConfig, "logger": LoggerConfig,
-              "trainer": TrainerConfig, "flight": FlightConfig}.get(group)
-    if group in ("algo", "adversary_algo"):
+    schema = {**SCHEMAS, "trainer": TrainerConfig, "flight": FlightConfig}.get(group)
+    if group in SIDES:
         listed = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)
-        defaults = {k: v for d in listed if isinstance(d, dict) for k, v in d.items()}
-        algo = ALGOS.get(choice.get(group, defaults.get(group)))
+        default = next((d[group] for d in listed if isinstance(d, dict) and group in d), None)
+        algo = ALGOS.get(picked.get(group, default))
         schema = algo.config_class if algo is not None else None
     t = get_type_hints(schema).get(name) if schema is not None else None
     return t if isinstance(t, type) and issubclass(t, Choice) else None

@@ -114,31 +114,17 @@ class Trainer:
             self.teacher = Teacher(self.policy, teach, label=label, cost=fl.intervention_cost,
                                    margin=fl.teacher_margin, horizon=fl.teacher_horizon)
         self.main = self.sides["algo"].algo
+        self.updates_per_step = tr.updates_per_step
         self.episode = self.frames = self.updates = 0
         self.best = -math.inf
         self.wall = 0.0
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
-    def rng_state(self) -> dict:
-        return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
-                "numpy": np.random.get_state()}
-
-    def set_rng_state(self, s: dict) -> None:
-        torch.set_rng_state(s["torch"])
-        self.env.gen.set_state(s["env"])
-        random.setstate(s["random"])
-        np.random.set_state(s["numpy"])
-
-    def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
+    def run_round(self, explore: bool = True, learn: bool = True) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
-        if n_agents is None:
-            n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
+        n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
         policy = self.teacher if learn and self.teacher is not None else self.policy
         return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
-
-    @property
-    def updates_per_step(self) -> int:
-        return self.cfg.trainer.updates_per_step
 
     def store(self, td: TensorDictBase) -> None:
         """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
@@ -161,22 +147,24 @@ class Trainer:
         """Everything but the replay buffers (they have their own file)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
-                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
-                "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}
+                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()},
+                "rng": {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
+                        "numpy": np.random.get_state()},
+                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M,
+                "logger_id": self.logger_id}
 
-    def obs_dims(self) -> dict[str, int]:
-        """Observation size per group: what a checkpoint must match to be loaded."""
-        return {g.name: g.obs_dim for g in self.env.groups}
-
-    def load_state_dict(self, state: dict, *, training: bool = True) -> None:
-        check_compatible(state, self.obs_dims(), self.M, self.policy.algos)
+    def load_state_dict(self, state: dict) -> None:
+        check_compatible(state, self.env, self.policy.algos)
         for k, s in self.sides.items():
             s.algo.load_state_dict(state["sides"][k])
-        if training:
-            self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
-            self.best, self.wall = state["best"], state["wall"]
-            self.logger_id = state.get("logger_id")
-            self.set_rng_state(state["rng"])
+        self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
+        self.best, self.wall = state["best"], state["wall"]
+        self.logger_id = state.get("logger_id")
+        rng = state["rng"]
+        torch.set_rng_state(rng["torch"])
+        self.env.gen.set_state(rng["env"])
+        random.setstate(rng["random"])
+        np.random.set_state(rng["numpy"])
 
     def load_replay(self, ckpt: Path, state: dict) -> bool:
         """Refill the replay buffers from the file ``last.pt`` names; False if there is none."""
@@ -254,6 +242,4 @@ def make_logger(cfg, run_dir: Path, run_id: str | None = None):
         name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
         return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
                          run_id=run_id)
-    if cfg.logger.name != "csv":
-        raise ConfigError(f"logger.name must be 'csv' or 'wandb', got {cfg.logger.name!r}")
     return None

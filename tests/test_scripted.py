@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.scripted import ScriptedPolicy, straight_at, time_to_collision
+from smaddpg_trl.scripted import ScriptedPolicy, straight_at, ttc_from_products
 
 from .envs.helpers import place
 
@@ -16,7 +16,7 @@ T = torch.tensor
 def test_time_to_collision_by_hand():
     d = T([[10.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     w = T([[2.0, 0.0, 0.0], [-2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
-    t = time_to_collision(d, w, torch.full((5,), 4.0))
+    t = ttc_from_products((w * w).sum(-1), (d * w).sum(-1), (d * d).sum(-1) - 4.0**2)  # radius 4 m
     assert t[0].item() == pytest.approx(3.0)  # closes 10 -> 4 m at 2 m/s
     assert t[1].isinf() and t[2].isinf()  # moving away; passing 10 m abreast
     assert t[3].item() == 0.0 and t[4].isinf()  # inside the radius: closing now, or already leaving

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from .cli import run_cli
 from .config import ConfigError
 
 TD, ND = "__tensordict__", "__ndarray__"
@@ -100,9 +101,7 @@ def upgrade_config(stored: dict) -> dict:
         if k in stored.get("trainer", {}):
             stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
     for side in ("algo", "adversary_algo"):
-        a = stored.get(side)
-        if not isinstance(a, dict):
-            continue
+        a = stored.get(side) or {}
         for k in FLIGHT_KEYS["algo"]:
             if k in a:
                 stored.setdefault("flight", {}).setdefault(side, {})[k] = a.pop(k)
@@ -180,6 +179,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    from .cli import run_cli
-
     run_cli(main)

@@ -60,13 +60,13 @@ def parse_kv(argv: list[str], spec: dict[str, tuple[Callable[[str], Any], Any]])
     return out
 
 
-def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
+def parse_world(spec: str) -> dict[str, Any]:
     """``"n_obstacles=8,moving_targets=true"`` -> env overrides (numbers, true / false) for `make_env` to check."""
     out: dict[str, Any] = {}
     for kv in filter(None, spec.split(",")):
         k, eq, v = kv.partition("=")
         if not eq or not k:
-            raise UserError(f"{what} takes key=value pairs separated by commas, got {kv!r}")
+            raise UserError(f"world takes key=value pairs separated by commas, got {kv!r}")
         low = v.strip().lower()
         if low in ("true", "false"):
             out[k] = low == "true"
@@ -74,7 +74,7 @@ def parse_world(spec: str, what: str = "world") -> dict[str, Any]:
         try:
             out[k] = int(v) if v.lstrip("-").isdigit() else float(v)
         except ValueError:
-            raise UserError(f"{what}: {k} takes a number or true/false, got {v!r}") from None
+            raise UserError(f"world: {k} takes a number or true/false, got {v!r}") from None
     return out
 
 

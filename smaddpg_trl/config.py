@@ -16,6 +16,7 @@ from omegaconf import MISSING, OmegaConf
 
 from .algos import ALGOS
 from .cli import Choice
+from .envs import SCENARIOS
 from .envs.config import WorldConfig
 from .flight import FlightConfig
 from .flight import checks as flight_checks
@@ -131,8 +132,6 @@ class ConfigError(ValueError):
 
 def validate(cfg) -> None:
     """Range checks that a schema cannot express; raise `ConfigError` naming the key and the allowed range."""
-    from .envs import SCENARIOS  # (the envs package: its import is deferred, not a cycle)
-
     def need(ok: bool, key: str, allowed: str, value) -> None:
         if not ok:
             raise ConfigError(f"{key} must be {allowed}, got {value!r}")

@@ -13,7 +13,11 @@ from omegaconf import OmegaConf, open_dict
 from tensordict import TensorDictBase
 
 from .algos import ALGOS, Algorithm
-from .config import ConfigError, max_agents, schedule_scales
+from .checkpoint import load_checkpoint
+from .cli import UserError
+from .config import ConfigError, max_agents, restore_config, schedule_scales
+from .envs import make_env
+from .loop import run_round
 
 
 def seed_everything(seed: int) -> None:
@@ -25,8 +29,6 @@ def seed_everything(seed: int) -> None:
 def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
     """The run's env at ``capacity`` agent slots, starting at the schedule's first scale (the trainer and a loaded
     `Policy` build it alike, so their envs make the same random draws)."""
-    from .envs import make_env
-
     sc = cfg.scenario
     return make_env(sc.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
                     device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
@@ -94,8 +96,6 @@ class Policy:
 
     def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
         """One round of episodes at these scales, nothing learned."""
-        from .loop import run_round
-
         return run_round(self.env, self, n_agents, explore=explore)
 
     @classmethod
@@ -105,10 +105,6 @@ class Policy:
         """A run's policies (and optionally another run's adversary) on ``num_envs`` fresh envs: (policy, n_agents
         to run at, adversary description or None). ``n_agents`` beyond the run's slots: each algorithm's
         `load_policy` fills the new slots or refuses. ``world``: overrides of the run's world (same obs sizes)."""
-        from .checkpoint import load_checkpoint
-        from .cli import UserError
-        from .config import restore_config
-
         def read(d: Path) -> dict:
             path = d / "checkpoints" / f"{checkpoint}.pt"
             if not path.exists():

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tqdm import tqdm
+
 from .metrics import MetricsWriter, csv_columns, plot_curves
 
 
 class RunLog:
     def __init__(self, run_dir: Path, columns: list[str], episodes: int, done: int, logger=None,
                  info_keys: tuple = (), desc: str = "", progress: bool = True):
-        from tqdm import tqdm
-
         self.run_dir, self.logger = Path(run_dir), logger
         self.episode_keys = csv_columns(info_keys)[2:]  # after episode, frames
         self.rates = tuple(k for k in info_keys if k.rate and k.log)
@@ -39,9 +39,6 @@ class RunLog:
         post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
         post.update({k.name: f"{row[k.name]:.2f}" for k in self.rates})
         self.bar.set_postfix(post, refresh=False)
-
-    def close(self) -> None:
-        self.bar.close()
 
     def curves(self, title: str, phases, step: int) -> Path | None:
         """``curves.png`` from metrics.csv (also to W&B)."""

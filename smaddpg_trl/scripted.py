@@ -76,7 +76,6 @@ class ScriptedPolicy:
     def assign(self, td: TensorDictBase) -> torch.Tensor:
         """Hungarian assignment of active agents to active landmarks [B, M] (min total distance; extra agents:
         the nearest)."""
-        env = self.env
         p = td["agents", "position"].cpu().numpy()
         lm = td["landmarks", "position"].cpu().numpy()
         am, lmm = td["agents", "mask"].cpu().numpy(), td["landmarks", "mask"].cpu().numpy()
@@ -88,24 +87,21 @@ class ScriptedPolicy:
             out[b, ia[rows]] = il[cols]
             rest = np.setdiff1d(np.arange(len(ia)), rows)
             out[b, ia[rest]] = il[cost[rest].argmin(-1)] if len(rest) else out[b, ia[rest]]
-        return torch.as_tensor(out, device=env.device)
+        return torch.as_tensor(out, device=self.env.device)
 
     def _fly(self, pos, goal, others, others_mask):
         """Velocity command in [-1, 1]^3: toward the goal, away from anything too close."""
-        cmd = straight_at(pos, goal)
         rel = pos.unsqueeze(-2) - others.unsqueeze(-3)  # [B, n, m, 3]
         dist = rel.norm(dim=-1, keepdim=True)
         push = rel / dist.clamp_min(1e-6) * torch.clamp(1.0 - dist / self.repulse, min=0.0)
         push = (push * others_mask.unsqueeze(-2).unsqueeze(-1) * (dist > 1e-3)).sum(-2)  # mask [B, 1, m, 1]
-        cmd = cmd + 1.5 * push
-        return unit_ball(cmd)
+        return unit_ball(straight_at(pos, goal) + 1.5 * push)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
         env, sc = self.env, self.env.scenario
         if self.assignment is None or (td["step_count"] == 0).any():
             self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
-        target = self.assignment
-        goal = landmark_positions(td, target)
+        goal = landmark_positions(td, self.assignment)
         kinds = ["agents", "obstacles"] + [g.name for g in env.groups[1:] if g.mobile]
         others = torch.cat([td[k, "position"] for k in kinds], 1)
         omask = torch.cat([td[k, "mask"] for k in kinds], 1).float()
@@ -117,7 +113,7 @@ class ScriptedPolicy:
             return self._fly(td[group, "position"], goal, others, omask)
 
         td["agents", "action"] = fly("agents", goal)
-        td["agents", "target"] = target
+        td["agents", "target"] = self.assignment
         sc.scripted_others(env, td, fly)  # the scenario's other groups
         return td
 
@@ -130,8 +126,7 @@ class ScriptedPolicy:
         # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
-        # neighbours: the group's other UAVs (reciprocal), obstacles and every other mobile group (movers that do
-        # not avoid)
+        # neighbours: the group's other UAVs (reciprocal), obstacles and other mobile groups (movers that do not avoid)
         kinds = [group, "obstacles"] + [g.name for g in env.groups if g.mobile and g.name != group]
         radii, recip = [cfg.r_uav, cfg.r_adv] + [cfg.r_uav] * (len(kinds) - 2), [1.0] + [0.0] * (len(kinds) - 1)
         sizes = [td[k, "position"].shape[1] for k in kinds]

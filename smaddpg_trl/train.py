@@ -8,6 +8,7 @@ Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training d
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
 from pathlib import Path
@@ -18,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from .algos import ALGOS
-from .checkpoint import FLIGHT_KEYS
+from .checkpoint import FLIGHT_KEYS, load_checkpoint
 from .cli import Choice, fail
 from .config import CONF, SCHEMAS, ConfigError, TrainerConfig, adapt_defaults, register_configs, validate
 from .flight import FlightConfig
@@ -43,8 +44,6 @@ def job_dirname(override_dirname: str) -> str:
     name = override_dirname or "defaults"
     if len(name.encode()) <= 200:
         return name
-    import hashlib
-
     return name.encode()[:180].decode(errors="ignore") + "~" + hashlib.sha1(name.encode()).hexdigest()[:10]
 
 
@@ -69,7 +68,6 @@ def config_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
-    from .checkpoint import load_checkpoint
     from .trainer import Trainer, make_logger
 
     validate(cfg)
@@ -160,9 +158,8 @@ def check_choices(argv: list[str]) -> None:
         if key in GROUPS:
             allowed = sorted(p.stem for p in (CONF / ("algo" if key == "adversary_algo" else key)).glob("*.yaml"))
         else:
-            field = choice_field(key, picked)
-            allowed = list(field) if field is not None else None
-        for v in value.split(",") if allowed is not None else ():  # a multirun sweep lists several
+            allowed = list(choice_field(key, picked) or ())
+        for v in value.split(",") if allowed else ():  # a multirun sweep lists several
             if v not in allowed:
                 raise ConfigError(f"{key} must be one of {', '.join(allowed)}; got {v!r}")
 

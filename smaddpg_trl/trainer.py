@@ -92,13 +92,13 @@ class Trainer:
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
         total_steps = math.ceil(tr.episodes / self.B) * self.S
-        algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
+        algos, groups_of, assign_step = build_sides(cfg, self.env, total_steps)
         fl = cfg.flight
         self.sides: dict[str, Side] = {
             side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
                        near_miss=fl.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
             for side, a in algos.items()}
-        self.policy = Policy(self.env, algos, self.assign_step, cfg)
+        self.policy = Policy(self.env, algos, assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}
         if len(groups) > 1:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
@@ -116,8 +116,7 @@ class Trainer:
         self.main = self.sides["algo"].algo
         self.updates_per_step = tr.updates_per_step
         self.episode = self.frames = self.updates = 0
-        self.best = -math.inf
-        self.wall = 0.0
+        self.best, self.wall = -math.inf, 0.0
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
     def run_round(self, explore: bool = True, learn: bool = True) -> dict:
@@ -169,10 +168,9 @@ class Trainer:
     def load_replay(self, ckpt: Path, state: dict) -> bool:
         """Refill the replay buffers from the file ``last.pt`` names; False if there is none."""
         name = state.get("replay")
-        path = ckpt.parent / name if name else None
-        if path is None or not path.exists():
+        if not name or not (ckpt.parent / name).exists():
             return False
-        buffers = load_checkpoint(path, self.device)
+        buffers = load_checkpoint(ckpt.parent / name, self.device)
         for k, s in self.sides.items():
             s.load_buffer_state(buffers[k])
         return True
@@ -197,8 +195,7 @@ class Trainer:
         tr = self.cfg.trainer
         log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.env.scenario.info_keys,
                      desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}", progress=tr.progress)
-        next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
-        row = {}
+        every, row = tr.checkpoint_every, {}
         while self.episode < tr.episodes:
             t0 = time.perf_counter()
             try:
@@ -218,10 +215,9 @@ class Trainer:
             if row["success"] > self.best:
                 self.best = row["success"]
                 self.checkpoint("best.pt")
-            if self.episode >= next_ckpt and self.episode < tr.episodes:  # the final one is written below
-                self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
-                next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
-        log.close()
+            if (self.episode - self.B) // every < self.episode // every and self.episode < tr.episodes:
+                self.checkpoint("last.pt", replay=tr.checkpoint_buffer)  # (the final one is written below)
+        log.bar.close()
         self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
         c = self.cfg
         title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"

@@ -86,6 +86,6 @@ def test_imports_run_down_the_layers_only():
 
 def test_the_reader_resolves_relative_imports():
     # the oracle for the graph itself: a known lazy import and a known relative one
-    assert "smaddpg_trl.loop" in imports(ROOT / "policy.py")
+    assert "smaddpg_trl.scripted" in imports(ROOT / "trainer.py")  # lazy, inside Trainer.__init__
     assert "smaddpg_trl.envs.env" in imports(ROOT / "scripted.py")
     assert "smaddpg_trl.envs.world" in imports(ROOT / "envs" / "env.py")

@@ -95,8 +95,7 @@ FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_
 
 
 def upgrade_config(stored: dict) -> dict:
-    """A stored run config on the current layout, in place: the flight keys move to ``flight``, and an algorithm's
-    ``fused`` / ``compile`` become ``backend``."""
+    """A stored config on today's layout, in place: flight keys go to ``flight``; ``fused``/``compile``: ``backend``."""
     for k in FLIGHT_KEYS["trainer"]:
         if k in stored.get("trainer", {}):
             stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
@@ -112,8 +111,7 @@ def upgrade_config(stored: dict) -> dict:
 
 
 def load_checkpoint(path: Path, device) -> dict:
-    """Read a checkpoint with ``weights_only=True`` (its config upgraded). An unreadable, old-format or unsafe file
-    is a `ConfigError`, left as it is."""
+    """Read with ``weights_only=True``, its config upgraded; an unreadable, old-format or unsafe file: `ConfigError`."""
     path = Path(path)
     try:
         state = from_plain(torch.load(path, map_location=device, weights_only=True))

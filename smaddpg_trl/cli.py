@@ -79,8 +79,7 @@ def parse_world(spec: str) -> dict[str, Any]:
 
 
 def fail(e: Exception, code: int = 2) -> NoReturn:
-    """One line ``error: ...`` on stderr and exit ``code`` (from the ``except`` block that caught ``e``);
-    ``HYDRA_FULL_ERROR=1`` re-raises for the traceback."""
+    """One line ``error: ...`` on stderr and exit ``code``; ``HYDRA_FULL_ERROR=1`` re-raises for the traceback."""
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         raise e
     print(f"error: {e}", file=sys.stderr)

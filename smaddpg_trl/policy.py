@@ -1,6 +1,5 @@
 """A `Policy`: every side's trained networks on an env (the local actors and SMADDPG's global network). The trainer
-acts through one; `evaluate` and `render` load one from a run directory (`Policy.load`) without a trainer.
-"""
+acts through one; `evaluate` and `render` load one from a run directory (`Policy.load`) without a trainer."""
 
 from __future__ import annotations
 
@@ -27,8 +26,7 @@ def seed_everything(seed: int) -> None:
 
 
 def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
-    """The run's env at ``capacity`` agent slots, starting at the schedule's first scale (the trainer and a loaded
-    `Policy` build it alike, so their envs make the same random draws)."""
+    """The run's env at ``capacity`` slots and the schedule's first scale (built alike everywhere: the same draws)."""
     sc = cfg.scenario
     return make_env(sc.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
                     device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))

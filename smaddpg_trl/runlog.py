@@ -1,5 +1,5 @@
-"""The run log: a `metrics.csv` row per round (and to W&B), the progress bar and the curves figure; the
-scenario's `InfoKey` declaration says which diagnostics it logs."""
+"""The run log: a `metrics.csv` row per round (and to W&B), the progress bar and the curves figure; the scenario's
+`InfoKey` declaration says which diagnostics it logs."""
 
 from __future__ import annotations
 

@@ -39,15 +39,6 @@ def landmark_positions(td: TensorDictBase, idx: torch.Tensor) -> torch.Tensor:
     return torch.gather(td["landmarks", "position"], 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
 
 
-def _sphere(n: int) -> torch.Tensor:
-    """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
-    i = torch.arange(n, dtype=torch.float32) + 0.5
-    z = 1.0 - 2.0 * i / n
-    phi = i * math.pi * (3.0 - math.sqrt(5.0))
-    r = (1.0 - z * z).clamp_min(0).sqrt()
-    return torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1)
-
-
 def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
     """First t >= 0 at which a body at relative position d, approached at relative velocity w, comes within a
     radius, from ``a = |w|²``, ``b = d·w``, ``c = |d|² − radius²`` (the smaller root of ``a t² − 2 b t + c = 0``):
@@ -68,14 +59,17 @@ class ScriptedPolicy:
             raise ValueError(f"avoid must be one of {list(self.AVOID)}, got {avoid!r}")
         self.env, self.repulse, self.avoid = env, repulse, avoid
         self.assignment: torch.Tensor | None = None
-        c = env.cfg  # candidate velocity changes (m/s): one step's acceleration in every direction, full and half
-        dirs = _sphere(candidates).to(env.device)
+        # candidate velocity changes (m/s): one step's acceleration, full and half, along ``candidates`` directions
+        # spread evenly over the sphere (a Fibonacci lattice)
+        i = torch.arange(candidates, dtype=torch.float32) + 0.5
+        z, phi = 1.0 - 2.0 * i / candidates, i * math.pi * (3.0 - math.sqrt(5.0))
+        r = (1.0 - z * z).clamp_min(0).sqrt()
+        dirs, c = torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1).to(env.device), env.cfg
         self._dv = torch.cat([torch.zeros(1, 3, device=env.device), dirs, 0.5 * dirs]) * c.a_max * c.dt
         self.margin, self.weight, self.horizon = margin, weight, horizon
 
     def assign(self, td: TensorDictBase) -> torch.Tensor:
-        """Hungarian assignment of active agents to active landmarks [B, M] (min total distance; extra agents:
-        the nearest)."""
+        """Hungarian assignment [B, M] of active agents to landmarks (min total distance; extra agents: the nearest)."""
         p = td["agents", "position"].cpu().numpy()
         lm = td["landmarks", "position"].cpu().numpy()
         am, lmm = td["agents", "mask"].cpu().numpy(), td["landmarks", "mask"].cpu().numpy()
@@ -154,8 +148,8 @@ class ScriptedPolicy:
 
 
 class SafetyFilter:
-    """A safety filter on a learned policy: its cooperators' commands through `ScriptedPolicy.rvo_command` as the
-    preferred velocity. Wraps anything `loop.run_round` drives; every other attribute is the wrapped policy's."""
+    """A safety filter around any policy `loop.run_round` drives: its cooperators' commands, as preferred velocities,
+    through `ScriptedPolicy.rvo_command`."""
 
     def __init__(self, policy, **rvo_kw):
         self.policy = policy

@@ -26,8 +26,7 @@ from .flight import FlightConfig
 
 
 def hydra_subdir(output_dir: str) -> str:
-    """``hydra.output_subdir``: ``.hydra``, or ``.hydra/<date_time>`` when the directory holds one already (Hydra
-    would overwrite the run's own config files)."""
+    """``hydra.output_subdir``: ``.hydra``, or ``.hydra/<date_time>`` when the run has one (never overwritten)."""
     first = Path(output_dir) / ".hydra"
     if not (first / "config.yaml").exists():
         return ".hydra"
@@ -39,8 +38,7 @@ def hydra_subdir(output_dir: str) -> str:
 
 
 def job_dirname(override_dirname: str) -> str:
-    """``hydra.sweep.subdir``: the job's overrides (``algo=ddpg,seed=1``), shortened with a hash under the
-    file-system's 255-byte name limit."""
+    """``hydra.sweep.subdir``: the job's overrides (``algo=ddpg,seed=1``), hashed under the 255-byte name limit."""
     name = override_dirname or "defaults"
     if len(name.encode()) <= 200:
         return name

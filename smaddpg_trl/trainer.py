@@ -1,6 +1,5 @@
 """The trainer: a run's rounds of Alg. 1 (`loop.run_round`) with the replay buffers, RNG state, checkpoints and
-the run log around them. The trained networks are a `Policy`, which `evaluate` and `render` load without it.
-"""
+the run log around them; the trained networks are a `Policy` (`evaluate` and `render` load one without it)."""
 
 from __future__ import annotations
 
@@ -48,8 +47,8 @@ class Side:
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward less ``cost`` times the filter's
-        intervention on their command (``td`` is untouched)."""
+        """Store a transition; ``cost`` (`FlightConfig.intervention_cost`) x the filter's intervention is taken off the
+        cooperators' stored reward (``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
@@ -64,8 +63,7 @@ class Side:
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
-        """The filled part of the replay buffer and its write cursor (`ReplayBuffer.state_dict` saves the whole
-        preallocated capacity)."""
+        """The filled part and the write cursor (`ReplayBuffer.state_dict` saves the whole preallocated capacity)."""
         n = len(self.rb)
         full = n == self.rb.storage.max_size
         data = self.rb.storage[:n] if n else None

@@ -1,6 +1,5 @@
 """A `Policy`: every side's trained networks on an env (the local actors and SMADDPG's global network). The trainer
-acts through one; `evaluate` and `render` load one from a run directory (`Policy.load`) without a trainer.
-"""
+acts through one; `evaluate` and `render` load one from a run directory (`Policy.load`) without a trainer."""
 
 from __future__ import annotations
 
@@ -13,8 +12,11 @@ from omegaconf import OmegaConf, open_dict
 from tensordict import TensorDictBase
 
 from .algos import ALGOS, Algorithm
-from .config import ConfigError, max_agents, schedule_scales
-from .schedule import Schedule
+from .checkpoint import load_checkpoint
+from .cli import UserError
+from .config import ConfigError, max_agents, restore_config, schedule_scales
+from .envs import make_env
+from .loop import run_round
 
 
 def seed_everything(seed: int) -> None:
@@ -24,15 +26,10 @@ def seed_everything(seed: int) -> None:
 
 
 def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
-    """The run's env at ``capacity`` agent slots, starting at the schedule's first scale (the trainer and a loaded
-    `Policy` build it alike, so their envs make the same random draws)."""
-    from .envs import make_env
-
+    """The run's env at ``capacity`` slots and the schedule's first scale (built alike everywhere: the same draws)."""
     sc = cfg.scenario
-    schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
-    first = int(schedule.n_agents(torch.zeros(1, dtype=torch.long))[0])
-    return make_env(sc.name, num_envs=num_envs, n_agents=first, max_agents=capacity, device=cfg.device,
-                    seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
+    return make_env(sc.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
+                    device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
 
 
 def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:
@@ -49,8 +46,7 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
         why = ALGOS[acfg.name].supports([specs[g] for g in groups])
         if why:
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
-        imitation = cfg.flight[side] if "flight" in cfg else None
-        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=imitation)
+        algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=cfg.flight[side])
         groups_of[side] = groups
         step, why = acfg.get("assign_step"), ""
         if step is None:  # the side's group's own default, else the scenario's
@@ -98,8 +94,6 @@ class Policy:
 
     def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
         """One round of episodes at these scales, nothing learned."""
-        from .loop import run_round
-
         return run_round(self.env, self, n_agents, explore=explore)
 
     @classmethod
@@ -109,10 +103,6 @@ class Policy:
         """A run's policies (and optionally another run's adversary) on ``num_envs`` fresh envs: (policy, n_agents
         to run at, adversary description or None). ``n_agents`` beyond the run's slots: each algorithm's
         `load_policy` fills the new slots or refuses. ``world``: overrides of the run's world (same obs sizes)."""
-        from .checkpoint import load_checkpoint
-        from .cli import UserError
-        from .config import restore_config
-
         def read(d: Path) -> dict:
             path = d / "checkpoints" / f"{checkpoint}.pt"
             if not path.exists():
@@ -140,7 +130,7 @@ class Policy:
         algos, _, assign_step = build_sides(cfg, env, total_steps=1)
         dims = {g.name: g.obs_dim for g in env.groups}
         if n <= M:
-            check_compatible(state, dims, M, algos)
+            check_compatible(state, env, algos)
             for k, a in algos.items():
                 a.load_state_dict(state["sides"][k])
         else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
@@ -177,8 +167,9 @@ class Policy:
         return cls(env, algos, assign_step, cfg), n, adv_from
 
 
-def check_compatible(state: dict, dims: dict[str, int], M: int, algos: dict[str, Algorithm]) -> None:
+def check_compatible(state: dict, env, algos: dict[str, Algorithm]) -> None:
     """A checkpoint loads only into the observation sizes, agent slots and algorithms it was trained with."""
+    dims, M = {g.name: g.obs_dim for g in env.groups}, env.M
     if state.get("obs_dims") != dims or state.get("max_agents") != M:
         raise ConfigError(f"checkpoint is from an incompatible configuration: observation sizes "
                           f"{state.get('obs_dims')} / max_agents {state.get('max_agents')}, this run has {dims} / {M}")

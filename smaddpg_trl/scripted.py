@@ -1,12 +1,11 @@
 """Scripted controllers: a classical baseline, renders and smoke tests, and the RVO safety filter and teacher.
 
-`ScriptedPolicy` assigns targets with the Hungarian algorithm (per env on the CPU: for evaluation, not the training
-loop) and flies each UAV straight at its target, avoiding obstacles and other UAVs with ``avoid="repulse"`` (a
-short-range repulsion) or ``avoid="rvo"``: reciprocal velocity obstacles (van den Berg et al. 2008) by sampling.
-Every UAV scores candidate velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision``
-against each neighbour (the other cooperators reciprocally, taking half the avoidance; obstacles and other groups as
-movers that do not avoid) and takes the best. Sampling vectorises over envs x UAVs x candidates x neighbours, where
-RVO2-3D's binding runs one C++ simulator per scene. The scenario chooses the targets of its other groups.
+`ScriptedPolicy` assigns targets with the Hungarian algorithm (per env on the CPU: for evaluation, not training) and
+flies each UAV straight at its target, avoiding others by a short-range repulsion (``avoid="repulse"``) or by
+reciprocal velocity obstacles (``avoid="rvo"``, van den Berg et al. 2008) by sampling: each UAV scores candidate
+velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision`` against each neighbour (its
+group's UAVs reciprocally; obstacles and other groups as movers that do not avoid). Sampling vectorises over envs x
+UAVs x candidates x neighbours, where RVO2-3D's binding runs one C++ simulator per scene.
 """
 
 from __future__ import annotations
@@ -20,6 +19,7 @@ from scipy.optimize import linear_sum_assignment
 from tensordict import TensorDictBase
 
 from .envs.env import UAVEnv
+from .policy import Policy
 
 
 def unit_ball(a: torch.Tensor) -> torch.Tensor:
@@ -39,24 +39,10 @@ def landmark_positions(td: TensorDictBase, idx: torch.Tensor) -> torch.Tensor:
     return torch.gather(td["landmarks", "position"], 1, idx.unsqueeze(-1).expand(*idx.shape, 3))
 
 
-def _sphere(n: int) -> torch.Tensor:
-    """n unit vectors spread evenly over the sphere (a Fibonacci lattice) [n, 3]."""
-    i = torch.arange(n, dtype=torch.float32) + 0.5
-    z = 1.0 - 2.0 * i / n
-    phi = i * math.pi * (3.0 - math.sqrt(5.0))
-    r = (1.0 - z * z).clamp_min(0).sqrt()
-    return torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1)
-
-
-def time_to_collision(d: torch.Tensor, w: torch.Tensor, radius: torch.Tensor) -> torch.Tensor:
-    """First t >= 0 at which a body at relative position ``d`` [..., 3], approached at relative velocity ``w``
-    [..., 3], comes within ``radius`` [...]: inf if never; 0 if already within and still closing."""
-    return ttc_from_products((w * w).sum(-1), (d * w).sum(-1), (d * d).sum(-1) - radius * radius)
-
-
 def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """`time_to_collision` from ``a = |w|²``, ``b = d·w`` and ``c = |d|² − radius²``: the smaller root of
-    ``a t² − 2 b t + c = 0``."""
+    """First t >= 0 at which a body at relative position d, approached at relative velocity w, comes within a
+    radius, from ``a = |w|²``, ``b = d·w``, ``c = |d|² − radius²`` (the smaller root of ``a t² − 2 b t + c = 0``):
+    inf if never; 0 if already within and still closing."""
     disc = b * b - a * c
     t = (b - disc.clamp_min(0).sqrt()) / a.clamp_min(1e-9)
     inf = torch.full_like(t, float("inf"))
@@ -73,15 +59,17 @@ class ScriptedPolicy:
             raise ValueError(f"avoid must be one of {list(self.AVOID)}, got {avoid!r}")
         self.env, self.repulse, self.avoid = env, repulse, avoid
         self.assignment: torch.Tensor | None = None
-        c = env.cfg  # candidate velocity changes (m/s): one step's acceleration in every direction, full and half
-        dirs = _sphere(candidates).to(env.device)
+        # candidate velocity changes (m/s): one step's acceleration, full and half, along ``candidates`` directions
+        # spread evenly over the sphere (a Fibonacci lattice)
+        i = torch.arange(candidates, dtype=torch.float32) + 0.5
+        z, phi = 1.0 - 2.0 * i / candidates, i * math.pi * (3.0 - math.sqrt(5.0))
+        r = (1.0 - z * z).clamp_min(0).sqrt()
+        dirs, c = torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1).to(env.device), env.cfg
         self._dv = torch.cat([torch.zeros(1, 3, device=env.device), dirs, 0.5 * dirs]) * c.a_max * c.dt
         self.margin, self.weight, self.horizon = margin, weight, horizon
 
     def assign(self, td: TensorDictBase) -> torch.Tensor:
-        """Hungarian assignment of active agents to active landmarks [B, M] (min total distance; extra agents:
-        the nearest)."""
-        env = self.env
+        """Hungarian assignment [B, M] of active agents to landmarks (min total distance; extra agents: the nearest)."""
         p = td["agents", "position"].cpu().numpy()
         lm = td["landmarks", "position"].cpu().numpy()
         am, lmm = td["agents", "mask"].cpu().numpy(), td["landmarks", "mask"].cpu().numpy()
@@ -93,24 +81,21 @@ class ScriptedPolicy:
             out[b, ia[rows]] = il[cols]
             rest = np.setdiff1d(np.arange(len(ia)), rows)
             out[b, ia[rest]] = il[cost[rest].argmin(-1)] if len(rest) else out[b, ia[rest]]
-        return torch.as_tensor(out, device=env.device)
+        return torch.as_tensor(out, device=self.env.device)
 
     def _fly(self, pos, goal, others, others_mask):
         """Velocity command in [-1, 1]^3: toward the goal, away from anything too close."""
-        cmd = straight_at(pos, goal)
         rel = pos.unsqueeze(-2) - others.unsqueeze(-3)  # [B, n, m, 3]
         dist = rel.norm(dim=-1, keepdim=True)
         push = rel / dist.clamp_min(1e-6) * torch.clamp(1.0 - dist / self.repulse, min=0.0)
         push = (push * others_mask.unsqueeze(-2).unsqueeze(-1) * (dist > 1e-3)).sum(-2)  # mask [B, 1, m, 1]
-        cmd = cmd + 1.5 * push
-        return unit_ball(cmd)
+        return unit_ball(straight_at(pos, goal) + 1.5 * push)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
         env, sc = self.env, self.env.scenario
         if self.assignment is None or (td["step_count"] == 0).any():
             self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
-        target = self.assignment
-        goal = landmark_positions(td, target)
+        goal = landmark_positions(td, self.assignment)
         kinds = ["agents", "obstacles"] + [g.name for g in env.groups[1:] if g.mobile]
         others = torch.cat([td[k, "position"] for k in kinds], 1)
         omask = torch.cat([td[k, "mask"] for k in kinds], 1).float()
@@ -122,7 +107,7 @@ class ScriptedPolicy:
             return self._fly(td[group, "position"], goal, others, omask)
 
         td["agents", "action"] = fly("agents", goal)
-        td["agents", "target"] = target
+        td["agents", "target"] = self.assignment
         sc.scripted_others(env, td, fly)  # the scenario's other groups
         return td
 
@@ -135,8 +120,7 @@ class ScriptedPolicy:
         # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
-        # neighbours: the group's other UAVs (reciprocal), obstacles and every other mobile group (movers that do
-        # not avoid)
+        # neighbours: the group's other UAVs (reciprocal), obstacles and other mobile groups (movers that do not avoid)
         kinds = [group, "obstacles"] + [g.name for g in env.groups if g.mobile and g.name != group]
         radii, recip = [cfg.r_uav, cfg.r_adv] + [cfg.r_uav] * (len(kinds) - 2), [1.0] + [0.0] * (len(kinds) - 1)
         sizes = [td[k, "position"].shape[1] for k in kinds]
@@ -164,8 +148,8 @@ class ScriptedPolicy:
 
 
 class SafetyFilter:
-    """A safety filter on a learned policy: its cooperators' commands through `ScriptedPolicy.rvo_command` as the
-    preferred velocity. Wraps anything `loop.run_round` drives; every other attribute is the wrapped policy's."""
+    """A safety filter around any policy `loop.run_round` drives: its cooperators' commands, as preferred velocities,
+    through `ScriptedPolicy.rvo_command`."""
 
     def __init__(self, policy, **rvo_kw):
         self.policy = policy
@@ -175,11 +159,7 @@ class SafetyFilter:
     def __getattr__(self, name):
         return getattr(self.__dict__["policy"], name)
 
-    def rollout(self, n_agents: torch.Tensor, explore: bool = False) -> dict:
-        """`Policy.rollout` with this filter acting (the wrapped policy's own would act unfiltered)."""
-        from .loop import run_round
-
-        return run_round(self.env, self, n_agents, explore=explore)
+    rollout = Policy.rollout  # with this filter acting (the wrapped policy's own would act unfiltered)
 
     def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None, group: str = "agents") -> torch.Tensor:
         """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter."""
@@ -197,12 +177,11 @@ class SafetyFilter:
 
 
 class Teacher(SafetyFilter):
-    """The filter as a training teacher (``flight.teacher=rvo``). Each step every UAV of a taught group gets a label
-    ``(group, "teacher_action")`` its actor imitates: the filter on the command `_preferred` gives (``label``, as
-    `flight.Label`). In the envs of ``teach`` [B] (whole start-state groups, so that the elite memory compares
-    rollouts flown alike) the filtered command flies, elsewhere the policy's own, so the labels also cover the states
-    the policy alone reaches (DAgger). ``label=None``: nothing imitates; the cooperators still fly filtered there,
-    and pay ``cost``."""
+    """The filter as a training teacher (``flight.teacher=rvo``): each step every UAV of a taught group gets a label
+    ``(group, "teacher_action")``, the filtered `_preferred` command (``label``: a `flight.Label`), for its actor to
+    imitate. The filtered command flies in the envs of ``teach`` [B] (whole start-state groups, so the elite memory
+    compares rollouts flown alike), the policy's own elsewhere, so labels also cover the states the policy alone
+    reaches (DAgger). ``label=None``: nothing imitates; the cooperators still fly filtered there, and pay ``cost``."""
 
     def __init__(self, policy, teach: torch.Tensor, label: str = "greedy", cost: float = 0.0, **rvo_kw):
         super().__init__(policy, **rvo_kw)
@@ -213,9 +192,9 @@ class Teacher(SafetyFilter):
         self.actor = self.actors["agents"]
 
     def _preferred(self, td: TensorDictBase, g: str, actor) -> torch.Tensor:
-        """The command [B, n, 3] a label filters: the actor's greedy one, straight flight at the observed goal
-        landmark (``goal``: it points back after a dodge, which ``greedy`` never asks), or greedy inside the goal's
-        arrival radius and straight outside (``return``). A group with no goal landmark gets the greedy label."""
+        """The command [B, n, 3] a label filters: the actor's greedy one, straight at the observed goal landmark
+        (``goal``: it points back after a dodge, which ``greedy`` never asks), or greedy inside the goal's arrival
+        radius and straight outside (``return``). A group with no goal landmark gets the greedy label."""
         def greedy() -> torch.Tensor:
             with torch.no_grad():
                 return actor(td.select(*actor.in_keys)).get((g, "action"))

@@ -1,6 +1,5 @@
 """The trainer: a run's rounds of Alg. 1 (`loop.run_round`) with the replay buffers, RNG state, checkpoints and
-the run log around them. The trained networks are a `Policy`, which `evaluate` and `render` load without it.
-"""
+the run log around them; the trained networks are a `Policy` (`evaluate` and `render` load one without it)."""
 
 from __future__ import annotations
 
@@ -48,8 +47,8 @@ class Side:
                                          sampler=sampler)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """``cost`` (`FlightConfig.intervention_cost`): the cooperators' stored reward less ``cost`` times the filter's
-        intervention on their command (``td`` is untouched)."""
+        """Store a transition; ``cost`` (`FlightConfig.intervention_cost`) x the filter's intervention is taken off the
+        cooperators' stored reward (``td`` is untouched)."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
@@ -64,8 +63,7 @@ class Side:
         self.rb.extend(data.exclude(("next", "done"), ("next", "terminated")).contiguous())
 
     def buffer_state(self) -> dict:
-        """The filled part of the replay buffer and its write cursor (`ReplayBuffer.state_dict` saves the whole
-        preallocated capacity)."""
+        """The filled part and the write cursor (`ReplayBuffer.state_dict` saves the whole preallocated capacity)."""
         n = len(self.rb)
         full = n == self.rb.storage.max_size
         data = self.rb.storage[:n] if n else None
@@ -92,13 +90,13 @@ class Trainer:
         self.device = self.env.device
         self.S = self.env.cfg.max_steps
         total_steps = math.ceil(tr.episodes / self.B) * self.S
-        algos, groups_of, self.assign_step = build_sides(cfg, self.env, total_steps)
+        algos, groups_of, assign_step = build_sides(cfg, self.env, total_steps)
         fl = cfg.flight
         self.sides: dict[str, Side] = {
             side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
                        near_miss=fl.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
             for side, a in algos.items()}
-        self.policy = Policy(self.env, algos, self.assign_step, cfg)
+        self.policy = Policy(self.env, algos, assign_step, cfg)
         groups = {s.algo.start_group for s in self.sides.values()} - {1}
         if len(groups) > 1:
             raise ConfigError(f"algo.start_group and adversary_algo.start_group must agree (the sides share the "
@@ -114,31 +112,16 @@ class Trainer:
             self.teacher = Teacher(self.policy, teach, label=label, cost=fl.intervention_cost,
                                    margin=fl.teacher_margin, horizon=fl.teacher_horizon)
         self.main = self.sides["algo"].algo
+        self.updates_per_step = tr.updates_per_step
         self.episode = self.frames = self.updates = 0
-        self.best = -math.inf
-        self.wall = 0.0
+        self.best, self.wall = -math.inf, 0.0
         self.logger_id: str | None = None  # the W&B run this run logs to (kept across resumes)
 
-    def rng_state(self) -> dict:
-        return {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
-                "numpy": np.random.get_state()}
-
-    def set_rng_state(self, s: dict) -> None:
-        torch.set_rng_state(s["torch"])
-        self.env.gen.set_state(s["env"])
-        random.setstate(s["random"])
-        np.random.set_state(s["numpy"])
-
-    def run_round(self, explore: bool = True, learn: bool = True, n_agents: torch.Tensor | None = None) -> dict:
+    def run_round(self, explore: bool = True, learn: bool = True) -> dict:
         """B episodes in parallel; with ``learn``, local updates every step and global ones at the end."""
-        if n_agents is None:
-            n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
+        n_agents = self.schedule.n_agents(self.episode + torch.arange(self.B))
         policy = self.teacher if learn and self.teacher is not None else self.policy
         return run_round(self.env, policy, n_agents, explore=explore, learner=self if learn else None)
-
-    @property
-    def updates_per_step(self) -> int:
-        return self.cfg.trainer.updates_per_step
 
     def store(self, td: TensorDictBase) -> None:
         """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
@@ -161,30 +144,31 @@ class Trainer:
         """Everything but the replay buffers (they have their own file)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
-                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "rng": self.rng_state(),
-                "obs_dims": self.obs_dims(), "max_agents": self.M, "logger_id": self.logger_id}
+                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()},
+                "rng": {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
+                        "numpy": np.random.get_state()},
+                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M,
+                "logger_id": self.logger_id}
 
-    def obs_dims(self) -> dict[str, int]:
-        """Observation size per group: what a checkpoint must match to be loaded."""
-        return {g.name: g.obs_dim for g in self.env.groups}
-
-    def load_state_dict(self, state: dict, *, training: bool = True) -> None:
-        check_compatible(state, self.obs_dims(), self.M, self.policy.algos)
+    def load_state_dict(self, state: dict) -> None:
+        check_compatible(state, self.env, self.policy.algos)
         for k, s in self.sides.items():
             s.algo.load_state_dict(state["sides"][k])
-        if training:
-            self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
-            self.best, self.wall = state["best"], state["wall"]
-            self.logger_id = state.get("logger_id")
-            self.set_rng_state(state["rng"])
+        self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
+        self.best, self.wall = state["best"], state["wall"]
+        self.logger_id = state.get("logger_id")
+        rng = state["rng"]
+        torch.set_rng_state(rng["torch"])
+        self.env.gen.set_state(rng["env"])
+        random.setstate(rng["random"])
+        np.random.set_state(rng["numpy"])
 
     def load_replay(self, ckpt: Path, state: dict) -> bool:
         """Refill the replay buffers from the file ``last.pt`` names; False if there is none."""
         name = state.get("replay")
-        path = ckpt.parent / name if name else None
-        if path is None or not path.exists():
+        if not name or not (ckpt.parent / name).exists():
             return False
-        buffers = load_checkpoint(path, self.device)
+        buffers = load_checkpoint(ckpt.parent / name, self.device)
         for k, s in self.sides.items():
             s.load_buffer_state(buffers[k])
         return True
@@ -209,8 +193,7 @@ class Trainer:
         tr = self.cfg.trainer
         log = RunLog(self.run_dir, self.columns(), tr.episodes, self.episode, logger, self.env.scenario.info_keys,
                      desc=f"{self.cfg.scenario.name}/{self.cfg.algo.name}", progress=tr.progress)
-        next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
-        row = {}
+        every, row = tr.checkpoint_every, {}
         while self.episode < tr.episodes:
             t0 = time.perf_counter()
             try:
@@ -230,10 +213,9 @@ class Trainer:
             if row["success"] > self.best:
                 self.best = row["success"]
                 self.checkpoint("best.pt")
-            if self.episode >= next_ckpt and self.episode < tr.episodes:  # the final one is written below
-                self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
-                next_ckpt = (self.episode // tr.checkpoint_every + 1) * tr.checkpoint_every
-        log.close()
+            if (self.episode - self.B) // every < self.episode // every and self.episode < tr.episodes:
+                self.checkpoint("last.pt", replay=tr.checkpoint_buffer)  # (the final one is written below)
+        log.bar.close()
         self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
         c = self.cfg
         title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"
@@ -254,6 +236,4 @@ def make_logger(cfg, run_dir: Path, run_id: str | None = None):
         name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
         return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
                          run_id=run_id)
-    if cfg.logger.name != "csv":
-        raise ConfigError(f"logger.name must be 'csv' or 'wandb', got {cfg.logger.name!r}")
     return None

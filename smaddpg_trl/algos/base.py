@@ -19,7 +19,7 @@ from torchrl.modules import AdditiveGaussianModule
 from ..cli import Choice
 from ..flight import Imitation, flagged, imitation_loss
 from ..modules.fused import ddpg_losses, layers, mlp, soft_update
-from ..modules.local import make_actor, make_critic, make_ddpg_loss
+from ..modules.local import make_actor, make_critic, make_ddpg_loss, obs_keys
 from ..modules.sets import ego_groups
 
 
@@ -114,25 +114,24 @@ class GroupLearner:
         self.spec = next(g for g in env.groups if g.name == group)
         self.imitation = imitation if imitation is not None and imitation.teacher_weight > 0 and self.spec.mobile \
             else None
-        self.teach = self.imitation is not None
         self.joint = list(env.groups) if centralised else [self.spec]
+        joint = self.joint if centralised else None
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
                   sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
                   share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
         ego = centralised and bool(getattr(cfg, "ego_critic", False))  # MADDPGConfig's, read by name
-        self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, ego=ego, **kw)
+        self.critic = make_critic(obs_dim, n, joint=joint, ego=ego, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
-        self.losses = ddpg_losses(backend_of(cfg), self.loss, self.actor, self.critic, self.spec,
-                                  self.joint if centralised else None, reward_key, cfg.gamma,
-                                  slot_ids=bool(cfg.share_params) and n > 1,
+        self.losses = ddpg_losses(backend_of(cfg), self.loss, self.actor, self.critic, self.spec, joint, reward_key,
+                                  cfg.gamma, slot_ids=bool(cfg.share_params) and n > 1,
                                   rotate=ego_groups(self.joint, group) if ego else None)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
         nets = ("actor_network_params", "value_network_params")
         self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets
                          for k in getattr(self.loss, n).keys(True, True)]
-        self._sources = [v for n in nets for v in getattr(self.loss, n).values(True, True)]
+        self._sources = self.actor_params + self.critic_params
         self.ema = self.loss.actor_network_params.detach().clone() if cfg.policy_ema else None
         self._ema = list(self.ema.values(True, True)) if self.ema is not None else []
         self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
@@ -175,18 +174,11 @@ class GroupLearner:
             sync(self.active)
         return {f"{g}/loss_actor": loss_actor.detach(), f"{g}/loss_value": loss_value.detach(), **extra}
 
-    @property
-    def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase] | None:
-        """The stacked per-slot parameters of the actor and the critic; None for a set group."""
-        if self.spec.sets:
-            return None
-        return self.actor.module[0].params, self.critic[-1].module.params
-
     def keys(self) -> list:
         """What the replay buffer keeps for this learner."""
         out = []
         for h in self.joint:
-            obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
+            obs = obs_keys(h.name, h.sets)
             out += obs + [(h.name, "action"), (h.name, "mask")]
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
         if self.imitation is not None:
@@ -218,9 +210,6 @@ class GroupLearner:
                 a = a.reshape(*x.shape[:-1], a.shape[-1]).movedim(0, -2)
             td.set((self.group, "action"), a)
         return self.noise(td) if explore else td
-
-    def step_exploration(self, frames: int = 1) -> None:
-        self.noise.step(frames)
 
     def state_dict(self) -> dict:
         out = {"loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
@@ -292,10 +281,10 @@ class Algorithm:
     def loss_keys(self) -> list[str]:
         """Names of the losses `update` and `end_round` report (metrics.csv columns)."""
         return [f"{g}/{k}" for g, lr in self.learners.items()
-                for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
+                for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.imitation is not None else ())]
 
     def taught(self) -> bool:
-        return any(lr.teach for lr in self.learners.values())
+        return any(lr.imitation is not None for lr in self.learners.values())
 
     def diag_keys(self) -> list[str]:
         """Names of the diagnostics `end_round` reports besides losses (metrics.csv columns)."""
@@ -327,9 +316,9 @@ class Algorithm:
         """After the episodes of a round end."""
         return {}
 
-    def step_exploration(self, frames: int = 1) -> None:
+    def step_exploration(self) -> None:
         for lr in self.learners.values():
-            lr.step_exploration(frames)
+            lr.noise.step()
 
     def parameters(self) -> list[torch.Tensor]:
         """Every trained tensor (the NaN/Inf guard checks them)."""

@@ -129,8 +129,9 @@ class SMADDPG(Algorithm):
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         tg = self.target_group
         self.local = self.learners[tg]
-        params = self.local.mlp_params  # None for a set group: one network shared by its slots, nothing to sync
-        self.syncs = [CentralSync(p, tau) for p in params] if params is not None else []
+        # a set group has one network shared by its slots: nothing to sync
+        params = () if specs[tg].sets else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
+        self.syncs = [CentralSync(p, tau) for p in params]
         self.local.central = self.syncs  # eqs. 8-9 after every local update
         self.M = specs[tg].size
         self.scenario = env.scenario

@@ -16,6 +16,8 @@ import torch.nn.functional as F
 from torch import Tensor
 from torchrl.objectives import DDPGLoss
 
+from .sets import joint_dim
+
 
 def layers(params) -> list[tuple[Tensor, Tensor]]:
     """The (weight, bias) pairs of a stacked MLP's parameter TensorDict, input layer first."""
@@ -64,14 +66,6 @@ def _networks(obj, loss: DDPGLoss) -> None:
     obj.target_critic = layers(loss.target_value_network_params)
 
 
-def compile_losses(fn):
-    """``torch.compile`` of a fused loss function, forward and backward. The backward saves each ReLU's output, as
-    eager autograd does (`compiled.EagerSaves`), not the min-cut's bool masks, which CPU kernels write far slower."""
-    from .compiled import EagerSaves
-
-    return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
-
-
 class _Fused:
     """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``, which a subclass defines:
     ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
@@ -79,8 +73,12 @@ class _Fused:
     _compiled = None
 
     def compile(self) -> None:
-        """Compile ``losses`` from the next call on; if that fails (no C++ compiler) the eager ones take over."""
-        self._compiled = compile_losses(self.losses)
+        """Compile ``losses`` (forward and backward) from the next call on; if that fails (no C++ compiler) the eager
+        ones take over. The backward saves each ReLU's output, as eager autograd does (`compiled.EagerSaves`), not
+        the min-cut's bool masks, which CPU kernels write far slower."""
+        from .compiled import EagerSaves
+
+        self._compiled = torch.compile(self.losses, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
         args = (*self.inputs(batch), float(reward_scale))
@@ -194,15 +192,12 @@ class FusedJointDDPG(_Fused):
         own = next(g for g in joint if g.name == group)
         if own.sets:
             raise ValueError(f"FusedJointDDPG needs a flat-observation group, {group!r} has sets")
-        width = [g.size * (g.obs_dim + sum(n * f for _, n, f in g.sets) + g.action_dim) for g in joint]
-        self.F = sum(width)
-        off = sum(w for g, w in zip(joint, width) if joint.index(g) < joint.index(own))
+        width = [joint_dim([g]) for g in joint]
+        self.F, self.n, self.own = sum(width), own.size, joint.index(own)
         per = own.obs_dim + own.action_dim
         dev = self.critic[0][0].device
-        self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
+        self.act_idx = (sum(width[: self.own]) + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
                         + torch.arange(own.action_dim)).to(dev)
-        self.n = own.size
-        self.own = joint.index(own)
         # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
         self.inv = None
         if rotate is not None and any(rotate):

@@ -16,10 +16,20 @@ from torchrl.objectives import DDPGLoss, ValueEstimators
 from .sets import JointInput, SetNet, ego_groups, joint_dim
 
 
-def _pairs(sets: tuple, relate: tuple) -> tuple:
-    """`Group.relate`'s key pairs as indices into `Group.sets`."""
-    idx = {k: i for i, (k, _, _) in enumerate(sets)}
-    return tuple((idx[a], idx[b]) for a, b in relate)
+def obs_keys(group: str, sets: tuple) -> list:
+    """A group's observation keys: ``(group, "observation")``, then its set keys (`Group.sets`)."""
+    return [(group, "observation")] + [(group, k) for k, _, _ in sets]
+
+
+def _set_net(obs_dim: int, out_dim: int, sets: tuple, relate: tuple, **kw) -> SetNet:
+    idx = {k: i for i, (k, _, _) in enumerate(sets)}  # `Group.relate`'s key pairs as indices into `Group.sets`
+    return SetNet(obs_dim, [f for _, _, f in sets], out_dim, relate=tuple((idx[a], idx[b]) for a, b in relate), **kw)
+
+
+def _slot_mlp(n_in: int, n_out: int, n_slots: int, share_params: bool, depth: int, hidden: int, device):
+    return MultiAgentMLP(n_agent_inputs=n_in, n_agent_outputs=n_out, n_agents=n_slots, centralized=False,
+                         share_params=share_params, depth=depth, num_cells=hidden, activation_class=nn.ReLU,
+                         device=device)
 
 
 class _TanhSet(nn.Module):
@@ -45,53 +55,39 @@ def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int =
                attend: bool = False, device="cpu") -> TensorDictModule:
     """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot; with ``sets``
     (`Group.sets`) a `SetNet` shared by the group's slots."""
+    out = [(group, "action")]
     if sets:
-        net = SetNet(obs_dim, [f for _, _, f in sets], action_dim, hidden=hidden, depth=depth,
-                     relate=_pairs(sets, relate), attend=attend).to(device)
-        return TensorDictModule(_TanhSet(net),
-                                in_keys=[(group, "observation")] + [(group, k) for k, _, _ in sets],
-                                out_keys=[(group, "action")])
-    mlp = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=action_dim, n_agents=n_slots,
-                        centralized=False, share_params=share_params, depth=depth, num_cells=hidden,
-                        activation_class=nn.ReLU, device=device)
-    return TensorDictModule(nn.Sequential(mlp, nn.Tanh()), in_keys=[(group, "observation")],
-                            out_keys=[(group, "action")])
+        net = _set_net(obs_dim, action_dim, sets, relate, hidden=hidden, depth=depth, attend=attend).to(device)
+        return TensorDictModule(_TanhSet(net), in_keys=obs_keys(group, sets), out_keys=out)
+    mlp = _slot_mlp(obs_dim, action_dim, n_slots, share_params, depth, hidden, device)
+    return TensorDictModule(nn.Sequential(mlp, nn.Tanh()), in_keys=[(group, "observation")], out_keys=out)
 
 
 def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
-                share_params: bool = False, centralised: bool = False, group: str = "agents", sets: tuple = (),
-                relate: tuple = (), attend: bool = False, joint: list | None = None, ego: bool = False,
+                share_params: bool = False, group: str = "agents", sets: tuple = (), relate: tuple = (),
+                attend: bool = False, joint: list | None = None, ego: bool = False,
                 device="cpu") -> TensorDictSequential:
     """Q: (observation, action) -> ``(group, "state_action_value")``. ``joint`` (MADDPG): the `Group`s whose every
     slot the critic reads (`JointInput`; ``ego``: its agent-centric ``rotate``); ``sets``: a `SetNet` critic."""
     out = [(group, "state_action_value")]
+    if sets and not joint:
+        net = _set_net(obs_dim, 1, sets, relate, extra_dim=action_dim, hidden=hidden, depth=depth,
+                       attend=attend).to(device)
+        return TensorDictSequential(TensorDictModule(net, in_keys=obs_keys(group, sets) + [(group, "action")],
+                                                     out_keys=out))
     if joint:
-        keys = []
-        for g in joint:
-            keys += [(g.name, "observation")] + [(g.name, k) for k, _, _ in g.sets] + [(g.name, "action"),
-                                                                                       (g.name, "mask")]
+        keys = [k for g in joint for k in obs_keys(g.name, g.sets) + [(g.name, "action"), (g.name, "mask")]]
         ids = share_params and n_slots > 1
         own = next(k for k, g in enumerate(joint) if g.name == group)
         rotate = ego_groups(joint, group) if ego else None
-        inp = TensorDictModule(JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids, own=own, rotate=rotate),
-                               in_keys=keys, out_keys=[(group, "_critic_in")])
-        mlp = MultiAgentMLP(n_agent_inputs=joint_dim(joint) + (n_slots if ids else 0), n_agent_outputs=1,
-                            n_agents=n_slots, centralized=False,
-                            share_params=share_params, depth=depth, num_cells=hidden, activation_class=nn.ReLU,
-                            device=device)
-        return TensorDictSequential(inp, TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=out))
-    if sets:
-        net = SetNet(obs_dim, [f for _, _, f in sets], 1, extra_dim=action_dim, hidden=hidden, depth=depth,
-                     relate=_pairs(sets, relate), attend=attend).to(device)
-        keys = [(group, "observation")] + [(group, k) for k, _, _ in sets] + [(group, "action")]
-        return TensorDictSequential(TensorDictModule(net, in_keys=keys, out_keys=out))
-    mlp = MultiAgentMLP(n_agent_inputs=obs_dim + action_dim, n_agent_outputs=1, n_agents=n_slots,
-                        centralized=centralised, share_params=share_params, depth=depth, num_cells=hidden,
-                        activation_class=nn.ReLU, device=device)
-    inp = TensorDictModule(_MaskedInput(), in_keys=[(group, "observation"), (group, "action"), (group, "mask")],
-                           out_keys=[(group, "_critic_in")])
-    q = TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=[(group, "state_action_value")])
-    return TensorDictSequential(inp, q)
+        inp = JointInput([len(g.sets) for g in joint], n_slots, slot_ids=ids, own=own, rotate=rotate)
+        width = joint_dim(joint) + (n_slots if ids else 0)
+    else:
+        keys = [(group, "observation"), (group, "action"), (group, "mask")]
+        inp, width = _MaskedInput(), obs_dim + action_dim
+    mlp = _slot_mlp(width, 1, n_slots, share_params, depth, hidden, device)
+    return TensorDictSequential(TensorDictModule(inp, in_keys=keys, out_keys=[(group, "_critic_in")]),
+                                TensorDictModule(mlp, in_keys=[(group, "_critic_in")], out_keys=out))
 
 
 def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gamma: float,

@@ -18,11 +18,9 @@ import math
 import torch
 from torch import nn
 
+from .sets import relu_mlp
+
 NEG = -1e9
-
-
-def _mlp(i: int, h: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(i, h), nn.ReLU(), nn.Linear(h, h))
 
 
 class PointerSeq2Seq(nn.Module):
@@ -30,10 +28,10 @@ class PointerSeq2Seq(nn.Module):
                  clip: float = 10.0, unique: bool = True):
         super().__init__()
         self.hidden, self.clip, self.unique = hidden, clip, unique
-        self.agent_embed = _mlp(obs_dim, hidden)
+        self.agent_embed = relu_mlp(obs_dim, hidden, hidden, 1)
         layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
-        self.landmark_embed = _mlp(landmark_dim, hidden)
+        self.landmark_embed = relu_mlp(landmark_dim, hidden, hidden, 1)
         self.cross = nn.MultiheadAttention(hidden, heads, batch_first=True)
         self.q = nn.Linear(hidden, hidden)
         self.k = nn.Linear(hidden, hidden)

@@ -12,19 +12,13 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torchrl.modules import MLP
 
 
-def _mlp(i: int, o: int, hidden: int, depth: int) -> nn.Sequential:
-    layers, d = [], i
-    for _ in range(depth):
-        layers += [nn.Linear(d, hidden), nn.ReLU()]
-        d = hidden
-    layers.append(nn.Linear(d, o))
-    return nn.Sequential(*layers)
-
-
-def _phi(i: int, h: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(i, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+def relu_mlp(i: int, o: int, hidden: int, depth: int, last: bool = False) -> MLP:
+    """TorchRL's `MLP` with ReLUs (``last``: after the output layer too)."""
+    return MLP(in_features=i, out_features=o, depth=depth, num_cells=hidden, activation_class=nn.ReLU,
+               activate_last_layer=last)
 
 
 def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
@@ -57,7 +51,7 @@ class SetNet(nn.Module):
                  depth: int = 2, set_hidden: int = 32, relate: tuple = (), attend: bool = False):
         super().__init__()
         self.n_sets, self.relate, self.attend = len(set_dims), tuple(relate), bool(attend)
-        self.phi = nn.ModuleList(_phi(f, set_hidden) for f in set_dims)
+        self.phi = nn.ModuleList(relu_mlp(f, set_hidden, set_hidden, 1, last=True) for f in set_dims)
         # per pair one linear layer + ReLU, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
         # so the B x S_i x S_j pair tensor is a broadcast difference, never a matmul input
         pair_hidden = set_hidden // 2
@@ -66,7 +60,7 @@ class SetNet(nn.Module):
                                  for _ in self.relate)
         self.score = nn.ModuleList(nn.Linear(set_hidden, 1) for _ in set_dims) if self.attend else None
         read = sum(set_hidden + f for f in set_dims) if self.attend else 0
-        self.head = _mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets + read, out_dim, hidden, depth)
+        self.head = relu_mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets + read, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
         return self.head(torch.cat([self.embed(obs, *rest[: self.n_sets]), *rest[self.n_sets :]], -1))

@@ -305,14 +305,10 @@ def test_fused_joint_losses_and_gradients_match_ddpg_loss(share, ego, compiled):
 
 @SPEED
 def test_a_failed_compile_falls_back_to_the_eager_losses(monkeypatch):
-    import smaddpg_trl.modules.fused as fused_mod
+    def broken(*args):
+        raise RuntimeError("no C++ compiler")
 
-    def broken(fn):
-        def run(*args):
-            raise RuntimeError("no C++ compiler")
-        return run
-
-    monkeypatch.setattr(fused_mod, "compile_losses", broken)
+    monkeypatch.setattr(torch, "compile", lambda fn, **kw: broken)
     loss = _loss()
     td, _ = batch(n=64)
     fused = FusedDDPG(loss, "agents", "reward", 0.95)

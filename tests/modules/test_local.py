@@ -38,10 +38,9 @@ def junk(td, mask):
     return td
 
 
-@pytest.mark.parametrize("centralised", [False, True])
-def test_losses_and_gradients_ignore_padded_slots(centralised):
+def test_losses_and_gradients_ignore_padded_slots():
     torch.manual_seed(0)
-    actor, critic = make_actor(7, 5), make_critic(7, 5, centralised=centralised)
+    actor, critic = make_actor(7, 5), make_critic(7, 5)
     loss = make_ddpg_loss(actor, critic, gamma=0.95)
     td, mask = batch()
     out = loss(td)

@@ -1,13 +1,12 @@
-"""SMADDPG (paper §4, Alg. 1): goal-conditioned local DDPG networks with central parameters, and a Seq2Seq
-global network that assigns the targets. It learns either side: the cooperators, or deception's adversary.
+"""SMADDPG (paper §4, Alg. 1) for either side: goal-conditioned local DDPG networks with central parameters, and a
+Seq2Seq global network that assigns the targets.
 
-* Local network (the side's UAV group with a personality action): one actor/critic per slot, trained every step on
-  the flight reward (eq. 20 to the assigned target) and soft-synced both ways with the central parameters after
-  every update (eqs. 8-9, `CentralSync`); new slots start from them. The side's other groups are plain DDPG.
-* Global network (`PointerSeq2Seq`): at the side's assign step it maps the UAVs' observations and the landmarks
-  to one target per UAV, held for the episode. After every round the episodes enter the elite memory M with
-  per-slot credit (each slot's return against the same slot's in the other rollouts of its start state), and the
-  network takes ``global_updates`` weighted maximum-likelihood steps (eq. 10) on it.
+* Local network (the side's UAV group with a personality action): one actor/critic per slot on the flight reward
+  (eq. 20 to the assigned target), soft-synced both ways with the central parameters after every update (eqs. 8-9,
+  `CentralSync`); new slots start from them. The side's other groups are plain DDPG.
+* Global network (`PointerSeq2Seq`): at the assign step, one target per UAV for the episode. After every round the
+  episodes enter the elite memory M with per-slot credit, and the network takes ``global_updates`` weighted
+  maximum-likelihood steps (eq. 10) on it.
 """
 
 from __future__ import annotations
@@ -43,25 +42,22 @@ class SMADDPGConfig(AlgoConfig):
     """Maximum-likelihood steps of the global network after each round."""
     global_batch: int = 256
     assign_epsilon: float = 0.2
-    """Exploration of the assignment while training: each pick is uniform over the allowed targets with
-    this probability (the pointer's own distribution collapses once it fits the elite memory)."""
+    """Training picks are uniform over the allowed targets with this probability (the pointer's own distribution
+    collapses once it fits the elite memory)."""
     rank: Rank = Rank.relative
-    """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: the return minus the mean of the
-    ``start_group`` rollouts that share its start state (the trainer makes those groups)."""
+    """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: minus the mean of the ``start_group``
+    rollouts of its start state."""
     start_group: int = 8
     """K rollouts per start state when ``rank=relative``."""
     credit: Credit = Credit.slot
-    """``slot``: per-agent credit (the paper's R^seq): each slot's return against the same slot's in its start
-    group weights that slot's pick in eq. 10 (with ``rank=relative``; ``rank=raw`` is Alg. 1's episode return);
-    ``episode``: one number per episode, every pick imitated alike (the earlier default)."""
+    """``slot`` (with ``rank=relative``): each slot's return against the same slot's in its start group (the paper's
+    R^seq) weights that slot's pick in eq. 10; ``episode``: one number per episode, every pick imitated alike."""
     memory: Memory = Memory.recent
-    """``recent``: the elite memory holds the latest ``elite_capacity`` credited episodes per scale (it refreshes);
-    ``best``: the all-time top ``elite_capacity`` by rank (Alg. 1)."""
+    """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
+    (Alg. 1)."""
     global_loss: GlobalLoss = GlobalLoss.mle
-    """``mle``: eq. 10, weighted maximum likelihood on the elite memory (the paper). ``reinforce`` (ablation):
-    a policy gradient on each round's own episodes, each pick's log-probability times its slot's credit against
-    the same slot in the other rollouts of its start state, both signs (POMO's shared per-start-state baseline);
-    no memory."""
+    """``mle``: eq. 10 on the elite memory (the paper). ``reinforce`` (ablation, no memory): a policy gradient on the
+    round's episodes, each pick's log-probability times its slot's credit, both signs (POMO's baseline)."""
     assign_step: int | None = None
     """Step at which this side's global network assigns (null: `Group.assign_step`, else ``scenario.assign_step``)."""
 
@@ -135,8 +131,7 @@ class SMADDPG(Algorithm):
         self.local.central = self.syncs  # eqs. 8-9 after every local update
         self.M = specs[tg].size
         self.scenario = env.scenario
-        w = env.world
-        self._lm_norm = (w.center.view(1, 1, 3), w.half.view(1, 1, 3), float(env.cfg.v_max))
+        self._lm_norm = (env.world.center.view(1, 1, 3), env.world.half.view(1, 1, 3), float(env.cfg.v_max))
         self._scale = float(env.cfg.distance_scale)
         self.hidden = tuple(env.scenario.hidden_flags.get(tg, ()))
         self.others = [g.name for g in env.groups if g.mobile and g.name not in groups]
@@ -145,9 +140,10 @@ class SMADDPG(Algorithm):
         # one UAV per target: the Hungarian gap is defined
         self.one_to_one = env.scenario.unique_targets and specs[tg].size > 1
         self._fake = env.fake_tensordict()
+        # the global network's numbers go to columns global/..., global_<group>/... on the adversary side
+        self._prefix = "global/" if tg == "agents" else f"global_{tg}/"
         obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
-        obs_dim, lm_dim = obs.shape[-1], lm.shape[-1]
-        self.global_net = PointerSeq2Seq(obs_dim, lm_dim, hidden=cfg.global_hidden,
+        self.global_net = PointerSeq2Seq(obs.shape[-1], lm.shape[-1], hidden=cfg.global_hidden,
                                          unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
         self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device, mode=cfg.memory)
@@ -168,11 +164,6 @@ class SMADDPG(Algorithm):
         if self.scenario.true_targets(self._fake, self.target_group) is not None:
             keys += [f"{self._prefix}assign_acc"] + ([f"{self._prefix}memory_acc"] if mle else [])
         return keys
-
-    @property
-    def _prefix(self) -> str:
-        """Column prefix of the global network's numbers: ``global/``, ``global_<group>/`` on the adversary side."""
-        return "global/" if self.target_group == "agents" else f"global_{self.target_group}/"
 
     def begin_round(self, td: TensorDictBase) -> None:
         active = self.local.active = td.get((self.target_group, "mask")).any(0)
@@ -204,14 +195,13 @@ class SMADDPG(Algorithm):
         if info.decision is None:
             return {}
         obs, mask, lm, lm_mask = self._inputs(info.decision)
-        B = obs.shape[0]
+        truth = self.scenario.true_targets(info.decision, self.target_group)
         if self.cfg.global_loss == "reinforce":
-            return self._reinforce(info, obs, mask, lm, lm_mask)
+            return self._reinforce(info, truth, obs, mask, lm, lm_mask)
         rank, weight = self._credit(info, mask)
         episodes = TensorDict({"observation": obs, "mask": mask, "landmarks": lm, "landmarks_mask": lm_mask,
                                "target": info.targets, "n_agents": mask.sum(-1), "rank": rank, "weight": weight},
-                              batch_size=[B])
-        truth = self.scenario.true_targets(info.decision, self.target_group)
+                              batch_size=[obs.shape[0]])
         if truth is not None:
             episodes["truth"] = truth
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
@@ -233,7 +223,7 @@ class SMADDPG(Algorithm):
             out[f"{p}loss_nll"] = torch.stack(losses).mean()
         return {**out, **self.diagnostics(info.decision, truth)}
 
-    def _reinforce(self, info: RoundInfo, obs, mask, lm, lm_mask) -> dict[str, torch.Tensor]:
+    def _reinforce(self, info: RoundInfo, truth, obs, mask, lm, lm_mask) -> dict[str, torch.Tensor]:
         """``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the active picks, A_i the
         slot's credit (both signs), as PPO's clipped surrogate for ``global_updates`` steps: the steps stay near the
         sampler, and an ε-pick of tiny probability with a negative credit cannot drive its log-probability to −∞."""
@@ -246,7 +236,6 @@ class SMADDPG(Algorithm):
             r = (self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets) - behaviour).exp()
             surr = torch.minimum(r * adv, r.clamp(1 - self.CLIP, 1 + self.CLIP) * adv)
             losses.append(self._step(-(surr * mask).sum() / mask.sum().clamp_min(1)))
-        truth = self.scenario.true_targets(info.decision, self.target_group)
         return {f"{self._prefix}loss_pg": torch.stack(losses).mean(), **self.diagnostics(info.decision, truth)}
 
     def _step(self, loss: torch.Tensor) -> torch.Tensor:
@@ -268,8 +257,7 @@ class SMADDPG(Algorithm):
 
             out[f"{p}assign_ratio"] = ratio(*decision_layout(decision, self.target_group), greedy).mean().float()
         if truth is not None:
-            right = ((greedy == truth) & mask).float().sum() / mask.sum().clamp_min(1)
-            out[f"{p}assign_acc"] = right
+            out[f"{p}assign_acc"] = ((greedy == truth) & mask).float().sum() / mask.sum().clamp_min(1)
             if self.cfg.global_loss == "mle":
                 out[f"{p}memory_acc"] = self.memory_accuracy()
         return out
@@ -287,9 +275,8 @@ class SMADDPG(Algorithm):
         return num / den.clamp_min(1e-8)
 
     def _credit(self, info: RoundInfo, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(episode rank [B], per-slot weights [B, M]): per-slot credit (`slot_weights`; with one-to-one targets pick
-        i is also credited with the later slots' outcomes, which it constrains), else the episode's return ranks it
-        and every pick weighs 1."""
+        """(episode rank [B], per-slot weights [B, M]): per-slot credit (`slot_weights`), else the episode's return
+        ranks it and every pick weighs 1."""
         signal, group = self._slot_signal(info)
         if self.slot_credit:
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
@@ -308,10 +295,9 @@ class SMADDPG(Algorithm):
         return super().parameters() + list(self.global_net.parameters()) + central
 
     def state_dict(self) -> dict:
-        s = super().state_dict()
-        s.update(central=[sync.central.clone() for sync in self.syncs], global_net=self.global_net.state_dict(),
-                 opt_global=self.opt_global.state_dict(), elite=self.elite.state_dict(), seen=self.seen.clone())
-        return s
+        return {**super().state_dict(), "central": [sync.central.clone() for sync in self.syncs],
+                "global_net": self.global_net.state_dict(), "opt_global": self.opt_global.state_dict(),
+                "elite": self.elite.state_dict(), "seen": self.seen.clone()}
 
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)

@@ -15,6 +15,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 from torchrl.objectives import DDPGLoss
+from torchrl.objectives.value.functional import td0_return_estimate  # DDPGLoss's own TD(0) target
 
 from .sets import joint_dim
 
@@ -46,31 +47,23 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
     return x
 
 
-def td0_target(r: Tensor, terminated: Tensor, gamma: float, reward_scale: float, q2: Tensor) -> Tensor:
-    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), all in ``q2``'s layout."""
-    if reward_scale != 1.0:
-        r = r * reward_scale
-    return r + gamma * (1.0 - terminated.to(q2.dtype)) * q2
-
-
 def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
     """DDPGLoss's masked mean: select, not multiply (a padded slot may hold non-finite values)."""
     return torch.where(mask, x, torch.zeros((), dtype=x.dtype, device=x.device)).sum() / mask.sum().clamp_min(1)
 
 
-def _networks(obj, loss: DDPGLoss) -> None:
-    """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``."""
-    obj.actor = layers(loss.actor_network_params)
-    obj.critic = layers(loss.value_network_params)
-    obj.target_actor = layers(loss.target_actor_network_params)
-    obj.target_critic = layers(loss.target_value_network_params)
-
-
 class _Fused:
     """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``, which a subclass defines:
-    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
+    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``. The constructor reads
+    the four stacked MLPs of ``loss`` as (weight, bias) lists."""
 
     _compiled = None
+
+    def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
+        self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
+        self.actor, self.critic = layers(loss.actor_network_params), layers(loss.value_network_params)
+        self.target_actor = layers(loss.target_actor_network_params)
+        self.target_critic = layers(loss.target_value_network_params)
 
     def compile(self) -> None:
         """Compile ``losses`` (forward and backward) from the next call on; if that fails (no C++ compiler) the eager
@@ -98,10 +91,6 @@ class FusedDDPG(_Fused):
     both). Exact savings: ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; the current inputs are not
     masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
 
-    def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
-        _networks(self, loss)
-        self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
-
     def inputs(self, batch) -> tuple:
         g, nxt = self.group, batch.get("next")
         return (batch.get((g, "observation")), batch.get((g, "action")), batch.get((g, "mask")),
@@ -118,7 +107,7 @@ class FusedDDPG(_Fused):
             m2 = mask2.transpose(0, 1).unsqueeze(-1).to(obs.dtype)
             a2 = torch.tanh(mlp(self.target_actor, obs2))
             q2 = mlp(self.target_critic, torch.cat([obs2, a2], -1) * m2)
-            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.transpose(0, 1) * reward_scale, term.transpose(0, 1))
         w0, b0 = self.critic[0]
         w_o, w_a = w0[..., :d], w0[..., d:]
         z_o = linear(obs, w_o, b0)  # W_o o + b, shared below
@@ -127,8 +116,7 @@ class FusedDDPG(_Fused):
         pi = torch.tanh(mlp(self.actor, obs))
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
         q_pi = mlp(detached, None, first=z_o.detach() + linear(pi, w_a.detach(), torch.zeros_like(b0)))
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
@@ -164,14 +152,13 @@ class FusedSetDDPG(_Fused):
         with torch.no_grad():
             a2 = torch.tanh(self.target_actor_net(obs2, *sets2))
             q2 = self.target_critic_net(obs2, *sets2, a2).squeeze(-1)
-            y = td0_target(r.squeeze(-1), term.squeeze(-1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.squeeze(-1) * reward_scale, term.squeeze(-1))
         e = self.critic_net.embed(obs, *sets)
         q = self.critic_net.head(torch.cat([e, act], -1)).squeeze(-1)
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(self.actor_net(obs, *sets))
         q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 class FusedJointDDPG(_Fused):
@@ -186,12 +173,10 @@ class FusedJointDDPG(_Fused):
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):
-        _networks(self, loss)
-        self.group, self.reward_key, self.gamma, self.slot_ids = group, reward_key, float(gamma), bool(slot_ids)
+        super().__init__(loss, group, reward_key, gamma)
+        self.slot_ids = bool(slot_ids)
         self.joint = [(g.name, [k for k, _, _ in g.sets]) for g in joint]
-        own = next(g for g in joint if g.name == group)
-        if own.sets:
-            raise ValueError(f"FusedJointDDPG needs a flat-observation group, {group!r} has sets")
+        own = next(g for g in joint if g.name == group)  # a flat group (`ddpg_losses` gives a set group DDPGLoss)
         width = [joint_dim([g]) for g in joint]
         self.F, self.n, self.own = sum(width), own.size, joint.index(own)
         per = own.obs_dim + own.action_dim
@@ -259,7 +244,7 @@ class FusedJointDDPG(_Fused):
         with torch.no_grad():
             a2 = torch.tanh(mlp(self.target_actor, obs2.transpose(0, 1))).transpose(0, 1)
             q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(parts2, a2)))
-            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.transpose(0, 1) * reward_scale, term.transpose(0, 1))
         q = mlp(self.critic, None, first=self._first(self.critic, self._x(parts)))
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
@@ -268,8 +253,7 @@ class FusedJointDDPG(_Fused):
                              self._own_blocks(detached[0][0]))
         first = self._first(detached, self._x(parts, pi.detach())) + (own_q - own_q.detach())
         q_pi = mlp(detached, None, first=first)
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 @torch.no_grad()

@@ -1,8 +1,7 @@
-"""The collision-free training recipe, an optional extension of DDPG training (``flight=collision_free``).
-
-An RVO safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the
-actors imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed
-more often; the filter's corrections may cost the stored reward. ``flight=paper`` (the default) turns it all off.
+"""The collision-free training recipe (``flight=collision_free``; ``flight=paper``, the default, is off): an RVO
+safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the actors
+imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed more
+often; the filter's corrections may cost the stored reward.
 """
 
 from __future__ import annotations

@@ -30,26 +30,23 @@ from .metrics import SAFETY_SUMS, SECTIONS
 
 
 class Learner(Protocol):
-    """What `run_round` drives while training (the `Trainer`)."""
+    """What `run_round` drives while training (the `Trainer`): ``start_group`` K > 1 runs each start state K times
+    (the rollouts the elite ranking compares); `store` keeps a transition (line 14); `warm`: enough are stored to
+    update; `update`: one local update of every learner (lines 16-25), the detached losses by name."""
 
-    start_group: int  # K > 1: each start state is run K times (the rollouts the elite ranking compares)
+    start_group: int
+    updates_per_step: int
 
-    @property
-    def updates_per_step(self) -> int: ...
+    def store(self, td: TensorDictBase) -> None: ...
 
-    def store(self, td: TensorDictBase) -> None:
-        """Keep a transition (line 14)."""
+    def warm(self) -> bool: ...
 
-    def warm(self) -> bool:
-        """Enough transitions stored to update."""
-
-    def update(self) -> dict[str, torch.Tensor]:
-        """One local update of every learner (lines 16-25); the detached losses by name."""
+    def update(self) -> dict[str, torch.Tensor]: ...
 
 
 class RoundStats:
-    """One round's bookkeeping: the team's return and safety record per env, every target group's per-slot task and
-    flight returns (the R^seq SMADDPG's memory ranks by), the averaged local losses, the time per section."""
+    """One round's bookkeeping: per env the team's return and safety record, per target-group slot the task and
+    flight returns (SMADDPG's R^seq), the averaged local losses, the time per section."""
 
     def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str, info: tuple = ()):
         dev = td.device

@@ -1,8 +1,6 @@
-"""The DDPG family: one `GroupLearner` per TensorDict group, and the `Algorithm` plug-in interface.
-
-A `GroupLearner` is the DDPG learner of one group; its `update` is the whole DDPG step. An `Algorithm` owns the
-learners of its side's groups and decides which reward a group learns from, whether its critic is centralised, and
-what happens around the updates. Adding an algorithm is one file here (a subclass with `@register`) and one yaml in
+"""The DDPG family: `GroupLearner`, the DDPG learner of one TensorDict group (its `update` is the whole DDPG step),
+and the `Algorithm` plug-in that owns a side's learners: which reward each learns from, whether its critic is
+centralised, what happens around the updates. A new algorithm is one file here (`@register`) and one yaml in
 ``conf/algo/``.
 """
 
@@ -73,23 +71,23 @@ class AlgoConfig:
 
 def backend_of(cfg: AlgoConfig) -> str:
     """``cfg.backend`` with ``auto`` resolved: ``fused``, ``compiled`` or ``torchrl``."""
-    b = Backend(cfg.backend)
-    if b is Backend.auto:
+    if cfg.backend == Backend.auto:
         return "compiled" if cfg.batch_size >= COMPILE_BATCH else "fused"
-    return b.value
+    return Backend(cfg.backend).value
 
 
 ALGOS: dict[str, type[Algorithm]] = {}
 
 
 def register(cls):
+    """Add an `Algorithm` to `ALGOS` under its config's ``name``."""
+    cls.name = cls.config_class.name
     ALGOS[cls.name] = cls
     return cls
 
 
 def pad_slots(current: dict, stored: dict) -> dict:
-    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, the rest of the rows
-    kept from ``current`` (for the caller to fill, e.g. from θ_N)."""
+    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, padded from it."""
     out = {}
     for k, v in stored.items():
         cur = current.get(k)
@@ -142,16 +140,12 @@ class GroupLearner:
         self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the ``active`` slots
         self.active: torch.Tensor | None = None
 
-    def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
-        """One DDPG step on a minibatch; the detached losses. ``peers`` (group -> `GroupLearner`, both sides'): a
-        joint critic's TD target takes the other agents' next actions from their target policies."""
+    def update(self, batch: TensorDictBase, peers: dict) -> dict[str, torch.Tensor]:
+        """One DDPG step on a minibatch; the detached losses. ``peers``: group -> `GroupLearner`, both sides'."""
         g = self.group
-        if len(self.joint) > 1:
-            if peers is None:
-                raise ValueError(f"the centralised critic of {g!r} needs the other groups' learners (peers)")
-            for h in self.joint:
-                if h.name != g:
-                    peers[h.name].target_act(batch.get("next"))
+        for h in self.joint:  # MADDPG: the TD target's other next actions come from the other target policies
+            if h.name != g:
+                peers[h.name].target_act(batch.get("next"))
         # critic: (Q(o, a) − r − γ Q'(o', μ'(o')))², actor: −Q(o, μ(o)) through a detached critic
         loss_actor, loss_value = self.losses(batch, self.cfg.reward_scale)
         extra = {}
@@ -211,18 +205,17 @@ class GroupLearner:
             td.set((self.group, "action"), a)
         return self.noise(td) if explore else td
 
+    STATE = ("loss", "opt_actor", "opt_critic", "noise")  # what a checkpoint keeps, besides the policy average
+
     def state_dict(self) -> dict:
-        out = {"loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
-               "opt_critic": self.opt_critic.state_dict(), "noise": self.noise.state_dict()}
+        out = {k: getattr(self, k).state_dict() for k in self.STATE}
         if self.ema is not None:
             out["policy_ema"] = [t.clone() for t in self._ema]
         return out
 
     def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.opt_actor.load_state_dict(state["opt_actor"])
-        self.opt_critic.load_state_dict(state["opt_critic"])
-        self.noise.load_state_dict(state["noise"])
+        for k in self.STATE:
+            getattr(self, k).load_state_dict(state[k])
         if self.ema is not None:  # a checkpoint without the average starts it from the loaded actor
             src = state.get("policy_ema") or self.actor_params
             torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src, self._ema)])
@@ -243,9 +236,9 @@ class RoundInfo:
 
 
 class Algorithm:
-    """Plug-in interface. Subclasses set ``name``, ``config_class`` and override the hooks they need.
-    ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``: the algorithm
-    assigns the personality action of its ``target_group``."""
+    """Plug-in interface: a subclass sets ``config_class`` (`register` names it after the config) and overrides the
+    hooks it needs. ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``:
+    the algorithm assigns the personality action of its ``target_group``."""
 
     name: str = ""
     config_class: type = AlgoConfig

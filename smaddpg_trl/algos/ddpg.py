@@ -16,5 +16,4 @@ class DDPGConfig(AlgoConfig):
 
 @register
 class DDPG(Algorithm):
-    name = "ddpg"
     config_class = DDPGConfig

@@ -21,6 +21,5 @@ class MADDPGConfig(AlgoConfig):
 
 @register
 class MADDPG(Algorithm):
-    name = "maddpg"
     config_class = MADDPGConfig
     centralised = True

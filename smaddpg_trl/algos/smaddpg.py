@@ -99,7 +99,6 @@ def other_uav_features(td: TensorDictBase, groups: list[str], scale: float, v_ma
 
 @register
 class SMADDPG(Algorithm):
-    name = "smaddpg"
     config_class = SMADDPGConfig
     needs_personality = True
     CLIP = 0.2  # the ablation's ratio clip (PPO's default)
@@ -137,8 +136,7 @@ class SMADDPG(Algorithm):
         self.others = [g.name for g in env.groups if g.mobile and g.name not in groups]
         self.context = env.scenario.global_context if env.scenario.global_context in groups else None
         self.shared = tg in env.scenario.shared_reward
-        # one UAV per target: the Hungarian gap is defined
-        self.one_to_one = env.scenario.unique_targets and specs[tg].size > 1
+        self.one_to_one = env.scenario.unique_targets and self.M > 1  # one UAV per target: the Hungarian gap
         self._fake = env.fake_tensordict()
         # the global network's numbers go to columns global/..., global_<group>/... on the adversary side
         self._prefix = "global/" if tg == "agents" else f"global_{tg}/"
@@ -207,8 +205,7 @@ class SMADDPG(Algorithm):
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
         if self.slot_credit and self.cfg.memory == "recent":
             episodes = episodes[keep]
-        if len(episodes):
-            self.elite.extend(episodes)
+        self.elite.extend(episodes)
         losses = []
         for scale in self.elite.scales:  # a handful of scales
             for _ in range(self.cfg.global_updates):
@@ -247,8 +244,7 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:
-        """This round's greedy assignment against the Hungarian optimum (one-to-one targets) and the true targets
-        (where the scenario knows them)."""
+        """This round's greedy assignment against the Hungarian optimum and the true targets (where defined)."""
         p, out = self._prefix, {}
         greedy = self.choose_targets(decision, explore=False)
         mask = decision.get((self.target_group, "mask"))
@@ -275,8 +271,7 @@ class SMADDPG(Algorithm):
         return num / den.clamp_min(1e-8)
 
     def _credit(self, info: RoundInfo, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(episode rank [B], per-slot weights [B, M]): per-slot credit (`slot_weights`), else the episode's return
-        ranks it and every pick weighs 1."""
+        """(episode rank [B], per-slot weights [B, M]): `slot_weights`, or the episode's return and weights 1."""
         signal, group = self._slot_signal(info)
         if self.slot_credit:
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
@@ -286,7 +281,7 @@ class SMADDPG(Algorithm):
 
     def _slot_signal(self, info: RoundInfo) -> tuple[torch.Tensor, torch.Tensor]:
         """(each slot's credit signal [B, M], each episode's start-state group [B]): the slot's task return, or its
-        flight return where the side shares one task reward (every slot's task return is then the same number)."""
+        flight return where the side shares one task reward (that is the same number in every slot)."""
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
         return (info.slot_flight if self.shared else info.slot_task), group
 
@@ -309,8 +304,7 @@ class SMADDPG(Algorithm):
         self.seen = state["seen"].to(self.device)
 
     def load_policy(self, state: dict) -> None:
-        """The acting part at any scale (evaluate, render): slots beyond the trained ones start from θ_N, the global
-        network is scale-free."""
+        """The acting part at any scale (evaluate, render): slots beyond the trained ones start from θ_N."""
         trained = state["seen"].numel()
         for g, lr in self.learners.items():
             lr.loss.load_state_dict(pad_slots(lr.loss.state_dict(), state["learners"][g]["loss"]))

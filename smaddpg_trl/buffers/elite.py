@@ -1,8 +1,6 @@
 """The elite-episode memory M of SMADDPG's global network (Alg. 1 lines 15, 27–28), and the credit it ranks by.
-
-Each entry is one episode's (observation sequence, personality actions, value), padded to ``max_agents`` with a
-mask. The memory keeps K entries per scale (an episode at N = 6 never competes with one at N = 12), each scale in a
-TorchRL `TensorDictReplayBuffer`.
+Each entry is one episode's (observations, personality actions, value), padded to ``max_agents`` with a mask; K
+entries per scale (N = 6 never competes with N = 12), each scale a TorchRL `TensorDictReplayBuffer`.
 """
 
 from __future__ import annotations
@@ -88,11 +86,6 @@ class EliteEpisodeBuffer:
         """Every entry kept at a scale, in storage order (None if there are none)."""
         b = self._buffers.get(n_agents)
         return None if b is None or len(b) == 0 else b.storage[: len(b)]
-
-    def values(self, n_agents: int) -> torch.Tensor:
-        """The rank values currently kept at a scale (unsorted)."""
-        b = self._buffers.get(n_agents)
-        return torch.empty(0) if b is None or len(b) == 0 else b[:][self.rank_key]
 
     def sample(self, batch_size: int, n_agents: int) -> TensorDictBase:
         """A random minibatch of elite episodes of one scale."""

@@ -1,9 +1,7 @@
-"""The replay buffers' storage and priority sampler.
-
-`GatherStorage` is a `LazyTensorStorage` whose minibatch read (a sampler's 1-D index) is one ``index_select`` per
-tensor, not TensorDict's advanced indexing (several times the copy). `StoredPrioritySampler` is the flight extension's
-near-miss replay: TorchRL's `PrioritizedSampler` needs a C++ sum tree the torchrl 0.14 wheel lacks against torch
-2.13, and fixed priorities need none (one `torch.multinomial` over the stored column; a refilled buffer keeps them).
+"""`GatherStorage`: a `LazyTensorStorage` whose minibatch read (a 1-D index) is one ``index_select`` per tensor, not
+TensorDict's advanced indexing (several times the copy). `StoredPrioritySampler`: the near-miss replay; TorchRL's
+`PrioritizedSampler` needs a C++ sum tree the torchrl 0.14 wheel lacks against torch 2.13, and fixed priorities need
+none (one `torch.multinomial` over the stored column; a refilled buffer keeps them).
 """
 
 from __future__ import annotations
@@ -36,8 +34,6 @@ class StoredPrioritySampler(RandomSampler):
         self.key = key
 
     def sample(self, storage, batch_size: int) -> tuple[torch.Tensor, dict]:
-        n = len(storage)
-        if n == 0:
-            raise RuntimeError("cannot sample from an empty replay buffer")
+        n = len(storage)  # > 0: the trainer samples once warm
         p = storage[:n].get(self.key)  # views of the storage's tensors, not a copy
         return torch.multinomial(p.reshape(n), batch_size, replacement=True), {}

@@ -163,13 +163,11 @@ class FusedSetDDPG(_Fused):
 
 class FusedJointDDPG(_Fused):
     """The same losses for MADDPG's centralised critic (`JointInput` + `MultiAgentMLP`) of a flat group, on the
-    joint vector x [B, F] of every group's masked ``[observation, sets, action]``.
-
-    DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus the slot's one-hot
-    column for a shared critic). In the actor loss the copies differ only in their gradients (slot c's carries
-    a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
-    ``W_c a_c − (W_c a_c).detach()``, zero in value. The other groups' next actions are in the batch; this group's
-    come from its target actor. ``rotate``: slot c's copy is a permutation P_c of x, read through W P_c."""
+    joint vector x [B, F]. DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus
+    the slot's one-hot column for a shared critic). In the actor loss the copies differ only in their gradients
+    (slot c's carries a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own
+    action adds ``W_c a_c − (W_c a_c).detach()``, zero in value. ``rotate``: slot c's copy is a permutation P_c of
+    x, read through W P_c."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):

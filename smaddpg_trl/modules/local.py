@@ -1,8 +1,7 @@
-"""The local DDPG networks on TorchRL (paper §4.1): per-slot actors μ(o_i; θ_i^μ) and critics Q(o_i, a_i; θ_i^Q).
-
-Flat groups use `MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim), set groups a `SetNet`, all
-in `TensorDictModule`s on the env's group keys. `make_ddpg_loss` is TorchRL's `DDPGLoss` (TD(0)) masked by the
-group's mask; critic inputs are multiplied by the mask, so junk in padded slots cannot reach an active agent's Q.
+"""The local DDPG networks on TorchRL (paper §4.1): per-slot actors μ(o_i; θ_i^μ) and critics Q(o_i, a_i; θ_i^Q),
+`MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim) or a `SetNet` for a set group, and
+`make_ddpg_loss`, TorchRL's `DDPGLoss` (TD(0)) masked by the group's mask. Critic inputs are multiplied by the mask,
+so junk in padded slots cannot reach an active agent's Q.
 """
 
 from __future__ import annotations

@@ -1,14 +1,11 @@
 """SMADDPG's global network (paper §4.2, eq. 10): a Seq2Seq pointer network from the N active agents'
 observations (and the landmarks) to one landmark per agent.
 
-* encoder: an MLP embedding per agent, then self-attention over the agents (padded slots masked);
-* landmark keys: an MLP embedding per landmark, cross-attending to the encoded agents;
-* pointer decoder: agents choose in index order; agent i's query is its code plus the mean embedding of the
-  landmarks already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked
-  while an untaken one remains: a target is picked at most once when targets suffice.
-
-Teacher-forced scoring (`log_prob`) runs all positions in parallel from prefix sums of the given actions; sampling
-runs the N-step loop (once per assignment).
+* encoder: an MLP embedding per agent, self-attention over the agents (padded slots masked); landmark keys: an MLP
+  embedding per landmark, cross-attending to the encoded agents;
+* pointer decoder: agents choose in index order, agent i's query its code plus the mean embedding of the landmarks
+  already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked while an
+  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop.
 """
 
 from __future__ import annotations
@@ -59,8 +56,8 @@ class PointerSeq2Seq(nn.Module):
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
     def log_prob(self, obs, mask, lm, lm_mask, actions, epsilon: float = 0.0):
-        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel; with
-        ``epsilon`` under `act`'s sampling distribution (1 − ε)·p + ε·uniform over the allowed landmarks."""
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents); ``epsilon``: under `act`'s
+        sampling distribution."""
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i

@@ -1,11 +1,11 @@
 """Set-based and joint networks for the DDPG family's actors and critics.
 
 * `SetNet`: DeepSets (Zaheer et al. 2017) for a group that observes sets (the deception adversary sees every
-  cooperator and landmark). Each element passes a shared MLP φ, the codes are pooled by masked mean and max, and
-  join the flat observation (and a critic's action) in an MLP head: independent of the elements' order and number,
-  so a policy trained at N = 6 runs at N = 12. TorchRL's `MultiAgentMLP` pools nothing, hence this module.
+  cooperator and landmark): a shared MLP φ per element, masked mean and max pooling, an MLP head. Independent of
+  the elements' order and number, so a policy trained at N = 6 runs at N = 12 (TorchRL's `MultiAgentMLP` pools
+  nothing).
 * `JointInput`: a MADDPG critic's input (Lowe et al. 2017): every agent's masked observation, sets and action, of
-  every group of both sides, flattened into one vector given to each of the critic's slots.
+  both sides, flattened into one vector for each of the critic's slots.
 """
 
 from __future__ import annotations
@@ -30,8 +30,7 @@ def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
 
 
 def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
-    """Masked softmax over the element dim (-2) of logit [*, S, 1], the weighted sum of x [*, S, f]: [*, f]
-    (an empty set reads 0; a finite fill keeps the softmax free of NaN)."""
+    """Masked softmax over the elements (-2) of logit [*, S, 1], the weighted sum of x [*, S, f]: [*, f] (empty: 0)."""
     w = torch.softmax(logit.masked_fill(present <= 0, -1e9), -2) * present
     return (w * x).sum(-2)
 
@@ -39,12 +38,11 @@ def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torc
 class SetNet(nn.Module):
     """``forward(obs [*, d], *sets [*, S_k, f_k], *extra [*, e_j]) -> [*, out]``.
 
-    ``set_dims``: each set's feature size (features 0-2: the element's position relative to the observer; the
-    last: its presence flag). ``extra_dim``: the flat inputs after the sets (a critic's action). ``relate``: pairs
-    ``(i, j)`` of sets: each element of set i also pools over set j's elements as seen from it, before set i is
-    pooled (which landmark the cooperators gather at, which independent pooling cannot express). ``attend``: an
-    attention readout per set (a masked softmax of one score per element, the weighted sum of features and codes):
-    a soft pick of one element, whose position the head reads directly.
+    ``set_dims``: each set's feature size (features 0-2: position relative to the observer; the last: presence).
+    ``extra_dim``: the flat inputs after the sets (a critic's action). ``relate``: pairs ``(i, j)``: each element of
+    set i also pools over set j's elements as seen from it (which landmark the cooperators gather at, which
+    independent pooling cannot express). ``attend``: per set a masked-softmax readout of features and codes, a soft
+    pick of one element whose position the head reads directly.
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
@@ -91,11 +89,10 @@ class JointInput(nn.Module):
     """Every group's masked ``[observation, *sets flattened, action]`` in one vector [*, F], repeated for the
     ``n_slots`` slots of the critic's own group (index ``own`` in ``layout``): [*, n_slots, F].
 
-    ``layout``: per group, how many set tensors follow its observation (its inputs: ``observation, *sets, action,
-    mask``). Slot i's copy carries the gradient of slot i's action only: in the actor loss each agent is moved by
-    ∇_{a_i} Q_i alone, as in Lowe et al.'s eq. 5, not by the other agents' Q_j. ``slot_ids``: each slot's one-hot
-    index appended (one critic shared by the slots still gives each agent its own Q). ``rotate`` (`ego_groups`): per
-    group, whether slot c's copy lists its slots from c on (c, c + 1, …, c − 1), the agent-centric layout, so that a
+    ``layout``: per group, how many set tensors follow its observation (inputs: ``observation, *sets, action, mask``).
+    Slot i's copy carries the gradient of slot i's action only: each agent is moved by ∇_{a_i} Q_i alone (Lowe et
+    al.'s eq. 5). ``slot_ids``: each slot's one-hot index appended (a shared critic still gives each agent its own Q).
+    ``rotate`` (`ego_groups`): per group, whether slot c's copy lists its slots from c on (c, c + 1, …, c − 1), so a
     shared critic finds its own agent (and its paired slot) at the same inputs whichever slot it evaluates.
     """
 
@@ -140,8 +137,7 @@ class JointInput(nn.Module):
 
 
 def ego_groups(joint, group: str) -> tuple[bool, ...]:
-    """`JointInput`'s ``rotate`` for the critic of ``group``: its own group and the group paired with it slot by
-    slot (`Group.mask_like`: communication's speaker and listeners), when they have several slots."""
+    """`JointInput`'s ``rotate`` for ``group``'s critic: its group and the one paired slot by slot (`mask_like`)."""
     own = next(g for g in joint if g.name == group)
     return tuple(g.size == own.size > 1 and (g.name == group or g.mask_like == group or own.mask_like == g.name)
                  for g in joint)

@@ -20,8 +20,8 @@ def test_keeps_top_k_per_scale():
     buf = EliteEpisodeBuffer(capacity=3)
     buf.extend(episodes([1, 5, 2, 9, 3, 7], [6, 6, 6, 12, 12, 6]))
     buf.extend(episodes([4, 0, 8], [6, 12, 12]))
-    assert sorted(buf.values(6).tolist()) == [4.0, 5.0, 7.0]
-    assert sorted(buf.values(12).tolist()) == [3.0, 8.0, 9.0]  # 0 < 3 never enters a full top-3
+    assert sorted(buf.entries(6)["rank"].tolist()) == [4.0, 5.0, 7.0]
+    assert sorted(buf.entries(12)["rank"].tolist()) == [3.0, 8.0, 9.0]  # 0 < 3 never enters a full top-3
     s = buf.sample(16, n_agents=6)
     assert set(s["rank"].tolist()) <= {4.0, 5.0, 7.0} and (s["n_agents"] == 6).all()
 
@@ -31,7 +31,7 @@ def test_state_dict_round_trip():
     buf.extend(episodes([1, 5, 2], [6, 6, 12]))
     other = EliteEpisodeBuffer(capacity=1)
     other.load_state_dict(buf.state_dict())
-    assert sorted(other.values(6).tolist()) == [1.0, 5.0] and other.values(12).tolist() == [2.0]
+    assert sorted(other.entries(6)["rank"].tolist()) == [1.0, 5.0] and other.entries(12)["rank"].tolist() == [2.0]
 
 
 def test_relative_rank_removes_the_start_state_baseline():
@@ -71,12 +71,13 @@ def test_recent_memory_refreshes_and_keeps_its_cursor():
     buf = EliteEpisodeBuffer(capacity=3, mode="recent")
     buf.extend(episodes([9, 8, 7], [6, 6, 6]))
     buf.extend(episodes([1, 2], [6, 6]))  # the best-ever 9 and 8 age out: the memory is the latest 3
-    assert sorted(buf.values(6).tolist()) == [1.0, 2.0, 7.0]
+    assert sorted(buf.entries(6)["rank"].tolist()) == [1.0, 2.0, 7.0]
     other = EliteEpisodeBuffer(capacity=3, mode="recent")
     other.load_state_dict(buf.state_dict())
     buf.extend(episodes([5], [6]))
     other.extend(episodes([5], [6]))
-    assert sorted(other.values(6).tolist()) == sorted(buf.values(6).tolist()) == [1.0, 2.0, 5.0]
+    ranks = [sorted(b.entries(6)["rank"].tolist()) for b in (other, buf)]
+    assert ranks[0] == ranks[1] == [1.0, 2.0, 5.0]
     with pytest.raises(ValueError, match="mode must be one of"):
         EliteEpisodeBuffer(3, mode="newest")
 

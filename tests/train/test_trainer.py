@@ -173,7 +173,7 @@ def test_relative_ranking_compares_rollouts_of_one_start_state(tmp_path):
     tr.run_round()
     obs = seen["obs"].view(2, 4, *seen["obs"].shape[1:])
     assert (obs == obs[:, :1]).all()  # the 4 rollouts of a group start from one state
-    ranks = tr.main.elite.values(3)
+    ranks = tr.main.elite.entries(3)["rank"]
     assert len(ranks) == 8
     torch.testing.assert_close(ranks.sum(), torch.tensor(0.0), atol=1e-4, rtol=0)  # returns minus group means
 

@@ -45,11 +45,9 @@ class FlightConfig:
     teacher_horizon: float = 10.0
     """How far ahead (s) the teacher's filter looks for collisions."""
     intervention_cost: float = 0.0
-    """The cooperators learn from their reward minus ``c · |f(a) − a|``, the filter's correction (a shield's
-    penalty, before any contact); logged returns stay the env's. 0: off."""
+    """The cooperators learn from reward − ``c · |f(a) − a|``, the filter's correction (a shield's penalty); 0: off."""
     near_miss_priority: float = 1.0
-    """A transition after which some UAV is in contact or in a critical zone is drawn this many times as often;
-    1: uniform replay."""
+    """A transition ending with a UAV in contact or a critical zone is drawn this many times as often (1: uniform)."""
     algo: Imitation = field(default_factory=Imitation)  # the cooperators' side
     adversary_algo: Imitation = field(default_factory=Imitation)
 
@@ -86,8 +84,7 @@ def flagged(im: Imitation) -> bool:
 
 
 def imitation_loss(actor, batch, group: str, im: Imitation) -> torch.Tensor:
-    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted
-    ``teacher_intervention_weight``."""
+    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted as configured."""
     pi = actor(batch.select(*actor.in_keys)).get((group, "action"))  # a new TensorDict: the batch is untouched
     err = (pi - batch.get((group, "teacher_action"))).pow(2).sum(-1)
     mask = batch.get((group, "mask"))

@@ -56,8 +56,8 @@ class AlgoConfig:
     set_attention: bool = False
     """A set group's networks (`SetNet`) also read each set through attention beside mean/max pooling."""
     policy_ema: float | None = None
-    """Rate of an average of the actor's parameters (SoftUpdate's rule) that greedy acting uses; null: the latest
-    actor. It smooths the actor where the critic's gradient is mostly noise (near a goal)."""
+    """Rate of a parameter average (SoftUpdate's rule) that greedy acting uses, smoothing the actor where the
+    critic's gradient is mostly noise (near a goal); null: the latest actor."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -223,9 +223,8 @@ class GroupLearner:
 
 @dataclass
 class RoundInfo:
-    """What a side's algorithm gets at the end of a round: the env output at its assign step and the targets it
-    chose then [B, n], each episode's task return of its target group [B] and scale [B], and each slot's task
-    return (the paper's per-agent R^seq) and flight return (eq. 20 to its landmark) [B, n]."""
+    """A side's round for `end_round`: the env output at its assign step, the targets chosen then [B, n], each
+    episode's task return [B] and scale [B], each slot's task return (R^seq) and flight return (eq. 20) [B, n]."""
 
     decision: TensorDictBase | None
     targets: torch.Tensor | None

@@ -12,8 +12,8 @@ from torchrl.data.replay_buffers.samplers import RandomSampler
 
 
 def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | None = None) -> torch.Tensor:
-    """Values to rank episodes [E] by: ``"raw"``, the returns (Alg. 1), or ``"relative"``, the return minus the
-    mean of the episodes with the same start state (``group`` [E], as POMO); trailing dims are kept apart."""
+    """Values to rank episodes [E] by: ``"raw"`` returns (Alg. 1), or ``"relative"``: minus the mean of the episodes
+    of the same start state (``group`` [E], as POMO); trailing dims are kept apart."""
     if mode == "raw":
         return returns
     if mode != "relative":

@@ -21,8 +21,7 @@ from tensordict import TensorDictBase
 
 
 class CentralSync:
-    """Two-way soft sync between ``local`` parameters with a leading agent dim ``[n_slots, ...]`` and one central
-    copy (default: their mean), at rate ``tau`` in (0, 1]."""
+    """Two-way soft sync of ``local`` parameters [n_slots, ...] and one central copy (default: their mean)."""
 
     def __init__(self, local: TensorDictBase, tau: float, central: TensorDictBase | None = None):
         if not 0.0 < tau <= 1.0:

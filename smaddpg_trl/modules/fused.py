@@ -25,8 +25,6 @@ def layers(params) -> list[tuple[Tensor, Tensor]]:
     leaves = list(params.items(True, True))
     w = [v for k, v in leaves if k[-1] == "weight"]
     b = [v for k, v in leaves if k[-1] == "bias"]
-    if len(w) != len(b) or len(w) * 2 != len(leaves):
-        raise ValueError(f"not a stacked MLP: {[k for k, _ in leaves]}")
     return list(zip(w, b))
 
 
@@ -127,8 +125,8 @@ def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
 
 
 class FusedSetDDPG(_Fused):
-    """The same losses for `SetNet` actor and critic (the deception adversary), the critic's set embedding computed
-    once for both. The target networks are module copies that read the loss's own target tensors."""
+    """The same losses for `SetNet` networks (the deception adversary), the critic's set embedding computed once for
+    both; the target networks are module copies that read the loss's own target tensors."""
 
     def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
                  gamma: float):
@@ -275,8 +273,8 @@ class TorchRLLosses:
 
 def ddpg_losses(backend: str, loss: DDPGLoss, actor, critic, spec, joint: list | None, reward_key: str,
                 gamma: float, slot_ids: bool = False, rotate: tuple[bool, ...] | None = None):
-    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)`` for ``backend``; ``joint``: a centralised
-    critic's groups. A set group's joint critic has no fused form: DDPGLoss."""
+    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)``; ``joint``: a centralised critic's groups (for a
+    set group DDPGLoss: no fused form)."""
     g = spec.name
     if backend == "torchrl" or (joint is not None and spec.sets):
         return TorchRLLosses(loss, g, reward_key)

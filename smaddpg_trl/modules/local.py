@@ -91,8 +91,7 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
 
 def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gamma: float,
                    group: str = "agents", reward_key: str = "reward") -> DDPGLoss:
-    """TorchRL's DDPGLoss on a group, masked by ``(group, "mask")``; the data carries ``("next", group, "done")`` /
-    ``"terminated"`` at the reward's shape (`expand_done`)."""
+    """TorchRL's DDPGLoss on a group, masked by its ``mask``; done flags at the reward's shape (`expand_done`)."""
     loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True,
                     loss_function="l2")
     loss.set_keys(state_action_value=(group, "state_action_value"), reward=(group, reward_key),

@@ -112,6 +112,7 @@ class GroupLearner:
         self.spec = next(g for g in env.groups if g.name == group)
         self.imitation = imitation if imitation is not None and imitation.teacher_weight > 0 and self.spec.mobile \
             else None
+        self.teach = self.imitation is not None  # (`scripted.Teacher` labels this group's commands too)
         self.joint = list(env.groups) if centralised else [self.spec]
         joint = self.joint if centralised else None
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
@@ -273,10 +274,10 @@ class Algorithm:
     def loss_keys(self) -> list[str]:
         """Names of the losses `update` and `end_round` report (metrics.csv columns)."""
         return [f"{g}/{k}" for g, lr in self.learners.items()
-                for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.imitation is not None else ())]
+                for k in ("loss_actor", "loss_value") + (("loss_teacher",) if lr.teach else ())]
 
     def taught(self) -> bool:
-        return any(lr.imitation is not None for lr in self.learners.values())
+        return any(lr.teach for lr in self.learners.values())
 
     def diag_keys(self) -> list[str]:
         """Names of the diagnostics `end_round` reports besides losses (metrics.csv columns)."""

@@ -16,11 +16,9 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from ..buffers import EliteEpisodeBuffer
-from ..buffers.elite import rank_values, slot_advantages, slot_weights
+from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_advantages, slot_weights
 from ..cli import Choice
-from ..modules import CentralSync
-from ..modules.seq2seq import PointerSeq2Seq
+from ..modules import CentralSync, PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
 
 Rank = Choice("Rank", "raw relative")
@@ -184,9 +182,8 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        targets, _ = self.global_net.act(*self._inputs(td), greedy=not explore,
-                                         epsilon=self.cfg.assign_epsilon if explore else 0.0)
-        return targets
+        return self.global_net.act(*self._inputs(td), greedy=not explore,
+                                   epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 27–28: the round's episodes enter the elite memory M, then eq. 10 on M."""

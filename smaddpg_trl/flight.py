@@ -1,8 +1,7 @@
-"""The collision-free training recipe, an optional extension of DDPG training (``flight=collision_free``).
-
-An RVO safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the
-actors imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed
-more often; the filter's corrections may cost the stored reward. ``flight=paper`` (the default) turns it all off.
+"""The collision-free training recipe (``flight=collision_free``; ``flight=paper``, the default, is off): an RVO
+safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the actors
+imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed more
+often; the filter's corrections may cost the stored reward.
 """
 
 from __future__ import annotations
@@ -46,11 +45,9 @@ class FlightConfig:
     teacher_horizon: float = 10.0
     """How far ahead (s) the teacher's filter looks for collisions."""
     intervention_cost: float = 0.0
-    """The cooperators learn from their reward minus ``c · |f(a) − a|``, the filter's correction (a shield's
-    penalty, before any contact); logged returns stay the env's. 0: off."""
+    """The cooperators learn from reward − ``c · |f(a) − a|``, the filter's correction (a shield's penalty); 0: off."""
     near_miss_priority: float = 1.0
-    """A transition after which some UAV is in contact or in a critical zone is drawn this many times as often;
-    1: uniform replay."""
+    """A transition ending with a UAV in contact or a critical zone is drawn this many times as often (1: uniform)."""
     algo: Imitation = field(default_factory=Imitation)  # the cooperators' side
     adversary_algo: Imitation = field(default_factory=Imitation)
 
@@ -87,8 +84,7 @@ def flagged(im: Imitation) -> bool:
 
 
 def imitation_loss(actor, batch, group: str, im: Imitation) -> torch.Tensor:
-    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted
-    ``teacher_intervention_weight``."""
+    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted as configured."""
     pi = actor(batch.select(*actor.in_keys)).get((group, "action"))  # a new TensorDict: the batch is untouched
     err = (pi - batch.get((group, "teacher_action"))).pow(2).sum(-1)
     mask = batch.get((group, "mask"))

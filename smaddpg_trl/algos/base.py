@@ -1,8 +1,6 @@
-"""The DDPG family: one `GroupLearner` per TensorDict group, and the `Algorithm` plug-in interface.
-
-A `GroupLearner` is the DDPG learner of one group; its `update` is the whole DDPG step. An `Algorithm` owns the
-learners of its side's groups and decides which reward a group learns from, whether its critic is centralised, and
-what happens around the updates. Adding an algorithm is one file here (a subclass with `@register`) and one yaml in
+"""The DDPG family: `GroupLearner`, the DDPG learner of one TensorDict group (its `update` is the whole DDPG step),
+and the `Algorithm` plug-in that owns a side's learners: which reward each learns from, whether its critic is
+centralised, what happens around the updates. A new algorithm is one file here (`@register`) and one yaml in
 ``conf/algo/``.
 """
 
@@ -19,7 +17,7 @@ from torchrl.modules import AdditiveGaussianModule
 from ..cli import Choice
 from ..flight import Imitation, flagged, imitation_loss
 from ..modules.fused import ddpg_losses, layers, mlp, soft_update
-from ..modules.local import make_actor, make_critic, make_ddpg_loss
+from ..modules.local import make_actor, make_critic, make_ddpg_loss, obs_keys
 from ..modules.sets import ego_groups
 
 
@@ -58,8 +56,8 @@ class AlgoConfig:
     set_attention: bool = False
     """A set group's networks (`SetNet`) also read each set through attention beside mean/max pooling."""
     policy_ema: float | None = None
-    """Rate of an average of the actor's parameters (SoftUpdate's rule) that greedy acting uses; null: the latest
-    actor. It smooths the actor where the critic's gradient is mostly noise (near a goal)."""
+    """Rate of a parameter average (SoftUpdate's rule) that greedy acting uses, smoothing the actor where the
+    critic's gradient is mostly noise (near a goal); null: the latest actor."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -73,23 +71,23 @@ class AlgoConfig:
 
 def backend_of(cfg: AlgoConfig) -> str:
     """``cfg.backend`` with ``auto`` resolved: ``fused``, ``compiled`` or ``torchrl``."""
-    b = Backend(cfg.backend)
-    if b is Backend.auto:
+    if cfg.backend == Backend.auto:
         return "compiled" if cfg.batch_size >= COMPILE_BATCH else "fused"
-    return b.value
+    return Backend(cfg.backend).value
 
 
 ALGOS: dict[str, type[Algorithm]] = {}
 
 
 def register(cls):
+    """Add an `Algorithm` to `ALGOS` under its config's ``name``."""
+    cls.name = cls.config_class.name
     ALGOS[cls.name] = cls
     return cls
 
 
 def pad_slots(current: dict, stored: dict) -> dict:
-    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, the rest of the rows
-    kept from ``current`` (for the caller to fill, e.g. from θ_N)."""
+    """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, padded from it."""
     out = {}
     for k, v in stored.items():
         cur = current.get(k)
@@ -114,25 +112,25 @@ class GroupLearner:
         self.spec = next(g for g in env.groups if g.name == group)
         self.imitation = imitation if imitation is not None and imitation.teacher_weight > 0 and self.spec.mobile \
             else None
-        self.teach = self.imitation is not None
+        self.teach = self.imitation is not None  # (`scripted.Teacher` labels this group's commands too)
         self.joint = list(env.groups) if centralised else [self.spec]
+        joint = self.joint if centralised else None
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
                   sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
                   share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
         ego = centralised and bool(getattr(cfg, "ego_critic", False))  # MADDPGConfig's, read by name
-        self.critic = make_critic(obs_dim, n, joint=self.joint if centralised else None, ego=ego, **kw)
+        self.critic = make_critic(obs_dim, n, joint=joint, ego=ego, **kw)
         self.loss = make_ddpg_loss(self.actor, self.critic, gamma=cfg.gamma, group=group, reward_key=reward_key)
-        self.losses = ddpg_losses(backend_of(cfg), self.loss, self.actor, self.critic, self.spec,
-                                  self.joint if centralised else None, reward_key, cfg.gamma,
-                                  slot_ids=bool(cfg.share_params) and n > 1,
+        self.losses = ddpg_losses(backend_of(cfg), self.loss, self.actor, self.critic, self.spec, joint, reward_key,
+                                  cfg.gamma, slot_ids=bool(cfg.share_params) and n > 1,
                                   rotate=ego_groups(self.joint, group) if ego else None)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
         nets = ("actor_network_params", "value_network_params")
         self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets
                          for k in getattr(self.loss, n).keys(True, True)]
-        self._sources = [v for n in nets for v in getattr(self.loss, n).values(True, True)]
+        self._sources = self.actor_params + self.critic_params
         self.ema = self.loss.actor_network_params.detach().clone() if cfg.policy_ema else None
         self._ema = list(self.ema.values(True, True)) if self.ema is not None else []
         self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
@@ -143,16 +141,12 @@ class GroupLearner:
         self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the ``active`` slots
         self.active: torch.Tensor | None = None
 
-    def update(self, batch: TensorDictBase, peers: dict | None = None) -> dict[str, torch.Tensor]:
-        """One DDPG step on a minibatch; the detached losses. ``peers`` (group -> `GroupLearner`, both sides'): a
-        joint critic's TD target takes the other agents' next actions from their target policies."""
+    def update(self, batch: TensorDictBase, peers: dict) -> dict[str, torch.Tensor]:
+        """One DDPG step on a minibatch; the detached losses. ``peers``: group -> `GroupLearner`, both sides'."""
         g = self.group
-        if len(self.joint) > 1:
-            if peers is None:
-                raise ValueError(f"the centralised critic of {g!r} needs the other groups' learners (peers)")
-            for h in self.joint:
-                if h.name != g:
-                    peers[h.name].target_act(batch.get("next"))
+        for h in self.joint:  # MADDPG: the TD target's other next actions come from the other target policies
+            if h.name != g:
+                peers[h.name].target_act(batch.get("next"))
         # critic: (Q(o, a) − r − γ Q'(o', μ'(o')))², actor: −Q(o, μ(o)) through a detached critic
         loss_actor, loss_value = self.losses(batch, self.cfg.reward_scale)
         extra = {}
@@ -175,18 +169,11 @@ class GroupLearner:
             sync(self.active)
         return {f"{g}/loss_actor": loss_actor.detach(), f"{g}/loss_value": loss_value.detach(), **extra}
 
-    @property
-    def mlp_params(self) -> tuple[TensorDictBase, TensorDictBase] | None:
-        """The stacked per-slot parameters of the actor and the critic; None for a set group."""
-        if self.spec.sets:
-            return None
-        return self.actor.module[0].params, self.critic[-1].module.params
-
     def keys(self) -> list:
         """What the replay buffer keeps for this learner."""
         out = []
         for h in self.joint:
-            obs = [(h.name, "observation")] + [(h.name, k) for k, _, _ in h.sets]
+            obs = obs_keys(h.name, h.sets)
             out += obs + [(h.name, "action"), (h.name, "mask")]
             out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
         if self.imitation is not None:
@@ -219,21 +206,17 @@ class GroupLearner:
             td.set((self.group, "action"), a)
         return self.noise(td) if explore else td
 
-    def step_exploration(self, frames: int = 1) -> None:
-        self.noise.step(frames)
+    STATE = ("loss", "opt_actor", "opt_critic", "noise")  # what a checkpoint keeps, besides the policy average
 
     def state_dict(self) -> dict:
-        out = {"loss": self.loss.state_dict(), "opt_actor": self.opt_actor.state_dict(),
-               "opt_critic": self.opt_critic.state_dict(), "noise": self.noise.state_dict()}
+        out = {k: getattr(self, k).state_dict() for k in self.STATE}
         if self.ema is not None:
             out["policy_ema"] = [t.clone() for t in self._ema]
         return out
 
     def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.opt_actor.load_state_dict(state["opt_actor"])
-        self.opt_critic.load_state_dict(state["opt_critic"])
-        self.noise.load_state_dict(state["noise"])
+        for k in self.STATE:
+            getattr(self, k).load_state_dict(state[k])
         if self.ema is not None:  # a checkpoint without the average starts it from the loaded actor
             src = state.get("policy_ema") or self.actor_params
             torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src, self._ema)])
@@ -241,9 +224,8 @@ class GroupLearner:
 
 @dataclass
 class RoundInfo:
-    """What a side's algorithm gets at the end of a round: the env output at its assign step and the targets it
-    chose then [B, n], each episode's task return of its target group [B] and scale [B], and each slot's task
-    return (the paper's per-agent R^seq) and flight return (eq. 20 to its landmark) [B, n]."""
+    """A side's round for `end_round`: the env output at its assign step, the targets chosen then [B, n], each
+    episode's task return [B] and scale [B], each slot's task return (R^seq) and flight return (eq. 20) [B, n]."""
 
     decision: TensorDictBase | None
     targets: torch.Tensor | None
@@ -254,9 +236,9 @@ class RoundInfo:
 
 
 class Algorithm:
-    """Plug-in interface. Subclasses set ``name``, ``config_class`` and override the hooks they need.
-    ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``: the algorithm
-    assigns the personality action of its ``target_group``."""
+    """Plug-in interface: a subclass sets ``config_class`` (`register` names it after the config) and overrides the
+    hooks it needs. ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``:
+    the algorithm assigns the personality action of its ``target_group``."""
 
     name: str = ""
     config_class: type = AlgoConfig
@@ -327,9 +309,9 @@ class Algorithm:
         """After the episodes of a round end."""
         return {}
 
-    def step_exploration(self, frames: int = 1) -> None:
+    def step_exploration(self) -> None:
         for lr in self.learners.values():
-            lr.step_exploration(frames)
+            lr.noise.step()
 
     def parameters(self) -> list[torch.Tensor]:
         """Every trained tensor (the NaN/Inf guard checks them)."""

@@ -15,6 +15,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 from torchrl.objectives import DDPGLoss
+from torchrl.objectives.value.functional import td0_return_estimate  # DDPGLoss's own TD(0) target
+
+from .sets import joint_dim
 
 
 def layers(params) -> list[tuple[Tensor, Tensor]]:
@@ -22,8 +25,6 @@ def layers(params) -> list[tuple[Tensor, Tensor]]:
     leaves = list(params.items(True, True))
     w = [v for k, v in leaves if k[-1] == "weight"]
     b = [v for k, v in leaves if k[-1] == "bias"]
-    if len(w) != len(b) or len(w) * 2 != len(leaves):
-        raise ValueError(f"not a stacked MLP: {[k for k, _ in leaves]}")
     return list(zip(w, b))
 
 
@@ -44,43 +45,31 @@ def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = N
     return x
 
 
-def td0_target(r: Tensor, terminated: Tensor, gamma: float, reward_scale: float, q2: Tensor) -> Tensor:
-    """DDPGLoss's TD(0) target r + γ (1 − terminated) Q'(o', μ'(o')), all in ``q2``'s layout."""
-    if reward_scale != 1.0:
-        r = r * reward_scale
-    return r + gamma * (1.0 - terminated.to(q2.dtype)) * q2
-
-
 def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
     """DDPGLoss's masked mean: select, not multiply (a padded slot may hold non-finite values)."""
     return torch.where(mask, x, torch.zeros((), dtype=x.dtype, device=x.device)).sum() / mask.sum().clamp_min(1)
 
 
-def _networks(obj, loss: DDPGLoss) -> None:
-    """The four stacked MLPs of ``loss`` as (weight, bias) lists on ``obj``."""
-    obj.actor = layers(loss.actor_network_params)
-    obj.critic = layers(loss.value_network_params)
-    obj.target_actor = layers(loss.target_actor_network_params)
-    obj.target_critic = layers(loss.target_value_network_params)
-
-
-def compile_losses(fn):
-    """``torch.compile`` of a fused loss function, forward and backward. The backward saves each ReLU's output, as
-    eager autograd does (`compiled.EagerSaves`), not the min-cut's bool masks, which CPU kernels write far slower."""
-    from .compiled import EagerSaves
-
-    return torch.compile(fn, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
-
-
 class _Fused:
     """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``, which a subclass defines:
-    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``."""
+    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``. The constructor reads
+    the four stacked MLPs of ``loss`` as (weight, bias) lists."""
 
     _compiled = None
 
+    def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
+        self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
+        self.actor, self.critic = layers(loss.actor_network_params), layers(loss.value_network_params)
+        self.target_actor = layers(loss.target_actor_network_params)
+        self.target_critic = layers(loss.target_value_network_params)
+
     def compile(self) -> None:
-        """Compile ``losses`` from the next call on; if that fails (no C++ compiler) the eager ones take over."""
-        self._compiled = compile_losses(self.losses)
+        """Compile ``losses`` (forward and backward) from the next call on; if that fails (no C++ compiler) the eager
+        ones take over. The backward saves each ReLU's output, as eager autograd does (`compiled.EagerSaves`), not
+        the min-cut's bool masks, which CPU kernels write far slower."""
+        from .compiled import EagerSaves
+
+        self._compiled = torch.compile(self.losses, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
         args = (*self.inputs(batch), float(reward_scale))
@@ -100,10 +89,6 @@ class FusedDDPG(_Fused):
     both). Exact savings: ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; the current inputs are not
     masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
 
-    def __init__(self, loss: DDPGLoss, group: str, reward_key: str, gamma: float):
-        _networks(self, loss)
-        self.group, self.reward_key, self.gamma = group, reward_key, float(gamma)
-
     def inputs(self, batch) -> tuple:
         g, nxt = self.group, batch.get("next")
         return (batch.get((g, "observation")), batch.get((g, "action")), batch.get((g, "mask")),
@@ -120,7 +105,7 @@ class FusedDDPG(_Fused):
             m2 = mask2.transpose(0, 1).unsqueeze(-1).to(obs.dtype)
             a2 = torch.tanh(mlp(self.target_actor, obs2))
             q2 = mlp(self.target_critic, torch.cat([obs2, a2], -1) * m2)
-            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.transpose(0, 1) * reward_scale, term.transpose(0, 1))
         w0, b0 = self.critic[0]
         w_o, w_a = w0[..., :d], w0[..., d:]
         z_o = linear(obs, w_o, b0)  # W_o o + b, shared below
@@ -129,8 +114,7 @@ class FusedDDPG(_Fused):
         pi = torch.tanh(mlp(self.actor, obs))
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
         q_pi = mlp(detached, None, first=z_o.detach() + linear(pi, w_a.detach(), torch.zeros_like(b0)))
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
@@ -141,8 +125,8 @@ def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
 
 
 class FusedSetDDPG(_Fused):
-    """The same losses for `SetNet` actor and critic (the deception adversary), the critic's set embedding computed
-    once for both. The target networks are module copies that read the loss's own target tensors."""
+    """The same losses for `SetNet` networks (the deception adversary), the critic's set embedding computed once for
+    both; the target networks are module copies that read the loss's own target tensors."""
 
     def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
                  gamma: float):
@@ -166,43 +150,35 @@ class FusedSetDDPG(_Fused):
         with torch.no_grad():
             a2 = torch.tanh(self.target_actor_net(obs2, *sets2))
             q2 = self.target_critic_net(obs2, *sets2, a2).squeeze(-1)
-            y = td0_target(r.squeeze(-1), term.squeeze(-1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.squeeze(-1) * reward_scale, term.squeeze(-1))
         e = self.critic_net.embed(obs, *sets)
         q = self.critic_net.head(torch.cat([e, act], -1)).squeeze(-1)
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(self.actor_net(obs, *sets))
         q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 class FusedJointDDPG(_Fused):
     """The same losses for MADDPG's centralised critic (`JointInput` + `MultiAgentMLP`) of a flat group, on the
-    joint vector x [B, F] of every group's masked ``[observation, sets, action]``.
-
-    DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus the slot's one-hot
-    column for a shared critic). In the actor loss the copies differ only in their gradients (slot c's carries
-    a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
-    ``W_c a_c − (W_c a_c).detach()``, zero in value. The other groups' next actions are in the batch; this group's
-    come from its target actor. ``rotate``: slot c's copy is a permutation P_c of x, read through W P_c."""
+    joint vector x [B, F]. DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus
+    the slot's one-hot column for a shared critic). In the actor loss the copies differ only in their gradients
+    (slot c's carries a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own
+    action adds ``W_c a_c − (W_c a_c).detach()``, zero in value. ``rotate``: slot c's copy is a permutation P_c of
+    x, read through W P_c."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):
-        _networks(self, loss)
-        self.group, self.reward_key, self.gamma, self.slot_ids = group, reward_key, float(gamma), bool(slot_ids)
+        super().__init__(loss, group, reward_key, gamma)
+        self.slot_ids = bool(slot_ids)
         self.joint = [(g.name, [k for k, _, _ in g.sets]) for g in joint]
-        own = next(g for g in joint if g.name == group)
-        if own.sets:
-            raise ValueError(f"FusedJointDDPG needs a flat-observation group, {group!r} has sets")
-        width = [g.size * (g.obs_dim + sum(n * f for _, n, f in g.sets) + g.action_dim) for g in joint]
-        self.F = sum(width)
-        off = sum(w for g, w in zip(joint, width) if joint.index(g) < joint.index(own))
+        own = next(g for g in joint if g.name == group)  # a flat group (`ddpg_losses` gives a set group DDPGLoss)
+        width = [joint_dim([g]) for g in joint]
+        self.F, self.n, self.own = sum(width), own.size, joint.index(own)
         per = own.obs_dim + own.action_dim
         dev = self.critic[0][0].device
-        self.act_idx = (off + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
+        self.act_idx = (sum(width[: self.own]) + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
                         + torch.arange(own.action_dim)).to(dev)
-        self.n = own.size
-        self.own = joint.index(own)
         # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
         self.inv = None
         if rotate is not None and any(rotate):
@@ -264,7 +240,7 @@ class FusedJointDDPG(_Fused):
         with torch.no_grad():
             a2 = torch.tanh(mlp(self.target_actor, obs2.transpose(0, 1))).transpose(0, 1)
             q2 = mlp(self.target_critic, None, first=self._first(self.target_critic, self._x(parts2, a2)))
-            y = td0_target(r.transpose(0, 1), term.transpose(0, 1), self.gamma, reward_scale, q2)
+            y = td0_return_estimate(self.gamma, q2, r.transpose(0, 1) * reward_scale, term.transpose(0, 1))
         q = mlp(self.critic, None, first=self._first(self.critic, self._x(parts)))
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
@@ -273,8 +249,7 @@ class FusedJointDDPG(_Fused):
                              self._own_blocks(detached[0][0]))
         first = self._first(detached, self._x(parts, pi.detach())) + (own_q - own_q.detach())
         q_pi = mlp(detached, None, first=first)
-        loss_actor = masked_mean(-q_pi, mask)
-        return loss_actor, loss_value
+        return masked_mean(-q_pi, mask), loss_value
 
 
 @torch.no_grad()
@@ -298,8 +273,8 @@ class TorchRLLosses:
 
 def ddpg_losses(backend: str, loss: DDPGLoss, actor, critic, spec, joint: list | None, reward_key: str,
                 gamma: float, slot_ids: bool = False, rotate: tuple[bool, ...] | None = None):
-    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)`` for ``backend``; ``joint``: a centralised
-    critic's groups. A set group's joint critic has no fused form: DDPGLoss."""
+    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)``; ``joint``: a centralised critic's groups (for a
+    set group DDPGLoss: no fused form)."""
     g = spec.name
     if backend == "torchrl" or (joint is not None and spec.sets):
         return TorchRLLosses(loss, g, reward_key)

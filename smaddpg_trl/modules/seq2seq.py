@@ -1,14 +1,11 @@
 """SMADDPG's global network (paper §4.2, eq. 10): a Seq2Seq pointer network from the N active agents'
 observations (and the landmarks) to one landmark per agent.
 
-* encoder: an MLP embedding per agent, then self-attention over the agents (padded slots masked);
-* landmark keys: an MLP embedding per landmark, cross-attending to the encoded agents;
-* pointer decoder: agents choose in index order; agent i's query is its code plus the mean embedding of the
-  landmarks already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked
-  while an untaken one remains: a target is picked at most once when targets suffice.
-
-Teacher-forced scoring (`log_prob`) runs all positions in parallel from prefix sums of the given actions; sampling
-runs the N-step loop (once per assignment).
+* encoder: an MLP embedding per agent, self-attention over the agents (padded slots masked); landmark keys: an MLP
+  embedding per landmark, cross-attending to the encoded agents;
+* pointer decoder: agents choose in index order, agent i's query its code plus the mean embedding of the landmarks
+  already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked while an
+  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop.
 """
 
 from __future__ import annotations
@@ -18,11 +15,9 @@ import math
 import torch
 from torch import nn
 
+from .sets import relu_mlp
+
 NEG = -1e9
-
-
-def _mlp(i: int, h: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(i, h), nn.ReLU(), nn.Linear(h, h))
 
 
 class PointerSeq2Seq(nn.Module):
@@ -30,10 +25,10 @@ class PointerSeq2Seq(nn.Module):
                  clip: float = 10.0, unique: bool = True):
         super().__init__()
         self.hidden, self.clip, self.unique = hidden, clip, unique
-        self.agent_embed = _mlp(obs_dim, hidden)
+        self.agent_embed = relu_mlp(obs_dim, hidden, hidden, 1)
         layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
-        self.landmark_embed = _mlp(landmark_dim, hidden)
+        self.landmark_embed = relu_mlp(landmark_dim, hidden, hidden, 1)
         self.cross = nn.MultiheadAttention(hidden, heads, batch_first=True)
         self.q = nn.Linear(hidden, hidden)
         self.k = nn.Linear(hidden, hidden)
@@ -61,8 +56,8 @@ class PointerSeq2Seq(nn.Module):
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
     def log_prob(self, obs, mask, lm, lm_mask, actions, epsilon: float = 0.0):
-        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents), in parallel; with
-        ``epsilon`` under `act`'s sampling distribution (1 − ε)·p + ε·uniform over the allowed landmarks."""
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents); ``epsilon``: under `act`'s
+        sampling distribution."""
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i

@@ -31,7 +31,7 @@ GlobalLoss = Choice("GlobalLoss", "mle reinforce")
 class SMADDPGConfig(AlgoConfig):
     name: str = "smaddpg"
     central_tau: float | None = None
-    """τ of eqs. 8–9 (null: ``tau``)."""
+    """τ of eqs. 8–9, in [0, 1] (null: ``tau``); 0 turns the central sync off (ablation)."""
     global_lr: float = 1e-3
     global_hidden: int = 64
     elite_capacity: int = 512
@@ -52,7 +52,7 @@ class SMADDPGConfig(AlgoConfig):
     R^seq) weights that slot's pick in eq. 10; ``episode``: one number per episode, every pick imitated alike."""
     memory: Memory = Memory.recent
     """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
-    (Alg. 1)."""
+    (Alg. 1); ``round`` (ablation): no memory, the latest round's credited episodes alone."""
     global_loss: GlobalLoss = GlobalLoss.mle
     """``mle``: eq. 10 on the elite memory (the paper). ``reinforce`` (ablation, no memory): a policy gradient on the
     round's episodes, each pick's log-probability times its slot's credit, both signs (POMO's baseline)."""
@@ -111,9 +111,6 @@ class SMADDPG(Algorithm):
             choice.check(f"algo.{key}", getattr(cfg, key))  # a config built in Python, not composed by Hydra
         if cfg.rank == "relative" and cfg.start_group < 2:
             raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
-        if cfg.share_params:
-            raise ValueError("algo.share_params must be false for smaddpg: its central parameters soft-sync one "
-                             "network per UAV (eqs. 8-9)")
         if cfg.global_loss == "reinforce" and cfg.rank != "relative":
             raise ValueError("algo.global_loss=reinforce needs algo.rank=relative (its baseline is the start group's "
                              f"mean), got rank={cfg.rank!r}")
@@ -122,8 +119,11 @@ class SMADDPG(Algorithm):
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
         tg = self.target_group
         self.local = self.learners[tg]
-        # a set group has one network shared by its slots: nothing to sync
-        params = () if specs[tg].sets else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
+        if not 0.0 <= tau <= 1.0:
+            raise ValueError(f"algo.central_tau must be in [0, 1] (0: no central sync, the ablation), got {tau!r}")
+        # nothing to sync: one network shared by the slots (a set group's, or share_params=true), or tau = 0
+        shared = specs[tg].sets or cfg.share_params or tau == 0.0
+        params = () if shared else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
         self.syncs = [CentralSync(p, tau) for p in params]
         self.local.central = self.syncs  # eqs. 8-9 after every local update
         self.M = specs[tg].size
@@ -200,7 +200,7 @@ class SMADDPG(Algorithm):
         if truth is not None:
             episodes["truth"] = truth
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
-        if self.slot_credit and self.cfg.memory == "recent":
+        if self.slot_credit and self.cfg.memory != "best":
             episodes = episodes[keep]
         self.elite.extend(episodes)
         losses = []

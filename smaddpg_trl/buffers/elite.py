@@ -48,10 +48,11 @@ def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, 
 
 class EliteEpisodeBuffer:
     """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1) or the latest
-    offered (``"recent"``: labels the policy has since improved on age out). Entries are TensorDicts [E] with at
+    offered (``"recent"``: labels the policy has since improved on age out), or only the last ``extend``'s
+    (``"round"``: no memory, the ablation of eq. 10 on the latest round's episodes alone). Entries are TensorDicts [E] with at
     least ``"n_agents"`` and ``rank_key``; everything else is stored as given."""
 
-    MODES = ("best", "recent")
+    MODES = ("best", "recent", "round")
 
     def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu",
                  mode: str = "best"):
@@ -79,6 +80,8 @@ class EliteEpisodeBuffer:
     def extend(self, episodes: TensorDictBase) -> None:
         """Offer episodes, split by scale."""
         n = episodes.get("n_agents")
+        if self.mode == "round":
+            self._buffers.clear()
         for scale in torch.unique(n).tolist():
             self._buffer(int(scale)).extend(episodes[n == scale].to(self.device))
 
@@ -98,7 +101,7 @@ class EliteEpisodeBuffer:
                 "scales": {n: self.entries(n).cpu() for n, b in self._buffers.items() if len(b)},
                 # the FIFO cursor ("best"'s writer has no state: it rebuilds its heap on extend)
                 "writers": {n: b.writer.state_dict() for n, b in self._buffers.items()
-                            if len(b) and self.mode == "recent"}}
+                            if len(b) and self.mode != "best"}}
 
     def load_state_dict(self, state: dict) -> None:
         self.capacity, self.rank_key = state["capacity"], state["rank_key"]
@@ -107,5 +110,5 @@ class EliteEpisodeBuffer:
         for n, data in state["scales"].items():
             b = self._buffer(int(n))
             b.extend(TensorDict(data).to(self.device) if isinstance(data, dict) else data)
-            if self.mode == "recent" and n in state.get("writers", {}):
+            if self.mode != "best" and n in state.get("writers", {}):
                 b.writer.load_state_dict(state["writers"][n])

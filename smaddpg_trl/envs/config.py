@@ -107,7 +107,8 @@ class WorldConfig:
     """Nearest landmarks in a local observation."""
     neighbour_search: NeighbourSearch = "auto"
     """How the world finds neighbours, contacts and gaps (`envs.search`; ``auto``: tables up to 2M pair entries, else
-    streamed). All give the same neighbours; streamed / spatial forces differ by rounding and terms below 1e-8 N."""
+    streamed; ``chunked``, ``spatial``, ``blocks``: aliases of streamed). Both give the same neighbours in the same
+    order; streamed forces differ from the tables' by rounding and terms below 1e-8 N."""
     contact_features: bool = False
     """The k nearest UAVs and obstacles also carry the gap now, the smallest gap within ``contact_horizon`` at constant
     velocities and the time to it / horizon (gaps / 2 r_critic, in [−1, 2]). Off: 7 numbers per body."""

@@ -1,7 +1,7 @@
-"""The ``streamed`` and ``spatial`` neighbour search: no all-pairs tables, only each UAV's selected neighbours.
+"""The ``streamed`` neighbour search: no all-pairs tables, only each UAV's selected neighbours.
 
-The k nearest UAVs and landmarks come from `streamed.select` or `spatial.knn` (the tables' bodies, order and
-distances), small blocks (obstacles, a few landmarks) from small pair tables, the contact force from `selected_contact`.
+The k nearest UAVs and landmarks come from `streamed.select` (the tables' bodies, order and distances), the obstacles
+from a small pair table, the contact force from `selected_contact`.
 """
 
 from __future__ import annotations
@@ -10,15 +10,13 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from . import spatial, streamed
+from . import streamed
 from .kinematics import norm
-from .spatial import BIG, CHUNK
-from .tables import push
+from .tables import BIG, push
 
 if TYPE_CHECKING:
     from .world import World
 
-SMALL_BLOCK = 64  # bodies of a block read from its own small pair table [U, m, B] rather than selected
 CONTACT_K = 3  # UAVs the streamed step selects for each UAV's contact force at least (k_agents if more)
 CONTACT_REACH = 20.0  # contact margins within which a UAV's last selected UAV makes it crowded: it sums every UAV
 CROWDED = 0.25  # share of crowded (UAV, env) pairs past which `streamed.contact`'s tiles beat each crowded row
@@ -46,10 +44,10 @@ streamed.register("contact_terms", contact_terms)
 @torch.library.custom_op("smaddpg_trl::selected_contact", mutates_args=())
 def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: torch.Tensor, d_o: torch.Tensor,
                      gap_o: torch.Tensor, contact_d: torch.Tensor, scale: float, margin: float,
-                     all_pairs: bool, compiled: bool) -> torch.Tensor:
+                     compiled: bool) -> torch.Tensor:
     """The contact force [3, U, B] on the UAVs from their selected UAVs (idx, d [U, k, B]), every UAV for a crowded
-    one and every obstacle (d_o, gap_o [U, O, B]); ``all_pairs`` (streamed): crowded rows from `streamed.contact_rows`,
-    a crowded world from `streamed.contact`'s tiles. A custom op (one node in a compiled step): crowding is data."""
+    one (`streamed.contact_rows`; a crowded world: `streamed.contact`'s tiles) and every obstacle (d_o, gap_o
+    [U, O, B]). A custom op (one node in a compiled step): crowding is data."""
     U, O = idx.shape[0], d_o.shape[1]
     gap = d - contact_d[:, :1]
     crowd_q = crowd_b = idx.new_empty(0)  # (every UAV selected: none crowded)
@@ -58,7 +56,7 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     if d.shape[1] < U:  # some UAVs left out: those near enough to matter get every UAV
         crowded = (gap[:, -1] < CONTACT_REACH * margin) & (act[:U] > 0.5)
         crowd_q, crowd_b = crowded.nonzero(as_tuple=True)
-        if all_pairs and len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs within reach
+        if len(crowd_q) > CROWDED * U * p.shape[2]:  # every pair of UAVs within reach
             tiles = streamed.contact(p[:, :U], act[:U], cd, scale, margin, CONTACT_REACH, compiled)
             crowd_q = crowd_b = idx.new_empty(0)
     p_o = p[:, U : U + O] if O else None
@@ -68,23 +66,14 @@ def selected_contact(p: torch.Tensor, act: torch.Tensor, idx: torch.Tensor, d: t
     else:  # (the obstacles' terms eagerly: a crowded world's tiles cost far more)
         f_o = contact_terms(p[:, :U], None, None, None, p_o, d_o, gap_o, scale, margin)[1]
         force = tiles if f_o is None else tiles + f_o
-    if all_pairs and len(crowd_q):  # the crowded UAVs against every UAV
+    if len(crowd_q):  # the crowded UAVs against every UAV
         rows = streamed.contact_rows(p[:, :U], act[:U], crowd_q, crowd_b, cd, scale, margin, compiled)
         force[:, crowd_q, crowd_b] = rows if f_o is None else rows + f_o[:, crowd_q, crowd_b]
-    elif len(crowd_q):  # the spatial step's crowded UAVs, eagerly: [3, U, F] in `CHUNK` pieces
-        per = max(1, CHUNK // U)
-        for f0 in range(0, len(crowd_q), per):
-            qi, bi = crowd_q[f0 : f0 + per], crowd_b[f0 : f0 + per]
-            rel_f = p[:, :U, bi] - p[:, qi, bi].unsqueeze(1)  # [3, U, F]
-            others = (torch.arange(U, device=qi.device).view(U, 1) != qi).to(rel_f)
-            d_f = norm(rel_f) + (1.0 - act[:U, bi] * act[qi, bi] * others) * BIG  # [U, F]
-            f_f = push(rel_f, d_f, d_f - cd, scale, margin, dim=1)
-            force[:, qi, bi] = f_f if f_o is None else f_f + f_o[:, qi, bi]
     return force
 
 
 @selected_contact.register_fake
-def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, all_pairs, compiled):
+def _(p, act, idx, d, d_o, gap_o, contact_d, scale, margin, compiled):
     return p.new_empty((3, idx.shape[0], p.shape[2]))
 
 
@@ -101,27 +90,26 @@ streamed.register("parts", parts)
 
 
 def geometry(w: World) -> None:
-    """`World.geometry` from the nearest UAVs and landmarks `knn` selects and small tables of the other blocks."""
+    """`World.geometry` from the nearest UAVs and landmarks `knn` selects and a small table of the obstacles."""
     cfg, U, s = w.cfg, w.U, w.search
-    stream = s.name == "streamed"
     w.rel = w.dist = w.gap = w.hidden = None
-    sel = w._sel = {"uav": knn(w, w.uav, min(max(cfg.k_agents, CONTACT_K) if stream else cfg.k_agents, U))}
+    sel = w._sel = {"uav": knn(w, w.uav, min(max(cfg.k_agents, CONTACT_K), U))}
     gap_u = sel["uav"][1][:, 0] - w.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
     sel["obstacles"] = small_table(w, w.obstacles)  # (an empty [U, 0, B] table without obstacles)
     gap_o = sel["obstacles"][1].amin(1) if w.O else None
     lm = w.landmarks
-    if w.L > SMALL_BLOCK or (w.L and stream):  # (a streamed selection costs less than a table)
+    if w.L:  # (a streamed selection costs less than a table)
         sel["landmarks"] = knn(w, lm, min(cfg.k_landmarks, w.L))
         gap_l = sel["landmarks"][1][:, 0] - w.contact_d[:, lm][:, 0]
     else:
-        sel["landmark_table"] = small_table(w, lm)
-        gap_l = sel["landmark_table"][1].amin(1) if w.L else None
+        sel["landmark_table"] = small_table(w, lm)  # (empty)
+        gap_l = None
     min_gap = gap_u
     for g in (gap_o, gap_l):
         if g is not None:
             min_gap = torch.minimum(min_gap, g)
     w.contact_flags(min_gap, gap_u, gap_o)
-    if stream and not s.fused:
+    if not s.fused:
         # one compiled pass over the selected bodies' features
         with torch.no_grad():
             w.neighbour_parts = streamed.call("parts", w, sel, s.compile_kernels, compiled=s.compile_kernels)
@@ -129,23 +117,17 @@ def geometry(w: World) -> None:
         w.neighbour_parts = parts(w, sel, s.fused)
 
 
-def small_table(w: World, block: slice, rows: slice | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """The all-pairs ``dist`` and ``gap`` entries [n, m, B] of the UAVs ``rows`` (default all) against a small block."""
-    rows = w.uav if rows is None else rows
-    a = w.act[block].unsqueeze(0) * w.act[rows].unsqueeze(1)
-    d = norm(w.p[:, block].unsqueeze(1) - w.p[:, rows].unsqueeze(2)) + (1.0 - a) * BIG
-    return d, d - w.contact_d[rows, block]
+def small_table(w: World, block: slice) -> tuple[torch.Tensor, torch.Tensor]:
+    """The all-pairs ``dist`` and ``gap`` entries [U, m, B] of every UAV against a small block."""
+    a = w.act[block].unsqueeze(0) * w.act[w.uav].unsqueeze(1)
+    d = norm(w.p[:, block].unsqueeze(1) - w.p[:, w.uav].unsqueeze(2)) + (1.0 - a) * BIG
+    return d, d - w.contact_d[w.uav, block]
 
 
 def knn(w: World, block: slice, k: int) -> tuple[torch.Tensor, torch.Tensor]:
     """The k nearest bodies of ``block`` for every UAV, indices and distances [U, k, B], as the tables select them."""
-    U, same, s = w.U, block == w.uav, w.search
-    if s.name == "streamed":
-        me = w.not_self[:, block] if same else None
-        return streamed.select(w.p[:, :U], w.act[:U], w.p[:, block], w.act[block], me, k, s.compile_kernels)
-    act = w.act > 0.5
-    return spatial.knn(w.p[:, :U], w.p[:, block], act[block], act[:U], k, same=same, lo=w.center - w.half,
-                       span=2 * w.half, probe=s.probe)
+    me = w.not_self[:, block] if block == w.uav else None
+    return streamed.select(w.p[:, : w.U], w.act[: w.U], w.p[:, block], w.act[block], me, k, w.search.compile_kernels)
 
 
 def contact_force(w: World) -> torch.Tensor:
@@ -153,19 +135,12 @@ def contact_force(w: World) -> torch.Tensor:
     cfg, s = w.cfg, w.search
     d_o, gap_o = w._sel["obstacles"]
     return selected_contact(w.p, w.act, *w._sel["uav"], d_o, gap_o, w.contact_d, cfg.contact_force * cfg.contact_margin,
-                            cfg.contact_margin, s.name == "streamed", s.compile_kernels)
+                            cfg.contact_margin, s.compile_kernels)
 
 
 def closest(w: World, rows: slice, block: slice) -> torch.Tensor:
     """`World.closest_uav` without tables: the same float distances."""
-    if w.search.name == "streamed":
-        return streamed.closest(w.p[:, rows], w.act[rows], w.p[:, block], w.act[block], w.search.compile_kernels)
-    if rows.stop - rows.start <= SMALL_BLOCK:  # few UAVs: their table [n, m, B]
-        return small_table(w, block, rows)[0].amin(0)
-    # (p_uav − p_body: the all-pairs entry's negation, bit for bit, so the same norm)
-    act = w.act > 0.5
-    return spatial.knn(w.p[:, block], w.p[:, rows], act[rows], act[block], 1, lo=w.center - w.half,
-                       span=2 * w.half, probe=w.search.probe)[1][:, 0]
+    return streamed.closest(w.p[:, rows], w.act[rows], w.p[:, block], w.act[block], w.search.compile_kernels)
 
 
 def warm(w: World) -> None:

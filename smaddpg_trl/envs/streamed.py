@@ -14,15 +14,16 @@ eagerly, with one warning: the same results.
 from __future__ import annotations
 
 import warnings
+from functools import cache
 
 import torch
 
-from . import spatial
 from .kinematics import norm
+from .tables import BIG
 
-BIG = spatial.BIG
 CHUNK = 1 << 22  # pair entries of one call's distance block (large: each call has a fixed cost)
 LANES = 16  # envs a kernel's vector runs over (`_run`'s layout): a group's bodies contiguous, k passes stay in cache
+_BITS = 7  # Morton levels per axis: 128^3 cells over the box
 
 _compiled: dict = {}
 _failed: list = []
@@ -178,6 +179,24 @@ def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor
 TILE = 8  # UAVs of a contact tile: one AVX2 vector of columns
 
 
+@cache
+def _spread_table(device) -> torch.Tensor:
+    """v -> v's bits spread three apart (bit i to bit 3 i), for v < 2^_BITS: the Morton interleave as a lookup."""
+    v = torch.arange(1 << _BITS, dtype=torch.int64)
+    out = torch.zeros_like(v)
+    for i in range(_BITS):
+        out += ((v >> i) & 1) * (1 << (3 * i))
+    return out.to(device)
+
+
+def morton(p: torch.Tensor, lo: torch.Tensor, span: torch.Tensor) -> torch.Tensor:
+    """Z-order codes [M, B] of positions p [3, M, B] in the box lo + [0, span] (outside points clamp to its faces)."""
+    cells = 1 << _BITS
+    u = ((p - lo) * (cells / span)).clamp(0, cells - 1).long()
+    t = _spread_table(p.device)
+    return t[u[0]] + 2 * t[u[1]] + 4 * t[u[2]]
+
+
 @torch.library.custom_op("smaddpg_trl::streamed_contact", mutates_args=())
 def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, margin: float, reach: float,
             compiled: bool = True) -> torch.Tensor:
@@ -195,7 +214,7 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         span = (torch.where(on, p, -inf).amax(1, keepdim=True) - lo).clamp_min(1e-3)  # (no active UAVs: 1e-3)
         lo = torch.where(lo.isfinite(), lo, 0.0)  # (an env without active UAVs: any box)
         # (21-bit codes, inactive UAVs last: int32, each env's row contiguous for the sort, hence the copy)
-        code = torch.where(on.T, spatial.morton(p, lo, span).T.int(), 1 << 30).contiguous()
+        code = torch.where(on.T, morton(p, lo, span).T.int(), 1 << 30).contiguous()
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
         a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)

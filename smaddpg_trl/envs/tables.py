@@ -1,4 +1,4 @@
-"""The ``tables`` and ``chunked`` neighbour search: every UAV–body distance in [U, E, B] tables.
+"""The ``tables`` neighbour search: every UAV–body distance in [U, E, B] tables, built in one pass.
 
 Also what every strategy shares: the soft contact term (`push`) and the k-nearest features (`nearest`). A compiled
 step (`Search.fused`) selects by rank and picks by one-hot weights, which Inductor fuses; eager steps use `torch.topk`.
@@ -11,11 +11,11 @@ from typing import TYPE_CHECKING
 import torch
 
 from .kinematics import norm
-from .spatial import BIG, sort_keys
 
 if TYPE_CHECKING:
     from .world import World
 
+BIG = 1e9  # distance of an invisible pair, in every world module (finite, so float masks never meet inf · 0)
 PAIRS_ONCE_MAX = 16  # UAVs up to which the compiled tables step takes each UAV pair's contact term once (unrolled)
 RANK_PAD = 8  # `rank_onehot` pads its comparisons to this many bodies: Inductor's `unroll_reductions_threshold`
 
@@ -29,31 +29,19 @@ def push(rel: torch.Tensor, d: torch.Tensor, gap: torch.Tensor, scale: float, ma
 
 
 def geometry(w: World, visibility: bool) -> None:
-    """`World.geometry` from tables of the vectors (others − self; only when built in one pass) and distances (`BIG`
-    on hidden pairs, remasked when ``visibility``) from every UAV to every body [(3,) U, E, B]."""
+    """`World.geometry` from tables of the vectors (others − self) and distances (`BIG` on hidden pairs, remasked when
+    ``visibility``) from every UAV to every body [(3,) U, E, B]."""
     cfg, U, O = w.cfg, w.U, w.O
     w._sel = {}
     if visibility or w.hidden is None:
-        w.hidden = pair_table(w, lambda r: (1.0 - w.act.unsqueeze(0) * w.act[r].unsqueeze(1) * w.not_self[r]) * BIG)
+        w.hidden = (1.0 - w.act.unsqueeze(0) * w.act[:U].unsqueeze(1) * w.not_self) * BIG
     w.rel = w.dist = w.gap = None  # (the last step's tables go first)
-    if len(w.row_chunks(w.E)) == 1:
-        w.rel = w.p.unsqueeze(1) - w.p[:, :U].unsqueeze(2)
-    w.dist = pair_table(w, lambda r: norm(w.rel_to(r, slice(None))) + w.hidden[r])  # [U, E, B]
+    w.rel = w.p.unsqueeze(1) - w.p[:, :U].unsqueeze(2)
+    w.dist = norm(w.rel) + w.hidden  # [U, E, B]
     w.gap = w.dist - w.contact_d
     w.contact_flags(w.gap.amin(1), w.gap[:, :U].amin(1), w.gap[:, U : U + O].amin(1) if O else None)
     w.neighbour_parts = [w.nearest(w.uav, cfg.k_agents, True), w.nearest(w.obstacles, cfg.k_obstacles, True),
                          w.nearest(w.landmarks, cfg.k_landmarks, False)]
-
-
-def pair_table(w: World, fn) -> torch.Tensor:
-    """A [U, E, B] table from ``fn(rows)`` over the `World.row_chunks`, written into one buffer (no joined copy)."""
-    chunks = w.row_chunks(w.E)
-    if len(chunks) == 1:
-        return fn(chunks[0])
-    out = w.p.new_empty(w.U, w.E, w.B)
-    for r in chunks:
-        out[r] = fn(r)
-    return out
 
 
 def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -67,14 +55,11 @@ def pair_entries(w: World, rows: slice, cols: slice) -> tuple[torch.Tensor, torc
 
 def contact_force(w: World) -> torch.Tensor:
     """Every UAV's soft contact force [3, U, B] from every UAV and obstacle (a landmark's softplus is exactly 0)."""
-    cfg, c = w.cfg, slice(0, w.U + w.O)
-    if w.search.fused and 1 < w.U <= PAIRS_ONCE_MAX and len(w.row_chunks(w.U + w.O)) == 1:
+    cfg = w.cfg
+    if w.search.fused and 1 < w.U <= PAIRS_ONCE_MAX:
         return pairs_once(w)
-
-    def force(r: slice) -> torch.Tensor:  # [3, rows, B]
-        return push(*pair_entries(w, r, c), cfg.contact_force * cfg.contact_margin, cfg.contact_margin)
-
-    return w.by_rows(w.U + w.O, force, dim=1)
+    return push(*pair_entries(w, w.uav, slice(0, w.U + w.O)), cfg.contact_force * cfg.contact_margin,
+                cfg.contact_margin)
 
 
 def pairs_once(w: World) -> torch.Tensor:
@@ -155,6 +140,13 @@ def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, c
     t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
     ahead = norm(r + w * t) - contact_d  # the gap at closest approach (hidden bodies: zeroed by `nearest`)
     return torch.stack([(gap / scale).clamp(-1.0, 2.0), (ahead / scale).clamp(-1.0, 2.0), t / H], 0)
+
+
+def sort_keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
+    """int64 keys ordering distances d >= 0 of m bodies, ties by index ``idx``: the float's bits, then the index."""
+    shift = max(m - 1, 1).bit_length()
+    # (x · 2^shift + index: a shift and an or, bit for bit; torch's CPU int64 multiply beats `<<`)
+    return d.view(torch.int32).to(torch.int64) * (1 << shift) + idx
 
 
 def topk_select(d: torch.Tensor, k: int) -> torch.Tensor:

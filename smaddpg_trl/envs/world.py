@@ -16,9 +16,10 @@ import torch
 from . import search, selected, tables
 from .config import WorldConfig
 from .kinematics import Limits, norm, project
-from .spatial import BIG
+from .tables import BIG
 
 _M32 = 0xFFFFFFFF
+CHUNK = 1 << 20  # pair entries of a chunk of UAV rows of the streamed search's small tables (`World.row_chunks`)
 
 
 def hash_uniform(seed: torch.Tensor, step: torch.Tensor, n: int) -> torch.Tensor:
@@ -138,17 +139,16 @@ class World:
         return tables.contact_force(self) if self.search.tables else selected.contact_force(self)
 
     def row_chunks(self, m: int) -> list[slice]:
-        """UAV rows of pair tables [U, m, B]: one chunk with ``tables``, else chunks of <= `Search.chunk` entries."""
-        chunk = self.search.chunk
-        if self.search.name == "tables" or self.U * m * self.B <= chunk:
+        """UAV rows of pair tables [U, m, B]: one chunk with ``tables``, else chunks of <= `CHUNK` entries."""
+        if self.search.tables or self.U * m * self.B <= CHUNK:
             return [slice(0, self.U)]
-        per = max(1, chunk // max(m * self.B, 1))
+        per = max(1, CHUNK // max(m * self.B, 1))
         return [slice(i, min(i + per, self.U)) for i in range(0, self.U, per)]
 
-    def by_rows(self, m: int, fn, dim: int = 0) -> torch.Tensor:
-        """``fn(rows)`` over the `row_chunks` of pair tables [U, m, B], joined along ``dim`` (one call: one chunk)."""
+    def by_rows(self, m: int, fn) -> torch.Tensor:
+        """``fn(rows)`` over the `row_chunks` of pair tables [U, m, B], joined (one call: one chunk)."""
         chunks = self.row_chunks(m)
-        return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], dim)
+        return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], 0)
 
     def drop_pair_tables(self) -> None:
         """Forget this step's pair tables and neighbour features (the compiled step's last call: each tensor left on an

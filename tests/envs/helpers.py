@@ -73,8 +73,8 @@ GEOMETRY = ("real_collision", "collision_uav", "collision_obstacle", "pseudo_col
 
 
 def layout(w, kind: str, gen: torch.Generator) -> None:
-    """Move every body: ``random`` (uniform in the arena), ``clustered`` (tight balls, denser than the spatial search's
-    probed blocks hold), ``ties`` (UAVs and landmarks on a coarse lattice: many equal distances), ``outside`` (a third
+    """Move every body: ``random`` (uniform in the arena), ``clustered`` (tight balls: crowded contact
+    forces), ``ties`` (UAVs and landmarks on a coarse lattice: many equal distances), ``outside`` (a third
     of the UAVs beyond the arena's faces)."""
     lo, span = (w.center - w.half).view(3, 1, 1), (2 * w.half).view(3, 1, 1)
     p = lo + span * torch.rand(w.p.shape, generator=gen)
@@ -91,7 +91,7 @@ def layout(w, kind: str, gen: torch.Generator) -> None:
 def outputs(w) -> dict:
     """Every geometry output of the world's last `geometry` (the flags, gaps, features, nearest target, closest UAV and
     contact force)."""
-    from smaddpg_trl.envs.spatial import BIG
+    from smaddpg_trl.envs.tables import BIG
 
     o = {k: getattr(w, k).clone() for k in GEOMETRY if k != "neighbours"}
     o["neighbours"] = torch.cat(w.neighbour_parts, 0)

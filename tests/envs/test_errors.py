@@ -26,7 +26,6 @@ from .helpers import actions_for
     (dict(moving_targets=1), "moving_targets must be true or false, got 1"),
     (dict(neighbour_search="grid"),
      r"neighbour_search must be one of \['auto', 'tables', 'chunked', 'streamed', 'spatial'\], got 'grid'"),
-    (dict(neighbour_search="spatial", compile=True), "neighbour_search='spatial' steps eagerly only"),
 ])
 def test_make_env_rejects_bad_parameters(kwargs, match):
     kw = dict(scenario="planning", num_envs=2, n_agents=6, max_agents=12) | kwargs

@@ -12,9 +12,9 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from smaddpg_trl.envs import make_env, selected, streamed
+from smaddpg_trl.envs import make_env, selected, streamed, world
 from smaddpg_trl.envs.search import Search
-from smaddpg_trl.envs.spatial import BIG
+from smaddpg_trl.envs.tables import BIG
 
 from .helpers import GEOMETRY, compare, layout, use
 
@@ -35,6 +35,7 @@ def test_the_streamed_step_gives_the_tables_geometry(seed, kind, scenario, n, in
     layout(w, kind, torch.Generator().manual_seed(seed))
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(streamed, "CHUNK", chunk)  # 500: kernels over one row, or a few, at a time
+        mp.setattr(world, "CHUNK", chunk)  # and the obstacles' table selected a few UAV rows at a time
         ref, got = compare(w, TABLES, EAGER)
     act_u = w.act[: w.U] > 0.5
     for k in GEOMETRY + ("min_gap", "closest_uav"):
@@ -169,7 +170,7 @@ def test_batches_cover_every_item_once():
 @pytest.mark.parametrize("obstacles", [0, 4])
 def test_contact_terms_compiled_are_the_eager_terms_bit_for_bit(obstacles):
     """`selected.contact_terms` (the selected UAVs' and the obstacles' contact terms, one compiled kernel in the
-    streamed and spatial steps) gives the eager ops' floats exactly: the same subtractions, softplus, divisions and
+    streamed step) gives the eager ops' floats exactly: the same subtractions, softplus, divisions and
     sums; and without the selected UAVs (a crowded world's tiles hold them) the obstacles' part alone."""
     env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=3, n_obstacles=obstacles)
     env.reset()

@@ -16,7 +16,8 @@ from .helpers import use
 
 def test_the_neighbour_search_is_resolved_once_from_the_worlds_size():
     """``auto``: tables up to `TABLES_MAX` pair entries U·E·B, streamed past them; a compiled step also streams past
-    U³·B = `RANK_MAX`; an explicit choice is kept; ``spatial`` is refused for a compiled step."""
+    U³·B = `RANK_MAX`; an explicit choice is kept; ``chunked``, ``spatial`` and ``blocks`` are aliases of streamed;
+    anything else is refused with the list of choices."""
     assert make_env("deception", num_envs=64, n_agents=6, max_agents=6).world.search == Search("tables")
     assert resolve("auto", 49, 101, 1024).name == "streamed"  # deception, N = 48, B = 1024
     assert resolve("auto", 7, 17, 1024).name == "tables"  # N = 6
@@ -24,9 +25,15 @@ def test_the_neighbour_search_is_resolved_once_from_the_worlds_size():
     assert resolve("auto", 17, 40, 1024, compiled=False).name == "tables"  # 17 * 40 * 1024 = 0.7M entries
     assert resolve("auto", 17, 40, 1024, compiled=True) == Search("streamed", fused=True)  # 17³ · 1024 = 5.0M
     assert resolve("auto", 15, 40, 1024, compiled=True).name == "tables" and 15**3 * 1024 <= RANK_MAX
-    assert resolve("chunked", 7, 17, 64).name == "chunked" and resolve("tables", 300, 600, 1024).name == "tables"
-    with pytest.raises(ValueError, match="neighbour_search='spatial' steps eagerly only"):
-        resolve("spatial", 7, 17, 64, compiled=True)
+    assert resolve("tables", 300, 600, 1024).name == "tables" and resolve("streamed", 7, 17, 64).name == "streamed"
+    for alias in ("chunked", "spatial"):
+        assert resolve(alias, 7, 17, 64) == Search("streamed")
+        assert resolve(alias, 7, 17, 64, compiled=True) == Search("streamed", fused=True)
+    with pytest.raises(ValueError, match=r"must be one of \['auto', 'tables', 'chunked', 'streamed', 'spatial'\]"):
+        resolve("grid", 7, 17, 64)
+    for alias in ("chunked", "spatial", "blocks"):
+        env = make_env("planning", num_envs=2, n_agents=3, max_agents=3, neighbour_search=alias)
+        assert env.world.search == Search("streamed") and env.world.dist is None
     env = make_env("planning", num_envs=2, n_agents=3, max_agents=3, neighbour_search="streamed")
     assert env.world.search.name == "streamed" and env.world.dist is None and env.world.rel is None
 
@@ -155,22 +162,8 @@ def _rollout(scenario: str, n: int, steps: int, search: Search | None, **world) 
         td = env.step(td.update(act))
         outs.append(td.get("next").clone())
         td = td.get("next").exclude("reward", "done", "terminated", "truncated")
-    assert (env.world.rel is None) == (search is not None)  # the chunked (or streamed) path was the one taken
+    assert (env.world.rel is None) == (search is not None)  # the streamed path was the one taken
     return outs
-
-
-@pytest.mark.speed
-@pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
-def test_pair_tables_built_in_row_chunks_give_the_one_pass_step_bit_for_bit(scenario):
-    """``chunked`` builds the pair tables a few UAV rows at a time and keeps no vector table (what lets hundreds of
-    UAVs fit): observations, rewards, contacts and kinematics must not change by one bit. Chunks of one row and of a
-    few, with contact forces and features on, inactive slots (n < capacity)."""
-    kw = dict(contact_features=True, n_obstacles=3)
-    ref = _rollout(scenario, 5, 25, None, **kw)
-    for chunk in (1, 150):  # one row a chunk; two or three
-        got = _rollout(scenario, 5, 25, Search("chunked", chunk=chunk), **kw)
-        for a, b in zip(ref, got):
-            assert (a == b).all(), f"chunk={chunk}: {[k for k in a.keys(True, True) if not (a[k] == b[k]).all()]}"
 
 
 @pytest.mark.speed

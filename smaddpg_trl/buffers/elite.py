@@ -49,8 +49,8 @@ def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, 
 class EliteEpisodeBuffer:
     """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1) or the latest
     offered (``"recent"``: labels the policy has since improved on age out), or only the last ``extend``'s
-    (``"round"``: no memory, the ablation of eq. 10 on the latest round's episodes alone). Entries are TensorDicts [E] with at
-    least ``"n_agents"`` and ``rank_key``; everything else is stored as given."""
+    (``"round"``: no memory, eq. 10 on the latest round alone). Entries are TensorDicts [E] with at least
+    ``"n_agents"`` and ``rank_key``; everything else is stored as given."""
 
     MODES = ("best", "recent", "round")
 

@@ -3,16 +3,13 @@ parameters (``algo.share_params=true``), and evaluation with another assignment 
 
 from __future__ import annotations
 
-import json
-
 import pytest
-import torch
 
 from smaddpg_trl.buffers import EliteEpisodeBuffer
 from smaddpg_trl.trainer import Trainer
 
-from .helpers import cfg, run_module
 from ..buffers.test_elite import episodes
+from .helpers import cfg
 
 
 def test_round_memory_holds_only_the_latest_round():

@@ -32,6 +32,9 @@ class SMADDPGConfig(AlgoConfig):
     name: str = "smaddpg"
     central_tau: float | None = None
     """τ of eqs. 8–9, in [0, 1] (null: ``tau``); 0 turns the central sync off (ablation)."""
+    global_context: bool = True
+    """The global network also reads the scenario's context group (communication: the speaker's goal slots, as the
+    paper's O^seq allows); false: its own group's observations alone."""
     global_lr: float = 1e-3
     global_hidden: int = 64
     elite_capacity: int = 512
@@ -132,7 +135,8 @@ class SMADDPG(Algorithm):
         self._scale = float(env.cfg.distance_scale)
         self.hidden = tuple(env.scenario.hidden_flags.get(tg, ()))
         self.others = [g.name for g in env.groups if g.mobile and g.name not in groups]
-        self.context = env.scenario.global_context if env.scenario.global_context in groups else None
+        ctx = env.scenario.global_context
+        self.context = ctx if cfg.global_context and ctx in groups else None
         self.shared = tg in env.scenario.shared_reward
         self.one_to_one = env.scenario.unique_targets and self.M > 1  # one UAV per target: the Hungarian gap
         self._fake = env.fake_tensordict()

@@ -46,3 +46,13 @@ def test_round_memory_trains(tmp_path):
     for _ in range(2):
         tr.run_round()
     assert tr.main.elite.mode == "round" and 0 < len(tr.main.elite) <= tr.cfg.trainer.num_envs
+
+
+@pytest.mark.parametrize("context", [True, False])
+def test_the_global_network_reads_the_speakers_slots_only_with_global_context(tmp_path, context):
+    tr = Trainer(cfg("scenario=communication", "scenario.n_agents=3", f"algo.global_context={context}"), tmp_path)
+    tr.run_round()
+    td = tr.env.reset()
+    obs = tr.main._inputs(td)[0]
+    td["speaker", "observation"] = td["speaker", "observation"] + 1.0  # other goal colours
+    assert (tr.main._inputs(td)[0] != obs).any() == context

@@ -301,3 +301,14 @@ def test_every_algorithm_learns_the_task_reward_with_the_arrival_term_by_default
         c = cfg(f"scenario={preset}", f"algo={algo}")
         assert c.scenario.name == scenario
         assert make_run_env(c, 1, 6).scenario.params["arrival_reward"] is arrival
+
+
+@pytest.mark.parametrize("scenario", ["deception", "communication"])
+@pytest.mark.parametrize("flight", ["paper", "collision_free"])
+def test_the_mpe_preset_differs_from_its_scenario_in_the_arrival_term_alone(scenario, flight):
+    from omegaconf import OmegaConf
+
+    a, b = (OmegaConf.to_container(cfg(f"scenario={s}", f"flight={flight}", tiny=False))
+            for s in (scenario, f"{scenario}_mpe"))
+    assert b["scenario"]["world"].pop("arrival_reward") is False
+    assert a == b

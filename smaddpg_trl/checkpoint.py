@@ -5,6 +5,9 @@ TensorDict is written as ``{"__tensordict__": {...}, "batch_size": [...]}`` and 
 ``{"__ndarray__": tensor}`` (`to_plain` / `from_plain`). Older checkpoints pickled those objects: a safe load refuses
 them and names the one-time conversion for trusted files, ``python -m smaddpg_trl.checkpoint migrate <run_dir or
 file.pt> [...]`` (each original kept as ``<file>.unsafe-orig``). Any other object is refused without being executed.
+
+``python -m smaddpg_trl.checkpoint export <run_dir> <dest_dir>`` writes what acting needs (`export_policy`): a
+directory that `evaluate` and `render` read as a run, a few hundred KB instead of the training state's MB.
 """
 
 from __future__ import annotations
@@ -156,10 +159,38 @@ def migrate(path: Path) -> str:
     return f"{path}: converted (original kept as {orig.name})"
 
 
+KEEP = ("name", "central", "global_net", "seen")  # an algorithm's acting state besides its learners' actors
+
+
+def export_policy(run_dir: Path, dest: Path, checkpoint: str = "last") -> Path:
+    """``dest/checkpoints/<checkpoint>.pt``: the run's config and each side's acting state (actors, policy averages;
+    SMADDPG's central parameters and global network), without critics, optimisers, memories or the replay."""
+    from .algos.base import ACTOR
+
+    state = load_checkpoint(Path(run_dir) / "checkpoints" / f"{checkpoint}.pt", "cpu")
+    sides = {}
+    for k, side in state["sides"].items():
+        learners = {g: {"loss": {n: v for n, v in lr["loss"].items() if n.startswith(ACTOR)},
+                        **({"policy_ema": lr["policy_ema"]} if "policy_ema" in lr else {})}
+                    for g, lr in side["learners"].items()}
+        sides[k] = {**{n: side[n] for n in KEEP if n in side}, "learners": learners}
+    out = Path(dest) / "checkpoints" / f"{checkpoint}.pt"
+    if out.exists():
+        raise ConfigError(f"{out} exists already: choose another destination (nothing is overwritten)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    keep = ("config", "episode", "frames", "obs_dims", "max_agents")
+    save_atomic({**{n: state[n] for n in keep}, "policy_only": True, "sides": sides}, out)
+    return out
+
+
 def main(argv: list[str]) -> int:
+    if len(argv) == 3 and argv[0] == "export":
+        print(export_policy(Path(argv[1]), Path(argv[2])))
+        return 0
     if len(argv) < 2 or argv[0] != "migrate":
         raise ConfigError(f"usage: {MIGRATE} <run_dir or file.pt> [...]  (once, on checkpoints you trust: "
-                          "it reads them the unsafe way)")
+                          "it reads them the unsafe way), or: python -m smaddpg_trl.checkpoint export <run_dir> "
+                          "<dest_dir>")
     files: list[Path] = []
     for a in map(Path, argv[1:]):
         if a.is_dir():

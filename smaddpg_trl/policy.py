@@ -131,6 +131,7 @@ class Policy:
         dims = {g.name: g.obs_dim for g in env.groups}
         if n <= M:
             check_compatible(state, env, algos)
+        if n <= M and not state.get("policy_only"):
             for k, a in algos.items():
                 a.load_state_dict(state["sides"][k])
         else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
@@ -162,7 +163,8 @@ class Policy:
                 other_algos, _, other_step = build_sides(mixed, env, total_steps=1)
                 algos["adversary_algo"] = other_algos["adversary_algo"]
                 assign_step["adversary_algo"] = other_step["adversary_algo"]
-            algos["adversary_algo"].load_state_dict(other["sides"]["adversary_algo"])
+            adv = algos["adversary_algo"]
+            (adv.load_policy if other.get("policy_only") else adv.load_state_dict)(other["sides"]["adversary_algo"])
             adv_from = f"{ocfg.adversary_algo.name} ({adversary})"
         return cls(env, algos, assign_step, cfg), n, adv_from
 

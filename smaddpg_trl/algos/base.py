@@ -86,6 +86,18 @@ def register(cls):
     return cls
 
 
+ACTOR = "actor_network_params"  # the loss state-dict entries acting reads
+
+
+def load_actor(lr: GroupLearner, stored: dict, ema: list | None = None) -> None:
+    """Load a learner's actor from a loss state dict that may hold nothing else (`checkpoint.export_policy`)."""
+    missing = [k for k in lr.loss.state_dict() if k.startswith(ACTOR) and k not in stored]
+    if missing:
+        raise ValueError(f"the checkpoint has no actor parameters {missing[0]!r}")
+    lr.loss.load_state_dict(stored, strict=False)
+    lr.load_ema(ema)
+
+
 def pad_slots(current: dict, stored: dict) -> dict:
     """``stored`` state-dict tensors with fewer agent slots (leading dim) than ``current``'s, padded from it."""
     out = {}
@@ -217,9 +229,12 @@ class GroupLearner:
     def load_state_dict(self, state: dict) -> None:
         for k in self.STATE:
             getattr(self, k).load_state_dict(state[k])
-        if self.ema is not None:  # a checkpoint without the average starts it from the loaded actor
-            src = state.get("policy_ema") or self.actor_params
-            torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src, self._ema)])
+        self.load_ema(state.get("policy_ema"))
+
+    def load_ema(self, src: list | None) -> None:
+        """The policy average from a checkpoint; without one stored, it starts from the loaded actor."""
+        if self.ema is not None:
+            torch._foreach_copy_(self._ema, [t.detach().to(e) for t, e in zip(src or self.actor_params, self._ema)])
 
 
 @dataclass
@@ -337,4 +352,4 @@ class Algorithm:
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):
                 raise ValueError(f"{self.name} has no central parameters to start agent slots beyond the trained "
                                  f"ones from (group {g!r}): evaluate it at n_agents <= the run's max_agents")
-        self.load_state_dict(state)
+            load_actor(lr, stored, state["learners"][g].get("policy_ema"))

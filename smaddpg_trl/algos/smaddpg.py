@@ -19,7 +19,7 @@ from tensordict import TensorDict, TensorDictBase
 from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_advantages, slot_weights
 from ..cli import Choice
 from ..modules import CentralSync, PointerSeq2Seq
-from .base import AlgoConfig, Algorithm, RoundInfo, pad_slots, register
+from .base import AlgoConfig, Algorithm, RoundInfo, load_actor, pad_slots, register
 
 Rank = Choice("Rank", "raw relative")
 Credit = Choice("Credit", "slot episode")
@@ -308,7 +308,8 @@ class SMADDPG(Algorithm):
         """The acting part at any scale (evaluate, render): slots beyond the trained ones start from θ_N."""
         trained = state["seen"].numel()
         for g, lr in self.learners.items():
-            lr.loss.load_state_dict(pad_slots(lr.loss.state_dict(), state["learners"][g]["loss"]))
+            stored = state["learners"][g]
+            load_actor(lr, pad_slots(lr.loss.state_dict(), stored["loss"]), stored.get("policy_ema"))
         for sync, c in zip(self.syncs, state["central"]):
             sync.central.update_(c)
             sync.spawn(torch.arange(self.M, device=self.device) >= trained)

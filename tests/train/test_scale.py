@@ -84,3 +84,21 @@ def test_evaluate_in_a_harder_world_than_the_run_trained_in(runs):
     assert ev.env.world.O == 8
     with pytest.raises(UserError, match="world: .*n_obstaclez"):
         Policy.load(runs["planning"], num_envs=2, seed=0, world={"n_obstaclez": 8})
+
+
+@pytest.mark.parametrize("name", ["deception", "ddpg", "communication"])
+def test_an_exported_policy_evaluates_as_its_run_does_from_a_fraction_of_the_bytes(runs, name, tmp_path):
+    from smaddpg_trl.checkpoint import export_policy
+    from smaddpg_trl.config import ConfigError
+
+    d = runs[name]
+    f = export_policy(d, tmp_path / "policy")
+    state = torch.load(f, weights_only=True)
+    assert state["policy_only"] and f.stat().st_size < (d / "checkpoints" / "last.pt").stat().st_size / 2
+    assert not any(k.startswith(("value_network", "target_")) for side in state["sides"].values()
+                   for lr in side["learners"].values() for k in lr["loss"])
+    a, b = (evaluate(x, episodes=16, num_envs=16, seed=3) for x in (d, tmp_path / "policy"))
+    a.pop("run_dir"), b.pop("run_dir")
+    assert a == b
+    with pytest.raises(ConfigError, match="exists already"):
+        export_policy(d, tmp_path / "policy")

@@ -6,7 +6,8 @@
 # were chosen on) and eval_heldout.json on $EVAL_SEED (4242), a seed no recipe was chosen on: the headline figure.
 # Full: SEEDS="0 1 2", the committed budgets, records in experiments/results/.
 # QUICK=1: seed 0, $QUICK_EPISODES episodes (640), 100 evaluation episodes, everything under outputs/quick/
-# (the committed records are left alone). Every run: one thread (two side by side fit 2 cores), no progress bar.
+# (the committed records are left alone). Each trained run's policy is exported to $POLICIES/<row>/seed<S>.
+# Every run: one thread (two side by side fit 2 cores), no progress bar.
 set -euo pipefail
 PY=${PY:-python}
 EVAL_SEED=${EVAL_SEED:-4242}
@@ -14,12 +15,14 @@ if [ "${QUICK:-0}" = 1 ]; then
   SEEDS=${SEEDS:-0}
   OUT=${OUT:-outputs/quick}
   RESULTS=${RESULTS:-outputs/quick/results}
+  POLICIES=${POLICIES:-outputs/quick/policies}
   BUDGET="trainer.episodes=${QUICK_EPISODES:-640} trainer.eval_episodes=100 trainer.checkpoint_every=320"
   EPISODES=100
 else
   SEEDS=${SEEDS:-0 1 2}
   OUT=${OUT:-outputs/experiments}
   RESULTS=${RESULTS:-experiments/results}
+  POLICIES=${POLICIES:-experiments/policies}
   BUDGET=""
   EPISODES=1000
 fi
@@ -30,6 +33,13 @@ record() {
   cp "$1"/.hydra/config.yaml "$2"/config.yaml
   cp "$1"/metrics.csv "$1"/eval*.json "$2"/
   echo "$(git rev-parse --short HEAD 2>/dev/null || echo unknown) $3" > "$2"/command.txt
+}
+
+# policy ROW SEED: the run's acting state (checkpoint export, ~1 MB) into $POLICIES/<row>/seed<S>, which evaluate
+# reads as a run: every table number re-derived without training
+policy() {
+  local d=$POLICIES/$1/seed$2
+  [ -f "$d/checkpoints/last.pt" ] || $PY -m smaddpg_trl.checkpoint export "$OUT/$1/seed$2" "$d" > /dev/null
 }
 
 # train ROW SEED overrides...   (ROW = <artefact>/<row>; QUICK=1 replaces a row's own trainer.episodes)
@@ -46,6 +56,7 @@ train() {
   [ -f "$d/eval_heldout.json" ] || $PY -m smaddpg_trl.evaluate run_dir="$d" episodes=$EPISODES seed="$EVAL_SEED" \
     out=eval_heldout.json | tail -n 1
   record "$d" "$RESULTS/$row/seed$s" "${args[*]} seed=$s $BUDGET"
+  policy "$row" "$s"
 }
 
 # evaluate ROW SEED NAME overrides...: evaluate a trained run into NAME (e.g. eval_n12.json) beside its eval.json

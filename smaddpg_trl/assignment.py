@@ -63,6 +63,13 @@ def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = No
     return total.cpu() / opt.clamp_min(1e-9)
 
 
+def straight_line(uav, uav_mask, lm, lm_mask, targets: torch.Tensor, radius: float) -> torch.Tensor:
+    """Mean over the active UAVs of the straight-line distance to their target's arrival radius, per env [B]."""
+    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
+    d = ((uav.double() - goal).norm(dim=-1) - radius).clamp_min(0.0) * uav_mask
+    return (d.sum(-1) / uav_mask.sum(-1).clamp_min(1)).cpu()
+
+
 def decision_layout(td, group: str):
     """(positions, mask of ``group``'s UAVs, landmark positions, landmark mask) of an env output."""
     return (td.get((group, "position")), td.get((group, "mask")), td.get(("landmarks", "position")),

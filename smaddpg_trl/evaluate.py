@@ -3,7 +3,8 @@
 Runs a trained run's greedy policies on fresh episodes and prints one JSON object, also written to
 ``<run_dir>/eval.json`` (or ``out=<name>.json``): each per-episode metric (`metrics.eval_columns`) with its 95%
 interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
-beside ``nearest_ratio`` and ``random_ratio``); where the task defines the right pick, its rate (``assign_acc``,
+beside ``nearest_ratio`` and ``random_ratio``) and the mean flown path (``path_length``, m) over its straight-line
+bound (``path_ratio``); where the task defines the right pick, its rate (``assign_acc``,
 ``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
 passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
 ``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. ``assign=random|nearest|hungarian|oracle``
@@ -183,7 +184,11 @@ def assignment_columns(ev, r: dict, gen) -> dict:
         layout = asg.decision_layout(td, sc.lead)
         opt = asg.optimal_distance(*layout)
         if first is not None and (sc.lead, "target") in first.keys(True):
-            out["assign_ratio"] = asg.ratio(*layout, first.get((sc.lead, "target")), optimum=opt)
+            targets = first.get((sc.lead, "target"))
+            out["assign_ratio"] = asg.ratio(*layout, targets, optimum=opt)
+            # the flown path over its bound: the straight line from the assign step to the arrival radius
+            bound = asg.straight_line(*layout, targets, ev.env.cfg.d_aim)
+            out["path_ratio"] = r["path_length"].cpu().double() / bound.clamp_min(1e-9)
         out["nearest_ratio"] = asg.ratio(*layout, asg.greedy_nearest(*layout), optimum=opt)
         out["random_ratio"] = asg.ratio(*layout, asg.random_assignment(layout[1], layout[3], gen), optimum=opt)
     for side, key in (("algo", "assign_acc"), ("adversary_algo", "adv_assign_acc")):

@@ -58,6 +58,7 @@ class RoundStats:
         self.collisions = torch.zeros(B, device=dev)
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
+        self.pos, self.path = td.get((lead, "position")), torch.zeros(B, device=dev)  # flown path, m a UAV
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
         self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
         self.losses: dict[str, torch.Tensor] = {}
@@ -77,6 +78,9 @@ class RoundStats:
         for k, v in self.safety.items():
             v += nxt.get(k).squeeze(-1)
         self.min_separation = torch.minimum(self.min_separation, nxt.get("min_separation").squeeze(-1))
+        pos = nxt.get((self.lead, "position"))
+        self.path += ((pos - self.pos).norm(dim=-1) * self.mask).sum(-1) / self.n_active
+        self.pos = pos
         for g in self.slot_task:
             self.slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
             self.slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
@@ -100,7 +104,7 @@ class RoundStats:
                # success with no real contact at any step (a single contact step spoils the episode)
                "collision_free": success * (self.collisions == 0).float(),
                "collision_free_agents": success * (self.safety["collisions_agents"] == 0).float(), **self.safety,
-               "min_separation": self.min_separation, "updates": self.updates,
+               "min_separation": self.min_separation, "path_length": self.path, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
         for k in self.info:  # the scenario's declared diagnostics, their final values
             out[k.name] = td.get(k.name).squeeze(-1)

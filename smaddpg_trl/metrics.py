@@ -30,7 +30,7 @@ def csv_columns(info_keys) -> list[str]:
 def eval_columns(info_keys) -> list[str]:
     """eval.json's per-episode metrics for a scenario's declared `InfoKey`s, in their order."""
     return ["success", *(k.name for k in info_keys if k.rate), "reward", "arrived", "collisions", *SAFETY_COLUMNS,
-            *(k.name for k in info_keys if not k.rate)]
+            *(k.name for k in info_keys if not k.rate), "path_length"]
 
 
 class MetricsWriter:

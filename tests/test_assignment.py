@@ -49,3 +49,12 @@ def test_greedy_nearest_takes_the_nearest_free_target_in_order():
     lm = torch.tensor([[[0.9, 0, 0], [10.0, 0, 0]]])
     m = torch.ones(1, 2, dtype=torch.bool)
     assert asg.greedy_nearest(uav, m, lm, m).tolist() == [[0, 1]]  # UAV 0 takes landmark 0 first
+
+
+def test_straight_line_is_the_mean_distance_to_each_targets_arrival_radius():
+    uav = torch.tensor([[[0.0, 0.0, 0.0], [30.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+    lm = torch.tensor([[[0.0, 40.0, 0.0], [30.0, 5.0, 0.0], [9.0, 9.0, 9.0]]])
+    mask = torch.tensor([[True, True, False]])
+    # UAV 0 → target 0: 40 m − 10 m; UAV 1 → target 1: 5 m, inside the radius (0); UAV 2 inactive
+    d = asg.straight_line(uav, mask, lm, torch.ones(1, 3, dtype=torch.bool), torch.tensor([[0, 1, 2]]), 10.0)
+    assert d.tolist() == pytest.approx([15.0])

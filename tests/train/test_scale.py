@@ -52,6 +52,7 @@ def test_a_run_trained_at_3_slots_evaluates_at_8(runs, scenario):
     assert torch.equal(targets.sort(-1).values, torch.arange(8).expand(8, 8))  # the global network assigns all 8
     out = evaluate(d, episodes=8, n_agents=8, num_envs=8)
     assert out["n_agents"] == 8 and 1.0 <= out["assign_ratio"] and "success_ci95" in out
+    assert out["path_length"] > 0 and out["path_ratio"] > 0
 
 
 def test_runs_without_central_parameters_or_with_a_growing_observation_are_refused(runs):

@@ -3,9 +3,9 @@
     python experiments/rewards.py [--episodes 256] [--n-agents 6]
 
 Each side flies straight at a landmark (or hovers), for every pairing of scripted behaviours, under three task
-rewards: MPE's (``safety_terms=False``, the default), MPE's with eq. 18's arrival term (``arrival_reward=True``) and
-with the paper's safety terms. Prints each side's mean undiscounted task return per episode (unscaled) and its success
-rate, and the floors: how often some cooperator / the adversary starts inside the goal's arrival radius.
+rewards: MPE's distance terms alone (``arrival_reward=False``, ``scenario=deception_mpe``), with eq. 18's arrival term
+(the default task reward) and MPE's with the paper's safety terms. Prints each side's mean undiscounted task return
+per episode (unscaled) and its success rate, and the floors: how often some cooperator / the adversary starts inside the goal's arrival radius.
 """
 
 from __future__ import annotations
@@ -73,7 +73,8 @@ def main():
     print(f"\ndeception N={a.n_agents}, {a.episodes} episodes per row, returns per episode (unscaled)\n")
     print("| task reward | cooperators | adversary | coop return | AG succ | adv return | ADV succ |")
     print("|---|---|---|---:|---:|---:|---:|")
-    labels = {"mpe": "MPE (default)", "arrival": "MPE + eq. 18's arrival term", "safety": "with safety terms"}
+    labels = {"mpe": "MPE, distance only (deception_mpe)", "arrival": "MPE + eq. 18's arrival term (default)",
+              "safety": "MPE with safety terms"}
     for reward, label in labels.items():
         for coop in ("goal", "cover", "hover"):
             for adv in ("goal", "follow", "random", "middle", "hover"):

@@ -5,7 +5,8 @@
 Each side flies straight at a landmark (or hovers), for every pairing of scripted behaviours, under three task
 rewards: MPE's distance terms alone (``arrival_reward=False``, ``scenario=deception_mpe``), with eq. 18's arrival term
 (the default task reward) and MPE's with the paper's safety terms. Prints each side's mean undiscounted task return
-per episode (unscaled) and its success rate, and the floors: how often some cooperator / the adversary starts inside the goal's arrival radius.
+per episode (unscaled) and its success rate, and the floors: how often some cooperator / the adversary starts
+inside the goal's arrival radius.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
 #   read from the speaker's slots (communication: assign=oracle, a centralised planner told the goals).
 # - Training: no central sync (algo.central_tau=0), no elite memory (algo.memory=round: eq. 10 on the latest round
 #   alone), one shared local network (algo.share_params=true); communication without the speaker's slots in the
-#   global network's input (algo.global_context=false).
+#   global network's input is fig10.sh's n6_smaddpg_no_context.
 # Every file on the held-out evaluation seed ($EVAL_SEED). Trains the SMADDPG rows of table3/planning/fig10 first
 # where those entries have not.
 #   bash experiments/ablations.sh       (QUICK=1: seed 0, a short budget, under outputs/quick/)
@@ -25,6 +25,5 @@ for s in $SEEDS; do
   train ablations/deception_n6_no_sync $s $dec algo.central_tau=0
   train ablations/deception_n6_no_memory $s $dec algo.memory=round
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
-  train ablations/communication_n6_no_context $s scenario=communication algo=smaddpg algo.global_context=false
 done
 $PY experiments/table.py "$RESULTS/ablations"

@@ -1,13 +1,22 @@
 #!/usr/bin/env bash
-# Paper Fig. 10, cooperative communication at N = 6: SMADDPG, DDPG, and MADDPG and DDPG with one speaker slot per
-# listener; MADDPG in MPE's setting (N = 1: one speaker, one listener).
+# Paper Fig. 10, cooperative communication at N = 6, on the default task reward for every algorithm:
+# - SMADDPG as the paper has it (its global network reads the speaker's goal slots) and without them
+#   (algo.global_context=false);
+# - a centralised planner given the same information: the right goals read from the speaker's slots, flown by
+#   SMADDPG's trained flight controllers (evaluate assign=oracle);
+# - MADDPG and DDPG as published (the listeners get the message only), with one speaker and with one speaker slot
+#   per listener (+scenario.world.speaker_per_listener=true: the same information, credit per channel);
+# - MADDPG in MPE's setting (N = 1: one speaker, one listener).
 #   bash experiments/fig10.sh           (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
   train fig10/n6_smaddpg $s scenario=communication algo=smaddpg
-  train fig10/n6_ddpg $s scenario=communication algo=ddpg
-  train fig10/n6_maddpg_per_listener $s scenario=communication algo=maddpg +scenario.world.speaker_per_listener=true
-  train fig10/n6_ddpg_per_listener $s scenario=communication algo=ddpg +scenario.world.speaker_per_listener=true
+  evaluate fig10/n6_smaddpg $s eval_assign_oracle.json assign=oracle seed=$EVAL_SEED
+  train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
+  for a in maddpg ddpg; do
+    train fig10/n6_$a $s scenario=communication algo=$a
+    train fig10/n6_${a}_per_listener $s scenario=communication algo=$a +scenario.world.speaker_per_listener=true
+  done
   train fig10/n1_maddpg $s scenario=communication scenario.n_agents=1 algo=maddpg
 done
 $PY experiments/table.py "$RESULTS/fig10"

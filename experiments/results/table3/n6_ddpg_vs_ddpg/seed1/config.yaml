@@ -21,6 +21,9 @@ algo:
   buffer_size: 200000
   max_grad_norm: null
   share_params: true
+  backend: auto
+  set_attention: false
+  policy_ema: null
 adversary_algo:
   name: ddpg
   lr: 0.001
@@ -35,6 +38,9 @@ adversary_algo:
   buffer_size: 200000
   max_grad_norm: null
   share_params: true
+  backend: auto
+  set_attention: false
+  policy_ema: null
 schedule:
   name: fixed
   phases: []
@@ -53,6 +59,22 @@ trainer:
   eval_episodes: 1000
   checkpoint_buffer: true
   progress: false
-  compile_env: false
+  compile_env: null
   threads: 1
+flight:
+  teacher: none
+  teacher_label: greedy
+  teacher_envs: 0.5
+  teacher_margin: 1.0
+  teacher_horizon: 10.0
+  intervention_cost: 0.0
+  near_miss_priority: 1.0
+  algo:
+    teacher_weight: 0.0
+    teacher_interventions_only: false
+    teacher_intervention_weight: 1.0
+  adversary_algo:
+    teacher_weight: 0.0
+    teacher_interventions_only: false
+    teacher_intervention_weight: 1.0
 out_dir: null

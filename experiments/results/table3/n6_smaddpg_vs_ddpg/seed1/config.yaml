@@ -21,6 +21,9 @@ algo:
   buffer_size: 200000
   max_grad_norm: null
   share_params: false
+  backend: auto
+  set_attention: false
+  policy_ema: null
   central_tau: null
   global_lr: 0.001
   global_hidden: 64
@@ -32,6 +35,7 @@ algo:
   start_group: 8
   credit: slot
   memory: recent
+  global_loss: mle
   assign_step: null
 adversary_algo:
   name: ddpg
@@ -47,6 +51,9 @@ adversary_algo:
   buffer_size: 200000
   max_grad_norm: null
   share_params: true
+  backend: auto
+  set_attention: false
+  policy_ema: null
 schedule:
   name: fixed
   phases: []
@@ -65,6 +72,22 @@ trainer:
   eval_episodes: 1000
   checkpoint_buffer: true
   progress: false
-  compile_env: false
+  compile_env: null
   threads: 1
+flight:
+  teacher: none
+  teacher_label: greedy
+  teacher_envs: 0.5
+  teacher_margin: 1.0
+  teacher_horizon: 10.0
+  intervention_cost: 0.0
+  near_miss_priority: 1.0
+  algo:
+    teacher_weight: 0.0
+    teacher_interventions_only: false
+    teacher_intervention_weight: 1.0
+  adversary_algo:
+    teacher_weight: 0.0
+    teacher_interventions_only: false
+    teacher_intervention_weight: 1.0
 out_dir: null

@@ -1,5 +1,0 @@
-- seed=0
-- algo=ddpg
-- scenario=deception
-- trainer.threads=1
-- trainer.progress=False

@@ -1,5 +1,0 @@
-- seed=2
-- algo=smaddpg
-- scenario=deception
-- trainer.threads=1
-- trainer.progress=False

@@ -3,8 +3,8 @@
 Runs a trained run's greedy policies on fresh episodes and prints one JSON object, also written to
 ``<run_dir>/eval.json`` (or ``out=<name>.json``): each per-episode metric (`metrics.eval_columns`) with its 95%
 interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
-beside ``nearest_ratio`` and ``random_ratio``) and the mean flown path (``path_length``, m) over its straight-line
-bound (``path_ratio``); where the task defines the right pick, its rate (``assign_acc``,
+beside ``nearest_ratio`` and ``random_ratio``) and the mean path flown until arrival (``path_length``, m) over its
+straight-line bound (``path_ratio``); where the task defines the right pick, its rate (``assign_acc``,
 ``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
 passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
 ``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. ``assign=random|nearest|hungarian|oracle``

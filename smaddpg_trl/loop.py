@@ -58,7 +58,9 @@ class RoundStats:
         self.collisions = torch.zeros(B, device=dev)
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
-        self.pos, self.path = td.get((lead, "position")), torch.zeros(B, device=dev)  # flown path, m a UAV
+        # flown path until arrival, m a UAV (`evaluate`'s path_ratio)
+        self.pos, self.path = td.get((lead, "position")), torch.zeros(B, device=dev)
+        self.flying = self.mask * (1.0 - td.get((lead, "arrived")).float())
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
         self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
         self.losses: dict[str, torch.Tensor] = {}
@@ -79,8 +81,8 @@ class RoundStats:
             v += nxt.get(k).squeeze(-1)
         self.min_separation = torch.minimum(self.min_separation, nxt.get("min_separation").squeeze(-1))
         pos = nxt.get((self.lead, "position"))
-        self.path += ((pos - self.pos).norm(dim=-1) * self.mask).sum(-1) / self.n_active
-        self.pos = pos
+        self.path += ((pos - self.pos).norm(dim=-1) * self.flying).sum(-1) / self.n_active
+        self.pos, self.flying = pos, self.flying * (1.0 - nxt.get((self.lead, "arrived")).float())
         for g in self.slot_task:
             self.slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
             self.slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)

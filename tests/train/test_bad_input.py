@@ -42,7 +42,7 @@ CASES = [
     (["algo=ddpg"], "it was trained with algo=smaddpg, this run has algo=ddpg"),
     (["algo.credit=agent"], "algo.credit must be one of slot, episode; got 'agent'"),
     (["algo.global_loss=ppo"], "algo.global_loss must be one of mle, reinforce; got 'ppo'"),
-    (["algo.memory=newest"], "algo.memory must be one of best, recent; got 'newest'"),
+    (["algo.memory=newest"], "algo.memory must be one of best, recent, round; got 'newest'"),
     (["algo.rank=nope"], "algo.rank must be one of raw, relative; got 'nope'"),
     (["algo.rank=raw,nope"], "algo.rank must be one of raw, relative; got 'nope'"),
     (["algo=smaddpg", "algo.rank=no.pe"], "Invalid value 'no.pe', expected one of [raw, relative]"),  # the schema's own

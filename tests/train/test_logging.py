@@ -81,9 +81,10 @@ def test_the_scenarios_declarations_give_todays_metrics_csv_and_eval_json_column
         assert csv_columns(SCENARIOS[name].info_keys) == [*head, "arrived", "goal_dist", "collisions", *SAFETY]
     tail = ["reward", "arrived", "collisions", *SAFETY]
     assert eval_columns(SCENARIOS["deception"].info_keys) == ["success", "adv_success", *tail, "goal_dist",
-                                                              "adv_goal_dist"]
-    assert eval_columns(SCENARIOS["communication"].info_keys) == ["success", *tail, "goal_dist", "goal_nearest"]
-    assert eval_columns(SCENARIOS["planning"].info_keys) == ["success", *tail, "goal_dist"]
+                                                              "adv_goal_dist", "path_length"]
+    assert eval_columns(SCENARIOS["communication"].info_keys) == ["success", *tail, "goal_dist", "goal_nearest",
+                                                                  "path_length"]
+    assert eval_columns(SCENARIOS["planning"].info_keys) == ["success", *tail, "goal_dist", "path_length"]
 
 
 def test_one_contact_step_makes_an_episode_not_collision_free():

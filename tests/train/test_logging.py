@@ -97,14 +97,21 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
 
     B, n = 3, 2
     mask = torch.ones(B, n, dtype=torch.bool)
-    td = TensorDict({"agents": {"mask": mask}}, batch_size=[B])
+    still = torch.zeros(B, n, dtype=torch.bool)
+    td = TensorDict({"agents": {"mask": mask, "position": torch.zeros(B, n, 3), "arrived": still}}, batch_size=[B])
     stats = RoundStats(td, set(), "agents")
     zero = torch.zeros(B, 1)
     for t in range(4):
         hit = torch.zeros(B, 1)
         if t == 2:
             hit[1] = 2.0  # env 1: two UAVs touch at one step of four
-        nxt = TensorDict({"agents": {"reward": torch.zeros(B, n, 1)}, "collisions": hit, "collisions_uav": hit,
+        # every UAV flies 3 m a step along x; UAV 1 of env 0 arrives after step 1 (then hovers, 3 m more)
+        arrived = still.clone()
+        arrived[0, 1] = t >= 1
+        pos = torch.zeros(B, n, 3)
+        pos[..., 0] = 3.0 * (t + 1)
+        nxt = TensorDict({"agents": {"reward": torch.zeros(B, n, 1), "position": pos, "arrived": arrived},
+                          "collisions": hit, "collisions_uav": hit,
                           "collisions_obstacle": zero, "pseudo_collisions": torch.full((B, 1), 1.0),
                           "collisions_agents": hit,
                           "min_separation": torch.tensor([[5.0 + t], [-0.5 if t == 2 else 3.0], [7.0]])},
@@ -118,3 +125,5 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
     assert out["collisions"].tolist() == [0.0, 2.0, 0.0] and out["collisions_uav"].tolist() == [0.0, 2.0, 0.0]
     assert out["pseudo_collisions"].tolist() == [4.0, 4.0, 4.0]
     assert out["min_separation"].tolist() == [5.0, -0.5, 7.0]
+    # the path flown until arrival, mean over the UAVs: env 0 (12 + 6) / 2 m, the others 12 m
+    assert out["path_length"].tolist() == [9.0, 12.0, 12.0]

@@ -55,18 +55,22 @@ def random_assignment(uav_mask: torch.Tensor, lm_mask: torch.Tensor, generator: 
     return perm[:, :M] if M <= L else torch.cat([perm, perm[:, : M - L]], 1)
 
 
+def target_distance(uav: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """|uav_i − lm[targets_i]| per UAV [B, M] (float64); uav [B, M, 3], lm [B, L, 3], targets [B, M]."""
+    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
+    return (uav.double() - goal).norm(dim=-1)
+
+
 def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = None) -> torch.Tensor:
     """Σ over active UAVs of |uav_i − lm[targets_i]| over the Hungarian optimum, per env [B] (1 = optimal)."""
     opt = optimal_distance(uav, uav_mask, lm, lm_mask) if optimum is None else optimum
-    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
-    total = ((uav.double() - goal).norm(dim=-1) * uav_mask.double()).sum(-1)
+    total = (target_distance(uav, lm, targets) * uav_mask.double()).sum(-1)
     return total.cpu() / opt.clamp_min(1e-9)
 
 
 def straight_line(uav, uav_mask, lm, lm_mask, targets: torch.Tensor, radius: float) -> torch.Tensor:
     """Mean over the active UAVs of the straight-line distance to their target's arrival radius, per env [B]."""
-    goal = torch.gather(lm.double(), 1, targets.clamp_min(0).unsqueeze(-1).expand(*targets.shape, 3))
-    d = ((uav.double() - goal).norm(dim=-1) - radius).clamp_min(0.0) * uav_mask
+    d = (target_distance(uav, lm, targets) - radius).clamp_min(0.0) * uav_mask
     return (d.sum(-1) / uav_mask.sum(-1).clamp_min(1)).cpu()
 
 

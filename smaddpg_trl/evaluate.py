@@ -68,11 +68,12 @@ def set_assignment(policy, method: str, seed: int) -> None:
             return sc.true_targets(td, g)
         if method == "hungarian":
             return asg.hungarian(uav, mask, lm, lm_mask)[0]
-        if sc.unique_targets:
-            pick = asg.greedy_nearest if method == "nearest" else None
-            return (pick(uav, mask, lm, lm_mask) if pick else asg.random_assignment(mask, lm_mask, gen)).to(uav.device)
-        if method == "nearest":
+        if method == "nearest" and sc.unique_targets:
+            return asg.greedy_nearest(uav, mask, lm, lm_mask)
+        if method == "nearest":  # targets may repeat: each UAV's nearest active one
             return torch.cdist(uav, lm).masked_fill(~lm_mask.unsqueeze(1), float("inf")).argmin(-1)
+        if sc.unique_targets:
+            return asg.random_assignment(mask, lm_mask, gen).to(uav.device)
         return torch.multinomial(lm_mask.cpu().float(), mask.shape[1], replacement=True, generator=gen).to(uav.device)
 
     side.choose_targets = choose

@@ -46,9 +46,10 @@ class Learner(Protocol):
 
 class RoundStats:
     """One round's bookkeeping: per env the team's return and safety record, per target-group slot the task and
-    flight returns (SMADDPG's R^seq), the averaged local losses, the time per section."""
+    flight returns (SMADDPG's R^seq), the averaged local losses, the time per section; with ``path``, the path
+    flown until arrival (evaluation's; training reads none of it, so its steps skip it)."""
 
-    def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str, info: tuple = ()):
+    def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str, info: tuple = (), path: bool = True):
         dev = td.device
         self.lead, self.info = lead, info  # the scenario's lead group and declared info keys
         self.mask = td.get((lead, "mask")).float()
@@ -58,9 +59,9 @@ class RoundStats:
         self.collisions = torch.zeros(B, device=dev)
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
-        # flown path until arrival, m a UAV (`evaluate`'s path_ratio)
-        self.pos, self.path = td.get((lead, "position")), torch.zeros(B, device=dev)
-        self.flying = self.mask * (1.0 - td.get((lead, "arrived")).float())
+        self.pos = td.get((lead, "position")) if path else None  # the path flown until arrival, m a UAV
+        self.path = torch.zeros(B, device=dev)
+        self.flying = self.mask * (1.0 - td.get((lead, "arrived")).float()) if path else None
         self.slot_task = {g: torch.zeros(td.get((g, "mask")).shape, device=dev) for g in target_groups}
         self.slot_flight = {g: torch.zeros_like(v) for g, v in self.slot_task.items()}
         self.losses: dict[str, torch.Tensor] = {}
@@ -80,9 +81,10 @@ class RoundStats:
         for k, v in self.safety.items():
             v += nxt.get(k).squeeze(-1)
         self.min_separation = torch.minimum(self.min_separation, nxt.get("min_separation").squeeze(-1))
-        pos = nxt.get((self.lead, "position"))
-        self.path += ((pos - self.pos).norm(dim=-1) * self.flying).sum(-1) / self.n_active
-        self.pos, self.flying = pos, self.flying * (1.0 - nxt.get((self.lead, "arrived")).float())
+        if self.pos is not None:
+            pos = nxt.get((self.lead, "position"))
+            self.path += ((pos - self.pos).norm(dim=-1) * self.flying).sum(-1) / self.n_active
+            self.pos, self.flying = pos, self.flying * (1.0 - nxt.get((self.lead, "arrived")).float())
         for g in self.slot_task:
             self.slot_task[g] += nxt.get((g, "reward")).squeeze(-1)
             self.slot_flight[g] += nxt.get((g, "flight_reward")).squeeze(-1)
@@ -106,10 +108,12 @@ class RoundStats:
                # success with no real contact at any step (a single contact step spoils the episode)
                "collision_free": success * (self.collisions == 0).float(),
                "collision_free_agents": success * (self.safety["collisions_agents"] == 0).float(), **self.safety,
-               "min_separation": self.min_separation, "path_length": self.path, "updates": self.updates,
+               "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
         for k in self.info:  # the scenario's declared diagnostics, their final values
             out[k.name] = td.get(k.name).squeeze(-1)
+        if self.pos is not None:
+            out["path_length"] = self.path
         out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)
         return out
 
@@ -126,7 +130,7 @@ def run_round(env, policy, n_agents: torch.Tensor, *, explore: bool, learner: Le
     start = td
     for a in policy.algos.values():
         a.begin_round(td)  # UAVs that appear start from the central parameters θ_N (SPEC §3)
-    stats = RoundStats(td, policy.target_groups, env.scenario.lead, env.scenario.info_keys)
+    stats = RoundStats(td, policy.target_groups, env.scenario.lead, env.scenario.info_keys, path=learner is None)
     targets: dict = {}
     decisions: dict[str, TensorDictBase] = {}
     stats.lap("env")  # the reset and the start-state copies

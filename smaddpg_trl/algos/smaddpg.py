@@ -125,8 +125,8 @@ class SMADDPG(Algorithm):
         if not 0.0 <= tau <= 1.0:
             raise ValueError(f"algo.central_tau must be in [0, 1] (0: no central sync, the ablation), got {tau!r}")
         # nothing to sync: one network shared by the slots (a set group's, or share_params=true), or tau = 0
-        shared = specs[tg].sets or cfg.share_params or tau == 0.0
-        params = () if shared else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
+        unsynced = specs[tg].sets or cfg.share_params or tau == 0.0
+        params = () if unsynced else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
         self.syncs = [CentralSync(p, tau) for p in params]
         self.local.central = self.syncs  # eqs. 8-9 after every local update
         self.M = specs[tg].size

@@ -1,22 +1,25 @@
 #!/usr/bin/env bash
-# Collision-free flight: SMADDPG trained with flight=collision_free (planning and deception seeds 0-2, communication
-# seeds 0-4) beside the same scenarios on the paper's recipe (flight=paper), the policy alone at evaluation; the
-# seed-0 planning and deception runs also at N = 12 and with moving targets + 8 obstacles; and the classical
+# Collision-free flight: the flight-layer recipe flight=collision_free offered to every algorithm (SMADDPG, MADDPG
+# and DDPG in planning and deception, seeds 0-2; SMADDPG in communication, seeds 0-4) beside the same scenarios on
+# the paper's recipe (flight=paper), the policy alone at evaluation; the seed-0 SMADDPG planning and deception runs
+# also at N = 12 and with moving targets + 8 obstacles; and the classical
 # baseline (Hungarian assignment + RVO at 1, 5 and 8 m margins, or short-range repulsion) in every world.
 # Then the tables, and communication's paired comparison with the paper's recipe (seeds 0-4 and 0-2).
 #   bash experiments/collision_free.sh  (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 COMM_SEEDS=${COMM_SEEDS:-$([ "${QUICK:-0}" = 1 ] && echo "0 1" || echo "0 1 2 3 4")}
 for s in $SEEDS; do
-  train collision_free/planning_n6 $s scenario=planning algo=smaddpg flight=collision_free
-  train collision_free/deception_n6 $s scenario=deception algo=smaddpg adversary_algo=ddpg flight=collision_free
+  for a in smaddpg maddpg ddpg; do
+    train collision_free/planning_n6_$a $s scenario=planning algo=$a flight=collision_free
+    train collision_free/deception_n6_$a $s scenario=deception algo=$a adversary_algo=ddpg flight=collision_free
+  done
 done
 train collision_free/planning_n6_paper 0 scenario=planning algo=smaddpg
 for s in $COMM_SEEDS; do
   train collision_free/communication_n6 $s scenario=communication algo=smaddpg flight=collision_free
   train collision_free/communication_n6_paper $s scenario=communication algo=smaddpg
 done
-for row in planning_n6 deception_n6; do
+for row in planning_n6_smaddpg deception_n6_smaddpg; do
   evaluate collision_free/$row 0 eval_n12.json n_agents=12
   evaluate collision_free/$row 0 eval_moving8.json world=n_obstacles=8,moving_targets=true
 done

@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # Paper Fig. 11, cooperative communication with N alternating 6, 12, 6, ... every 300 episodes (schedule=alternate_6_12):
-# one SMADDPG network for both scales, evaluated at N = 12 (eval.json) and N = 6 (eval_n6.json).
+# SMADDPG, MADDPG and DDPG on the default task reward, one network set for both scales each, evaluated at N = 12
+# (eval.json, eval_heldout.json) and N = 6 (eval_n6_heldout.json). The curves mark the switches
+# (python -m smaddpg_trl.aggregate <row dir>).
 #   bash experiments/fig11.sh           (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
-  train fig11/alternate_6_12_smaddpg $s scenario=communication schedule=alternate_6_12 algo=smaddpg
-  evaluate fig11/alternate_6_12_smaddpg $s eval_n6.json n_agents=6
+  for a in smaddpg maddpg ddpg; do
+    train fig11/alternate_6_12_$a $s scenario=communication schedule=alternate_6_12 algo=$a
+    evaluate fig11/alternate_6_12_$a $s eval_n6_heldout.json n_agents=6 seed=$EVAL_SEED
+  done
 done
 $PY experiments/table.py "$RESULTS/fig11"

@@ -5,7 +5,7 @@ grouped by their overrides without ``seed`` (a configuration). Per configuration
 interval (Student's t; a rate's bounds clipped to [0, 1]) of each run's greedy evaluation (``eval.json``) when
 every run has one, else of the mean of its last ``tail`` of ``metrics.csv`` rows (the table says which).
 Writes ``aggregate.md`` (also printed), ``aggregate.csv`` and ``aggregate.png`` (success against episodes, the
-seeds' range shaded) into ``out`` (default: ``multirun_dir``).
+seeds' range shaded, a scale schedule's switches marked) into ``out`` (default: ``multirun_dir``).
 """
 
 from __future__ import annotations
@@ -116,6 +116,12 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
                                 "d.o.f.): ± half-width, for rates [low, high] clipped to [0, 100] %\n")
 
 
+def switches(metrics: dict[str, list[float]]) -> list[tuple[float, float]]:
+    """(episode, new N) of each row of a run's metrics where ``n_agents`` changed."""
+    ns, es = metrics.get("n_agents", []), metrics.get("episode", [])
+    return [(e, n1) for e, n0, n1 in zip(es[1:], ns, ns[1:]) if n1 != n0]
+
+
 def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
     import numpy as np
     from matplotlib.figure import Figure
@@ -135,6 +141,9 @@ def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
     if not ax.lines:
         return None
+    for e, n in switches(next(iter(groups.values()))[0].metrics):  # a scale schedule: each switch, its new N
+        ax.axvline(e, color="0.5", lw=0.6, ls=":")
+        ax.text(e, 1.0, f"N={n:g}", transform=ax.get_xaxis_transform(), fontsize=6, va="bottom")
     ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")

@@ -128,6 +128,15 @@ def test_the_sweep_table_reads_the_scenarios_declared_rates():
     assert lines[2] == "| `algo=ddpg` | 0 1 | 50.0 [40.0, 60.0] | 25.0 [15.0, 35.0] | -1.00 ± 0.10 | eval.json |"
 
 
+def test_the_curves_mark_a_scale_schedules_switches():
+    from smaddpg_trl.aggregate import switches
+
+    rows = {"episode": [64, 128, 192, 256, 320, 384], "n_agents": [6, 6, 12, 12, 6, 6]}
+    assert switches(rows) == [(192, 12), (320, 6)]
+    assert switches({"episode": [64, 128], "n_agents": [6, 6]}) == []
+    assert switches({"episode": [64, 128]}) == []
+
+
 def test_mean_ci_is_students_t():
     m, h = mean_ci([0.8, 0.9, 1.0])
     assert math.isclose(m, 0.9) and math.isclose(h, 4.302652729911275 * 0.1 / math.sqrt(3))

@@ -31,6 +31,26 @@ def test_planning_goal_step_and_arrival_terms():
     assert torch.equal(out["agents", "flight_reward"], out["agents", "reward"])
 
 
+def test_planning_coverage_reward_is_mpe_cooperative_navigation_on_eq20_terms():
+    """``coverage_reward``: every UAV gets the team's mean over targets of −d(target, closest UAV)/100 (+30 while
+    covered), plus its own safety terms; both UAVs crowd target 0 here, so target 1's distance is UAV 1's."""
+    env = planning_env(coverage_reward=True)
+    env.reset()
+    # UAV 0 on target 0 (4 m), UAV 1 30 m from target 0 and 60 m from target 1: 34 m apart, no safety term but r_s
+    out = place(env, agents=T([[[0.0, 0.0, 150.0], [30.0, -16.0, 150.0]]]),
+                landmarks=T([[[4.0, 0.0, 150.0], [90.0, -16.0, 150.0]]]), obstacles=far_obstacles(env))
+    team = ((-4 / 100 + 30) + (-60 / 100)) / 2
+    assert out["agents", "reward"][0, :, 0].tolist() == pytest.approx([team - 0.1, team - 0.1], abs=1e-4)
+    assert out["success"].item() == pytest.approx(0.5)
+    # the flight reward (SMADDPG's local critics) is still eq. 20 toward each UAV's own target
+    d1 = (26.0**2 + 16.0**2) ** 0.5  # UAV 1's nearest target is target 0
+    assert out["agents", "flight_reward"][0, :, 0].tolist() == pytest.approx([-4 / 100 + 30 - 0.1, -d1 / 100 - 0.1],
+                                                                            abs=1e-4)
+    assert env.scenario.shared_reward == ("agents",) and planning_env().scenario.shared_reward == ()
+    with pytest.raises(ValueError, match="coverage_reward must be true or false"):
+        planning_env(coverage_reward="yes")
+
+
 def test_planning_pseudo_and_real_collisions_between_uavs():
     env = planning_env()
     env.reset()

@@ -3,7 +3,9 @@
 # distance over the Hungarian optimum (assign_ratio, beside the nearest-free rule and a random permutation on the
 # same layouts) and the flown path over its straight-line bound (path_ratio). Beside the learners: the classical
 # pipeline (Hungarian + RVO, scripted) and the hybrid (Hungarian + SMADDPG's learned flight, evaluate
-# assign=hungarian). Every file on the held-out evaluation seed too.
+# assign=hungarian). Every file on the held-out evaluation seed too. Then the same on MPE's cooperative-navigation
+# task reward (scenario=planning_spread, its own table): eq. 20 toward the nearest target asks DDPG and MADDPG, which
+# have no assignment, to crowd the nearest targets; the team's coverage reward asks every target to be covered.
 #   bash experiments/planning.sh        (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
@@ -11,7 +13,12 @@ for s in $SEEDS; do
     train planning/n6_$a $s scenario=planning algo=$a
   done
   evaluate planning/n6_smaddpg $s eval_hybrid_hungarian_heldout.json assign=hungarian seed=$EVAL_SEED
+  for a in smaddpg maddpg ddpg; do
+    train planning_spread/n6_$a $s scenario=planning_spread algo=$a
+  done
+  evaluate planning_spread/n6_smaddpg $s eval_hybrid_hungarian_heldout.json assign=hungarian seed=$EVAL_SEED
 done
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/table.py "$RESULTS/planning"
+$PY experiments/table.py "$RESULTS/planning_spread"

@@ -4,8 +4,9 @@
 # same layouts) and the flown path over its straight-line bound (path_ratio). Beside the learners: the classical
 # pipeline (Hungarian + RVO, scripted) and the hybrid (Hungarian + SMADDPG's learned flight, evaluate
 # assign=hungarian). Every file on the held-out evaluation seed too. Then the same on MPE's cooperative-navigation
-# task reward (scenario=planning_spread, its own table): eq. 20 toward the nearest target asks DDPG and MADDPG, which
-# have no assignment, to crowd the nearest targets; the team's coverage reward asks every target to be covered.
+# task reward (scenario=planning_spread, its own table): eq. 20 toward the nearest target pays DDPG and MADDPG, which
+# have no assignment, most for covering too, but flying at the nearest target is a local optimum; the team's coverage
+# reward pays coverage directly.
 #   bash experiments/planning.sh        (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do

@@ -1,4 +1,4 @@
-"""What deception's reward makes optimal, with scripted policies (Table 3's reading aid).
+"""What deception's and planning's rewards make optimal, with scripted policies (the tables' reading aid).
 
     python experiments/rewards.py [--episodes 256] [--n-agents 6]
 
@@ -6,7 +6,10 @@ Each side flies straight at a landmark (or hovers), for every pairing of scripte
 rewards: MPE's distance terms alone (``arrival_reward=False``, ``scenario=deception_mpe``), with eq. 18's arrival term
 (the default task reward) and MPE's with the paper's safety terms. Prints each side's mean undiscounted task return
 per episode (unscaled) and its success rate, and the floors: how often some cooperator / the adversary starts
-inside the goal's arrival radius.
+inside the goal's arrival radius. Planning: every UAV flies at its nearest target (what a learner without an
+assignment is paid for by eq. 20 toward the nearest target, the default) or at its Hungarian target, under both
+planning rewards (eq. 20 per UAV, and ``coverage_reward``: ``scenario=planning_spread``), with the mean per-UAV return
+and the share of targets covered at the end.
 """
 
 from __future__ import annotations
@@ -55,6 +58,21 @@ def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
     return ret_c.mean().item(), td["success"].mean().item(), ret_a.mean().item(), td["adv_success"].mean().item()
 
 
+def planning(goals: str, coverage: bool, episodes: int, n: int, seed: int = 0):
+    env = make_env("planning", num_envs=episodes, n_agents=n, max_agents=n, seed=seed, coverage_reward=coverage)
+    td = env.reset()
+    lm, p = td["landmarks", "position"], td["agents", "position"]
+    near = (p.unsqueeze(2) - lm.unsqueeze(1)).norm(dim=-1).argmin(-1)  # [B, N]: each UAV's nearest target at reset
+    pick = near if goals == "nearest" else ScriptedPolicy(env).assign(td)
+    target = torch.gather(lm, 1, pick.unsqueeze(-1).expand(-1, -1, 3))
+    ret = torch.zeros(episodes)
+    for _ in range(env.cfg.max_steps):
+        a = straight_at(td["agents", "position"], target)
+        td = env.step(td.update(TensorDict({("agents", "action"): a}, batch_size=[episodes])))["next"]
+        ret += td["agents", "reward"][:, :, 0].mean(1)
+    return ret.mean().item(), td["success"].mean().item()
+
+
 def floors(n: int, episodes: int = 20000):
     """The chance that some cooperator / the adversary *starts* within the arrival radius of the goal."""
     env = make_env("deception", num_envs=episodes, n_agents=n, max_agents=n, seed=1)
@@ -81,6 +99,14 @@ def main():
             for adv in ("goal", "follow", "random", "middle", "hover"):
                 rc, sc, ra, sa = run(coop, adv, reward, a.episodes, a.n_agents)
                 print(f"| {label} | {coop} | {adv} | {rc:.1f} | {100 * sc:.1f}% | {ra:.1f} | {100 * sa:.1f}% |")
+    print(f"\nplanning N={a.n_agents}, {a.episodes} episodes per row, mean per-UAV return per episode (unscaled)\n")
+    print("| task reward | every UAV flies at | return | targets covered |")
+    print("|---|---|---:|---:|")
+    for coverage, label in ((False, "eq. 20 per UAV, toward its nearest target (default)"),
+                            (True, "coverage_reward (planning_spread)")):
+        for goals in ("nearest", "hungarian"):
+            r, sc = planning(goals, coverage, a.episodes, a.n_agents)
+            print(f"| {label} | its {goals} target | {r:.1f} | {100 * sc:.1f}% |")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,9 @@ at the episode's last step; collisions are counted every step.
 ``coverage_reward`` (default false; ``scenario=planning_spread``): the task reward of MPE's cooperative navigation
 (``simple_spread``, Lowe et al.) on eq. 20's terms instead, the same for every algorithm: one team number, the mean over
 targets of −d(target, its closest UAV) / distance_scale + r_a while some UAV is inside its arrival radius, plus each
-UAV's own safety terms. Eq. 20 toward the nearest target asks a learner without an assignment to crowd the nearest
-targets; the team number asks every target to be covered. SMADDPG's local critics still learn ``flight_reward``.
+UAV's own safety terms. Under eq. 20 toward the nearest target, flying there is a local optimum for a learner without
+an assignment; the team number pays every target's cover directly. SMADDPG's local critics still learn
+``flight_reward``.
 """
 
 from __future__ import annotations

@@ -20,3 +20,6 @@ for s in $SEEDS; do
   train fig10/n1_maddpg $s scenario=communication scenario.n_agents=1 algo=maddpg
 done
 $PY experiments/table.py "$RESULTS/fig10"
+for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig10/curves_<metric>/aggregate.png
+  $PY -m smaddpg_trl.aggregate "$OUT/fig10" metric=$m out="$RESULTS/fig10/curves_$m" > /dev/null
+done

@@ -12,3 +12,6 @@ for s in $SEEDS; do
   done
 done
 $PY experiments/table.py "$RESULTS/fig11"
+for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig11/curves_<metric>/aggregate.png
+  $PY -m smaddpg_trl.aggregate "$OUT/fig11" metric=$m out="$RESULTS/fig11/curves_$m" > /dev/null
+done

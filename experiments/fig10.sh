@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
-# Paper Fig. 10, cooperative communication at N = 6, on the default task reward for every algorithm:
+# Paper Fig. 10, cooperative communication at N = 6, on the default task reward for every algorithm (MPE's -d, one
+# speaker slot per listener):
 # - SMADDPG as the paper has it (its global network reads the speaker's goal slots) and without them
 #   (algo.global_context=false);
 # - a centralised planner given the same information: the right goals read from the speaker's slots, flown by
 #   SMADDPG's trained flight controllers (evaluate assign=oracle);
-# - MADDPG and DDPG as published (the listeners get the message only), with one speaker and with one speaker slot
-#   per listener (+scenario.world.speaker_per_listener=true: the same information, credit per channel);
-# - MADDPG in MPE's setting (N = 1: one speaker, one listener).
+# - MADDPG and DDPG as published (the listeners get the message only), with one slot per listener and with one
+#   speaker for every listener (scenario.world.speaker_per_listener=false: the same information, one shared credit);
+# - MADDPG in MPE's setting (N = 1: one speaker, one listener);
+# - the same rows with eq. 18's arrival term in the task reward (scenario=communication_arrival, fig10_arrival/).
 #   bash experiments/fig10.sh           (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
@@ -15,11 +17,19 @@ for s in $SEEDS; do
   train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
   for a in maddpg ddpg; do
     train fig10/n6_$a $s scenario=communication algo=$a
-    train fig10/n6_${a}_per_listener $s scenario=communication algo=$a +scenario.world.speaker_per_listener=true
+    train fig10/n6_${a}_one_speaker $s scenario=communication algo=$a scenario.world.speaker_per_listener=false
   done
   train fig10/n1_maddpg $s scenario=communication scenario.n_agents=1 algo=maddpg
+  for a in smaddpg maddpg ddpg; do
+    train fig10_arrival/n6_$a $s scenario=communication_arrival algo=$a
+    train fig10_arrival/n6_${a}_one_speaker $s scenario=communication_arrival algo=$a \
+      scenario.world.speaker_per_listener=false
+  done
+  train fig10_arrival/n6_smaddpg_no_context_one_speaker $s scenario=communication_arrival algo=smaddpg \
+    algo.global_context=false scenario.world.speaker_per_listener=false
 done
 $PY experiments/table.py "$RESULTS/fig10"
+$PY experiments/table.py "$RESULTS/fig10_arrival"
 for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig10/curves_<metric>/aggregate.png
   $PY -m smaddpg_trl.aggregate "$OUT/fig10" metric=$m out="$RESULTS/fig10/curves_$m" > /dev/null
 done

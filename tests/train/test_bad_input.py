@@ -17,7 +17,8 @@ CPU_ONLY = not torch.cuda.is_available()
 CASES = [
     # (extra arguments, what stderr must name)
     (["scenario=nope"],
-     "scenario must be one of communication, communication_mpe, deception, deception_mpe, planning, planning_spread"),
+     "scenario must be one of communication, communication_arrival, deception, deception_mpe, planning, "
+     "planning_spread"),
     (["algo=nope"], "algo must be one of ddpg, maddpg, smaddpg"),
     (["adversary_algo=nope"], "adversary_algo must be one of"),
     (["schedule=nope"], "schedule must be one of alternate_6_12, fixed, phases"),

@@ -253,7 +253,7 @@ def test_every_algorithm_trains_with_a_per_listener_speaker(tmp_path, algo):
     """``speaker_per_listener``: the speaker group has one slot per listener (masked with it); every algorithm
     trains it, and a MADDPG critic reads all of its slots."""
     c = cfg("scenario=communication", f"algo={algo}", "scenario.n_agents=3", "scenario.max_agents=4",
-            "+scenario.world.speaker_per_listener=true")
+            "scenario.world.speaker_per_listener=true")
     tr = Trainer(c, tmp_path)
     sp = tr.main.learners["speaker"]
     before = [p.detach().clone() for p in sp.actor_params]
@@ -270,7 +270,7 @@ def test_maddpg_default_critic_is_agent_centric_and_each_slot_sees_its_own_agent
     """conf/algo/maddpg.yaml turns `MADDPGConfig.ego_critic` on: with the per-listener speaker the listeners' critic
     input for slot i starts with listener i's observation and action, and the speaker block with speaker slot i's."""
     c = cfg("scenario=communication", "algo=maddpg", "scenario.n_agents=3", "scenario.max_agents=3",
-            "+scenario.world.speaker_per_listener=true")
+            "scenario.world.speaker_per_listener=true")
     assert c.algo.ego_critic is True
     tr = Trainer(c, tmp_path)
     tr.run_round()
@@ -290,25 +290,34 @@ def test_maddpg_default_critic_is_agent_centric_and_each_slot_sees_its_own_agent
     assert x[:, 1, :per].equal(own[:, 1])
 
 
+NAMED = {"deception": ("deception_mpe", True), "communication": ("communication_arrival", False)}
+
+
 @pytest.mark.parametrize("scenario", ["deception", "communication"])
 @pytest.mark.parametrize("algo", ["smaddpg", "maddpg", "ddpg"])
-def test_every_algorithm_learns_the_task_reward_with_the_arrival_term_by_default(scenario, algo):
-    """One task reward for every algorithm and side: eq. 18's r_a is on by default; ``scenario=<name>_mpe`` is MPE's
-    distance-only form for all of them."""
+def test_every_algorithm_learns_one_task_reward_by_default(scenario, algo):
+    """One task reward for every algorithm and side: deception has eq. 18's r_a by default (``deception_mpe``: MPE's
+    distance-only form), communication MPE's distance-only form with one speaker slot per listener
+    (``communication_arrival``: with r_a)."""
     from smaddpg_trl.policy import make_run_env
 
-    for preset, arrival in ((scenario, True), (f"{scenario}_mpe", False)):
+    named, arrival = NAMED[scenario]
+    for preset, r_a in ((scenario, arrival), (named, not arrival)):
         c = cfg(f"scenario={preset}", f"algo={algo}")
         assert c.scenario.name == scenario
-        assert make_run_env(c, 1, 6).scenario.params["arrival_reward"] is arrival
+        env = make_run_env(c, 1, 6)
+        assert env.scenario.params["arrival_reward"] is r_a
+        if scenario == "communication":
+            assert env.scenario.params["speaker_per_listener"] is True
 
 
 @pytest.mark.parametrize("scenario", ["deception", "communication"])
 @pytest.mark.parametrize("flight", ["paper", "collision_free"])
-def test_the_mpe_preset_differs_from_its_scenario_in_the_arrival_term_alone(scenario, flight):
+def test_the_named_reward_preset_differs_from_its_scenario_in_the_arrival_term_alone(scenario, flight):
     from omegaconf import OmegaConf
 
-    a, b = (OmegaConf.to_container(cfg(f"scenario={s}", f"flight={flight}", tiny=False))
-            for s in (scenario, f"{scenario}_mpe"))
-    assert b["scenario"]["world"].pop("arrival_reward") is False
+    named, arrival = NAMED[scenario]
+    a, b = (OmegaConf.to_container(cfg(f"scenario={s}", f"flight={flight}", tiny=False)) for s in (scenario, named))
+    assert b["scenario"]["world"].pop("arrival_reward") is not arrival
+    a["scenario"]["world"].pop("arrival_reward", None)
     assert a == b

@@ -2,11 +2,15 @@
 
 A body-less speaker sees every listener's goal colour and sends each a ``message_dim`` message; the listeners
 (``agents``) see every landmark's position and colour and their message, not their goal. A listener's reward is
-−d(listener, goal) / distance_scale (linear, not MPE's square; no safety terms, as in MPE) plus eq. 18's r_a inside
-the arrival radius (``arrival_reward``, default true, every algorithm; false: MPE's distance-only form,
-``scenario=communication_mpe``); the speaker gets the listeners' mean. ``speaker_per_listener=true`` gives the
-speaker one slot per listener (credit per channel). Success: the fraction of listeners within r_uav + r_aim of
-their goal.
+MPE's −d(listener, goal) / distance_scale (linear, not MPE's square; no safety terms, as in MPE), plus eq. 18's r_a
+inside the arrival radius where ``arrival_reward``; the speaker gets the listeners' mean. ``speaker_per_listener``
+gives the speaker one slot per listener: slot i sees listener i's goal colour, sends listener i's message and gets
+listener i's reward (MPE's one speaker and one listener, N times: credit per channel, an observation that does not
+grow with N). Success: the fraction of listeners within r_uav + r_aim of their goal.
+
+The training default (``conf/scenario/communication.yaml``, every algorithm) is the per-listener speaker on MPE's
+distance-only reward; ``scenario=communication_arrival`` adds r_a. Here the parameters default to one speaker with
+r_a, the form a run's config means where it names neither (runs recorded before the preset named them).
 """
 
 from __future__ import annotations

@@ -1,6 +1,0 @@
-# communication with MPE's distance-only task reward (no eq. 18 arrival term), for every algorithm and side
-defaults:
-  - communication
-  - _self_
-world:
-  arrival_reward: false

@@ -24,7 +24,9 @@ def runs(tmp_path_factory):
                        ("deception", ["scenario=deception", "algo=smaddpg"]),
                        ("ddpg", ["scenario=planning", "algo=ddpg", "algo.share_params=false"]),
                        ("ddpg_shared", ["scenario=planning", "algo=ddpg"]),
-                       ("communication", ["scenario=communication", "algo=smaddpg"])):
+                       ("communication", ["scenario=communication", "algo=smaddpg"]),
+                       ("one_speaker", ["scenario=communication", "algo=smaddpg",
+                                        "scenario.world.speaker_per_listener=false"])):
         d = tmp_path_factory.mktemp(name)
         run(cfg(*over, *SMALL), d)
         out[name] = d
@@ -61,7 +63,9 @@ def test_runs_without_central_parameters_or_with_a_growing_observation_are_refus
         Policy.load(runs["ddpg"], num_envs=8, seed=0, n_agents=8)
     with pytest.raises(UserError, match=r"n_agents must be in \[1, max_agents=3\] for this run: communication's "
                                         r"speaker observation grows with max_agents \(12 at 3, 32 at 8\)"):
-        Policy.load(runs["communication"], num_envs=8, seed=0, n_agents=8)
+        Policy.load(runs["one_speaker"], num_envs=8, seed=0, n_agents=8)
+    # communication's default speaker has one slot per listener: its observation does not grow
+    assert evaluate(runs["communication"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8
     Policy.load(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
     # one network shared by every slot (algo.share_params, DDPG's default) is scale-free: nothing to start from
     assert evaluate(runs["ddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8

@@ -20,7 +20,7 @@ import torch
 from tensordict import TensorDict
 
 from smaddpg_trl.envs import make_env
-from smaddpg_trl.scripted import ScriptedPolicy, straight_at
+from smaddpg_trl.scripted import ScriptedPolicy, landmark_positions, straight_at
 
 
 def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
@@ -30,7 +30,7 @@ def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
     lm = td["landmarks", "position"]
     pick = lm[torch.arange(episodes), torch.randint(n, (episodes,), generator=torch.Generator().manual_seed(seed))]
     goal = lm[torch.arange(episodes), td["landmarks", "is_goal"].float().argmax(-1)]  # [B, 3]
-    cover = ScriptedPolicy(env).assign(td)  # one cooperator per landmark (Hungarian)
+    cover = landmark_positions(td, ScriptedPolicy(env).assign(td))  # one cooperator per landmark (Hungarian)
     ret_c = torch.zeros(episodes)
     ret_a = torch.zeros(episodes)
     for _ in range(env.cfg.max_steps):
@@ -38,7 +38,7 @@ def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
         if coop == "goal":
             a = straight_at(p, goal.unsqueeze(1))
         elif coop == "cover":
-            a = straight_at(p, torch.gather(lm, 1, cover.unsqueeze(-1).expand(-1, -1, 3)))
+            a = straight_at(p, cover)
         else:
             a = torch.zeros_like(p)
         if adv == "goal":  # an adversary that knows the goal (an upper bound on what it can learn)
@@ -61,10 +61,11 @@ def run(coop: str, adv: str, reward: str, episodes: int, n: int, seed: int = 0):
 def planning(goals: str, coverage: bool, episodes: int, n: int, seed: int = 0):
     env = make_env("planning", num_envs=episodes, n_agents=n, max_agents=n, seed=seed, coverage_reward=coverage)
     td = env.reset()
-    lm, p = td["landmarks", "position"], td["agents", "position"]
-    near = (p.unsqueeze(2) - lm.unsqueeze(1)).norm(dim=-1).argmin(-1)  # [B, N]: each UAV's nearest target at reset
-    pick = near if goals == "nearest" else ScriptedPolicy(env).assign(td)
-    target = torch.gather(lm, 1, pick.unsqueeze(-1).expand(-1, -1, 3))
+    if goals == "nearest":  # each UAV's nearest target at reset
+        pick = torch.cdist(td["agents", "position"], td["landmarks", "position"]).argmin(-1)
+    else:
+        pick = ScriptedPolicy(env).assign(td)
+    target = landmark_positions(td, pick)
     ret = torch.zeros(episodes)
     for _ in range(env.cfg.max_steps):
         a = straight_at(td["agents", "position"], target)

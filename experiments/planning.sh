@@ -13,11 +13,11 @@ for s in $SEEDS; do
   for a in smaddpg maddpg ddpg; do
     train planning/n6_$a $s scenario=planning algo=$a
   done
-  evaluate planning/n6_smaddpg $s eval_hybrid_hungarian_heldout.json assign=hungarian seed=$EVAL_SEED
+  evaluate planning/n6_smaddpg $s eval_assign_hungarian.json assign=hungarian seed=$EVAL_SEED
   for a in smaddpg maddpg ddpg; do
     train planning_spread/n6_$a $s scenario=planning_spread algo=$a
   done
-  evaluate planning_spread/n6_smaddpg $s eval_hybrid_hungarian_heldout.json assign=hungarian seed=$EVAL_SEED
+  evaluate planning_spread/n6_smaddpg $s eval_assign_hungarian.json assign=hungarian seed=$EVAL_SEED
 done
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo

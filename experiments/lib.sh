@@ -7,7 +7,8 @@
 # Full: SEEDS="0 1 2", the committed budgets, records in experiments/results/.
 # QUICK=1: seed 0, $QUICK_EPISODES episodes (640), 100 evaluation episodes, everything under outputs/quick/
 # (the committed records are left alone). Each trained run's policy is exported to $POLICIES/<row>/seed<S>.
-# Every run: one thread (two side by side fit 2 cores), no progress bar.
+# Every run: one thread (two side by side fit 2 cores), no progress bar, resume=auto (an entry killed midway
+# continues each row from its last checkpoint when it is run again).
 set -euo pipefail
 PY=${PY:-python}
 EVAL_SEED=${EVAL_SEED:-4242}
@@ -52,7 +53,7 @@ train() {
   done
   local d=$OUT/$row/seed$s
   [ -f "$d/eval.json" ] || $PY -m smaddpg_trl.train "${args[@]}" seed="$s" $BUDGET trainer.threads=1 \
-    trainer.progress=false hydra.run.dir="$d"
+    trainer.progress=false resume=auto hydra.run.dir="$d"
   [ -f "$d/eval_heldout.json" ] || $PY -m smaddpg_trl.evaluate run_dir="$d" episodes=$EPISODES seed="$EVAL_SEED" \
     out=eval_heldout.json | tail -n 1
   record "$d" "$RESULTS/$row/seed$s" "${args[*]} seed=$s $BUDGET"

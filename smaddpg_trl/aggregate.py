@@ -117,9 +117,19 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
 
 
 def switches(metrics: dict[str, list[float]]) -> list[tuple[float, float]]:
-    """(episode, new N) of each row of a run's metrics where ``n_agents`` changed."""
+    """(episode, new N) of each switch of a scale schedule in a run's metrics. A row's ``n_agents`` is the mean over
+    its round's episodes, so a round that straddles a switch reads between the two N: the switch then lies where
+    that mean puts it within the round."""
     ns, es = metrics.get("n_agents", []), metrics.get("episode", [])
-    return [(e, n1) for e, n0, n1 in zip(es[1:], ns, ns[1:]) if n1 != n0]
+    out, cur = [], ns[0] if ns else None
+    for i in range(1, len(ns)):
+        n, nxt = ns[i], ns[min(i + 1, len(ns) - 1)]
+        if n != cur and (n == round(n) or nxt != cur):
+            new = n if n == round(n) else nxt  # a straddling round: the next round's N is the new one
+            share = (n - cur) / (new - cur)  # of this round's episodes at the new N
+            out.append((es[i - 1] + (1 - share) * (es[i] - es[i - 1]), new))
+            cur = new
+    return out
 
 
 def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
@@ -141,13 +151,17 @@ def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
     if not ax.lines:
         return None
-    for e, n in switches(next(iter(groups.values()))[0].metrics):  # a scale schedule: each switch, its new N
-        ax.axvline(e, color="0.5", lw=0.6, ls=":")
-        ax.text(e, 1.0, f"N={n:g}", transform=ax.get_xaxis_transform(), fontsize=6, va="bottom")
+    run = next(iter(groups.values()))[0].metrics  # a scale schedule: the stretches at another N than the first shaded
+    edges = [(0.0, run["n_agents"][0])] + switches(run) if run.get("n_agents") else []
+    for j, (e, n) in enumerate(edges):
+        if n != edges[0][1]:
+            end = edges[j + 1][0] if j + 1 < len(edges) else run["episode"][-1]
+            ax.axvspan(e, end, color="0.85", lw=0, zorder=0, label=f"N = {n:g}" if j == 1 else None)
     ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    ax.set_title("mean over seeds; shaded: the seeds' range")
+    ax.set_title("mean over seeds; coloured band: the seeds' range" + ("; grey: the scale schedule's other N"
+                                                                         if len(edges) > 1 else ""))
     fig.tight_layout()
     path = out / "aggregate.png"
     fig.savefig(path, dpi=110)

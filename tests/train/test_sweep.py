@@ -132,7 +132,10 @@ def test_the_curves_mark_a_scale_schedules_switches():
     from smaddpg_trl.aggregate import switches
 
     rows = {"episode": [64, 128, 192, 256, 320, 384], "n_agents": [6, 6, 12, 12, 6, 6]}
-    assert switches(rows) == [(192, 12), (320, 6)]
+    assert switches(rows) == [(128, 12), (256, 6)]
+    # rounds of 64 episodes straddling switches at episodes 112 and 240: each mean puts its switch in the round
+    rows = {"episode": [64, 128, 192, 256, 320], "n_agents": [6, 7.5, 12, 10.5, 6]}
+    assert switches(rows) == [(112, 12), (240, 6)]
     assert switches({"episode": [64, 128], "n_agents": [6, 6]}) == []
     assert switches({"episode": [64, 128]}) == []
 

@@ -39,6 +39,7 @@ class Run:
     seed: int
     metrics: dict[str, list[float]]
     eval: dict | None
+    phases: list | None = None  # (start, end, N) of each stretch of its scale schedule (`Schedule.switches`)
 
     def final(self, key: str, tail: float) -> float | None:
         """The run's number for ``key``: its evaluation if it has one, else its last ``tail`` of training rows."""
@@ -51,16 +52,26 @@ class Run:
         return sum(col[-k:]) / k
 
 
-def _job(job: Path) -> tuple[list[str], int]:
-    """A job's Hydra overrides and its seed (the override's, else its config's, else 0)."""
+def _job(job: Path):
+    """A job's Hydra overrides, its seed (the override's, else its config's, else 0) and its config (or None)."""
     from omegaconf import OmegaConf
 
     hydra = job / ".hydra"
     ov = [str(o) for o in OmegaConf.load(hydra / "overrides.yaml")] if (hydra / "overrides.yaml").exists() else []
-    for o in ov:
-        if o.startswith("seed="):
-            return ov, int(o.split("=", 1)[1])
-    return ov, int(OmegaConf.load(hydra / "config.yaml").get("seed", 0)) if (hydra / "config.yaml").exists() else 0
+    cfg = OmegaConf.load(hydra / "config.yaml") if (hydra / "config.yaml").exists() else None
+    seed = next((int(o.split("=", 1)[1]) for o in ov if o.startswith("seed=")), None)
+    if seed is None:
+        seed = int(cfg.get("seed", 0)) if cfg is not None else 0
+    return ov, seed, cfg
+
+
+def _phases(cfg, last: int) -> list | None:
+    """The stretches of a run's scale schedule over its episodes [0, last), read from its config."""
+    if cfg is None or "schedule" not in cfg:
+        return None
+    from .schedule import Schedule
+
+    return Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=cfg.scenario.n_agents).switches(0, last)
 
 
 def find_runs(root: Path) -> tuple[list[Run], list[str]]:
@@ -72,10 +83,11 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
         if not metrics.get("episode"):
             skipped.append(f"{job.relative_to(root)} (no rows yet)")
             continue
-        ov, seed = _job(job)
+        ov, seed, cfg = _job(job)
         keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
         ev = job / "eval.json"
-        runs.append(Run(keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None))
+        runs.append(Run(keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None,
+                        _phases(cfg, int(metrics["episode"][-1]))))
     return runs, skipped
 
 
@@ -116,22 +128,6 @@ def markdown(keys: list[str], rows: list[dict], tail: float) -> str:
                                 "d.o.f.): ± half-width, for rates [low, high] clipped to [0, 100] %\n")
 
 
-def switches(metrics: dict[str, list[float]]) -> list[tuple[float, float]]:
-    """(episode, new N) of each switch of a scale schedule in a run's metrics. A row's ``n_agents`` is the mean over
-    its round's episodes, so a round that straddles a switch reads between the two N: the switch then lies where
-    that mean puts it within the round."""
-    ns, es = metrics.get("n_agents", []), metrics.get("episode", [])
-    out, cur = [], ns[0] if ns else None
-    for i in range(1, len(ns)):
-        n, nxt = ns[i], ns[min(i + 1, len(ns) - 1)]
-        if n != cur and (n == round(n) or nxt != cur):
-            new = n if n == round(n) else nxt  # a straddling round: the next round's N is the new one
-            share = (n - cur) / (new - cur)  # of this round's episodes at the new N
-            out.append((es[i - 1] + (1 - share) * (es[i] - es[i - 1]), new))
-            cur = new
-    return out
-
-
 def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
     import numpy as np
     from matplotlib.figure import Figure
@@ -151,17 +147,15 @@ def plot(groups: dict[str, list[Run]], metric: str, out: Path) -> Path | None:
             ax.fill_between(grid, ys.min(0), ys.max(0), color=colour, alpha=0.2, lw=0)
     if not ax.lines:
         return None
-    run = next(iter(groups.values()))[0].metrics  # a scale schedule: the stretches at another N than the first shaded
-    edges = [(0.0, run["n_agents"][0])] + switches(run) if run.get("n_agents") else []
-    for j, (e, n) in enumerate(edges):
-        if n != edges[0][1]:
-            end = edges[j + 1][0] if j + 1 < len(edges) else run["episode"][-1]
-            ax.axvspan(e, end, color="0.85", lw=0, zorder=0, label=f"N = {n:g}" if j == 1 else None)
+    phases = next(iter(groups.values()))[0].phases or []  # a scale schedule: the stretches at another N shaded
+    for j, (a, b, n) in enumerate(phases):
+        if n != phases[0][2]:
+            ax.axvspan(a, b, color="0.85", lw=0, zorder=0, label=f"N = {n}" if j == 1 else None)
     ax.set(xlabel="episode", ylabel=metric + " (training, exploring)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     ax.set_title("mean over seeds; coloured band: the seeds' range" + ("; grey: the scale schedule's other N"
-                                                                         if len(edges) > 1 else ""))
+                                                                         if len(phases) > 1 else ""))
     fig.tight_layout()
     path = out / "aggregate.png"
     fig.savefig(path, dpi=110)

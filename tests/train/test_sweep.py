@@ -128,16 +128,22 @@ def test_the_sweep_table_reads_the_scenarios_declared_rates():
     assert lines[2] == "| `algo=ddpg` | 0 1 | 50.0 [40.0, 60.0] | 25.0 [15.0, 35.0] | -1.00 ± 0.10 | eval.json |"
 
 
-def test_the_curves_mark_a_scale_schedules_switches():
-    from smaddpg_trl.aggregate import switches
+def test_the_curves_shade_each_runs_own_scale_schedule(tmp_path):
+    """The stretches come from the run's config through `Schedule.switches`, exact where a round of envs straddles
+    a switch (its ``n_agents`` row is a mean of the two N); a fixed schedule has one stretch."""
+    from smaddpg_trl.aggregate import find_runs
 
-    rows = {"episode": [64, 128, 192, 256, 320, 384], "n_agents": [6, 6, 12, 12, 6, 6]}
-    assert switches(rows) == [(128, 12), (256, 6)]
-    # rounds of 64 episodes straddling switches at episodes 112 and 240: each mean puts its switch in the round
-    rows = {"episode": [64, 128, 192, 256, 320], "n_agents": [6, 7.5, 12, 10.5, 6]}
-    assert switches(rows) == [(112, 12), (240, 6)]
-    assert switches({"episode": [64, 128], "n_agents": [6, 6]}) == []
-    assert switches({"episode": [64, 128]}) == []
+    for name, sched in (("alt", "{name: alternate_6_12, phases: [[6, 300], [12, 300]], cycle: true}"),
+                        ("fixed", "{name: fixed, phases: [], cycle: true}")):
+        job = tmp_path / name
+        (job / ".hydra").mkdir(parents=True)
+        (job / ".hydra" / "config.yaml").write_text(f"seed: 3\nscenario: {{n_agents: 6}}\nschedule: {sched}\n")
+        (job / "metrics.csv").write_text("episode,n_agents,success\n320,7.5,0.1\n640,11.0,0.2\n704,6.0,0.3\n")
+    runs, skipped = find_runs(tmp_path)
+    alt, fixed = sorted(runs, key=lambda r: len(r.phases), reverse=True)
+    assert not skipped and alt.seed == fixed.seed == 3
+    assert alt.phases == [(0, 300, 6), (300, 600, 12), (600, 704, 6)]
+    assert fixed.phases == [(0, 704, 6)]
 
 
 def test_mean_ci_is_students_t():

@@ -13,7 +13,9 @@
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
   train fig10/n6_smaddpg $s scenario=communication algo=smaddpg
-  evaluate fig10/n6_smaddpg $s eval_assign_oracle.json assign=oracle seed=$EVAL_SEED
+  for m in oracle random; do  # the right goals, and a random landmark each, flown by the same controllers
+    evaluate fig10/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
+  done
   train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
   for a in maddpg ddpg; do
     train fig10/n6_$a $s scenario=communication algo=$a

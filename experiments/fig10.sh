@@ -30,6 +30,8 @@ for s in $SEEDS; do
   train fig10_arrival/n6_smaddpg_no_context_one_speaker $s scenario=communication_arrival algo=smaddpg \
     algo.global_context=false scenario.world.speaker_per_listener=false
 done
+# the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
+scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED
 $PY experiments/table.py "$RESULTS/fig10"
 $PY experiments/table.py "$RESULTS/fig10_arrival"
 for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig10/curves_<metric>/aggregate.png

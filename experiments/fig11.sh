@@ -11,6 +11,8 @@ for s in $SEEDS; do
     evaluate fig11/alternate_6_12_$a $s eval_n6_heldout.json n_agents=6 seed=$EVAL_SEED
   done
 done
+# the goals told, flown straight with RVO avoidance: what the world allows 12 listeners (6: fig10.sh's row)
+scripted "$RESULTS/fig11/scripted_rvo/eval_n12_heldout.json" scenario=communication n_agents=12 avoid=rvo seed=$EVAL_SEED
 $PY experiments/table.py "$RESULTS/fig11"
 for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig11/curves_<metric>/aggregate.png
   $PY -m smaddpg_trl.aggregate "$OUT/fig11" metric=$m out="$RESULTS/fig11/curves_$m" > /dev/null

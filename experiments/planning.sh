@@ -19,6 +19,9 @@ for s in $SEEDS; do
   done
   evaluate planning_spread/n6_smaddpg $s eval_assign_hungarian.json assign=hungarian seed=$EVAL_SEED
 done
+# SMADDPG-only and 1.9x the budget, so not a default: Table 1's 30000 episodes, 2 eq.-10 steps a round at lr 5e-4
+train planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000 algo.global_updates=2 \
+  algo.global_lr=5e-4
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/table.py "$RESULTS/planning"

@@ -95,10 +95,26 @@ FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_
                              "intervention_cost", "near_miss_priority"),
                "algo": ("teacher_weight", "teacher_interventions_only", "teacher_intervention_weight")}
 """Keys an older stored config holds outside ``flight``."""
+RETIRED = {"set_attention": False, "global_loss": "mle", "teacher_interventions_only": False,
+           "contact_features": False, "contact_horizon": None, "arrival_needs_margin": False}
+"""Options an older stored config may hold that are gone, with the value that means off (None: any value)."""
+
+
+def drop_retired(stored: dict) -> None:
+    """Remove `RETIRED` options from a stored config; one that was on: `ConfigError` (the run cannot be rebuilt)."""
+    world = (stored.get("scenario") or {}).get("world") or {}
+    flight = stored.get("flight") or {}
+    for where, d in (("algo", stored.get("algo")), ("adversary_algo", stored.get("adversary_algo")),
+                     ("scenario.world", world), ("flight.algo", flight.get("algo")),
+                     ("flight.adversary_algo", flight.get("adversary_algo"))):
+        for k, off in RETIRED.items():
+            if isinstance(d, dict) and k in d and (v := d.pop(k)) != off and off is not None:
+                raise ConfigError(f"the run was trained with {where}.{k}={v!r}, an option this version does not have")
 
 
 def upgrade_config(stored: dict) -> dict:
-    """A stored config on today's layout, in place: flight keys go to ``flight``; ``fused``/``compile``: ``backend``."""
+    """A stored config on today's layout, in place: flight keys go to ``flight``; ``fused``/``compile``: ``backend``;
+    `RETIRED` options go."""
     for k in FLIGHT_KEYS["trainer"]:
         if k in stored.get("trainer", {}):
             stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
@@ -110,6 +126,7 @@ def upgrade_config(stored: dict) -> dict:
         if "fused" in a or "compile" in a:
             fused, compiled = a.pop("fused", True), a.pop("compile", None)
             a.setdefault("backend", "torchrl" if not fused else {None: "auto", True: "compiled"}.get(compiled, "fused"))
+    drop_retired(stored)
     return stored
 
 

@@ -25,8 +25,6 @@ class Imitation:
 
     teacher_weight: float = 0.0
     """Weight of ``|mean Q| · |μ(o) − a_teacher|²`` in a mobile group's actor loss; 0: plain DDPG."""
-    teacher_interventions_only: bool = False
-    """Average the term over the samples whose command the filter changed only."""
     teacher_intervention_weight: float = 1.0
     """Weight of a sample whose command the filter changed, against 1 for the others (a weighted mean)."""
 
@@ -68,9 +66,6 @@ def checks(f) -> list[tuple[bool, str, str, object]]:
         out += [(w >= 0, f"{side}.teacher_weight", ">= 0", w),
                 (w == 0 or taught, f"{side}.teacher_weight",
                  "0 unless flight.teacher is set (it imitates the teacher's labels)", w),
-                (not s.teacher_interventions_only or w > 0, f"{side}.teacher_interventions_only",
-                 "false unless teacher_weight > 0 (it selects the imitation term's samples)",
-                 s.teacher_interventions_only),
                 (s.teacher_intervention_weight > 0, f"{side}.teacher_intervention_weight", "> 0",
                  s.teacher_intervention_weight),
                 (s.teacher_intervention_weight == 1 or w > 0, f"{side}.teacher_intervention_weight",
@@ -80,16 +75,14 @@ def checks(f) -> list[tuple[bool, str, str, object]]:
 
 def flagged(im: Imitation) -> bool:
     """The imitation term reads which commands the filter changed (``teacher_intervened``)."""
-    return bool(im.teacher_interventions_only or im.teacher_intervention_weight != 1)
+    return im.teacher_intervention_weight != 1
 
 
 def imitation_loss(actor, batch, group: str, im: Imitation) -> torch.Tensor:
-    """|μ(o) − a_teacher|² averaged over the active (or flagged) slots, flagged ones weighted as configured."""
+    """|μ(o) − a_teacher|² averaged over the active slots, flagged ones weighted as configured."""
     pi = actor(batch.select(*actor.in_keys)).get((group, "action"))  # a new TensorDict: the batch is untouched
     err = (pi - batch.get((group, "teacher_action"))).pow(2).sum(-1)
     mask = batch.get((group, "mask"))
-    if im.teacher_interventions_only:
-        mask = mask & batch.get((group, "teacher_intervened"))
     c = im.teacher_intervention_weight
     if c != 1:  # select, not multiply: a padded slot may hold non-finite values
         w = torch.where(mask, torch.where(batch.get((group, "teacher_intervened")), c, 1.0), 0.0)

@@ -218,7 +218,7 @@ class Teacher(SafetyFilter):
                     cmd = self._preferred(td, g, actor)
                     label = self.filtered(td, cmd, group=g)
                 td[g, "teacher_action"] = label
-                # where the filter changed the (clipped) command, for `Imitation.teacher_interventions_only`
+                # where the filter changed the (clipped) command, for `Imitation.teacher_intervention_weight`
                 td[g, "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
             if self.cost and g == "agents":  # how far the filter moves the policy's own command, 0 where it flies
                 moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)

@@ -53,8 +53,6 @@ class AlgoConfig:
     """One actor and one critic shared by a group's slots (a shared joint critic also reads the slot's index)."""
     backend: Backend = Backend.auto
     """The losses' implementation, chosen once when the learner is built."""
-    set_attention: bool = False
-    """A set group's networks (`SetNet`) also read each set through attention beside mean/max pooling."""
     policy_ema: float | None = None
     """Rate of a parameter average (SoftUpdate's rule) that greedy acting uses, smoothing the actor where the
     critic's gradient is mostly noise (near a goal); null: the latest actor."""
@@ -128,8 +126,7 @@ class GroupLearner:
         self.joint = list(env.groups) if centralised else [self.spec]
         joint = self.joint if centralised else None
         kw = dict(action_dim=act_dim, hidden=cfg.hidden, depth=cfg.depth, group=group, device=device,
-                  sets=self.spec.sets, relate=self.spec.relate, attend=bool(cfg.set_attention),
-                  share_params=bool(cfg.share_params))
+                  sets=self.spec.sets, relate=self.spec.relate, share_params=bool(cfg.share_params))
         self.actor = make_actor(obs_dim, n, **kw)
         ego = centralised and bool(getattr(cfg, "ego_critic", False))  # MADDPGConfig's, read by name
         self.critic = make_critic(obs_dim, n, joint=joint, ego=ego, **kw)

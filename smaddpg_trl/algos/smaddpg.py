@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_advantages, slot_weights
+from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_weights
 from ..cli import Choice
 from ..modules import CentralSync, PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, load_actor, pad_slots, register
@@ -24,7 +24,6 @@ from .base import AlgoConfig, Algorithm, RoundInfo, load_actor, pad_slots, regis
 Rank = Choice("Rank", "raw relative")
 Credit = Choice("Credit", "slot episode")
 Memory = Choice("Memory", " ".join(EliteEpisodeBuffer.MODES))  # the elite memory's own modes
-GlobalLoss = Choice("GlobalLoss", "mle reinforce")
 
 
 @dataclass
@@ -56,9 +55,6 @@ class SMADDPGConfig(AlgoConfig):
     memory: Memory = Memory.recent
     """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
     (Alg. 1); ``round`` (ablation): no memory, the latest round's credited episodes alone."""
-    global_loss: GlobalLoss = GlobalLoss.mle
-    """``mle``: eq. 10 on the elite memory (the paper). ``reinforce`` (ablation, no memory): a policy gradient on the
-    round's episodes, each pick's log-probability times its slot's credit, both signs (POMO's baseline)."""
     assign_step: int | None = None
     """Step at which this side's global network assigns (null: `Group.assign_step`, else ``scenario.assign_step``)."""
 
@@ -102,7 +98,6 @@ def other_uav_features(td: TensorDictBase, groups: list[str], scale: float, v_ma
 class SMADDPG(Algorithm):
     config_class = SMADDPGConfig
     needs_personality = True
-    CLIP = 0.2  # the ablation's ratio clip (PPO's default)
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps, imitation=None):
         specs = {g.name: g for g in env.groups}
@@ -110,13 +105,10 @@ class SMADDPG(Algorithm):
         super().__init__(cfg, env, groups, device, total_steps, imitation)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
-        for key, choice in (("rank", Rank), ("credit", Credit), ("global_loss", GlobalLoss), ("memory", Memory)):
+        for key, choice in (("rank", Rank), ("credit", Credit), ("memory", Memory)):
             choice.check(f"algo.{key}", getattr(cfg, key))  # a config built in Python, not composed by Hydra
         if cfg.rank == "relative" and cfg.start_group < 2:
             raise ValueError(f"algo.start_group must be >= 2 with rank=relative, got {cfg.start_group}")
-        if cfg.global_loss == "reinforce" and cfg.rank != "relative":
-            raise ValueError("algo.global_loss=reinforce needs algo.rank=relative (its baseline is the start group's "
-                             f"mean), got rank={cfg.rank!r}")
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         self.slot_credit = cfg.credit == "slot" and cfg.rank == "relative"
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
@@ -154,15 +146,14 @@ class SMADDPG(Algorithm):
         return "flight_reward" if group == self.target_group else "reward"
 
     def loss_keys(self) -> list[str]:
-        return super().loss_keys() + [f"{self._prefix}loss_{'pg' if self.cfg.global_loss == 'reinforce' else 'nll'}"]
+        return super().loss_keys() + [f"{self._prefix}loss_nll"]
 
     def diag_keys(self) -> list[str]:
-        mle = self.cfg.global_loss == "mle"
-        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")] if mle else []
+        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")]
         if self.one_to_one:
             keys.append(f"{self._prefix}assign_ratio")
         if self.scenario.true_targets(self._fake, self.target_group) is not None:
-            keys += [f"{self._prefix}assign_acc"] + ([f"{self._prefix}memory_acc"] if mle else [])
+            keys += [f"{self._prefix}assign_acc", f"{self._prefix}memory_acc"]
         return keys
 
     def begin_round(self, td: TensorDictBase) -> None:
@@ -195,8 +186,6 @@ class SMADDPG(Algorithm):
             return {}
         obs, mask, lm, lm_mask = self._inputs(info.decision)
         truth = self.scenario.true_targets(info.decision, self.target_group)
-        if self.cfg.global_loss == "reinforce":
-            return self._reinforce(info, truth, obs, mask, lm, lm_mask)
         rank, weight = self._credit(info, mask)
         episodes = TensorDict({"observation": obs, "mask": mask, "landmarks": lm, "landmarks_mask": lm_mask,
                                "target": info.targets, "n_agents": mask.sum(-1), "rank": rank, "weight": weight},
@@ -221,21 +210,6 @@ class SMADDPG(Algorithm):
             out[f"{p}loss_nll"] = torch.stack(losses).mean()
         return {**out, **self.diagnostics(info.decision, truth)}
 
-    def _reinforce(self, info: RoundInfo, truth, obs, mask, lm, lm_mask) -> dict[str, torch.Tensor]:
-        """``global_loss=reinforce``: the policy gradient of Σ_i A_i log p(a_i | a_<i, o) over the active picks, A_i the
-        slot's credit (both signs), as PPO's clipped surrogate for ``global_updates`` steps: the steps stay near the
-        sampler, and an ε-pick of tiny probability with a negative credit cannot drive its log-probability to −∞."""
-        signal, group = self._slot_signal(info)
-        adv = slot_advantages(signal, mask, group, causal=self.scenario.unique_targets)
-        with torch.no_grad():  # what the picks were sampled from (the ε-mixture)
-            behaviour = self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets, epsilon=self.cfg.assign_epsilon)
-        losses = []
-        for _ in range(self.cfg.global_updates):
-            r = (self.global_net.log_prob(obs, mask, lm, lm_mask, info.targets) - behaviour).exp()
-            surr = torch.minimum(r * adv, r.clamp(1 - self.CLIP, 1 + self.CLIP) * adv)
-            losses.append(self._step(-(surr * mask).sum() / mask.sum().clamp_min(1)))
-        return {f"{self._prefix}loss_pg": torch.stack(losses).mean(), **self.diagnostics(info.decision, truth)}
-
     def _step(self, loss: torch.Tensor) -> torch.Tensor:
         """One Adam step of the global network on ``loss``; the detached loss."""
         self.opt_global.zero_grad(set_to_none=True)
@@ -255,8 +229,7 @@ class SMADDPG(Algorithm):
             out[f"{p}assign_ratio"] = ratio(*decision_layout(decision, self.target_group), greedy).mean().float()
         if truth is not None:
             out[f"{p}assign_acc"] = ((greedy == truth) & mask).float().sum() / mask.sum().clamp_min(1)
-            if self.cfg.global_loss == "mle":
-                out[f"{p}memory_acc"] = self.memory_accuracy()
+            out[f"{p}memory_acc"] = self.memory_accuracy()
         return out
 
     def memory_accuracy(self) -> torch.Tensor:

@@ -28,22 +28,16 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
     return returns - (sums / counts)[inv]
 
 
-def slot_advantages(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor,
-                    causal: bool = False) -> torch.Tensor:
-    """Per-agent credit (the paper's R^seq), both signs [E, n]: slot i's return ``values`` minus slot i's mean over
-    the episodes of its start state (``group`` [E]). With ``causal`` (one-to-one targets: pick i decides what is
-    left for the later slots) pick i gets A_i + … + A_{n−1}, the reward-to-go along the decoding order. In units of
-    the mean |credit| over the active slots (``mask``)."""
+def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, causal: bool = False) -> torch.Tensor:
+    """The elite memory's per-pick weights in eq. 10 [E, n], the paper's per-agent credit R^seq: slot i's return
+    ``values`` minus slot i's mean over the episodes of its start state (``group`` [E]), its positive part. With
+    ``causal`` (one-to-one targets: pick i decides what is left for the later slots) pick i gets A_i + … + A_{n−1},
+    the reward-to-go along the decoding order. In units of the mean |credit| over the active slots (``mask``)."""
     adv = rank_values(values.float(), "relative", group) * mask
     if causal:
         adv = (adv.flip(-1).cumsum(-1).flip(-1)) * mask
     scale = adv.abs().sum() / mask.sum().clamp_min(1)
-    return adv / scale.clamp_min(1e-8)
-
-
-def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, causal: bool = False) -> torch.Tensor:
-    """The elite memory's per-pick weights in eq. 10: the positive part of `slot_advantages`."""
-    return slot_advantages(values, mask, group, causal).clamp_min(0.0)
+    return (adv / scale.clamp_min(1e-8)).clamp_min(0.0)
 
 
 class EliteEpisodeBuffer:

@@ -89,9 +89,6 @@ class WorldConfig:
     arrival_needs_clearance: bool = False
     """Pay eq. 18's arrival term only to a UAV in no real contact this step. Off (the paper's sum): a contact inside
     the target still pays r_arr + r_col = +10, so holding the target through a contact beats leaving it."""
-    arrival_needs_margin: bool = False
-    """Pay eq. 18's arrival term only to a UAV outside every critical zone (no real or pseudo-collision), so a dodge at
-    the target keeps the critical zone's margin (else r_arr + r_pseudo = +20). Implies ``arrival_needs_clearance``."""
     safety_terms: bool = True
     """Add r_s, r_c and r_o to the MPE-style task rewards of `deception` and `communication`."""
     adversary_contacts: bool = False
@@ -109,11 +106,6 @@ class WorldConfig:
     """How the world finds neighbours, contacts and gaps (`envs.search`; ``auto``: tables up to 2M pair entries, else
     streamed; ``chunked``, ``spatial``, ``blocks``: aliases of streamed). Both give the same neighbours in the same
     order; streamed forces differ from the tables' by rounding and terms below 1e-8 N."""
-    contact_features: bool = False
-    """The k nearest UAVs and obstacles also carry the gap now, the smallest gap within ``contact_horizon`` at constant
-    velocities and the time to it / horizon (gaps / 2 r_critic, in [−1, 2]). Off: 7 numbers per body."""
-    contact_horizon: float = 5.0
-    """Look-ahead of ``contact_features``, seconds."""
 
     # --- checks -----------------------------------------------------------------------------------
     validate_actions: bool = True
@@ -144,7 +136,7 @@ class WorldConfig:
     def validate(self) -> None:
         """Raise a `ValueError` naming the first field outside its range; resolve ``neighbour_search``'s aliases."""
         positive = ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale",
-                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin", "contact_horizon"]
+                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin"]
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")

@@ -84,18 +84,17 @@ def pairs_once(w: World) -> torch.Tensor:
 
 def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected=None,
             fused: bool | None = None) -> torch.Tensor:
-    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV [k·(3 [+3 [+3]] + 1), U, B],
-    body-major, by distance (ties by index), zero-padded to k: rel. position / distance_scale, [rel. velocity / v_max,
-    [`contact_features`]], present flag. Without tables: small pair tables ``table`` (dist, gap) or ``selected``."""
+    """`World.nearest`: features of the k nearest visible bodies in `block` for every UAV [k·(3 [+3] + 1), U, B],
+    body-major, by distance (ties by index), zero-padded to k: rel. position / distance_scale, [rel. velocity / v_max],
+    present flag. Without tables: small pair tables ``table`` (dist, gap) or ``selected`` (indices, dist)."""
     cfg, U = w.cfg, w.U
     fused = w.search.fused if fused is None else fused
     m = block.stop - block.start
     kk = min(k, m)
     if selected is not None:
         idx, d = selected[0][:, :kk], selected[1][:, :kk]
-        gap = d - w.contact_d[:, block][:, :1]  # (a block holds one kind of body: one contact distance)
     else:
-        d, gap = table if table is not None else (w.dist[:, block], w.gap[:, block])  # [U, m, B]
+        d = table[0] if table is not None else w.dist[:, block]  # [U, m, B]
     # many bodies (or a selection made): gather the k selected bodies first, then build their features only
     first = selected is not None or (m > 1 and m > 2 * kk)
     # fused, few bodies: pick the features by the rank selection's one-hot weights, not an index gather
@@ -107,7 +106,7 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
             select = (lambda x, n: rank_select(w, x, n)) if fused else topk_select
             idx = w.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
     if first and selected is None:
-        d, gap = torch.gather(d, 1, idx), torch.gather(gap, 1, idx)
+        d = torch.gather(d, 1, idx)
     if first:
         i3 = idx.unsqueeze(0).expand(3, -1, -1, -1)
         rel = torch.gather(w.p[:, block].unsqueeze(1).expand(-1, U, -1, -1), 2, i3) - w.p[:, :U].unsqueeze(2)
@@ -116,10 +115,7 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
         rel, vel = w.rel_to(w.uav, block), w.v[:, block].unsqueeze(1)
     parts = [rel / cfg.distance_scale]  # rel: the same numbers as the tables' entries either way
     if with_vel:
-        wv = vel - w.v[:, :U].unsqueeze(2)  # [3, U, m or k, B], m/s
-        parts.append(wv / cfg.v_max)
-        if cfg.contact_features:  # (a block holds one kind of body: one contact distance)
-            parts.append(contact_features(cfg, rel, wv, gap, w.contact_d[:, block][:, : d.shape[1]]))
+        parts.append((vel - w.v[:, :U].unsqueeze(2)) / cfg.v_max)  # [3, U, m or k, B]
     x = torch.cat(parts + [d.unsqueeze(0)], 0)  # [c, U, m or k, B]; last channel = distance
     if onehot is not None:  # one weight is 1, the others 0 and every feature finite: the gathered numbers
         x = (x.unsqueeze(2) * onehot.unsqueeze(0)).sum(3)  # [c, U, k, B]
@@ -131,15 +127,6 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
     if feat.shape[2] < k:
         feat = torch.cat([feat, feat.new_zeros(feat.shape[0], U, k - feat.shape[2], w.B)], dim=2)
     return feat.permute(2, 0, 1, 3).reshape(-1, U, w.B)  # [(k c), U, B], body-major
-
-
-def contact_features(cfg, r: torch.Tensor, w: torch.Tensor, gap: torch.Tensor, contact_d: torch.Tensor) -> torch.Tensor:
-    """`WorldConfig.contact_features` of every UAV–body pair [3, U, m, B] (gap now, smallest of r + w t, t / H)."""
-    H, scale = cfg.contact_horizon, max(2 * cfg.r_critic, 1.0)
-    ww = (w * w).sum(0)
-    t = (-(r * w).sum(0) / ww.clamp_min(1e-6)).clamp(0.0, H)  # [U, m, B]
-    ahead = norm(r + w * t) - contact_d  # the gap at closest approach (hidden bodies: zeroed by `nearest`)
-    return torch.stack([(gap / scale).clamp(-1.0, 2.0), (ahead / scale).clamp(-1.0, 2.0), t / H], 0)
 
 
 def sort_keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:

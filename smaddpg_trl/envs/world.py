@@ -230,8 +230,6 @@ class World:
         cfg = self.cfg
         d = goal_dist[rows]
         r_a = cfg.r_arr * (d <= cfg.d_aim).float()
-        if cfg.arrival_needs_margin:  # outside every critical zone: real + pseudo = (min gap <= 2 r_critic)
-            r_a = r_a * (1.0 - self.real_collision[rows] - self.pseudo_collision[rows])
-        elif cfg.arrival_needs_clearance:
+        if cfg.arrival_needs_clearance:
             r_a = r_a * (1.0 - self.real_collision[rows])
         return -d / cfg.distance_scale + r_a + self.safety_reward(rows)

@@ -51,12 +51,12 @@ class _MaskedInput(nn.Module):
 
 def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                share_params: bool = False, group: str = "agents", sets: tuple = (), relate: tuple = (),
-               attend: bool = False, device="cpu") -> TensorDictModule:
+               device="cpu") -> TensorDictModule:
     """μ: ``(group, "observation")`` -> ``(group, "action")`` in [-1, 1], one network per slot; with ``sets``
     (`Group.sets`) a `SetNet` shared by the group's slots."""
     out = [(group, "action")]
     if sets:
-        net = _set_net(obs_dim, action_dim, sets, relate, hidden=hidden, depth=depth, attend=attend).to(device)
+        net = _set_net(obs_dim, action_dim, sets, relate, hidden=hidden, depth=depth).to(device)
         return TensorDictModule(_TanhSet(net), in_keys=obs_keys(group, sets), out_keys=out)
     mlp = _slot_mlp(obs_dim, action_dim, n_slots, share_params, depth, hidden, device)
     return TensorDictModule(nn.Sequential(mlp, nn.Tanh()), in_keys=[(group, "observation")], out_keys=out)
@@ -64,14 +64,12 @@ def make_actor(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int =
 
 def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int = 64, depth: int = 2,
                 share_params: bool = False, group: str = "agents", sets: tuple = (), relate: tuple = (),
-                attend: bool = False, joint: list | None = None, ego: bool = False,
-                device="cpu") -> TensorDictSequential:
+                joint: list | None = None, ego: bool = False, device="cpu") -> TensorDictSequential:
     """Q: (observation, action) -> ``(group, "state_action_value")``. ``joint`` (MADDPG): the `Group`s whose every
     slot the critic reads (`JointInput`; ``ego``: its agent-centric ``rotate``); ``sets``: a `SetNet` critic."""
     out = [(group, "state_action_value")]
     if sets and not joint:
-        net = _set_net(obs_dim, 1, sets, relate, extra_dim=action_dim, hidden=hidden, depth=depth,
-                       attend=attend).to(device)
+        net = _set_net(obs_dim, 1, sets, relate, extra_dim=action_dim, hidden=hidden, depth=depth).to(device)
         return TensorDictSequential(TensorDictModule(net, in_keys=obs_keys(group, sets) + [(group, "action")],
                                                      out_keys=out))
     if joint:

@@ -55,9 +55,8 @@ class PointerSeq2Seq(nn.Module):
         free_left = (lm_mask.unsqueeze(1) & ~taken).any(-1, keepdim=True)
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
-    def log_prob(self, obs, mask, lm, lm_mask, actions, epsilon: float = 0.0):
-        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents); ``epsilon``: under `act`'s
-        sampling distribution."""
+    def log_prob(self, obs, mask, lm, lm_mask, actions):
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents)."""
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i
@@ -65,9 +64,6 @@ class PointerSeq2Seq(nn.Module):
         ctx = (prev @ e) / count
         allowed = self.allowed_given(prev, lm_mask)
         logp = torch.log_softmax(self._logits(h, keys, ctx, allowed), -1)
-        if epsilon > 0:
-            ok = allowed.float()
-            logp = torch.log((1 - epsilon) * logp.exp() + epsilon * ok / ok.sum(-1, keepdim=True))
         return logp.gather(-1, actions.unsqueeze(-1)).squeeze(-1) * mask
 
     def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None) -> torch.Tensor:

@@ -29,26 +29,19 @@ def _pool(h: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     return torch.cat([mean, h.amax(-2)], -1)
 
 
-def _attend(logit: torch.Tensor, x: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
-    """Masked softmax over the elements (-2) of logit [*, S, 1], the weighted sum of x [*, S, f]: [*, f] (empty: 0)."""
-    w = torch.softmax(logit.masked_fill(present <= 0, -1e9), -2) * present
-    return (w * x).sum(-2)
-
-
 class SetNet(nn.Module):
     """``forward(obs [*, d], *sets [*, S_k, f_k], *extra [*, e_j]) -> [*, out]``.
 
     ``set_dims``: each set's feature size (features 0-2: position relative to the observer; the last: presence).
     ``extra_dim``: the flat inputs after the sets (a critic's action). ``relate``: pairs ``(i, j)``: each element of
     set i also pools over set j's elements as seen from it (which landmark the cooperators gather at, which
-    independent pooling cannot express). ``attend``: per set a masked-softmax readout of features and codes, a soft
-    pick of one element whose position the head reads directly.
+    independent pooling cannot express).
     """
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
-                 depth: int = 2, set_hidden: int = 32, relate: tuple = (), attend: bool = False):
+                 depth: int = 2, set_hidden: int = 32, relate: tuple = ()):
         super().__init__()
-        self.n_sets, self.relate, self.attend = len(set_dims), tuple(relate), bool(attend)
+        self.n_sets, self.relate = len(set_dims), tuple(relate)
         self.phi = nn.ModuleList(relu_mlp(f, set_hidden, set_hidden, 1, last=True) for f in set_dims)
         # per pair one linear layer + ReLU, factorised: W [p_j − p_i, x_j] + b = (W_p p_j + W_x x_j + b) − W_p p_i,
         # so the B x S_i x S_j pair tensor is a broadcast difference, never a matmul input
@@ -56,9 +49,7 @@ class SetNet(nn.Module):
         self.pair = nn.ModuleList(nn.Linear(set_dims[j] - 1, pair_hidden) for _, j in self.relate)
         self.mix = nn.ModuleList(nn.Sequential(nn.Linear(set_hidden + 2 * pair_hidden, set_hidden), nn.ReLU())
                                  for _ in self.relate)
-        self.score = nn.ModuleList(nn.Linear(set_hidden, 1) for _ in set_dims) if self.attend else None
-        read = sum(set_hidden + f for f in set_dims) if self.attend else 0
-        self.head = relu_mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets + read, out_dim, hidden, depth)
+        self.head = relu_mlp(obs_dim + extra_dim + 2 * set_hidden * self.n_sets, out_dim, hidden, depth)
 
     def forward(self, obs: torch.Tensor, *rest: torch.Tensor) -> torch.Tensor:
         return self.head(torch.cat([self.embed(obs, *rest[: self.n_sets]), *rest[self.n_sets :]], -1))
@@ -78,11 +69,7 @@ class SetNet(nn.Module):
             mean = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2)).sum(-2) / present.sum(-2, keepdim=True).clamp_min(1.0)
             seen = torch.cat([mean, torch.relu(u.amax(-2, keepdim=True) - v)], -1)  # [*, S_i, 2h]
             codes[i] = mix(torch.cat([codes[i], seen], -1))
-        pooled = [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)]
-        if self.attend:
-            pooled += [_attend(score(h), torch.cat([s, h], -1), s[..., -1:])
-                       for score, h, s in zip(self.score, codes, sets)]
-        return torch.cat([obs] + pooled, -1)
+        return torch.cat([obs] + [_pool(h, s[..., -1:]) for h, s in zip(codes, sets)], -1)
 
 
 class JointInput(nn.Module):

@@ -139,7 +139,7 @@ def test_a_compiled_streamed_world_steps_the_eager_one_in_one_graph(monkeypatch)
 
     calls, contact = [], streamed.contact
     monkeypatch.setattr(streamed, "contact", lambda *a: calls.append(1) or contact(*a))
-    kw = dict(num_envs=16, n_agents=12, max_agents=12, seed=3, contact_features=True)
+    kw = dict(num_envs=16, n_agents=12, max_agents=12, seed=3)
     tables, eager, comp = (make_env("deception", **kw), make_env("deception", neighbour_search="streamed", **kw),
                            make_env("deception", compile=True, neighbour_search="streamed", **kw))
     assert comp.world.search.fused and not eager.world.search.fused and tables.world.search.name == "tables"

@@ -22,7 +22,7 @@ from .helpers import actions_for
     (dict(h_min=500.0), "h_min"),
     (dict(warp_drive=True), "unknown parameter 'warp_drive'"),
     (dict(n_obstacles=5, max_obstacles=2), "max_obstacles must be an integer >= n_obstacles=5"),
-    (dict(arrival_needs_margin="maybe"), "arrival_needs_margin must be true or false, got 'maybe'"),
+    (dict(arrival_needs_clearance="maybe"), "arrival_needs_clearance must be true or false, got 'maybe'"),
     (dict(moving_targets=1), "moving_targets must be true or false, got 1"),
     (dict(neighbour_search="grid"),
      r"neighbour_search must be one of \['auto', 'tables', 'chunked', 'streamed', 'spatial'\], got 'grid'"),

@@ -290,12 +290,12 @@ def test_arrival_in_contact_pays_unless_the_arrival_needs_clearance(clear):
     assert r == pytest.approx(-4 / 100 - 0.1 - 20.0 + arrival, abs=1e-4)
 
 
-@pytest.mark.parametrize("rule", ["paper", "clearance", "margin"])
-def test_arrival_inside_a_critical_zone_pays_unless_the_arrival_needs_a_margin(rule):
+@pytest.mark.parametrize("rule", ["paper", "clearance"])
+def test_arrival_inside_a_critical_zone_pays(rule):
     """At the target with an obstacle 5 m from contact (inside its 2 r_critic = 10 m critical zone, no contact):
-    a pseudo-collision, −10; the arrival term +30 is paid by eq. 20 and with clearance, not with the margin rule;
-    the margin rule also withholds it in contact (it implies clearance)."""
-    kw = {"clearance": dict(arrival_needs_clearance=True), "margin": dict(arrival_needs_margin=True)}.get(rule, {})
+    a pseudo-collision, −10; the arrival term +30 is paid by eq. 20 and with clearance; with clearance it is
+    withheld in contact."""
+    kw = dict(arrival_needs_clearance=True) if rule == "clearance" else {}
     env = planning_env(n_obstacles=1, **kw)
     env.reset()
     lm = T([[[4.0, 0.0, 150.0], [-80.0, 80.0, 150.0]]])
@@ -304,8 +304,7 @@ def test_arrival_inside_a_critical_zone_pays_unless_the_arrival_needs_a_margin(r
     out = place(env, agents=agents, landmarks=lm, obstacles=T([[[0.0, 0.0, 166.0]]]))
     assert out["agents", "arrived"][0, 0].item() and out["collisions_obstacle"].item() == 0.0
     assert out["pseudo_collisions"].item() == 1.0
-    arrival = 0.0 if rule == "margin" else 30.0
-    assert out["agents", "reward"][0, 0, 0].item() == pytest.approx(-4 / 100 - 0.1 - 10.0 + arrival, abs=1e-4)
+    assert out["agents", "reward"][0, 0, 0].item() == pytest.approx(-4 / 100 - 0.1 - 10.0 + 30.0, abs=1e-4)
     out = place(env, agents=agents, landmarks=lm, obstacles=T([[[0.0, 0.0, 160.0]]]))  # 10 m: in contact
     assert out["collisions_obstacle"].item() == 1.0
     arrival = 30.0 if rule == "paper" else 0.0

@@ -29,7 +29,7 @@ TABLES, EAGER, COMPILED = Search("tables"), Search("streamed", compile_kernels=F
        inactive=st.booleans(), chunk=st.sampled_from([streamed.CHUNK, 500]), obstacles=st.sampled_from([0, 4]))
 def test_the_streamed_step_gives_the_tables_geometry(seed, kind, scenario, n, inactive, chunk, obstacles):
     env = make_env(scenario, num_envs=5, n_agents=n if not inactive else max(1, n // 2), max_agents=n,
-                   seed=seed, n_obstacles=obstacles, contact_features=seed % 2 == 0)
+                   seed=seed, n_obstacles=obstacles)
     env.reset()
     w = env.world
     layout(w, kind, torch.Generator().manual_seed(seed))
@@ -61,11 +61,11 @@ def test_select_by_hand_ties_by_index_self_and_missing():
 
 @pytest.mark.parametrize("scenario", ["planning", "deception", "communication"])
 def test_a_streamed_rollout_is_the_tables_rollout(scenario):
-    """25 steps with contact forces and features on, inactive slots: every output the tables give, bit for bit (the
+    """25 steps with contact forces on, inactive slots: every output the tables give, bit for bit (the
     eager kernels: the same floats)."""
     from .test_world_ops import _rollout
 
-    kw = dict(contact_features=True, n_obstacles=3)
+    kw = dict(n_obstacles=3)
     ref, got = _rollout(scenario, 5, 25, None, **kw), _rollout(scenario, 5, 25, EAGER, **kw)
     for step, (a, b) in enumerate(zip(ref, got)):
         bad = [k for k in a.keys(True, True) if not (a[k] == b[k]).all()]
@@ -75,7 +75,7 @@ def test_a_streamed_rollout_is_the_tables_rollout(scenario):
 def test_streamed_kernels_compiled_match_the_tables():
     """The kernels as `torch.compile` runs them (the default): the same neighbours and flags as the tables; the
     distances, gaps and force to the rounding of the two `sqrt`s (compiled: IEEE's; eager: within 1 ulp of it)."""
-    env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=1, contact_features=True)
+    env = make_env("deception", num_envs=16, n_agents=12, max_agents=12, seed=1)
     env.reset()
     w = env.world
     layout(w, "random", torch.Generator().manual_seed(1))

@@ -53,32 +53,6 @@ def test_nearest_landmark_is_argmin_with_its_tie_order(seed, n, tie):
     torch.testing.assert_close(w.nearest_landmark(), w.dist[:, w.landmarks].argmin(1), rtol=0, atol=0)
 
 
-def test_contact_features_of_a_head_on_pair_by_hand():
-    """``contact_features``: per UAV / obstacle, the gap now, the smallest gap over the next 5 s at constant
-    velocities and the time to it / 5 s (gaps / 10 m, clipped to [-1, 2]); the observation grows by 3 per body."""
-    from torchrl.envs.utils import check_env_specs
-
-    env = make_env("planning", num_envs=1, n_agents=2, max_agents=2, seed=0, contact_features=True,
-                   k_agents=1, k_obstacles=1)
-    env.reset()
-    w = env.world
-    T = torch.tensor
-    p = w.p.clone()
-    p[:, :2, 0] = T([[0.0, 40.0], [0.0, 0.0], [150.0, 150.0]])  # UAVs 40 m apart on the x axis
-    p[:, w.obstacles, 0] = T([0.0, 30.0, 150.0]).unsqueeze(-1)  # obstacles 30 m beside UAV 0 (at rest)
-    v = torch.zeros_like(w.v)
-    v[:, :2, 0] = T([[5.0, -5.0], [0.0, 0.0], [0.0, 0.0]])  # head-on at 10 m/s
-    w.p, w.v = p, v
-    w.geometry()
-    uav = w.nearest(w.uav, 1, True)[:, 0, 0]  # UAV 0's view of UAV 1: rel (3), rel vel (3), contact (3), present
-    # closest approach at t = 40 / 10 = 4 s, where they overlap (gap 0 - 6 m -> -0.6); the gap now is 34 m -> 2
-    torch.testing.assert_close(uav, T([0.4, 0, 0, -1.0, 0, 0, 2.0, -0.6, 0.8, 1.0]), atol=1e-5, rtol=0)
-    obs = w.nearest(w.obstacles, 1, True)[:, 0, 0]  # passing beside: closest now (t = 0), gap 30 - 11 = 19 m
-    torch.testing.assert_close(obs[6:], T([1.9, 1.9, 0.0, 1.0]), atol=1e-5, rtol=0)
-    assert env.scenario.flight_obs_dim() == 6 + 3 + 10 * 2 + 4 * env.cfg.k_landmarks
-    check_env_specs(env, seed=0)
-
-
 @pytest.mark.speed
 def test_the_contact_force_without_the_last_steps_tables_is_the_same_bit_for_bit():
     """A compiled step keeps no pair tables (`World.drop_pair_tables`); the next step's contact force builds the entries
@@ -106,8 +80,6 @@ def _nearest_from_all_pairs(w, block, k, with_vel):
     if with_vel:
         vel = w.v[:, block].unsqueeze(1) - w.v[:, :U].unsqueeze(2)
         parts.append(vel / cfg.v_max)
-        if cfg.contact_features:
-            parts.append(tables.contact_features(cfg, w.rel[:, :, block], vel, w.gap[:, block], w.contact_d[:, block]))
     x = torch.cat(parts, 0)
     order = torch.sort(d, dim=1, stable=True).indices[:, :k]  # ties by index
     x = torch.gather(x, 2, order.unsqueeze(0).expand(x.shape[0], -1, -1, -1))
@@ -121,13 +93,13 @@ def _nearest_from_all_pairs(w, block, k, with_vel):
 @pytest.mark.speed
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 12), scenario=st.sampled_from(["planning", "deception"]),
-       cf=st.booleans(), tie=st.booleans(), n_obstacles=st.sampled_from([0, 1, 4]), big=st.booleans())
-def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, cf, tie, n_obstacles, big):
+       tie=st.booleans(), n_obstacles=st.sampled_from([0, 1, 4]), big=st.booleans())
+def test_nearest_is_the_all_pairs_selection_exactly(seed, n, scenario, tie, n_obstacles, big):
     """`World.nearest` builds the k selected bodies' features only: bit for bit what sorting every pair's gives,
     with inactive slots, ties (two bodies at one place), blocks smaller than k and no obstacles at all; blocks of
     at most 2k bodies (every pair's features, one gather) and of more (``big``: the k selected bodies' only)."""
     M = 12 if big else 6
-    env = make_env(scenario, num_envs=8, n_agents=min(n, M), max_agents=M, seed=seed, contact_features=cf,
+    env = make_env(scenario, num_envs=8, n_agents=min(n, M), max_agents=M, seed=seed,
                    n_obstacles=n_obstacles, max_obstacles=12 if big and n_obstacles else None)
     td = env.reset()
     for _ in range(3):

@@ -123,51 +123,6 @@ def test_set_net_pair_pooling_is_the_full_pair_tensors():
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)
 
 
-def test_set_net_attention_reads_the_picked_element():
-    """The attention readout is the softmax-weighted sum of [features, code] over the present elements: with
-    one score far above the rest it returns that element's features (its position), whatever the order of
-    the set and whatever absent elements hold; an empty set reads 0 with finite gradients."""
-    from smaddpg_trl.modules.sets import SetNet
-
-    torch.manual_seed(0)
-    net = SetNet(5, [7, 4], 3, relate=((1, 0),), attend=True)
-    B, S = 16, 6
-    lm = torch.randn(B, 4, 4)
-    lm[..., -1] = 1.0
-    uav = torch.randn(B, S, 7)
-    uav[..., -1] = 1.0
-    uav[:4, 3:, -1] = 0.0
-    obs = torch.randn(B, 5)
-    codes = [phi(s) for phi, s in zip(net.phi, (uav, lm))]
-    c = net.embed(obs, uav, lm)
-    base = 5 + 2 * 32 * 2  # obs, then mean+max of each set's 32-wide code
-    read_uav = c[:, base : base + 7 + 32]
-    w = torch.softmax(net.score[0](codes[0]).masked_fill(uav[..., -1:] <= 0, -1e9), -2) * uav[..., -1:]
-    torch.testing.assert_close(read_uav, (w * torch.cat([uav, codes[0]], -1)).sum(-2))
-    assert torch.allclose(w.sum(-2), torch.ones(B, 1))
-    assert (w[:4, 3:] == 0).all()  # absent elements carry no weight
-    # a dominant score picks that element: its raw features (relative position first) come out
-    def pick(k):  # landmark k's score 50 above the others'
-        net.score[1]._forward_hooks.clear()
-        net.score[1].register_forward_hook(lambda m, i, o: o + 50.0 * (torch.arange(4) == k).view(4, 1))
-
-    lm2 = lm.clone()
-    lm2[:, 2, :3] = torch.tensor([0.3, -0.2, 0.1])
-    pick(2)
-    c2 = net.embed(obs, uav, lm2)
-    off = base + 7 + 32
-    torch.testing.assert_close(c2[:, off : off + 3], lm2[:, 2, :3].expand(B, 3), atol=1e-6, rtol=0)
-    pick(3)  # the same landmark moved to index 3: the same readout
-    torch.testing.assert_close(net.embed(obs, uav, lm2[:, torch.tensor([3, 0, 1, 2])]), c2, atol=1e-5, rtol=1e-5)
-    net.score[1]._forward_hooks.clear()
-    empty = uav.clone()
-    empty[..., -1] = 0.0
-    out = net(obs, empty, lm)
-    assert out.isfinite().all()
-    g = torch.autograd.grad(out.sum(), [p for p in net.parameters()], allow_unused=True)
-    assert all(x is None or x.isfinite().all() for x in g)
-
-
 def test_fused_losses_ignore_junk_in_padded_slots():
     from .test_local import junk
 
@@ -183,8 +138,8 @@ def test_fused_losses_ignore_junk_in_padded_slots():
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("attend,compiled", [(False, False), (True, False), pytest.param(False, True, marks=SPEED)])
-def test_fused_set_losses_and_gradients_match_ddpg_loss(attend, compiled):
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=SPEED)])
+def test_fused_set_losses_and_gradients_match_ddpg_loss(compiled):
     from tensordict import TensorDict
 
     from smaddpg_trl.modules.fused import FusedSetDDPG
@@ -192,7 +147,7 @@ def test_fused_set_losses_and_gradients_match_ddpg_loss(attend, compiled):
 
     torch.manual_seed(0)
     sets, relate = (("uav_set", 6, 7), ("landmark_set", 4, 4)), (("landmark_set", "uav_set"),)
-    kw = dict(group="adversary", sets=sets, relate=relate, attend=attend)
+    kw = dict(group="adversary", sets=sets, relate=relate)
     actor, critic = make_actor(5, 1, **kw), make_critic(5, 1, **kw)
     loss = make_ddpg_loss(actor, critic, gamma=0.95, group="adversary")
     with torch.no_grad():

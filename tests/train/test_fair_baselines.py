@@ -178,12 +178,12 @@ def test_cross_play_against_an_adversary_of_another_algorithm(tmp_path, ours, th
         dirs[name] = tmp_path / name
         run(cfg("scenario=deception", f"algo={algo}", f"adversary_algo={algo}", "scenario.n_agents=3",
                 "trainer.eval_episodes=0", *extra), dirs[name])
-    # the adversary run predates a config key (written before `set_attention` existed): it takes its default
+    # the adversary run predates a config key (written before `policy_ema` existed): it takes its default
     from smaddpg_trl.checkpoint import save_atomic
 
     path = dirs["theirs"] / "checkpoints" / "last.pt"
     state = load_checkpoint(path, "cpu")
-    del state["config"]["adversary_algo"]["set_attention"]
+    del state["config"]["adversary_algo"]["policy_ema"]
     save_atomic(state, path)
     pol, n, adv_from = Policy.load(dirs["ours"], 8, 0, adversary=str(dirs["theirs"]))
     adv = pol.algos["adversary_algo"]

@@ -55,7 +55,7 @@ def test_the_goal_label_is_the_filter_on_straight_flight_at_the_observed_goal(tm
     back towards it — and a slot is flagged where the filter changed that straight flight."""
     from smaddpg_trl.scripted import straight_at
 
-    tr = Trainer(cfg(*TEACH, "flight.teacher_label=goal", "flight.algo.teacher_interventions_only=true"), tmp_path)
+    tr = Trainer(cfg(*TEACH, "flight.teacher_label=goal", "flight.algo.teacher_intervention_weight=10.0"), tmp_path)
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
     # the actor commands away from everything (+x at full speed): the label must not follow it
     tr.teacher.policy.act = lambda td, t, targets, explore: (
@@ -161,12 +161,12 @@ def test_the_intervention_cost_charges_the_filters_correction_to_the_stored_rewa
     assert torch.equal(td["next", "agents", "flight_reward"], env_reward)  # the env's reward, as the logs see it
 
 
-def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_changed(tmp_path):
-    """``flight.algo.teacher_interventions_only``: the teacher flags the slots whose label differs from the command it
-    filtered (clipped to the unit ball) — a UAV flown straight at an obstacle is flagged, one with nothing in the
-    filter's horizon is not — the flag is stored, and the imitation term is the squared error's mean over the
-    flagged active slots only."""
-    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_interventions_only=true", "flight.teacher_label=executed"), tmp_path)
+def test_the_teacher_flags_the_commands_the_filter_changed(tmp_path):
+    """The teacher flags the slots whose label differs from the command it filtered (clipped to the unit ball) — a
+    UAV flown straight at an obstacle is flagged, one with nothing in the filter's horizon is not — and the flag is
+    stored (``flight.algo.teacher_intervention_weight`` weighs the flagged samples)."""
+    tr = Trainer(cfg(*TEACH, "flight.algo.teacher_intervention_weight=10.0", "flight.teacher_label=executed"),
+                 tmp_path)
     lr: GroupLearner = tr.main.learners["agents"]
     assert ("agents", "teacher_intervened") in lr.keys()
     td = tr.env.reset(TensorDict({"n_agents": torch.full((8,), 3)}, batch_size=[8]))
@@ -182,16 +182,6 @@ def test_interventions_only_averages_the_imitation_over_the_commands_the_filter_
     assert flag.any() and not flag.all()
     tr.store(tr.env.step(td))
     assert torch.equal(tr.sides["algo"].rb.storage[:8]["agents", "teacher_intervened"], flag)
-    # the loss on a hand-made batch: the mean over flagged active slots, not over every active slot
-    batch = tr.sides["algo"].rb.storage[:8].clone()
-    batch["agents", "teacher_intervened"] = torch.tensor([[True, False, True]] * 8)
-    batch["agents", "mask"][0] = torch.tensor([False, True, True])
-    with torch.no_grad():
-        pi = lr.actor(batch.select(*lr.actor.in_keys).clone())["agents", "action"]
-        err = ((pi - batch["agents", "teacher_action"]) ** 2).sum(-1)
-        keep = batch["agents", "mask"] & batch["agents", "teacher_intervened"]
-        torch.testing.assert_close(imitation(lr, batch), err[keep].sum() / keep.sum())
-        assert not torch.allclose(imitation(lr, batch), err[batch["agents", "mask"]].mean())
 
 
 def test_the_teachers_filter_takes_its_margin_and_horizon_from_the_trainer_config(tmp_path):

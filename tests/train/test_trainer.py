@@ -197,10 +197,10 @@ def test_slot_credit_weights_each_pick_against_its_start_group(tmp_path):
     assert torch.equal(w > 0, want & mask[kept])
 
 
-def test_reinforce_ablation_raises_the_better_pick_and_lowers_the_worse(tmp_path):
-    """``global_loss=reinforce``: two rollouts of one layout whose first slot took different targets; the one with
-    the higher return gains log-probability, the other loses it, and no memory is kept."""
-    c = cfg("scenario=planning", "algo=smaddpg", "algo.global_loss=reinforce", "algo.start_group=2",
+def test_eq10_on_the_round_alone_raises_the_better_pick_and_lowers_the_worse(tmp_path):
+    """``memory=round``: two rollouts of one layout whose first slot took different targets; the one with the higher
+    return is the round's only credited episode, so its picks gain log-probability and the other's lose it."""
+    c = cfg("scenario=planning", "algo=smaddpg", "algo.memory=round", "algo.start_group=2",
             "scenario.n_agents=2", "algo.global_updates=4", "algo.global_lr=0.01")
     tr = Trainer(c, tmp_path)
     sm = tr.main
@@ -215,11 +215,11 @@ def test_reinforce_ablation_raises_the_better_pick_and_lowers_the_worse(tmp_path
                                  slot_task=better, slot_flight=better))
     after = sm.global_net.log_prob(*inputs, targets).detach()
     assert (after[0::2, 0] > before[0::2, 0]).all() and (after[1::2, 0] < before[1::2, 0]).all()
-    assert "global/loss_pg" in out and len(sm.elite) == 0
-    row = tr.train()  # and a whole run: its column is the policy-gradient loss
+    assert "global/loss_nll" in out and len(sm.elite) == tr.env.batch_size[0] // 2  # the winners alone
+    row = tr.train()  # and a whole run
     assert 0.0 <= row["success"] <= 1.0
     head = open(tmp_path / "metrics.csv").readline().strip().split(",")
-    assert "global/loss_pg" in head and "global/memory" not in head and "global/assign_ratio" in head
+    assert {"global/loss_nll", "global/memory", "global/assign_ratio"} <= set(head)
 
 
 def test_confidence_intervals():

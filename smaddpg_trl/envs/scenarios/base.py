@@ -94,8 +94,7 @@ class Scenario:
     def flight_obs_dim(self) -> int:
         """Size of the shared UAV observation built by `flight_feats`."""
         c = self.cfg
-        mover = 7 + (3 if c.contact_features else 0)
-        return 9 + mover * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
+        return 9 + 7 * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
         """A fresh layout of every env for the active counts [B]: positions [B, E, 3] and state tensors (batch last)."""

@@ -105,3 +105,32 @@ def test_a_stored_config_of_the_earlier_layout_is_read_on_todays():
     assert (cfg.flight.teacher, cfg.flight.teacher_margin, cfg.flight.algo.teacher_weight) == ("rvo", 8.0, 1.0)
     assert cfg.flight.teacher_label == "greedy" and cfg.algo.backend == "auto" and cfg.trainer.episodes == 16
     assert upgrade_config({"algo": {"name": "ddpg"}, "trainer": {}}) == {"algo": {"name": "ddpg"}, "trainer": {}}
+
+
+def test_a_stored_config_with_a_retired_option_loads_where_it_was_off_and_is_refused_where_it_was_on():
+    """`RETIRED` options go from a stored config at their off value (any value for ``contact_horizon``); one that
+    was on cannot be rebuilt, and the error names it with its value."""
+    from smaddpg_trl.checkpoint import upgrade_config
+    from smaddpg_trl.config import restore_config
+
+    def stored():
+        return {"seed": 0, "trainer": {}, "schedule": {}, "logger": {},
+                "scenario": {"name": "planning", "world": {"contact_features": False, "contact_horizon": 7.0,
+                                                            "arrival_needs_margin": False}},
+                "algo": {"name": "smaddpg", "set_attention": False, "global_loss": "mle"},
+                "adversary_algo": {"name": "ddpg", "set_attention": False},
+                "flight": {"algo": {"teacher_interventions_only": False}}}
+
+    new = upgrade_config(stored())
+    assert new["scenario"]["world"] == {} and new["algo"] == {"name": "smaddpg"}
+    assert new["adversary_algo"] == {"name": "ddpg"} and new["flight"] == {"algo": {}}
+    cfg = restore_config(new)
+    assert cfg.algo.name == "smaddpg" and "set_attention" not in cfg.algo
+    bad = stored()
+    bad["algo"]["global_loss"] = "reinforce"
+    with pytest.raises(ConfigError, match=r"algo\.global_loss='reinforce', an option this version does not have"):
+        upgrade_config(bad)
+    bad = stored()
+    bad["scenario"]["world"]["contact_features"] = True
+    with pytest.raises(ConfigError, match=r"scenario\.world\.contact_features=True"):
+        upgrade_config(bad)

@@ -8,8 +8,9 @@ straight-line bound (``path_ratio``); where the task defines the right pick, its
 ``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
 passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
 ``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. ``assign=random|nearest|hungarian|oracle``
-flies the trained controllers to another assignment than the global network's (``learned``; `ASSIGN`). All three
-need ``out=<name>.json``.
+flies the trained controllers to another assignment than the global network's (``learned``; `ASSIGN`).
+``actor=latest`` acts with each DDPG/MADDPG learner's latest actor instead of its ``algo.policy_ema`` average (the
+default, ``average``, is what the run acts with). All four need ``out=<name>.json``.
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
 out=<path>.json``: the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its decision
@@ -31,6 +32,7 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, ""), "safety_filter": (str, "none"), "assign": (str, "learned"),
+        "actor": (str, "average"),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
 
 
@@ -98,16 +100,27 @@ def measure(ev, n: int, episodes: int, B: int, seed: int) -> dict:
     return out
 
 
+def use_latest_actor(policy) -> None:
+    """Greedy acting with every learner's latest actor, not its ``policy_ema`` parameter average (``actor=latest``)."""
+    for side in policy.algos.values():
+        for lr in side.learners.values():
+            lr.ema = None
+
+
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
-             world: dict | None = None, rvo: dict | None = None, assign: str = "learned") -> dict:
+             world: dict | None = None, rvo: dict | None = None, assign: str = "learned",
+             actor: str = "average") -> dict:
     """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (``rvo``: its ``margin`` /
-    ``horizon``); ``world``: overrides of the run's world; ``assign``: who picks the targets (`ASSIGN`)."""
+    ``horizon``); ``world``: overrides of the run's world; ``assign``: who picks the targets (`ASSIGN`);
+    ``actor="latest"``: `use_latest_actor`."""
     from .policy import Policy
 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = Policy.load(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     set_assignment(ev, assign, seed)
+    if actor == "latest":
+        use_latest_actor(ev)
     if safety_filter == "rvo":
         from .scripted import SafetyFilter
 
@@ -119,6 +132,8 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
         out["world"] = dict(world)
     if assign != "learned":
         out["assign"] = assign
+    if actor != "average":
+        out["actor"] = actor
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     if safety_filter != "none":
@@ -240,8 +255,11 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
     require(a["assign"] in ASSIGN, f"assign must be one of {', '.join(ASSIGN)}, got {a['assign']!r}")
     require(a["assign"] == "learned" or a["out"] != "eval.json",
             "assign= needs out=<name>.json other than eval.json (the learned assignment's result stays there)")
+    require(a["actor"] in ("average", "latest"), f"actor must be 'average' or 'latest', got {a['actor']!r}")
+    require(a["actor"] == "average" or a["out"] != "eval.json",
+            "actor=latest needs out=<name>.json other than eval.json (the run's own acting result stays there)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"], a["safety_filter"], world, rvo, a["assign"])
+                   a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"])
     return out, run_dir / a["out"]
 
 

@@ -224,6 +224,15 @@ def test_policy_ema_averages_the_actor_and_greedy_acting_uses_it(tmp_path):
     latest = lr.actor(td.clone()).get(("agents", "action"))
     torch.testing.assert_close(greedy, by_ema)
     assert not torch.allclose(greedy, latest)
+    # `evaluate actor=latest` acts greedily with the latest actor instead
+    from types import SimpleNamespace
+
+    from smaddpg_trl.evaluate import use_latest_actor
+
+    ema_copy = lr.ema
+    use_latest_actor(SimpleNamespace(algos={"algo": tr.main}))
+    torch.testing.assert_close(lr.act(td.clone(), explore=False).get(("agents", "action")), latest)
+    lr.ema = ema_copy
     # a checkpoint round trip restores the average, not the actor
     state = tr.main.state_dict()
     tr2 = Trainer(c, tmp_path / "b")

@@ -28,12 +28,12 @@ else
   EPISODES=1000
 fi
 
-# record SRC DEST CMD: copy a run's record files
+# record SRC DEST: copy a run's record files; its command.txt was written when it was trained
 record() {
   mkdir -p "$2"
   cp "$1"/.hydra/config.yaml "$2"/config.yaml
   cp "$1"/metrics.csv "$1"/eval*.json "$2"/
-  echo "$(git rev-parse --short HEAD 2>/dev/null || echo unknown) $3" > "$2"/command.txt
+  if [ -f "$1"/command.txt ]; then cp "$1"/command.txt "$2"/; fi
 }
 
 # policy ROW SEED: the run's acting state (checkpoint export, ~1 MB) into $POLICIES/<row>/seed<S>, which evaluate
@@ -52,11 +52,16 @@ train() {
     args+=("$a")
   done
   local d=$OUT/$row/seed$s
-  [ -f "$d/eval.json" ] || $PY -m smaddpg_trl.train "${args[@]}" seed="$s" $BUDGET trainer.threads=1 \
-    trainer.progress=false resume=auto hydra.run.dir="$d"
+  if [ ! -f "$d/eval.json" ]; then  # command.txt: the commit it is trained at (kept across a resume), its overrides
+    mkdir -p "$d"
+    [ -f "$d/command.txt" ] || echo "$(git rev-parse --short HEAD 2>/dev/null || echo unknown) ${args[*]} seed=$s" \
+      "$BUDGET" > "$d/command.txt"
+    $PY -m smaddpg_trl.train "${args[@]}" seed="$s" $BUDGET trainer.threads=1 trainer.progress=false resume=auto \
+      hydra.run.dir="$d"
+  fi
   [ -f "$d/eval_heldout.json" ] || $PY -m smaddpg_trl.evaluate run_dir="$d" episodes=$EPISODES seed="$EVAL_SEED" \
     out=eval_heldout.json | tail -n 1
-  record "$d" "$RESULTS/$row/seed$s" "${args[*]} seed=$s $BUDGET"
+  record "$d" "$RESULTS/$row/seed$s"
   policy "$row" "$s"
 }
 

@@ -22,6 +22,9 @@ for s in $SEEDS; do
     train fig10/n6_${a}_one_speaker $s scenario=communication algo=$a scenario.world.speaker_per_listener=false
   done
   train fig10/n1_maddpg $s scenario=communication scenario.n_agents=1 algo=maddpg
+  for r in n6_maddpg n1_maddpg; do  # its latest actor instead of the parameter average it acts with
+    evaluate fig10/$r $s eval_latest_actor_heldout.json actor=latest seed=$EVAL_SEED
+  done
   for a in smaddpg maddpg ddpg; do
     train fig10_arrival/n6_$a $s scenario=communication_arrival algo=$a
     train fig10_arrival/n6_${a}_one_speaker $s scenario=communication_arrival algo=$a \

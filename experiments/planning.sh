@@ -14,6 +14,7 @@ for s in $SEEDS; do
     train planning/n6_$a $s scenario=planning algo=$a
   done
   evaluate planning/n6_smaddpg $s eval_assign_hungarian.json assign=hungarian seed=$EVAL_SEED
+  evaluate planning/n6_maddpg $s eval_latest_actor_heldout.json actor=latest seed=$EVAL_SEED
   for a in smaddpg maddpg ddpg; do
     train planning_spread/n6_$a $s scenario=planning_spread algo=$a
   done

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # What SMADDPG's parts contribute, with the flight controllers unchanged.
 # - Assignment (evaluation only, on the trained SMADDPG runs): the learned global network against a random
-#   assignment, the nearest-free rule and the Hungarian optimum (deception, planning), and against the right targets
-#   read from the speaker's slots (communication: assign=oracle, a centralised planner told the goals).
+#   assignment, the nearest-free rule and the Hungarian optimum (deception at N = 6 and 12, planning), and against
+#   the right targets read from the speaker's slots (communication: assign=oracle, a centralised planner told the
+#   goals).
 # - Training: no central sync (algo.central_tau=0), no elite memory (algo.memory=round: eq. 10 on the latest round
 #   alone), one shared local network (algo.share_params=true); communication without the speaker's slots in the
 #   global network's input is fig10.sh's n6_smaddpg_no_context.
@@ -15,8 +16,10 @@ for s in $SEEDS; do
   train table3/n6_smaddpg_vs_ddpg $s scenario=deception scenario.n_agents=6 algo=smaddpg adversary_algo=ddpg
   train planning/n6_smaddpg $s scenario=planning algo=smaddpg
   train fig10/n6_smaddpg $s scenario=communication algo=smaddpg
+  train table3/n12_smaddpg_vs_ddpg $s scenario=deception scenario.n_agents=12 algo=smaddpg adversary_algo=ddpg
   for m in random nearest hungarian; do
     evaluate table3/n6_smaddpg_vs_ddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
+    evaluate table3/n12_smaddpg_vs_ddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
     evaluate planning/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
   done
   for m in random nearest oracle; do

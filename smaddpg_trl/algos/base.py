@@ -342,10 +342,11 @@ class Algorithm:
             lr.load_state_dict(state["learners"][g])
 
     def load_policy(self, state: dict) -> None:
-        """Load what acting needs into learners built for more agent slots than the run had; without central
-        parameters to start new slots from, only where no group's slot count changed."""
+        """Load what acting needs (the actors) into learners built for more agent slots than the run had; without
+        central parameters to start new slots from, only where no actor's shape changed (a shared one's does not;
+        a centralised critic's input, which grows with the slots, is not needed to act)."""
         for g, lr in self.learners.items():
-            stored = state["learners"][g]["loss"]
+            stored = {k: v for k, v in state["learners"][g]["loss"].items() if k.startswith(ACTOR)}
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):
                 raise ValueError(f"{self.name} has no central parameters to start agent slots beyond the trained "
                                  f"ones from (group {g!r}): evaluate it at n_agents <= the run's max_agents")

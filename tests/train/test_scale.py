@@ -1,6 +1,7 @@
 """Policies at any scale: a SMADDPG run trained with 3 agent slots evaluates at 8 — the new slots start from
 the central parameters θ_N, the global network assigns all of them; runs without θ_N, or whose observation
-grows with max_agents, are refused in one line; a network shared by every slot needs nothing new."""
+grows with max_agents, are refused in one line; a network shared by every slot needs nothing new (also MADDPG's,
+whose centralised critic acting does not need)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ def runs(tmp_path_factory):
                        ("deception", ["scenario=deception", "algo=smaddpg"]),
                        ("ddpg", ["scenario=planning", "algo=ddpg", "algo.share_params=false"]),
                        ("ddpg_shared", ["scenario=planning", "algo=ddpg"]),
+                       ("maddpg_shared", ["scenario=planning", "algo=maddpg"]),
                        ("communication", ["scenario=communication", "algo=smaddpg"]),
                        ("one_speaker", ["scenario=communication", "algo=smaddpg",
                                         "scenario.world.speaker_per_listener=false"])):
@@ -69,6 +71,12 @@ def test_runs_without_central_parameters_or_with_a_growing_observation_are_refus
     Policy.load(runs["ddpg"], num_envs=8, seed=0, n_agents=2)  # at or below the trained scale: every algorithm
     # one network shared by every slot (algo.share_params, DDPG's default) is scale-free: nothing to start from
     assert evaluate(runs["ddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8
+    # ... and so is MADDPG's: its centralised critic, whose input grows with the slots, is not needed to act
+    ev = Policy.load(runs["maddpg_shared"], num_envs=8, seed=0, n_agents=8)[0]
+    trained = Policy.load(runs["maddpg_shared"], num_envs=8, seed=0)[0]
+    grown, small = (p.algos["algo"].learners["agents"] for p in (ev, trained))
+    assert all(torch.equal(a, b) for a, b in zip(grown.actor_params, small.actor_params))
+    assert evaluate(runs["maddpg_shared"], episodes=8, n_agents=8, num_envs=8)["n_agents"] == 8
 
 
 def test_evaluate_with_the_rvo_safety_filter_acts_through_it(runs):

@@ -246,18 +246,17 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
     require("/" not in a["out"] and a["out"].endswith(".json"),
             f"out must be a file name ending in .json (written into run_dir), got {a['out']!r}")
     require(a["safety_filter"] in ("none", "rvo"), f"safety_filter must be 'none' or 'rvo', got {a['safety_filter']!r}")
-    require(a["safety_filter"] == "none" or a["out"] != "eval.json", "safety_filter=rvo needs out=<name>.json other "
-            "than eval.json (the policy alone's result stays there; the filtered one is reported apart)")
     require(not rvo or a["safety_filter"] != "none",
             "rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
-    require(not world or a["out"] != "eval.json",
-            "world= needs out=<name>.json other than eval.json (the run's own world's result stays there)")
     require(a["assign"] in ASSIGN, f"assign must be one of {', '.join(ASSIGN)}, got {a['assign']!r}")
-    require(a["assign"] == "learned" or a["out"] != "eval.json",
-            "assign= needs out=<name>.json other than eval.json (the learned assignment's result stays there)")
     require(a["actor"] in ("average", "latest"), f"actor must be 'average' or 'latest', got {a['actor']!r}")
-    require(a["actor"] == "average" or a["out"] != "eval.json",
-            "actor=latest needs out=<name>.json other than eval.json (the run's own acting result stays there)")
+    # an evaluation other than the run's own goes to its own file: eval.json keeps the run's result
+    for on, option, kept in ((a["safety_filter"] != "none", "safety_filter=rvo",
+                              "the policy alone's result stays there; the filtered one is reported apart"),
+                             (bool(world), "world=", "the run's own world's result stays there"),
+                             (a["assign"] != "learned", "assign=", "the learned assignment's result stays there"),
+                             (a["actor"] != "average", "actor=latest", "the run's own acting result stays there")):
+        require(not on or a["out"] != "eval.json", f"{option} needs out=<name>.json other than eval.json ({kept})")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"])
     return out, run_dir / a["out"]

@@ -182,12 +182,12 @@ KEEP = ("name", "central", "global_net", "seen")  # an algorithm's acting state 
 def export_policy(run_dir: Path, dest: Path, checkpoint: str = "last") -> Path:
     """``dest/checkpoints/<checkpoint>.pt``: the run's config and each side's acting state (actors, policy averages;
     SMADDPG's central parameters and global network), without critics, optimisers, memories or the replay."""
-    from .algos.base import ACTOR
+    from .algos.base import actor_entries
 
     state = load_checkpoint(Path(run_dir) / "checkpoints" / f"{checkpoint}.pt", "cpu")
     sides = {}
     for k, side in state["sides"].items():
-        learners = {g: {"loss": {n: v for n, v in lr["loss"].items() if n.startswith(ACTOR)},
+        learners = {g: {"loss": actor_entries(lr["loss"]),
                         **({"policy_ema": lr["policy_ema"]} if "policy_ema" in lr else {})}
                     for g, lr in side["learners"].items()}
         sides[k] = {**{n: side[n] for n in KEEP if n in side}, "learners": learners}

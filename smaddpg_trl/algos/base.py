@@ -87,6 +87,11 @@ def register(cls):
 ACTOR = "actor_network_params"  # the loss state-dict entries acting reads
 
 
+def actor_entries(loss_state: dict) -> dict:
+    """The entries of a loss state dict that acting reads (the actor's parameters)."""
+    return {k: v for k, v in loss_state.items() if k.startswith(ACTOR)}
+
+
 def load_actor(lr: GroupLearner, stored: dict, ema: list | None = None) -> None:
     """Load a learner's actor from a loss state dict that may hold nothing else (`checkpoint.export_policy`)."""
     missing = [k for k in lr.loss.state_dict() if k.startswith(ACTOR) and k not in stored]
@@ -346,7 +351,7 @@ class Algorithm:
         central parameters to start new slots from, only where no actor's shape changed (a shared one's does not;
         a centralised critic's input, which grows with the slots, is not needed to act)."""
         for g, lr in self.learners.items():
-            stored = {k: v for k, v in state["learners"][g]["loss"].items() if k.startswith(ACTOR)}
+            stored = actor_entries(state["learners"][g]["loss"])
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):
                 raise ValueError(f"{self.name} has no central parameters to start agent slots beyond the trained "
                                  f"ones from (group {g!r}): evaluate it at n_agents <= the run's max_agents")

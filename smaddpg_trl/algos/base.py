@@ -16,7 +16,7 @@ from torchrl.modules import AdditiveGaussianModule
 
 from ..cli import Choice
 from ..flight import Imitation, flagged, imitation_loss
-from ..modules.fused import ddpg_losses, layers, mlp, soft_update
+from ..modules.fused import ddpg_losses, layers, masked_mean, mlp, soft_update
 from ..modules.local import make_actor, make_critic, make_ddpg_loss, obs_keys
 from ..modules.sets import ego_groups
 
@@ -56,6 +56,9 @@ class AlgoConfig:
     policy_ema: float | None = None
     """Rate of a parameter average (SoftUpdate's rule) that greedy acting uses, smoothing the actor where the
     critic's gradient is mostly noise (near a goal); null: the latest actor."""
+    action_reg: float = 0.0
+    """Weight of the mean squared pre-tanh action in the actor loss, as Lowe et al.'s MADDPG code has it (1e-3
+    there): it keeps an actor from saturating its tanh, where the critic's gradient no longer reaches it."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -64,7 +67,8 @@ class AlgoConfig:
                 (0 < a.tau <= 1, "tau", "in (0, 1]", a.tau), (a.batch_size > 0, "batch_size", "> 0", a.batch_size),
                 (a.reward_scale > 0, "reward_scale", "> 0", a.reward_scale),
                 (a.buffer_size >= a.batch_size, "buffer_size", f">= batch_size ({a.batch_size})", a.buffer_size),
-                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema)]
+                (a.policy_ema is None or 0 < a.policy_ema <= 1, "policy_ema", "null or in (0, 1]", a.policy_ema),
+                (a.action_reg >= 0, "action_reg", ">= 0", a.action_reg)]
 
 
 def backend_of(cfg: AlgoConfig) -> str:
@@ -168,6 +172,9 @@ class GroupLearner:
             bc = imitation_loss(self.actor, batch, g, self.imitation)
             extra[f"{g}/loss_teacher"] = bc.detach()
             loss_actor = loss_actor + self.imitation.teacher_weight * loss_actor.detach().abs() * bc
+        if self.cfg.action_reg:  # MPE's p_reg: the pre-tanh action² over the group's active slots
+            pre = self.pre_action(batch)
+            loss_actor = loss_actor + self.cfg.action_reg * masked_mean(pre.pow(2).mean(-1), batch.get((g, "mask")))
         self.opt_actor.zero_grad(set_to_none=True)
         self.opt_critic.zero_grad(set_to_none=True)
         (loss_actor + loss_value).backward()  # the actor loss leaves the critic alone: one backward serves both
@@ -202,22 +209,25 @@ class GroupLearner:
         with self.loss.target_actor_network_params.to_module(self.actor):
             return self.actor(td)
 
+    def pre_action(self, td: TensorDictBase, params=None) -> torch.Tensor:
+        """The actor's output before its tanh [*, n, a]; ``params``: the policy average (None: its own, which are
+        the module's and the loss's tensors)."""
+        if self.spec.sets:
+            with params.to_module(self.actor) if params is not None else nullcontext():
+                return self.actor.module.net(*(td.get(k) for k in self.actor.in_keys))
+        # the stacked weights through `fused.mlp`: the module's numbers bit for bit, without its overhead
+        w = layers(params if params is not None else self.loss.actor_network_params)
+        obs = td.get((self.group, "observation"))  # [*, n, d]
+        if w[0][0].dim() == 2:  # one network shared by the slots
+            return mlp(w, obs)
+        x = obs.movedim(-2, 0)  # per-slot weights [n, out, in]: the agent dim leads
+        z = mlp(w, x.reshape(x.shape[0], -1, x.shape[-1]))
+        return z.reshape(*x.shape[:-1], z.shape[-1]).movedim(0, -2)
+
     @torch.no_grad()
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
         params = self.ema if (self.ema is not None and not explore) else None
-        if self.spec.sets:
-            with params.to_module(self.actor) if params is not None else nullcontext():
-                td = self.actor(td)
-        else:  # the stacked weights through `fused.mlp`: the module's numbers bit for bit, without its overhead
-            w = layers(params if params is not None else self.loss.actor_network_params)
-            obs = td.get((self.group, "observation"))  # [*, n, d]
-            if w[0][0].dim() == 2:  # one network shared by the slots
-                a = torch.tanh(mlp(w, obs))
-            else:  # per-slot weights [n, out, in]: the agent dim leads
-                x = obs.movedim(-2, 0)
-                a = torch.tanh(mlp(w, x.reshape(x.shape[0], -1, x.shape[-1])))
-                a = a.reshape(*x.shape[:-1], a.shape[-1]).movedim(0, -2)
-            td.set((self.group, "action"), a)
+        td.set((self.group, "action"), torch.tanh(self.pre_action(td, params)))
         return self.noise(td) if explore else td
 
     STATE = ("loss", "opt_actor", "opt_critic", "noise")  # what a checkpoint keeps, besides the policy average

@@ -330,3 +330,36 @@ def test_the_named_reward_preset_differs_from_its_scenario_in_the_arrival_term_a
     assert b["scenario"]["world"].pop("arrival_reward") is not arrival
     a["scenario"]["world"].pop("arrival_reward", None)
     assert a == b
+
+
+def test_action_reg_adds_mpe_pre_activation_penalty(tmp_path):
+    """``algo.action_reg`` c: the actor loss gains c · mean over active slots of mean(pre-tanh action²) (Lowe et
+    al.'s p_reg), for per-slot MLP actors and set actors alike, padded slots left out; its gradient reaches the
+    actor; 0 (the default) leaves the loss as it was."""
+    c = cfg("scenario=deception", "algo=ddpg", "adversary_algo=ddpg", "scenario.n_agents=2", "scenario.max_agents=3",
+            "algo.action_reg=0.5", "adversary_algo.action_reg=0.5")
+    tr = Trainer(c, tmp_path)
+    tr.run_round()
+    for side, g in (("algo", "agents"), ("adversary_algo", "adversary")):
+        batch, lr = _batch(tr, side), tr.sides[side].algo.learners[g]
+        base, _ = lr.losses(batch.clone(), lr.cfg.reward_scale)
+        if lr.spec.sets:
+            pre = lr.actor.module.net(*(batch.get(k) for k in lr.actor.in_keys))
+        else:
+            pre = lr.actor.module[0](batch.get((g, "observation")))
+        mask = batch.get((g, "mask"))
+        assert pre.shape[:-1] == mask.shape and (g != "agents" or not mask.all())  # a padded slot is left out
+        per_slot = pre.pow(2).mean(-1)
+        want = base + 0.5 * per_slot[mask].sum() / mask.sum()
+        assert torch.isclose(torch.tanh(pre), lr.actor(batch.clone()).get((g, "action"))).all()
+        got = lr.update(batch.clone(), tr.main.peers)[f"{g}/loss_actor"]
+        torch.testing.assert_close(got, want.detach(), rtol=1e-5, atol=1e-6)
+    plain = Trainer(cfg("scenario=deception", "algo=ddpg", "scenario.n_agents=2"), tmp_path / "plain")
+    assert plain.main.cfg.action_reg == 0.0
+
+
+def test_action_reg_below_zero_is_refused():
+    from smaddpg_trl.config import validate
+
+    with pytest.raises(ConfigError, match=r"algo.action_reg must be >= 0, got -1"):
+        validate(cfg("scenario=deception", "algo=ddpg", "algo.action_reg=-1"))

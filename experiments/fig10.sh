@@ -35,6 +35,7 @@ for s in $SEEDS; do
 done
 # the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
 scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED
+$PY experiments/saturation.py "$POLICIES"/fig10/n6_*/seed* > "$RESULTS/fig10/saturation.md"
 $PY experiments/table.py "$RESULTS/fig10"
 $PY experiments/table.py "$RESULTS/fig10_arrival"
 for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig10/curves_<metric>/aggregate.png

@@ -25,5 +25,6 @@ train planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.e
   algo.global_lr=5e-4
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
+$PY experiments/saturation.py "$POLICIES"/planning/*/seed* > "$RESULTS/planning/saturation.md"
 $PY experiments/table.py "$RESULTS/planning"
 $PY experiments/table.py "$RESULTS/planning_spread"

@@ -3,7 +3,8 @@
 # same for every algorithm and side): SMADDPG and DDPG cooperators, each against a DDPG and a SMADDPG adversary
 # trained in the same run, at N = 6 and 12; SMADDPG's cooperators against the adversary trained in the DDPG-vs-DDPG
 # run (cross-play); the same four pairings on MPE's distance-only reward (scenario=deception_mpe, N = 6, its own
-# table); and what the reward makes optimal for scripted policies (rewards.md).
+# table); what the reward makes optimal for scripted policies (rewards.md); how saturated each greedy actor is
+# (saturation.md).
 #   bash experiments/table3.sh          (QUICK=1: seed 0, a short budget, under outputs/quick/)
 #   ROWS=n6 bash experiments/table3.sh  (only N = 6 of the default-reward table)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
@@ -30,5 +31,6 @@ for s in $SEEDS; do
 done
 mkdir -p "$RESULTS/table3"
 $PY experiments/rewards.py --episodes "$([ "${QUICK:-0}" = 1 ] && echo 32 || echo 256)" > "$RESULTS/table3/rewards.md"
+$PY experiments/saturation.py "$POLICIES"/table3/*/seed* > "$RESULTS/table3/saturation.md"
 $PY experiments/table.py "$RESULTS/table3"
 $PY experiments/table.py "$RESULTS/table3_mpe"

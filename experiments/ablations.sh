@@ -29,4 +29,5 @@ for s in $SEEDS; do
   train ablations/deception_n6_no_memory $s $dec algo.memory=round
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
 done
+$PY experiments/saturation.py "$POLICIES"/ablations/*/seed* > "$RESULTS/ablations/saturation.md"
 $PY experiments/table.py "$RESULTS/ablations"

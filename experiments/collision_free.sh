@@ -48,3 +48,4 @@ $PY experiments/table.py paired "$RESULTS/collision_free" communication_n6_paper
   | tee "$RESULTS/collision_free/communication_n6_paired_s0-4.txt"
 $PY experiments/table.py paired "$RESULTS/collision_free" communication_n6_paper communication_n6 --keys $keys \
   --seeds 0,1,2 | tee "$RESULTS/collision_free/communication_n6_paired_s0-2.txt"
+$PY experiments/saturation.py "$POLICIES"/collision_free/*/seed* > "$RESULTS/collision_free/saturation.md"

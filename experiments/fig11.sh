@@ -17,3 +17,4 @@ $PY experiments/table.py "$RESULTS/fig11"
 for m in success reward; do  # the curves, seeds shaded: $RESULTS/fig11/curves_<metric>/aggregate.png
   $PY -m smaddpg_trl.aggregate "$OUT/fig11" metric=$m out="$RESULTS/fig11/curves_$m" > /dev/null
 done
+$PY experiments/saturation.py "$POLICIES"/fig11/*/seed* > "$RESULTS/fig11/saturation.md"

@@ -257,6 +257,9 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
                              (a["assign"] != "learned", "assign=", "the learned assignment's result stays there"),
                              (a["actor"] != "average", "actor=latest", "the run's own acting result stays there")):
         require(not on or a["out"] != "eval.json", f"{option} needs out=<name>.json other than eval.json ({kept})")
+    require(not (run_dir / a["out"]).exists(),
+            f"out {a['out']!r} exists already in run_dir: choose another name, e.g. out=eval_{a['seed']}.json (nothing "
+            "is overwritten)")
     out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
                    a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"])
     return out, run_dir / a["out"]

@@ -138,7 +138,11 @@ def test_cli_train_then_evaluate(tmp_path):
                    *[o for o in __import__("tests.train.helpers", fromlist=["TINY"]).TINY], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "curves" in p.stdout and (run / "metrics.csv").exists() and (run / ".hydra" / "config.yaml").exists()
-    e = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3")
+    own = (run / "eval.json").read_text()  # training's own evaluation: never overwritten
+    kept = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3")
+    assert kept.returncode != 0 and "out 'eval.json' exists already in run_dir" in kept.stderr
+    assert "Traceback" not in kept.stderr and (run / "eval.json").read_text() == own
+    e = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3", "out=eval_3.json")
     assert e.returncode == 0, e.stderr[-2000:]
     out = json.loads(e.stdout.strip().splitlines()[-1])
     assert out["episodes"] == 20 and out["n_agents"] == 6
@@ -149,10 +153,10 @@ def test_cli_train_then_evaluate(tmp_path):
     # a one-to-one assignment is never better than the Hungarian optimum of the same layout
     assert min(out["assign_ratio"], out["nearest_ratio"], out["random_ratio"]) >= 1.0 - 1e-9
     assert out["goal_dist"] >= 0 and out["adv_goal_dist"] >= 0
-    assert json.loads((run / "eval.json").read_text()) == out
+    assert json.loads((run / "eval_3.json").read_text()) == out
     # the same seed gives the same numbers; cross-play against this run's own adversary is the same policy pair
     again = run_module("smaddpg_trl.evaluate", f"run_dir={run}", "episodes=20", "num_envs=10", "seed=3",
-                       f"adversary={run}")
+                       f"adversary={run}", "out=eval_cross.json")
     assert again.returncode == 0, again.stderr[-2000:]
     out2 = json.loads(again.stdout.strip().splitlines()[-1])
     assert out2["success"] == out["success"] and out2["reward"] == out["reward"]

@@ -3,8 +3,8 @@
 # same for every algorithm and side): SMADDPG and DDPG cooperators, each against a DDPG and a SMADDPG adversary
 # trained in the same run, at N = 6 and 12; SMADDPG's cooperators against the adversary trained in the DDPG-vs-DDPG
 # run (cross-play); the same four pairings on MPE's distance-only reward (scenario=deception_mpe, N = 6, its own
-# table); what the reward makes optimal for scripted policies (rewards.md); how saturated each greedy actor is
-# (saturation.md).
+# table); the N = 12 pairings where an actor saturated, again with algo.action_reg (table3_reg/); what the reward
+# makes optimal for scripted policies (rewards.md); how saturated each greedy actor is (saturation.md).
 #   bash experiments/table3.sh          (QUICK=1: seed 0, a short budget, under outputs/quick/)
 #   ROWS=n6 bash experiments/table3.sh  (only N = 6 of the default-reward table)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
@@ -29,8 +29,17 @@ for s in $SEEDS; do
     done
   done
 done
+# Lowe et al.'s pre-tanh action penalty (algo.action_reg) for both sides, on the N = 12 pairing where a DDPG seed's
+# actor saturated, and on the seed whose SMADDPG adversary saturated (table3_reg/)
+reg="algo.action_reg=0.001 adversary_algo.action_reg=0.001"
+for s in $SEEDS; do
+  train table3_reg/n12_ddpg_vs_smaddpg $s scenario=deception scenario.n_agents=12 algo=ddpg adversary_algo=smaddpg $reg
+done
+[ "${QUICK:-0}" = 1 ] || train table3_reg/n12_smaddpg_vs_smaddpg 2 scenario=deception scenario.n_agents=12 \
+  algo=smaddpg adversary_algo=smaddpg $reg
 mkdir -p "$RESULTS/table3"
 $PY experiments/rewards.py --episodes "$([ "${QUICK:-0}" = 1 ] && echo 32 || echo 256)" > "$RESULTS/table3/rewards.md"
 $PY experiments/saturation.py "$POLICIES"/table3/*/seed* > "$RESULTS/table3/saturation.md"
 $PY experiments/table.py "$RESULTS/table3"
 $PY experiments/table.py "$RESULTS/table3_mpe"
+$PY experiments/table.py "$RESULTS/table3_reg"

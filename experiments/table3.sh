@@ -42,4 +42,5 @@ $PY experiments/rewards.py --episodes "$([ "${QUICK:-0}" = 1 ] && echo 32 || ech
 $PY experiments/saturation.py "$POLICIES"/table3/*/seed* > "$RESULTS/table3/saturation.md"
 $PY experiments/table.py "$RESULTS/table3"
 $PY experiments/table.py "$RESULTS/table3_mpe"
+$PY experiments/saturation.py "$POLICIES"/table3_reg/*/seed* > "$RESULTS/table3_reg/saturation.md"
 $PY experiments/table.py "$RESULTS/table3_reg"

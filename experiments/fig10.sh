@@ -22,7 +22,9 @@ for s in $SEEDS; do
     train fig10/n6_${a}_one_speaker $s scenario=communication algo=$a scenario.world.speaker_per_listener=false
   done
   train fig10/n1_maddpg $s scenario=communication scenario.n_agents=1 algo=maddpg
-  for r in n6_maddpg n1_maddpg; do  # its latest actor instead of the parameter average it acts with
+  # tuning parity: MADDPG's width and parameter average (conf/algo/maddpg.yaml) offered to DDPG
+  train fig10/n6_ddpg_maddpg_tuning $s scenario=communication algo=ddpg algo.hidden=128 algo.policy_ema=0.001
+  for r in n6_maddpg n1_maddpg n6_ddpg_maddpg_tuning; do  # its latest actor instead of the parameter average it acts with
     evaluate fig10/$r $s eval_latest_actor_heldout.json actor=latest seed=$EVAL_SEED
   done
   for a in smaddpg maddpg ddpg; do

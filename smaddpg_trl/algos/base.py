@@ -98,7 +98,7 @@ def actor_entries(loss_state: dict) -> dict:
 
 def load_actor(lr: GroupLearner, stored: dict, ema: list | None = None) -> None:
     """Load a learner's actor from a loss state dict that may hold nothing else (`checkpoint.export_policy`)."""
-    missing = [k for k in lr.loss.state_dict() if k.startswith(ACTOR) and k not in stored]
+    missing = [k for k in actor_entries(lr.loss.state_dict()) if k not in stored]
     if missing:
         raise ValueError(f"the checkpoint has no actor parameters {missing[0]!r}")
     lr.loss.load_state_dict(stored, strict=False)

@@ -20,9 +20,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from common import HERE, bench
+from common import HERE, paired
 
-ratio_stats = bench.paired  # the median and quartiles of per-round ratios, as bench env reports its blocks
+ratio_stats = paired  # the median and quartiles of per-round ratios, as `measure.py ratio` reports its blocks
 
 
 def run(cmd: list[str], env: dict[str, str]) -> dict[str, float]:

@@ -5,8 +5,7 @@ grouped by their overrides without ``seed`` (a configuration). Per configuration
 interval (Student's t; a rate's bounds clipped to [0, 1]) of each run's greedy evaluation (``eval.json``) when
 every run has one, else of the mean of its last ``tail`` of ``metrics.csv`` rows (the table says which).
 Writes ``aggregate.md`` (also printed), ``aggregate.csv`` and ``aggregate.png`` (success against episodes, the
-seeds' range shaded, a scale schedule's switches marked) into ``out`` (default: ``multirun_dir``).
-"""
+seeds' range shaded, a scale schedule's switches marked) into ``out`` (default: ``multirun_dir``)."""
 
 from __future__ import annotations
 
@@ -21,7 +20,6 @@ from .cli import parse_kv, require, run_cli
 from .metrics import read_metrics
 from .stats import bounds, mean_ci
 
-SPEC = {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)}
 HIDDEN = ("seed", "hydra.", "trainer.progress", "resume", "out_dir")  # overrides that do not make a configuration
 
 
@@ -52,42 +50,29 @@ class Run:
         return sum(col[-k:]) / k
 
 
-def _job(job: Path):
-    """A job's Hydra overrides, its seed (the override's, else its config's, else 0) and its config (or None)."""
+def find_runs(root: Path) -> tuple[list[Run], list[str]]:
+    """Every job directory with a metrics.csv (``.submitit`` and nested ``.hydra`` folders skipped). A run's seed is
+    its override's, else its config's, else 0; its scale schedule's stretches are read from its config."""
     from omegaconf import OmegaConf
 
-    hydra = job / ".hydra"
-    ov = [str(o) for o in OmegaConf.load(hydra / "overrides.yaml")] if (hydra / "overrides.yaml").exists() else []
-    cfg = OmegaConf.load(hydra / "config.yaml") if (hydra / "config.yaml").exists() else None
-    seed = next((int(o.split("=", 1)[1]) for o in ov if o.startswith("seed=")), None)
-    if seed is None:
-        seed = int(cfg.get("seed", 0)) if cfg is not None else 0
-    return ov, seed, cfg
-
-
-def _phases(cfg, last: int) -> list | None:
-    """The stretches of a run's scale schedule over its episodes [0, last), read from its config."""
-    if cfg is None or "schedule" not in cfg:
-        return None
-    from .schedule import Schedule
-
-    return Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=cfg.scenario.n_agents).switches(0, last)
-
-
-def find_runs(root: Path) -> tuple[list[Run], list[str]]:
-    """Every job directory with a metrics.csv (``.submitit`` and nested ``.hydra`` folders skipped)."""
     runs, skipped = [], []
-    jobs = sorted({p.parent for p in root.rglob("metrics.csv") if ".submitit" not in p.parts})
-    for job in jobs:
+    for job in sorted({p.parent for p in root.rglob("metrics.csv") if ".submitit" not in p.parts}):
         metrics = read_metrics(job / "metrics.csv")
         if not metrics.get("episode"):
             skipped.append(f"{job.relative_to(root)} (no rows yet)")
             continue
-        ov, seed, cfg = _job(job)
+        hydra, ev, phases = job / ".hydra", job / "eval.json", None
+        ov = [str(o) for o in OmegaConf.load(hydra / "overrides.yaml")] if (hydra / "overrides.yaml").exists() else []
+        cfg = OmegaConf.load(hydra / "config.yaml") if (hydra / "config.yaml").exists() else None
+        seed = int(cfg.get("seed", 0)) if cfg is not None else 0
+        seed = next((int(o.split("=", 1)[1]) for o in ov if o.startswith("seed=")), seed)
+        if cfg is not None and "schedule" in cfg:
+            from .schedule import Schedule
+
+            sched = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=cfg.scenario.n_agents)
+            phases = sched.switches(0, int(metrics["episode"][-1]))
         keep = sorted(o for o in ov if not o.lstrip("+~").startswith(HIDDEN))
-        ev = job / "eval.json"
-        runs.append(Run(keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None,
-                        _phases(cfg, int(metrics["episode"][-1]))))
+        runs.append(Run(keep, seed, metrics, json.loads(ev.read_text()) if ev.exists() else None, phases))
     return runs, skipped
 
 
@@ -181,8 +166,7 @@ def aggregate(root: Path, metric: str = "success", out: Path | None = None, tail
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    figure = plot(groups, metric, out)
-    return {"markdown": md, "rows": rows, "skipped": skipped, "figure": figure, "out": out}
+    return {"markdown": md, "rows": rows, "skipped": skipped, "figure": plot(groups, metric, out), "out": out}
 
 
 def main(argv: list[str]) -> int:
@@ -192,7 +176,7 @@ def main(argv: list[str]) -> int:
     require(bool(argv) and "=" not in argv[0],
             "usage: python -m smaddpg_trl.aggregate <multirun_dir> [metric=success] [out=<dir>] [tail=0.1]")
     root = Path(argv[0])
-    a = parse_kv(argv[1:], SPEC)
+    a = parse_kv(argv[1:], {"metric": (str, "success"), "out": (str, ""), "tail": (float, 0.1)})
     require(root.is_dir(), f"multirun_dir {str(root)!r} is not a directory")
     require(0 < a["tail"] <= 1, f"tail must be in (0, 1], got {a['tail']}")
     res = aggregate(root, a["metric"], Path(a["out"]) if a["out"] else None, a["tail"])

@@ -1,6 +1,5 @@
 """How good a one-to-one assignment is: its total UAV–target distance over the Hungarian optimum of the same layout
-(`scipy.optimize.linear_sum_assignment`), and reference assignments. Diagnostics only: no learner reads them.
-"""
+(`scipy.optimize.linear_sum_assignment`), and reference assignments. Diagnostics only: no learner reads them."""
 
 from __future__ import annotations
 
@@ -38,8 +37,7 @@ def greedy_nearest(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, 
     out = torch.zeros(B, M, dtype=torch.long, device=uav.device)
     for i in range(M):  # M is small; vectorised over the envs
         free_left = (lm_mask & ~taken).any(-1, keepdim=True)
-        di = d[:, i].masked_fill(taken & free_left, float("inf"))
-        a = di.argmin(-1)
+        a = d[:, i].masked_fill(taken & free_left, float("inf")).argmin(-1)
         out[:, i] = a
         taken = taken | (torch.nn.functional.one_hot(a, lm_mask.shape[1]).bool() & uav_mask[:, i : i + 1])
     return out

@@ -4,11 +4,10 @@
     python -m smaddpg_trl.bench train [--rounds 3] [--algos ddpg,maddpg,smaddpg] [--scales 6,12] [--compile on|off|both]
     python -m smaddpg_trl.bench checkpoint [--scales 6,12]
 
-``env``: agent-steps/s of `UAVEnv.step` for every scenario at B = 64 and 1024, each in its own process, then
-deception's step at a large N against N = 6. ``train``: training frames/s of each algorithm on deception, with the
-time of each section of a round (the work `pinned`). ``checkpoint``: writing and reading ``last.pt`` with the replay
-buffers full. Comparisons with VMAS, BenchMARL or another checkout are in the repository's ``benchmarks/``.
-"""
+``env``: agent-steps/s of `UAVEnv.step` for every scenario at B = 64 and 1024, each in its own process. ``train``:
+training frames/s of each algorithm on deception, with the time of each section of a round (the work `pinned`).
+``checkpoint``: writing and reading ``last.pt`` with the replay buffers full. The step's cost against N, comparisons
+with VMAS, BenchMARL or another checkout are in the repository's ``benchmarks/``."""
 
 from __future__ import annotations
 
@@ -17,7 +16,6 @@ import itertools
 import json
 import os
 import resource
-import shutil
 import statistics
 import subprocess
 import sys
@@ -25,7 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 
@@ -53,43 +50,14 @@ def train_config(overrides: list[str]):
         return compose("config", overrides=overrides)
 
 
-def _sync(device: str):
-    """What to call before reading the clock (a CUDA step is queued when ``env.step`` returns)."""
-    return (lambda: torch.cuda.synchronize(device)) if torch.device(device).type == "cuda" else (lambda: None)
-
-
-def clustered_points(world, gen):
-    """Positions [3, E, B] of every body in one of three tight balls per env (4 m spread): a crowded layout."""
-    lo, span = (world.center - world.half).view(3, 1, 1), (2 * world.half).view(3, 1, 1)
-    c = lo + span * torch.rand(3, 3, world.B, generator=gen)  # three centres per env
-    pick = torch.randint(0, 3, (world.E, world.B), generator=gen)
-    return torch.gather(c, 1, pick.unsqueeze(0).expand(3, -1, -1)) + 4.0 * torch.randn(world.p.shape, generator=gen)
-
-
-def clustered_restorer(env):
-    """Put ``env``'s world in the clustered layout and return a function that restores it (contacts spread a
-    cluster within a few steps, so every timed step starts from it)."""
-    w = env.world
-    gen = torch.Generator(device="cpu").manual_seed(0)
-    w.p = clustered_points(w, gen).to(w.p)
-    w.v = torch.randn(w.v.shape, generator=gen).to(w.v)
-    w.geometry()
-    p0, v0 = w.p.clone(), w.v.clone()
-
-    def restore() -> None:
-        w.p, w.v = p0.clone(), v0.clone()
-        w.geometry(visibility=False)
-
-    return restore
-
-
 def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 0.25, device: str = "cpu") -> dict:
     """Agent-steps/s of env.step (median of 5 timed blocks after 3 warm-up steps); ``peak_mb``: the growth of the
     process's peak RSS, or on CUDA the device's peak allocation."""
     from smaddpg_trl.envs import make_env
 
     torch.set_num_threads(threads())
-    cuda, sync = torch.device(device).type == "cuda", _sync(device)
+    cuda = torch.device(device).type == "cuda"
+    sync = (lambda: torch.cuda.synchronize(device)) if cuda else (lambda: None)  # a CUDA step is queued on return
     if cuda:
         torch.cuda.reset_peak_memory_stats(device)
         mem0 = torch.cuda.memory_allocated(device)
@@ -120,59 +88,6 @@ def measure_env(scenario: str, B: int, N: int, compile: bool, min_time: float = 
             "rate": B * n_agents / dt, "peak_mb": peak_mb, "warmup_s": warm, "device": device}
 
 
-def paired(new: list[float], old: list[float]) -> tuple[float, float, float]:
-    """Median and quartiles (linear interpolation) of the block-by-block ratios new / old."""
-    q1, med, q3 = np.percentile([n / o for n, o in zip(new, old)], [25, 50, 75]).tolist()
-    return med, q1, q3
-
-
-def env_ratio(ns: tuple[int, ...], modes: tuple[bool, ...], blocks: int = 9, B: int = 1024, device: str = "cpu",
-              layouts: tuple[str, ...] = ("reset", "clustered")) -> list[dict]:
-    """Deception's step at each N of ``ns`` against N = 6 in one process: the envs stepped in alternating blocks
-    (each block's first step untimed), each block's median over the N = 6 block beside it."""
-    from smaddpg_trl.envs import make_env
-
-    torch.set_num_threads(threads())
-    sync = _sync(device)
-    reps = {6: 12, 12: 8, 24: 4, 48: 3}  # timed steps per block
-    print(f"\n# step cost against N, deception, B = {B}, {device_label(device)}: {blocks} paired blocks in one process"
-          "\n\n| step | layout | N | ms/step | N = 6 ms/step | ratio to N = 6 (median, quartiles) | N vs 6 |")
-    print("|---|---|---:|---:|---:|---|---:|")
-    rows = []
-    for comp in modes:
-        for layout in layouts:
-            envs = {}
-            for n in (6, *ns):
-                env = make_env("deception", num_envs=B, n_agents=n, max_agents=n, compile=comp, seed=0, device=device)
-                td, act = env.reset(), env.full_action_spec.rand()
-                for _ in range(3):  # warm-up (and compilation)
-                    td = env.step(td.update(act))["next"]
-                envs[n] = [env, td, act, clustered_restorer(env) if layout == "clustered" else None]
-            times: dict = {n: [] for n in envs}
-            for blk in range(blocks):
-                for n in (list(envs) if blk % 2 else list(envs)[::-1]):
-                    st, ts = envs[n], []
-                    for i in range(1 + reps.get(n, 1)):
-                        if st[3] is not None:
-                            st[3]()
-                        sync()
-                        t0 = time.perf_counter()
-                        st[1] = st[0].step(st[1].update(st[2]))["next"]
-                        sync()
-                        if i:
-                            ts.append(time.perf_counter() - t0)
-                    times[n].append(statistics.median(ts))
-            for n in ns:
-                ratio, q1, q3 = paired(times[n], times[6])
-                row = {"compile": comp, "layout": layout, "N": n, "ms": 1000 * statistics.median(times[n]),
-                       "ms6": 1000 * statistics.median(times[6]), "ratio": ratio, "q1": q1, "q3": q3}
-                rows.append(row)
-                print(f"| {'compiled' if comp else 'eager'} | {layout} | {n} | {row['ms']:.1f} | {row['ms6']:.2f} "
-                      f"| **{ratio:.1f}x** ({q1:.1f}–{q3:.1f}) | {n / 6:.1f}x |")
-            del envs
-    return rows
-
-
 def device_label(device: str) -> str:
     """The machine a table was measured on: threads and CPU, or the GPU's name."""
     if torch.device(device).type == "cuda":
@@ -197,7 +112,8 @@ def bench_env(quick: bool, modes: tuple[bool, ...], device: str = "cpu") -> None
             rate = f"{r['rate'] / 1e6:.2f}M" if r["rate"] >= 1e6 else f"{r['rate'] / 1e3:.0f}k"
             print(f"| {s} | {b} | {n} | {r['agents']} | {'yes' if c else 'no'} | {r['step_ms']:.2f} | {rate} "
                   f"| {r['peak_mb']:.0f} | {r['warmup_s']:.1f} |", flush=True)
-    env_ratio((24,) if quick else (48,), modes, device=device)
+    print("\nthe step's cost against N, paired with N = 6 in one process: "
+          "python benchmarks/measure.py ratio --agents 48 [--layout clustered] [--compile] (in the repository)")
 
 
 def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tuple[bool, ...] = (True,)) -> dict:
@@ -255,12 +171,11 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
     for n in scales:
         cfg = train_config(["scenario=deception", f"scenario.n_agents={n}", "trainer.updates_per_step=0",
                             "trainer.compile_env=false"])
-        d = Path(tempfile.mkdtemp(dir=os.getcwd(), prefix=".bench_ckpt_"))  # on the disk a run writes to
-        try:
+        with tempfile.TemporaryDirectory(dir=os.getcwd(), prefix=".bench_ckpt_", ignore_cleanup_errors=True) as tmp:
+            d = Path(tmp)  # in the working directory: on the disk a run writes to
             t = Trainer(cfg, d)
             t.run_round()
-            for side in t.sides.values():  # fill to capacity by repeating the round's transitions
-                rb = side.rb
+            for rb in (side.rb for side in t.sides.values()):  # fill to capacity by repeating the round's transitions
                 while len(rb) < rb.storage.max_size:
                     rb.extend(rb.storage[: min(len(rb), rb.storage.max_size - len(rb))].clone())
             times = []
@@ -274,20 +189,18 @@ def bench_checkpoint(scales: list[int], repeats: int = 3) -> None:
                 clock.append(time.perf_counter())
                 t.checkpoint("best.pt")
                 clock.append(time.perf_counter())
-                times.append(np.diff(clock))
-            write, read, best = np.median(times, axis=0)
+                times.append([b - a for a, b in zip(clock, clock[1:])])
+            write, read, best = (statistics.median(col) for col in zip(*times))
             sizes = {p.name.split("-")[0]: p.stat().st_size / 2**20 for p in (d / "checkpoints").iterdir()}
             print(f"| {n} | {sizes['last.pt']:.1f} MiB | {sizes['replay']:.0f} MiB | {write:.2f} | {read:.2f} "
                   f"| {best:.3f} |")
-        finally:
-            shutil.rmtree(d, ignore_errors=True)
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m smaddpg_trl.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("what", choices=["env", "train", "checkpoint"], help="what to measure")
-    p.add_argument("--quick", action="store_true", help="env: N = 6 only, the N ratio at 24")
+    p.add_argument("--quick", action="store_true", help="env: N = 6 only")
     p.add_argument("--compile", choices=["off", "on", "both"], default=None,
                    help="the env step compiled, eager or both (env: both, at B = 1024 only; train: on)")
     p.add_argument("--device", default="cpu", help="env: where the world runs (cpu, cuda, cuda:1, ...)")

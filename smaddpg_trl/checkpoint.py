@@ -12,6 +12,7 @@ directory that `evaluate` and `render` read as a run, a few hundred KB instead o
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import shutil
@@ -26,8 +27,7 @@ from .cli import run_cli
 from .config import ConfigError
 
 TD, ND = "__tensordict__", "__ndarray__"
-# what older checkpoints pickled: tensordict and NumPy reconstructors (nothing else)
-LEGACY = ("tensordict.", "numpy.")
+LEGACY = ("tensordict.", "numpy.")  # what older checkpoints pickled: tensordict and NumPy reconstructors
 MIGRATE = "python -m smaddpg_trl.checkpoint migrate"
 
 
@@ -50,8 +50,7 @@ def from_plain(obj):
     """The inverse of `to_plain` (a TensorDict is rebuilt on its tensors' device)."""
     if isinstance(obj, dict):
         if TD in obj:
-            items = {k: from_plain(v) for k, v in obj[TD].items()}
-            return TensorDict(items, batch_size=obj["batch_size"])
+            return TensorDict({k: from_plain(v) for k, v in obj[TD].items()}, batch_size=obj["batch_size"])
         if ND in obj:
             return obj[ND].numpy()
         return type(obj)((k, from_plain(v)) for k, v in obj.items())
@@ -77,18 +76,15 @@ def save_atomic(obj, path: Path) -> None:
 def write_checkpoint(ckpt_dir: Path, name: str, state: dict, buffers: dict | None = None, episode: int = 0) -> Path:
     """Write ``ckpt_dir/name`` atomically; ``buffers`` (the replay buffers) go first to ``replay-<episode>.pt``,
     which the checkpoint names, and older buffer files go only after: a crash leaves a consistent ``last.pt``."""
-    path = ckpt_dir / name
     if buffers is not None:
         state = {**state, "replay": f"replay-{episode}.pt"}
         save_atomic(buffers, ckpt_dir / state["replay"])
-    save_atomic(state, path)
+    save_atomic(state, ckpt_dir / name)
     if name == "last.pt":  # buffer files last.pt does not name go, and so do a killed process's temp files
-        for old in ckpt_dir.glob("replay-*.pt"):
-            if old.name != state.get("replay"):
-                old.unlink(missing_ok=True)
-        for tmp in ckpt_dir.glob("*.pt.tmp*"):
-            tmp.unlink(missing_ok=True)
-    return path
+        stale = [old for old in ckpt_dir.glob("replay-*.pt") if old.name != state.get("replay")]
+        for old in stale + list(ckpt_dir.glob("*.pt.tmp*")):
+            old.unlink(missing_ok=True)
+    return ckpt_dir / name
 
 
 FLIGHT_KEYS = {"trainer": ("teacher", "teacher_label", "teacher_envs", "teacher_margin", "teacher_horizon",
@@ -100,21 +96,9 @@ RETIRED = {"set_attention": False, "global_loss": "mle", "teacher_interventions_
 """Options an older stored config may hold that are gone, with the value that means off (None: any value)."""
 
 
-def drop_retired(stored: dict) -> None:
-    """Remove `RETIRED` options from a stored config; one that was on: `ConfigError` (the run cannot be rebuilt)."""
-    world = (stored.get("scenario") or {}).get("world") or {}
-    flight = stored.get("flight") or {}
-    for where, d in (("algo", stored.get("algo")), ("adversary_algo", stored.get("adversary_algo")),
-                     ("scenario.world", world), ("flight.algo", flight.get("algo")),
-                     ("flight.adversary_algo", flight.get("adversary_algo"))):
-        for k, off in RETIRED.items():
-            if isinstance(d, dict) and k in d and (v := d.pop(k)) != off and off is not None:
-                raise ConfigError(f"the run was trained with {where}.{k}={v!r}, an option this version does not have")
-
-
 def upgrade_config(stored: dict) -> dict:
     """A stored config on today's layout, in place: flight keys go to ``flight``; ``fused``/``compile``: ``backend``;
-    `RETIRED` options go."""
+    `RETIRED` options go (one that was on: `ConfigError`, the run cannot be rebuilt)."""
     for k in FLIGHT_KEYS["trainer"]:
         if k in stored.get("trainer", {}):
             stored.setdefault("flight", {})[k] = stored["trainer"].pop(k)
@@ -126,25 +110,27 @@ def upgrade_config(stored: dict) -> dict:
         if "fused" in a or "compile" in a:
             fused, compiled = a.pop("fused", True), a.pop("compile", None)
             a.setdefault("backend", "torchrl" if not fused else {None: "auto", True: "compiled"}.get(compiled, "fused"))
-    drop_retired(stored)
+    world, flight = (stored.get("scenario") or {}).get("world"), stored.get("flight") or {}
+    for where, d in (("algo", stored.get("algo")), ("adversary_algo", stored.get("adversary_algo")),
+                     ("scenario.world", world), ("flight.algo", flight.get("algo")),
+                     ("flight.adversary_algo", flight.get("adversary_algo"))):
+        for k, off in RETIRED.items():
+            if isinstance(d, dict) and k in d and (v := d.pop(k)) != off and off is not None:
+                raise ConfigError(f"the run was trained with {where}.{k}={v!r}, an option this version does not have")
     return stored
 
 
 def load_checkpoint(path: Path, device) -> dict:
     """Read with ``weights_only=True``, its config upgraded; an unreadable, old-format or unsafe file: `ConfigError`."""
-    path = Path(path)
     try:
         state = from_plain(torch.load(path, map_location=device, weights_only=True))
     except Exception as e:
         names = []
-        if isinstance(e, pickle.UnpicklingError):  # the globals its pickle names, read without unpickling them
-            try:
+        with contextlib.suppress(Exception):
+            if isinstance(e, pickle.UnpicklingError):  # the globals its pickle names, read without unpickling them
                 names = torch.serialization.get_unsafe_globals_in_checkpoint(path)
-            except Exception:
-                pass
         if not names:  # truncated, corrupt, not a torch file
-            raise ConfigError(f"checkpoint {path} cannot be read ({e.__class__.__name__}); it was left untouched"
-                              ) from None
+            raise ConfigError(f"checkpoint {path} cannot be read ({type(e).__name__}); it was left untouched") from None
         if all(n.startswith(LEGACY) for n in names):
             raise ConfigError(f"checkpoint {path} was written before 2026-12-15 (pickled TensorDict/NumPy objects, "
                               f"which a safe load refuses); if you trust the file, convert it once with: "
@@ -159,11 +145,9 @@ def load_checkpoint(path: Path, device) -> dict:
 
 def migrate(path: Path) -> str:
     """Convert one trusted old-format file in place (the original kept as ``<file>.unsafe-orig``)."""
-    try:
+    with contextlib.suppress(pickle.UnpicklingError):
         torch.load(path, map_location="cpu", weights_only=True)
         return f"{path}: already in the safe format, unchanged"
-    except pickle.UnpicklingError:
-        pass
     orig = path.with_name(path.name + ".unsafe-orig")
     if orig.exists():
         raise ConfigError(f"{orig} exists already: move it away first (nothing was changed)")
@@ -176,9 +160,6 @@ def migrate(path: Path) -> str:
     return f"{path}: converted (original kept as {orig.name})"
 
 
-KEEP = ("name", "central", "global_net", "seen")  # an algorithm's acting state besides its learners' actors
-
-
 def export_policy(run_dir: Path, dest: Path, checkpoint: str = "last") -> Path:
     """``dest/checkpoints/<checkpoint>.pt``: the run's config and each side's acting state (actors, policy averages;
     SMADDPG's central parameters and global network), without critics, optimisers, memories or the replay."""
@@ -187,14 +168,12 @@ def export_policy(run_dir: Path, dest: Path, checkpoint: str = "last") -> Path:
     state = load_checkpoint(Path(run_dir) / "checkpoints" / f"{checkpoint}.pt", "cpu")
     sides = {}
     for k, side in state["sides"].items():
-        learners = {g: {"loss": actor_entries(lr["loss"]),
-                        **({"policy_ema": lr["policy_ema"]} if "policy_ema" in lr else {})}
+        learners = {g: {"loss": actor_entries(lr["loss"]), **{n: lr[n] for n in ("policy_ema",) if n in lr}}
                     for g, lr in side["learners"].items()}
-        sides[k] = {**{n: side[n] for n in KEEP if n in side}, "learners": learners}
+        sides[k] = {n: side[n] for n in ("name", "central", "global_net", "seen") if n in side} | {"learners": learners}
     out = Path(dest) / "checkpoints" / f"{checkpoint}.pt"
     if out.exists():
         raise ConfigError(f"{out} exists already: choose another destination (nothing is overwritten)")
-    out.parent.mkdir(parents=True, exist_ok=True)
     keep = ("config", "episode", "frames", "obs_dims", "max_agents")
     save_atomic({**{n: state[n] for n in keep}, "policy_only": True, "sides": sides}, out)
     return out
@@ -205,14 +184,12 @@ def main(argv: list[str]) -> int:
         print(export_policy(Path(argv[1]), Path(argv[2])))
         return 0
     if len(argv) < 2 or argv[0] != "migrate":
-        raise ConfigError(f"usage: {MIGRATE} <run_dir or file.pt> [...]  (once, on checkpoints you trust: "
-                          "it reads them the unsafe way), or: python -m smaddpg_trl.checkpoint export <run_dir> "
-                          "<dest_dir>")
+        raise ConfigError(f"usage: {MIGRATE} <run_dir or file.pt> [...]  (once, on checkpoints you trust: it reads "
+                          "them the unsafe way), or: python -m smaddpg_trl.checkpoint export <run_dir> <dest_dir>")
     files: list[Path] = []
     for a in map(Path, argv[1:]):
         if a.is_dir():
-            found = sorted((a / "checkpoints").glob("*.pt")) or sorted(a.glob("*.pt"))
-            if not found:
+            if not (found := sorted((a / "checkpoints").glob("*.pt")) or sorted(a.glob("*.pt"))):
                 raise ConfigError(f"{a} holds no checkpoints (*.pt in it or in its checkpoints/)")
             files += found
         elif a.is_file():

@@ -67,8 +67,7 @@ def parse_world(spec: str) -> dict[str, Any]:
         k, eq, v = kv.partition("=")
         if not eq or not k:
             raise UserError(f"world takes key=value pairs separated by commas, got {kv!r}")
-        low = v.strip().lower()
-        if low in ("true", "false"):
+        if (low := v.strip().lower()) in ("true", "false"):
             out[k] = low == "true"
             continue
         try:

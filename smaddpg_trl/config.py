@@ -151,8 +151,7 @@ def validate(cfg) -> None:
         need(tr[key] >= low, f"trainer.{key}", "> 0" if low else ">= 0", tr[key])
     need(sc.n_agents >= 1, "scenario.n_agents", ">= 1", sc.n_agents)
     for i, p in enumerate(cfg.schedule.phases):
-        need(len(p) == 2 and p[0] >= 1 and p[1] >= 1, f"schedule.phases[{i}]", "[scale >= 1, episodes >= 1]",
-             list(p))
+        need(len(p) == 2 and p[0] >= 1 and p[1] >= 1, f"schedule.phases[{i}]", "[scale >= 1, episodes >= 1]", list(p))
     if sc.max_agents is not None:
         need(sc.max_agents >= 1, "scenario.max_agents", ">= 1", sc.max_agents)
         need(bool(cfg.schedule.phases) or sc.n_agents <= sc.max_agents, "scenario.n_agents",  # fixed: its scale
@@ -168,14 +167,12 @@ def validate(cfg) -> None:
 def adapt_defaults(cfg, user_keys: set[str]) -> list[str]:
     """A default that clashes with a key the user set adapts to it (SMADDPG's ``start_group`` must divide
     ``trainer.num_envs``); returns what changed, to be shown. A clash no default resolves names the user's key."""
-    notes = []
-    n = cfg.trainer.num_envs
+    notes, n = [], cfg.trainer.num_envs
     for side in ("algo", "adversary_algo"):
         a = cfg[side]
         if a.get("rank") != "relative" or f"{side}.start_group" in user_keys or n < 1 or n % a.start_group == 0:
             continue
-        fit = max((d for d in range(2, a.start_group + 1) if n % d == 0), default=None)
-        if fit is None:
+        if (fit := max((d for d in range(2, a.start_group + 1) if n % d == 0), default=None)) is None:
             raise ConfigError(f"trainer.num_envs must have a divisor in [2, {side}.start_group={a.start_group}] for "
                               f"{side}={a.name} (it compares rollouts of one start state; or set {side}.start_group), "
                               f"got {n}")
@@ -199,8 +196,7 @@ def restore_config(stored: dict):
     for key, schema in SCHEMAS.items():
         base[key] = OmegaConf.structured(schema)
     for key in ("algo", "adversary_algo"):
-        name = stored[key]["name"]
-        if name not in ALGOS:
+        if (name := stored[key]["name"]) not in ALGOS:
             raise ConfigError(f"the checkpoint's {key} {name!r} is not an installed algorithm ({sorted(ALGOS)})")
         base[key] = OmegaConf.structured(ALGOS[name].config_class)
     return OmegaConf.merge(base, stored)

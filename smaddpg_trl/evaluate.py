@@ -1,20 +1,17 @@
 """``python -m smaddpg_trl.evaluate run_dir=<dir> [episodes=1000] [n_agents=K] [adversary=<run_dir>] [seed=S]``
 
-Runs a trained run's greedy policies on fresh episodes and prints one JSON object, also written to
-``<run_dir>/eval.json`` (or ``out=<name>.json``): each per-episode metric (`metrics.eval_columns`) with its 95%
-interval; where targets are one-to-one, the assignment's total distance over the Hungarian optimum (``assign_ratio``,
-beside ``nearest_ratio`` and ``random_ratio``) and the mean path flown until arrival (``path_length``, m) over its
-straight-line bound (``path_ratio``); where the task defines the right pick, its rate (``assign_acc``,
-``adv_assign_acc``). ``adversary=<run_dir>``: cross-play against another run's adversary. ``safety_filter=rvo``
-passes the cooperators' commands through `SafetyFilter` (cost: ``filter_ms_per_step``);
-``world=n_obstacles=8,moving_targets=true`` evaluates in a harder world. ``assign=random|nearest|hungarian|oracle``
-flies the trained controllers to another assignment than the global network's (``learned``; `ASSIGN`).
-``actor=latest`` acts with each DDPG/MADDPG learner's latest actor instead of its ``algo.policy_ema`` average (the
-default, ``average``, is what the run acts with). All four need ``out=<name>.json``.
+Runs a trained run's greedy policies on fresh episodes; prints one JSON object, also written to ``<run_dir>/eval.json``
+(or ``out=<name>.json``): each per-episode metric (`metrics.eval_columns`) with its 95% interval; with one-to-one
+targets, the assignment's total distance over the Hungarian optimum (``assign_ratio``; also ``nearest_ratio``,
+``random_ratio``) and the path flown until arrival (``path_length``, m) over its straight-line bound (``path_ratio``);
+where the task defines the right pick, its rate (``assign_acc``, ``adv_assign_acc``). ``adversary=<run_dir>``:
+cross-play against another run's adversary. These need ``out=<name>.json``: ``safety_filter=rvo`` (the cooperators'
+commands through `SafetyFilter`; cost: ``filter_ms_per_step``), ``world=n_obstacles=8,moving_targets=true`` (a harder
+world), ``assign=random|nearest|hungarian|oracle`` (`ASSIGN`: the trained controllers fly to another assignment) and
+``actor=latest`` (each DDPG/MADDPG learner's latest actor, not the ``algo.policy_ema`` average the run acts with).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
-out=<path>.json``: the classical baseline (`ScriptedPolicy`) through the same loop and metrics, with its decision
-time per env step (``ms_per_step``).
+out=<path>.json``: the classical `ScriptedPolicy` in the same loop and metrics, with its decision time ``ms_per_step``.
 """
 
 from __future__ import annotations
@@ -31,18 +28,15 @@ from .stats import ci95
 SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "adversary": (str, ""),
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
-        "world": (str, ""), "safety_filter": (str, "none"), "assign": (str, "learned"),
-        "actor": (str, "average"),
+        "world": (str, ""), "safety_filter": (str, "none"), "assign": (str, "learned"), "actor": (str, "average"),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
 
 
-ASSIGN = {
-    "learned": "the run's global network (greedy)",
-    "random": "a uniformly random assignment (one-to-one where the task's targets are)",
-    "nearest": "each UAV in index order takes its nearest free target (its nearest target where they may repeat)",
-    "hungarian": "the assignment of least total distance (one-to-one targets)",
-    "oracle": "the task's right targets (communication: each listener's goal, read from the speaker's slots)",
-}
+ASSIGN = {"learned": "the run's global network (greedy)",
+          "random": "a uniformly random assignment (one-to-one where the task's targets are)",
+          "nearest": "each UAV in index order takes its nearest free target (its nearest target where they may repeat)",
+          "hungarian": "the assignment of least total distance (one-to-one targets)",
+          "oracle": "the task's right targets (communication: each listener's goal, read from the speaker's slots)"}
 """``assign=``: who picks the targets the trained flight controllers fly to (ablations of the global network)."""
 
 
@@ -56,8 +50,7 @@ def set_assignment(policy, method: str, seed: int) -> None:
     if method == "learned":
         return
     g = side.target_group
-    require(g is not None, f"assign={method} needs a run whose algo assigns targets (smaddpg), this one is "
-            f"{side.name}")
+    require(g is not None, f"assign={method} needs a run whose algo assigns targets (smaddpg), this one is {side.name}")
     require(method != "hungarian" or sc.unique_targets,
             f"assign=hungarian needs one-to-one targets; {sc.name}'s may repeat (try assign=oracle)")
     require(method != "oracle" or sc.true_targets(policy.env.fake_tensordict(), g) is not None,
@@ -111,10 +104,10 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
              world: dict | None = None, rvo: dict | None = None, assign: str = "learned",
              actor: str = "average") -> dict:
-    """``safety_filter="rvo"``: the cooperators' commands pass through `SafetyFilter` (``rvo``: its ``margin`` /
-    ``horizon``); ``world``: overrides of the run's world; ``assign``: who picks the targets (`ASSIGN`);
-    ``actor="latest"``: `use_latest_actor`."""
+    """The module's evaluation of ``run_dir``: ``safety_filter="rvo"`` through `SafetyFilter` (``rvo``: its ``margin``,
+    ``horizon``), ``world`` overrides, ``assign`` (`ASSIGN`), ``actor="latest"`` (`use_latest_actor`)."""
     from .policy import Policy
+    from .scripted import SafetyFilter
 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = Policy.load(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
@@ -122,18 +115,14 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     if actor == "latest":
         use_latest_actor(ev)
     if safety_filter == "rvo":
-        from .scripted import SafetyFilter
-
         ev = SafetyFilter(ev, **(rvo or {}))
     metrics, cfg = measure(ev, n, episodes, B, seed), ev.cfg
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": math.ceil(episodes / B) * B, "seed": seed}
-    if world:
-        out["world"] = dict(world)
-    if assign != "learned":
-        out["assign"] = assign
-    if actor != "average":
-        out["actor"] = actor
+    for key, value, default in (("world", dict(world or {}), {}), ("assign", assign, "learned"),
+                                ("actor", actor, "average")):
+        if value != default:
+            out[key] = value
     if "adversary_algo" in ev.algos:
         out["adversary"] = adv_from or f"{cfg.adversary_algo.name} (own run)"
     if safety_filter != "none":
@@ -168,8 +157,7 @@ class ScriptedRunner:
 def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
                       num_envs: int = 250, device: str = "cpu", world: dict | None = None,
                       rvo: dict | None = None) -> dict:
-    """The classical baseline (`ScriptedPolicy` with ``avoid`` flight) through the same loop and metrics, in the
-    scenario's world with ``world`` overrides; ``ms_per_step``: its host decision time per env step of the batch."""
+    """``policy=scripted`` (the module's): `ScriptedPolicy` flying ``avoid`` in the scenario's world + ``world``."""
     from .envs import make_env
     from .policy import seed_everything
     from .scripted import ScriptedPolicy
@@ -181,23 +169,18 @@ def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, av
     runner = ScriptedRunner(ScriptedPolicy(env, avoid=avoid, **(rvo or {})))
     metrics = measure(runner, n_agents, episodes, B, seed)
     return {"policy": f"scripted (Hungarian + {avoid})", "scenario": scenario, "n_agents": n_agents,
-            **{f"rvo_{k}": v for k, v in (rvo or {}).items()},
-            "world": dict(world or {}), "episodes": math.ceil(episodes / B) * B, "seed": seed, "num_envs": B,
+            **{f"rvo_{k}": v for k, v in (rvo or {}).items()}, "world": dict(world or {}),
+            "episodes": math.ceil(episodes / B) * B, "seed": seed, "num_envs": B,
             "ms_per_step": 1000 * runner.seconds / max(runner.calls, 1), **metrics}
 
 
 def assignment_columns(ev, r: dict, gen) -> dict:
-    """A round's per-episode assignment numbers: where targets are one-to-one, the total UAV–target distance at
-    the assign step over the Hungarian optimum of the policy's assignment (``assign_ratio``), greedy-nearest and a
-    random one; where the scenario knows the right landmark, the rate of right picks (``assign_acc``, ``adv_*``)."""
+    """A round's per-episode assignment columns (the module's ``*_ratio``, ``assign_acc``, ``adv_assign_acc``)."""
     from . import assignment as asg
 
-    out = {}
-    sc = ev.env.scenario
-    first = r["decisions"].get("algo")
+    out, sc, first = {}, ev.env.scenario, r["decisions"].get("algo")
     if sc.unique_targets:
-        td = first if first is not None else r["start"]
-        layout = asg.decision_layout(td, sc.lead)
+        layout = asg.decision_layout(first if first is not None else r["start"], sc.lead)
         opt = asg.optimal_distance(*layout)
         if first is not None and (sc.lead, "target") in first.keys(True):
             targets = first.get((sc.lead, "target"))
@@ -208,12 +191,10 @@ def assignment_columns(ev, r: dict, gen) -> dict:
         out["nearest_ratio"] = asg.ratio(*layout, asg.greedy_nearest(*layout), optimum=opt)
         out["random_ratio"] = asg.ratio(*layout, asg.random_assignment(layout[1], layout[3], gen), optimum=opt)
     for side, key in (("algo", "assign_acc"), ("adversary_algo", "adv_assign_acc")):
-        d = r["decisions"].get(side)
-        if d is None:
+        if (d := r["decisions"].get(side)) is None:
             continue
         g = ev.algos[side].target_group
-        truth = sc.true_targets(d, g)
-        if truth is not None:
+        if (truth := sc.true_targets(d, g)) is not None:
             m = d.get((g, "mask")).float()
             out[key] = (((d.get((g, "target")) == truth).float() * m).sum(-1) / m.sum(-1).clamp_min(1)).cpu()
     return out
@@ -230,8 +211,10 @@ def main(argv: list[str]) -> int:
     require(a["policy"] in ("trained", "scripted"), "policy must be 'trained' (a run_dir's networks) or 'scripted' "
             f"(the classical baseline), got {a['policy']!r}")
     require(a["episodes"] >= 1, f"episodes must be >= 1, got {a['episodes']}")
-    run = main_scripted if a["policy"] == "scripted" else main_trained
-    out, path = run(a, rvo_options(a), parse_world(a["world"]))
+    rvo = {k: a[f"rvo_{k}"] for k in ("margin", "horizon") if a[f"rvo_{k}"] is not None}  # the others: the defaults
+    require(not rvo.get("margin", 0.0) < 0, f"rvo_margin must be >= 0 (metres), got {rvo.get('margin')}")
+    require(not rvo.get("horizon", 1.0) <= 0, f"rvo_horizon must be > 0 (seconds), got {rvo.get('horizon')}")
+    out, path = (main_scripted if a["policy"] == "scripted" else main_trained)(a, rvo, parse_world(a["world"]))
     path.parent.mkdir(parents=True, exist_ok=True)
     save(out, path)
     print(json.dumps(out))
@@ -257,20 +240,10 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
                              (a["assign"] != "learned", "assign=", "the learned assignment's result stays there"),
                              (a["actor"] != "average", "actor=latest", "the run's own acting result stays there")):
         require(not on or a["out"] != "eval.json", f"{option} needs out=<name>.json other than eval.json ({kept})")
-    require(not (run_dir / a["out"]).exists(),
-            f"out {a['out']!r} exists already in run_dir: choose another name, e.g. out=eval_{a['seed']}.json (nothing "
-            "is overwritten)")
-    out = evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                   a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"])
-    return out, run_dir / a["out"]
-
-
-def rvo_options(a: dict) -> dict:
-    """The RVO's ``margin`` (m, >= 0) and ``horizon`` (s, > 0) the user set; the others stay `ScriptedPolicy`'s."""
-    out = {k: a[f"rvo_{k}"] for k in ("margin", "horizon") if a[f"rvo_{k}"] is not None}
-    require(not out.get("margin", 0.0) < 0, f"rvo_margin must be >= 0 (metres), got {out.get('margin')}")
-    require(not out.get("horizon", 1.0) <= 0, f"rvo_horizon must be > 0 (seconds), got {out.get('horizon')}")
-    return out
+    require(not (run_dir / a["out"]).exists(), f"out {a['out']!r} exists already in run_dir: choose another name, "
+            f"e.g. out=eval_{a['seed']}.json (nothing is overwritten)")
+    return evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
+                    a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"]), run_dir / a["out"]
 
 
 def main_scripted(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
@@ -291,11 +264,10 @@ def main_scripted(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
     require(not path.exists(), f"out {a['out']!r} exists already: choose another name (nothing is overwritten)")
     require(not rvo or a["avoid"] == "rvo", "rvo_margin= / rvo_horizon= tune avoid=rvo, not avoid=" + a["avoid"])
     try:
-        out = evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],
-                                world, rvo)
+        return evaluate_scripted(a["scenario"], a["episodes"], n, a["avoid"], a["seed"], a["num_envs"], a["device"],
+                                 world, rvo), path
     except (ValueError, TypeError) as e:  # make_env names the bad world key or value
         raise UserError(f"world: {e}") from None
-    return out, path
 
 
 if __name__ == "__main__":

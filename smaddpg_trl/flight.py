@@ -1,8 +1,7 @@
 """The collision-free training recipe (``flight=collision_free``; ``flight=paper``, the default, is off): an RVO
 safety filter (`scripted.Teacher`) labels the UAVs' commands and flies them in a share of the envs; the actors
 imitate the labels (TD3+BC's scaling); transitions that end in contact or in a critical zone are replayed more
-often; the filter's corrections may cost the stored reward.
-"""
+often; the filter's corrections may cost the stored reward."""
 
 from __future__ import annotations
 
@@ -61,15 +60,13 @@ def checks(f) -> list[tuple[bool, str, str, object]]:
            (f.intervention_cost == 0 or taught, "intervention_cost",
             "0 unless flight.teacher is set (the filter measures the intervention)", f.intervention_cost)]
     for side in ("algo", "adversary_algo"):
-        s = getattr(f, side)
-        w = s.teacher_weight
+        w, c = getattr(f, side).teacher_weight, getattr(f, side).teacher_intervention_weight
         out += [(w >= 0, f"{side}.teacher_weight", ">= 0", w),
                 (w == 0 or taught, f"{side}.teacher_weight",
                  "0 unless flight.teacher is set (it imitates the teacher's labels)", w),
-                (s.teacher_intervention_weight > 0, f"{side}.teacher_intervention_weight", "> 0",
-                 s.teacher_intervention_weight),
-                (s.teacher_intervention_weight == 1 or w > 0, f"{side}.teacher_intervention_weight",
-                 "1 unless teacher_weight > 0 (it weighs the imitation term's samples)", s.teacher_intervention_weight)]
+                (c > 0, f"{side}.teacher_intervention_weight", "> 0", c),
+                (c == 1 or w > 0, f"{side}.teacher_intervention_weight",
+                 "1 unless teacher_weight > 0 (it weighs the imitation term's samples)", c)]
     return out
 
 

@@ -1,8 +1,5 @@
 """Alg. 1 of the paper as code: one round of B parallel episodes (lines 6-31 for B values of e at once).
 
-The comments give Alg. 1's line numbers; the bookkeeping is `RoundStats`'. With ``learner=None`` it runs a trained
-`Policy` (evaluate, render).
-
     line 7      for t in 0 … S_max − 1
     lines 8-10    observations → the local actors' A^ddpg; at the side's assign step the global
                   network's A^seq (each UAV's target), held for the episode            `Policy.act`
@@ -13,8 +10,9 @@ The comments give Alg. 1's line numbers; the bookkeeping is `RoundStats`'. With 
     lines 22-25   target nets; SMADDPG's two-way central sync θ_i ↔ θ_N (eqs. 8-9)   (the same function)
     lines 27-30   elite memory by R^seq, then eq. 10 on the global network             `Algorithm.end_round`
 
-Not TorchRL's `Collector`: every episode lasts S_max steps, so a round is B synchronous episodes from one batched
-reset, and a collector would add a per-step pass and split rounds at frame counts, not episode boundaries.
+Not TorchRL's `Collector`: every episode lasts S_max steps, so a round is B synchronous episodes from one batched reset,
+and a collector would add a per-step pass and split rounds at frame counts, not episode boundaries. The comments give
+Alg. 1's line numbers; `RoundStats` keeps the books; ``learner=None`` runs a trained `Policy`.
 """
 
 from __future__ import annotations
@@ -45,18 +43,15 @@ class Learner(Protocol):
 
 
 class RoundStats:
-    """One round's bookkeeping: per env the team's return and safety record, per target-group slot the task and
-    flight returns (SMADDPG's R^seq), the averaged local losses, the time per section; with ``path``, the path
-    flown until arrival (evaluation's; training reads none of it, so its steps skip it)."""
+    """One round's bookkeeping: per env the team's return and safety record, per target-group slot the task and flight
+    returns (SMADDPG's R^seq), mean local losses, section times; ``path`` (evaluation): the path flown to arrival."""
 
     def __init__(self, td: TensorDictBase, target_groups: set[str], lead: str, info: tuple = (), path: bool = True):
-        dev = td.device
         self.lead, self.info = lead, info  # the scenario's lead group and declared info keys
         self.mask = td.get((lead, "mask")).float()
         self.n_active = self.mask.sum(-1).clamp_min(1.0)
-        B = self.mask.shape[0]
-        self.ret = torch.zeros(B, device=dev)
-        self.collisions = torch.zeros(B, device=dev)
+        B, dev = self.mask.shape[0], td.device
+        self.ret, self.collisions = torch.zeros(B, device=dev), torch.zeros(B, device=dev)  # per env, summed
         self.safety = {k: torch.zeros(B, device=dev) for k in SAFETY_SUMS}
         self.min_separation = torch.full((B,), float("inf"), device=dev)
         self.pos = td.get((lead, "position")) if path else None  # the path flown until arrival, m a UAV
@@ -103,15 +98,13 @@ class RoundStats:
     def result(self, td: TensorDictBase, n_agents, start, decisions) -> dict:
         arrived = (td.get((self.lead, "arrived")).float() * self.mask).sum(-1) / self.n_active  # at their targets
         success = td.get("success").squeeze(-1)
-        out = {"n_agents": n_agents.float(), "reward": self.ret, "success": success,
-               "arrived": arrived, "collisions": self.collisions,
-               # success with no real contact at any step (a single contact step spoils the episode)
-               "collision_free": success * (self.collisions == 0).float(),
+        out = {"n_agents": n_agents.float(), "reward": self.ret, "success": success, "arrived": arrived,
+               # collision_free: success with no real contact at any step (a single contact step spoils the episode)
+               "collisions": self.collisions, "collision_free": success * (self.collisions == 0).float(),
                "collision_free_agents": success * (self.safety["collisions_agents"] == 0).float(), **self.safety,
                "min_separation": self.min_separation, "updates": self.updates,
                "losses": {k: v / max(self.updates, 1) for k, v in self.losses.items()}, "time": self.time}
-        for k in self.info:  # the scenario's declared diagnostics, their final values
-            out[k.name] = td.get(k.name).squeeze(-1)
+        out.update({k.name: td.get(k.name).squeeze(-1) for k in self.info})  # the scenario's diagnostics, final values
         if self.pos is not None:
             out["path_length"] = self.path
         out["start"], out["decisions"] = start, decisions  # the layouts and what each side decided (evaluate)

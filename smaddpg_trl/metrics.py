@@ -1,7 +1,6 @@
 """What a run leaves behind: ``metrics.csv`` (always), W&B scalars (``logger=wandb``), ``curves.png``.
 
-The CSV is one table with a row per round, written by hand: TorchRL's `CSVLogger` writes one file per scalar.
-"""
+The CSV is one table with a row per round, written by hand: TorchRL's `CSVLogger` writes one file per scalar."""
 
 from __future__ import annotations
 
@@ -15,9 +14,8 @@ SECTIONS = ("act", "env", "store", "update", "global")
 SAFETY_SUMS = ("collisions_uav", "collisions_obstacle", "pseudo_collisions", "collisions_agents")
 """Per-step counts an episode sums."""
 SAFETY_COLUMNS = ("collision_free", "collision_free_agents", *SAFETY_SUMS, "min_separation")
-"""The per-episode safety record beside ``collisions``: ``collision_free`` = success and no real contact of any
-UAV; ``collision_free_agents`` = success and none of the cooperators (the scored side); ``min_separation`` = the
-episode's closest surface gap, metres."""
+"""The per-episode safety record beside ``collisions``: ``collision_free`` = success and no real contact of any UAV;
+``collision_free_agents`` = success and no real contact of a cooperator; ``min_separation`` = closest surface gap, m."""
 
 
 def csv_columns(info_keys) -> list[str]:
@@ -37,8 +35,7 @@ class MetricsWriter:
     """Appends rows to ``metrics.csv``; the columns are fixed by the first row (missing values stay empty)."""
 
     def __init__(self, path: Path, columns: list[str] | None = None):
-        self.path = Path(path)
-        self.columns = columns
+        self.path, self.columns = Path(path), columns
         if self.path.exists() and self.path.stat().st_size > 0:
             with open(self.path, newline="") as f:
                 self.columns = next(csv.reader(f))
@@ -46,12 +43,12 @@ class MetricsWriter:
     def write(self, row: dict) -> None:
         if self.columns is None:
             self.columns = list(row)
-        new = not self.path.exists() or self.path.stat().st_size == 0
         with open(self.path, "a", newline="") as f:
             w = csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore")
-            if new:
+            if f.tell() == 0:  # a new or empty file
                 w.writeheader()
-            w.writerow({k: _fmt(row.get(k)) for k in self.columns})
+            w.writerow({k: "" if row.get(k) is None else f"{row[k]:.6g}" if isinstance(row[k], float) else row[k]
+                        for k in self.columns})
             f.flush()
             os.fsync(f.fileno())
 
@@ -60,18 +57,13 @@ class MetricsWriter:
         if not self.path.exists():
             return
         with open(self.path, newline="") as f:
-            rows = list(csv.DictReader(f))
-        keep = [r for r in rows if int(float(r["episode"])) <= episode]
+            keep = [r for r in csv.DictReader(f) if int(float(r["episode"])) <= episode]
         tmp = self.path.with_suffix(".csv.tmp")
         with open(tmp, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=self.columns)
             w.writeheader()
             w.writerows(keep)
         os.replace(tmp, self.path)
-
-
-def _fmt(v):
-    return "" if v is None else f"{v:.6g}" if isinstance(v, float) else v
 
 
 def read_metrics(path: Path) -> dict[str, list[float]]:
@@ -82,9 +74,8 @@ def read_metrics(path: Path) -> dict[str, list[float]]:
 
 
 class WandbSink:
-    """W&B scalars and the curves figure. ``mode=auto`` goes online only when an API key is configured; a failing
-    online start falls back to offline. ``run_id``: a resumed run continues its W&B run (W&B drops the replayed
-    rows' steps, which hold the same values)."""
+    """W&B scalars and the curves figure. ``mode=auto``: online only with an API key configured (a failing start
+    falls back to offline). ``run_id``: a resumed run continues its W&B run (which drops the replayed, equal rows)."""
 
     def __init__(self, cfg_logger, run_dir: Path, run_name: str, config: dict, run_id: str | None = None):
         import wandb
@@ -94,9 +85,8 @@ class WandbSink:
             has_key = bool(os.environ.get("WANDB_API_KEY")) or Path("~/.netrc").expanduser().exists()
             mode = os.environ.get("WANDB_MODE") or ("online" if has_key else "offline")
         self.wandb = wandb
-        settings = wandb.Settings(init_timeout=30, silent=True)
-        kw = dict(project=cfg_logger.project, name=run_name, dir=str(run_dir), config=config, settings=settings,
-                  reinit=True, id=run_id, resume="allow" if run_id else None)
+        kw = dict(project=cfg_logger.project, name=run_name, dir=str(run_dir), config=config, reinit=True, id=run_id,
+                  resume="allow" if run_id else None, settings=wandb.Settings(init_timeout=30, silent=True))
         try:
             self.run = wandb.init(entity=cfg_logger.entity, mode=mode, **kw)
         except Exception as e:  # network, auth: keep training, log offline
@@ -122,9 +112,9 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
     from matplotlib.patches import Patch
 
     m = read_metrics(metrics_path)
-    if not m or not m.get("episode"):
+    ep = m.get("episode")
+    if not ep:
         return None
-    ep = m["episode"]
     fig = Figure(figsize=(11, 3.8))  # not pyplot's: the trainer's process keeps its backend, nothing to close
     ax_r, ax_s = fig.subplots(1, 2)
     ax_r.plot(ep, m["reward"], lw=1.2)
@@ -144,8 +134,7 @@ def plot_curves(metrics_path: Path, out: Path, title: str = "", phases: list | N
             for a, b, s in phases:
                 ax.axvspan(a, b, color=colours.get(s, "#eeeeee"), lw=0, zorder=0)
     if len(scales) > 1:
-        ax_r.legend(handles=[Patch(color=colours[s], label=f"N = {s}") for s in scales],
-                    loc="lower right", fontsize=8)
+        ax_r.legend(handles=[Patch(color=colours[s], label=f"N = {s}") for s in scales], loc="lower right", fontsize=8)
     ax_s.legend(loc="upper left", fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()

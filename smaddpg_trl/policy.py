@@ -27,9 +27,8 @@ def seed_everything(seed: int) -> None:
 
 def make_run_env(cfg, num_envs: int, capacity: int, compile: bool = False):
     """The run's env at ``capacity`` slots and the schedule's first scale (built alike everywhere: the same draws)."""
-    sc = cfg.scenario
-    return make_env(sc.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
-                    device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(sc.world))
+    return make_env(cfg.scenario.name, num_envs=num_envs, n_agents=schedule_scales(cfg)[0], max_agents=capacity,
+                    device=cfg.device, seed=cfg.seed, compile=compile, **OmegaConf.to_container(cfg.scenario.world))
 
 
 def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[str, list[str]], dict[str, int]]:
@@ -43,8 +42,7 @@ def build_sides(cfg, env, total_steps: int) -> tuple[dict[str, Algorithm], dict[
         acfg, groups = cfg[side], [g.name for g in env.groups if g.side == side]
         if not groups:
             continue
-        why = ALGOS[acfg.name].supports([specs[g] for g in groups])
-        if why:
+        if why := ALGOS[acfg.name].supports([specs[g] for g in groups]):
             raise ConfigError(f"{side}={acfg.name} cannot learn the {side} side of {sc.name!r}: {why}")
         algos[side] = ALGOS[acfg.name](acfg, env, groups, env.device, total_steps, imitation=cfg.flight[side])
         groups_of[side] = groups
@@ -76,16 +74,12 @@ class Policy:
         return {a.target_group for a in self.algos.values() if a.target_group}
 
     def act(self, td: TensorDictBase, t: int, targets: dict | None, explore: bool):
-        """Every side's actions at step ``t``: (td, targets {side: [B, n]} chosen at the side's assign step and held,
-        the sides that chose at this step)."""
-        targets = dict(targets or {})
-        decided = []
+        """Step ``t``: (td, targets {side: [B, n]} picked at the side's assign step, held; sides that picked now)."""
+        targets, decided = dict(targets or {}), []
         for name, a in self.algos.items():
-            if t == self.assign_step[name]:
-                chosen = a.choose_targets(td, explore)  # line 10: A^seq from the global network
-                if chosen is not None:
-                    targets[name] = chosen
-                    decided.append(name)
+            if t == self.assign_step[name] and (chosen := a.choose_targets(td, explore)) is not None:  # line 10: A^seq
+                targets[name] = chosen
+                decided.append(name)
         for name, tg in targets.items():
             td.set((self.algos[name].target_group, "target"), tg)
         for a in self.algos.values():
@@ -135,11 +129,10 @@ class Policy:
             for k, a in algos.items():
                 a.load_state_dict(state["sides"][k])
         else:  # beyond the trained slots: every observation must be scale-free, new slots start from θ_N
-            grown = {g: (d, dims.get(g)) for g, d in state["obs_dims"].items() if dims.get(g) != d}
-            if grown:
-                g, (a, b) = next(iter(grown.items()))
-                raise UserError(f"n_agents must be in [1, max_agents={M}] for this run: {cfg.scenario.name}'s {g} "
-                                f"observation grows with max_agents ({a} at {M}, {b} at {n}), got {n_agents}")
+            for g, d in state["obs_dims"].items():
+                if (now := dims.get(g)) != d:
+                    raise UserError(f"n_agents must be in [1, max_agents={M}] for this run: {cfg.scenario.name}'s "
+                                    f"{g} observation grows with max_agents ({d} at {M}, {now} at {n}), got {n_agents}")
             for k, a in algos.items():
                 try:
                     a.load_policy(state["sides"][k])
@@ -156,8 +149,7 @@ class Policy:
             if ocfg.scenario.name != cfg.scenario.name or not same_obs:
                 raise UserError(f"adversary run {adversary!r} is not compatible (scenario {ocfg.scenario.name!r}, "
                                 f"adversary observation {[other['obs_dims'].get(g) for g in opp]})")
-            if dict(ocfg.adversary_algo) != dict(cfg.adversary_algo):
-                # an adversary of another algorithm (Table 3's cross-play): built from the other run's config
+            if dict(ocfg.adversary_algo) != dict(cfg.adversary_algo):  # Table 3's cross-play: another algorithm
                 mixed = cfg.copy()
                 mixed.adversary_algo = ocfg.adversary_algo
                 other_algos, _, other_step = build_sides(mixed, env, total_steps=1)
@@ -178,7 +170,6 @@ def check_compatible(state: dict, env, algos: dict[str, Algorithm]) -> None:
     for k, a in algos.items():
         if k not in state["sides"]:
             raise ConfigError(f"checkpoint has no {k} (it holds {sorted(state['sides'])})")
-        stored = state["sides"][k].get("name")
-        if stored != a.name:
+        if (stored := state["sides"][k].get("name")) != a.name:
             raise ConfigError(f"checkpoint is from an incompatible configuration: it was trained with "
                               f"{k}={stored}, this run has {k}={a.name}")

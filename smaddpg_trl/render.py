@@ -5,8 +5,7 @@
 
 UAVs fly with trails (the adversary red), landmarks are cubes (the goal gold), air obstacles translucent spheres
 inside the wireframe of their critical zone. The episode is flown by `ScriptedPolicy`, or by ``run_dir``'s greedy
-policies.
-"""
+policies."""
 
 from __future__ import annotations
 
@@ -26,8 +25,7 @@ def snapshot(td, scenario) -> dict:
                            ("obstacles", "mask"), ("adversary", "position"), ("landmarks", "is_goal"),
                            ("landmarks", "color")]}
     keys.update({("lead", k): (scenario.lead, k) for k in ("position", "mask")})
-    present = td.keys(True)
-    g = {name: td[k].detach().cpu().numpy()[0] for name, k in keys.items() if k in present}
+    g = {name: td[k].detach().cpu().numpy()[0] for name, k in keys.items() if k in td.keys(True)}
     g["step"] = int(td["step_count"][0, 0])
     g["rates"] = {"success": float(td["success"][0, 0])}
     g["rates"].update({k.label or k.name: float(td[k.name][0, 0]) for k in scenario.info_keys if k.rate})
@@ -83,12 +81,11 @@ def draw(ax, frames: list[dict], env, title: str) -> None:
     for j, (p, on) in enumerate(zip(f["landmarks", "position"], f["landmarks", "mask"])):
         if not on:
             continue
+        col, size, edge = "#f4a261", 110, "black"
         if goal is not None:
             col, size, edge = ("gold", 140, "black") if goal[j] else ("#bbbbbb", 90, "#666666")
         elif colours is not None:
-            col, size, edge = LM_COLOURS[int(colours[j].argmax()) % len(LM_COLOURS)], 110, "black"
-        else:
-            col, size, edge = "#f4a261", 110, "black"
+            col = LM_COLOURS[int(colours[j].argmax()) % len(LM_COLOURS)]
         ax.scatter(*p, marker="s", s=size, c=col, edgecolors=edge, depthshade=False, alpha=0.55)
     traj = np.stack([fr["lead", "position"] for fr in frames])  # [T, n, 3]
     for i, on in enumerate(f["lead", "mask"]):
@@ -116,15 +113,14 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
     frames, env, pilot = rollout_frames(scenario, n_agents, seed, run_dir, **overrides)
     scenario = env.scenario.name
     name = f"{scenario}_{pilot}" if run_dir else scenario
-    n_agents = int(frames[0][("lead", "mask")].sum())
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    title = f"{scenario}, N={n_agents}, {pilot}"
+    title = f"{scenario}, N={int(frames[0]['lead', 'mask'].sum())}, {pilot}"
     fig = Figure(figsize=(7, 5.5), dpi=100)  # not pyplot's: headless, nothing to close
     ax = fig.add_subplot(projection="3d")
     draw(ax, frames, env, title)
     ax.view_init(elev=28, azim=-60)
-    png = outdir / f"{name}.png"
+    png, gif = outdir / f"{name}.png", outdir / f"{name}.gif"
     fig.savefig(png, bbox_inches="tight")
     bar = tqdm(total=len(frames), desc=f"render {scenario}", leave=False)
 
@@ -133,7 +129,6 @@ def render(scenario: str = "deception", n_agents: int = 6, seed: int = 0, out: s
         ax.view_init(elev=28, azim=-60 + t * 0.75)
         bar.update(1)
 
-    gif = outdir / f"{name}.gif"
     FuncAnimation(fig, update, frames=len(frames)).save(gif, writer=PillowWriter(fps=fps))
     bar.close()
     return png, gif

@@ -13,22 +13,20 @@ from .metrics import MetricsWriter, csv_columns, plot_curves
 class RunLog:
     def __init__(self, run_dir: Path, columns: list[str], episodes: int, done: int, logger=None,
                  info_keys: tuple = (), desc: str = "", progress: bool = True):
-        self.run_dir, self.logger = Path(run_dir), logger
+        self.run_dir, self.logger, self.episodes = Path(run_dir), logger, episodes
         self.episode_keys = csv_columns(info_keys)[2:]  # after episode, frames
         self.rates = tuple(k for k in info_keys if k.rate and k.log)
         self.writer = MetricsWriter(self.run_dir / "metrics.csv", columns)
         self.writer.truncate_after(done)  # a resumed run drops the rows past its checkpoint
-        self.episodes = episodes
         self.bar = tqdm(total=episodes, initial=min(done, episodes), unit="ep", dynamic_ncols=True, desc=desc,
                         disable=None if progress else True)  # None: no bar when stderr is not a terminal (logs)
 
     def record(self, r: dict, **counters) -> dict:
         """A round's result (`loop.run_round`) as a metrics.csv row, written (and sent to W&B)."""
-        row = {"episode": counters.pop("episode"), "frames": counters.pop("frames")}
-        row.update({k: r[k].mean().item() for k in self.episode_keys if k in r})
-        row.update({k: v.item() for k, v in r["losses"].items()})
-        row.update(counters)  # updates, fps, wall_s
-        row.update({f"time_{k}": v for k, v in r["time"].items()})  # the round's named timing sections (s)
+        row = {"episode": counters.pop("episode"), "frames": counters.pop("frames"),
+               **{k: r[k].mean().item() for k in self.episode_keys if k in r},
+               **{k: v.item() for k, v in r["losses"].items()}, **counters,  # counters: updates, fps, wall_s
+               **{f"time_{k}": v for k, v in r["time"].items()}}  # the round's named timing sections (s)
         self.writer.write(row)
         if self.logger is not None:
             self.logger.log(row, step=row["episode"])
@@ -36,9 +34,8 @@ class RunLog:
 
     def progress(self, episodes: int, row: dict) -> None:
         self.bar.update(min(episodes, self.episodes - self.bar.n))
-        post = {"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}"}
-        post.update({k.name: f"{row[k.name]:.2f}" for k in self.rates})
-        self.bar.set_postfix(post, refresh=False)
+        self.bar.set_postfix({"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}",
+                              **{k.name: f"{row[k.name]:.2f}" for k in self.rates}}, refresh=False)
 
     def curves(self, title: str, phases, step: int) -> Path | None:
         """``curves.png`` from metrics.csv (also to W&B)."""

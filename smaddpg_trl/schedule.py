@@ -1,6 +1,5 @@
 """The scale schedule: ``(scale, episodes)`` phases, cycled or holding the last, applied per episode (env j of a
-round runs episode E + j). The paper's N = 6·⌊(E mod 600)/300⌋ + 6 is ``[(6, 300), (12, 300)]`` cycled.
-"""
+round runs episode E + j). The paper's N = 6·⌊(E mod 600)/300⌋ + 6 is ``[(6, 300), (12, 300)]`` cycled."""
 
 from __future__ import annotations
 

@@ -40,9 +40,8 @@ def landmark_positions(td: TensorDictBase, idx: torch.Tensor) -> torch.Tensor:
 
 
 def ttc_from_products(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """First t >= 0 at which a body at relative position d, approached at relative velocity w, comes within a
-    radius, from ``a = |w|²``, ``b = d·w``, ``c = |d|² − radius²`` (the smaller root of ``a t² − 2 b t + c = 0``):
-    inf if never; 0 if already within and still closing."""
+    """First t >= 0 at which a body at relative position d, approached at w, comes within a radius: the least root of
+    ``a t² − 2 b t + c = 0``, ``a = |w|²``, ``b = d·w``, ``c = |d|² − radius²``; inf: never, 0: inside, closing."""
     disc = b * b - a * c
     t = (b - disc.clamp_min(0).sqrt()) / a.clamp_min(1e-9)
     inf = torch.full_like(t, float("inf"))
@@ -60,8 +59,7 @@ class ScriptedPolicy:
         self.env, self.repulse, self.avoid = env, repulse, avoid
         self.assignment: torch.Tensor | None = None
         # candidate velocity changes (m/s): one step's acceleration, full and half, along ``candidates`` directions
-        # spread evenly over the sphere (a Fibonacci lattice)
-        i = torch.arange(candidates, dtype=torch.float32) + 0.5
+        i = torch.arange(candidates, dtype=torch.float32) + 0.5  # spread evenly over the sphere (a Fibonacci lattice)
         z, phi = 1.0 - 2.0 * i / candidates, i * math.pi * (3.0 - math.sqrt(5.0))
         r = (1.0 - z * z).clamp_min(0).sqrt()
         dirs, c = torch.stack([r * torch.cos(phi), r * torch.sin(phi), z], -1).to(env.device), env.cfg
@@ -70,8 +68,7 @@ class ScriptedPolicy:
 
     def assign(self, td: TensorDictBase) -> torch.Tensor:
         """Hungarian assignment [B, M] of active agents to landmarks (min total distance; extra agents: the nearest)."""
-        p = td["agents", "position"].cpu().numpy()
-        lm = td["landmarks", "position"].cpu().numpy()
+        p, lm = td["agents", "position"].cpu().numpy(), td["landmarks", "position"].cpu().numpy()
         am, lmm = td["agents", "mask"].cpu().numpy(), td["landmarks", "mask"].cpu().numpy()
         out = np.zeros(am.shape, dtype=np.int64)
         for b in range(p.shape[0]):
@@ -95,18 +92,16 @@ class ScriptedPolicy:
         env, sc = self.env, self.env.scenario
         if self.assignment is None or (td["step_count"] == 0).any():
             self.assignment = sc.scripted_targets(env, td, self.assign)  # held for the episode
-        goal = landmark_positions(td, self.assignment)
         kinds = ["agents", "obstacles"] + [g.name for g in env.groups[1:] if g.mobile]
-        others = torch.cat([td[k, "position"] for k in kinds], 1)
-        omask = torch.cat([td[k, "mask"] for k in kinds], 1).float()
+        others, omask = (torch.cat([td[k, key] for k in kinds], 1) for key in ("position", "mask"))
 
         def fly(group: str, goal: torch.Tensor) -> torch.Tensor:
             """A mobile group's command toward ``goal`` [B, n, 3] with this policy's avoidance."""
             if self.avoid == "rvo":
                 return self.rvo_command(td, straight_at(td[group, "position"], goal) * env.cfg.v_max, group)
-            return self._fly(td[group, "position"], goal, others, omask)
+            return self._fly(td[group, "position"], goal, others, omask.float())
 
-        td["agents", "action"] = fly("agents", goal)
+        td["agents", "action"] = fly("agents", landmark_positions(td, self.assignment))
         td["agents", "target"] = self.assignment
         sc.scripted_others(env, td, fly)  # the scenario's other groups
         return td
@@ -117,17 +112,13 @@ class ScriptedPolicy:
         env, cfg = self.env, self.env.cfg
         pos, vel, mask = td[group, "position"], td[group, "velocity"], td[group, "mask"]
         B, n, _ = pos.shape
-        # candidates: v_pref itself and v + one step's acceleration in every direction, within the speed limit
         cand = torch.cat([v_pref.unsqueeze(-2), vel.unsqueeze(-2) + self._dv], -2)  # [B, n, K, 3]
         cand = cand * (cfg.v_max / cand.norm(dim=-1, keepdim=True).clamp_min(cfg.v_max))
-        # neighbours: the group's other UAVs (reciprocal), obstacles and other mobile groups (movers that do not avoid)
         kinds = [group, "obstacles"] + [g.name for g in env.groups if g.mobile and g.name != group]
         radii, recip = [cfg.r_uav, cfg.r_adv] + [cfg.r_uav] * (len(kinds) - 2), [1.0] + [0.0] * (len(kinds) - 1)
         sizes = [td[k, "position"].shape[1] for k in kinds]
-        p_o, v_o = (torch.cat([td[k, key] for k in kinds], 1) for key in ("position", "velocity"))  # [B, m, 3]
-        m_o = torch.cat([td[k, "mask"] for k in kinds], 1)
-        rad = torch.cat([torch.full((k,), r) for k, r in zip(sizes, radii)]).to(pos)
-        rec = torch.cat([torch.full((k,), r) for k, r in zip(sizes, recip)]).to(pos)
+        p_o, v_o, m_o = (torch.cat([td[k, key] for k in kinds], 1) for key in ("position", "velocity", "mask"))
+        rad, rec = (torch.cat([torch.full((k,), r) for k, r in zip(sizes, per)]).to(pos) for per in (radii, recip))
         rel = p_o.unsqueeze(1) - pos.unsqueeze(2)  # [B, n, m, 3]: neighbour j seen from UAV i
         live = m_o.unsqueeze(1) & mask.unsqueeze(-1)
         live[:, :, :n] &= ~torch.eye(n, dtype=torch.bool, device=pos.device)  # not itself
@@ -139,21 +130,17 @@ class ScriptedPolicy:
         a = sr * sr * (cand * cand).sum(-1, keepdim=True) - 2 * sr * uq + (q * q).sum(-1).unsqueeze(2)
         b = sr * ud - (rel * q).sum(-1).unsqueeze(2)
         c = (rel * rel).sum(-1).unsqueeze(2) - ((cfg.r_uav + rad + self.margin) ** 2).view(1, 1, 1, -1)
-        tc = ttc_from_products(a, b, c)
-        tc = torch.where(live.unsqueeze(2), tc, torch.full_like(tc, float("inf"))).amin(-1)  # [B, n, K]
+        tc = ttc_from_products(a, b, c).masked_fill(~live.unsqueeze(2), float("inf")).amin(-1)  # [B, n, K]
         risk = torch.where(tc < self.horizon, self.weight * cfg.v_max / tc.clamp_min(1e-3), torch.zeros_like(tc))
         cost = (cand - v_pref.unsqueeze(-2)).norm(dim=-1) + risk
-        best = torch.gather(cand, 2, cost.argmin(-1)[..., None, None].expand(B, n, 1, 3)).squeeze(2)
-        return best / cfg.v_max
+        return torch.gather(cand, 2, cost.argmin(-1)[..., None, None].expand(B, n, 1, 3)).squeeze(2) / cfg.v_max
 
 
 class SafetyFilter:
-    """A safety filter around any policy `loop.run_round` drives: its cooperators' commands, as preferred velocities,
-    through `ScriptedPolicy.rvo_command`."""
+    """Any policy `loop.run_round` drives, its cooperators' commands (preferred velocities) through `rvo_command`."""
 
     def __init__(self, policy, **rvo_kw):
-        self.policy = policy
-        self.rvo = ScriptedPolicy(policy.env, avoid="rvo", **rvo_kw)
+        self.policy, self.rvo = policy, ScriptedPolicy(policy.env, avoid="rvo", **rvo_kw)
         self.seconds, self.calls = 0.0, 0
 
     def __getattr__(self, name):
@@ -164,8 +151,7 @@ class SafetyFilter:
     def filtered(self, td: TensorDictBase, a: torch.Tensor | None = None, group: str = "agents") -> torch.Tensor:
         """The mobile ``group``'s commands ``a`` [B, n, 3] (default: ``td``'s) through the filter."""
         a = td[group, "action"] if a is None else a
-        v_pref = unit_ball(a) * self.policy.env.cfg.v_max  # what the env would fly
-        return self.rvo.rvo_command(td, v_pref, group)
+        return self.rvo.rvo_command(td, unit_ball(a) * self.policy.env.cfg.v_max, group)  # v_pref: what the env flies
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
@@ -189,7 +175,6 @@ class Teacher(SafetyFilter):
         learners = {g: lr for a in policy.algos.values() for g, lr in a.learners.items()}
         # the cooperators always (the filter flies / costs their command), any other group that imitates
         self.actors = {g: lr.actor for g, lr in learners.items() if g == "agents" or getattr(lr, "teach", False)}
-        self.actor = self.actors["agents"]
 
     def _preferred(self, td: TensorDictBase, g: str, actor) -> torch.Tensor:
         """The command [B, n, 3] a label filters: the actor's greedy one, straight at the observed goal landmark
@@ -202,26 +187,19 @@ class Teacher(SafetyFilter):
         if self.label == "greedy" or (g, "assigned") not in td.keys(True):
             return greedy()
         straight = straight_at(td[g, "position"], landmark_positions(td, td[g, "assigned"]))
-        if self.label == "goal":
-            return straight
-        return torch.where(td[g, "arrived"].unsqueeze(-1), greedy(), straight)
+        return straight if self.label == "goal" else torch.where(td[g, "arrived"].unsqueeze(-1), greedy(), straight)
 
     def act(self, td: TensorDictBase, t: int, targets, explore: bool):
         td, targets, decided = self.policy.act(td, t, targets, explore)
         for g, actor in self.actors.items():
-            flown = self.filtered(td, group=g)
-            own = td[g, "action"]
+            flown, own = self.filtered(td, group=g), td[g, "action"]
             if self.label is not None:
-                if self.label == "executed":
-                    cmd, label = own, flown
-                else:
-                    cmd = self._preferred(td, g, actor)
-                    label = self.filtered(td, cmd, group=g)
+                cmd = own if self.label == "executed" else self._preferred(td, g, actor)
+                label = flown if self.label == "executed" else self.filtered(td, cmd, group=g)
                 td[g, "teacher_action"] = label
                 # where the filter changed the (clipped) command, for `Imitation.teacher_intervention_weight`
                 td[g, "teacher_intervened"] = (label - unit_ball(cmd)).abs().amax(-1) > 1e-6
             if self.cost and g == "agents":  # how far the filter moves the policy's own command, 0 where it flies
-                moved = (flown - unit_ball(own)).norm(dim=-1, keepdim=True)
-                td["agents", "intervention"] = torch.where(self.teach, torch.zeros_like(moved), moved)
+                td[g, "intervention"] = (flown - unit_ball(own)).norm(dim=-1, keepdim=True).masked_fill(self.teach, 0.0)
             td[g, "action"] = torch.where(self.teach, flown, own)
         return td, targets, decided

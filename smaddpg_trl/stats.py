@@ -1,7 +1,5 @@
 """95% confidence intervals: over the episodes of one evaluation (`ci95`) and over seeds (`mean_ci`, `interval`).
-
-A rate's bounds are clipped to [0, 1]: with 2 seeds Student's t factor is 12.7, and "18.8 ± 238.2 %" is no interval.
-"""
+A rate's bounds are clipped to [0, 1]: with 2 seeds Student's t factor is 12.7, and "18.8 ± 238.2 %" is no interval."""
 
 from __future__ import annotations
 

@@ -54,19 +54,18 @@ def config_changes(old: dict, new: dict, prefix: str = "") -> list[str]:
     """``key: old -> new`` for every leaf that differs (``resume`` and ``trainer.progress`` aside)."""
     out = []
     for k in sorted(set(old) | set(new)):
-        key = f"{prefix}{k}"
-        a, b = old.get(k), new.get(k)
-        if key in ("resume", "trainer.progress"):
-            continue
+        key, a, b = f"{prefix}{k}", old.get(k), new.get(k)
         if isinstance(a, dict) and isinstance(b, dict):
             out += config_changes(a, b, key + ".")
-        elif a != b:
+        elif a != b and key not in ("resume", "trainer.progress"):
             out.append(f"{key}: {a!r} -> {b!r}")
     return out
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
-    from .trainer import Trainer, make_logger
+    from .evaluate import evaluate, save
+    from .metrics import WandbSink
+    from .trainer import Trainer
 
     validate(cfg)
     resume = str(cfg.resume).lower()
@@ -89,14 +88,15 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     if ckpt is not None:
         state = load_checkpoint(ckpt, trainer.device)
         trainer.load_state_dict(state)
-        changed = config_changes(state["config"], OmegaConf.to_container(cfg, resolve=True, enum_to_str=True))
-        if changed:
+        if changed := config_changes(state["config"], OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)):
             print("resume: this run's config differs from the checkpoint's: " + ", ".join(changed), file=sys.stderr)
         if not trainer.load_replay(ckpt, state):
             print(f"resume: {ckpt} names no replay-buffer file (trainer.checkpoint_buffer=false when it was "
                   "written, or the file was removed): the buffers start empty and re-warm", file=sys.stderr)
-    logger = make_logger(cfg, run_dir, trainer.logger_id)
-    if logger is not None:
+    logger = None
+    if cfg.logger.name == "wandb":  # run_id: the W&B run a resumed run logs on to
+        logger = WandbSink(cfg.logger, run_dir, f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}",
+                           OmegaConf.to_container(cfg, resolve=True, enum_to_str=True), run_id=trainer.logger_id)
         trainer.logger_id = logger.id
     try:
         row = trainer.train(logger)
@@ -108,8 +108,6 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
           f"{run_dir / 'checkpoints' / 'last.pt'}\n  last row: " +
           ", ".join(f"{k}={row[k]:.3g}" for k in ("episode", "n_agents", "reward", "success", *rates) if k in row))
     if cfg.trainer.eval_episodes:
-        from .evaluate import evaluate, save
-
         ev = evaluate(run_dir, cfg.trainer.eval_episodes, device=cfg.device)
         save(ev, run_dir / "eval.json")
         print(f"  evaluation ({ev['episodes']} greedy episodes, N={ev['n_agents']}): " +
@@ -125,8 +123,7 @@ def main(cfg: DictConfig) -> None:
     from .trainer import TrainingDiverged
 
     try:
-        user = {o.lstrip("+~").split("=", 1)[0] for o in hc.overrides.task}
-        for note in adapt_defaults(cfg, user):
+        for note in adapt_defaults(cfg, {o.lstrip("+~").split("=", 1)[0] for o in hc.overrides.task}):  # user keys
             print(f"note: {note}", file=sys.stderr)
         run(cfg, run_dir)
     except (ValueError, TrainingDiverged) as e:  # ConfigError is a ValueError
@@ -142,8 +139,7 @@ RENAMED = {**{f"{side}.{k}": f"{side}.backend" for side in SIDES for k in ("fuse
 
 
 def check_choices(argv: list[str]) -> None:
-    """``algo=nope`` and ``algo.rank=nope`` fail here with one line naming the allowed choices (Hydra's refusal is
-    several lines and lists the ``base_*`` schemas as choices)."""
+    """``algo=nope`` or ``algo.rank=nope``: one line naming the choices (Hydra's refusal lists ``base_*`` schemas)."""
     parts = [a.lstrip("+").partition("=") for a in argv]
     plain = [(k, v) for k, sep, v in parts
              if sep and v.replace("_", "").replace("-", "").replace(",", "").isalnum()]  # else Hydra decides
@@ -163,8 +159,7 @@ def check_choices(argv: list[str]) -> None:
 
 
 def choice_field(key: str, picked: dict[str, str]):
-    """The `Choice` type of the schema field ``key`` (``algo.rank``), None if it is not one; the algorithm is the
-    command line's choice, else conf/config.yaml's default."""
+    """The `Choice` type of schema field ``key`` (``algo.rank``: the command line's algorithm, else conf's), or None."""
     group, _, name = key.partition(".")
     schema = {**SCHEMAS, "trainer": TrainerConfig, "flight": FlightConfig}.get(group)
     if group in SIDES:

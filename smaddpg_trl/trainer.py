@@ -21,7 +21,7 @@ from .checkpoint import load_checkpoint, write_checkpoint
 from .config import ConfigError, env_compiles, max_agents
 from .flight import NEAR_MISS, Label, TeacherKind
 from .loop import run_round
-from .metrics import SECTIONS, WandbSink, csv_columns
+from .metrics import SECTIONS, csv_columns
 from .modules.local import expand_done
 from .policy import Policy, build_sides, check_compatible, make_run_env, seed_everything
 from .runlog import RunLog
@@ -39,23 +39,19 @@ class Side:
 
     def __init__(self, algo: Algorithm, groups: list[str], buffer_size: int, batch_size: int, device,
                  near_miss: float = 1.0):
-        self.algo, self.groups = algo, groups
+        self.algo, self.groups, self.near_miss = algo, groups, near_miss  # `FlightConfig.near_miss_priority`
         self.keys = list(dict.fromkeys(algo.keys()))
-        self.near_miss = near_miss  # `FlightConfig.near_miss_priority`: priorities stored with the data
-        sampler = StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None
         self.rb = TensorDictReplayBuffer(storage=GatherStorage(buffer_size, device=device), batch_size=batch_size,
-                                         sampler=sampler)
+                                         sampler=StoredPrioritySampler(NEAR_MISS) if near_miss > 1 else None)
 
     def store(self, td: TensorDictBase, cost: float = 0.0) -> None:
-        """Store a transition; ``cost`` (`FlightConfig.intervention_cost`) x the filter's intervention is taken off the
-        cooperators' stored reward (``td`` is untouched)."""
+        """Store a transition (``td`` untouched), ``cost`` x the filter's intervention off the cooperators' reward."""
         data = td.select(*self.keys, ("next", "done"), ("next", "terminated"))
         if cost:
             key = ("next", "agents", self.algo.reward_key("agents"))
             data.set(key, data.get(key) - cost * td.get(("agents", "intervention")))
         if self.near_miss > 1:  # some UAV in contact or inside a critical zone after this step
-            nxt = td.get("next")
-            hit = (nxt.get("collisions") + nxt.get("pseudo_collisions")).squeeze(-1) > 0
+            hit = (td.get(("next", "collisions")) + td.get(("next", "pseudo_collisions"))).squeeze(-1) > 0
             data.set(NEAR_MISS, 1.0 + (self.near_miss - 1.0) * hit.float())
         for g in self.groups:
             expand_done(data, g)
@@ -64,10 +60,9 @@ class Side:
 
     def buffer_state(self) -> dict:
         """The filled part and the write cursor (`ReplayBuffer.state_dict` saves the whole preallocated capacity)."""
-        n = len(self.rb)
-        full = n == self.rb.storage.max_size
-        data = self.rb.storage[:n] if n else None
-        return {"data": data if full or data is None else data.clone(), "writer": self.rb.writer.state_dict()}
+        rb, n = self.rb, len(self.rb)
+        data = rb.storage[:n] if n else None  # below capacity, a view into the whole preallocated storage: copied
+        return {"data": data.clone() if 0 < n < rb.storage.max_size else data, "writer": rb.writer.state_dict()}
 
     def load_buffer_state(self, state: dict) -> None:
         """Refill in storage order (the same layout the buffer had), then restore the writer's cursor."""
@@ -79,19 +74,15 @@ class Side:
 class Trainer:
     def __init__(self, cfg, run_dir: Path):
         self.cfg, self.run_dir = cfg, Path(run_dir)
-        tr, sc = cfg.trainer, cfg.scenario
+        tr, sc, fl = cfg.trainer, cfg.scenario, cfg.flight
         if tr.threads:
             torch.set_num_threads(tr.threads)
         seed_everything(cfg.seed)
         self.schedule = Schedule(cfg.schedule.phases, cfg.schedule.cycle, default=sc.n_agents)
-        self.M = max_agents(cfg)
-        self.B = tr.num_envs
+        self.M, self.B = max_agents(cfg), tr.num_envs
         self.env = make_run_env(cfg, self.B, capacity=self.M, compile=env_compiles(cfg))
-        self.device = self.env.device
-        self.S = self.env.cfg.max_steps
-        total_steps = math.ceil(tr.episodes / self.B) * self.S
-        algos, groups_of, assign_step = build_sides(cfg, self.env, total_steps)
-        fl = cfg.flight
+        self.device, self.S = self.env.device, self.env.cfg.max_steps
+        algos, groups_of, assign_step = build_sides(cfg, self.env, total_steps=math.ceil(tr.episodes / self.B) * self.S)
         self.sides: dict[str, Side] = {
             side: Side(a, groups_of[side], cfg[side].buffer_size, cfg[side].batch_size, self.device,
                        near_miss=fl.near_miss_priority if "agents" in a.learners or a.taught() else 1.0)
@@ -125,9 +116,8 @@ class Trainer:
 
     def store(self, td: TensorDictBase) -> None:
         """Alg. 1 line 14, every side's buffer (and its exploration noise's annealing step)."""
-        c = self.cfg.flight.intervention_cost
         for s in self.sides.values():
-            s.store(td, cost=c if "agents" in s.algo.learners else 0.0)
+            s.store(td, cost=self.cfg.flight.intervention_cost if "agents" in s.algo.learners else 0.0)
             s.algo.step_exploration()
 
     def warm(self) -> bool:
@@ -135,28 +125,23 @@ class Trainer:
 
     def update(self) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 16-25: one local update of every side, each from its own buffer."""
-        out: dict[str, torch.Tensor] = {}
-        for s in self.sides.values():  # every loss key names its group
-            out.update(s.algo.update(s.rb.sample()))
-        return out
+        return {k: v for s in self.sides.values() for k, v in s.algo.update(s.rb.sample()).items()}  # keys name groups
 
     def state_dict(self) -> dict:
         """Everything but the replay buffers (they have their own file)."""
         return {"config": OmegaConf.to_container(self.cfg, resolve=True, enum_to_str=True), "episode": self.episode,
                 "frames": self.frames, "updates": self.updates, "best": self.best, "wall": self.wall,
-                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()},
+                "sides": {k: s.algo.state_dict() for k, s in self.sides.items()}, "logger_id": self.logger_id,
                 "rng": {"torch": torch.get_rng_state(), "env": self.env.gen.get_state(), "random": random.getstate(),
                         "numpy": np.random.get_state()},
-                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M,
-                "logger_id": self.logger_id}
+                "obs_dims": {g.name: g.obs_dim for g in self.env.groups}, "max_agents": self.M}
 
     def load_state_dict(self, state: dict) -> None:
         check_compatible(state, self.env, self.policy.algos)
         for k, s in self.sides.items():
             s.algo.load_state_dict(state["sides"][k])
         self.episode, self.frames, self.updates = state["episode"], state["frames"], state["updates"]
-        self.best, self.wall = state["best"], state["wall"]
-        self.logger_id = state.get("logger_id")
+        self.best, self.wall, self.logger_id = state["best"], state["wall"], state.get("logger_id")
         rng = state["rng"]
         torch.set_rng_state(rng["torch"])
         self.env.gen.set_state(rng["env"])
@@ -178,14 +163,13 @@ class Trainer:
         buffers = {k: s.buffer_state() for k, s in self.sides.items()} if replay else None
         return write_checkpoint(self.run_dir / "checkpoints", name, self.state_dict(), buffers, self.episode)
 
-    def check_finite(self, row: dict, where: str = "") -> None:
+    def check_finite(self, row: dict, where: str) -> None:
         """Stop on a NaN/Inf loss or parameter, before anything of this round is checkpointed."""
         bad = [k for s in self.sides.values() for k in s.algo.loss_keys() if not math.isfinite(row.get(k, 0.0))]
         bad += [f"{k} parameters" for k, s in self.sides.items() if not bool(s.algo.finite())]
         if bad:
             last = self.run_dir / "checkpoints" / "last.pt"
             kept = (f"the last good checkpoint {last} is kept" if last.exists() else "no checkpoint was written yet")
-            where = where or f"at episode {self.episode}"
             raise TrainingDiverged(f"non-finite values {where} ({', '.join(bad)}): training "
                                    f"stopped; {kept}. Lower algo.lr or algo.reward_scale, or set algo.max_grad_norm")
 
@@ -208,7 +192,7 @@ class Trainer:
             self.updates += r["updates"]
             row = log.record(r, episode=self.episode, frames=self.frames, updates=self.updates,
                              fps=self.B * self.S / dt, wall_s=self.wall)
-            self.check_finite(row)
+            self.check_finite(row, f"at episode {self.episode}")
             log.progress(self.B, row)
             if row["success"] > self.best:
                 self.best = row["success"]
@@ -218,9 +202,8 @@ class Trainer:
         log.bar.close()
         self.checkpoint("last.pt", replay=tr.checkpoint_buffer)
         c = self.cfg
-        title = f"{c.scenario.name} — {c.algo.name}" + (f" vs {c.adversary_algo.name} adversary"
-                                                       if "adversary_algo" in self.sides else "")
-        log.curves(title, self.schedule.switches(0, self.episode), step=self.episode)
+        vs = f" vs {c.adversary_algo.name} adversary" if "adversary_algo" in self.sides else ""
+        log.curves(f"{c.scenario.name} — {c.algo.name}{vs}", self.schedule.switches(0, self.episode), step=self.episode)
         return row
 
     def columns(self) -> list[str]:
@@ -228,12 +211,3 @@ class Trainer:
         for s in self.sides.values():
             cols += s.algo.loss_keys() + s.algo.diag_keys()
         return cols + ["updates", "fps", "wall_s"] + [f"time_{k}" for k in SECTIONS]
-
-
-def make_logger(cfg, run_dir: Path, run_id: str | None = None):
-    """The W&B sink for ``logger=wandb`` (``run_id``: continue that W&B run), None for ``csv``."""
-    if cfg.logger.name == "wandb":
-        name = f"{cfg.scenario.name}-{cfg.algo.name}-s{cfg.seed}"
-        return WandbSink(cfg.logger, run_dir, name, OmegaConf.to_container(cfg, resolve=True, enum_to_str=True),
-                         run_id=run_id)
-    return None

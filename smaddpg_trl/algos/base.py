@@ -1,8 +1,6 @@
-"""The DDPG family: `GroupLearner`, the DDPG learner of one TensorDict group (its `update` is the whole DDPG step),
-and the `Algorithm` plug-in that owns a side's learners: which reward each learns from, whether its critic is
-centralised, what happens around the updates. A new algorithm is one file here (`@register`) and one yaml in
-``conf/algo/``.
-"""
+"""The DDPG family: `GroupLearner`, one TensorDict group's DDPG learner (its `update` is the whole DDPG step), and
+the `Algorithm` plug-in owning a side's learners (which reward each learns from, whether its critic is centralised,
+what happens around the updates). A new algorithm is one file here (`@register`) and one yaml in ``conf/algo/``."""
 
 from __future__ import annotations
 
@@ -54,11 +52,10 @@ class AlgoConfig:
     backend: Backend = Backend.auto
     """The losses' implementation, chosen once when the learner is built."""
     policy_ema: float | None = None
-    """Rate of a parameter average (SoftUpdate's rule) that greedy acting uses, smoothing the actor where the
-    critic's gradient is mostly noise (near a goal); null: the latest actor."""
+    """Rate of a parameter average (SoftUpdate's rule) greedy acting uses, smoothing a noisy actor; null: off."""
     action_reg: float = 0.0
-    """Weight of the mean squared pre-tanh action in the actor loss, as Lowe et al.'s MADDPG code has it (1e-3
-    there): it keeps an actor from saturating its tanh, where the critic's gradient no longer reaches it."""
+    """Weight of the mean squared pre-tanh action in the actor loss (Lowe et al.'s code: 1e-3): it keeps an actor
+    from saturating its tanh, where the critic's gradient no longer reaches it."""
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
@@ -88,12 +85,9 @@ def register(cls):
     return cls
 
 
-ACTOR = "actor_network_params"  # the loss state-dict entries acting reads
-
-
 def actor_entries(loss_state: dict) -> dict:
     """The entries of a loss state dict that acting reads (the actor's parameters)."""
-    return {k: v for k, v in loss_state.items() if k.startswith(ACTOR)}
+    return {k: v for k, v in loss_state.items() if k.startswith("actor_network_params")}
 
 
 def load_actor(lr: GroupLearner, stored: dict, ema: list | None = None) -> None:
@@ -124,9 +118,8 @@ class GroupLearner:
 
     def __init__(self, cfg: AlgoConfig, env, group: str, *, reward_key: str = "reward", centralised: bool = False,
                  device: torch.device, total_steps: int, imitation: Imitation | None = None):
-        obs_spec = env.full_observation_spec[group, "observation"]
         act_spec = env.full_action_spec[group, "action"]
-        n, obs_dim, act_dim = obs_spec.shape[-2], obs_spec.shape[-1], act_spec.shape[-1]
+        (n, obs_dim), act_dim = env.full_observation_spec[group, "observation"].shape[-2:], act_spec.shape[-1]
         self.group, self.cfg, self.reward_key = group, cfg, reward_key
         self.spec = next(g for g in env.groups if g.name == group)
         self.imitation = imitation if imitation is not None and imitation.teacher_weight > 0 and self.spec.mobile \
@@ -145,17 +138,14 @@ class GroupLearner:
                                   rotate=ego_groups(self.joint, group) if ego else None)
         self.actor_params = list(self.loss.actor_network_params.values(True, True))
         self.critic_params = list(self.loss.value_network_params.values(True, True))
-        nets = ("actor_network_params", "value_network_params")
-        self._targets = [getattr(self.loss, f"target_{n}").get(k) for n in nets
-                         for k in getattr(self.loss, n).keys(True, True)]
-        self._sources = self.actor_params + self.critic_params
+        self._targets = [*self.loss.target_actor_network_params.values(True, True),
+                         *self.loss.target_value_network_params.values(True, True)]  # in the sources' order
         self.ema = self.loss.actor_network_params.detach().clone() if cfg.policy_ema else None
         self._ema = list(self.ema.values(True, True)) if self.ema is not None else []
         self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
         self.opt_critic = torch.optim.Adam(self.critic_params, lr=cfg.lr, fused=True)
-        self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end,
-                                            annealing_num_steps=max(total_steps, 1), action_key=(group, "action"),
-                                            device=device)
+        self.noise = AdditiveGaussianModule(act_spec, sigma_init=cfg.sigma_init, sigma_end=cfg.sigma_end, device=device,
+                                            annealing_num_steps=max(total_steps, 1), action_key=(group, "action"))
         self.central: list = []  # SMADDPG's `CentralSync`s, applied after every step over the ``active`` slots
         self.active: torch.Tensor | None = None
 
@@ -183,7 +173,7 @@ class GroupLearner:
             torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
         self.opt_actor.step()
         self.opt_critic.step()
-        soft_update(self._targets, self._sources, self.cfg.tau)  # θ' ← (1 − τ) θ' + τ θ
+        soft_update(self._targets, self.actor_params + self.critic_params, self.cfg.tau)  # θ' ← (1 − τ) θ' + τ θ
         if self._ema:
             soft_update(self._ema, self.actor_params, self.cfg.policy_ema)
         for sync in self.central:  # SMADDPG: θ_i ↔ θ_N, eqs. 8-9 (Alg. 1 lines 22-25)
@@ -195,8 +185,7 @@ class GroupLearner:
         out = []
         for h in self.joint:
             obs = obs_keys(h.name, h.sets)
-            out += obs + [(h.name, "action"), (h.name, "mask")]
-            out += [("next", *k) for k in obs] + [("next", h.name, "mask")]
+            out += [*obs, (h.name, "action"), (h.name, "mask"), *[("next", *k) for k in obs], ("next", h.name, "mask")]
         if self.imitation is not None:
             out.append((self.group, "teacher_action"))
             if flagged(self.imitation):
@@ -210,8 +199,7 @@ class GroupLearner:
             return self.actor(td)
 
     def pre_action(self, td: TensorDictBase, params=None) -> torch.Tensor:
-        """The actor's output before its tanh [*, n, a]; ``params``: the policy average (None: its own, which are
-        the module's and the loss's tensors)."""
+        """The actor's output before its tanh [*, n, a]; ``params``: the policy average (None: the actor's own)."""
         if self.spec.sets:
             with params.to_module(self.actor) if params is not None else nullcontext():
                 return self.actor.module.net(*(td.get(k) for k in self.actor.in_keys))
@@ -226,8 +214,7 @@ class GroupLearner:
 
     @torch.no_grad()
     def act(self, td: TensorDictBase, explore: bool) -> TensorDictBase:
-        params = self.ema if (self.ema is not None and not explore) else None
-        td.set((self.group, "action"), torch.tanh(self.pre_action(td, params)))
+        td.set((self.group, "action"), torch.tanh(self.pre_action(td, None if explore else self.ema)))
         return self.noise(td) if explore else td
 
     STATE = ("loss", "opt_actor", "opt_critic", "noise")  # what a checkpoint keeps, besides the policy average
@@ -263,9 +250,8 @@ class RoundInfo:
 
 
 class Algorithm:
-    """Plug-in interface: a subclass sets ``config_class`` (`register` names it after the config) and overrides the
-    hooks it needs. ``start_group`` > 1: each start state is run that many times a round. ``needs_personality``:
-    the algorithm assigns the personality action of its ``target_group``."""
+    """Plug-in interface: a subclass sets ``config_class`` and overrides the hooks it needs. ``start_group`` > 1: each
+    start state is run that many times a round; ``needs_personality``: it assigns ``target_group``'s personality."""
 
     name: str = ""
     config_class: type = AlgoConfig
@@ -327,10 +313,7 @@ class Algorithm:
         return td
 
     def update(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        out = {}
-        for lr in self.learners.values():
-            out.update(lr.update(batch, self.peers))
-        return out
+        return {k: v for lr in self.learners.values() for k, v in lr.update(batch, self.peers).items()}
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
         """After the episodes of a round end."""
@@ -357,9 +340,8 @@ class Algorithm:
             lr.load_state_dict(state["learners"][g])
 
     def load_policy(self, state: dict) -> None:
-        """Load what acting needs (the actors) into learners built for more agent slots than the run had; without
-        central parameters to start new slots from, only where no actor's shape changed (a shared one's does not;
-        a centralised critic's input, which grows with the slots, is not needed to act)."""
+        """Load the actors into learners built for more agent slots than the run had: with no central parameters to
+        start new slots from, only where no actor's shape changed (a shared one's does not; a critic is not needed)."""
         for g, lr in self.learners.items():
             stored = actor_entries(state["learners"][g]["loss"])
             if any(v.shape != stored[k].shape for k, v in lr.loss.state_dict().items() if k in stored):

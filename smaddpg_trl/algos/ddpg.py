@@ -1,6 +1,5 @@
-"""DDPG: independent learners — each agent slot has its own actor and a local critic Q(o_i, a_i),
-trained on the scenario's task reward; no assignment (each UAV's goal vector points at its nearest
-target, eq. 16)."""
+"""DDPG: independent learners — each agent slot has its own actor and a local critic Q(o_i, a_i), trained on the
+scenario's task reward; no assignment (each UAV's goal vector points at its nearest target, eq. 16)."""
 
 from __future__ import annotations
 

@@ -2,12 +2,10 @@
 Seq2Seq global network that assigns the targets.
 
 * Local network (the side's UAV group with a personality action): one actor/critic per slot on the flight reward
-  (eq. 20 to the assigned target), soft-synced both ways with the central parameters after every update (eqs. 8-9,
-  `CentralSync`); new slots start from them. The side's other groups are plain DDPG.
-* Global network (`PointerSeq2Seq`): at the assign step, one target per UAV for the episode. After every round the
-  episodes enter the elite memory M with per-slot credit, and the network takes ``global_updates`` weighted
-  maximum-likelihood steps (eq. 10) on it.
-"""
+  (eq. 20), soft-synced both ways with the central parameters after every update (eqs. 8-9, `CentralSync`), which
+  new slots start from. The side's other groups are plain DDPG.
+* Global network (`PointerSeq2Seq`): one target per UAV for the episode, at the assign step. Each round's episodes
+  enter the elite memory M with per-slot credit; then ``global_updates`` weighted ML steps (eq. 10) on M."""
 
 from __future__ import annotations
 
@@ -32,8 +30,7 @@ class SMADDPGConfig(AlgoConfig):
     central_tau: float | None = None
     """τ of eqs. 8–9, in [0, 1] (null: ``tau``); 0 turns the central sync off (ablation)."""
     global_context: bool = True
-    """The global network also reads the scenario's context group (communication: the speaker's goal slots, as the
-    paper's O^seq allows); false: its own group's observations alone."""
+    """The global network also reads the scenario's context group (the speaker's goals, as the paper's O^seq allows)."""
     global_lr: float = 1e-3
     global_hidden: int = 64
     elite_capacity: int = 512
@@ -42,11 +39,9 @@ class SMADDPGConfig(AlgoConfig):
     """Maximum-likelihood steps of the global network after each round."""
     global_batch: int = 256
     assign_epsilon: float = 0.2
-    """Training picks are uniform over the allowed targets with this probability (the pointer's own distribution
-    collapses once it fits the elite memory)."""
+    """Chance of a uniform training pick over the allowed targets (the pointer collapses once it fits M)."""
     rank: Rank = Rank.relative
-    """Elite ranking: ``raw`` episode return (Alg. 1), or ``relative``: minus the mean of the ``start_group``
-    rollouts of its start state."""
+    """Elite ranking: ``raw`` return (Alg. 1), or ``relative``: minus the mean of its start state's rollouts."""
     start_group: int = 8
     """K rollouts per start state when ``rank=relative``."""
     credit: Credit = Credit.slot
@@ -60,7 +55,6 @@ class SMADDPGConfig(AlgoConfig):
 
     @staticmethod
     def checks(a) -> list[tuple[bool, str, str, object]]:
-        # the local actors follow θ_N (the sync, new slots): an average of one slot's iterates would not
         return AlgoConfig.checks(a) + [(a.policy_ema is None, "policy_ema", "null for smaddpg (its local actors "
                                         "follow the central parameters θ_N)", a.policy_ema)]
 
@@ -71,10 +65,9 @@ def landmark_features(td: TensorDictBase, center: torch.Tensor, half: torch.Tens
     deciding group may see (not ``hidden``) [B, L, f]."""
     lm = td.get("landmarks")
     feats = [(lm.get("position") - center) / half, lm.get("velocity") / v_max]
-    for k in sorted(lm.keys()):
-        if k not in ("position", "velocity", "mask") and k not in hidden:
-            v = lm.get(k)
-            feats.append(v.float().reshape(*v.shape[:2], -1))
+    for k in sorted(set(lm.keys()) - {"position", "velocity", "mask", *hidden}):
+        v = lm.get(k)
+        feats.append(v.float().reshape(*v.shape[:2], -1))
     return torch.cat(feats, -1)
 
 
@@ -101,7 +94,7 @@ class SMADDPG(Algorithm):
 
     def __init__(self, cfg: SMADDPGConfig, env, groups, device, total_steps, imitation=None):
         specs = {g.name: g for g in env.groups}
-        self.target_group = next(g for g in groups if specs[g].personality)
+        self.target_group = tg = next(g for g in groups if specs[g].personality)
         super().__init__(cfg, env, groups, device, total_steps, imitation)
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
@@ -112,17 +105,14 @@ class SMADDPG(Algorithm):
         self.start_group = cfg.start_group if cfg.rank == "relative" else 1
         self.slot_credit = cfg.credit == "slot" and cfg.rank == "relative"
         tau = cfg.central_tau if cfg.central_tau is not None else cfg.tau
-        tg = self.target_group
         self.local = self.learners[tg]
         if not 0.0 <= tau <= 1.0:
             raise ValueError(f"algo.central_tau must be in [0, 1] (0: no central sync, the ablation), got {tau!r}")
         # nothing to sync: one network shared by the slots (a set group's, or share_params=true), or tau = 0
         unsynced = specs[tg].sets or cfg.share_params or tau == 0.0
         params = () if unsynced else (self.local.actor.module[0].params, self.local.critic[-1].module.params)
-        self.syncs = [CentralSync(p, tau) for p in params]
-        self.local.central = self.syncs  # eqs. 8-9 after every local update
-        self.M = specs[tg].size
-        self.scenario = env.scenario
+        self.local.central = self.syncs = [CentralSync(p, tau) for p in params]  # eqs. 8-9 after every local update
+        self.M, self.scenario = specs[tg].size, env.scenario
         self._lm_norm = (env.world.center.view(1, 1, 3), env.world.half.view(1, 1, 3), float(env.cfg.v_max))
         self._scale = float(env.cfg.distance_scale)
         self.hidden = tuple(env.scenario.hidden_flags.get(tg, ()))
@@ -132,8 +122,7 @@ class SMADDPG(Algorithm):
         self.shared = tg in env.scenario.shared_reward
         self.one_to_one = env.scenario.unique_targets and self.M > 1  # one UAV per target: the Hungarian gap
         self._fake = env.fake_tensordict()
-        # the global network's numbers go to columns global/..., global_<group>/... on the adversary side
-        self._prefix = "global/" if tg == "agents" else f"global_{tg}/"
+        self._prefix = "global/" if tg == "agents" else f"global_{tg}/"  # columns global/..., global_<group>/...
         obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
         self.global_net = PointerSeq2Seq(obs.shape[-1], lm.shape[-1], hidden=cfg.global_hidden,
                                          unique=env.scenario.unique_targets).to(device)
@@ -149,12 +138,10 @@ class SMADDPG(Algorithm):
         return super().loss_keys() + [f"{self._prefix}loss_nll"]
 
     def diag_keys(self) -> list[str]:
-        keys = [f"{self._prefix}{k}" for k in ("memory", "memory_weight")]
-        if self.one_to_one:
-            keys.append(f"{self._prefix}assign_ratio")
+        keys = ["memory", "memory_weight"] + (["assign_ratio"] if self.one_to_one else [])
         if self.scenario.true_targets(self._fake, self.target_group) is not None:
-            keys += [f"{self._prefix}assign_acc", f"{self._prefix}memory_acc"]
-        return keys
+            keys += ["assign_acc", "memory_acc"]
+        return [self._prefix + k for k in keys]
 
     def begin_round(self, td: TensorDictBase) -> None:
         active = self.local.active = td.get((self.target_group, "mask")).any(0)
@@ -202,20 +189,16 @@ class SMADDPG(Algorithm):
                 b = self.elite.sample(self.cfg.global_batch, scale)
                 nll = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
                                           b["target"], weight=b.get("weight", None))
-                losses.append(self._step(nll))
+                self.opt_global.zero_grad(set_to_none=True)
+                nll.backward()
+                self.opt_global.step()
+                losses.append(nll.detach())
         p = self._prefix
         out = {f"{p}memory": torch.tensor(float(len(self.elite))),
                f"{p}memory_weight": weight[keep].sum(-1).mean() if bool(keep.any()) else torch.tensor(0.0)}
         if losses:
             out[f"{p}loss_nll"] = torch.stack(losses).mean()
         return {**out, **self.diagnostics(info.decision, truth)}
-
-    def _step(self, loss: torch.Tensor) -> torch.Tensor:
-        """One Adam step of the global network on ``loss``; the detached loss."""
-        self.opt_global.zero_grad(set_to_none=True)
-        loss.backward()
-        self.opt_global.step()
-        return loss.detach()
 
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:
@@ -237,27 +220,22 @@ class SMADDPG(Algorithm):
         num = den = torch.tensor(0.0, device=self.device)
         for scale in self.elite.scales:
             m = self.elite.entries(scale)
-            if m is None or "truth" not in m.keys():
-                continue
-            w = m["weight"] * m["mask"]
-            num = num + (w * (m["target"] == m["truth"]).float()).sum()
-            den = den + w.sum()
+            if m is not None and "truth" in m.keys():
+                w = m["weight"] * m["mask"]
+                num = num + (w * (m["target"] == m["truth"]).float()).sum()
+                den = den + w.sum()
         return num / den.clamp_min(1e-8)
 
     def _credit(self, info: RoundInfo, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(episode rank [B], per-slot weights [B, M]): `slot_weights`, or the episode's return and weights 1."""
-        signal, group = self._slot_signal(info)
+        """(episode rank [B], per-slot weights [B, M]): `slot_weights` of each slot's task return (its flight return
+        where the side shares one task reward, the same number in every slot), or the episode's return and 1s."""
+        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group  # start states
         if self.slot_credit:
+            signal = info.slot_flight if self.shared else info.slot_task
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight
         rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)
         return rank, mask.float()
-
-    def _slot_signal(self, info: RoundInfo) -> tuple[torch.Tensor, torch.Tensor]:
-        """(each slot's credit signal [B, M], each episode's start-state group [B]): the slot's task return, or its
-        flight return where the side shares one task reward (that is the same number in every slot)."""
-        group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group
-        return (info.slot_flight if self.shared else info.slot_task), group
 
     def parameters(self) -> list[torch.Tensor]:
         central = [v for sync in self.syncs for v in sync.central.values(True, True)]
@@ -279,13 +257,12 @@ class SMADDPG(Algorithm):
 
     def load_policy(self, state: dict) -> None:
         """The acting part at any scale (evaluate, render): slots beyond the trained ones start from θ_N."""
-        trained = state["seen"].numel()
         for g, lr in self.learners.items():
             stored = state["learners"][g]
             load_actor(lr, pad_slots(lr.loss.state_dict(), stored["loss"]), stored.get("policy_ema"))
         for sync, c in zip(self.syncs, state["central"]):
             sync.central.update_(c)
-            sync.spawn(torch.arange(self.M, device=self.device) >= trained)
+            sync.spawn(torch.arange(self.M, device=self.device) >= state["seen"].numel())  # beyond the trained slots
         try:
             self.global_net.load_state_dict(state["global_net"])
         except RuntimeError as e:

@@ -1,7 +1,6 @@
 """The elite-episode memory M of SMADDPG's global network (Alg. 1 lines 15, 27–28), and the credit it ranks by.
 Each entry is one episode's (observations, personality actions, value), padded to ``max_agents`` with a mask; K
-entries per scale (N = 6 never competes with N = 12), each scale a TorchRL `TensorDictReplayBuffer`.
-"""
+entries per scale (N = 6 never competes with N = 12), each scale a TorchRL `TensorDictReplayBuffer`."""
 
 from __future__ import annotations
 
@@ -22,9 +21,8 @@ def rank_values(returns: torch.Tensor, mode: str = "raw", group: torch.Tensor | 
         raise ValueError("mode='relative' needs the start-state group id of every episode")
     ids, inv = torch.unique(group, return_inverse=True)
     shape = (len(ids), *returns.shape[1:])
-    sums = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(0, inv, returns)
-    counts = torch.zeros(shape, dtype=returns.dtype, device=returns.device).index_add_(
-        0, inv, torch.ones_like(returns))
+    sums = returns.new_zeros(shape).index_add_(0, inv, returns)
+    counts = returns.new_zeros(shape).index_add_(0, inv, torch.ones_like(returns))
     return returns - (sums / counts)[inv]
 
 
@@ -41,15 +39,13 @@ def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, 
 
 
 class EliteEpisodeBuffer:
-    """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1) or the latest
-    offered (``"recent"``: labels the policy has since improved on age out), or only the last ``extend``'s
-    (``"round"``: no memory, eq. 10 on the latest round alone). Entries are TensorDicts [E] with at least
-    ``"n_agents"`` and ``rank_key``; everything else is stored as given."""
+    """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1), the latest offered
+    (``"recent"``: labels the policy has since improved on age out) or the last ``extend``'s alone (``"round"``: no
+    memory). Entries: TensorDicts [E] with at least ``"n_agents"`` and ``rank_key``, stored as given."""
 
     MODES = ("best", "recent", "round")
 
-    def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu",
-                 mode: str = "best"):
+    def __init__(self, capacity: int, rank_key: str = "rank", device: str | torch.device = "cpu", mode: str = "best"):
         if not (isinstance(capacity, int) and capacity >= 1):
             raise ValueError(f"capacity must be an integer >= 1, got {capacity!r}")
         if mode not in self.MODES:
@@ -98,8 +94,7 @@ class EliteEpisodeBuffer:
                             if len(b) and self.mode != "best"}}
 
     def load_state_dict(self, state: dict) -> None:
-        self.capacity, self.rank_key = state["capacity"], state["rank_key"]
-        self.mode = state.get("mode", "best")
+        self.capacity, self.rank_key, self.mode = state["capacity"], state["rank_key"], state.get("mode", "best")
         self._buffers = {}
         for n, data in state["scales"].items():
             b = self._buffer(int(n))

@@ -1,8 +1,7 @@
 """`GatherStorage`: a `LazyTensorStorage` whose minibatch read (a 1-D index) is one ``index_select`` per tensor, not
 TensorDict's advanced indexing (several times the copy). `StoredPrioritySampler`: the near-miss replay; TorchRL's
 `PrioritizedSampler` needs a C++ sum tree the torchrl 0.14 wheel lacks against torch 2.13, and fixed priorities need
-none (one `torch.multinomial` over the stored column; a refilled buffer keeps them).
-"""
+none (one `torch.multinomial` over the stored column; a refilled buffer keeps them)."""
 
 from __future__ import annotations
 

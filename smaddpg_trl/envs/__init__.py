@@ -29,11 +29,10 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
     ``num_envs``: envs stepped together (B); ``n_agents``: active agents per env, of ``max_agents`` slots; ``seed``:
-    the env's generator. ``overrides``: `WorldConfig` fields (``dt``, ``n_obstacles``, ``neighbour_search``, ...) or
-    the scenario's own parameters (e.g. ``n_landmarks`` for ``communication``). ``compile=True`` runs the step through
-    `torch.compile` (faster at large B; the first steps compile; a dict: Inductor options instead of
-    ``{"cpp_wrapper": True}``). A ``streamed`` world (`UAVEnv.world.search`) compiles its kernels while it is built.
-    Bad values raise a `ValueError` naming the parameter and the allowed values.
+    the env's generator; ``overrides``: `WorldConfig` fields (``dt``, ``n_obstacles``, ...) or the scenario's own
+    parameters (``n_landmarks`` for ``communication``); ``compile=True``: the step through `torch.compile` (faster at
+    large B once compiled; a dict: Inductor options instead of ``{"cpp_wrapper": True}``). A ``streamed`` world
+    compiles its kernels while it is built. A bad value raises a `ValueError` naming it and the allowed values.
     """
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")
@@ -43,26 +42,21 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
             raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
     if not (isinstance(n_agents, int) and not isinstance(n_agents, bool) and 1 <= n_agents <= max_agents):
         raise ValueError(f"n_agents must be an integer in [1, max_agents={max_agents}], got {n_agents!r}")
-    why = device_problem(device)
-    if why:
+    if why := device_problem(device):
         raise ValueError(f"device {device!r} is not available here (available: {available_devices()}; {why})")
-    dev = torch.device(device)
-    fields, extra = WorldConfig.field_names(), {}
-    kw = {**cls.defaults}
-    for k, v in overrides.items():
-        if k in fields:
-            kw[k] = v
-        elif k in cls.extra_defaults:
-            extra[k] = v
-        else:
-            allowed = sorted(fields | set(cls.extra_defaults))
-            raise ValueError(f"unknown parameter {k!r} for scenario {scenario!r}; allowed: {allowed}")
+    fields = WorldConfig.field_names()
+    unknown = [k for k in overrides if k not in fields and k not in cls.extra_defaults]
+    if unknown:
+        allowed = sorted(fields | set(cls.extra_defaults))
+        raise ValueError(f"unknown parameter {unknown[0]!r} for scenario {scenario!r}; allowed: {allowed}")
+    kw = {**cls.defaults, **{k: v for k, v in overrides.items() if k in fields}}
+    extra = {k: v for k, v in overrides.items() if k not in fields}
     for k in {"arena_center", "arena_half_extent"} & kw.keys():  # (a config file gives lists)
         kw[k] = tuple(float(x) for x in kw[k])
     cfg = WorldConfig(**kw, extra=extra)
     cfg.validate()
-    return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=dev, seed=seed,
-                  compile_physics=compile)
+    return UAVEnv(cls(cfg, max_agents), cfg, num_envs=num_envs, n_agents=n_agents, device=torch.device(device),
+                  seed=seed, compile_physics=compile)
 
 
 __all__ = ["make_env", "available_devices", "device_problem", "UAVEnv", "WorldConfig", "SCENARIOS"]

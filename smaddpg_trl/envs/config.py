@@ -103,9 +103,8 @@ class WorldConfig:
     k_landmarks: int = 4
     """Nearest landmarks in a local observation."""
     neighbour_search: NeighbourSearch = "auto"
-    """How the world finds neighbours, contacts and gaps (`envs.search`; ``auto``: tables up to 2M pair entries, else
-    streamed; ``chunked``, ``spatial``, ``blocks``: aliases of streamed). Both give the same neighbours in the same
-    order; streamed forces differ from the tables' by rounding and terms below 1e-8 N."""
+    """How the world finds neighbours, contacts and gaps (`envs.search`): ``auto`` (tables up to 2M pair entries, else
+    streamed), ``tables``, ``streamed`` (aliases ``chunked``, ``spatial``, ``blocks``; forces differ below 1e-8 N)."""
 
     # --- checks -----------------------------------------------------------------------------------
     validate_actions: bool = True
@@ -135,9 +134,8 @@ class WorldConfig:
 
     def validate(self) -> None:
         """Raise a `ValueError` naming the first field outside its range; resolve ``neighbour_search``'s aliases."""
-        positive = ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale",
-                    "obstacle_speed", "obstacle_accel", "target_speed", "contact_margin"]
-        for name in positive:
+        for name in ["dt", "v_max", "a_max", "r_uav", "r_aim", "r_adv", "mass", "distance_scale", "obstacle_speed",
+                     "obstacle_accel", "target_speed", "contact_margin"]:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ["r_critic", "contact_force", "spawn_margin", "heading_eps"]:
@@ -162,8 +160,7 @@ class WorldConfig:
         if z_lo < self.h_min or z_hi > self.h_max:
             raise ValueError(f"the spawn altitudes [{z_lo}, {z_hi}] m must lie inside [h_min, h_max] = "
                              f"[{self.h_min}, {self.h_max}] m; move arena_center or change the limits")
-        cap = self.max_obstacles
-        if cap is not None and not (isinstance(cap, int) and cap >= self.n_obstacles):
+        if (cap := self.max_obstacles) is not None and not (isinstance(cap, int) and cap >= self.n_obstacles):
             raise ValueError(f"max_obstacles must be an integer >= n_obstacles={self.n_obstacles} (or None), "
                              f"got {cap!r}")
         for f in fields(self):  # a switch takes true or false, not a truthy string such as "maybe"

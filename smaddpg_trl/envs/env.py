@@ -8,6 +8,7 @@ of the ``max_agents`` slots of ``"agents"``, ``n_agents`` per env (the ``"n_agen
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import warnings
 
 import torch
@@ -34,16 +35,13 @@ class UAVEnv(EnvBase):
         if self.groups[0].name != scenario.lead:  # the lead group's slots are the scale (n_agents, the mask)
             raise ValueError(f"the first group of a scenario must be its lead group {scenario.lead!r}")
         self.dt = cfg.dt
-        self.gen = torch.Generator(device=self.device)
-        self.gen.manual_seed(seed)
+        self.gen = torch.Generator(device=self.device).manual_seed(seed)
         B, dev = num_envs, self.device
         uav_groups = [g for g in self.groups if g.mobile]
         self.world = World(cfg, B, sum(g.size for g in uav_groups), cfg.obstacle_capacity,
                            scenario.n_landmarks(), dev, self.gen, compiled=bool(compile_physics))
-        start, self.group_slice = 0, {}
-        for g in uav_groups:
-            self.group_slice[g.name] = slice(start, start + g.size)
-            start += g.size
+        ends = itertools.accumulate(g.size for g in uav_groups)
+        self.group_slice = {g.name: slice(end - g.size, end) for g, end in zip(uav_groups, ends)}
         self.n_agents = torch.full((B,), n_agents, dtype=torch.long, device=dev)
         self.n_obstacles = torch.full((B,), cfg.n_obstacles, dtype=torch.long, device=dev)
         self.n_landmarks = torch.zeros(B, dtype=torch.long, device=dev)  # 0: the scenario's rule
@@ -52,7 +50,7 @@ class UAVEnv(EnvBase):
         self.state: dict[str, torch.Tensor] = {}
         self._layout(torch.ones(B, dtype=torch.bool, device=dev))
         self.world.warm()
-        self._make_specs(self._observe())
+        self._make_specs(self._pack(self._outputs()))
         # torch.compile fuses a step's small ops into one kernel; the C++ wrapper trims the Python side of calling it
         self._compiled, self._warm = bool(compile_physics), {}
         self._step_fn = self._core_step
@@ -70,18 +68,21 @@ class UAVEnv(EnvBase):
         def bodies(n: int) -> dict:
             return {"position": Unbounded((B, n, 3), device=dev), "velocity": Unbounded((B, n, 3), device=dev)}
 
-        def group_obs(g):
+        obs, act, reward = {}, {}, {}
+        for g in self.groups:
             spec = {"observation": Unbounded((B, g.size, g.obs_dim), device=dev), "mask": flags(g.size)}
+            a = {"action": Bounded(-1.0, 1.0, (B, g.size, g.action_dim), device=dev)}
             if g.mobile:
                 spec.update(bodies(g.size))
             if g.personality:
                 spec.update(assigned=flags(g.size, n=L, dtype=torch.long), arrived=flags(g.size),
                             flight_reward=Unbounded((B, g.size, 1), device=dev))
+                a["target"] = flags(g.size, n=L, dtype=torch.long)
             for key, size, f in g.sets:
                 spec[key] = Unbounded((B, g.size, size, f), device=dev)
-            return Composite(spec, shape=(B, g.size), device=dev)
-
-        obs = {g.name: group_obs(g) for g in self.groups}
+            group = dict(shape=(B, g.size), device=dev)
+            obs[g.name], act[g.name] = Composite(spec, **group), Composite(a, **group)
+            reward[g.name] = Composite({"reward": Unbounded((B, g.size, 1), device=dev)}, **group)
         lm = {**bodies(L), "mask": flags(L)}
         for k, x in sample["landmarks"].items():  # and the scenario's landmark flags
             if k not in lm:
@@ -89,20 +90,10 @@ class UAVEnv(EnvBase):
         obs["landmarks"] = Composite(lm, shape=(B, L), device=dev)
         obs["obstacles"] = Composite({**bodies(O), "mask": flags(O)}, shape=(B, O), device=dev)
         obs["step_count"] = Bounded(0, self.cfg.max_steps, (B, 1), dtype=torch.long, device=dev)
-        for k in self._info_keys:
-            obs[k] = Unbounded((B, 1), device=dev)
+        obs.update({k: Unbounded((B, 1), device=dev) for k in self._info_keys})
         self.full_observation_spec = Composite(obs, shape=(B,), device=dev)
-
-        act = {}
-        for g in self.groups:
-            a = {"action": Bounded(-1.0, 1.0, (B, g.size, g.action_dim), device=dev)}
-            if g.personality:
-                a["target"] = flags(g.size, n=L, dtype=torch.long)
-            act[g.name] = Composite(a, shape=(B, g.size), device=dev)
         self.full_action_spec = Composite(act, shape=(B,), device=dev)
-        self.full_reward_spec = Composite(
-            {g.name: Composite({"reward": Unbounded((B, g.size, 1), device=dev)}, shape=(B, g.size), device=dev)
-             for g in self.groups}, shape=(B,), device=dev)
+        self.full_reward_spec = Composite(reward, shape=(B,), device=dev)
         done = {k: flags(1) for k in ("done", "terminated", "truncated")}
         self.full_done_spec = Composite(done, shape=(B,), device=dev)
 
@@ -123,21 +114,15 @@ class UAVEnv(EnvBase):
         pos, state = self.scenario.reset(self.world, self.n_agents, self._landmark_count())
         self.world.reset(mask, pos, self._counts_to_active())
         for k, v in state.items():  # scenario state has the env batch as its last dim
-            old = self.state.get(k)
-            self.state[k] = v if old is None else torch.where(mask, v, old)
+            self.state[k] = torch.where(mask, v, self.state[k]) if k in self.state else v
         self._assigned = torch.where(mask, -1, self._assigned)
-
-    def _goal_idx(self) -> torch.Tensor:
-        """Landmark each UAV flies to [U, B]: its assignment if that landmark is active, else the nearest."""
-        w, assigned = self.world, self._assigned
-        nearest = w.nearest_landmark()  # [U, B]
-        valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
-        return torch.where(valid, assigned, nearest)
 
     def _outputs(self, rewards: bool = False, fused: bool = False) -> dict:
         """Every output of a reset/step as a flat dict keyed by nested keys; ``fused``: without the reset-only ones."""
-        w, sc, B = self.world, self.scenario, self.batch_size[0]
-        goal_idx = self._goal_idx()
+        w, sc, B, assigned = self.world, self.scenario, self.batch_size[0], self._assigned
+        # the landmark each UAV flies to [U, B]: its assignment if that landmark is active, else the nearest
+        valid = (assigned >= 0) & (w.pick(w.act[w.landmarks], assigned.clamp_min(0)) > 0.5)
+        goal_idx = torch.where(valid, assigned, w.nearest_landmark())
         goal_vec = w.vec_to(w.uav, w.landmarks, goal_idx)  # [3, U, B]
         goal_dist = (goal_vec * goal_vec).sum(0).sqrt()
         obs = sc.observe(w, self.state, goal_vec)
@@ -182,8 +167,7 @@ class UAVEnv(EnvBase):
                 self._episode_outputs = {k: v.clone() for k, v in episode.items()}
             out.update(episode)
         out["step_count"] = w.steps.unsqueeze(-1).clone()
-        for k, v in info.items():
-            out[k] = v.T
+        out.update({k: v.T for k, v in info.items()})
         truncated = (w.steps >= self.cfg.max_steps).unsqueeze(-1)
         out["truncated"], out["done"], out["terminated"] = truncated, truncated.clone(), torch.zeros_like(truncated)
         return out
@@ -203,9 +187,6 @@ class UAVEnv(EnvBase):
                 nested[g] = TensorDict._new_unsafe(d, batch_size=torch.Size([B, n]), device=self.device)
         return TensorDict._new_unsafe(nested, batch_size=self.batch_size, device=self.device)
 
-    def _observe(self) -> TensorDictBase:
-        return self._pack(self._outputs())
-
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B, dev = self.batch_size[0], self.device
         mask = None if tensordict is None else tensordict.get("_reset", None)
@@ -224,7 +205,7 @@ class UAVEnv(EnvBase):
                                  f"got {req.tolist()[:8]}")
             setattr(self, key, torch.where(mask, req.long(), getattr(self, key)))
         self._layout(mask)
-        return self._observe()
+        return self._pack(self._outputs())
 
     def copy_start(self, src: torch.Tensor) -> TensorDictBase:
         """Give env j the state of env ``src[j]`` (int64 [B]) and return the new observation: right after a reset, K
@@ -233,15 +214,13 @@ class UAVEnv(EnvBase):
         if src.shape != self.batch_size or ((src < 0) | (src >= self.batch_size[0])).any():
             raise ValueError(f"src must hold {self.batch_size[0]} env indices in [0, {self.batch_size[0] - 1}]")
         w = self.world
-        for name in ("p", "v", "wp", "act"):  # world tensors are batch-last
+        for name in ("p", "v", "wp", "act", "steps", "noise_seed"):  # world tensors are batch-last
             setattr(w, name, getattr(w, name).index_select(-1, src))
-        w.steps, w.noise_seed = w.steps[src], w.noise_seed[src]
         w.geometry()
         self.state = {k: v.index_select(-1, src) for k, v in self.state.items()}
-        for k in ("n_agents", "n_obstacles", "n_landmarks"):
-            setattr(self, k, getattr(self, k)[src])
-        self._assigned = self._assigned.index_select(-1, src)
-        return self._observe()
+        for k in ("n_agents", "n_obstacles", "n_landmarks", "_assigned"):
+            setattr(self, k, getattr(self, k).index_select(-1, src))
+        return self._pack(self._outputs())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         screen = self._compiled and self.cfg.validate_actions  # the compiled step checks its inputs itself
@@ -267,14 +246,12 @@ class UAVEnv(EnvBase):
                 self._warm[kind] = self._warm.get(kind, 0) + 1
         if screen and bool(flat.pop("_invalid")):  # (the compiled step, or the eager one after a failed compile)
             world, self._assigned, state = before
-            self.world.__dict__.clear()
-            self.world.__dict__.update(world)
-            self.state.clear()
-            self.state.update(state)
+            for live, saved in ((self.world.__dict__, world), (self.state, state)):
+                live.clear()
+                live.update(saved)
             inputs.raise_invalid(self.groups, actions, targets, self.world.L)
-        for k, v in self._episode_outputs.items():  # what the compiled step leaves out (`_outputs`); a copy each step,
-            if k not in flat:  # since a caller may write into its outputs
-                flat[k] = v.clone()
+        # what the compiled step leaves out (`_outputs`); a copy each step, since a caller may write into its outputs
+        flat.update({k: v.clone() for k, v in self._episode_outputs.items() if k not in flat})
         return self._pack(flat)
 
     def _first_steps(self, actions: dict, targets: dict, screen: bool) -> dict:
@@ -299,7 +276,6 @@ class UAVEnv(EnvBase):
     def _core_step(self, actions: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
                    screen: bool = False, fused: bool = False) -> dict:
         """One step's physics, observation, reward; ``screen``: `inputs.screen` inside (output ``_invalid``)."""
-        bad = None
         if screen:
             bad, actions, targets = inputs.screen(actions, targets, self.world.L)
         if targets:  # already int64, contiguous, on the env's device (`inputs.check`)
@@ -313,7 +289,7 @@ class UAVEnv(EnvBase):
         out = self._outputs(rewards=True, fused=fused)
         if fused:
             self.world.drop_pair_tables()
-        if bad is not None:
+        if screen:
             out["_invalid"] = bad
         return out
 

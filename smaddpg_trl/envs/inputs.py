@@ -41,9 +41,7 @@ def check(env, td: TensorDictBase, values: bool = True) -> tuple[dict, dict]:
 def raise_invalid(groups, actions: dict, targets: dict, L: int) -> None:
     """Name the groups whose actions or targets are invalid (the per-group checks run only once a check found one)."""
     checks = [~torch.isfinite(a.abs().amax()) for a in actions.values()]
-    for t in targets.values():
-        lo, hi = torch.aminmax(t)
-        checks.append((lo < 0) | (hi >= L))
+    checks += [(t.amin() < 0) | (t.amax() >= L) for t in targets.values()]
     bad = torch.stack(checks).tolist()
     names = [f"({g.name!r}, 'action') holds NaN or Inf" for g, b in zip(groups, bad) if b]
     names += [f"({name!r}, 'target') must be in [0, {L - 1}]" for name, b in zip(targets, bad[len(actions):]) if b]

@@ -7,8 +7,7 @@ both have a heading (|v_h| > heading_eps, eq. 13); |v_z| <= tan ψ_max · |v_h| 
 the *braking invariant* z_t ± v_z²/(2 a_max) inside [h_min, h_max], so the next step is feasible too (u²/(2a) bounds
 the discrete braking distance Σ_k (u − k a dt)⁺ dt). No library enforces this mix of cones and altitude band:
 
-1. clip the command to a_max, integrate, clip the speed, project into the heading cone, the climb cone, the
-   altitude interval, then back into the acceleration ball;
+1. clip to a_max, integrate, clip the speed, project into the heading and climb cones, altitude band, a_max ball;
 2. *safe fallback* v_safe: keep the horizontal velocity, brake the vertical one by a_max·dt. Given the invariant
    at t−1 it meets every limit: |Δv| <= a_max dt, |v_safe| <= |v|, same heading, |v_z| shrinks, and
    z' + (u − a dt)²/2a = z + u²/2a − a dt²/2 <= h_max (or v_z' = 0, z' = z);
@@ -26,8 +25,7 @@ from dataclasses import dataclass
 import torch
 
 _LAMBDAS = (1.0, 0.5)  # λ = 0 (the safe fallback) needs no check
-# the constructive steps aim slightly inside the limits, so float32 rounding never fails step 3's exact check
-_SHRINK = 1.0 - 1e-4
+_SHRINK = 1.0 - 1e-4  # the constructive steps aim inside the limits: float32 rounding never fails step 3's check
 
 
 @dataclass(frozen=True)
@@ -72,8 +70,7 @@ def feasible(z: torch.Tensor, v: torch.Tensor, w: torch.Tensor, lim: Limits, v_m
 
 def project(z: torch.Tensor, v: torch.Tensor, a_cmd: torch.Tensor, lim: Limits) -> torch.Tensor:
     """Feasible next velocity near v + a_cmd·dt (z [...], v, a_cmd [3, ...]); needs the invariant (true at reset)."""
-    dt = lim.dt
-    v_max, a_max = lim.v_max, lim.a_max
+    dt, v_max, a_max = lim.dt, lim.v_max, lim.a_max
     am_in = a_max * _SHRINK
 
     # 1. command -> acceleration ball -> speed ball

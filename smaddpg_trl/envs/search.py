@@ -1,11 +1,10 @@
 """The world's neighbour search (each UAV's k nearest bodies, contact force, closest gaps): one strategy a world.
 
 ``tables``: every UAV–body distance in [U, E, B] tables, built in one pass; ``streamed``: no tables, `envs.streamed`'s
-compiled kernels work from the positions. ``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B (past it
-tables cost more than the arithmetic on them), else ``streamed``; a compiled step also streams past `RANK_MAX` U³·B,
-as its rank selection is U·m² a env. ``chunked`` and ``spatial`` (``blocks``) are aliases of ``streamed`` (it measured
-faster than both): the same neighbours in the same order as the tables, the contact force to float rounding and terms
-below 1e-8 N.
+compiled kernels work from the positions (the tables' neighbours in their order, the contact force to float rounding
+and terms below 1e-8 N). ``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B (past it tables cost more
+than the arithmetic on them), else ``streamed``; a compiled step also streams past `RANK_MAX` U³·B, as its rank
+selection is U·m² a env. ``chunked`` and ``spatial`` (``blocks``) are aliases of ``streamed``.
 """
 
 from __future__ import annotations

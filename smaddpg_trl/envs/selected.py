@@ -1,7 +1,5 @@
-"""The ``streamed`` neighbour search: no all-pairs tables, only each UAV's selected neighbours.
-
-The k nearest UAVs and landmarks come from `streamed.select` (the tables' bodies, order and distances), the obstacles
-from a small pair table, the contact force from `selected_contact`.
+"""The ``streamed`` neighbour search: no all-pairs tables, only each UAV's k nearest UAVs and landmarks (`knn`: the
+tables' bodies, order and distances), a small pair table of the obstacles and the contact force `selected_contact`.
 """
 
 from __future__ import annotations
@@ -97,21 +95,16 @@ def geometry(w: World) -> None:
     gap_u = sel["uav"][1][:, 0] - w.contact_d[:, 0, :]  # the nearest UAV's gap (a gap is monotone in d)
     sel["obstacles"] = small_table(w, w.obstacles)  # (an empty [U, 0, B] table without obstacles)
     gap_o = sel["obstacles"][1].amin(1) if w.O else None
+    min_gap = gap_u if gap_o is None else torch.minimum(gap_u, gap_o)
     lm = w.landmarks
     if w.L:  # (a streamed selection costs less than a table)
         sel["landmarks"] = knn(w, lm, min(cfg.k_landmarks, w.L))
-        gap_l = sel["landmarks"][1][:, 0] - w.contact_d[:, lm][:, 0]
+        min_gap = torch.minimum(min_gap, sel["landmarks"][1][:, 0] - w.contact_d[:, lm][:, 0])
     else:
         sel["landmark_table"] = small_table(w, lm)  # (empty)
-        gap_l = None
-    min_gap = gap_u
-    for g in (gap_o, gap_l):
-        if g is not None:
-            min_gap = torch.minimum(min_gap, g)
     w.contact_flags(min_gap, gap_u, gap_o)
     if not s.fused:
-        # one compiled pass over the selected bodies' features
-        with torch.no_grad():
+        with torch.no_grad():  # one compiled pass over the selected bodies' features
             w.neighbour_parts = streamed.call("parts", w, sel, s.compile_kernels, compiled=s.compile_kernels)
     else:
         w.neighbour_parts = parts(w, sel, s.fused)
@@ -136,11 +129,6 @@ def contact_force(w: World) -> torch.Tensor:
     d_o, gap_o = w._sel["obstacles"]
     return selected_contact(w.p, w.act, *w._sel["uav"], d_o, gap_o, w.contact_d, cfg.contact_force * cfg.contact_margin,
                             cfg.contact_margin, s.compile_kernels)
-
-
-def closest(w: World, rows: slice, block: slice) -> torch.Tensor:
-    """`World.closest_uav` without tables: the same float distances."""
-    return streamed.closest(w.p[:, rows], w.act[rows], w.p[:, block], w.act[block], w.search.compile_kernels)
 
 
 def warm(w: World) -> None:

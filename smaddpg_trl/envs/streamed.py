@@ -1,20 +1,16 @@
 """The ``streamed`` neighbour search's kernels: all-pairs results without pair tables, fused and compiled.
 
-Straight from the positions and masks, a few UAV rows at a time: `select` (the k nearest bodies of a block, nearest
-first, ties by index: k passes of a masked minimum), `closest` (`World.closest_uav`), `contact` (the soft contact
-force of every UAV pair within reach, from Morton-sorted tiles), `contact_rows` (on a few crowded UAVs from every UAV
-of their env); `envs.selected` `register`s ``contact_terms`` and ``parts``.
-
-A distance is the table's ``norm(p_j − p_i) + hidden`` but for the compiled `sqrt` (correctly rounded; torch's eager
-CPU one is not): it may be 1 ulp off, and bodies within one ulp may swap. The custom ops are one node each in the
-env's compiled step. The kernels compile when the world is built (`selected.warm`); where Inductor fails they run
-eagerly, with one warning: the same results.
+Straight from the positions and masks, a few UAV rows at a time: `select`, `closest`, `contact` and `contact_rows`;
+`envs.selected` `register`s ``contact_terms`` and ``parts``. A distance is the table's ``norm(p_j − p_i) + hidden``
+but for the compiled `sqrt` (correctly rounded; torch's eager CPU one is not): it may be 1 ulp off, and bodies within
+one ulp may swap. The kernels compile when the world is built (`selected.warm`); where Inductor fails, `call` runs
+them eagerly.
 """
 
 from __future__ import annotations
 
 import warnings
-from functools import cache
+from functools import cache, reduce
 
 import torch
 
@@ -42,8 +38,7 @@ def _select(q, qa, p, pa, me, k: int):
     d = _dist(q, qa, p, pa, me)
     m = d.shape[2]
     at = torch.arange(m, device=d.device, dtype=d.dtype).view(1, 1, m, 1)  # (float indices: exact below 2^24)
-    vals, idx = [], []
-    x = d
+    vals, idx, x = [], [], d
     for _ in range(k):
         v = x.amin(2, keepdim=True)
         i = torch.where(x == v, at, float("inf")).amin(2, keepdim=True)  # the first index holding the minimum
@@ -75,8 +70,7 @@ def _contact_rows(pt, qi, bi, contact_d: float, scale: float, margin: float):
     q = pt[bi, :, qi].unsqueeze(2)  # [F, 4, 1]
     U = pt.shape[2]
     others = (torch.arange(U, device=pt.device).view(1, U) != qi.view(-1, 1)).to(pt.dtype)
-    r = e[:, :3] - q[:, :3]  # [F, 3, U]
-    return -_pushes(r, e[:, 3] * q[:, 3] * others, contact_d, scale, margin).sum(2)
+    return -_pushes(e[:, :3] - q[:, :3], e[:, 3] * q[:, 3] * others, contact_d, scale, margin).sum(2)
 
 
 def _closest(q, qa, p, pa):
@@ -131,7 +125,7 @@ def _run(name: str, compiled: bool, q, qa, p, pa, per_row: tuple = (), *const) -
         per = max(1, CHUNK // max(m * B, 1))
         out = []
         for i in range(0, R, per):
-            r = slice(i, min(i + per, R))
+            r = slice(i, i + per)
             rows = (None if x is None else x[r].view(-1, 1, m, 1) for x in per_row)
             out.append(call(name, ql[:, r], qal[r], pl, pal, *rows, *const, compiled=compiled))
     return out
@@ -170,9 +164,7 @@ def select(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
 def closest(q: torch.Tensor, qa: torch.Tensor, p: torch.Tensor, pa: torch.Tensor,
             compiled: bool = True) -> torch.Tensor:
     """Distance [m, B] from each body p [3, m, B] (pa [m, B]) to the closest visible query q [3, R, B] (qa [R, B])."""
-    out = None
-    for d in _run("closest", compiled, q, qa, p, pa):
-        out = d if out is None else torch.minimum(out, d)
+    out = reduce(torch.minimum, _run("closest", compiled, q, qa, p, pa))
     return _plain(_unlanes(out, q.shape[2]).contiguous())
 
 
@@ -183,10 +175,7 @@ TILE = 8  # UAVs of a contact tile: one AVX2 vector of columns
 def _spread_table(device) -> torch.Tensor:
     """v -> v's bits spread three apart (bit i to bit 3 i), for v < 2^_BITS: the Morton interleave as a lookup."""
     v = torch.arange(1 << _BITS, dtype=torch.int64)
-    out = torch.zeros_like(v)
-    for i in range(_BITS):
-        out += ((v >> i) & 1) * (1 << (3 * i))
-    return out.to(device)
+    return sum(((v >> i) & 1) * (1 << (3 * i)) for i in range(_BITS)).to(device)
 
 
 def morton(p: torch.Tensor, lo: torch.Tensor, span: torch.Tensor) -> torch.Tensor:
@@ -205,8 +194,7 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
     Morton-sorted into tiles of `TILE`; only tile pairs whose boxes come that near are computed (a pair left out pushes
     below scale · softplus(−reach)), each once, batched over every env (their count is data: one host sync)."""
     U, B, dev = p.shape[1], p.shape[2], p.device
-    t = TILE
-    T = -(-U // t)
+    t, T = TILE, -(-U // TILE)
     with torch.inference_mode():  # (as `_run`)
         on = pa > 0.5
         inf = torch.tensor(float("inf"), device=dev, dtype=p.dtype)
@@ -217,9 +205,8 @@ def contact(p: torch.Tensor, pa: torch.Tensor, contact_d: float, scale: float, m
         code = torch.where(on.T, morton(p, lo, span).T.int(), 1 << 30).contiguous()
         order = torch.cat([code.argsort(1).T, torch.full((T * t - U, B), U, device=dev, dtype=torch.long)], 0)
         p_ext = torch.cat([p, p.new_zeros(3, 1, B)], 1)
-        a_ext = torch.cat([pa, pa.new_zeros(1, B)], 0)
         ps = torch.gather(p_ext, 1, order.unsqueeze(0).expand(3, -1, -1)).view(3, T, t, B)
-        pas = torch.gather(a_ext, 0, order).view(T, t, B)
+        pas = torch.gather(torch.cat([pa, pa.new_zeros(1, B)], 0), 0, order).view(T, t, B)
         # tile boxes over active UAVs (empty: never near); a box gap <= every pair's float distance across them
         member = pas.unsqueeze(0) > 0.5
         box_lo, box_hi = torch.where(member, ps, inf).amin(2), torch.where(member, ps, -inf).amax(2)  # [3, T, B]

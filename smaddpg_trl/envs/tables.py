@@ -70,12 +70,11 @@ def pairs_once(w: World) -> torch.Tensor:
     k, margin = cfg.contact_force * cfg.contact_margin, cfg.contact_margin
     p, act = w.p[:, :U], w.act[:U]
     r_uav = w.contact_d[0, 0, 0]  # a UAV–UAV pair's contact distance
-    softplus = torch.nn.functional.softplus
     force = torch.zeros_like(p)
     for s in range(1, U // 2 + 1):
         rel = torch.roll(p, -s, 1) - p  # [3, U, B]: to UAV (i + s) mod U
         d = norm(rel) + (1.0 - torch.roll(act, -s, 0) * act) * BIG
-        g = -(rel * (k * softplus(-(d - r_uav) / margin) / d.clamp_min(1e-6)))
+        g = -(rel * (k * torch.nn.functional.softplus(-(d - r_uav) / margin) / d.clamp_min(1e-6)))
         force = force + (g if 2 * s == U else g - torch.roll(g, s, 1))
     if O:
         force = force + push(*pair_entries(w, w.uav, slice(U, U + O)), k, margin)
@@ -98,13 +97,14 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
     # many bodies (or a selection made): gather the k selected bodies first, then build their features only
     first = selected is not None or (m > 1 and m > 2 * kk)
     # fused, few bodies: pick the features by the rank selection's one-hot weights, not an index gather
-    onehot = None
+    onehot, chunks = None, w.row_chunks(2 * m)  # (int64 keys: 2 floats an element)
     if selected is None and m > 1:
-        if fused and not first and len(w.row_chunks(2 * m)) == 1:
+        if fused and not first and len(chunks) == 1:
             onehot = rank_onehot(w, d, kk)  # [U, k, m, B]
         else:
             select = (lambda x, n: rank_select(w, x, n)) if fused else topk_select
-            idx = w.by_rows(2 * m, lambda r: select(d[r], kk))  # [U, k, B] (int64 keys: 2 floats an element)
+            found = [select(d[r], kk) for r in chunks]
+            idx = found[0] if len(found) == 1 else torch.cat(found, 0)  # [U, k, B]
     if first and selected is None:
         d = torch.gather(d, 1, idx)
     if first:
@@ -129,18 +129,13 @@ def nearest(w: World, block: slice, k: int, with_vel: bool, table=None, selected
     return feat.permute(2, 0, 1, 3).reshape(-1, U, w.B)  # [(k c), U, B], body-major
 
 
-def sort_keys(d: torch.Tensor, idx: torch.Tensor, m: int) -> torch.Tensor:
-    """int64 keys ordering distances d >= 0 of m bodies, ties by index ``idx``: the float's bits, then the index."""
-    shift = max(m - 1, 1).bit_length()
-    # (x · 2^shift + index: a shift and an or, bit for bit; torch's CPU int64 multiply beats `<<`)
-    return d.view(torch.int32).to(torch.int64) * (1 << shift) + idx
-
-
 def topk_select(d: torch.Tensor, k: int) -> torch.Tensor:
-    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on `sort_keys`."""
+    """Indices [U, k, B] of the k smallest of d [U, m, B] >= 0, ties by index: `torch.topk` on int64 keys."""
     m = d.shape[1]
-    key = sort_keys(d, torch.arange(m, device=d.device).view(1, m, 1), m)
-    return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << max(m - 1, 1).bit_length()) - 1)
+    shift = max(m - 1, 1).bit_length()
+    # (key: the float's bits · 2^shift + index, a shift and an or bit for bit; torch's CPU int64 multiply beats `<<`)
+    key = d.view(torch.int32).to(torch.int64) * (1 << shift) + torch.arange(m, device=d.device).view(1, m, 1)
+    return torch.topk(key, k, dim=1, largest=False, sorted=True).values & ((1 << shift) - 1)
 
 
 def rank_onehot(w: World, d: torch.Tensor, k: int) -> torch.Tensor:

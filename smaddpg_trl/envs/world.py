@@ -13,7 +13,7 @@ import math
 
 import torch
 
-from . import search, selected, tables
+from . import search, selected, streamed, tables
 from .config import WorldConfig
 from .kinematics import Limits, norm, project
 from .tables import BIG
@@ -68,8 +68,7 @@ class World:
         self._ranks = torch.arange(n, **f32)
         self.p, self.v, self.wp = (torch.zeros(3, E, batch, **f32) for _ in range(3))  # p, v, waypoints
         self.act = torch.zeros(E, batch, **f32)
-        self.steps = torch.zeros(batch, dtype=torch.long, device=device)
-        self.noise_seed = torch.zeros(batch, dtype=torch.long, device=device)
+        self.steps, self.noise_seed = (torch.zeros(batch, dtype=torch.long, device=device) for _ in range(2))
         self.search = search.resolve(cfg.neighbour_search, n_uav, E, batch, compiled)
         self.rel = self.dist = self.gap = self.hidden = None
         self._sel: dict = {}
@@ -115,13 +114,11 @@ class World:
         # scripted movers fly to a waypoint at their own speed limit, and pick a new one on arrival
         p, wp, scripted = self.p[:, U:M], self.wp[:, U:M], self.scripted[U:M]
         reached = (norm(wp - p) < 10.0).float() * scripted
-        span = self.half - cfg.spawn_margin
-        wp = torch.lerp(wp, self.center + (2.0 * noise - 1.0) * span, reached)
+        wp = torch.lerp(wp, self.center + (2.0 * noise - 1.0) * (self.half - cfg.spawn_margin), reached)
         self.wp = torch.cat([self.wp[:, :U], wp, self.wp[:, M:]], dim=1)
         to_wp = wp - p
         wp_cmd = to_wp * (self.v_max[U:M] / norm(to_wp).clamp_min(1e-6)) * scripted
-        vel_cmd = torch.cat([uav_vel_cmd, wp_cmd], dim=1)
-        acc = (vel_cmd - self.v[:, :M]) / cfg.dt
+        acc = (torch.cat([uav_vel_cmd, wp_cmd], dim=1) - self.v[:, :M]) / cfg.dt
         # contact forces on UAVs from UAVs and obstacles: a = f / m enters before the projection
         force = torch.cat([self.contact_force(), torch.zeros_like(acc[:, U:])], dim=1)
         act = self.act[:M]
@@ -144,11 +141,6 @@ class World:
             return [slice(0, self.U)]
         per = max(1, CHUNK // max(m * self.B, 1))
         return [slice(i, min(i + per, self.U)) for i in range(0, self.U, per)]
-
-    def by_rows(self, m: int, fn) -> torch.Tensor:
-        """``fn(rows)`` over the `row_chunks` of pair tables [U, m, B], joined (one call: one chunk)."""
-        chunks = self.row_chunks(m)
-        return fn(chunks[0]) if len(chunks) == 1 else torch.cat([fn(r) for r in chunks], 0)
 
     def drop_pair_tables(self) -> None:
         """Forget this step's pair tables and neighbour features (the compiled step's last call: each tensor left on an
@@ -174,8 +166,7 @@ class World:
                                    else torch.zeros_like(act_u))
         self.min_gap = min_gap + (1.0 - act_u) * BIG
         self.pseudo_collision = (min_gap <= 2 * self.cfg.r_critic).float() * act_u - self.real_collision
-        off = ((self.p[:, : self.U] - self.center).abs() - self.half).amax(0) > 0
-        self.out_of_range = off.float() * act_u
+        self.out_of_range = (((self.p[:, : self.U] - self.center).abs() - self.half).amax(0) > 0).float() * act_u
 
     nearest = tables.nearest  # the features of each UAV's k nearest bodies of a block
 
@@ -188,27 +179,23 @@ class World:
             d = self._sel["landmark_table"][0]
         else:
             d = self.dist[:, self.landmarks]  # [U, L, B]
-        m = d.amin(1, keepdim=True)
         L = d.shape[1]
         idx = torch.arange(L, device=d.device, dtype=d.dtype).view(1, L, 1)
-        return torch.where(d == m, idx, float(L)).amin(1).long()
+        return torch.where(d == d.amin(1, keepdim=True), idx, float(L)).amin(1).long()
 
     def rel_to(self, rows, cols) -> torch.Tensor:
         """Vectors (other − self) [3, n, m, B] from UAVs ``rows`` to bodies ``cols`` (slices; an index drops a dim)."""
         if self.rel is not None:
             return self.rel[:, rows, cols]
-        r = rows if isinstance(rows, slice) else slice(rows, rows + 1)
-        c = cols if isinstance(cols, slice) else slice(cols, cols + 1)
-        rel = self.p[:, c].unsqueeze(1) - self.p[:, r].unsqueeze(2)  # the entries `rel` would hold, bit for bit
-        if not isinstance(cols, slice):
-            rel = rel.squeeze(2)
-        return rel if isinstance(rows, slice) else rel.squeeze(1)
+        q, c = self.p[:, rows], self.p[:, cols]  # (the entries `rel` would hold, bit for bit)
+        return (c.unsqueeze(1) if isinstance(rows, slice) else c) - (q.unsqueeze(-2) if isinstance(cols, slice) else q)
 
     def closest_uav(self, rows: slice, block: slice) -> torch.Tensor:
         """Distance [m, B] from each body of ``block`` to the closest visible UAV of ``rows`` (>= BIG if none)."""
         if self.dist is not None:
             return self.dist[rows, block].amin(0)
-        return selected.closest(self, rows, block)
+        return streamed.closest(self.p[:, rows], self.act[rows], self.p[:, block], self.act[block],
+                                self.search.compile_kernels)  # (the same float distances)
 
     def vec_to(self, rows: slice, block: slice, idx: torch.Tensor) -> torch.Tensor:
         """Vector from each UAV in `rows` to body ``block[idx]``: idx [n, B] -> [3, n, B]."""

@@ -23,11 +23,8 @@ class SingleWorld:
                             seed=0 if seed is None else seed, device=device, **overrides)
         self.scenario, self.n_agents = scenario, n_agents
         self.lead = self.env.scenario.lead  # the cooperating UAVs: ``targets`` and the team reward are theirs
-        self.groups = self.env.groups
-        self.n_landmarks = self.env.world.L
-        self.max_steps = self.env.cfg.max_steps
-        rates = [k.name for k in self.env.scenario.info_keys if k.rate]  # declared beside success (adv_success)
-        self.info_keys = ("success", *rates, "collisions")
+        self.groups, self.n_landmarks, self.max_steps = self.env.groups, self.env.world.L, self.env.cfg.max_steps
+        self.info_keys = ("success", *(k.name for k in self.env.scenario.info_keys if k.rate), "collisions")
         self.td: TensorDict | None = None
         self.record, self.frames = render_mode is not None, []  # keep the episode's frames for render_rgb
 
@@ -43,14 +40,13 @@ class SingleWorld:
         Returns (observations, rewards, done, info) with per-group arrays."""
         if self.td is None:
             raise RuntimeError("call reset() before step()")
-        td = self.td
         for g in self.groups:
             a = np.asarray(actions[g.name], dtype=np.float32).reshape(1, g.size, g.action_dim)
-            td.set((g.name, "action"), torch.from_numpy(a).to(self.env.device))
+            self.td.set((g.name, "action"), torch.from_numpy(a).to(self.env.device))
         if targets is not None:
             t = np.asarray(targets, dtype=np.int64).reshape(1, self.n_agents)
-            td.set((self.lead, "target"), torch.from_numpy(t).to(self.env.device))
-        nxt = self.env.step(td).get("next")
+            self.td.set((self.lead, "target"), torch.from_numpy(t).to(self.env.device))
+        nxt = self.env.step(self.td).get("next")
         self.td = nxt.exclude(*[(g.name, "action") for g in self.groups], (self.lead, "target"))
         self._record(nxt)
         rewards = {g.name: nxt.get((g.name, "reward"))[0, :, 0].cpu().numpy() for g in self.groups}

@@ -8,8 +8,7 @@
 One env controls every agent of one world (joint control): observations and actions are dicts of per-group
 arrays (``{"agents": [N, obs_dim], ...}``, actions in [-1, 1]; with ``targets=True`` also ``"target"``, a landmark
 per UAV). The reward is the cooperators' mean; ``info`` holds every agent's ``rewards`` and the outcome so far.
-Episodes are truncated after ``max_steps``. For per-agent control use the PettingZoo adapter.
-"""
+Episodes are truncated after ``max_steps``. For per-agent control use the PettingZoo adapter."""
 
 from __future__ import annotations
 

@@ -4,13 +4,11 @@
     env = parallel_env("deception", n_agents=6)
     obs, infos = env.reset(seed=0)
     while env.agents:
-        obs, rewards, terminations, truncations, infos = env.step(
-            {a: env.action_space(a).sample() for a in env.agents})
+        obs, rewards, terminations, truncations, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
 
 Agents are ``uav_0 … uav_{N-1}`` plus ``adversary_0`` or ``speaker_0``, acting in [-1, 1]. With ``targets=True``
 a UAV's action is ``{"action": Box, "target": Discrete(n_landmarks)}`` (the landmark it flies to; else its
-nearest). Episodes end by truncation after ``max_steps``; ``infos`` then carry ``success`` and the rates.
-"""
+nearest). Episodes end by truncation after ``max_steps``; ``infos`` then carry ``success`` and the rates."""
 
 from __future__ import annotations
 

@@ -1,10 +1,8 @@
-"""DDPG's losses for a group's networks as batched matmuls: the `fused` and `compiled` backends.
-
-TorchRL's `DDPGLoss` (`make_ddpg_loss`) is the definition and the `torchrl` backend; the tests pin these losses and
-their gradients to it. On small per-slot MLPs its cost is overhead (a parameter swap per forward, `vmap`, batch
-copies). Here the four networks are read as stacked ``[n_slots, out, in]`` weights, the very tensors `DDPGLoss` holds
-(optimisers, targets, `CentralSync` and checkpoints see no difference), each layer one ``baddbmm`` over the slots.
-"""
+"""DDPG's losses for a group's networks as batched matmuls: the `fused` and `compiled` backends. TorchRL's `DDPGLoss`
+(`make_ddpg_loss`) is the definition and the `torchrl` backend; the tests pin these losses and their gradients to it.
+On small per-slot MLPs its cost is overhead (a parameter swap per forward, `vmap`, batch copies). Here the networks
+are read as stacked ``[n_slots, out, in]`` weights, the very tensors `DDPGLoss` holds (optimisers, targets,
+`CentralSync` and checkpoints see no difference), each layer one ``baddbmm`` over the slots."""
 
 from __future__ import annotations
 
@@ -13,7 +11,7 @@ import warnings
 
 import torch
 import torch.nn.functional as F
-from torch import Tensor
+from torch import Tensor, nn
 from torchrl.objectives import DDPGLoss
 from torchrl.objectives.value.functional import td0_return_estimate  # DDPGLoss's own TD(0) target
 
@@ -23,9 +21,7 @@ from .sets import joint_dim
 def layers(params) -> list[tuple[Tensor, Tensor]]:
     """The (weight, bias) pairs of a stacked MLP's parameter TensorDict, input layer first."""
     leaves = list(params.items(True, True))
-    w = [v for k, v in leaves if k[-1] == "weight"]
-    b = [v for k, v in leaves if k[-1] == "bias"]
-    return list(zip(w, b))
+    return list(zip([v for k, v in leaves if k[-1] == "weight"], [v for k, v in leaves if k[-1] == "bias"]))
 
 
 def linear(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
@@ -37,10 +33,9 @@ def linear(x: Tensor, w: Tensor, b: Tensor) -> Tensor:
 
 def mlp(layers: list[tuple[Tensor, Tensor]], x: Tensor, first: Tensor | None = None) -> Tensor:
     """A stacked ReLU MLP on ``x`` [n, B, in] -> [n, B, out]; ``first``: layer 0's pre-activation, if known."""
-    last = len(layers) - 1
     for i, (w, b) in enumerate(layers):
         x = first if i == 0 and first is not None else linear(x, w, b)
-        if i < last:
+        if i < len(layers) - 1:
             x = torch.relu(x)
     return x
 
@@ -51,9 +46,8 @@ def masked_mean(x: Tensor, mask: Tensor) -> Tensor:
 
 
 class _Fused:
-    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward_scale)``, which a subclass defines:
-    ``losses`` is a function of tensors alone, which `compile` can hand to ``torch.compile``. The constructor reads
-    the four stacked MLPs of ``loss`` as (weight, bias) lists."""
+    """``__call__(batch, reward_scale)`` = ``losses(*inputs(batch), reward, terminated, reward_scale)``, a subclass's
+    function of tensors alone (which `compile` hands to ``torch.compile``) on ``loss``'s (weight, bias) lists."""
 
     _compiled = None
 
@@ -64,15 +58,16 @@ class _Fused:
         self.target_critic = layers(loss.target_value_network_params)
 
     def compile(self) -> None:
-        """Compile ``losses`` (forward and backward) from the next call on; if that fails (no C++ compiler) the eager
-        ones take over. The backward saves each ReLU's output, as eager autograd does (`compiled.EagerSaves`), not
-        the min-cut's bool masks, which CPU kernels write far slower."""
+        """Compile ``losses`` (forward and backward) from the next call on, eager if that fails (no C++ compiler); the
+        backward saves each ReLU's output as eager does (`compiled.EagerSaves`), not bool masks (slow on CPU)."""
         from .compiled import EagerSaves
 
         self._compiled = torch.compile(self.losses, dynamic=False, options={"custom_partitioner_fn": EagerSaves()})
 
     def __call__(self, batch, reward_scale: float = 1.0) -> tuple[Tensor, Tensor]:
-        args = (*self.inputs(batch), float(reward_scale))
+        nxt = batch.get("next")
+        args = (*self.inputs(batch), nxt.get((self.group, self.reward_key)), nxt.get((self.group, "terminated")),
+                float(reward_scale))
         if self._compiled is not None:
             try:
                 return self._compiled(*args)
@@ -85,19 +80,16 @@ class _Fused:
 
 class FusedDDPG(_Fused):
     """`make_ddpg_loss`'s DDPGLoss for an actor ``tanh(MLP(obs))`` and a local critic ``MLP([obs, action] * mask)``:
-    ``(loss_actor, loss_value)``, the actor loss through detached critic parameters (one backward of the sum trains
-    both). Exact savings: ``W [o, a] = W_o o + W_a a``, so ``W_o o`` serves both losses; the current inputs are not
-    masked, since a padded slot's Q only meets ``torch.where(mask, ...)``, which drops it and its gradient."""
+    ``(loss_actor, loss_value)``, the actor's through detached critic parameters. ``W [o, a] = W_o o + W_a a``, and
+    ``W_o o`` serves both; o and a are not masked, as a padded slot's Q only meets ``torch.where(mask, ...)``."""
 
     def inputs(self, batch) -> tuple:
         g, nxt = self.group, batch.get("next")
         return (batch.get((g, "observation")), batch.get((g, "action")), batch.get((g, "mask")),
-                nxt.get((g, "observation")), nxt.get((g, "mask")), nxt.get((g, self.reward_key)),
-                nxt.get((g, "terminated")))
+                nxt.get((g, "observation")), nxt.get((g, "mask")))
 
     def losses(self, obs, act, mask, obs2, mask2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
-        # [B, n, f] -> [n, B, f] (contiguous): the agent dim leads, as the stacked weights do
-        obs, act = obs.transpose(0, 1).contiguous(), act.transpose(0, 1).contiguous()
+        obs, act = obs.transpose(0, 1).contiguous(), act.transpose(0, 1).contiguous()  # [n, B, f]: agent dim leads
         mask = mask.transpose(0, 1).unsqueeze(-1)  # [n, B, 1] bool
         d = obs.shape[-1]
         with torch.no_grad():  # the TD(0) target: r + γ (1 − terminated) Q'(o', μ'(o'))
@@ -117,34 +109,23 @@ class FusedDDPG(_Fused):
         return masked_mean(-q_pi, mask), loss_value
 
 
-def _detached_head(seq: torch.nn.Sequential, x: Tensor) -> Tensor:
-    """A `SetNet` head through detached parameters (as DDPGLoss's actor loss reads the critic)."""
-    for layer in seq:
-        x = F.linear(x, layer.weight.detach(), layer.bias.detach()) if isinstance(layer, torch.nn.Linear) else layer(x)
-    return x
-
-
 class FusedSetDDPG(_Fused):
-    """The same losses for `SetNet` networks (the deception adversary), the critic's set embedding computed once for
-    both; the target networks are module copies that read the loss's own target tensors."""
+    """The same losses for `SetNet` networks (the deception adversary), the critic's set embedding shared by both."""
 
-    def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str,
-                 gamma: float):
+    def __init__(self, loss: DDPGLoss, actor, critic, group: str, set_keys: list[str], reward_key: str, gamma: float):
         self.actor_net = actor.module.net  # `_TanhSet(SetNet)` inside the actor's TensorDictModule
         self.critic_net = critic.module[0].module  # the SetNet inside the critic's TensorDictSequential
-        self.target_actor, self.target_critic = copy.deepcopy(actor), copy.deepcopy(critic)
-        loss.target_actor_network_params.to_module(self.target_actor)  # the copies now read the target tensors
-        loss.target_value_network_params.to_module(self.target_critic)
-        self.target_actor_net = self.target_actor.module.net
-        self.target_critic_net = self.target_critic.module[0].module
+        target_actor, target_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+        loss.target_actor_network_params.to_module(target_actor)  # the copies read the target tensors
+        loss.target_value_network_params.to_module(target_critic)
+        self.target_actor_net, self.target_critic_net = target_actor.module.net, target_critic.module[0].module
         self.group, self.set_keys, self.reward_key, self.gamma = group, list(set_keys), reward_key, float(gamma)
 
     def inputs(self, batch) -> tuple:
         g, nxt = self.group, batch.get("next")
         return (batch.get((g, "observation")), tuple(batch.get((g, k)) for k in self.set_keys),
                 batch.get((g, "action")), batch.get((g, "mask")), nxt.get((g, "observation")),
-                tuple(nxt.get((g, k)) for k in self.set_keys), nxt.get((g, self.reward_key)),
-                nxt.get((g, "terminated")))
+                tuple(nxt.get((g, k)) for k in self.set_keys))
 
     def losses(self, obs, sets, act, mask, obs2, sets2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
         with torch.no_grad():
@@ -155,17 +136,18 @@ class FusedSetDDPG(_Fused):
         q = self.critic_net.head(torch.cat([e, act], -1)).squeeze(-1)
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(self.actor_net(obs, *sets))
-        q_pi = _detached_head(self.critic_net.head, torch.cat([e.detach(), pi], -1)).squeeze(-1)
-        return masked_mean(-q_pi, mask), loss_value
+        x = torch.cat([e.detach(), pi], -1)
+        for layer in self.critic_net.head:  # through detached parameters, as DDPGLoss's actor loss reads the critic
+            x = F.linear(x, layer.weight.detach(), layer.bias.detach()) if isinstance(layer, nn.Linear) else layer(x)
+        return masked_mean(-x.squeeze(-1), mask), loss_value
 
 
 class FusedJointDDPG(_Fused):
-    """The same losses for MADDPG's centralised critic (`JointInput` + `MultiAgentMLP`) of a flat group, on the
-    joint vector x [B, F]. DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus
-    the slot's one-hot column for a shared critic). In the actor loss the copies differ only in their gradients
-    (slot c's carries a_c's alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own
-    action adds ``W_c a_c − (W_c a_c).detach()``, zero in value. ``rotate``: slot c's copy is a permutation P_c of
-    x, read through W P_c."""
+    """The same losses for MADDPG's centralised critic (`JointInput` + `MultiAgentMLP`) of a flat group, on the joint
+    vector x [B, F]. DDPGLoss runs the critic on n copies of x; here layer 0 reads x once (``W_x x + b``, plus the
+    slot's one-hot column for a shared critic). The actor loss's copies differ only in their gradients (slot c's: a_c's
+    alone, Lowe et al.'s eq. 5): the value comes from the detached x, and each slot's own action adds
+    ``W_c a_c − (W_c a_c).detach()``, zero in value. ``rotate``: slot c's copy P_c x is read through W P_c."""
 
     def __init__(self, loss: DDPGLoss, group: str, joint: list, reward_key: str, gamma: float, slot_ids: bool,
                  rotate: tuple[bool, ...] | None = None):
@@ -175,10 +157,9 @@ class FusedJointDDPG(_Fused):
         own = next(g for g in joint if g.name == group)  # a flat group (`ddpg_losses` gives a set group DDPGLoss)
         width = [joint_dim([g]) for g in joint]
         self.F, self.n, self.own = sum(width), own.size, joint.index(own)
-        per = own.obs_dim + own.action_dim
         dev = self.critic[0][0].device
-        self.act_idx = (sum(width[: self.own]) + own.obs_dim + per * torch.arange(own.size).unsqueeze(-1)
-                        + torch.arange(own.action_dim)).to(dev)
+        slot = (own.obs_dim + own.action_dim) * torch.arange(own.size).unsqueeze(-1)  # each own slot's offset
+        act_idx = (sum(width[: self.own]) + own.obs_dim + slot + torch.arange(own.action_dim)).to(dev)
         # inv[c, m]: the column of layer 0's weights that x[m] meets in slot c's (rotated) copy, W P_c = W[:, inv[c]]
         self.inv = None
         if rotate is not None and any(rotate):
@@ -191,7 +172,7 @@ class FusedJointDDPG(_Fused):
                 start += w
             self.inv = cols.argsort(-1).to(dev)
         # the columns slot c's own action meets in slot c's copy: [n, a]
-        self.own_cols = self.act_idx if self.inv is None else torch.gather(self.inv, 1, self.act_idx)
+        self.own_cols = act_idx if self.inv is None else torch.gather(self.inv, 1, act_idx)
 
     def _parts(self, td, own: bool = True) -> tuple:
         """Every joint group's (observation, sets, action, mask); without ``own`` this group's action is None."""
@@ -223,16 +204,8 @@ class FusedJointDDPG(_Fused):
             z = z + w[..., self.F :].transpose(-1, -2).unsqueeze(-2)
         return z
 
-    def _own_blocks(self, w: Tensor) -> Tensor:
-        """The columns of layer 0 that slot c's own action meets in slot c's copy: [n, h, a]."""
-        if w.dim() == 3:  # per-slot critics: slot c's weights, slot c's columns
-            return w[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.own_cols].transpose(-1, -2)
-        return w[:, self.own_cols].transpose(0, 1)
-
     def inputs(self, batch) -> tuple:
-        g, nxt = self.group, batch.get("next")
-        return (self._parts(batch), self._parts(nxt, own=False), nxt.get((g, self.reward_key)),
-                nxt.get((g, "terminated")))
+        return self._parts(batch), self._parts(batch.get("next"), own=False)
 
     def losses(self, parts, parts2, r, term, reward_scale: float) -> tuple[Tensor, Tensor]:
         obs, obs2, own_mask = parts[self.own][0], parts2[self.own][0], parts[self.own][3]
@@ -245,11 +218,14 @@ class FusedJointDDPG(_Fused):
         loss_value = masked_mean((q - y).pow(2), mask)
         pi = torch.tanh(mlp(self.actor, obs.transpose(0, 1).contiguous())).transpose(0, 1)  # [B, n, a]
         detached = [(w.detach(), b.detach()) for w, b in self.critic]
-        own_q = torch.einsum("bna,nha->nbh", pi * own_mask.unsqueeze(-1).to(pi.dtype),
-                             self._own_blocks(detached[0][0]))
+        w = detached[0][0]  # w_own: layer 0's columns that slot c's own action meets in slot c's copy, [n, h, a]
+        if w.dim() == 3:  # per-slot critics: slot c's weights, slot c's columns
+            w_own = w[torch.arange(self.n, device=w.device).unsqueeze(-1), :, self.own_cols].transpose(-1, -2)
+        else:
+            w_own = w[:, self.own_cols].transpose(0, 1)
+        own_q = torch.einsum("bna,nha->nbh", pi * own_mask.unsqueeze(-1).to(pi.dtype), w_own)
         first = self._first(detached, self._x(parts, pi.detach())) + (own_q - own_q.detach())
-        q_pi = mlp(detached, None, first=first)
-        return masked_mean(-q_pi, mask), loss_value
+        return masked_mean(-mlp(detached, None, first=first), mask), loss_value
 
 
 @torch.no_grad()
@@ -273,10 +249,9 @@ class TorchRLLosses:
 
 def ddpg_losses(backend: str, loss: DDPGLoss, actor, critic, spec, joint: list | None, reward_key: str,
                 gamma: float, slot_ids: bool = False, rotate: tuple[bool, ...] | None = None):
-    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)``; ``joint``: a centralised critic's groups (for a
-    set group DDPGLoss: no fused form)."""
+    """A group's ``(batch, reward_scale) -> (loss_actor, loss_value)``; ``joint``: a centralised critic's groups."""
     g = spec.name
-    if backend == "torchrl" or (joint is not None and spec.sets):
+    if backend == "torchrl" or (joint is not None and spec.sets):  # a set group's joint critic: no fused form
         return TorchRLLosses(loss, g, reward_key)
     if joint is not None:
         fused = FusedJointDDPG(loss, g, joint, reward_key, gamma, slot_ids=slot_ids, rotate=rotate)

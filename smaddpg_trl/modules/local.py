@@ -1,8 +1,6 @@
 """The local DDPG networks on TorchRL (paper §4.1): per-slot actors μ(o_i; θ_i^μ) and critics Q(o_i, a_i; θ_i^Q),
 `MultiAgentMLP`s (per-slot parameters stacked along a leading agent dim) or a `SetNet` for a set group, and
-`make_ddpg_loss`, TorchRL's `DDPGLoss` (TD(0)) masked by the group's mask. Critic inputs are multiplied by the mask,
-so junk in padded slots cannot reach an active agent's Q.
-"""
+`make_ddpg_loss`, TorchRL's `DDPGLoss` (TD(0)) masked by the group's mask."""
 
 from __future__ import annotations
 
@@ -90,15 +88,12 @@ def make_critic(obs_dim: int, n_slots: int, *, action_dim: int = 3, hidden: int 
 def make_ddpg_loss(actor: TensorDictModule, critic: TensorDictSequential, *, gamma: float,
                    group: str = "agents", reward_key: str = "reward") -> DDPGLoss:
     """TorchRL's DDPGLoss on a group, masked by its ``mask``; done flags at the reward's shape (`expand_done`)."""
-    loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True,
-                    loss_function="l2")
+    loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True, loss_function="l2")
     loss.set_keys(state_action_value=(group, "state_action_value"), reward=(group, reward_key),
                   done=(group, "done"), terminated=(group, "terminated"))
     loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
     loss.loss_mask_key = (group, "mask")
-    # the targets follow `fused.soft_update` (SoftUpdate's rule in one foreach call)
-    for k in loss._has_update_associated:
-        loss._has_update_associated[k] = True
+    loss._has_update_associated.update(dict.fromkeys(loss._has_update_associated, True))  # targets: `soft_update`
     return loss
 
 

@@ -5,8 +5,7 @@ observations (and the landmarks) to one landmark per agent.
   embedding per landmark, cross-attending to the encoded agents;
 * pointer decoder: agents choose in index order, agent i's query its code plus the mean embedding of the landmarks
   already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked while an
-  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop.
-"""
+  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop."""
 
 from __future__ import annotations
 
@@ -30,8 +29,7 @@ class PointerSeq2Seq(nn.Module):
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
         self.landmark_embed = relu_mlp(landmark_dim, hidden, hidden, 1)
         self.cross = nn.MultiheadAttention(hidden, heads, batch_first=True)
-        self.q = nn.Linear(hidden, hidden)
-        self.k = nn.Linear(hidden, hidden)
+        self.q, self.k = nn.Linear(hidden, hidden), nn.Linear(hidden, hidden)
         self.ctx = nn.Linear(hidden, hidden, bias=False)
 
     def encode(self, obs, mask, lm, lm_mask):
@@ -43,8 +41,7 @@ class PointerSeq2Seq(nn.Module):
         return h, self.k(e), e
 
     def _logits(self, h, keys, ctx, allowed):
-        q = self.q(h + self.ctx(ctx))
-        s = self.clip * torch.tanh((q @ keys.transpose(-1, -2)) / math.sqrt(self.hidden))
+        s = self.clip * torch.tanh((self.q(h + self.ctx(ctx)) @ keys.transpose(-1, -2)) / math.sqrt(self.hidden))
         return s.masked_fill(~allowed, NEG)
 
     def allowed_given(self, prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
@@ -60,10 +57,8 @@ class PointerSeq2Seq(nn.Module):
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i
-        count = prev.sum(-1, keepdim=True).clamp_min(1.0)
-        ctx = (prev @ e) / count
-        allowed = self.allowed_given(prev, lm_mask)
-        logp = torch.log_softmax(self._logits(h, keys, ctx, allowed), -1)
+        ctx = (prev @ e) / prev.sum(-1, keepdim=True).clamp_min(1.0)
+        logp = torch.log_softmax(self._logits(h, keys, ctx, self.allowed_given(prev, lm_mask)), -1)
         return logp.gather(-1, actions.unsqueeze(-1)).squeeze(-1) * mask
 
     def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None) -> torch.Tensor:
@@ -78,8 +73,7 @@ class PointerSeq2Seq(nn.Module):
             epsilon: float = 0.0):
         """A landmark for every agent: (actions [B, N] int64, log-probs [B, N]). Sampling draws from
         (1 − ε)·p + ε·uniform over the allowed landmarks: once p fits the elite memory it is nearly deterministic."""
-        B, N = mask.shape
-        L = lm.shape[1]
+        (B, N), L = mask.shape, lm.shape[1]
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         prev = torch.zeros(B, L, device=obs.device)
         acts = torch.zeros(B, N, dtype=torch.long, device=obs.device)
@@ -89,13 +83,10 @@ class PointerSeq2Seq(nn.Module):
             allowed = self.allowed_given(prev.unsqueeze(1), lm_mask)
             logits = self._logits(h[:, i : i + 1], keys, ctx, allowed).squeeze(1)
             logp = torch.log_softmax(logits, -1)
-            if greedy:
-                a = logits.argmax(-1)
-            else:
-                if epsilon > 0:
-                    ok = allowed.squeeze(1).float()
-                    logp = torch.log((1 - epsilon) * logp.exp() + epsilon * ok / ok.sum(-1, keepdim=True))
-                a = torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
+            if not greedy and epsilon > 0:
+                ok = allowed.squeeze(1).float()
+                logp = torch.log((1 - epsilon) * logp.exp() + epsilon * ok / ok.sum(-1, keepdim=True))
+            a = logits.argmax(-1) if greedy else torch.multinomial(logp.exp(), 1, generator=generator).squeeze(-1)
             acts[:, i] = a
             lps[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1) * mask[:, i]
             prev = prev + torch.nn.functional.one_hot(a, L).float() * mask[:, i : i + 1]

@@ -1,12 +1,10 @@
 """Set-based and joint networks for the DDPG family's actors and critics.
 
 * `SetNet`: DeepSets (Zaheer et al. 2017) for a group that observes sets (the deception adversary sees every
-  cooperator and landmark): a shared MLP φ per element, masked mean and max pooling, an MLP head. Independent of
-  the elements' order and number, so a policy trained at N = 6 runs at N = 12 (TorchRL's `MultiAgentMLP` pools
-  nothing).
+  cooperator and landmark): a shared MLP φ per element, masked mean and max pooling, an MLP head. Independent of the
+  elements' order and number, so a policy trained at N = 6 runs at N = 12 (`MultiAgentMLP` pools nothing).
 * `JointInput`: a MADDPG critic's input (Lowe et al. 2017): every agent's masked observation, sets and action, of
-  both sides, flattened into one vector for each of the critic's slots.
-"""
+  both sides, flattened into one vector for each of the critic's slots."""
 
 from __future__ import annotations
 
@@ -35,8 +33,7 @@ class SetNet(nn.Module):
     ``set_dims``: each set's feature size (features 0-2: position relative to the observer; the last: presence).
     ``extra_dim``: the flat inputs after the sets (a critic's action). ``relate``: pairs ``(i, j)``: each element of
     set i also pools over set j's elements as seen from it (which landmark the cooperators gather at, which
-    independent pooling cannot express).
-    """
+    independent pooling cannot express)."""
 
     def __init__(self, obs_dim: int, set_dims: list[int], out_dim: int, extra_dim: int = 0, hidden: int = 64,
                  depth: int = 2, set_hidden: int = 32, relate: tuple = ()):
@@ -59,11 +56,10 @@ class SetNet(nn.Module):
         codes = [phi(s) for phi, s in zip(self.phi, sets)]  # [*, S_k, c] per element
         for (i, j), pair, mix in zip(self.relate, self.pair, self.mix):
             a, b = sets[i], sets[j]  # [*, S_i, f_i], [*, S_j, f_j]
-            w_p = pair.weight[:, :3]  # acts on the position of j's element relative to i's
             present = b[..., -1:]  # [*, S_j, 1]
             # [*, S_j, h] = W_p p_j + W_x x_j + b; absent elements at −inf, so that relu(· − v) is 0 for them
             u = pair(b[..., :-1]).masked_fill(present <= 0, float("-inf"))
-            v = a[..., :3] @ w_p.T  # [*, S_i, h] = W_p p_i
+            v = a[..., :3] @ pair.weight[:, :3].T  # [*, S_i, h] = W_p p_i (W_p: on relative positions)
             # j's elements seen from each i, relu(u_j − v_i), pooled over j by mean and max (as `_pool`). The max
             # needs no pair tensor: max_j relu(u_j − v_i) = relu(max_j u_j − v_i) (both maps are monotone)
             mean = torch.relu(u.unsqueeze(-3) - v.unsqueeze(-2)).sum(-2) / present.sum(-2, keepdim=True).clamp_min(1.0)
@@ -77,11 +73,9 @@ class JointInput(nn.Module):
     ``n_slots`` slots of the critic's own group (index ``own`` in ``layout``): [*, n_slots, F].
 
     ``layout``: per group, how many set tensors follow its observation (inputs: ``observation, *sets, action, mask``).
-    Slot i's copy carries the gradient of slot i's action only: each agent is moved by ∇_{a_i} Q_i alone (Lowe et
-    al.'s eq. 5). ``slot_ids``: each slot's one-hot index appended (a shared critic still gives each agent its own Q).
-    ``rotate`` (`ego_groups`): per group, whether slot c's copy lists its slots from c on (c, c + 1, …, c − 1), so a
-    shared critic finds its own agent (and its paired slot) at the same inputs whichever slot it evaluates.
-    """
+    Slot i's copy carries slot i's action's gradient alone (∇_{a_i} Q_i, Lowe et al.'s eq. 5). ``slot_ids``: each slot's
+    one-hot index appended (a shared critic still gives each agent its own Q). ``rotate`` (`ego_groups`): per group,
+    whether slot c's copy lists its slots from c on (c, c + 1, …, c − 1): a shared critic sees its own agent first."""
 
     def __init__(self, layout: list[int], n_slots: int, slot_ids: bool = False, own: int | None = None,
                  rotate: tuple[bool, ...] | None = None):
@@ -95,8 +89,7 @@ class JointInput(nn.Module):
         ar = torch.arange(self.n_slots, device=inputs[0].device).unsqueeze(-1)
         roll = (ar + ar.T) % self.n_slots
         for k, n_sets in enumerate(self.layout):
-            obs, sets, act, mask = inputs[i], inputs[i + 1 : i + 1 + n_sets], inputs[i + 1 + n_sets], \
-                inputs[i + 2 + n_sets]
+            obs, *sets, act, mask = inputs[i : i + 3 + n_sets]
             i += 3 + n_sets
             feats = [obs, *[s.flatten(-2) for s in sets]]
             m = mask.unsqueeze(-1).to(obs.dtype)
@@ -109,12 +102,10 @@ class JointInput(nn.Module):
                 if self.rotate[k]:
                     x = x[..., ar, roll, :]  # copy c keeps its own gradient pattern, reordered
                 parts.append(x.flatten(-2))  # [*, n_slots, n_h * f_h]
+            elif self.rotate[k]:  # [*, n_slots (copy), n_h (position), f_h]
+                parts.append((torch.cat([*feats, act], -1) * m)[..., roll, :].flatten(-2))
             else:
-                x = torch.cat([*feats, act], -1) * m
-                if self.rotate[k]:  # [*, n_slots (copy), n_h (position), f_h]
-                    parts.append(x[..., roll, :].flatten(-2))
-                    continue
-                x = x.flatten(-2)
+                x = (torch.cat([*feats, act], -1) * m).flatten(-2)
                 parts.append(x.unsqueeze(-2).expand(*x.shape[:-1], self.n_slots, x.shape[-1]))
         out = torch.cat(parts, -1)
         if self.slot_ids:

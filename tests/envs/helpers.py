@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import torch
 
-from smaddpg_trl.bench import clustered_points  # the benchmark's crowded layout
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from common import clustered_points  # noqa: E402  (the benchmark's crowded layout; benchmarks/ is not a package)
 
 
 def actions_for(env, agent_action: torch.Tensor, target: torch.Tensor | None = None):

@@ -1,6 +1,7 @@
 """Benchmark tooling: the paired statistics against hand-computed examples, `benchmarks/paired.py`'s alternation,
-and the env helpers of `smaddpg_trl.bench`."""
+`benchmarks/measure.py`'s N ratio and the env helpers of `smaddpg_trl.bench`."""
 
+import json
 import sys
 from pathlib import Path
 
@@ -10,14 +11,16 @@ import torch
 from smaddpg_trl import bench
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import paired  # noqa: E402  (benchmarks/ is not a package)
+import common  # noqa: E402  (benchmarks/ is not a package)
+import measure  # noqa: E402
+import paired  # noqa: E402
 
 
 def test_ratio_statistics_of_hand_computed_examples():
     # ratios 2, 1.5, 1.25, 1, 2 -> sorted 1, 1.25, 1.5, 2, 2; inclusive quartiles sit at positions 1, 2, 3
     new, old = [2, 3, 5, 1, 6], [1, 2, 4, 1, 3]
     assert paired.ratio_stats(new, old) == (1.5, 1.25, 2.0)
-    assert bench.paired(new, old) == (1.5, 1.25, 2.0)
+    assert common.paired(new, old) == (1.5, 1.25, 2.0)
     # ratios 1, 2, 4, 8: positions 0.75, 1.5, 2.25 -> 1 + 0.75 * 1, 2 + 0.5 * 2, 4 + 0.25 * 4
     assert paired.ratio_stats([1, 2, 4, 8], [1, 1, 1, 1]) == (3.0, 1.75, 5.0)
     # the ratio is taken round by round: a round twice as fast on both sides leaves it at 2
@@ -53,10 +56,18 @@ def test_paired_refuses_a_directory_that_is_no_checkout(tmp_path, capsys):
 
 @speed
 def test_env_ratio_pairs_each_n_with_the_n6_step_beside_it(capsys):
-    rows = bench.env_ratio((8,), (False,), blocks=2, B=8)
+    rows = measure.env_ratio((8,), (False,), blocks=2, B=8)
     assert [(r["layout"], r["N"]) for r in rows] == [("reset", 8), ("clustered", 8)]
     assert all(r["ms"] > 0 and r["ms6"] > 0 for r in rows)
     assert "paired blocks in one process" in capsys.readouterr().out
+
+
+@speed
+def test_measure_ratio_prints_one_layouts_ratio_as_its_last_line(capsys):
+    measure.main(["ratio", "--agents", "8", "--batch", "8", "--blocks", "2", "--layout", "clustered"])
+    out = capsys.readouterr().out
+    assert "| eager | clustered | 8 |" in out and "| reset |" not in out
+    assert set(json.loads(out.strip().splitlines()[-1])) == {"ratio", "ms", "ms6"}
 
 
 @speed
@@ -65,7 +76,7 @@ def test_every_clustered_step_starts_from_the_same_state():
 
     env = make_env("deception", num_envs=4, n_agents=5, max_agents=5, seed=0)
     td, act = env.reset(), env.full_action_spec.rand()
-    restore = bench.clustered_restorer(env)
+    restore = measure.clustered_restorer(env)
     outs = []
     for _ in range(2):
         restore()

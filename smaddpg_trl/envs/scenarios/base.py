@@ -93,8 +93,7 @@ class Scenario:
 
     def flight_obs_dim(self) -> int:
         """Size of the shared UAV observation built by `flight_feats`."""
-        c = self.cfg
-        return 9 + 7 * (c.k_agents + c.k_obstacles) + 4 * c.k_landmarks
+        return 9 + 7 * (self.cfg.k_agents + self.cfg.k_obstacles) + 4 * self.cfg.k_landmarks
 
     def reset(self, world: World, n_agents: torch.Tensor, n_landmarks: torch.Tensor) -> tuple[torch.Tensor, dict]:
         """A fresh layout of every env for the active counts [B]: positions [B, E, 3] and state tensors (batch last)."""
@@ -137,9 +136,8 @@ class Scenario:
 
     @staticmethod
     def to_obs(*feats: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """Concatenate pieces [f_i, n, B] into [sum f_i, n, B], each times ``mask`` [n, B] when given (declare the
-        group ``obs_masked``). Masking the pieces lets a compiled step write each once: a CPU `cat` is always
-        materialised, so a mask after it is one more pass."""
+        """Concatenate pieces [f_i, n, B] into [sum f_i, n, B], each times ``mask`` [n, B] when given (declare the group
+        ``obs_masked``): a compiled step writes each piece once; a mask after the CPU `cat` (materialised) is a pass."""
         if mask is not None:
             feats = [f * mask.unsqueeze(0) for f in feats]
         return torch.cat(feats, 0)

@@ -8,9 +8,8 @@ gives the speaker one slot per listener: slot i sees listener i's goal colour, s
 listener i's reward (MPE's one speaker and one listener, N times: credit per channel, an observation that does not
 grow with N). Success: the fraction of listeners within r_uav + r_aim of their goal.
 
-The training default (``conf/scenario/communication.yaml``, every algorithm) is the per-listener speaker on MPE's
-distance-only reward; ``scenario=communication_arrival`` adds r_a. Here the parameters default to one speaker with
-r_a, the form a run's config means where it names neither (runs recorded before the preset named them).
+The training preset (``conf/scenario/communication.yaml``, every algorithm) is the per-listener speaker on MPE's
+distance-only reward (``scenario=communication_arrival`` adds r_a); a config naming neither means one speaker, r_a.
 """
 
 from __future__ import annotations
@@ -82,10 +81,10 @@ class Communication(Scenario):
         mask = world.act[self.agents]  # [M, B]
         agents = self.to_obs(*self.flight_feats(world, self.agents, goal_vec), state["message"], lm, mask=mask)
         goal_colour = (state["goal"].unsqueeze(0) == torch.arange(Lc, device=world.device).view(Lc, 1, 1)).float()
-        speaker = torch.cat([goal_colour * mask, mask.unsqueeze(0)], 0)  # [Lc + 1, M, B]
-        if self.per_listener:  # slot i: listener i's goal colour and presence [Lc + 1, M, B]
-            return {"agents": agents, "speaker": speaker}
-        return {"agents": agents, "speaker": speaker.transpose(0, 1).reshape(-1, 1, B)}  # per listener slot
+        speaker = torch.cat([goal_colour * mask, mask.unsqueeze(0)], 0)  # [Lc + 1, M, B]: slot i, listener i's
+        if not self.per_listener:  # one speaker: every listener slot's goal colour and presence in turn
+            speaker = speaker.transpose(0, 1).reshape(-1, 1, B)
+        return {"agents": agents, "speaker": speaker}
 
     def rewards(self, world, state, goal_dist):
         c = self.cfg

@@ -33,8 +33,7 @@ class Deception(Scenario):
             Group("agents", M, self.flight_obs_dim() + 3 + 6, personality=True, obs_masked=True),
             # its landmark is picked once the cooperators' headings give the goal away, not at the reset
             Group("adversary", 1, self.flight_obs_dim(), personality=True, side="adversary_algo", assign_step=10,
-                  obs_masked=True,
-                  sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
+                  obs_masked=True, sets=(("uav_set", M, 7), ("landmark_set", self.n_landmarks(), 4)),
                   relate=(("landmark_set", "uav_set"),)),
         ]
 

@@ -4,12 +4,11 @@ Each UAV flies to one target, the one assigned (personality action ``("agents","
 (eq. 16 read literally), rewarded by eq. 20. Success: the fraction of targets with a UAV inside the arrival radius
 at the episode's last step; collisions are counted every step.
 
-``coverage_reward`` (default false; ``scenario=planning_spread``): the task reward of MPE's cooperative navigation
-(``simple_spread``, Lowe et al.) on eq. 20's terms instead, the same for every algorithm: one team number, the mean over
-targets of −d(target, its closest UAV) / distance_scale + r_a while some UAV is inside its arrival radius, plus each
-UAV's own safety terms. Under eq. 20 toward the nearest target, flying there is a local optimum for a learner without
-an assignment; the team number pays every target's cover directly. SMADDPG's local critics still learn
-``flight_reward``.
+``coverage_reward`` (default false; ``scenario=planning_spread``): MPE's cooperative navigation (``simple_spread``,
+Lowe et al.) reward on eq. 20's terms for every algorithm: one team number, the mean over targets of −d(target, its
+closest UAV) / distance_scale + r_a while some UAV is inside its arrival radius, plus each UAV's own safety terms.
+Under eq. 20 toward the nearest target, flying there is a local optimum for a learner without an assignment; the team
+number pays every target's cover directly. SMADDPG's local critics still learn ``flight_reward``.
 """
 
 from __future__ import annotations

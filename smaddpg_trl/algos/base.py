@@ -140,6 +140,7 @@ class GroupLearner:
         self.critic_params = list(self.loss.value_network_params.values(True, True))
         self._targets = [*self.loss.target_actor_network_params.values(True, True),
                          *self.loss.target_value_network_params.values(True, True)]  # in the sources' order
+        self._sources = self.actor_params + self.critic_params  # the tensors the targets follow, in their order
         self.ema = self.loss.actor_network_params.detach().clone() if cfg.policy_ema else None
         self._ema = list(self.ema.values(True, True)) if self.ema is not None else []
         self.opt_actor = torch.optim.Adam(self.actor_params, lr=cfg.lr, fused=True)
@@ -173,7 +174,7 @@ class GroupLearner:
             torch.nn.utils.clip_grad_norm_(self.critic_params, self.cfg.max_grad_norm)
         self.opt_actor.step()
         self.opt_critic.step()
-        soft_update(self._targets, self.actor_params + self.critic_params, self.cfg.tau)  # θ' ← (1 − τ) θ' + τ θ
+        soft_update(self._targets, self._sources, self.cfg.tau)  # θ' ← (1 − τ) θ' + τ θ
         if self._ema:
             soft_update(self._ema, self.actor_params, self.cfg.policy_ema)
         for sync in self.central:  # SMADDPG: θ_i ↔ θ_N, eqs. 8-9 (Alg. 1 lines 22-25)

@@ -183,6 +183,7 @@ class SMADDPG(Algorithm):
         if self.slot_credit and self.cfg.memory != "best":
             episodes = episodes[keep]
         self.elite.extend(episodes)
+        diag = self.diagnostics(info.decision, truth)  # before eq. 10: the greedy pick on layouts not yet fitted
         losses = []
         for scale in self.elite.scales:  # a handful of scales
             for _ in range(self.cfg.global_updates):
@@ -198,7 +199,7 @@ class SMADDPG(Algorithm):
                f"{p}memory_weight": weight[keep].sum(-1).mean() if bool(keep.any()) else torch.tensor(0.0)}
         if losses:
             out[f"{p}loss_nll"] = torch.stack(losses).mean()
-        return {**out, **self.diagnostics(info.decision, truth)}
+        return {**out, **diag}
 
     @torch.no_grad()
     def diagnostics(self, decision: TensorDictBase, truth: torch.Tensor | None) -> dict[str, torch.Tensor]:

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from smaddpg_trl.algos import ALGOS, RoundInfo
+from smaddpg_trl.assignment import decision_layout, ratio
 from smaddpg_trl.config import max_agents
 from smaddpg_trl.envs import SCENARIOS
 from smaddpg_trl.schedule import Schedule
@@ -205,21 +206,27 @@ def test_eq10_on_the_round_alone_raises_the_better_pick_and_lowers_the_worse(tmp
     """``memory=round``: two rollouts of one layout whose first slot took different targets; the one with the higher
     return is the round's only credited episode, so its picks gain log-probability and the other's lose it."""
     c = cfg("scenario=planning", "algo=smaddpg", "algo.memory=round", "algo.start_group=2",
-            "scenario.n_agents=2", "algo.global_updates=4", "algo.global_lr=0.01")
+            "scenario.n_agents=2", "algo.global_updates=20", "algo.global_lr=0.02")
     tr = Trainer(c, tmp_path)
     sm = tr.main
     tr.env.reset()
     td = tr.env.copy_start(torch.zeros(tr.env.batch_size[0], dtype=torch.long))  # one layout everywhere
-    targets = torch.tensor([[0, 1], [1, 0]]).repeat(tr.env.batch_size[0] // 2, 1)
-    better = torch.tensor([[1.0, 1.0], [0.0, 0.0]]).repeat(tr.env.batch_size[0] // 2, 1)  # rollout 0 wins, both slots
     inputs = sm._inputs(td)
+    first = sm.choose_targets(td, explore=False)[0]  # the greedy pick before the round: rollout 0 flies the other
+    targets = torch.stack([first.flip(0), first]).repeat(tr.env.batch_size[0] // 2, 1)
+    better = torch.tensor([[1.0, 1.0], [0.0, 0.0]]).repeat(tr.env.batch_size[0] // 2, 1)  # rollout 0 wins, both slots
     before = sm.global_net.log_prob(*inputs, targets).detach()
+    layout = decision_layout(td, "agents")
+    greedy_ratio = ratio(*layout, sm.choose_targets(td, explore=False)).mean().float()
     n = td["agents", "mask"].sum(-1)
     out = sm.end_round(RoundInfo(decision=td, targets=targets, returns=better.mean(-1), n_agents=n,
                                  slot_task=better, slot_flight=better))
     after = sm.global_net.log_prob(*inputs, targets).detach()
     assert (after[0::2, 0] > before[0::2, 0]).all() and (after[1::2, 0] < before[1::2, 0]).all()
     assert "global/loss_nll" in out and len(sm.elite) == tr.env.batch_size[0] // 2  # the winners alone
+    # the logged ratio is the greedy pick before eq. 10 fitted this round's layouts, not after
+    assert torch.equal(sm.choose_targets(td, explore=False)[0], first.flip(0))
+    torch.testing.assert_close(out["global/assign_ratio"], greedy_ratio)
     row = tr.train()  # and a whole run
     assert 0.0 <= row["success"] <= 1.0
     head = open(tmp_path / "metrics.csv").readline().strip().split(",")

@@ -125,12 +125,12 @@ def bench_train(algos: list[str], scales: list[int], rounds: int, env_modes: tup
     print(f"# training speed — deception, 64 envs x 40 steps a round, 1 update (minibatch 1024) per env step for "
           f"every learner, {threads()} threads, torch {torch.__version__}, {time.strftime('%Y-%m-%d')}; medians "
           f"over {rounds} alternations")
-    tmp, trainers, warm = tempfile.mkdtemp(), {}, {}
+    tmp, trainers, warm = tempfile.TemporaryDirectory(ignore_cleanup_errors=True), {}, {}  # removed on return
     for algo, n, comp in itertools.product(algos, scales, env_modes):
         cfg = train_config([*pinned(algo), "scenario=deception", f"algo={algo}", f"scenario.n_agents={n}",
                             "trainer.progress=false", "trainer.warmup_frames=2048",
                             f"trainer.compile_env={str(comp).lower()}"])
-        trainers[algo, n, comp] = tr = Trainer(cfg, tmp)
+        trainers[algo, n, comp] = tr = Trainer(cfg, tmp.name)
         t = time.perf_counter()
         tr.run_round()  # fills the buffer past warm-up; the first updates (and env steps) compile
         tr.run_round()  # the adversary's first targets: the env's last graph

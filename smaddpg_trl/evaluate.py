@@ -200,10 +200,9 @@ def assignment_columns(ev, r: dict, gen) -> dict:
     return out
 
 
-def save(out: dict, path: Path) -> Path:
+def save(out: dict, path: Path) -> None:
     """Write an `evaluate` result as ``eval.json``."""
     path.write_text(json.dumps(out, indent=2) + "\n")
-    return path
 
 
 def main(argv: list[str]) -> int:

@@ -23,6 +23,9 @@ done
 # SMADDPG-only and 1.9x the budget, so not a default: Table 1's 30000 episodes, 2 eq.-10 steps a round at lr 5e-4
 train planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000 algo.global_updates=2 \
   algo.global_lr=5e-4
+for k in 2048 4096; do  # the elite memory 4x and 8x the default's 512 episodes, not a default
+  train planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k
+done
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/saturation.py "$POLICIES"/planning/*/seed* > "$RESULTS/planning/saturation.md"

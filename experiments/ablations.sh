@@ -30,7 +30,7 @@ for s in $SEEDS; do
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
 done
 # planning's lighter eq.-10 fit (planning.sh's n6_smaddpg_global2) in deception, not a default
-train ablations/deception_n6_global2 0 scenario=deception scenario.n_agents=6 algo=smaddpg adversary_algo=ddpg \
+full_only ablations/deception_n6_global2 0 scenario=deception scenario.n_agents=6 algo=smaddpg adversary_algo=ddpg \
   algo.global_updates=2 algo.global_lr=5e-4
 $PY experiments/saturation.py "$POLICIES"/ablations/*/seed* > "$RESULTS/ablations/saturation.md"
 $PY experiments/table.py "$RESULTS/ablations"

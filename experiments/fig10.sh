@@ -36,7 +36,7 @@ for s in $SEEDS; do
     algo.global_context=false scenario.world.speaker_per_listener=false
 done
 # planning's lighter eq.-10 fit (planning.sh's n6_smaddpg_global2) where the global network decodes the messages
-train fig10/n6_smaddpg_no_context_global2 0 scenario=communication algo=smaddpg algo.global_context=false \
+full_only fig10/n6_smaddpg_no_context_global2 0 scenario=communication algo=smaddpg algo.global_context=false \
   algo.global_updates=2 algo.global_lr=5e-4
 # the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
 scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED

@@ -65,6 +65,10 @@ train() {
   policy "$row" "$s"
 }
 
+# full_only ROW SEED overrides...: train a row the quick preset skips (a variant that is not a default, or an extra
+# seed: it runs the default rows' code, so QUICK=1 checks nothing more with it)
+full_only() { [ "${QUICK:-0}" = 1 ] || train "$@"; }
+
 # evaluate ROW SEED NAME overrides...: evaluate a trained run into NAME (e.g. eval_n12.json) beside its eval.json
 evaluate() {
   local row=$1 s=$2 name=$3; shift 3

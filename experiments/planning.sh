@@ -20,22 +20,22 @@ for s in $SEEDS; do
   done
   evaluate planning_spread/n6_smaddpg $s eval_assign_hungarian.json assign=hungarian seed=$EVAL_SEED
   # DDPG on MPE's reward, still learning at 16000 episodes: Table 1's 30000 (1.9x every other row's budget)
-  train planning_spread/n6_ddpg_30k $s scenario=planning_spread algo=ddpg trainer.episodes=30000
+  full_only planning_spread/n6_ddpg_30k $s scenario=planning_spread algo=ddpg trainer.episodes=30000
 done
 # SMADDPG-only and 1.9x the budget, so not a default: Table 1's 30000 episodes, 2 eq.-10 steps a round at lr 5e-4
-train planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000 algo.global_updates=2 \
+full_only planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000 algo.global_updates=2 \
   algo.global_lr=5e-4
 for k in 128 256 2048 4096; do  # the elite memory from 1/4 to 8x the default's 512 episodes, not a default
-  train planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k
+  full_only planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k
 done
 # the eq.-10 fit on the default budget, not a default: 2 steps a round at lr 5e-4 and 1 at 5e-4 (seeds 0-2); seed 0
 # of 2 at Table 1's 1e-3 and of 2 at 2.5e-4
 for s in $SEEDS; do
-  train planning/n6_smaddpg_global2 $s scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
-  train planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
+  full_only planning/n6_smaddpg_global2 $s scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
+  full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
 done
-train planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
-train planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
+full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
+full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/saturation.py "$POLICIES"/planning/*/seed* > "$RESULTS/planning/saturation.md"

@@ -35,7 +35,7 @@ reg="algo.action_reg=0.001 adversary_algo.action_reg=0.001"
 for s in $SEEDS; do
   train table3_reg/n12_ddpg_vs_smaddpg $s scenario=deception scenario.n_agents=12 algo=ddpg adversary_algo=smaddpg $reg
 done
-[ "${QUICK:-0}" = 1 ] || train table3_reg/n12_smaddpg_vs_smaddpg 2 scenario=deception scenario.n_agents=12 \
+full_only table3_reg/n12_smaddpg_vs_smaddpg 2 scenario=deception scenario.n_agents=12 \
   algo=smaddpg adversary_algo=smaddpg $reg
 mkdir -p "$RESULTS/table3"
 $PY experiments/rewards.py --episodes "$([ "${QUICK:-0}" = 1 ] && echo 32 || echo 256)" > "$RESULTS/table3/rewards.md"

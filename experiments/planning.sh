@@ -39,5 +39,6 @@ full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg 
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/saturation.py "$POLICIES"/planning/*/seed* > "$RESULTS/planning/saturation.md"
+$PY experiments/saturation.py "$POLICIES"/planning_spread/*/seed* > "$RESULTS/planning_spread/saturation.md"
 $PY experiments/table.py "$RESULTS/planning"
 $PY experiments/table.py "$RESULTS/planning_spread"

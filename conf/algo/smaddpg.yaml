@@ -16,3 +16,4 @@ global_batch: 256
 assign_epsilon: 0.2    # uniform exploration of each pick while training (the pointer collapses after MLE)
 rank: relative        # each return against its start group's mean; raw = Alg. 1
 start_group: 8
+pool_picks: false     # slot credit: a pick's return averaged over its start group's rollouts with the same pick

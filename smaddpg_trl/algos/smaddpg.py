@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_weights
+from ..buffers.elite import EliteEpisodeBuffer, pool_by_pick, rank_values, slot_weights
 from ..cli import Choice
 from ..modules import CentralSync, PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, load_actor, pad_slots, register
@@ -47,6 +47,9 @@ class SMADDPGConfig(AlgoConfig):
     credit: Credit = Credit.slot
     """``slot`` (with ``rank=relative``): each slot's return against the same slot's in its start group (the paper's
     R^seq) weights that slot's pick in eq. 10; ``episode``: one number per episode, every pick imitated alike."""
+    pool_picks: bool = False
+    """With ``credit=slot``: each slot's return is first averaged over its start group's rollouts that gave the slot
+    the same target (`pool_by_pick`), so eq. 10 imitates a pick for its value, not for its flight's noise."""
     memory: Memory = Memory.recent
     """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
     (Alg. 1); ``round`` (ablation): no memory, the latest round's credited episodes alone."""
@@ -233,6 +236,8 @@ class SMADDPG(Algorithm):
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group  # start states
         if self.slot_credit:
             signal = info.slot_flight if self.shared else info.slot_task
+            if self.cfg.pool_picks:
+                signal = pool_by_pick(signal.float(), info.targets, group)
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight
         rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)

@@ -33,6 +33,9 @@ class SMADDPGConfig(AlgoConfig):
     """The global network also reads the scenario's context group (the speaker's goals, as the paper's O^seq allows)."""
     global_lr: float = 1e-3
     global_hidden: int = 64
+    global_pair: bool = False
+    """The pointer's scores also get a learned multiple of minus each UAV–landmark distance (`PointerSeq2Seq`'s
+    ``pair_bias``), the cost an assignment pays."""
     elite_capacity: int = 512
     """K: elite episodes kept per scale."""
     global_updates: int = 8
@@ -128,7 +131,7 @@ class SMADDPG(Algorithm):
         self._prefix = "global/" if tg == "agents" else f"global_{tg}/"  # columns global/..., global_<group>/...
         obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
         self.global_net = PointerSeq2Seq(obs.shape[-1], lm.shape[-1], hidden=cfg.global_hidden,
-                                         unique=env.scenario.unique_targets).to(device)
+                                         unique=env.scenario.unique_targets, pair_bias=cfg.global_pair).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
         self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device, mode=cfg.memory)
         self.local.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of the round uses
@@ -165,9 +168,15 @@ class SMADDPG(Algorithm):
             lm = torch.cat([lm, other_uav_features(td, self.others, self._scale, self._lm_norm[2])], -1)
         return obs, td.get((tg, "mask")), lm, td.get(("landmarks", "mask"))
 
+    def _pair(self, td: TensorDictBase) -> torch.Tensor | None:
+        """Minus every UAV–landmark distance / distance_scale [B, M, L] (``global_pair``), else None."""
+        if not self.cfg.global_pair:
+            return None
+        return -torch.cdist(td.get((self.target_group, "position")), td.get(("landmarks", "position"))) / self._scale
+
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        return self.global_net.act(*self._inputs(td), greedy=not explore,
+        return self.global_net.act(*self._inputs(td), greedy=not explore, pair=self._pair(td),
                                    epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
@@ -182,6 +191,8 @@ class SMADDPG(Algorithm):
                               batch_size=[obs.shape[0]])
         if truth is not None:
             episodes["truth"] = truth
+        if self.cfg.global_pair:
+            episodes["pair"] = self._pair(info.decision)
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
         if self.slot_credit and self.cfg.memory != "best":
             episodes = episodes[keep]
@@ -192,7 +203,7 @@ class SMADDPG(Algorithm):
             for _ in range(self.cfg.global_updates):
                 b = self.elite.sample(self.cfg.global_batch, scale)
                 nll = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
-                                          b["target"], weight=b.get("weight", None))
+                                          b["target"], weight=b.get("weight", None), pair=b.get("pair", None))
                 self.opt_global.zero_grad(set_to_none=True)
                 nll.backward()
                 self.opt_global.step()

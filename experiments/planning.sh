@@ -36,6 +36,19 @@ for s in $SEEDS; do
 done
 full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
 full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
+# the credit and the exploration at the default fit, seed 0, not defaults: 4 and 16 rollouts a start state, a pick's
+# return pooled over its start group's same picks, a learned distance bias in the pointer, uniform picks at 0.3
+for o in sg4:start_group=4 sg16:start_group=16 pool:pool_picks=true pair:global_pair=true eps0.3:assign_epsilon=0.3
+do
+  full_only planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:}
+done
+for o in pair:global_pair pool:pool_picks; do  # the two new options on top of the lighter fit
+  full_only planning/n6_smaddpg_global2_${o%%:*} 0 scenario=planning algo=smaddpg algo.global_updates=2 \
+    algo.global_lr=5e-4 algo.${o#*:}=true
+done
+# MADDPG on MPE's reward with Lowe et al.'s pre-tanh action penalty (its actor saturates without), and at 30000 episodes
+full_only planning_spread/n6_maddpg_reg 0 scenario=planning_spread algo=maddpg algo.action_reg=0.001
+full_only planning_spread/n6_maddpg_30k 0 scenario=planning_spread algo=maddpg trainer.episodes=30000
 scripted "$RESULTS/planning/scripted_rvo/eval_heldout.json" scenario=planning avoid=rvo seed=$EVAL_SEED
 scripted "$RESULTS/planning/scripted_rvo/eval.json" scenario=planning avoid=rvo
 $PY experiments/saturation.py "$POLICIES"/planning/*/seed* > "$RESULTS/planning/saturation.md"

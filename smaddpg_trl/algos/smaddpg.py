@@ -56,6 +56,9 @@ class SMADDPGConfig(AlgoConfig):
     memory: Memory = Memory.recent
     """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
     (Alg. 1); ``round`` (ablation): no memory, the latest round's credited episodes alone."""
+    decode_orders: int = 1
+    """Greedy acting decodes the agents in this many orders (rotations of the index order, at most N) and keeps the
+    assignment the network itself scores highest (its summed log-probability); 1: the index order (the paper's)."""
     assign_step: int | None = None
     """Step at which this side's global network assigns (null: `Group.assign_step`, else ``scenario.assign_step``)."""
 
@@ -102,6 +105,8 @@ class SMADDPG(Algorithm):
         specs = {g.name: g for g in env.groups}
         self.target_group = tg = next(g for g in groups if specs[g].personality)
         super().__init__(cfg, env, groups, device, total_steps, imitation)
+        if not (isinstance(cfg.decode_orders, int) and cfg.decode_orders >= 1):
+            raise ValueError(f"algo.decode_orders must be an integer >= 1, got {cfg.decode_orders!r}")
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
         for key, choice in (("rank", Rank), ("credit", Credit), ("memory", Memory)):
@@ -176,8 +181,23 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        return self.global_net.act(*self._inputs(td), greedy=not explore, pair=self._pair(td),
-                                   epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
+        obs, mask, lm, lm_mask = self._inputs(td)
+        pair, (B, M) = self._pair(td), mask.shape
+        K = min(self.cfg.decode_orders, M)
+        if explore or K == 1:
+            return self.global_net.act(obs, mask, lm, lm_mask, greedy=not explore, pair=pair,
+                                       epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
+        # the encoder is permutation-equivariant, so a rotated agent order is the same network decoding in another
+        # order: all K at once in one batch of B * K (as POMO's multiple greedy rollouts, Kwon et al., but chosen by
+        # the network's own score, not by the task's cost)
+        orders = (torch.arange(M, device=mask.device) + torch.arange(K, device=mask.device).view(K, 1)) % M
+        rep = lambda x: x[:, orders].reshape(B * K, M, *x.shape[2:])  # noqa: E731
+        acts, logp = self.global_net.act(rep(obs), rep(mask), lm.repeat_interleave(K, 0),
+                                         lm_mask.repeat_interleave(K, 0), greedy=True,
+                                         pair=None if pair is None else rep(pair))
+        best = logp.sum(-1).view(B, K).argmax(-1)  # [B]
+        picked = acts.view(B, K, M)[torch.arange(B, device=mask.device), best]  # in that order's slots
+        return picked.gather(1, orders[best].argsort(-1))  # back to the index order
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 27–28: the round's episodes enter the elite memory M, then eq. 10 on M."""

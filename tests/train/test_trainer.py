@@ -302,3 +302,42 @@ def test_the_losses_backend_is_chosen_once_from_algo_backend(tmp_path):
     assert type(Trainer(cfg("scenario=planning"), tmp_path / "a").main.learners["agents"].losses) is FusedDDPG
     tr = Trainer(cfg("scenario=planning", "algo.backend=torchrl"), tmp_path / "b")
     assert type(tr.main.learners["agents"].losses) is TorchRLLosses
+
+
+def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(tmp_path):
+    """``algo.decode_orders``: the greedy decode in each rotation of the agent order, mapped back to the index order;
+    the kept one is a permutation whose score (its summed log-probability in the order that made it) is the highest
+    of the rotations', so never below the index order's own greedy decode. One order is the plain greedy decode."""
+    c = cfg("scenario=planning", "algo=smaddpg", "scenario.n_agents=5", "algo.decode_orders=5")
+    tr = Trainer(c, tmp_path)
+    sm = tr.main
+    torch.manual_seed(0)
+    with torch.no_grad():  # a sharper random network than the initial one: its orders disagree
+        for p in sm.global_net.parameters():
+            p.mul_(3.0)
+    td = tr.env.reset()
+    obs, mask, lm, lm_mask = sm._inputs(td)
+    B, M = mask.shape
+    plain = sm.global_net.act(obs, mask, lm, lm_mask, greedy=True)
+    kept = sm.choose_targets(td, explore=False)
+    n = int(mask[0].sum())
+    assert (kept[:, :n].sort(-1).values == torch.arange(n)).all()  # one target each
+
+    def score(order, assignment):  # the summed log-probability of `assignment` decoded in `order` [B]
+        o = order.expand(B, M)
+        take = lambda x: x.gather(1, o.view(B, M, *[1] * (x.dim() - 2)).expand_as(x))  # noqa: E731
+        return sm.global_net.log_prob(take(obs), take(mask), lm, lm_mask, assignment.gather(1, o)).sum(-1)
+
+    orders = [(torch.arange(M) + k) % M for k in range(M)]
+    greedy_in = []  # each rotation's own greedy decode, back in the index order
+    for o in orders:
+        a, _ = sm.global_net.act(obs[:, o], mask[:, o], lm, lm_mask, greedy=True)
+        greedy_in.append(a.gather(1, o.argsort().expand(B, M)))
+    scores = torch.stack([score(o, a) for o, a in zip(orders, greedy_in)], 1)  # [B, M]
+    best = scores.argmax(1)
+    want = torch.stack(greedy_in, 1)[torch.arange(B), best]
+    assert torch.equal(kept[:, :n], want[:, :n])
+    assert (scores.amax(1) >= scores[:, 0] - 1e-5).all()
+    assert not torch.equal(kept, plain[0]), "every env kept the index order: the test needs orders that disagree"
+    sm.cfg.decode_orders = 1
+    assert torch.equal(sm.choose_targets(td, explore=False), plain[0])

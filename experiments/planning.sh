@@ -34,6 +34,15 @@ for s in $SEEDS; do
   full_only planning/n6_smaddpg_global2 $s scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
   full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
 done
+# each run's greedy assignment decoded in its 6 agent orders, the best-scored kept (algo.decode_orders), on both
+# evaluation seeds: the default and the two lighter fits (seeds 0-2), the longer recipe and the fit with the pair bias
+for s in $SEEDS; do
+  for r in n6_smaddpg n6_smaddpg_global2 n6_smaddpg_gu1; do
+    [ "$r" = n6_smaddpg ] || [ "${QUICK:-0}" = 0 ] || continue
+    evaluate planning/$r $s eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
+    evaluate planning/$r $s eval_orders.json decode_orders=6
+  done
+done
 full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
 full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
 # the credit and the exploration at the default fit, seed 0, not defaults: 4 and 16 rollouts a start state, a pick's
@@ -45,6 +54,10 @@ done
 for o in pair:global_pair pool:pool_picks; do  # the two new options on top of the lighter fit
   full_only planning/n6_smaddpg_global2_${o%%:*} 0 scenario=planning algo=smaddpg algo.global_updates=2 \
     algo.global_lr=5e-4 algo.${o#*:}=true
+done
+[ "${QUICK:-0}" = 1 ] || for r in n6_smaddpg_long_global n6_smaddpg_global2_pair; do  # decoded in the 6 orders too
+  evaluate planning/$r 0 eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
+  evaluate planning/$r 0 eval_orders.json decode_orders=6
 done
 # MADDPG on MPE's reward with Lowe et al.'s pre-tanh action penalty (its actor saturates without), and at 30000 episodes
 full_only planning_spread/n6_maddpg_reg 0 scenario=planning_spread algo=maddpg algo.action_reg=0.001

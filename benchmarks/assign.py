@@ -3,7 +3,7 @@
     python benchmarks/assign.py [--run experiments/policies/table3/n6_smaddpg_vs_ddpg/seed0] [--B 1 1024] [--reps 20]
 
 ``learned`` is the run's global network (greedy pointer decoding, batched on the device), ``orders`` the same
-decoded in every rotation of the agent order (``decode_orders`` = N, one batch of B * N); ``random``, ``nearest``
+decoded in every rotation of the agent order (``assign=orders``, one batch of B * N); ``random``, ``nearest``
 and ``hungarian`` are `evaluate assign=`'s rules (`smaddpg_trl.evaluate.set_assignment`): the nearest-free greedy
 rule loops over the UAVs, Hungarian runs scipy's solver once per env on the host. Prints one line per (method, B):
 the median and quartiles over ``--reps`` decisions, each on a fresh reset.
@@ -36,10 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     for B in a.B:
         for m in a.methods:
             policy = Policy.load(Path(a.run), B, seed=0)[0]
+            set_assignment(policy, m, seed=0)
             side = policy.algos["algo"]
-            if m == "orders":
-                side.cfg.decode_orders = side.M
-            set_assignment(policy, "learned" if m == "orders" else m, seed=0)
             times = []
             with torch.no_grad():
                 for _ in range(a.reps + 2):

@@ -30,11 +30,11 @@ for s in $SEEDS; do
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
 done
 # planning's lighter eq.-10 fit (planning.sh's n6_smaddpg_global2) in deception, not a default; then each run's
-# greedy assignment decoded in its 6 agent orders, the best-scored kept (algo.decode_orders)
+# greedy assignment decoded in its 6 agent orders, the best-scored kept (assign=orders)
 for s in $SEEDS; do
   full_only ablations/deception_n6_global2 $s scenario=deception scenario.n_agents=6 algo=smaddpg \
     adversary_algo=ddpg algo.global_updates=2 algo.global_lr=5e-4
-  [ "${QUICK:-0}" = 1 ] || evaluate ablations/deception_n6_global2 $s eval_orders_heldout.json decode_orders=6 \
+  [ "${QUICK:-0}" = 1 ] || evaluate ablations/deception_n6_global2 $s eval_orders_heldout.json assign=orders \
     seed=$EVAL_SEED
 done
 $PY experiments/saturation.py "$POLICIES"/ablations/*/seed* > "$RESULTS/ablations/saturation.md"

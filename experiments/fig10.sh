@@ -17,8 +17,8 @@ for s in $SEEDS; do
     evaluate fig10/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
   done
   train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
-  for r in n6_smaddpg n6_smaddpg_no_context; do  # the greedy assignment decoded in the 6 agent orders (decode_orders)
-    evaluate fig10/$r $s eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
+  for r in n6_smaddpg n6_smaddpg_no_context; do  # the greedy assignment decoded in the 6 agent orders (assign=orders)
+    evaluate fig10/$r $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
   done
   for a in maddpg ddpg; do
     train fig10/n6_$a $s scenario=communication algo=$a
@@ -46,7 +46,7 @@ done
 full_only fig10/n6_smaddpg_no_context_global2 0 scenario=communication algo=smaddpg algo.global_context=false \
   algo.global_updates=2 algo.global_lr=5e-4
 [ "${QUICK:-0}" = 1 ] || for r in n6_smaddpg_global2 n6_smaddpg_no_context_global2; do
-  evaluate fig10/$r 0 eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
+  evaluate fig10/$r 0 eval_orders_heldout.json assign=orders seed=$EVAL_SEED
 done
 # the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
 scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED

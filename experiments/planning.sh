@@ -34,31 +34,26 @@ for s in $SEEDS; do
   full_only planning/n6_smaddpg_global2 $s scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
   full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
 done
-# each run's greedy assignment decoded in its 6 agent orders, the best-scored kept (algo.decode_orders), on both
+# each run's greedy assignment decoded in its 6 agent orders, the best-scored kept (assign=orders), on both
 # evaluation seeds: the default and the two lighter fits (seeds 0-2), the longer recipe and the fit with the pair bias
 for s in $SEEDS; do
   for r in n6_smaddpg n6_smaddpg_global2 n6_smaddpg_gu1; do
     [ "$r" = n6_smaddpg ] || [ "${QUICK:-0}" = 0 ] || continue
-    evaluate planning/$r $s eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
-    evaluate planning/$r $s eval_orders.json decode_orders=6
+    evaluate planning/$r $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
+    evaluate planning/$r $s eval_orders.json assign=orders
   done
 done
 full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
 full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
-# the credit and the exploration at the default fit, seed 0, not defaults: 4 and 16 rollouts a start state, a pick's
-# return pooled over its start group's same picks, a learned distance bias in the pointer, uniform picks at 0.3
-for o in sg4:start_group=4 sg16:start_group=16 pool:pool_picks=true pair:global_pair=true eps0.3:assign_epsilon=0.3
-do
+# the credit and the exploration at the default fit, seed 0, not defaults: 4 and 16 rollouts a start state, uniform
+# training picks at 0.3
+for o in sg4:start_group=4 sg16:start_group=16 eps0.3:assign_epsilon=0.3; do
   full_only planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:}
 done
-for o in pair:global_pair pool:pool_picks; do  # the two new options on top of the lighter fit
-  full_only planning/n6_smaddpg_global2_${o%%:*} 0 scenario=planning algo=smaddpg algo.global_updates=2 \
-    algo.global_lr=5e-4 algo.${o#*:}=true
-done
-[ "${QUICK:-0}" = 1 ] || for r in n6_smaddpg_long_global n6_smaddpg_global2_pair; do  # decoded in the 6 orders too
-  evaluate planning/$r 0 eval_orders_heldout.json decode_orders=6 seed=$EVAL_SEED
-  evaluate planning/$r 0 eval_orders.json decode_orders=6
-done
+if [ "${QUICK:-0}" = 0 ]; then  # the longer recipe decoded in the 6 orders too
+  evaluate planning/n6_smaddpg_long_global 0 eval_orders_heldout.json assign=orders seed=$EVAL_SEED
+  evaluate planning/n6_smaddpg_long_global 0 eval_orders.json assign=orders
+fi
 # MADDPG on MPE's reward with Lowe et al.'s pre-tanh action penalty (its actor saturates without), and at 30000 episodes
 full_only planning_spread/n6_maddpg_reg 0 scenario=planning_spread algo=maddpg algo.action_reg=0.001
 full_only planning_spread/n6_maddpg_30k 0 scenario=planning_spread algo=maddpg trainer.episodes=30000

@@ -23,12 +23,6 @@ def hungarian(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
     return torch.from_numpy(picks).to(uav.device), torch.from_numpy(total)
 
 
-def optimal_distance(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor,
-                     lm_mask: torch.Tensor) -> torch.Tensor:
-    """The Hungarian optimum of the total distance per env [B] (each active UAV to a distinct active target)."""
-    return hungarian(uav, uav_mask, lm, lm_mask)[1]
-
-
 def greedy_nearest(uav: torch.Tensor, uav_mask: torch.Tensor, lm: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
     """Reference: each UAV in index order takes its nearest target not yet taken (while any is free) [B, M]."""
     B, M = uav_mask.shape
@@ -61,7 +55,7 @@ def target_distance(uav: torch.Tensor, lm: torch.Tensor, targets: torch.Tensor) 
 
 def ratio(uav, uav_mask, lm, lm_mask, targets, optimum: torch.Tensor | None = None) -> torch.Tensor:
     """Σ over active UAVs of |uav_i − lm[targets_i]| over the Hungarian optimum, per env [B] (1 = optimal)."""
-    opt = optimal_distance(uav, uav_mask, lm, lm_mask) if optimum is None else optimum
+    opt = hungarian(uav, uav_mask, lm, lm_mask)[1] if optimum is None else optimum
     total = (target_distance(uav, lm, targets) * uav_mask.double()).sum(-1)
     return total.cpu() / opt.clamp_min(1e-9)
 

@@ -7,9 +7,8 @@ targets, the assignment's total distance over the Hungarian optimum (``assign_ra
 where the task defines the right pick, its rate (``assign_acc``, ``adv_assign_acc``). ``adversary=<run_dir>``:
 cross-play against another run's adversary. These need ``out=<name>.json``: ``safety_filter=rvo`` (the cooperators'
 commands through `SafetyFilter`; cost: ``filter_ms_per_step``), ``world=n_obstacles=8,moving_targets=true`` (a harder
-world), ``assign=random|nearest|hungarian|oracle`` (`ASSIGN`: the trained controllers fly to another assignment) and
-``actor=latest`` (each DDPG/MADDPG learner's latest actor, not the ``algo.policy_ema`` average the run acts with),
-``decode_orders=K`` (each SMADDPG global network's greedy pick over K agent orders, ``algo.decode_orders``).
+world), ``assign=orders|random|nearest|hungarian|oracle`` (`ASSIGN`: who picks the targets the controllers fly) and
+``actor=latest`` (each DDPG/MADDPG learner's latest actor, not the ``algo.policy_ema`` average the run acts with).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
 out=<path>.json``: the classical `ScriptedPolicy` in the same loop and metrics, with its decision time ``ms_per_step``.
@@ -30,11 +29,11 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "seed": (int, 12345), "num_envs": (int, 250), "checkpoint": (str, "last"), "device": (str, "cpu"),
         "out": (str, "eval.json"), "policy": (str, "trained"), "scenario": (str, ""), "avoid": (str, "rvo"),
         "world": (str, ""), "safety_filter": (str, "none"), "assign": (str, "learned"), "actor": (str, "average"),
-        "decode_orders": (int, 0),
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
 
 
 ASSIGN = {"learned": "the run's global network (greedy)",
+          "orders": "the run's global network decoded in every rotation of the agent order, the best-scored kept",
           "random": "a uniformly random assignment (one-to-one where the task's targets are)",
           "nearest": "each UAV in index order takes its nearest free target (its nearest target where they may repeat)",
           "hungarian": "the assignment of least total distance (one-to-one targets)",
@@ -60,6 +59,14 @@ def set_assignment(policy, method: str, seed: int) -> None:
     gen = torch.Generator().manual_seed(seed + 1)  # apart from `measure`'s random_ratio draws
 
     def choose(td, explore: bool) -> torch.Tensor:
+        if method == "orders":  # each rotation of the agent order: the same (permutation-equivariant) network deciding
+            obs, mask, lm, lm_mask = side._inputs(td)  # in another order, as POMO's multiple greedy rollouts (Kwon et
+            B, M = mask.shape  # al.); the one kept is the one the network itself scores highest, not the task's cost
+            o = ((torch.arange(M) + torch.arange(M).view(-1, 1)) % M).to(mask.device)  # [M orders, M slots]
+            a, lp = side.global_net.act(obs[:, o].flatten(0, 1), mask[:, o].flatten(0, 1), lm.repeat_interleave(M, 0),
+                                        lm_mask.repeat_interleave(M, 0), greedy=True)
+            best = lp.sum(-1).view(B, M).argmax(-1)
+            return a.view(B, M, M)[torch.arange(B, device=a.device), best].gather(1, o[best].argsort(-1))
         uav, mask, lm, lm_mask = asg.decision_layout(td, g)
         if method == "oracle":
             return sc.true_targets(td, g)
@@ -104,23 +111,15 @@ def use_latest_actor(policy) -> None:
 
 def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: str = "", seed: int = 12345,
              num_envs: int = 250, checkpoint: str = "last", device: str = "cpu", safety_filter: str = "none",
-             world: dict | None = None, rvo: dict | None = None, assign: str = "learned",
-             actor: str = "average", decode_orders: int = 0) -> dict:
+             world: dict | None = None, rvo: dict | None = None, assign: str = "learned", actor: str = "average"):
     """The module's evaluation of ``run_dir``: ``safety_filter="rvo"`` through `SafetyFilter` (``rvo``: its ``margin``,
-    ``horizon``), ``world`` overrides, ``assign`` (`ASSIGN`), ``actor="latest"`` (`use_latest_actor`),
-    ``decode_orders`` (> 0: every SMADDPG side's ``algo.decode_orders``, else the run's own)."""
+    ``horizon``), ``world`` overrides, ``assign`` (`ASSIGN`), ``actor="latest"`` (`use_latest_actor`)."""
     from .policy import Policy
     from .scripted import SafetyFilter
 
     B = max(1, min(num_envs, episodes))
     ev, n, adv_from = Policy.load(run_dir, B, seed, n_agents, adversary, checkpoint, device, world)
     set_assignment(ev, assign, seed)
-    if decode_orders:
-        sides = [side for side in ev.algos.values() if hasattr(side.cfg, "decode_orders")]
-        require(bool(sides), f"decode_orders= needs a run with a global network (smaddpg), this one is "
-                f"{ev.cfg.algo.name}")
-        for side in sides:
-            side.cfg.decode_orders = decode_orders
     if actor == "latest":
         use_latest_actor(ev)
     if safety_filter == "rvo":
@@ -129,7 +128,7 @@ def evaluate(run_dir: Path, episodes: int = 1000, n_agents: int = 0, adversary: 
     out = {"run_dir": str(run_dir), "scenario": cfg.scenario.name, "algo": cfg.algo.name, "n_agents": n,
            "episodes": math.ceil(episodes / B) * B, "seed": seed}
     for key, value, default in (("world", dict(world or {}), {}), ("assign", assign, "learned"),
-                                ("actor", actor, "average"), ("decode_orders", decode_orders, 0)):
+                                ("actor", actor, "average")):
         if value != default:
             out[key] = value
     if "adversary_algo" in ev.algos:
@@ -164,8 +163,7 @@ class ScriptedRunner:
 
 
 def evaluate_scripted(scenario: str, episodes: int = 1000, n_agents: int = 6, avoid: str = "rvo", seed: int = 12345,
-                      num_envs: int = 250, device: str = "cpu", world: dict | None = None,
-                      rvo: dict | None = None) -> dict:
+                      num_envs: int = 250, device: str = "cpu", world: dict | None = None, rvo: dict | None = None):
     """``policy=scripted`` (the module's): `ScriptedPolicy` flying ``avoid`` in the scenario's world + ``world``."""
     from .envs import make_env
     from .policy import seed_everything
@@ -190,7 +188,7 @@ def assignment_columns(ev, r: dict, gen) -> dict:
     out, sc, first = {}, ev.env.scenario, r["decisions"].get("algo")
     if sc.unique_targets:
         layout = asg.decision_layout(first if first is not None else r["start"], sc.lead)
-        opt = asg.optimal_distance(*layout)
+        opt = asg.hungarian(*layout)[1]
         if first is not None and (sc.lead, "target") in first.keys(True):
             targets = first.get((sc.lead, "target"))
             out["assign_ratio"] = asg.ratio(*layout, targets, optimum=opt)
@@ -241,20 +239,17 @@ def main_trained(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:
             "rvo_margin= / rvo_horizon= tune the RVO filter: they need safety_filter=rvo")
     require(a["assign"] in ASSIGN, f"assign must be one of {', '.join(ASSIGN)}, got {a['assign']!r}")
     require(a["actor"] in ("average", "latest"), f"actor must be 'average' or 'latest', got {a['actor']!r}")
-    require(a["decode_orders"] >= 0, f"decode_orders must be >= 1 (0: the run's own), got {a['decode_orders']}")
     # an evaluation other than the run's own goes to its own file: eval.json keeps the run's result
     for on, option, kept in ((a["safety_filter"] != "none", "safety_filter=rvo",
                               "the policy alone's result stays there; the filtered one is reported apart"),
                              (bool(world), "world=", "the run's own world's result stays there"),
                              (a["assign"] != "learned", "assign=", "the learned assignment's result stays there"),
-                             (a["actor"] != "average", "actor=latest", "the run's own acting result stays there"),
-                             (a["decode_orders"] > 0, "decode_orders=", "the run's own decoding's result stays there")):
+                             (a["actor"] != "average", "actor=latest", "the run's own acting result stays there")):
         require(not on or a["out"] != "eval.json", f"{option} needs out=<name>.json other than eval.json ({kept})")
     require(not (run_dir / a["out"]).exists(), f"out {a['out']!r} exists already in run_dir: choose another name, "
             f"e.g. out=eval_{a['seed']}.json (nothing is overwritten)")
     return evaluate(run_dir, a["episodes"], a["n_agents"], a["adversary"], a["seed"], a["num_envs"], a["checkpoint"],
-                    a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"], a["decode_orders"]), \
-        run_dir / a["out"]
+                    a["device"], a["safety_filter"], world, rvo, a["assign"], a["actor"]), run_dir / a["out"]
 
 
 def main_scripted(a: dict, rvo: dict, world: dict) -> tuple[dict, Path]:

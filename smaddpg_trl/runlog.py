@@ -20,8 +20,6 @@ class RunLog:
         self.writer.truncate_after(done)  # a resumed run drops the rows past its checkpoint
         self.bar = tqdm(total=episodes, initial=min(done, episodes), unit="ep", dynamic_ncols=True, desc=desc,
                         disable=None if progress else True)  # None: no bar when stderr is not a terminal (logs)
-        # output redirected to a log (nohup, a batch job): a plain line at every tenth of the budget instead
-        self.plain, self._tenth = progress and self.bar.disable, 10 * min(done, episodes) // max(episodes, 1) + 1
 
     def record(self, r: dict, **counters) -> dict:
         """A round's result (`loop.run_round`) as a metrics.csv row, written (and sent to W&B)."""
@@ -38,11 +36,6 @@ class RunLog:
         self.bar.update(min(episodes, self.episodes - self.bar.n))
         self.bar.set_postfix({"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}",
                               **{k.name: f"{row[k.name]:.2f}" for k in self.rates}}, refresh=False)
-        if self.plain and 10 * row["episode"] >= self._tenth * self.episodes:
-            self._tenth = 10 * row["episode"] // self.episodes + 1
-            rates = "".join(f" {k.name}={row[k.name]:.2f}" for k in self.rates)
-            print(f"episode {row['episode']}/{self.episodes} ({100 * row['episode'] // self.episodes}%): "
-                  f"N={row['n_agents']:.0f} success={row['success']:.2f}{rates} {row['wall_s']:.0f} s", flush=True)
 
     def curves(self, title: str, phases, step: int) -> Path | None:
         """``curves.png`` from metrics.csv (also to W&B)."""

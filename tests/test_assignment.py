@@ -19,7 +19,7 @@ def test_optimum_is_the_brute_force_minimum_with_inactive_slots():
     uav, lm = _layout()
     um = torch.tensor([[True] * 4, [True, True, True, False], [True] * 4, [True, False, False, False], [True] * 4])
     lmm = um.clone()
-    opt = asg.optimal_distance(uav, um, lm, lmm)
+    opt = asg.hungarian(uav, um, lm, lmm)[1]
     for b in range(5):
         n = int(um[b].sum())
         d = torch.cdist(uav[b, :n].double(), lm[b, :n].double())
@@ -30,7 +30,7 @@ def test_optimum_is_the_brute_force_minimum_with_inactive_slots():
 def test_ratio_is_one_for_the_optimum_and_worse_for_others():
     uav, lm = _layout(B=50, M=5, L=5, seed=1)
     m = torch.ones(50, 5, dtype=torch.bool)
-    opt = asg.optimal_distance(uav, m, lm, m)
+    opt = asg.hungarian(uav, m, lm, m)[1]
     # the optimal permutation by brute force scores exactly 1
     best = torch.stack([torch.tensor(min(itertools.permutations(range(5)), key=lambda p: sum(
         torch.dist(uav[b, i], lm[b, p[i]]).item() for i in range(5)))) for b in range(50)])

@@ -16,6 +16,3 @@ global_batch: 256
 assign_epsilon: 0.2    # uniform exploration of each pick while training (the pointer collapses after MLE)
 rank: relative        # each return against its start group's mean; raw = Alg. 1
 start_group: 8
-pool_picks: false     # slot credit: a pick's return averaged over its start group's rollouts with the same pick
-global_pair: false     # a learned distance bias in the pointer's scores
-decode_orders: 1       # greedy acting: the network's best-scored decode over this many agent orders (1: index order)

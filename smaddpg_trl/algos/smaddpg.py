@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from ..buffers.elite import EliteEpisodeBuffer, pool_by_pick, rank_values, slot_weights
+from ..buffers.elite import EliteEpisodeBuffer, rank_values, slot_weights
 from ..cli import Choice
 from ..modules import CentralSync, PointerSeq2Seq
 from .base import AlgoConfig, Algorithm, RoundInfo, load_actor, pad_slots, register
@@ -33,9 +33,6 @@ class SMADDPGConfig(AlgoConfig):
     """The global network also reads the scenario's context group (the speaker's goals, as the paper's O^seq allows)."""
     global_lr: float = 1e-3
     global_hidden: int = 64
-    global_pair: bool = False
-    """The pointer's scores also get a learned multiple of minus each UAV–landmark distance (`PointerSeq2Seq`'s
-    ``pair_bias``), the cost an assignment pays."""
     elite_capacity: int = 512
     """K: elite episodes kept per scale."""
     global_updates: int = 8
@@ -50,15 +47,9 @@ class SMADDPGConfig(AlgoConfig):
     credit: Credit = Credit.slot
     """``slot`` (with ``rank=relative``): each slot's return against the same slot's in its start group (the paper's
     R^seq) weights that slot's pick in eq. 10; ``episode``: one number per episode, every pick imitated alike."""
-    pool_picks: bool = False
-    """With ``credit=slot``: each slot's return is first averaged over its start group's rollouts that gave the slot
-    the same target (`pool_by_pick`), so eq. 10 imitates a pick for its value, not for its flight's noise."""
     memory: Memory = Memory.recent
     """``recent``: the latest ``elite_capacity`` credited episodes per scale; ``best``: the all-time top by rank
     (Alg. 1); ``round`` (ablation): no memory, the latest round's credited episodes alone."""
-    decode_orders: int = 1
-    """Greedy acting decodes the agents in this many orders (rotations of the index order, at most N) and keeps the
-    assignment the network itself scores highest (its summed log-probability); 1: the index order (the paper's)."""
     assign_step: int | None = None
     """Step at which this side's global network assigns (null: `Group.assign_step`, else ``scenario.assign_step``)."""
 
@@ -105,8 +96,6 @@ class SMADDPG(Algorithm):
         specs = {g.name: g for g in env.groups}
         self.target_group = tg = next(g for g in groups if specs[g].personality)
         super().__init__(cfg, env, groups, device, total_steps, imitation)
-        if not (isinstance(cfg.decode_orders, int) and cfg.decode_orders >= 1):
-            raise ValueError(f"algo.decode_orders must be an integer >= 1, got {cfg.decode_orders!r}")
         if not 0.0 <= cfg.assign_epsilon <= 1.0:
             raise ValueError(f"algo.assign_epsilon must be in [0, 1], got {cfg.assign_epsilon!r}")
         for key, choice in (("rank", Rank), ("credit", Credit), ("memory", Memory)):
@@ -136,7 +125,7 @@ class SMADDPG(Algorithm):
         self._prefix = "global/" if tg == "agents" else f"global_{tg}/"  # columns global/..., global_<group>/...
         obs, _, lm, _ = self._inputs(self._fake)  # the global network's input sizes
         self.global_net = PointerSeq2Seq(obs.shape[-1], lm.shape[-1], hidden=cfg.global_hidden,
-                                         unique=env.scenario.unique_targets, pair_bias=cfg.global_pair).to(device)
+                                         unique=env.scenario.unique_targets).to(device)
         self.opt_global = torch.optim.Adam(self.global_net.parameters(), lr=cfg.global_lr)
         self.elite = EliteEpisodeBuffer(cfg.elite_capacity, rank_key="rank", device=device, mode=cfg.memory)
         self.local.active = torch.zeros(self.M, dtype=torch.bool, device=device)  # slots any env of the round uses
@@ -173,31 +162,10 @@ class SMADDPG(Algorithm):
             lm = torch.cat([lm, other_uav_features(td, self.others, self._scale, self._lm_norm[2])], -1)
         return obs, td.get((tg, "mask")), lm, td.get(("landmarks", "mask"))
 
-    def _pair(self, td: TensorDictBase) -> torch.Tensor | None:
-        """Minus every UAV–landmark distance / distance_scale [B, M, L] (``global_pair``), else None."""
-        if not self.cfg.global_pair:
-            return None
-        return -torch.cdist(td.get((self.target_group, "position")), td.get(("landmarks", "position"))) / self._scale
-
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        obs, mask, lm, lm_mask = self._inputs(td)
-        pair, (B, M) = self._pair(td), mask.shape
-        K = min(self.cfg.decode_orders, M)
-        if explore or K == 1:
-            return self.global_net.act(obs, mask, lm, lm_mask, greedy=not explore, pair=pair,
-                                       epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
-        # the encoder is permutation-equivariant, so a rotated agent order is the same network decoding in another
-        # order: all K at once in one batch of B * K (as POMO's multiple greedy rollouts, Kwon et al., but chosen by
-        # the network's own score, not by the task's cost)
-        orders = (torch.arange(M, device=mask.device) + torch.arange(K, device=mask.device).view(K, 1)) % M
-        rep = lambda x: x[:, orders].reshape(B * K, M, *x.shape[2:])  # noqa: E731
-        acts, logp = self.global_net.act(rep(obs), rep(mask), lm.repeat_interleave(K, 0),
-                                         lm_mask.repeat_interleave(K, 0), greedy=True,
-                                         pair=None if pair is None else rep(pair))
-        best = logp.sum(-1).view(B, K).argmax(-1)  # [B]
-        picked = acts.view(B, K, M)[torch.arange(B, device=mask.device), best]  # in that order's slots
-        return picked.gather(1, orders[best].argsort(-1))  # back to the index order
+        return self.global_net.act(*self._inputs(td), greedy=not explore,
+                                   epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 27–28: the round's episodes enter the elite memory M, then eq. 10 on M."""
@@ -211,8 +179,6 @@ class SMADDPG(Algorithm):
                               batch_size=[obs.shape[0]])
         if truth is not None:
             episodes["truth"] = truth
-        if self.cfg.global_pair:
-            episodes["pair"] = self._pair(info.decision)
         keep = weight.sum(-1) > 0  # an episode none of whose picks beat its group teaches nothing
         if self.slot_credit and self.cfg.memory != "best":
             episodes = episodes[keep]
@@ -223,7 +189,7 @@ class SMADDPG(Algorithm):
             for _ in range(self.cfg.global_updates):
                 b = self.elite.sample(self.cfg.global_batch, scale)
                 nll = self.global_net.nll(b["observation"], b["mask"], b["landmarks"], b["landmarks_mask"],
-                                          b["target"], weight=b.get("weight", None), pair=b.get("pair", None))
+                                          b["target"], weight=b.get("weight", None))
                 self.opt_global.zero_grad(set_to_none=True)
                 nll.backward()
                 self.opt_global.step()
@@ -267,8 +233,6 @@ class SMADDPG(Algorithm):
         group = torch.arange(len(info.returns), device=info.returns.device) // self.start_group  # start states
         if self.slot_credit:
             signal = info.slot_flight if self.shared else info.slot_task
-            if self.cfg.pool_picks:
-                signal = pool_by_pick(signal.float(), info.targets, group)
             weight = slot_weights(signal, mask, group, causal=self.scenario.unique_targets)
             return weight.sum(-1), weight
         rank = rank_values(info.returns.float(), self.cfg.rank, group if self.cfg.rank == "relative" else None)

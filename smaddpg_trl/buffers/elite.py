@@ -38,16 +38,6 @@ def slot_weights(values: torch.Tensor, mask: torch.Tensor, group: torch.Tensor, 
     return (adv / scale.clamp_min(1e-8)).clamp_min(0.0)
 
 
-def pool_by_pick(values: torch.Tensor, picks: torch.Tensor, group: torch.Tensor) -> torch.Tensor:
-    """Each slot's return [E, n] replaced by its mean over the episodes of the same start state (``group`` [E]) whose
-    same slot got the same target (``picks`` [E, n]): the value of that pick with the flight noise averaged out.
-    Without it, rollouts that flew one assignment get noise-signed credit and eq. 10 imitates the noise, sharpening
-    the pointer on whatever it already picks."""
-    same = (group.unsqueeze(0) == group.unsqueeze(1)).unsqueeze(-1) & (picks.unsqueeze(0) == picks.unsqueeze(1))
-    same = same.to(values.dtype)  # [E, E, n]: episode e' shares e's start state and slot i's target
-    return (same * values.unsqueeze(0)).sum(1) / same.sum(1)
-
-
 class EliteEpisodeBuffer:
     """``capacity`` episodes per scale: the top ones by ``rank_key`` (``mode="best"``, Alg. 1), the latest offered
     (``"recent"``: labels the policy has since improved on age out) or the last ``extend``'s alone (``"round"``: no

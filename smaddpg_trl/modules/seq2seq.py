@@ -5,10 +5,7 @@ observations (and the landmarks) to one landmark per agent.
   embedding per landmark, cross-attending to the encoded agents;
 * pointer decoder: agents choose in index order, agent i's query its code plus the mean embedding of the landmarks
   already chosen, scored ``C · tanh(q·k/√H)`` (Bello et al.). With ``unique`` a taken landmark is masked while an
-  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop.
-* ``pair_bias``: a learned multiple of a pairwise input (SMADDPG's: minus each agent–landmark distance) is added
-  to every score inside the tanh, as attention models for assignment add their cost matrix (MatNet, Kwon et al.):
-  a pointer otherwise has to rebuild a distance from two embeddings' dot product. It starts at 0 (no bias)."""
+  untaken one remains. `log_prob` scores all positions at once from prefix sums; sampling runs the N-step loop."""
 
 from __future__ import annotations
 
@@ -24,10 +21,8 @@ NEG = -1e9
 
 class PointerSeq2Seq(nn.Module):
     def __init__(self, obs_dim: int, landmark_dim: int, hidden: int = 64, heads: int = 4, layers: int = 2,
-                 clip: float = 10.0, unique: bool = True, pair_bias: bool = False):
+                 clip: float = 10.0, unique: bool = True):
         super().__init__()
-        if pair_bias:
-            self.pair_w = nn.Parameter(torch.zeros(()))
         self.hidden, self.clip, self.unique = hidden, clip, unique
         self.agent_embed = relu_mlp(obs_dim, hidden, hidden, 1)
         layer = nn.TransformerEncoderLayer(hidden, heads, 2 * hidden, dropout=0.0, batch_first=True)
@@ -45,11 +40,9 @@ class PointerSeq2Seq(nn.Module):
         e = e + self.cross(e, h, h, key_padding_mask=~mask, need_weights=False)[0]
         return h, self.k(e), e
 
-    def _logits(self, h, keys, ctx, allowed, pair=None):
-        s = (self.q(h + self.ctx(ctx)) @ keys.transpose(-1, -2)) / math.sqrt(self.hidden)
-        if pair is not None and hasattr(self, "pair_w"):
-            s = s + self.pair_w * pair
-        return (self.clip * torch.tanh(s)).masked_fill(~allowed, NEG)
+    def _logits(self, h, keys, ctx, allowed):
+        s = self.clip * torch.tanh((self.q(h + self.ctx(ctx)) @ keys.transpose(-1, -2)) / math.sqrt(self.hidden))
+        return s.masked_fill(~allowed, NEG)
 
     def allowed_given(self, prev: torch.Tensor, lm_mask: torch.Tensor) -> torch.Tensor:
         """Landmarks agent i may pick, ``prev`` [B, N, L] marking those taken by active agents before i."""
@@ -59,25 +52,25 @@ class PointerSeq2Seq(nn.Module):
         free_left = (lm_mask.unsqueeze(1) & ~taken).any(-1, keepdim=True)
         return lm_mask.unsqueeze(1) & (~taken | ~free_left)
 
-    def log_prob(self, obs, mask, lm, lm_mask, actions, pair=None):
-        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents); ``pair`` [B, N, L]."""
+    def log_prob(self, obs, mask, lm, lm_mask, actions):
+        """Log-probability of each agent's given landmark [B, N] (0 for inactive agents)."""
         h, keys, e = self.encode(obs, mask, lm, lm_mask)
         onehot = torch.nn.functional.one_hot(actions, lm.shape[1]).float() * mask.unsqueeze(-1)
         prev = torch.cumsum(onehot, 1) - onehot  # chosen strictly before i
         ctx = (prev @ e) / prev.sum(-1, keepdim=True).clamp_min(1.0)
-        logp = torch.log_softmax(self._logits(h, keys, ctx, self.allowed_given(prev, lm_mask), pair), -1)
+        logp = torch.log_softmax(self._logits(h, keys, ctx, self.allowed_given(prev, lm_mask)), -1)
         return logp.gather(-1, actions.unsqueeze(-1)).squeeze(-1) * mask
 
-    def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None, pair=None) -> torch.Tensor:
+    def nll(self, obs, mask, lm, lm_mask, actions, weight: torch.Tensor | None = None) -> torch.Tensor:
         """Eq. 10 as a loss: −(1/N) Σ_n log p(a_n | a_<n, o), averaged over active agents; with ``weight``
         [B, N] (per-agent credit, SMADDPG's elite memory) the weighted mean −Σ w_n log p / Σ w_n."""
-        lp = self.log_prob(obs, mask, lm, lm_mask, actions, pair)
+        lp = self.log_prob(obs, mask, lm, lm_mask, actions)
         w = mask.to(lp.dtype) if weight is None else weight * mask
         return -((lp * w).sum() / w.sum().clamp_min(1e-8))
 
     @torch.no_grad()
     def act(self, obs, mask, lm, lm_mask, greedy: bool = False, generator: torch.Generator | None = None,
-            epsilon: float = 0.0, pair=None):
+            epsilon: float = 0.0):
         """A landmark for every agent: (actions [B, N] int64, log-probs [B, N]). Sampling draws from
         (1 − ε)·p + ε·uniform over the allowed landmarks: once p fits the elite memory it is nearly deterministic."""
         (B, N), L = mask.shape, lm.shape[1]
@@ -88,8 +81,7 @@ class PointerSeq2Seq(nn.Module):
         for i in range(N):  # autoregressive over the agent sequence; N is small, once per assignment
             ctx = (prev.unsqueeze(1) @ e) / prev.sum(-1).clamp_min(1.0).view(B, 1, 1)
             allowed = self.allowed_given(prev.unsqueeze(1), lm_mask)
-            logits = self._logits(h[:, i : i + 1], keys, ctx, allowed,
-                                  None if pair is None else pair[:, i : i + 1]).squeeze(1)
+            logits = self._logits(h[:, i : i + 1], keys, ctx, allowed).squeeze(1)
             logp = torch.log_softmax(logits, -1)
             if not greedy and epsilon > 0:
                 ok = allowed.squeeze(1).float()

@@ -67,26 +67,6 @@ def test_per_slot_weights_on_a_hand_made_group():
     torch.testing.assert_close(w2[:3], w2[3:])
 
 
-def test_pooling_by_pick_averages_a_slots_return_over_its_groups_same_picks():
-    from smaddpg_trl.buffers.elite import pool_by_pick, slot_weights
-
-    # start state 0: rollouts 0-2; slot 0 picks 5, 5, 7 (returns 3, 1, 2), slot 1 picks 4, 4, 4 (returns 0, 2, 7)
-    # start state 1: rollout 3 picks slot 0's 5 too, but is never pooled with state 0
-    v = torch.tensor([[3.0, 0.0], [1.0, 2.0], [2.0, 7.0], [50.0, 60.0]])
-    picks = torch.tensor([[5, 4], [5, 4], [7, 4], [5, 4]])
-    group = torch.tensor([0, 0, 0, 1])
-    pooled = pool_by_pick(v, picks, group)
-    torch.testing.assert_close(pooled, torch.tensor([[2.0, 3.0], [2.0, 3.0], [2.0, 3.0], [50.0, 60.0]]))
-    # one flown pick per slot: every credit is 0, so no rollout is imitated for its flight noise alone
-    mask = torch.ones(4, 2, dtype=torch.bool)
-    assert slot_weights(pooled, mask, group).abs().sum() == 0
-    # a pick that beats its group's other pick gets the credit of its mean: slot 0 picks 5, 5, 7 with returns
-    # 4, 2, 0 -> pick 5's value 3 against the group's mean 2
-    one = torch.zeros(3, dtype=torch.long)
-    pooled = pool_by_pick(torch.tensor([[4.0], [2.0], [0.0]]), torch.tensor([[5], [5], [7]]), one)
-    torch.testing.assert_close(pooled, torch.tensor([[3.0], [3.0], [0.0]]))
-
-
 def test_recent_memory_refreshes_and_keeps_its_cursor():
     buf = EliteEpisodeBuffer(capacity=3, mode="recent")
     buf.extend(episodes([9, 8, 7], [6, 6, 6]))

@@ -109,27 +109,3 @@ def test_epsilon_exploration_keeps_the_mask_and_mixes_in_uniform_picks():
     freq = torch.bincount(explored[:, 0], minlength=4).float() / 2000
     assert (freq - 0.25).abs().max() < 0.04
 
-
-def test_the_pair_bias_starts_at_zero_and_scores_every_pair():
-    g = torch.Generator().manual_seed(3)
-    torch.manual_seed(3)
-    plain, biased = PointerSeq2Seq(8, 5, hidden=16, heads=2, layers=1), PointerSeq2Seq(8, 5, hidden=16, heads=2,
-                                                                                        layers=1, pair_bias=True)
-    biased.load_state_dict(plain.state_dict(), strict=False)  # the same weights, w = 0
-    obs, mask, lm, lm_mask = batch(4, 5, 5, [5, 3, 4, 2], [5, 5, 4, 3], g)
-    pair = -torch.rand(4, 5, 5, generator=g)
-    acts, lp = plain.act(obs, mask, lm, lm_mask, generator=torch.Generator().manual_seed(0))
-    acts_b, lp_b = biased.act(obs, mask, lm, lm_mask, pair=pair, generator=torch.Generator().manual_seed(0))
-    assert torch.equal(acts, acts_b) and torch.equal(lp, lp_b)
-    # scores from the pair alone (q = 0): the first agent picks its highest-scored landmark, and the sampling path
-    # agrees with eq. 10's teacher-forced one
-    with torch.no_grad():
-        biased.pair_w.fill_(2.0)
-        biased.q.weight.zero_()
-        biased.q.bias.zero_()
-    greedy, lp_g = biased.act(obs, mask, lm, lm_mask, pair=pair, greedy=True)
-    best = pair[:, 0].masked_fill(~lm_mask, -1e9).argmax(-1)
-    assert torch.equal(greedy[:, 0], best)
-    sampled, lp_s = biased.act(obs, mask, lm, lm_mask, pair=pair, generator=g)
-    torch.testing.assert_close(biased.log_prob(obs, mask, lm, lm_mask, sampled, pair), lp_s, rtol=1e-5, atol=1e-5)
-    assert "pair_w" in dict(biased.named_parameters()) and "pair_w" not in dict(plain.named_parameters())

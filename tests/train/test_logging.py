@@ -57,21 +57,6 @@ def test_metrics_writer_keeps_columns_and_truncates_after_an_episode(tmp_path):
     assert plot_curves(tmp_path / "m.csv", tmp_path / "c.png", phases=[(0, 8, 6), (8, 16, 12)]).stat().st_size > 0
 
 
-def test_a_run_logged_to_a_file_prints_a_line_at_every_tenth_of_its_budget(tmp_path, capsys):
-    from smaddpg_trl.runlog import RunLog
-
-    log = RunLog(tmp_path, ["episode", "n_agents", "success", "wall_s"], episodes=100, done=20)  # resumed at 20
-    assert log.plain  # pytest's captured stderr is not a terminal: no bar
-    for e in range(28, 101, 8):
-        log.progress(8, {"episode": e, "n_agents": 6, "success": e / 100, "wall_s": e})
-    lines = capsys.readouterr().out.splitlines()
-    assert [ln.split(" (")[0] for ln in lines] == [f"episode {e}/100" for e in (36, 44, 52, 60, 76, 84, 92, 100)]
-    assert lines[-1] == "episode 100/100 (100%): N=6 success=1.00 100 s"
-    quiet = RunLog(tmp_path / "q", ["episode"], episodes=100, done=0, progress=False)
-    quiet.progress(100, {"episode": 100, "n_agents": 6, "success": 1.0, "wall_s": 1})
-    assert capsys.readouterr().out == ""
-
-
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_trains_on_cuda(tmp_path):
     tr = Trainer(cfg("device=cuda", "scenario=deception", "scenario.n_agents=3"), tmp_path)

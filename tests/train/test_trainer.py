@@ -305,11 +305,14 @@ def test_the_losses_backend_is_chosen_once_from_algo_backend(tmp_path):
 
 
 def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(tmp_path):
-    """``algo.decode_orders``: the greedy decode in each rotation of the agent order, mapped back to the index order;
-    the kept one is a permutation whose score (its summed log-probability in the order that made it) is the highest
-    of the rotations', so never below the index order's own greedy decode. One order is the plain greedy decode."""
-    c = cfg("scenario=planning", "algo=smaddpg", "scenario.n_agents=5", "algo.decode_orders=5")
-    tr = Trainer(c, tmp_path)
+    """``evaluate assign=orders``: the greedy decode in each rotation of the agent order, mapped back to the index
+    order; the kept one is a permutation whose score (its summed log-probability in the order that made it) is the
+    highest of the rotations', so never below the index order's own greedy decode."""
+    from types import SimpleNamespace
+
+    from smaddpg_trl.evaluate import set_assignment
+
+    tr = Trainer(cfg("scenario=planning", "algo=smaddpg", "scenario.n_agents=5"), tmp_path)
     sm = tr.main
     torch.manual_seed(0)
     with torch.no_grad():  # a sharper random network than the initial one: its orders disagree
@@ -318,7 +321,8 @@ def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(t
     td = tr.env.reset()
     obs, mask, lm, lm_mask = sm._inputs(td)
     B, M = mask.shape
-    plain = sm.global_net.act(obs, mask, lm, lm_mask, greedy=True)
+    plain = sm.choose_targets(td, explore=False)
+    set_assignment(SimpleNamespace(algos={"algo": sm}, env=tr.env), "orders", seed=0)
     kept = sm.choose_targets(td, explore=False)
     n = int(mask[0].sum())
     assert (kept[:, :n].sort(-1).values == torch.arange(n)).all()  # one target each
@@ -334,10 +338,7 @@ def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(t
         a, _ = sm.global_net.act(obs[:, o], mask[:, o], lm, lm_mask, greedy=True)
         greedy_in.append(a.gather(1, o.argsort().expand(B, M)))
     scores = torch.stack([score(o, a) for o, a in zip(orders, greedy_in)], 1)  # [B, M]
-    best = scores.argmax(1)
-    want = torch.stack(greedy_in, 1)[torch.arange(B), best]
-    assert torch.equal(kept[:, :n], want[:, :n])
+    want = torch.stack(greedy_in, 1)[torch.arange(B), scores.argmax(1)]
+    assert torch.equal(kept[:, :n], want[:, :n]) and torch.equal(greedy_in[0], plain)
     assert (scores.amax(1) >= scores[:, 0] - 1e-5).all()
-    assert not torch.equal(kept, plain[0]), "every env kept the index order: the test needs orders that disagree"
-    sm.cfg.decode_orders = 1
-    assert torch.equal(sm.choose_targets(td, explore=False), plain[0])
+    assert not torch.equal(kept, plain), "every env kept the index order: the test needs orders that disagree"

@@ -2,11 +2,13 @@ seed: 0
 device: cpu
 resume: auto
 scenario:
-  name: planning
+  name: communication
   n_agents: 6
   max_agents: null
-  assign_step: 0
-  world: {}
+  assign_step: 1
+  world:
+    speaker_per_listener: true
+    arrival_reward: false
 algo:
   name: smaddpg
   lr: 0.001
@@ -26,17 +28,15 @@ algo:
   action_reg: 0.0
   central_tau: null
   global_context: true
-  global_lr: 0.001
+  global_lr: 0.0005
   global_hidden: 64
-  global_pair: true
   elite_capacity: 512
-  global_updates: 8
+  global_updates: 2
   global_batch: 256
   assign_epsilon: 0.2
   rank: relative
   start_group: 8
   credit: slot
-  pool_picks: false
   memory: recent
   assign_step: null
 adversary_algo:

@@ -42,12 +42,12 @@ done
 # 0-2), and where the global network decodes the messages (seed 0)
 for s in $SEEDS; do
   full_only fig10/n6_smaddpg_global2 $s scenario=communication algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
+  [ "${QUICK:-0}" = 1 ] || evaluate fig10/n6_smaddpg_global2 $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
 done
 full_only fig10/n6_smaddpg_no_context_global2 0 scenario=communication algo=smaddpg algo.global_context=false \
   algo.global_updates=2 algo.global_lr=5e-4
-[ "${QUICK:-0}" = 1 ] || for r in n6_smaddpg_global2 n6_smaddpg_no_context_global2; do
-  evaluate fig10/$r 0 eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-done
+[ "${QUICK:-0}" = 1 ] || evaluate fig10/n6_smaddpg_no_context_global2 0 eval_orders_heldout.json assign=orders \
+  seed=$EVAL_SEED
 # the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
 scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED
 $PY experiments/saturation.py "$POLICIES"/fig10/n6_*/seed* > "$RESULTS/fig10/saturation.md"

@@ -35,7 +35,7 @@ for s in $SEEDS; do
   full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
 done
 # each run's greedy assignment decoded in its 6 agent orders, the best-scored kept (assign=orders), on both
-# evaluation seeds: the default and the two lighter fits (seeds 0-2), the longer recipe and the fit with the pair bias
+# evaluation seeds: the default and the two lighter fits (seeds 0-2; the longer recipe below)
 for s in $SEEDS; do
   for r in n6_smaddpg n6_smaddpg_global2 n6_smaddpg_gu1; do
     [ "$r" = n6_smaddpg ] || [ "${QUICK:-0}" = 0 ] || continue

@@ -108,4 +108,3 @@ def test_epsilon_exploration_keeps_the_mask_and_mixes_in_uniform_picks():
     # with epsilon = 1 the first pick is uniform over the 4 landmarks
     freq = torch.bincount(explored[:, 0], minlength=4).float() / 2000
     assert (freq - 0.25).abs().max() < 0.04
-

@@ -31,11 +31,11 @@ class SMADDPGConfig(AlgoConfig):
     """τ of eqs. 8–9, in [0, 1] (null: ``tau``); 0 turns the central sync off (ablation)."""
     global_context: bool = True
     """The global network also reads the scenario's context group (the speaker's goals, as the paper's O^seq allows)."""
-    global_lr: float = 1e-3
+    global_lr: float = 5e-4
     global_hidden: int = 64
     elite_capacity: int = 512
     """K: elite episodes kept per scale."""
-    global_updates: int = 8
+    global_updates: int = 2
     """Maximum-likelihood steps of the global network after each round."""
     global_batch: int = 256
     assign_epsilon: float = 0.2

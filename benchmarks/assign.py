@@ -2,11 +2,11 @@
 
     python benchmarks/assign.py [--run experiments/policies/table3/n6_smaddpg_vs_ddpg/seed0] [--B 1 1024] [--reps 20]
 
-``learned`` is the run's global network (greedy pointer decoding, batched on the device), ``orders`` the same
-decoded in every rotation of the agent order (``assign=orders``, one batch of B * N); ``random``, ``nearest``
-and ``hungarian`` are `evaluate assign=`'s rules (`smaddpg_trl.evaluate.set_assignment`): the nearest-free greedy
-rule loops over the UAVs, Hungarian runs scipy's solver once per env on the host. Prints one line per (method, B):
-the median and quartiles over ``--reps`` decisions, each on a fresh reset.
+``learned`` is the run's global network (its greedy pointer decoding in every rotation of the agent order, one batch
+of B * N on the device), ``index`` the same decoded in the index order only (``assign=index``); ``random``,
+``nearest`` and ``hungarian`` are `evaluate assign=`'s rules (`smaddpg_trl.evaluate.set_assignment`): the nearest-free
+greedy rule loops over the UAVs, Hungarian runs scipy's solver once per env on the host. Prints one line per (method,
+B): the median and quartiles over ``--reps`` decisions, each on a fresh reset.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--run", default=str(HERE / "experiments/policies/table3/n6_smaddpg_vs_ddpg/seed0"))
     p.add_argument("--B", type=int, nargs="+", default=[1, 1024])
     p.add_argument("--reps", type=int, default=20)
-    p.add_argument("--methods", nargs="+", default=["learned", "orders", "random", "nearest", "hungarian"])
+    p.add_argument("--methods", nargs="+", default=["learned", "index", "random", "nearest", "hungarian"])
     a = p.parse_args(argv)
     torch.set_num_threads(1)
     print(f"decision cost per assignment (ms), {a.run}, 1 thread, torch {torch.__version__}")

@@ -7,8 +7,7 @@ them and names the one-time conversion for trusted files, ``python -m smaddpg_tr
 file.pt> [...]`` (each original kept as ``<file>.unsafe-orig``). Any other object is refused without being executed.
 
 ``python -m smaddpg_trl.checkpoint export <run_dir> <dest_dir>`` writes what acting needs (`export_policy`): a
-directory that `evaluate` and `render` read as a run, a few hundred KB instead of the training state's MB.
-"""
+directory that `evaluate` and `render` read as a run, a few hundred KB instead of the training state's MB."""
 
 from __future__ import annotations
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from .algos import ALGOS
 from .cli import Choice
@@ -199,4 +200,8 @@ def restore_config(stored: dict):
         if (name := stored[key]["name"]) not in ALGOS:
             raise ConfigError(f"the checkpoint's {key} {name!r} is not an installed algorithm ({sorted(ALGOS)})")
         base[key] = OmegaConf.structured(ALGOS[name].config_class)
-    return OmegaConf.merge(base, stored)
+    try:
+        return OmegaConf.merge(base, stored)
+    except OmegaConfBaseException as e:  # a key this version lacks (or a value its schema refuses): one line
+        raise ConfigError(f"the run's stored config does not fit this version at {e.full_key}: "
+                          f"{e.msg.splitlines()[0]}") from None

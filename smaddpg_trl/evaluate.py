@@ -7,7 +7,7 @@ targets, the assignment's total distance over the Hungarian optimum (``assign_ra
 where the task defines the right pick, its rate (``assign_acc``, ``adv_assign_acc``). ``adversary=<run_dir>``:
 cross-play against another run's adversary. These need ``out=<name>.json``: ``safety_filter=rvo`` (the cooperators'
 commands through `SafetyFilter`; cost: ``filter_ms_per_step``), ``world=n_obstacles=8,moving_targets=true`` (a harder
-world), ``assign=orders|random|nearest|hungarian|oracle`` (`ASSIGN`: who picks the targets the controllers fly) and
+world), ``assign=index|random|nearest|hungarian|oracle`` (`ASSIGN`: who picks the targets the controllers fly) and
 ``actor=latest`` (each DDPG/MADDPG learner's latest actor, not the ``algo.policy_ema`` average the run acts with).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
@@ -32,8 +32,8 @@ SPEC = {"run_dir": (str, None), "episodes": (int, 1000), "n_agents": (int, 0), "
         "rvo_margin": (float, None), "rvo_horizon": (float, None)}  # None: `ScriptedPolicy`'s (1 m, 10 s)
 
 
-ASSIGN = {"learned": "the run's global network (greedy)",
-          "orders": "the run's global network decoded in every rotation of the agent order, the best-scored kept",
+ASSIGN = {"learned": "the run's global network (greedy in every rotation of the agent order, the best-scored kept)",
+          "index": "the run's global network decoded greedily in the agents' index order only (Alg. 1's one sequence)",
           "random": "a uniformly random assignment (one-to-one where the task's targets are)",
           "nearest": "each UAV in index order takes its nearest free target (its nearest target where they may repeat)",
           "hungarian": "the assignment of least total distance (one-to-one targets)",
@@ -59,14 +59,8 @@ def set_assignment(policy, method: str, seed: int) -> None:
     gen = torch.Generator().manual_seed(seed + 1)  # apart from `measure`'s random_ratio draws
 
     def choose(td, explore: bool) -> torch.Tensor:
-        if method == "orders":  # each rotation of the agent order: the same (permutation-equivariant) network deciding
-            obs, mask, lm, lm_mask = side._inputs(td)  # in another order, as POMO's multiple greedy rollouts (Kwon et
-            B, M = mask.shape  # al.); the one kept is the one the network itself scores highest, not the task's cost
-            o = ((torch.arange(M) + torch.arange(M).view(-1, 1)) % M).to(mask.device)  # [M orders, M slots]
-            a, lp = side.global_net.act(obs[:, o].flatten(0, 1), mask[:, o].flatten(0, 1), lm.repeat_interleave(M, 0),
-                                        lm_mask.repeat_interleave(M, 0), greedy=True)
-            best = lp.sum(-1).view(B, M).argmax(-1)
-            return a.view(B, M, M)[torch.arange(B, device=a.device), best].gather(1, o[best].argsort(-1))
+        if method == "index":
+            return side.global_net.act(*side._inputs(td), greedy=True)[0]
         uav, mask, lm, lm_mask = asg.decision_layout(td, g)
         if method == "oracle":
             return sc.true_targets(td, g)

@@ -12,8 +12,7 @@
 
 Not TorchRL's `Collector`: every episode lasts S_max steps, so a round is B synchronous episodes from one batched reset,
 and a collector would add a per-step pass and split rounds at frame counts, not episode boundaries. The comments give
-Alg. 1's line numbers; `RoundStats` keeps the books; ``learner=None`` runs a trained `Policy`.
-"""
+Alg. 1's line numbers; `RoundStats` keeps the books; ``learner=None`` runs a trained `Policy`."""
 
 from __future__ import annotations
 

@@ -5,8 +5,7 @@ flies each UAV straight at its target, avoiding others by a short-range repulsio
 reciprocal velocity obstacles (``avoid="rvo"``, van den Berg et al. 2008) by sampling: each UAV scores candidate
 velocities within one step's acceleration by ``|v − v_pref| + w / time-to-collision`` against each neighbour (its
 group's UAVs reciprocally; obstacles and other groups as movers that do not avoid). Sampling vectorises over envs x
-UAVs x candidates x neighbours, where RVO2-3D's binding runs one C++ simulator per scene.
-"""
+UAVs x candidates x neighbours, where RVO2-3D's binding runs one C++ simulator per scene."""
 
 from __future__ import annotations
 

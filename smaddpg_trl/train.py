@@ -3,8 +3,7 @@
 Writes into the Hydra run directory: ``metrics.csv``, ``curves.png``, ``eval.json``, ``checkpoints/{last,best}.pt``
 (+ the replay buffers ``replay-<episode>.pt``) and ``.hydra/`` (a later invocation's under ``.hydra/<date_time>/``).
 ``resume=true`` continues the run in ``hydra.run.dir`` from its last checkpoint, ``resume=<run_dir>`` that run.
-Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training diverged (NaN/Inf).
-"""
+Exit codes: 0 done, 2 a user error (one line naming the parameter), 3 training diverged (NaN/Inf)."""
 
 from __future__ import annotations
 

@@ -134,3 +134,17 @@ def test_a_stored_config_with_a_retired_option_loads_where_it_was_off_and_is_ref
     bad["scenario"]["world"]["contact_features"] = True
     with pytest.raises(ConfigError, match=r"scenario\.world\.contact_features=True"):
         upgrade_config(bad)
+
+
+def test_a_stored_config_with_a_key_this_version_lacks_is_refused_in_one_line_naming_it():
+    """A run from a version with an option this one never had: a `ConfigError` naming the key, not omegaconf's own
+    traceback (the CLIs print it as one line, exit code 2)."""
+    from smaddpg_trl.config import restore_config
+
+    stored = {"seed": 0, "scenario": {"name": "planning"}, "algo": {"name": "smaddpg", "global_pair": True},
+              "adversary_algo": {"name": "ddpg"}}
+    with pytest.raises(ConfigError, match=r"does not fit this version at algo\.global_pair: Key 'global_pair' not in"):
+        restore_config(stored)
+    stored["algo"] = {"name": "smaddpg", "global_updates": "many"}
+    with pytest.raises(ConfigError, match=r"at algo\.global_updates"):
+        restore_config(stored)

@@ -163,7 +163,7 @@ def test_evaluate_runs_the_scripted_baseline_in_batch_with_the_safety_record(tmp
     (["run_dir=.", "actor=best", "out=x.json"], "actor must be 'average' or 'latest', got 'best'"),
     (["run_dir=.", "actor=latest"], "actor=latest needs out=<name>.json other than eval.json"),
     (["run_dir=.", "assign=random"], "assign= needs out=<name>.json other than eval.json"),
-    (["run_dir=.", "assign=greedy", "out=x.json"], "assign must be one of learned, orders, random, nearest"),
+    (["run_dir=.", "assign=greedy", "out=x.json"], "assign must be one of learned, index, random, nearest"),
 ])
 def test_evaluate_scripted_bad_input_is_one_line(args, says, tmp_path):
     from tests.train.helpers import run_cli

@@ -164,8 +164,9 @@ class SMADDPG(Algorithm):
 
     @torch.no_grad()
     def choose_targets(self, td: TensorDictBase, explore: bool) -> torch.Tensor:
-        return self.global_net.act(*self._inputs(td), greedy=not explore,
-                                   epsilon=self.cfg.assign_epsilon if explore else 0.0)[0]
+        if explore:  # sampled, each pick ε-uniform; greedy: decoded in every agent order, the best-scored kept
+            return self.global_net.act(*self._inputs(td), epsilon=self.cfg.assign_epsilon)[0]
+        return self.global_net.act_orders(*self._inputs(td))[0]
 
     def end_round(self, info: RoundInfo) -> dict[str, torch.Tensor]:
         """Alg. 1 lines 27–28: the round's episodes enter the elite memory M, then eq. 10 on M."""

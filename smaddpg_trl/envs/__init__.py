@@ -32,8 +32,7 @@ def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: in
     the env's generator; ``overrides``: `WorldConfig` fields (``dt``, ``n_obstacles``, ...) or the scenario's own
     parameters (``n_landmarks`` for ``communication``); ``compile=True``: the step through `torch.compile` (faster at
     large B once compiled; a dict: Inductor options instead of ``{"cpp_wrapper": True}``). A ``streamed`` world
-    compiles its kernels while it is built. A bad value raises a `ValueError` naming it and the allowed values.
-    """
+    compiles its kernels while it is built. A bad value raises a `ValueError` naming it and the allowed values."""
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; choose one of {sorted(SCENARIOS)}")
     cls = SCENARIOS[scenario]

@@ -1,6 +1,5 @@
 """World configuration: the paper's physical and reward constants, in SI units (metres, seconds). Defaults follow
-its Table 2 (kinematic limits) and §5.2 (rewards); where it is silent, the field says why.
-"""
+its Table 2 (kinematic limits) and §5.2 (rewards); where it is silent, the field says why."""
 
 from __future__ import annotations
 

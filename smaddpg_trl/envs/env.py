@@ -2,8 +2,7 @@
 
 Per-agent entries live under their group (``"agents"``, ``"adversary"``, ``"speaker"``), batch ``[B, group_size]``;
 of the ``max_agents`` slots of ``"agents"``, ``n_agents`` per env (the ``"n_agents"`` reset key) are active, flagged by
-``("agents", "mask")``. Inactive slots carry zero observation and reward and take no part in the physics.
-"""
+``("agents", "mask")``. Inactive slots carry zero observation and reward and take no part in the physics."""
 
 from __future__ import annotations
 

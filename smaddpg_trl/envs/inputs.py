@@ -1,7 +1,6 @@
 """One step's actions and targets, checked and normalised: a missing entry, wrong shape or dtype, NaN / Inf action or
 target outside the landmarks raises a `ValueError` naming it. The eager step checks values first (one host sync), the
-compiled one inside its graph (`screen`).
-"""
+compiled one inside its graph (`screen`)."""
 
 from __future__ import annotations
 

@@ -15,8 +15,7 @@ the discrete braking distance Σ_k (u − k a dt)⁺ dt). No library enforces th
    feasible by construction, with no Python branch and no host sync.
 
 Vectors are component-first ``[3, *batch]``, masks float and blends `torch.lerp`: on CPU, reductions over a
-trailing dim of 3 and `torch.where` are far slower than plain arithmetic.
-"""
+trailing dim of 3 and `torch.where` are far slower than plain arithmetic."""
 
 from __future__ import annotations
 

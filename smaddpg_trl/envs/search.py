@@ -4,8 +4,7 @@
 compiled kernels work from the positions (the tables' neighbours in their order, the contact force to float rounding
 and terms below 1e-8 N). ``auto`` takes ``tables`` up to `TABLES_MAX` pair entries U·E·B (past it tables cost more
 than the arithmetic on them), else ``streamed``; a compiled step also streams past `RANK_MAX` U³·B, as its rank
-selection is U·m² a env. ``chunked`` and ``spatial`` (``blocks``) are aliases of ``streamed``.
-"""
+selection is U·m² a env. ``chunked`` and ``spatial`` (``blocks``) are aliases of ``streamed``."""
 
 from __future__ import annotations
 

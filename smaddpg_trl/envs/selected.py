@@ -1,6 +1,5 @@
 """The ``streamed`` neighbour search: no all-pairs tables, only each UAV's k nearest UAVs and landmarks (`knn`: the
-tables' bodies, order and distances), a small pair table of the obstacles and the contact force `selected_contact`.
-"""
+tables' bodies, order and distances), a small pair table of the obstacles and the contact force `selected_contact`."""
 
 from __future__ import annotations
 

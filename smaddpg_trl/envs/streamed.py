@@ -4,8 +4,7 @@ Straight from the positions and masks, a few UAV rows at a time: `select`, `clos
 `envs.selected` `register`s ``contact_terms`` and ``parts``. A distance is the table's ``norm(p_j − p_i) + hidden``
 but for the compiled `sqrt` (correctly rounded; torch's eager CPU one is not): it may be 1 ulp off, and bodies within
 one ulp may swap. The kernels compile when the world is built (`selected.warm`); where Inductor fails, `call` runs
-them eagerly.
-"""
+them eagerly."""
 
 from __future__ import annotations
 

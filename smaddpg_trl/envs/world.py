@@ -4,8 +4,7 @@ Scenarios only place bodies, read geometry and combine reward terms; `World.sear
 Layout: component-first, env batch *last* (positions ``[3, E, B]``, float masks ``[E, B]``, pair tables
 ``[U, E, B]``) so every op loops over the envs contiguously; blends are `torch.lerp` (`torch.where` is slow on CPU).
 Bodies along E = U + O + L: UAVs (the mobile groups, in order), air obstacles (spheres, scripted waypoint followers),
-landmarks (cubes; scripted when ``moving_targets``). Inactive slots never move, take no force and are invisible.
-"""
+landmarks (cubes; scripted when ``moving_targets``). Inactive slots never move, take no force and are invisible."""
 
 from __future__ import annotations
 

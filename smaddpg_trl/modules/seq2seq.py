@@ -91,3 +91,17 @@ class PointerSeq2Seq(nn.Module):
             lps[:, i] = logp.gather(-1, a.unsqueeze(-1)).squeeze(-1) * mask[:, i]
             prev = prev + torch.nn.functional.one_hot(a, L).float() * mask[:, i : i + 1]
         return acts, lps
+
+    @torch.no_grad()
+    def act_orders(self, obs, mask, lm, lm_mask):
+        """The greedy decode in every rotation of the agent order (one batch of B·N), the one this network scores
+        highest (summed log-probability) kept and mapped back to the agents' order: the encoder is permutation-
+        equivariant, so each rotation is the same network deciding in another order (POMO's multiple greedy rollouts,
+        Kwon et al. 2020, chosen by the network's own score, not the task's cost)."""
+        (B, N), r = mask.shape, torch.arange(mask.shape[1], device=mask.device)
+        o = (r + r.view(-1, 1)) % N  # [N orders, N slots]
+        a, lp = self.act(obs[:, o].flatten(0, 1), mask[:, o].flatten(0, 1), lm.repeat_interleave(N, 0),
+                         lm_mask.repeat_interleave(N, 0), greedy=True)
+        best = lp.sum(-1).view(B, N).argmax(-1)
+        back, rows = o[best].argsort(-1), torch.arange(B, device=mask.device)
+        return a.view(B, N, N)[rows, best].gather(1, back), lp.view(B, N, N)[rows, best].gather(1, back)

@@ -305,9 +305,9 @@ def test_the_losses_backend_is_chosen_once_from_algo_backend(tmp_path):
 
 
 def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(tmp_path):
-    """``evaluate assign=orders``: the greedy decode in each rotation of the agent order, mapped back to the index
+    """SMADDPG's greedy assignment: the greedy decode in each rotation of the agent order, mapped back to the index
     order; the kept one is a permutation whose score (its summed log-probability in the order that made it) is the
-    highest of the rotations', so never below the index order's own greedy decode."""
+    highest of the rotations', so never below the index order's own greedy decode (``evaluate assign=index``)."""
     from types import SimpleNamespace
 
     from smaddpg_trl.evaluate import set_assignment
@@ -321,9 +321,9 @@ def test_decoding_over_agent_orders_keeps_the_networks_best_scored_permutation(t
     td = tr.env.reset()
     obs, mask, lm, lm_mask = sm._inputs(td)
     B, M = mask.shape
-    plain = sm.choose_targets(td, explore=False)
-    set_assignment(SimpleNamespace(algos={"algo": sm}, env=tr.env), "orders", seed=0)
     kept = sm.choose_targets(td, explore=False)
+    set_assignment(SimpleNamespace(algos={"algo": sm}, env=tr.env), "index", seed=0)
+    plain = sm.choose_targets(td, explore=False)
     n = int(mask[0].sum())
     assert (kept[:, :n].sort(-1).values == torch.arange(n)).all()  # one target each
 

@@ -2,8 +2,7 @@
 
 It declares its groups (the first is the lead group ``"agents"``: ``max_agents`` UAV slots with an active mask, a
 continuous and a personality action), its lead group and its info keys. Everything it returns is feature-first with
-the env batch last, as the world's tensors (observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``).
-"""
+the env batch last, as the world's tensors (observations ``[obs_dim, n, B]``, rewards ``[n, B]``, info ``[1, B]``)."""
 
 from __future__ import annotations
 

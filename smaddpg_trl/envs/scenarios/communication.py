@@ -9,8 +9,7 @@ listener i's reward (MPE's one speaker and one listener, N times: credit per cha
 grow with N). Success: the fraction of listeners within r_uav + r_aim of their goal.
 
 The training preset (``conf/scenario/communication.yaml``, every algorithm) is the per-listener speaker on MPE's
-distance-only reward (``scenario=communication_arrival`` adds r_a); a config naming neither means one speaker, r_a.
-"""
+distance-only reward (``scenario=communication_arrival`` adds r_a); a config naming neither means one speaker, r_a."""
 
 from __future__ import annotations
 

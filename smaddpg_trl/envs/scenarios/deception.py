@@ -6,8 +6,7 @@ the adversary gets −d(adv, goal); linear, / distance_scale) plus eq. 18's r_a 
 default true: eq. 20 has it; false: MPE's distance-only form, ``scenario=deception_mpe``). No safety terms by
 default: the 16 m pseudo-collision zone is wider than the 10 m arrival radius, so they would make staying away from
 the goal reward-optimal. The adversary sees the cooperators and landmarks as sets, so it runs at any N. Success:
-AG, some cooperator within r_uav + r_aim of the goal; ADV, the adversary within it.
-"""
+AG, some cooperator within r_uav + r_aim of the goal; ADV, the adversary within it."""
 
 from __future__ import annotations
 

@@ -8,8 +8,7 @@ at the episode's last step; collisions are counted every step.
 Lowe et al.) reward on eq. 20's terms for every algorithm: one team number, the mean over targets of −d(target, its
 closest UAV) / distance_scale + r_a while some UAV is inside its arrival radius, plus each UAV's own safety terms.
 Under eq. 20 toward the nearest target, flying there is a local optimum for a learner without an assignment; the team
-number pays every target's cover directly. SMADDPG's local critics still learn ``flight_reward``.
-"""
+number pays every target's cover directly. SMADDPG's local critics still learn ``flight_reward``."""
 
 from __future__ import annotations
 

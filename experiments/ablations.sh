@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # What SMADDPG's parts contribute, with the flight controllers unchanged.
-# - Assignment (evaluation only, on the trained SMADDPG runs): the learned global network against a random
+# - Assignment (evaluation only, on the trained SMADDPG runs): the learned global network (decoded in every agent
+#   order, the best-scored kept; assign=index: in the index order only) against a random
 #   assignment, the nearest-free rule and the Hungarian optimum (deception at N = 6 and 12, planning), and against
 #   the right targets read from the speaker's slots (communication: assign=oracle, a centralised planner told the
 #   goals).
@@ -16,8 +17,9 @@ for s in $SEEDS; do
   train table3/n6_smaddpg_vs_ddpg $s scenario=deception scenario.n_agents=6 algo=smaddpg adversary_algo=ddpg
   train planning/n6_smaddpg $s scenario=planning algo=smaddpg
   train fig10/n6_smaddpg $s scenario=communication algo=smaddpg
+  train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
   train table3/n12_smaddpg_vs_ddpg $s scenario=deception scenario.n_agents=12 algo=smaddpg adversary_algo=ddpg
-  for m in random nearest hungarian; do
+  for m in random nearest hungarian index; do
     evaluate table3/n6_smaddpg_vs_ddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
     evaluate table3/n12_smaddpg_vs_ddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
     evaluate planning/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
@@ -25,17 +27,15 @@ for s in $SEEDS; do
   for m in random nearest oracle; do
     evaluate fig10/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
   done
+  evaluate fig10/n6_smaddpg_no_context $s eval_assign_index.json assign=index seed=$EVAL_SEED
   train ablations/deception_n6_no_sync $s $dec algo.central_tau=0
   train ablations/deception_n6_no_memory $s $dec algo.memory=round
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
 done
-# planning's lighter eq.-10 fit (planning.sh's n6_smaddpg_global2) in deception, not a default; then each run's
-# greedy assignment decoded in its 6 agent orders, the best-scored kept (assign=orders)
+# the full row at Table 1's eq.-10 rates (8 steps a round at lr 1e-3), the fit the three ablations above were
+# trained with
 for s in $SEEDS; do
-  full_only ablations/deception_n6_global2 $s scenario=deception scenario.n_agents=6 algo=smaddpg \
-    adversary_algo=ddpg algo.global_updates=2 algo.global_lr=5e-4
-  [ "${QUICK:-0}" = 1 ] || evaluate ablations/deception_n6_global2 $s eval_orders_heldout.json assign=orders \
-    seed=$EVAL_SEED
+  full_only ablations/deception_n6_fit8 $s $dec algo.global_updates=8 algo.global_lr=1e-3
 done
 $PY experiments/saturation.py "$POLICIES"/ablations/*/seed* > "$RESULTS/ablations/saturation.md"
 $PY experiments/table.py "$RESULTS/ablations"

@@ -14,7 +14,6 @@ for s in $SEEDS; do
     train collision_free/deception_n6_$a $s scenario=deception algo=$a adversary_algo=ddpg flight=collision_free
   done
   evaluate collision_free/planning_n6_maddpg $s eval_latest_actor_heldout.json actor=latest seed=$EVAL_SEED
-  evaluate collision_free/planning_n6_smaddpg $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
 done
 train collision_free/planning_n6_paper 0 scenario=planning algo=smaddpg
 for s in $COMM_SEEDS; do

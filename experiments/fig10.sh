@@ -17,9 +17,9 @@ for s in $SEEDS; do
     evaluate fig10/n6_smaddpg $s eval_assign_$m.json assign=$m seed=$EVAL_SEED
   done
   train fig10/n6_smaddpg_no_context $s scenario=communication algo=smaddpg algo.global_context=false
-  for r in n6_smaddpg n6_smaddpg_no_context; do  # the greedy assignment decoded in the 6 agent orders (assign=orders)
-    evaluate fig10/$r $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-  done
+  # without the speaker's slots at Table 1's eq.-10 rates (8 steps a round at lr 1e-3), not a default
+  full_only fig10/n6_smaddpg_no_context_fit8 $s scenario=communication algo=smaddpg algo.global_context=false \
+    algo.global_updates=8 algo.global_lr=1e-3
   for a in maddpg ddpg; do
     train fig10/n6_$a $s scenario=communication algo=$a
     train fig10/n6_${a}_one_speaker $s scenario=communication algo=$a scenario.world.speaker_per_listener=false
@@ -38,16 +38,6 @@ for s in $SEEDS; do
   train fig10_arrival/n6_smaddpg_no_context_one_speaker $s scenario=communication_arrival algo=smaddpg \
     algo.global_context=false scenario.world.speaker_per_listener=false
 done
-# planning's lighter eq.-10 fit (planning.sh's n6_smaddpg_global2), not a default: with the speaker's slots (seeds
-# 0-2), and where the global network decodes the messages (seed 0)
-for s in $SEEDS; do
-  full_only fig10/n6_smaddpg_global2 $s scenario=communication algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
-  [ "${QUICK:-0}" = 1 ] || evaluate fig10/n6_smaddpg_global2 $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-done
-full_only fig10/n6_smaddpg_no_context_global2 0 scenario=communication algo=smaddpg algo.global_context=false \
-  algo.global_updates=2 algo.global_lr=5e-4
-[ "${QUICK:-0}" = 1 ] || evaluate fig10/n6_smaddpg_no_context_global2 0 eval_orders_heldout.json assign=orders \
-  seed=$EVAL_SEED
 # the goals told, flown straight with RVO avoidance: what the world allows a listener that knows its goal
 scripted "$RESULTS/fig10/scripted_rvo/eval_heldout.json" scenario=communication avoid=rvo seed=$EVAL_SEED
 $PY experiments/saturation.py "$POLICIES"/fig10/n6_*/seed* > "$RESULTS/fig10/saturation.md"

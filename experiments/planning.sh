@@ -22,38 +22,23 @@ for s in $SEEDS; do
   # DDPG on MPE's reward, still learning at 16000 episodes: Table 1's 30000 (1.9x every other row's budget)
   full_only planning_spread/n6_ddpg_30k $s scenario=planning_spread algo=ddpg trainer.episodes=30000
 done
-# SMADDPG-only and 1.9x the budget, so not a default: Table 1's 30000 episodes, 2 eq.-10 steps a round at lr 5e-4
-full_only planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000 algo.global_updates=2 \
-  algo.global_lr=5e-4
-for k in 128 256 2048 4096; do  # the elite memory from 1/4 to 8x the default's 512 episodes, not a default
-  full_only planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k
-done
-# the eq.-10 fit on the default budget, not a default: 2 steps a round at lr 5e-4 and 1 at 5e-4 (seeds 0-2); seed 0
-# of 2 at Table 1's 1e-3 and of 2 at 2.5e-4
+# SMADDPG's probes, seed 0 unless named, not defaults. fit8 is the eq.-10 fit of Table 1's rates (8 steps a round at
+# lr 1e-3; seeds 0-2); the elite memory, the credit and the exploration were probed at that fit.
+fit8="algo.global_updates=8 algo.global_lr=1e-3"
 for s in $SEEDS; do
-  full_only planning/n6_smaddpg_global2 $s scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=5e-4
-  full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1 algo.global_lr=5e-4
+  full_only planning/n6_smaddpg_fit8 $s scenario=planning algo=smaddpg $fit8
+  full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1  # 1 step a round
 done
-# each run's greedy assignment decoded in its 6 agent orders, the best-scored kept (assign=orders), on both
-# evaluation seeds: the default and the two lighter fits (seeds 0-2; the longer recipe below)
-for s in $SEEDS; do
-  for r in n6_smaddpg n6_smaddpg_global2 n6_smaddpg_gu1; do
-    [ "$r" = n6_smaddpg ] || [ "${QUICK:-0}" = 0 ] || continue
-    evaluate planning/$r $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-    evaluate planning/$r $s eval_orders.json assign=orders
-  done
+full_only planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000  # Table 1's budget
+for k in 128 256 2048 4096; do  # the elite memory from 1/4 to 8x the default's 512 episodes
+  full_only planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k $fit8
 done
-full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_updates=2
-full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_updates=2 algo.global_lr=2.5e-4
-# the credit and the exploration at the default fit, seed 0, not defaults: 4 and 16 rollouts a start state, uniform
-# training picks at 0.3
+full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_lr=1e-3  # 2 steps at Table 1's lr
+full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_lr=2.5e-4
+# 4 and 16 rollouts a start state, uniform training picks at 0.3
 for o in sg4:start_group=4 sg16:start_group=16 eps0.3:assign_epsilon=0.3; do
-  full_only planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:}
+  full_only planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:} $fit8
 done
-if [ "${QUICK:-0}" = 0 ]; then  # the longer recipe decoded in the 6 orders too
-  evaluate planning/n6_smaddpg_long_global 0 eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-  evaluate planning/n6_smaddpg_long_global 0 eval_orders.json assign=orders
-fi
 # MADDPG on MPE's reward with Lowe et al.'s pre-tanh action penalty (its actor saturates without), and at 30000 episodes
 full_only planning_spread/n6_maddpg_reg 0 scenario=planning_spread algo=maddpg algo.action_reg=0.001
 full_only planning_spread/n6_maddpg_30k 0 scenario=planning_spread algo=maddpg trainer.episodes=30000

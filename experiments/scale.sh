@@ -21,9 +21,6 @@ for s in $SEEDS; do
     evaluate table3/n6_smaddpg_vs_ddpg $s eval_n$n.json n_agents=$n seed=$EVAL_SEED
     evaluate planning/n6_smaddpg $s eval_n$n.json n_agents=$n seed=$EVAL_SEED
     evaluate planning/n6_smaddpg $s eval_n${n}_assign_hungarian.json n_agents=$n assign=hungarian seed=$EVAL_SEED
-    if [ "$n" = 12 ]; then  # the same network decoded in all its agent orders, the best-scored kept
-      evaluate planning/n6_smaddpg $s eval_n12_orders.json n_agents=12 assign=orders seed=$EVAL_SEED
-    fi
     evaluate collision_free/planning_n6_smaddpg $s eval_n${n}_heldout.json n_agents=$n seed=$EVAL_SEED
     evaluate fig11/alternate_6_12_smaddpg $s eval_n${n}_heldout.json n_agents=$n seed=$EVAL_SEED
   done

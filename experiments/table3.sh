@@ -19,10 +19,6 @@ for s in $SEEDS; do
     for ev in eval_vs_ddpg_adversary.json:12345 eval_vs_ddpg_adversary_heldout.json:$EVAL_SEED; do
       evaluate table3/n${n}_smaddpg_vs_ddpg $s ${ev%:*} seed=${ev#*:} adversary=$OUT/table3/n${n}_ddpg_vs_ddpg/seed$s
     done
-    # the same network's greedy assignment decoded in its N agent orders, the best-scored kept (assign=orders)
-    if [ "$n" = 6 ]; then
-      evaluate table3/n6_smaddpg_vs_ddpg $s eval_orders_heldout.json assign=orders seed=$EVAL_SEED
-    fi
   done
 done
 [ -n "${ROWS:-}" ] && exit 0

@@ -1,8 +1,7 @@
 """Structured-config schemas (Hydra ConfigStore) and their range checks.
 
 Hydra rejects a wrong type, an unknown key or a value outside a `Choice` when it composes the config; `validate` then
-checks ranges, naming the parameter and what is allowed (an algorithm brings ``base_<name>`` and `AlgoConfig.checks`).
-"""
+checks ranges, naming the parameter and what is allowed (algorithms bring ``base_<name>`` and `AlgoConfig.checks`)."""
 
 from __future__ import annotations
 

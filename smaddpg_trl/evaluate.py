@@ -11,8 +11,7 @@ world), ``assign=index|random|nearest|hungarian|oracle`` (`ASSIGN`: who picks th
 ``actor=latest`` (each DDPG/MADDPG learner's latest actor, not the ``algo.policy_ema`` average the run acts with).
 
 ``python -m smaddpg_trl.evaluate policy=scripted scenario=<name> [n_agents=6] [avoid=rvo|repulse] [world=...]
-out=<path>.json``: the classical `ScriptedPolicy` in the same loop and metrics, with its decision time ``ms_per_step``.
-"""
+out=<path>.json``: the classical `ScriptedPolicy`, same loop and metrics, with its decision time ``ms_per_step``."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """The run log: a `metrics.csv` row per round (and to W&B), the progress bar and the curves figure; the scenario's
 `InfoKey` declaration says which diagnostics it logs."""
 
-from __future__ import annotations
-
+import sys
+import time
 from pathlib import Path
 
 from tqdm import tqdm
@@ -18,8 +18,10 @@ class RunLog:
         self.rates = tuple(k for k in info_keys if k.rate and k.log)
         self.writer = MetricsWriter(self.run_dir / "metrics.csv", columns)
         self.writer.truncate_after(done)  # a resumed run drops the rows past its checkpoint
-        self.bar = tqdm(total=episodes, initial=min(done, episodes), unit="ep", dynamic_ncols=True, desc=desc,
+        self.start, self.desc, self.t0 = min(done, episodes), desc, time.monotonic()
+        self.bar = tqdm(total=episodes, initial=self.start, unit="ep", dynamic_ncols=True, desc=desc,
                         disable=None if progress else True)  # None: no bar when stderr is not a terminal (logs)
+        self.lines = progress and self.bar.disable  # a log file instead gets a plain line every tenth of the run
 
     def record(self, r: dict, **counters) -> dict:
         """A round's result (`loop.run_round`) as a metrics.csv row, written (and sent to W&B)."""
@@ -36,6 +38,10 @@ class RunLog:
         self.bar.update(min(episodes, self.episodes - self.bar.n))
         self.bar.set_postfix({"N": f"{row['n_agents']:.0f}", "succ": f"{row['success']:.2f}",
                               **{k.name: f"{row[k.name]:.2f}" for k in self.rates}}, refresh=False)
+        e = min(row["episode"], self.episodes)
+        if self.lines and (e - episodes) * 10 // self.episodes < e * 10 // self.episodes:
+            print(tqdm.format_meter(e, self.episodes, time.monotonic() - self.t0, prefix=self.desc, unit="ep",
+                                    initial=self.start, postfix=self.bar.postfix), file=sys.stderr, flush=True)
 
     def curves(self, title: str, phases, step: int) -> Path | None:
         """``curves.png`` from metrics.csv (also to W&B)."""

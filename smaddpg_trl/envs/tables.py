@@ -1,8 +1,7 @@
 """The ``tables`` neighbour search: every UAV–body distance in [U, E, B] tables, built in one pass.
 
 Also what every strategy shares: the soft contact term (`push`) and the k-nearest features (`nearest`). A compiled
-step (`Search.fused`) selects by rank and picks by one-hot weights, which Inductor fuses; eager steps use `torch.topk`.
-"""
+step (`Search.fused`) selects by rank and picks by one-hot weights (Inductor fuses them); eager uses `torch.topk`."""
 
 from __future__ import annotations
 

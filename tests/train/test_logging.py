@@ -127,3 +127,19 @@ def test_one_contact_step_makes_an_episode_not_collision_free():
     assert out["min_separation"].tolist() == [5.0, -0.5, 7.0]
     # the path flown until arrival, mean over the UAVs: env 0 (12 + 6) / 2 m, the others 12 m
     assert out["path_length"].tolist() == [9.0, 12.0, 12.0]
+
+
+@pytest.mark.parametrize("done, lines", [(0, 10), (64, 5)])
+def test_progress_into_a_log_file_is_a_plain_line_every_tenth_of_the_run(tmp_path, capsys, done, lines):
+    from smaddpg_trl.runlog import RunLog
+
+    log = RunLog(tmp_path, ["episode", "success"], episodes=128, done=done, desc="planning/smaddpg")
+    for e in range(done + 8, 129, 8):  # rounds of 8 episodes; stderr is captured here, not a terminal
+        log.progress(8, {"episode": e, "n_agents": 6.0, "success": e / 128})
+    out = capsys.readouterr().err.splitlines()
+    assert len(out) == lines and "\r" not in "".join(out)
+    assert out[-1].startswith("planning/smaddpg: 100%") and "128/128" in out[-1] and "N=6, succ=1.00" in out[-1]
+    assert f"{done + 16}/128" in out[0]  # the first tenth crossed: 16 from the start, 80 from a resume at 64
+    RunLog(tmp_path, ["episode", "success"], episodes=128, done=0, progress=False).progress(
+        8, {"episode": 128, "n_agents": 6.0, "success": 1.0})
+    assert capsys.readouterr().err == ""

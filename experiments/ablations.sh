@@ -32,8 +32,8 @@ for s in $SEEDS; do
   train ablations/deception_n6_no_memory $s $dec algo.memory=round
   train ablations/deception_n6_shared_params $s $dec algo.share_params=true
 done
-# the full row at Table 1's eq.-10 rates (8 steps a round at lr 1e-3), the fit the three ablations above were
-# trained with
+# the full row at Table 1's eq.-10 rates (8 steps a round at lr 1e-3, the default before ab62c03): its assignment
+# beside the default fit's
 for s in $SEEDS; do
   full_only ablations/deception_n6_fit8 $s $dec algo.global_updates=8 algo.global_lr=1e-3
 done

@@ -68,6 +68,8 @@ def save_atomic(obj, path: Path) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except RuntimeError as e:  # torch's zip writer reports a full disk as a RuntimeError: say what it is, in one line
+        raise OSError(f"could not write {path} ({e}); is the disk full? The earlier checkpoint is kept") from e
     finally:  # a failed write leaves no temp file behind (a kill -9 may)
         tmp.unlink(missing_ok=True)
 

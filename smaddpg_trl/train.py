@@ -125,8 +125,8 @@ def main(cfg: DictConfig) -> None:
         for note in adapt_defaults(cfg, {o.lstrip("+~").split("=", 1)[0] for o in hc.overrides.task}):  # user keys
             print(f"note: {note}", file=sys.stderr)
         run(cfg, run_dir)
-    except (ValueError, TrainingDiverged) as e:  # ConfigError is a ValueError
-        fail(e, 3 if isinstance(e, TrainingDiverged) else 2)
+    except (ValueError, TrainingDiverged, OSError) as e:  # ConfigError is a ValueError; OSError: a file not written
+        fail(e, 2 if isinstance(e, ValueError) else 3)
 
 
 GROUPS = ("scenario", "algo", "adversary_algo", "schedule", "logger", "flight")

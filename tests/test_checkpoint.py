@@ -53,6 +53,22 @@ def test_the_safe_form_round_trips_and_holds_no_unsafe_global(tmp_path):
     assert same(from_plain(to_plain(state())), state())
 
 
+def test_a_write_that_fails_midway_keeps_the_earlier_checkpoint_and_says_why_in_one_line(tmp_path, monkeypatch):
+    path = tmp_path / "last.pt"
+    save_atomic(state(), path)
+    good = path.read_bytes()
+
+    def full_disk(obj, f):  # what torch's zip writer raises when the disk fills under it
+        f.write(b"PK partial")
+        raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 361106752 vs 361106640")
+
+    monkeypatch.setattr(torch, "save", full_disk)
+    with pytest.raises(OSError, match=r"could not write .*last\.pt \(.*unexpected pos.*\); is the disk full\? The "
+                                      r"earlier checkpoint is kept"):
+        save_atomic({"episode": 16}, path)
+    assert path.read_bytes() == good and [f.name for f in tmp_path.iterdir()] == ["last.pt"]  # no temp file left
+
+
 def test_a_crafted_checkpoint_is_refused_without_running_its_code(tmp_path):
     marker = tmp_path / "pwned.txt"
     path = tmp_path / "last.pt"

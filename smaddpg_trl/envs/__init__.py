@@ -24,8 +24,7 @@ def device_problem(device: str | torch.device) -> str | None:
 
 
 def make_env(scenario: str, num_envs: int = 1, n_agents: int = 6, max_agents: int = 12,
-             device: str | torch.device = "cpu", seed: int = 0, compile: bool | dict = False,
-             **overrides) -> UAVEnv:
+             device: str | torch.device = "cpu", seed: int = 0, compile: bool | dict = False, **overrides) -> UAVEnv:
     """Build the batched TorchRL env of a scenario (``planning``, ``deception``, ``communication``).
 
     ``num_envs``: envs stepped together (B); ``n_agents``: active agents per env, of ``max_agents`` slots; ``seed``:

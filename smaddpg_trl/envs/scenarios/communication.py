@@ -100,8 +100,7 @@ class Communication(Scenario):
         d = self._goal_dist(world, state)
         act = world.act[self.agents]
         nearest = world.nearest_landmark()[self.agents]  # [M, B]: each listener's nearest landmark
-        return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act),
-                "goal_dist": self.masked_mean(d, act),
+        return {"success": self.masked_mean((d <= self.cfg.d_aim).float(), act), "goal_dist": self.masked_mean(d, act),
                 "goal_nearest": self.masked_mean((nearest == state["goal"]).float(), act),
                 **self.safety_counts(world)}
 

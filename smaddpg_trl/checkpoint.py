@@ -61,10 +61,10 @@ def from_plain(obj):
 def save_atomic(obj, path: Path) -> None:
     """`torch.save` (in the safe form) to a temp file, fsync, then rename: a crash leaves the old file."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp, plain = path.with_name(path.name + f".tmp{os.getpid()}"), to_plain(obj)  # converted first: not a write error
     try:
         with open(tmp, "wb") as f:
-            torch.save(to_plain(obj), f)
+            torch.save(plain, f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

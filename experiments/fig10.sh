@@ -8,7 +8,8 @@
 # - MADDPG and DDPG as published (the listeners get the message only), with one slot per listener and with one
 #   speaker for every listener (scenario.world.speaker_per_listener=false: the same information, one shared credit);
 # - MADDPG in MPE's setting (N = 1: one speaker, one listener);
-# - the same rows with eq. 18's arrival term in the task reward (scenario=communication_arrival, fig10_arrival/).
+# - with eq. 18's arrival term in the task reward (scenario=communication_arrival, fig10_arrival/): the one-speaker
+#   rows and MADDPG with one slot per listener.
 #   bash experiments/fig10.sh           (QUICK=1: seed 0, a short budget, under outputs/quick/)
 cd "$(dirname "$0")/.." && . experiments/lib.sh
 for s in $SEEDS; do
@@ -30,8 +31,9 @@ for s in $SEEDS; do
   for r in n6_maddpg n1_maddpg n6_ddpg_maddpg_tuning; do  # its latest actor instead of the parameter average it acts with
     evaluate fig10/$r $s eval_latest_actor_heldout.json actor=latest seed=$EVAL_SEED
   done
+  # eq. 18's arrival term in the task reward: each algorithm with one speaker, MADDPG also with one slot per listener
+  train fig10_arrival/n6_maddpg $s scenario=communication_arrival algo=maddpg
   for a in smaddpg maddpg ddpg; do
-    train fig10_arrival/n6_$a $s scenario=communication_arrival algo=$a
     train fig10_arrival/n6_${a}_one_speaker $s scenario=communication_arrival algo=$a \
       scenario.world.speaker_per_listener=false
   done

@@ -1,12 +1,14 @@
 seed: 0
 device: cpu
-resume: false
+resume: auto
 scenario:
   name: communication
   n_agents: 6
   max_agents: null
   assign_step: 1
-  world: {}
+  world:
+    speaker_per_listener: false
+    arrival_reward: true
 algo:
   name: smaddpg
   lr: 0.001
@@ -22,21 +24,20 @@ algo:
   max_grad_norm: null
   share_params: false
   backend: auto
-  set_attention: false
   policy_ema: null
+  action_reg: 0.0
   central_tau: null
   global_context: false
-  global_lr: 0.001
+  global_lr: 0.0005
   global_hidden: 64
   elite_capacity: 512
-  global_updates: 8
+  global_updates: 2
   global_batch: 256
   assign_epsilon: 0.2
   rank: relative
   start_group: 8
   credit: slot
   memory: recent
-  global_loss: mle
   assign_step: null
 adversary_algo:
   name: ddpg
@@ -53,8 +54,8 @@ adversary_algo:
   max_grad_norm: null
   share_params: true
   backend: auto
-  set_attention: false
   policy_ema: null
+  action_reg: 0.0
 schedule:
   name: fixed
   phases: []
@@ -85,10 +86,8 @@ flight:
   near_miss_priority: 1.0
   algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
   adversary_algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
 out_dir: null

@@ -28,10 +28,10 @@ algo:
   action_reg: 0.0
   central_tau: null
   global_context: true
-  global_lr: 0.001
+  global_lr: 0.0005
   global_hidden: 64
   elite_capacity: 512
-  global_updates: 8
+  global_updates: 2
   global_batch: 256
   assign_epsilon: 0.2
   rank: relative

@@ -22,8 +22,8 @@ algo:
   max_grad_norm: null
   share_params: false
   backend: auto
-  set_attention: false
   policy_ema: null
+  action_reg: 0.0
   central_tau: null
   global_context: true
   global_lr: 0.0005
@@ -36,7 +36,6 @@ algo:
   start_group: 8
   credit: slot
   memory: recent
-  global_loss: mle
   assign_step: null
 adversary_algo:
   name: ddpg
@@ -53,8 +52,8 @@ adversary_algo:
   max_grad_norm: null
   share_params: true
   backend: auto
-  set_attention: false
   policy_ema: null
+  action_reg: 0.0
 schedule:
   name: fixed
   phases: []
@@ -85,10 +84,8 @@ flight:
   near_miss_priority: 1.0
   algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
   adversary_algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
 out_dir: null

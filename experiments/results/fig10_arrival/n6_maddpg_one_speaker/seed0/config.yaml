@@ -1,12 +1,14 @@
 seed: 0
 device: cpu
-resume: false
+resume: auto
 scenario:
   name: communication
   n_agents: 6
   max_agents: null
   assign_step: 1
-  world: {}
+  world:
+    speaker_per_listener: false
+    arrival_reward: true
 algo:
   name: maddpg
   lr: 0.001
@@ -22,8 +24,8 @@ algo:
   max_grad_norm: null
   share_params: true
   backend: auto
-  set_attention: false
   policy_ema: 0.001
+  action_reg: 0.0
   ego_critic: true
 adversary_algo:
   name: ddpg
@@ -40,8 +42,8 @@ adversary_algo:
   max_grad_norm: null
   share_params: true
   backend: auto
-  set_attention: false
   policy_ema: null
+  action_reg: 0.0
 schedule:
   name: fixed
   phases: []
@@ -72,10 +74,8 @@ flight:
   near_miss_priority: 1.0
   algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
   adversary_algo:
     teacher_weight: 0.0
-    teacher_interventions_only: false
     teacher_intervention_weight: 1.0
 out_dir: null

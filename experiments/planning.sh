@@ -25,19 +25,27 @@ done
 # SMADDPG's probes, seed 0 unless named, not defaults. fit8 is the eq.-10 fit of Table 1's rates (8 steps a round at
 # lr 1e-3; seeds 0-2); the elite memory, the credit and the exploration were probed at that fit.
 fit8="algo.global_updates=8 algo.global_lr=1e-3"
+# probe ROW SEED overrides...: a full_only row, also decoded in the index order alone (assign=index) on the held-out
+# seed and on training's evaluation seed 12345: the tables' "in index order" column
+probe() {
+  [ "${QUICK:-0}" = 1 ] && return
+  train "$@"
+  evaluate "$1" "$2" eval_assign_index.json assign=index seed=$EVAL_SEED
+  evaluate "$1" "$2" eval_assign_index_12345.json assign=index seed=12345
+}
 for s in $SEEDS; do
-  full_only planning/n6_smaddpg_fit8 $s scenario=planning algo=smaddpg $fit8
-  full_only planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1  # 1 step a round
+  probe planning/n6_smaddpg_fit8 $s scenario=planning algo=smaddpg $fit8
+  probe planning/n6_smaddpg_gu1 $s scenario=planning algo=smaddpg algo.global_updates=1  # 1 step a round
 done
-full_only planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000  # Table 1's budget
+probe planning/n6_smaddpg_long_global 0 scenario=planning algo=smaddpg trainer.episodes=30000  # Table 1's budget
 for k in 128 256 2048 4096; do  # the elite memory from 1/4 to 8x the default's 512 episodes
-  full_only planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k $fit8
+  probe planning/n6_smaddpg_elite$k 0 scenario=planning algo=smaddpg algo.elite_capacity=$k $fit8
 done
-full_only planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_lr=1e-3  # 2 steps at Table 1's lr
-full_only planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_lr=2.5e-4
+probe planning/n6_smaddpg_gu2 0 scenario=planning algo=smaddpg algo.global_lr=1e-3  # 2 steps at Table 1's lr
+probe planning/n6_smaddpg_global2_lr2.5e-4 0 scenario=planning algo=smaddpg algo.global_lr=2.5e-4
 # 4 and 16 rollouts a start state, uniform training picks at 0.3
 for o in sg4:start_group=4 sg16:start_group=16 eps0.3:assign_epsilon=0.3; do
-  full_only planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:} $fit8
+  probe planning/n6_smaddpg_${o%%:*} 0 scenario=planning algo=smaddpg algo.${o#*:} $fit8
 done
 # MADDPG on MPE's reward with Lowe et al.'s pre-tanh action penalty (its actor saturates without), and at 30000 episodes
 full_only planning_spread/n6_maddpg_reg 0 scenario=planning_spread algo=maddpg algo.action_reg=0.001
